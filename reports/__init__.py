@@ -1,0 +1,1 @@
+"""Rendering of results (tables and arrays) into figures and an HTML report."""

@@ -1,0 +1,54 @@
+"""The ``workbench`` command line: one sub-command per module of :mod:`workbench.commands`.
+
+Each command module defines ``register(subparsers)``, which adds its parser and sets its
+``handler(args) -> int``. Modules are imported only when the command line is parsed, so that
+``import workbench`` stays cheap.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+from collections.abc import Sequence
+
+from filters.errors import WorkbenchError
+
+COMMAND_MODULES = ("run", "robots", "filters", "bench")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser with every sub-command registered."""
+    parser = argparse.ArgumentParser(
+        prog="workbench",
+        description="Quantify the uncertainty-induced errors of robot collision detection.",
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        module = importlib.import_module(f"workbench.commands.{name}")
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line and return the process exit status.
+
+    Errors of the workbench (bad files, bad values) are printed as one line on stderr with exit
+    status 2; anything else is a bug and keeps its traceback.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        return int(args.handler(args) or 0)
+    except WorkbenchError as error:
+        print(f"workbench {args.command}: error: {error}", file=sys.stderr)
+        return 2

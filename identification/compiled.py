@@ -166,9 +166,10 @@ class CompiledLibrary:
     def build(self) -> Path:
         """Compile the library unless the cache has it; return its path."""
         compiler = self._compiler or c_compiler()
-        if compiler is None:
+        if compiler is None or shutil.which(compiler) is None:
+            looked_for = compiler or "$CC, cc, gcc"
             raise ToolchainError(
-                "no C compiler found (looked for $CC, cc, gcc): install one, e.g. "
+                f"no C compiler found (looked for {looked_for}): install one, e.g. "
                 "'apt-get install gcc', or set CC"
             )
         path = self.library_path()

@@ -145,8 +145,10 @@ def robot_from_mapping(data: Mapping[str, Any], *, source: Path | None = None) -
         name=str(data["name"]),
         joints=tuple(joints),
         gravity=reader.vector(data, "gravity", 3),
-        base_rotation=rotation_from_rpy(reader.vector(base, "rpy", 3, default=np.zeros(3))),
-        base_translation=reader.vector(base, "translation", 3, default=np.zeros(3)),
+        base_rotation=rotation_from_rpy(
+            reader.vector(base, "rpy", 3, default=np.zeros(3), context="base")
+        ),
+        base_translation=reader.vector(base, "translation", 3, default=np.zeros(3), context="base"),
         source=source,
         pid_gains=reader.controller(data.get("controller", {}), n),
     )
@@ -189,15 +191,20 @@ class _Reader:
             self.fail(f"value {value!r} is not finite", joint=joint, field=field)
         return float(value)
 
-    def vector(self, table, key, length, *, joint=None, default=None) -> np.ndarray:
+    def vector(self, table, key, length, *, joint=None, default=None, context=None):
+        field = f"{context}.{key}" if context else key
         if key not in table:
             if default is None:
-                self.fail("missing required key", joint=joint, field=key)
+                self.fail("missing required key", joint=joint, field=field)
             return np.asarray(default, dtype=float)
         value = table[key]
         if not isinstance(value, list) or len(value) != length:
-            self.fail(f"value {value!r} must be a list of {length} numbers", joint=joint, field=key)
-        return np.array([self.number({key: item}, key, joint=joint) for item in value])
+            self.fail(
+                f"value {value!r} must be a list of {length} numbers", joint=joint, field=field
+            )
+        return np.array(
+            [self.number({key: item}, key, joint=joint, context=context) for item in value]
+        )
 
     def dh_row(self, table, convention, joint) -> DHRow:
         keys = DH_KEYS[convention]
@@ -294,5 +301,7 @@ class _Reader:
     def controller(self, table, n) -> dict[str, np.ndarray]:
         self.check_keys(table, allowed=CONTROLLER_KEYS, required=(), context="controller")
         return {
-            key: self.vector(table, key, n, joint=None) for key in CONTROLLER_KEYS if key in table
+            key: self.vector(table, key, n, context="controller")
+            for key in CONTROLLER_KEYS
+            if key in table
         }

@@ -1,0 +1,24 @@
+"""The robot and its dynamic model in regressor form, (1)–(6) of the paper.
+
+Robot descriptions (built-in catalog and user TOML files), the CasADi symbolic inverse dynamics
+(rigid and elastic-joint), M, C, G, friction, standard and base regressors, base parameters.
+"""
+
+from identification.base_parameters import BaseParameters
+from identification.catalog import DEFAULT_ROBOT, catalog_names, catalog_path, load_robot
+from identification.dynamics import DynamicModel
+from identification.robot import Joint, Robot
+from identification.robot_file import RobotFileError, read_robot_file
+
+__all__ = [
+    "DEFAULT_ROBOT",
+    "BaseParameters",
+    "DynamicModel",
+    "Joint",
+    "Robot",
+    "RobotFileError",
+    "catalog_names",
+    "catalog_path",
+    "load_robot",
+    "read_robot_file",
+]

@@ -1,0 +1,26 @@
+"""Helpers of the test suite: random states and comparison with stated tolerances."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def random_states(robot, count: int, *, seed: int, speed: float = 2.0):
+    """Seeded random (q, qd, qdd): q uniform in the joint ranges, qd, qdd uniform in ±speed."""
+    rng = np.random.default_rng(seed)
+    limits = robot.q_limits
+    q = rng.uniform(limits[:, 0], limits[:, 1], size=(count, robot.n))
+    qd, qdd = (rng.uniform(-speed, speed, size=(count, robot.n)) for _ in range(2))
+    return q, qd, qdd
+
+
+def assert_relative_close(actual, desired, *, rtol: float, scale_axis=None):
+    """Assert |actual − desired| ≤ rtol · max|desired| (per slice along ``scale_axis`` if given).
+
+    A relative tolerance on the largest entry, because many entries of M, C, G are exact zeros
+    where an element-wise relative tolerance means nothing.
+    """
+    actual, desired = np.asarray(actual), np.asarray(desired)
+    scale = np.max(np.abs(desired), axis=scale_axis, keepdims=scale_axis is not None)
+    bound = np.broadcast_to(rtol * scale + 1e-300, desired.shape)
+    np.testing.assert_array_less(np.abs(actual - desired), bound)

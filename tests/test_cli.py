@@ -1,0 +1,53 @@
+"""The command line: ``workbench`` and ``python -m workbench`` run the same sub-commands."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from workbench.cli import main
+
+
+def test_robots_lists_the_catalog(capsys):
+    assert main(["robots", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {row["name"] for row in rows} >= {"tx40", "tx40-elastic", "puma560"}
+    assert next(row for row in rows if row["name"] == "tx40-elastic")["elastic"] is True
+
+
+def test_robots_describes_one_robot_with_its_base_parameters(capsys):
+    assert main(["robots", "tx40", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert len(summary["base_parameters"]) == 52
+    assert "ZZ1R" in summary["base_parameters"]
+
+
+def test_bad_robot_file_is_one_line_error_with_status_2(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "x"\n')
+    assert main(["robots", str(path)]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.count("\n") == 0 and "bad.toml" in error and "'gravity'" in error
+
+
+def test_python_dash_m_workbench_is_the_console_script():
+    done = subprocess.run(
+        [sys.executable, "-m", "workbench", "robots"], capture_output=True, text=True, check=True
+    )
+    assert "tx40-elastic" in done.stdout
+
+
+def test_bench_dynamics_prints_figures_and_ratios(capsys):
+    """A small run of the benchmark command (its figures are not asserted: speed is reported by
+    the benchmark, never tested); the agreement with Pinocchio is (1e-9 N·m)."""
+    assert main(["bench", "dynamics", "--samples", "200", "--repeats", "1", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert set(result["us_per_sample"]) == {"compiled", "casadi_map", "pin_loop"}
+    assert all(v > 0 for v in result["ratio_pin_loop_over_compiled"].values())
+    assert result["max_abs_difference"]["inverse_dynamics_vs_pin"] < 1e-9
+
+
+def test_run_builds_the_default_model(capsys):
+    assert main(["run"]) == 0
+    assert "52 base parameters" in capsys.readouterr().out

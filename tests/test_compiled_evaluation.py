@@ -1,0 +1,100 @@
+"""Compiled batch evaluation: same numbers as CasADi's own evaluation, cached by content, and
+clear errors for bad shapes."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from filters.errors import DimensionError
+from identification import DynamicModel, load_robot
+from identification.compiled import CompiledLibrary
+from tests.helpers import random_states
+
+
+def test_compiled_and_mapped_evaluations_agree(tx40_model):
+    """Generated C versus CasADi's virtual machine on the same expressions: rounding only
+    (both evaluate the same operation sequence; measured 0, tolerance 1e-13 relative)."""
+    mapped = DynamicModel(tx40_model.robot, evaluation="mapped")
+    q, qd, qdd = random_states(tx40_model.robot, 25, seed=50)
+    for name, args in [
+        ("regressor", (q, qd, qdd)),
+        ("mass_matrix", (q,)),
+        ("coriolis_matrix", (q, qd)),
+        ("inverse_dynamics", (q, qd, qdd)),
+    ]:
+        ours, theirs = getattr(tx40_model, name)(*args), getattr(mapped, name)(*args)
+        np.testing.assert_allclose(ours, theirs, rtol=1e-13, atol=1e-13 * np.max(np.abs(theirs)))
+
+
+def test_a_changed_robot_never_reuses_a_stale_library():
+    """Geometry is compiled into the code, so a changed placement gives another library; the
+    parameters are inputs of the compiled functions, so a changed mass needs no rebuild."""
+    model = DynamicModel(load_robot("tx40"))
+    path = model._evaluator("mass_matrix").library_path()
+    longer = load_robot("tx40")
+    longer.joints[2].translation[0] += 0.1  # a longer upper arm
+    changed = DynamicModel(longer)
+    assert changed._evaluator("mass_matrix").library_path() != path
+    q = np.full(6, 0.3)
+    assert not np.allclose(model.mass_matrix(q), changed.mass_matrix(q))
+    heavier = load_robot("tx40")
+    heavier.joints[2].inertial[9] += 1.0
+    heavier_model = DynamicModel(heavier)
+    assert heavier_model._evaluator("mass_matrix").library_path() == path
+    assert not np.allclose(model.mass_matrix(q), heavier_model.mass_matrix(q))
+
+
+def test_libraries_are_built_on_first_use_and_then_reused(tmp_path, monkeypatch):
+    monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path))
+    model = DynamicModel(load_robot("tx40"))
+    assert list(tmp_path.iterdir()) == []  # constructing builds nothing
+    model.gravity(np.zeros(6))
+    built = sorted(p.name for p in tmp_path.iterdir())
+    assert len(built) == 1 and built[0].endswith(".so")
+    DynamicModel(load_robot("tx40")).gravity(np.ones(6))
+    assert sorted(p.name for p in tmp_path.iterdir()) == built
+
+
+def test_importing_the_packages_builds_nothing(tmp_path):
+    env = {"IMPACT_WORKBENCH_CACHE": str(tmp_path), "PATH": ""}
+    code = "import identification, filters, fmus, reports, workbench, workbench.cli"
+    subprocess.run([sys.executable, "-c", code], check=True, env=env)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_missing_compiler_is_a_clear_error(tmp_path, monkeypatch):
+    from filters.errors import ToolchainError
+
+    monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path))
+    model = DynamicModel(load_robot("tx40"))
+    library = CompiledLibrary([model.functions["gravity"]], label="x", compiler="no-such-cc")
+    with pytest.raises(ToolchainError, match="no-such-cc"):
+        library.build()
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda m: m.mass_matrix(np.zeros(5)), r"q has shape \(1, 5\)"),
+        (
+            lambda m: m.inverse_dynamics(np.zeros((4, 6)), np.zeros((3, 6)), np.zeros((4, 6))),
+            "different sample counts",
+        ),
+        (lambda m: m.gravity(np.zeros(6), params=np.ones(3)), "52 base parameters"),
+        (lambda m: m.regressor(np.zeros(6), np.zeros(6)), "takes 3 state arrays"),
+    ],
+)
+def test_bad_shapes_raise_dimension_errors(tx40_model, call, message):
+    with pytest.raises(DimensionError, match=message):
+        call(tx40_model)
+
+
+def test_elastic_only_methods_refuse_the_rigid_model(tx40_model, elastic_model):
+    with pytest.raises(TypeError, match="elastic model"):
+        tx40_model.link_torque(np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6))
+    with pytest.raises(TypeError, match="link_torque"):
+        elastic_model.inverse_dynamics(np.zeros(6), np.zeros(6), np.zeros(6))

@@ -1,0 +1,130 @@
+"""``workbench bench dynamics``: the compiled dynamic model against a Pinocchio loop.
+
+For one robot and N random samples measured in the same run: µs per sample of the base
+regressor, of M and of the inverse dynamics, evaluated by the project's compiled batch call, by
+CasADi's ``Function.map`` and by a Python loop over Pinocchio (``computeJointTorqueRegressor``,
+``crba``, ``rnea``), with the ratios. Each figure is the median of several repeats after one
+warm-up (compilation is excluded: it is cached on disk).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from identification import DynamicModel, catalog_path, load_robot
+from workbench.bench.pinocchio_peer import PinocchioPeer
+
+
+def _median_seconds(work: Callable[[], object], repeats: int) -> float:
+    work()
+    durations = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        work()
+        durations.append(time.perf_counter() - start)
+    return statistics.median(durations)
+
+
+def benchmark_dynamics(
+    robot_name: str = "tx40", *, n_samples: int = 10_000, repeats: int = 5, seed: int = 0
+) -> dict:
+    """Measure the dynamic model's evaluation speed against Pinocchio.
+
+    Parameters
+    ----------
+    robot_name : str
+        A catalog robot (its rigid model).
+    n_samples : int
+        Samples per evaluation (N).
+    repeats : int
+        Timed repeats; the median is reported.
+    seed : int
+        Seed of the random states.
+
+    Returns
+    -------
+    dict
+        ``{"robot", "n_samples", "repeats", "us_per_sample": {method: {quantity: µs}},
+        "ratio_pin_loop_over_compiled": {quantity: ratio}, "max_abs_difference": {...}}``.
+    """
+    robot = load_robot(robot_name)
+    compiled = DynamicModel(robot, evaluation="compiled")
+    compiled.compile()
+    mapped = DynamicModel(robot, evaluation="mapped")
+    peer = PinocchioPeer(catalog_path(robot_name))
+    rng = np.random.default_rng(seed)
+    limits = robot.q_limits
+    q = rng.uniform(limits[:, 0], limits[:, 1], size=(n_samples, robot.n))
+    qd, qdd = (rng.uniform(-2.0, 2.0, size=(n_samples, robot.n)) for _ in range(2))
+
+    def pin_loop(function, *arrays):
+        return lambda: [function(*row) for row in zip(*arrays, strict=True)]
+
+    pin = peer.pin
+    cases = {
+        "compiled": {
+            "regressor": lambda: compiled.regressor(q, qd, qdd),
+            "mass_matrix": lambda: compiled.mass_matrix(q),
+            "inverse_dynamics": lambda: compiled.inverse_dynamics(q, qd, qdd),
+        },
+        "casadi_map": {
+            "regressor": lambda: mapped.regressor(q, qd, qdd),
+            "mass_matrix": lambda: mapped.mass_matrix(q),
+            "inverse_dynamics": lambda: mapped.inverse_dynamics(q, qd, qdd),
+        },
+        "pin_loop": {
+            "regressor": pin_loop(
+                lambda *s: pin.computeJointTorqueRegressor(peer.model, peer.data, *s), q, qd, qdd
+            ),
+            "mass_matrix": pin_loop(lambda s: pin.crba(peer.model, peer.data, s), q),
+            "inverse_dynamics": pin_loop(
+                lambda *s: pin.rnea(peer.model, peer.data, *s), q, qd, qdd
+            ),
+        },
+    }
+    per_sample = {
+        method: {
+            quantity: 1e6 * _median_seconds(work, repeats) / n_samples
+            for quantity, work in quantities.items()
+        }
+        for method, quantities in cases.items()
+    }
+    check = slice(0, min(n_samples, 200))
+    tau = compiled.inverse_dynamics(q[check], qd[check], qdd[check])
+    tau_peer = np.array(
+        [peer.inverse_dynamics(*row) for row in zip(q[check], qd[check], qdd[check], strict=True)]
+    )
+    return {
+        "robot": robot_name,
+        "n_samples": n_samples,
+        "repeats": repeats,
+        "us_per_sample": per_sample,
+        "ratio_pin_loop_over_compiled": {
+            quantity: per_sample["pin_loop"][quantity] / per_sample["compiled"][quantity]
+            for quantity in per_sample["compiled"]
+        },
+        "max_abs_difference": {"inverse_dynamics_vs_pin": float(np.max(np.abs(tau - tau_peer)))},
+    }
+
+
+def format_dynamics_benchmark(result: dict) -> str:
+    """A plain-text table of :func:`benchmark_dynamics`'s result."""
+    lines = [
+        f"dynamics of {result['robot']}: µs per sample, N = {result['n_samples']}, "
+        f"median of {result['repeats']}",
+        f"{'quantity':<18}{'compiled':>10}{'casadi map':>12}{'pin loop':>10}{'pin/compiled':>14}",
+    ]
+    per_sample = result["us_per_sample"]
+    for quantity, ratio in result["ratio_pin_loop_over_compiled"].items():
+        lines.append(
+            f"{quantity:<18}{per_sample['compiled'][quantity]:>10.3f}"
+            f"{per_sample['casadi_map'][quantity]:>12.3f}{per_sample['pin_loop'][quantity]:>10.3f}"
+            f"{ratio:>13.1f}x"
+        )
+    difference = result["max_abs_difference"]["inverse_dynamics_vs_pin"]
+    lines.append(f"max |τ − τ_pin| over the first samples: {difference:.2e} N·m")
+    return "\n".join(lines)

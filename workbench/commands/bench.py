@@ -1,0 +1,32 @@
+"""``workbench bench …``: benchmarks that print measured figures."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``bench`` sub-command and its benchmarks."""
+    parser = subparsers.add_parser("bench", help="run a benchmark and print its figures")
+    benchmarks = parser.add_subparsers(dest="benchmark", metavar="BENCHMARK", required=True)
+    dynamics = benchmarks.add_parser(
+        "dynamics",
+        help="compiled dynamic model vs a Pinocchio loop (µs per sample)",
+        description="Base regressor, M and inverse dynamics per sample: compiled batch call, "
+        "CasADi map and a Python loop over Pinocchio, measured in one run (needs 'pin').",
+    )
+    dynamics.add_argument("--robot", default="tx40", help="catalog robot (default tx40)")
+    dynamics.add_argument("--samples", type=int, default=10_000, help="N (default 10000)")
+    dynamics.add_argument("--repeats", type=int, default=5, help="timed repeats (median)")
+    dynamics.add_argument("--json", action="store_true", help="print JSON")
+    dynamics.set_defaults(handler=run_dynamics)
+
+
+def run_dynamics(args: argparse.Namespace) -> int:
+    """Run ``bench dynamics``."""
+    from workbench.bench.dynamics import benchmark_dynamics, format_dynamics_benchmark
+
+    result = benchmark_dynamics(args.robot, n_samples=args.samples, repeats=args.repeats)
+    print(json.dumps(result, indent=2) if args.json else format_dynamics_benchmark(result))
+    return 0

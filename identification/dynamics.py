@@ -158,9 +158,16 @@ class DynamicModel:
                 ca.Function("motor_friction", [s.thetad, chi], [with_chi(s.motor_friction)]),
             ]
         else:
-            functions.append(
-                ca.Function("inverse_dynamics", [s.q, s.qd, s.qdd, chi], [with_chi(s.torque)])
-            )
+            seed = ca.SX.sym("seed", regressor.shape[1], regressor.shape[0])
+            pairing = ca.dot(seed, regressor.T)
+            functions += [
+                ca.Function("inverse_dynamics", [s.q, s.qd, s.qdd, chi], [with_chi(s.torque)]),
+                ca.Function(
+                    "regressor_vjp",
+                    [s.q, s.qd, s.qdd, seed],
+                    [ca.densify(ca.gradient(pairing, ca.vertcat(s.q, s.qd, s.qdd)))],
+                ),
+            ]
         return {function.name(): function for function in functions}
 
     @cached_property
@@ -350,6 +357,37 @@ class DynamicModel:
         link equation (2) (zero without external torque) and last n rows the motor torque (3).
         """
         return self._regressor("regressor", states, self.n_b)
+
+    def regressor_vjp(self, q, qd, qdd, seed) -> np.ndarray:
+        """Gradient of ⟨seed, φ_rig(q, q̇, q̈)⟩ with respect to (q, q̇, q̈), sample by sample.
+
+        The reverse-mode derivative of the base regressor (5) that trajectory optimization needs:
+        for a criterion f(W) with ∂f/∂φ_k = seed_k, it returns ∂f/∂(q_k, q̇_k, q̈_k).
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like
+            (N, n) states.
+        seed : array_like
+            (N, n, n_b) weights of the regressor entries.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, 3 n): derivatives with respect to q, then q̇, then q̈.
+        """
+        self._require(elastic=False, what="regressor_vjp")
+        states, count, _ = self._states(("q", "qd", "qdd"), (q, qd, qdd))
+        seed = np.asarray(seed, dtype=float)
+        if seed.shape != (count, self.n, self.n_b):
+            raise DimensionError(
+                f"seed has shape {seed.shape}; expected ({count}, {self.n}, {self.n_b})"
+            )
+        # CasADi takes the (n_b, n) seed matrix column-major: the row-major (n, n_b) block.
+        (flat,) = self._evaluator("regressor_vjp").evaluate(
+            "regressor_vjp", [*states, seed.reshape(count, -1)], count
+        )
+        return flat
 
     def _regressor(self, name: str, states: tuple, columns: int) -> np.ndarray:
         names = ("q", "qd", "qdd", "theta", "thetad", "thetadd")[: 6 if self.elastic else 3]

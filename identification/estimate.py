@@ -1,0 +1,155 @@
+"""The estimate record of an identification: χ*, its covariance and quality figures, (7)–(8)."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from filters.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Identified base parameters with their covariance (paper (7)–(8)).
+
+    Attributes
+    ----------
+    names : tuple of str
+        Base parameter names.
+    values : numpy.ndarray
+        (n_b,) estimated base parameters χ*.
+    covariance : numpy.ndarray
+        (n_b, n_b) covariance of χ*: σ² (WᵀW)⁻¹, or its weighted form for weighted least squares.
+    residual_std : numpy.ndarray
+        (n,) standard deviation of the torque residual per joint (N·m).
+    condition_number : float
+        cond(W) of the observation matrix, columns as identified (not scaled).
+    method : str
+        ``"ols"`` or ``"wls"``.
+    model : str
+        ``"rigid"`` or ``"elastic"``.
+    robot : str
+        The robot's name.
+    n_rows : int
+        Rows of the observation matrix.
+    true_values : numpy.ndarray or None
+        (n_b,) true base parameters when the data are simulated.
+    metadata : dict
+        Free-form provenance (trajectory, seed, conditioning) kept with the record.
+    """
+
+    names: tuple[str, ...]
+    values: np.ndarray
+    covariance: np.ndarray
+    residual_std: np.ndarray
+    condition_number: float
+    method: str
+    model: str
+    robot: str
+    n_rows: int
+    true_values: np.ndarray | None = None
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def std(self) -> np.ndarray:
+        """Standard deviations σ_χ* of the estimates."""
+        return np.sqrt(np.diag(self.covariance))
+
+    @property
+    def percent_std(self) -> np.ndarray:
+        """Relative standard deviations %σ = 100 σ/|χ*| (8); inf where χ* = 0."""
+        with np.errstate(divide="ignore"):
+            return 100.0 * self.std / np.abs(self.values)
+
+    @property
+    def errors(self) -> np.ndarray | None:
+        """Estimation errors δχ = χ* − χ (7) when the true values are known."""
+        return None if self.true_values is None else self.values - self.true_values
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per base parameter: value, σ, %σ and, when known, the true value and error."""
+        frame = pd.DataFrame(
+            {"value": self.values, "std": self.std, "percent_std": self.percent_std},
+            index=pd.Index(self.names, name="parameter"),
+        )
+        if self.true_values is not None:
+            frame["true_value"] = self.true_values
+            frame["error"] = self.errors
+            frame["error_in_std"] = self.errors / self.std
+        return frame
+
+    def to_dict(self) -> dict:
+        """A JSON-serializable dictionary of the record."""
+        return {
+            "names": list(self.names),
+            "values": self.values.tolist(),
+            "covariance": self.covariance.tolist(),
+            "residual_std": self.residual_std.tolist(),
+            "condition_number": self.condition_number,
+            "method": self.method,
+            "model": self.model,
+            "robot": self.robot,
+            "n_rows": self.n_rows,
+            "true_values": None if self.true_values is None else self.true_values.tolist(),
+            "metadata": self.metadata,
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write the record as JSON, atomically (a temporary file renamed into place)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        descriptor, temporary = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        try:
+            with os.fdopen(descriptor, "w") as stream:
+                json.dump(self.to_dict(), stream, indent=2)
+            os.replace(temporary, path)
+        except BaseException:
+            Path(temporary).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Estimate:
+        """Read a record written by :meth:`save`.
+
+        Raises
+        ------
+        ConfigError
+            When the file is not JSON or lacks a field; the message names the file and field.
+        """
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as error:
+            raise ConfigError(f"{path}: not a readable estimate file ({error})") from error
+        required = ("names", "values", "covariance", "residual_std", "condition_number")
+        for key in (*required, "method", "model", "robot", "n_rows"):
+            if key not in data:
+                raise ConfigError(f"{path}: field {key!r} is missing")
+        n_b = len(data["names"])
+        values = np.asarray(data["values"], dtype=float)
+        covariance = np.asarray(data["covariance"], dtype=float)
+        if values.shape != (n_b,) or covariance.shape != (n_b, n_b):
+            raise ConfigError(
+                f"{path}: field 'values' or 'covariance' does not match the {n_b} names"
+            )
+        true_values = data.get("true_values")
+        return cls(
+            names=tuple(data["names"]),
+            values=values,
+            covariance=covariance,
+            residual_std=np.asarray(data["residual_std"], dtype=float),
+            condition_number=float(data["condition_number"]),
+            method=data["method"],
+            model=data["model"],
+            robot=data["robot"],
+            n_rows=int(data["n_rows"]),
+            true_values=None if true_values is None else np.asarray(true_values, dtype=float),
+            metadata=data.get("metadata", {}),
+        )

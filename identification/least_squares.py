@@ -1,0 +1,284 @@
+"""Least-squares estimation of the base parameters with covariance (paper (5)–(8)).
+
+The observation problem stacks the base regressor over the samples of a trajectory, y = W χ + ρ,
+rows ordered sample by sample and, within a sample, equation by equation (the n joint equations of
+(5), or the n link then n motor equations of (6)). Two strategies, one method each:
+
+- :class:`OrdinaryLeastSquares`: χ* = argmin ‖y − W χ‖², Σ = σ² (WᵀW)⁻¹, σ² = ‖ρ‖²/(m − n_b).
+- :class:`WeightedLeastSquares`: Gautier & Poignet's per-equation weighting: each equation's rows
+  weighted by 1/σ_j, σ_j from an ordinary fit of that equation alone, then the same formulas on the
+  weighted system.
+
+Both solve the column-scaled normal equations with CasADi's QR linear solver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import casadi as ca
+import numpy as np
+
+from filters.errors import NumericalError, WorkbenchError
+from identification.base_parameters import rank_of
+from identification.estimate import Estimate
+
+
+class IdentificationError(WorkbenchError, ValueError):
+    """The data cannot identify the base parameters (too few rows, rank deficiency, bad values)."""
+
+
+@dataclass(frozen=True)
+class ObservationProblem:
+    """A stacked linear identification problem y = W χ + ρ.
+
+    Attributes
+    ----------
+    matrix : numpy.ndarray
+        (m, n_b) observation matrix W.
+    torque : numpy.ndarray
+        (m,) observed left-hand sides y (motor torques; zeros for the link rows of (6)).
+    equation : numpy.ndarray
+        (m,) index of the equation of each row (0 … rows_per_sample − 1).
+    names : tuple of str
+        Base parameter names.
+    model : str
+        ``"rigid"`` or ``"elastic"``.
+    robot : str
+        Robot name.
+    true_values : numpy.ndarray or None
+        The true base parameters when the data are simulated.
+    metadata : dict
+        Provenance carried into the estimate.
+    """
+
+    matrix: np.ndarray
+    torque: np.ndarray
+    equation: np.ndarray
+    names: tuple[str, ...]
+    model: str = "rigid"
+    robot: str = ""
+    true_values: np.ndarray | None = None
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def n_rows(self) -> int:
+        """Number of rows m."""
+        return self.matrix.shape[0]
+
+
+def observation_problem(model, states, torque, *, metadata=None) -> ObservationProblem:
+    """Stack the base regressor of ``model`` over samples into an :class:`ObservationProblem`.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid or elastic model whose base regressor (5) or (6) is used.
+    states : sequence of numpy.ndarray
+        ``(q, qd, qdd)`` (rigid) or ``(q, qd, qdd, theta, thetad, thetadd)`` (elastic), each
+        (N, n).
+    torque : numpy.ndarray
+        (N, n) motor torques τ_m.
+    metadata : dict, optional
+        Provenance kept with the estimate.
+    """
+    regressor = model.regressor(*states)
+    count, rows, _ = regressor.shape
+    torque = np.asarray(torque, dtype=float)
+    if model.elastic:
+        torque = np.hstack([np.zeros_like(torque), torque])
+    return ObservationProblem(
+        matrix=regressor.reshape(count * rows, -1),
+        torque=torque.reshape(-1),
+        equation=np.tile(np.arange(rows), count),
+        names=model.base_names,
+        model="elastic" if model.elastic else "rigid",
+        robot=model.robot.name,
+        true_values=model.base_values.copy(),
+        metadata=dict(metadata or {}),
+    )
+
+
+def check_problem(problem: ObservationProblem, *, rows_per_sample: int | None = None) -> None:
+    """Refuse problems that cannot identify every base parameter.
+
+    Raises
+    ------
+    IdentificationError
+        With fewer rows than parameters; with NaN or Inf rows (their count and first positions);
+        with a rank below n_b (naming the base parameters the data do not excite).
+    """
+    matrix, torque = problem.matrix, problem.torque
+    n_b = matrix.shape[1]
+    per_sample = rows_per_sample or int(problem.equation.max()) + 1
+    bad = ~(np.all(np.isfinite(matrix), axis=1) & np.isfinite(torque))
+    if bad.any():
+        samples = np.unique(np.flatnonzero(bad) // per_sample)
+        shown = ", ".join(str(s) for s in samples[:10]) + (" …" if samples.size > 10 else "")
+        raise IdentificationError(
+            f"{samples.size} samples hold NaN or Inf ({bad.sum()} rows), at samples {shown}"
+        )
+    if problem.n_rows <= n_b:
+        raise IdentificationError(
+            f"{problem.n_rows} rows for {n_b} base parameters: too few samples "
+            f"(need more than {n_b // per_sample + 1})"
+        )
+    scale = np.linalg.norm(matrix, axis=0)
+    scaled = matrix / np.where(scale > 0, scale, 1.0)
+    rank, _ = rank_of(scaled)
+    if rank < n_b:
+        pivots = _pivot_order(scaled)
+        unexcited = [problem.names[i] for i in pivots[rank:]]
+        raise IdentificationError(
+            f"the observation matrix has rank {rank} < {n_b}: the trajectory does not excite "
+            f"{', '.join(unexcited)}"
+        )
+
+
+def _pivot_order(matrix: np.ndarray) -> np.ndarray:
+    import scipy.linalg
+
+    return scipy.linalg.qr(matrix, mode="r", pivoting=True)[1]
+
+
+def solve_least_squares(matrix: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Solve min ‖target − matrix χ‖² with CasADi; return χ and (WᵀW)⁻¹.
+
+    The columns are scaled to unit norm before forming the normal equations, which CasADi's QR
+    linear solver then solves; the inverse is formed the same way.
+    """
+    scale = np.linalg.norm(matrix, axis=0)
+    scale[scale == 0.0] = 1.0
+    n = matrix.shape[1]
+    normal = ca.MX.sym("normal", n, n)
+    rhs = ca.MX.sym("rhs", n, n + 1)
+    solver = ca.Function("least_squares", [normal, rhs], [ca.solve(normal, rhs, "qr")])
+    scaled = matrix / scale
+    gram = scaled.T @ scaled
+    solution = np.asarray(solver(gram, np.column_stack([scaled.T @ target, np.eye(n)])))
+    values = solution[:, 0] / scale
+    inverse = solution[:, 1:] / np.outer(scale, scale)
+    if not np.all(np.isfinite(values)):
+        raise NumericalError("least squares gave non-finite parameters (singular W)")
+    return values, 0.5 * (inverse + inverse.T)
+
+
+class Estimator(Protocol):
+    """A least-squares strategy: ``estimate(problem) -> Estimate``."""
+
+    def estimate(self, problem: ObservationProblem) -> Estimate: ...
+
+
+def _record(problem, values, covariance, residual, method, extra=None) -> Estimate:
+    per_equation = [
+        np.sqrt(np.mean(residual[problem.equation == j] ** 2))
+        for j in range(int(problem.equation.max()) + 1)
+    ]
+    return Estimate(
+        names=problem.names,
+        values=values,
+        covariance=covariance,
+        residual_std=np.array(per_equation),
+        condition_number=float(np.linalg.cond(problem.matrix)),
+        method=method,
+        model=problem.model,
+        robot=problem.robot,
+        n_rows=problem.n_rows,
+        true_values=problem.true_values,
+        metadata={**problem.metadata, **(extra or {})},
+    )
+
+
+@dataclass(frozen=True)
+class OrdinaryLeastSquares:
+    """Ordinary least squares with covariance σ² (WᵀW)⁻¹, σ² = ‖ρ‖²/(m − n_b) (paper §II-B)."""
+
+    def estimate(self, problem: ObservationProblem) -> Estimate:
+        """Estimate χ* and its covariance (see the module docstring)."""
+        check_problem(problem)
+        values, inverse = solve_least_squares(problem.matrix, problem.torque)
+        residual = problem.torque - problem.matrix @ values
+        variance = residual @ residual / (problem.n_rows - len(values))
+        return _record(problem, values, variance * inverse, residual, "ols")
+
+
+@dataclass(frozen=True)
+class WeightedLeastSquares:
+    """Per-equation weighted least squares (Gautier & Poignet 2001).
+
+    Each equation j (joint, or link/motor equation of (6)) is first fitted alone by ordinary least
+    squares on the parameters it involves, σ_j² = ‖ρ_j‖²/(m_j − p_j); its rows are then weighted by
+    1/σ_j, and χ* and Σ = σ_w² (W_wᵀ W_w)⁻¹ follow from the weighted system.
+    """
+
+    def equation_std(self, problem: ObservationProblem) -> np.ndarray:
+        """σ_j of every equation from its own ordinary fit."""
+        stds = []
+        for j in range(int(problem.equation.max()) + 1):
+            rows = problem.equation == j
+            block = problem.matrix[rows]
+            columns = np.linalg.norm(block, axis=0) > 0.0
+            values, _ = solve_least_squares(block[:, columns], problem.torque[rows])
+            residual = problem.torque[rows] - block[:, columns] @ values
+            dof = max(rows.sum() - columns.sum(), 1)
+            stds.append(np.sqrt(residual @ residual / dof))
+        stds = np.array(stds)
+        floor = 1e-12 * max(np.max(stds), 1e-300)
+        return np.maximum(stds, floor)
+
+    def estimate(self, problem: ObservationProblem) -> Estimate:
+        """Estimate χ* and its covariance on the weighted system."""
+        check_problem(problem)
+        stds = self.equation_std(problem)
+        weights = 1.0 / stds[problem.equation]
+        matrix, target = problem.matrix * weights[:, None], problem.torque * weights
+        values, inverse = solve_least_squares(matrix, target)
+        weighted_residual = target - matrix @ values
+        variance = weighted_residual @ weighted_residual / (problem.n_rows - len(values))
+        residual = problem.torque - problem.matrix @ values
+        return _record(
+            problem, values, variance * inverse, residual, "wls", {"equation_std": stds.tolist()}
+        )
+
+
+def estimate(problem: ObservationProblem, *, method: Estimator | None = None) -> Estimate:
+    """Identify the base parameters of ``problem`` (weighted least squares by default).
+
+    Parameters
+    ----------
+    problem : ObservationProblem
+        From :func:`observation_problem`.
+    method : Estimator, optional
+        :class:`WeightedLeastSquares` (default) or :class:`OrdinaryLeastSquares`.
+    """
+    return (method or WeightedLeastSquares()).estimate(problem)
+
+
+@dataclass(frozen=True)
+class CrossValidation:
+    """Torque prediction error of an estimate on another trajectory, per equation.
+
+    Attributes
+    ----------
+    rms : numpy.ndarray
+        (rows_per_sample,) RMS prediction error (N·m).
+    relative : numpy.ndarray
+        RMS error divided by the RMS of the measured torque.
+    """
+
+    rms: np.ndarray
+    relative: np.ndarray
+
+
+def cross_validate(estimate_: Estimate, problem: ObservationProblem) -> CrossValidation:
+    """Predict the torques of ``problem`` with ``estimate_`` and measure the error per equation."""
+    residual = problem.torque - problem.matrix @ estimate_.values
+    equations = range(int(problem.equation.max()) + 1)
+    rms = np.array([np.sqrt(np.mean(residual[problem.equation == j] ** 2)) for j in equations])
+    scale = np.array(
+        [np.sqrt(np.mean(problem.torque[problem.equation == j] ** 2)) for j in equations]
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        relative = np.where(scale > 0, rms / scale, np.nan)
+    return CrossValidation(rms=rms, relative=relative)

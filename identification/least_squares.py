@@ -209,19 +209,30 @@ class WeightedLeastSquares:
 
     Each equation j (joint, or link/motor equation of (6)) is first fitted alone by ordinary least
     squares on the parameters it involves, σ_j² = ‖ρ_j‖²/(m_j − p_j); its rows are then weighted by
-    1/σ_j, and χ* and Σ = σ_w² (W_wᵀ W_w)⁻¹ follow from the weighted system.
+    1/σ_j, and χ* and Σ = σ_w² (W_wᵀ W_w)⁻¹ follow from the weighted system. An equation whose
+    observed side is identically zero (the link equation (2) of (6)) cannot be fitted alone (its own
+    fit is χ = 0): its σ_j comes from the residual of an ordinary fit of the whole system instead,
+    σ_j² = ‖ρ_j‖² / (m_j (1 − n_b/m)).
     """
 
     def equation_std(self, problem: ObservationProblem) -> np.ndarray:
-        """σ_j of every equation from its own ordinary fit."""
+        """σ_j of every equation (see the class docstring)."""
+        overall = None
         stds = []
         for j in range(int(problem.equation.max()) + 1):
             rows = problem.equation == j
-            block = problem.matrix[rows]
-            columns = np.linalg.norm(block, axis=0) > 0.0
-            values, _ = solve_least_squares(block[:, columns], problem.torque[rows])
-            residual = problem.torque[rows] - block[:, columns] @ values
-            dof = max(rows.sum() - columns.sum(), 1)
+            block, target = problem.matrix[rows], problem.torque[rows]
+            if np.any(target != 0.0):
+                columns = np.linalg.norm(block, axis=0) > 0.0
+                values, _ = solve_least_squares(block[:, columns], target)
+                residual = target - block[:, columns] @ values
+                dof = max(rows.sum() - columns.sum(), 1)
+            else:
+                if overall is None:
+                    values, _ = solve_least_squares(problem.matrix, problem.torque)
+                    overall = problem.torque - problem.matrix @ values
+                residual = overall[rows]
+                dof = rows.sum() * (1.0 - problem.matrix.shape[1] / problem.n_rows)
             stds.append(np.sqrt(residual @ residual / dof))
         stds = np.array(stds)
         floor = 1e-12 * max(np.max(stds), 1e-300)

@@ -1,0 +1,175 @@
+"""Residuals (16)–(21) and envelopes on the paper's T1 trajectory, tracked perfectly.
+
+The plant here is the model itself along T1 (τ_m = τ(q, q̇, q̈) with the true χ, the computed
+torque of a perfect tracker), so that the truth is exact; the co-simulated study uses the FMU.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from filters import filter_by_name
+from workbench.detection import Collision, count_excursions, detect, static_thresholds
+from workbench.envelopes import envelopes, trajectory_bounds
+from workbench.residuals import EstimatedStates, rigid_residual, without_coulomb
+from workbench.uncertainty import U1, ParameterUncertainty, draw_uncertainty
+
+TS = 1e-3
+KAPPA = 2 * np.pi / (2**15 * 32)  # 15-bit motor encoder behind a 32:1 gear (paper-notes)
+SETTLE = 50  # samples: the filters start at rest while T1 starts moving
+
+
+@pytest.fixture(scope="module")
+def t1_record(tx40_model):
+    t = np.arange(0.0, 6.0, TS)
+    omega = 2 * np.pi * np.array([0.7, 0.6, 0.5, 0.4, 0.3, 0.2])
+    arg = omega * t[:, None]
+    q, qd, qdd = 0.2 * np.sin(arg), 0.2 * omega * np.cos(arg), -0.2 * omega**2 * np.sin(arg)
+    tau_ext = np.zeros_like(q)
+    tau_ext[(t >= 2.0) & (t < 2.5), 3] = 1.0
+    tau_m = tx40_model.inverse_dynamics(q, qd, qdd) - tau_ext
+    return SimpleNamespace(
+        timepts=t,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        q_ref=q,
+        q_meas=np.round(q / KAPPA) * KAPPA,
+        tau_m=tau_m,
+        tau_ext=tau_ext,
+    )
+
+
+def exact(model):
+    values = model.base_values
+    return ParameterUncertainty(
+        "exact", model.base_names, values, np.zeros((len(values),) * 2), values
+    )
+
+
+def test_ideal_residual_is_the_external_torque(tx40_model, t1_record):
+    """Exact parameters and derivatives: r = τ_ext (18), to rounding (1e-10 N·m)."""
+    rec = t1_record
+    true_states = EstimatedStates(rec.q, rec.qd, rec.qdd, "exact")
+    analysis = rigid_residual(
+        tx40_model, rec, exact(tx40_model), filter_by_name("D1"), states=true_states
+    )
+    np.testing.assert_allclose(analysis.residual, rec.tau_ext, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(analysis.differentiation_error, 0.0, atol=1e-12)
+
+
+def test_residual_splits_into_external_torque_and_error_terms(tx40_model, t1_record):
+    """r = τ_ext + δτ (20) + δτ_Coulomb exactly when the plant is the model (1e-10 N·m); δτ^p
+    equals the inverse dynamics difference with χ* and χ at the true states (1e-10)."""
+    rec = t1_record
+    uncertainty = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=3)
+    analysis = rigid_residual(tx40_model, rec, uncertainty, filter_by_name("D1"))
+    np.testing.assert_allclose(
+        analysis.residual,
+        rec.tau_ext + analysis.exact_error + analysis.coulomb_error,
+        rtol=0,
+        atol=1e-10,
+    )
+    names = tx40_model.base_names
+    by_dynamics = tx40_model.inverse_dynamics(
+        rec.q, rec.qd, rec.qdd, without_coulomb(uncertainty.estimate, names)
+    ) - tx40_model.inverse_dynamics(
+        rec.q, rec.qd, rec.qdd, without_coulomb(uncertainty.true_values, names)
+    )
+    np.testing.assert_allclose(analysis.parametric_error, by_dynamics, rtol=0, atol=1e-10)
+
+
+def test_approximation_gap_is_small_on_t1_u1_d1(tx40_model, t1_record):
+    """ε = |(20) − (21)| on [T1, U1, D1] stays below the paper's reported maxima
+    ε = 1e-2·[2.16, 1.66, 1.03, 0.87, 0.57, 0.34] N·m (Section IV); measured ≈ 1e-3 here."""
+    uncertainty = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=4)
+    analysis = rigid_residual(tx40_model, t1_record, uncertainty, filter_by_name("D1"))
+    paper = 1e-2 * np.array([2.16, 1.66, 1.03, 0.87, 0.57, 0.34])
+    assert np.all(analysis.gap[SETTLE:].max(axis=0) <= paper)
+
+
+def _envelopes(model, record, uncertainty, scheme):
+    analysis = rigid_residual(model, record, uncertainty, scheme)
+    v_max, a_max = trajectory_bounds(record.q_ref, TS)
+    env = envelopes(
+        model,
+        analysis.states,
+        uncertainty,
+        scheme,
+        timepts=record.timepts,
+        v_max=v_max,
+        a_max=a_max,
+        kappa=KAPPA,
+    )
+    return analysis, env
+
+
+@pytest.mark.parametrize("scheme", ["D1", "D2"])
+def test_differentiation_and_coulomb_errors_stay_inside_their_bounds(tx40_model, t1_record, scheme):
+    """|δτ^d| ≤ envelope and |δτ_Coulomb| ≤ its bound at every sample after the filters settle
+    (worst-case bounds: no sample may leave them)."""
+    uncertainty = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=5)
+    analysis, env = _envelopes(tx40_model, t1_record, uncertainty, filter_by_name(scheme))
+    inside = slice(SETTLE, None)
+    assert np.all(np.abs(analysis.differentiation_error[inside]) <= env.differentiation[inside])
+    assert np.all(np.abs(analysis.coulomb_error[inside]) <= env.coulomb[inside] + 1e-12)
+
+
+def test_parametric_envelope_holds_at_the_gaussian_rate(tx40_model, t1_record):
+    """With σ_p evaluated where δτ^p is (the true states), δτ^p = φ δχ is exactly N(0, σ_p²) at
+    each sample, so over 1000 seeded draws of δχ (U1) |δτ^p| > 3σ_p on 0.27 % of the samples.
+    Samples within a run are correlated, so the spread of the rate is at worst that of
+    1000 × 6 independent draws: ±0.07 %; accepted 0.1 %–0.5 %. (Evaluated online at the
+    estimated states, the envelope lags the filters' delay; the study reports that coverage.)"""
+    rec = t1_record
+    every = slice(SETTLE, None, 20)
+    base = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=6)
+    analysis = rigid_residual(tx40_model, rec, base, filter_by_name("D1"))
+    v_max, a_max = trajectory_bounds(rec.q_ref, TS)
+    env = envelopes(
+        tx40_model,
+        analysis.states,
+        base,
+        filter_by_name("D1"),
+        timepts=rec.timepts,
+        v_max=v_max,
+        a_max=a_max,
+        kappa=KAPPA,
+        parametric_states=(rec.q, rec.qd, rec.qdd),
+    )
+    phi = tx40_model.regressor(rec.q, rec.qd, rec.qdd)[every]
+    coulomb = [i for i, name in enumerate(tx40_model.base_names) if name.startswith("Fs")]
+    phi[:, :, coulomb] = 0.0
+    errors = np.random.default_rng(6).normal(size=(1000, base.std.size)) * base.std
+    outside = np.abs(np.einsum("kib,db->dki", phi, errors)) > env.parametric[every]
+    assert 0.001 <= np.mean(outside) <= 0.005
+
+
+def test_count_excursions():
+    assert count_excursions(np.array([0, 1, 1, 0, 1, 0, 0, 1], dtype=bool)) == 3
+    assert count_excursions(np.array([1, 1], dtype=bool)) == 1
+    assert count_excursions(np.zeros(4, dtype=bool)) == 0
+
+
+def test_detection_verdicts_on_a_known_residual():
+    """A 1 N·m collision against a 0.4 N·m threshold is detected at its first sample; against
+    a 1.5 N·m threshold it is not; an excursion elsewhere is one false alarm."""
+    t = np.arange(0.0, 3.0, TS)
+    residual = np.zeros((t.size, 2))
+    collisions = [
+        Collision(axis=1, amplitude=1.0, start=1.0, duration=0.5),
+        Collision(axis=2, amplitude=1.0, start=2.0, duration=0.5),
+    ]
+    for collision in collisions:
+        residual[collision.window(t), collision.axis - 1] = 1.0
+    residual[(t > 0.2) & (t < 0.3), 0] = 0.6
+    threshold = np.array([0.4, 1.5])
+    static = static_thresholds(residual[t < 0.9])
+    table = detect(t, residual, threshold, collisions, static=static).to_frame()
+    assert table["detected"].tolist() == [True, False]
+    np.testing.assert_allclose(table.loc[0, "delay_s"], 0.0, atol=1e-12)
+    assert table["false_alarms"].tolist() == [1, 0]
+    np.testing.assert_allclose(table["static_min_detectable"], [0.6, 0.0])

@@ -1,0 +1,132 @@
+"""Detection verdicts: the residual against a threshold, collision by collision (paper Section IV).
+
+A collision on axis j over [start, start + duration) is detected when |r_j| exceeds the threshold
+on some sample of that window; the delay is the time from its start to the first such sample.
+A false alarm is an excursion |r_j| > threshold outside every collision window of axis j; the
+minimum detectable collision amplitude along the trajectory is the threshold itself.
+
+Beside the adaptive threshold (the envelopes' sum), the best constant per-axis threshold is the
+largest |r_j| of the collision-free run: the smallest static setting without false alarms there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+
+@dataclass(frozen=True)
+class Collision:
+    """An external torque: ``amplitude`` N·m on ``axis`` (1-based) for ``duration`` s."""
+
+    axis: int
+    amplitude: float
+    start: float
+    duration: float
+
+    def window(self, timepts: np.ndarray) -> np.ndarray:
+        """Boolean mask of the samples start ≤ t_k < start + duration (1e-9 step tolerance)."""
+        ts = timepts[1] - timepts[0]
+        return (timepts >= self.start - 1e-9 * ts) & (
+            timepts < self.start + self.duration - 1e-9 * ts
+        )
+
+
+def paper_collisions(
+    n: int,
+    *,
+    amplitude: float = 1.0,
+    duration: float = 0.5,
+    first: float = 1.0,
+    spacing: float = 1.5,
+) -> tuple[Collision, ...]:
+    """The paper's scenario: ``amplitude`` N·m for ``duration`` s on each axis in turn."""
+    return tuple(
+        Collision(axis=j + 1, amplitude=amplitude, start=first + j * spacing, duration=duration)
+        for j in range(n)
+    )
+
+
+@dataclass(frozen=True)
+class DetectionVerdict:
+    """Per-collision verdicts and per-axis false alarms.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per collision: ``axis, threshold_at_collision, detected, delay_s,
+        false_alarms, min_detectable, static_min_detectable``.
+    """
+
+    table: pd.DataFrame
+
+    def to_frame(self) -> pd.DataFrame:
+        """The verdict table."""
+        return self.table.copy()
+
+
+def count_excursions(mask: np.ndarray) -> int:
+    """Number of runs of consecutive True samples in a boolean array."""
+    mask = np.asarray(mask, dtype=bool)
+    return int(np.count_nonzero(mask[1:] & ~mask[:-1]) + (1 if mask.size and mask[0] else 0))
+
+
+def static_thresholds(free_residual: np.ndarray, *, skip: int = 0) -> np.ndarray:
+    """(n,) best constant thresholds: max |r_j| of a collision-free run (after ``skip`` samples)."""
+    return np.max(np.abs(free_residual[skip:]), axis=0)
+
+
+def detect(
+    timepts: np.ndarray,
+    residual: np.ndarray,
+    threshold: np.ndarray,
+    collisions: Sequence[Collision],
+    *,
+    static: np.ndarray | None = None,
+    skip: int = 0,
+) -> DetectionVerdict:
+    """Verdicts of a residual (N, n) against a threshold (N, n) or (n,) for scheduled collisions.
+
+    Parameters
+    ----------
+    timepts : numpy.ndarray
+        (N,) sample times (s).
+    residual : numpy.ndarray
+        (N, n) residual r (16).
+    threshold : numpy.ndarray
+        (N, n) adaptive threshold, or (n,) constant.
+    collisions : sequence of Collision
+        The scheduled external torques.
+    static : numpy.ndarray, optional
+        (n,) static thresholds of the collision-free run, reported beside.
+    skip : int
+        Samples at the start left out of the false-alarm count (filters settling).
+    """
+    threshold = np.broadcast_to(threshold, residual.shape)
+    alarm = np.abs(residual) > threshold
+    alarm[:skip] = False
+    rows = []
+    for collision in collisions:
+        j = collision.axis - 1
+        window = collision.window(timepts)
+        others = np.zeros_like(window)
+        for other in collisions:
+            if other.axis == collision.axis:
+                others |= other.window(timepts)
+        hits = np.flatnonzero(alarm[:, j] & window)
+        rows.append(
+            {
+                "axis": collision.axis,
+                "amplitude": collision.amplitude,
+                "threshold_at_collision": float(np.max(threshold[window, j])),
+                "detected": bool(hits.size),
+                "delay_s": float(timepts[hits[0]] - collision.start) if hits.size else np.nan,
+                "false_alarms": count_excursions(alarm[:, j] & ~others),
+                "min_detectable": float(np.max(threshold[window, j])),
+                "static_min_detectable": np.nan if static is None else float(static[j]),
+            }
+        )
+    return DetectionVerdict(pd.DataFrame(rows))

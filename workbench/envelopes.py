@@ -1,0 +1,176 @@
+"""Envelopes of the uncertainty-induced errors along a trajectory (paper Section III-C).
+
+- Parametric: δτ^p = φ δχ with δχ ~ N(0, Σ_χ*) is Gaussian with standard deviation
+  σ_p = sqrt(diag(φ Σ_χ* φᵀ)); the envelope is ±k σ_p (k = 3: 99.7 %). Full covariance.
+- Differentiation: with |δq̇_j| ≤ b_d,j = A_d,j + kσ_d,j and |δq̈_j| ≤ b_dd,j = A_dd,j + kσ_dd,j
+  (:func:`filters.derivative_bounds`), the worst case of δτ^d = M* δq̈ + (C* + F_v*) δq̇ is,
+  per row i, ± Σ_j (|M*_ij| b_dd,j + |C*_ij + F_v*,ij| b_d,j) (paper-notes).
+- Coulomb friction, which the paper drops: F_s* sign(q̇*) − F_s sign(q̇) = δF_s sign(q̇) +
+  F_s*(sign(q̇*) − sign(q̇)). Its first part is bounded by k σ_Fs, its second is 2 F_s* where the
+  velocity estimate is within b_d of zero (the sign may be wrong there) and 0 elsewhere.
+
+The threshold of the detector is the sum of the envelopes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from filters import DerivativeBounds, DiscreteFilter, derivative_bounds, quantization_variance
+from workbench.residuals import EstimatedStates, coulomb_indices, without_coulomb
+from workbench.uncertainty import ParameterUncertainty
+
+
+@dataclass(frozen=True)
+class Envelopes:
+    """The envelopes of the residual's error terms along a trajectory (all (N, n), N·m).
+
+    Attributes
+    ----------
+    timepts : numpy.ndarray
+        (N,) time (s).
+    k : float
+        Coverage factor.
+    sigma_p : numpy.ndarray
+        σ_p, the standard deviation of δτ^p.
+    parametric : numpy.ndarray
+        k σ_p.
+    differentiation : numpy.ndarray
+        Half-width of the [δτ^d_min, δτ^d_max] envelope.
+    coulomb : numpy.ndarray
+        Bound on the Coulomb part (zero where the sign cannot be wrong and δF_s is known).
+    derivative_bounds : filters.DerivativeBounds
+        b_d = A_d + kσ_d and b_dd = A_dd + kσ_dd per axis, with their parts.
+    """
+
+    timepts: np.ndarray
+    k: float
+    sigma_p: np.ndarray
+    parametric: np.ndarray
+    differentiation: np.ndarray
+    coulomb: np.ndarray
+    derivative_bounds: DerivativeBounds
+
+    def threshold(self, *, include_coulomb: bool = True) -> np.ndarray:
+        """The adaptive detection threshold: the sum of the envelopes."""
+        total = self.parametric + self.differentiation
+        return total + self.coulomb if include_coulomb else total
+
+    def dominant(self) -> np.ndarray:
+        """(N, n) label per sample of the larger of the parametric and differentiation parts."""
+        return np.where(self.parametric >= self.differentiation, "parametric", "differentiation")
+
+    def to_frame(self) -> pd.DataFrame:
+        """Columns ``t``, ``env_p{j}``, ``env_d{j}``, ``env_c{j}``, ``threshold{j}``."""
+        columns = {"t": self.timepts}
+        blocks = {
+            "env_p": self.parametric,
+            "env_d": self.differentiation,
+            "env_c": self.coulomb,
+            "threshold": self.threshold(),
+        }
+        for prefix, values in blocks.items():
+            columns.update({f"{prefix}{j + 1}": values[:, j] for j in range(values.shape[1])})
+        return pd.DataFrame(columns)
+
+
+def parametric_sigma(regressor: np.ndarray, covariance: np.ndarray) -> np.ndarray:
+    """σ_p = sqrt(diag(φ Σ φᵀ)) sample by sample, φ (N, n, n_b), Σ (n_b, n_b) full."""
+    flat = regressor.reshape(-1, regressor.shape[2])
+    variance = np.einsum("ij,ij->i", flat @ covariance, flat)
+    return np.sqrt(np.maximum(variance, 0.0)).reshape(regressor.shape[:2])
+
+
+def differentiation_halfwidth(
+    model, states: EstimatedStates, params: np.ndarray, bound_d: np.ndarray, bound_dd: np.ndarray
+) -> np.ndarray:
+    """Σ_j |M*_ij| b_dd,j + |C*_ij + F_v*,ij| b_d,j along the estimated states (paper-notes)."""
+    mass = model.mass_matrix(states.q, params)
+    damping = model.coriolis_matrix(states.q, states.qd, params)
+    viscous = model.friction(np.eye(model.n), without_coulomb(params, model.base_names))
+    damping = damping + viscous.T[None, :, :]
+    return np.abs(mass) @ bound_dd + np.abs(damping) @ bound_d
+
+
+def trajectory_bounds(q_ref: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """v_max, a_max per axis of a reference trajectory (central differences of q_ref)."""
+    velocity = np.gradient(q_ref, ts, axis=0)
+    acceleration = np.gradient(velocity, ts, axis=0)
+    return np.max(np.abs(velocity), axis=0), np.max(np.abs(acceleration), axis=0)
+
+
+def envelopes(
+    model,
+    states: EstimatedStates,
+    uncertainty: ParameterUncertainty,
+    scheme: DiscreteFilter,
+    *,
+    timepts: np.ndarray,
+    v_max: np.ndarray,
+    a_max: np.ndarray,
+    kappa: float | np.ndarray,
+    k: float = 3.0,
+    parametric_states: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> Envelopes:
+    """Parametric, differentiation and Coulomb envelopes of the rigid residual (21).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid model.
+    states : EstimatedStates
+        q*, q̇*, q̈* along the trajectory (where M*, C* are evaluated).
+    uncertainty : ParameterUncertainty
+        χ* and Σ_χ*.
+    scheme : filters.DiscreteFilter
+        The differentiation filter.
+    timepts : numpy.ndarray
+        (N,) time (s).
+    v_max, a_max : numpy.ndarray
+        (n,) velocity and acceleration bounds of the trajectory (see :func:`trajectory_bounds`).
+    kappa : float or numpy.ndarray
+        Encoder resolution κ (rad); position noise variance κ²/12.
+    k : float
+        Coverage factor (3 in the paper).
+    parametric_states : tuple, optional
+        States where φ is evaluated for σ_p; default the estimated states (what runs online).
+    """
+    bounds = derivative_bounds(
+        scheme, v_max=v_max, a_max=a_max, noise_variance=quantization_variance(kappa), k=k
+    )
+    names = model.base_names
+    regressor = model.regressor(*(parametric_states or (states.q, states.qd, states.qdd)))
+    coulomb = coulomb_indices(names)
+    no_coulomb = regressor.copy()
+    no_coulomb[:, :, coulomb] = 0.0
+    sigma_p = parametric_sigma(no_coulomb, uncertainty.covariance)
+    differentiation = differentiation_halfwidth(
+        model, states, uncertainty.estimate, bounds.total_d, bounds.total_dd
+    )
+    return Envelopes(
+        timepts=np.asarray(timepts),
+        k=k,
+        sigma_p=sigma_p,
+        parametric=k * sigma_p,
+        differentiation=differentiation,
+        coulomb=_coulomb_bound(model, states, uncertainty, bounds.total_d, k),
+        derivative_bounds=bounds,
+    )
+
+
+def _coulomb_bound(model, states, uncertainty, bound_d, k) -> np.ndarray:
+    names = model.base_names
+    star = uncertainty.estimate
+    levels = model.friction(np.eye(model.n), star) - model.friction(
+        np.eye(model.n), without_coulomb(star, names)
+    )
+    coulomb_star = np.diag(levels)
+    std = np.zeros(model.n)
+    for index in coulomb_indices(names):
+        joint = int("".join(ch for ch in names[index] if ch.isdigit())) - 1
+        std[joint] = np.sqrt(uncertainty.covariance[index, index])
+    ambiguous = np.abs(states.qd) <= bound_d
+    return k * std + 2.0 * np.abs(coulomb_star) * ambiguous

@@ -1,0 +1,183 @@
+"""The direct residual r = τ* − τ_m (16) and, where the truth is known, its error terms (20)–(21).
+
+From the measured positions q* (quantized), the velocity and acceleration estimates q̇* = G q*,
+q̈* = G² q* of a :mod:`filters` scheme, and the estimated base parameters χ*:
+
+- τ* = M*(q*) q̈* + C*(q*, q̇*) q̇* + G*(q*) + F_v* q̇* + F_s* sign(q̇*)  (17), r = τ* − τ_m (16);
+- in simulation, with the plant's q, q̇, q̈ and the true χ: the exact error δτ (20) (Coulomb
+  friction left out, as the paper does), its parametric part δτ^p = φ(q, q̇, q̈) δχ and its
+  differentiation part δτ^d = M*(q*) δq̈ + (C*(q*, q̇*) + F_v*) δq̇ (21), the approximation gap
+  ε = |δτ − δτ^p − δτ^d|, and the Coulomb part F_s* sign(q̇*) − F_s sign(q̇) that the paper drops,
+  so that r = τ_ext + δτ + δτ_Coulomb exactly when the plant is the model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from filters import DiscreteFilter, acceleration_from_position, velocity_from_position
+from workbench.uncertainty import ParameterUncertainty
+
+
+def coulomb_indices(names) -> list[int]:
+    """Indices of the Coulomb-friction base parameters (``Fs…``, ``Fsa…``, ``Fsm…``)."""
+    return [i for i, name in enumerate(names) if name.startswith("Fs")]
+
+
+def without_coulomb(params: np.ndarray, names) -> np.ndarray:
+    """A copy of ``params`` with the Coulomb-friction parameters set to zero."""
+    params = np.array(params, dtype=float)
+    params[coulomb_indices(names)] = 0.0
+    return params
+
+
+@dataclass(frozen=True)
+class EstimatedStates:
+    """What a detector computes online from the measured positions.
+
+    Attributes
+    ----------
+    q, qd, qdd : numpy.ndarray
+        (N, n) q* (measured), q̇* = G q*, q̈* = G² q* (14)–(15).
+    scheme : str
+        Name of the differentiation filter.
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    scheme: str
+
+
+def estimate_states(q_meas: np.ndarray, scheme: DiscreteFilter) -> EstimatedStates:
+    """Causal velocity and acceleration estimates from measured positions (filters at rest at
+    the first sample: the arm is taken as standing still before t0)."""
+    return EstimatedStates(
+        q=np.asarray(q_meas, dtype=float),
+        qd=velocity_from_position(scheme, q_meas),
+        qdd=acceleration_from_position(scheme, q_meas),
+        scheme=scheme.name,
+    )
+
+
+@dataclass(frozen=True)
+class ResidualAnalysis:
+    """The residual and, in simulation, its error terms, sample by sample (all (N, n), N·m).
+
+    Attributes
+    ----------
+    timepts : numpy.ndarray
+        (N,) time (s).
+    residual : numpy.ndarray
+        r = τ* − τ_m (16).
+    estimated_torque : numpy.ndarray
+        τ* (17).
+    exact_error, parametric_error, differentiation_error, gap, coulomb_error : numpy.ndarray or None
+        δτ (20), δτ^p and δτ^d (21), ε = |δτ − δτ^p − δτ^d|, F_s* sign(q̇*) − F_s sign(q̇); None
+        without the truth.
+    states : EstimatedStates
+        q*, q̇*, q̈* used.
+    """
+
+    timepts: np.ndarray
+    residual: np.ndarray
+    estimated_torque: np.ndarray
+    exact_error: np.ndarray | None
+    parametric_error: np.ndarray | None
+    differentiation_error: np.ndarray | None
+    gap: np.ndarray | None
+    coulomb_error: np.ndarray | None
+    states: EstimatedStates
+
+    def to_frame(self) -> pd.DataFrame:
+        """Columns ``t``, ``r{j}``, and when known ``dtau{j}``, ``dtau_p{j}``, ``dtau_d{j}``,
+        ``eps{j}``, ``dtau_c{j}``."""
+        blocks = {
+            "r": self.residual,
+            "dtau": self.exact_error,
+            "dtau_p": self.parametric_error,
+            "dtau_d": self.differentiation_error,
+            "eps": self.gap,
+            "dtau_c": self.coulomb_error,
+        }
+        columns = {"t": self.timepts}
+        for prefix, values in blocks.items():
+            if values is not None:
+                columns.update({f"{prefix}{j + 1}": values[:, j] for j in range(values.shape[1])})
+        return pd.DataFrame(columns)
+
+
+def rigid_residual(
+    model,
+    record,
+    uncertainty: ParameterUncertainty,
+    scheme: DiscreteFilter,
+    *,
+    with_truth: bool = True,
+    states: EstimatedStates | None = None,
+) -> ResidualAnalysis:
+    """Residual (16)–(17) of the rigid model and its error terms (20)–(21).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid model (true parameters :attr:`base_values`).
+    record
+        Recorded signals with ``timepts``, ``q_meas``, ``tau_m`` and, for the error terms, the
+        plant's ``q``, ``qd``, ``qdd`` (a :class:`workbench.recording.ClosedLoopResult`).
+    uncertainty : ParameterUncertainty
+        χ* (and the truth, for δχ).
+    scheme : filters.DiscreteFilter
+        The differentiation filter G.
+    with_truth : bool
+        Compute the error terms (needs the true states and parameters).
+    states : EstimatedStates, optional
+        Estimated states to use instead of filtering ``record.q_meas`` with ``scheme``.
+    """
+    names = model.base_names
+    chi_star = uncertainty.estimate
+    states = states or estimate_states(record.q_meas, scheme)
+    tau_star = model.inverse_dynamics(states.q, states.qd, states.qdd, chi_star)
+    residual = tau_star - record.tau_m
+    terms = dict.fromkeys(("exact", "parametric", "differentiation", "gap", "coulomb"))
+    if with_truth:
+        terms = _error_terms(model, record, states, chi_star, model.base_values, names)
+    return ResidualAnalysis(
+        timepts=np.asarray(record.timepts),
+        residual=residual,
+        estimated_torque=tau_star,
+        exact_error=terms["exact"],
+        parametric_error=terms["parametric"],
+        differentiation_error=terms["differentiation"],
+        gap=terms["gap"],
+        coulomb_error=terms["coulomb"],
+        states=states,
+    )
+
+
+def _error_terms(model, record, states, chi_star, chi, names) -> dict[str, np.ndarray]:
+    star, true = without_coulomb(chi_star, names), without_coulomb(chi, names)
+    q, qd, qdd = record.q, record.qd, record.qdd
+    exact = model.inverse_dynamics(states.q, states.qd, states.qdd, star) - model.inverse_dynamics(
+        q, qd, qdd, true
+    )
+    parametric = model.regressor(q, qd, qdd) @ (star - true)
+    dqd, dqdd = states.qd - qd, states.qdd - qdd
+    differentiation = (
+        np.einsum("kij,kj->ki", model.mass_matrix(states.q, star), dqdd)
+        + np.einsum("kij,kj->ki", model.coriolis_matrix(states.q, states.qd, star), dqd)
+        + model.friction(dqd, star)
+    )
+    coulomb = (model.friction(states.qd, chi_star) - model.friction(states.qd, star)) - (
+        model.friction(qd, chi) - model.friction(qd, true)
+    )
+    return {
+        "exact": exact,
+        "parametric": parametric,
+        "differentiation": differentiation,
+        "gap": np.abs(exact - parametric - differentiation),
+        "coulomb": coulomb,
+    }

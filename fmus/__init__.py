@@ -1,1 +1,30 @@
-"""The arm-plant FMU and the co-simulation master (FMI 2.0 through fmpy)."""
+"""The arm-plant FMU and the co-simulation master (FMI 2.0 through fmpy).
+
+- :func:`build_plant_fmu` builds (or takes from the cache) the FMI 2.0 co-simulation FMU of a
+  robot's rigid (1) or elastic (2)–(3) plant;
+- :class:`FMUDriver` steps any FMI 2.0 co-simulation FMU on t_k = t0 + k·ts, fast, checking
+  every status;
+- :func:`check_fmu` and :func:`read_variable_map` swap in external plant FMUs.
+
+Nothing is built or loaded at import time.
+"""
+
+from fmus.build import build_plant_fmu
+from fmus.check import FMUCheck, check_fmu
+from fmus.driver import FMUDriver
+from fmus.errors import FMUError, FMUFault, FMUFileError, FMUNonFiniteError, FMUStatusError
+from fmus.variables import VariableMap, read_variable_map
+
+__all__ = [
+    "FMUCheck",
+    "FMUDriver",
+    "FMUError",
+    "FMUFault",
+    "FMUFileError",
+    "FMUNonFiniteError",
+    "FMUStatusError",
+    "VariableMap",
+    "build_plant_fmu",
+    "check_fmu",
+    "read_variable_map",
+]

@@ -109,7 +109,13 @@ class MappedFunctions:
         results = mapped(*columns)
         if function.n_out() == 1:
             results = [results]
-        return [np.asarray(result.full()).T for result in results]
+        outputs = []
+        for index, result in enumerate(results):
+            rows, columns_out = function.size1_out(index), function.size2_out(index)
+            # map stacks the samples' (rows × columns) outputs side by side.
+            blocks = np.asarray(result.full()).reshape(rows, n_samples, columns_out)
+            outputs.append(blocks.transpose(1, 2, 0).reshape(n_samples, rows * columns_out))
+        return outputs
 
 
 class CompiledLibrary:

@@ -30,6 +30,24 @@ def test_compiled_and_mapped_evaluations_agree(tx40_model):
         np.testing.assert_allclose(ours, theirs, rtol=1e-13, atol=1e-13 * np.max(np.abs(theirs)))
 
 
+def test_both_evaluators_return_samples_by_rows(elastic_model):
+    """Every function, compiled and mapped, gives (N, size) in the same layout: bit-for-bit the
+    same operations, so equal to 1e-13."""
+    mapped = DynamicModel(elastic_model.robot, elastic=True, evaluation="mapped")
+    for name, function in elastic_model.functions.items():
+        inputs = [
+            np.random.default_rng(i).normal(size=(3, function.numel_in(i)))
+            for i in range(function.n_in())
+        ]
+        ours = elastic_model._evaluator(name).evaluate(name, inputs, 3)
+        theirs = mapped._evaluator(name).evaluate(name, inputs, 3)
+        for a, b in zip(ours, theirs, strict=True):
+            assert a.shape == b.shape
+            np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13 * max(1.0, np.abs(b).max()))
+    np.testing.assert_array_equal(mapped.drive_constants()[0], elastic_model.drive_constants()[0])
+    assert mapped.drive_constants()[0].shape == (6,)
+
+
 def test_a_changed_robot_never_reuses_a_stale_library():
     """Geometry is compiled into the code, so a changed placement gives another library; the
     parameters are inputs of the compiled functions, so a changed mass needs no rebuild."""

@@ -6,8 +6,13 @@
   (:func:`filters.derivative_bounds`), the worst case of δτ^d = M* δq̈ + (C* + F_v*) δq̇ is,
   per row i, ± Σ_j (|M*_ij| b_dd,j + |C*_ij + F_v*,ij| b_d,j) (paper-notes).
 - Coulomb friction, which the paper drops: F_s* sign(q̇*) − F_s sign(q̇) = δF_s sign(q̇) +
-  F_s*(sign(q̇*) − sign(q̇)). Its first part is bounded by k σ_Fs, its second is 2 F_s* where the
-  velocity estimate is within b_d of zero (the sign may be wrong there) and 0 elsewhere.
+  F_s*(sign(q̇*) − sign(q̇)). Its first part is bounded by k σ_Fs, its second by 2|F_s*| in the
+  reversal zone and 0 elsewhere. The friction's flip at a reversal (and sticking, where the
+  plant's friction chatters) also makes q̈ jump by up to 2F_s/M, which no smooth-trajectory
+  bound A_dd covers: the filter's acceleration error then reaches about M⁻¹·2F_s and δτ^d about
+  2|F_s*|, so the zone's bound is k σ_Fs + 4|F_s*|. The reversal zone: the samples where
+  |q̇*| ≤ b_d (the sign may be wrong), widened by the length of G²'s impulse response (the
+  filter's memory of the jump).
 
 The threshold of the detector is the sum of the envelopes.
 """
@@ -19,7 +24,13 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from filters import DerivativeBounds, DiscreteFilter, derivative_bounds, quantization_variance
+from filters import (
+    DerivativeBounds,
+    DiscreteFilter,
+    derivative_bounds,
+    impulse_response,
+    quantization_variance,
+)
 from workbench.residuals import EstimatedStates, coulomb_indices, without_coulomb
 from workbench.uncertainty import ParameterUncertainty
 
@@ -41,7 +52,8 @@ class Envelopes:
     differentiation : numpy.ndarray
         Half-width of the [δτ^d_min, δτ^d_max] envelope.
     coulomb : numpy.ndarray
-        Bound on the Coulomb part (zero where the sign cannot be wrong and δF_s is known).
+        Bound on the Coulomb part and on the acceleration jumps of velocity reversals (module
+        docstring): k σ_Fs, plus 4|F_s*| in the reversal zone.
     derivative_bounds : filters.DerivativeBounds
         b_d = A_d + kσ_d and b_dd = A_dd + kσ_dd per axis, with their parts.
     """
@@ -156,21 +168,39 @@ def envelopes(
         sigma_p=sigma_p,
         parametric=k * sigma_p,
         differentiation=differentiation,
-        coulomb=_coulomb_bound(model, states, uncertainty, bounds.total_d, k),
+        coulomb=_coulomb_bound(
+            model, states, uncertainty, bounds.total_d, k, filter_memory(scheme)
+        ),
         derivative_bounds=bounds,
     )
 
 
-def _coulomb_bound(model, states, uncertainty, bound_d, k) -> np.ndarray:
+def reversal_zone(qd_estimate: np.ndarray, bound_d: np.ndarray, memory: int) -> np.ndarray:
+    """(N, n) mask of the samples within ``memory`` samples after |q̇*| ≤ b_d (see module doc)."""
+    near_zero = np.abs(qd_estimate) <= bound_d
+    zone = near_zero.copy()
+    for shift in range(1, memory + 1):
+        zone[shift:] |= near_zero[:-shift]
+    return zone
+
+
+def filter_memory(scheme: DiscreteFilter, *, fraction: float = 1e-3) -> int:
+    """Samples of G²'s impulse response until its tail holds less than ``fraction`` of Σ|g|."""
+    response = np.abs(impulse_response(scheme, 200, passes=2))
+    tail = np.cumsum(response[::-1])[::-1]
+    return int(np.argmax(tail < fraction * tail[0]))
+
+
+def _coulomb_bound(model, states, uncertainty, bound_d, k, memory) -> np.ndarray:
     names = model.base_names
     star = uncertainty.estimate
     levels = model.friction(np.eye(model.n), star) - model.friction(
         np.eye(model.n), without_coulomb(star, names)
     )
-    coulomb_star = np.diag(levels)
+    coulomb_star = np.abs(np.diag(levels))
     std = np.zeros(model.n)
     for index in coulomb_indices(names):
         joint = int("".join(ch for ch in names[index] if ch.isdigit())) - 1
         std[joint] = np.sqrt(uncertainty.covariance[index, index])
-    ambiguous = np.abs(states.qd) <= bound_d
-    return k * std + 2.0 * np.abs(coulomb_star) * ambiguous
+    zone = reversal_zone(states.qd, bound_d, memory)
+    return k * std + 4.0 * coulomb_star * zone

@@ -21,6 +21,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     dynamics.add_argument("--repeats", type=int, default=5, help="timed repeats (median)")
     dynamics.add_argument("--json", action="store_true", help="print JSON")
     dynamics.set_defaults(handler=run_dynamics)
+    cosim = benchmarks.add_parser(
+        "cosim",
+        help="closed-loop co-simulation vs the FMU's doStep and fmpy.simulate_fmu",
+        description="On the rigid plant FMU over 10 s at 1 kHz: closed-loop steps per second "
+        "(PID + quantization + recording), the FMU's own doStep cost and fmpy.simulate_fmu "
+        "open loop, measured in one run.",
+    )
+    cosim.add_argument("--robot", default="tx40", help="catalog robot (default tx40)")
+    cosim.add_argument("--duration", type=float, default=10.0, help="simulated s (default 10)")
+    cosim.add_argument("--repeats", type=int, default=3, help="timed repeats (median)")
+    cosim.add_argument("--json", action="store_true", help="print JSON")
+    cosim.set_defaults(handler=run_cosim)
 
 
 def run_dynamics(args: argparse.Namespace) -> int:
@@ -29,4 +41,13 @@ def run_dynamics(args: argparse.Namespace) -> int:
 
     result = benchmark_dynamics(args.robot, n_samples=args.samples, repeats=args.repeats)
     print(json.dumps(result, indent=2) if args.json else format_dynamics_benchmark(result))
+    return 0
+
+
+def run_cosim(args: argparse.Namespace) -> int:
+    """Run ``bench cosim``."""
+    from workbench.bench.cosim import benchmark_cosim, format_cosim_benchmark
+
+    result = benchmark_cosim(args.robot, duration=args.duration, repeats=args.repeats)
+    print(json.dumps(result, indent=2) if args.json else format_cosim_benchmark(result))
     return 0

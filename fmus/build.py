@@ -1,0 +1,233 @@
+"""Build the arm-plant FMU: generated C, FMI 2.0 wrapper, model description, zip.
+
+The FMU is built in the cache folder (:func:`identification.compiled.cache_directory`) under the
+SHA-256 of everything that goes into it (C source, model description, compiler and flags), so a
+changed robot or option never reuses a stale FMU. Nothing is built at import time.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import platform
+import re
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from filters.errors import ToolchainError
+from fmus.model_description import model_description_xml
+from fmus.plant_terms import plant_terms_from_robot
+from fmus.wrapper_source import wrapper_source
+from identification.compiled import c_compiler, cache_directory
+from identification.robot import Robot
+
+logger = logging.getLogger(__name__)
+
+FMU_COMPILE_FLAGS = ("-O2", "-shared", "-fPIC", "-std=c99", "-fvisibility=hidden")
+DEFAULT_SUBSTEPS = {False: 1, True: 8}
+"""RK4 substeps per communication step: 1 for the rigid plant, 8 for the elastic one, whose
+joint modes (up to sqrt(K/J) ≈ 500–800 rad/s on tx40-elastic) need h ≲ 0.2 ms for accuracy."""
+DEFAULT_STEP_SIZE = 1e-3
+
+
+@dataclass(frozen=True)
+class PlantSources:
+    """Everything an FMU is made of, before compilation.
+
+    Attributes
+    ----------
+    model_identifier : str
+        Name of the shared library and of the model.
+    c_source : str
+        The one C translation unit (generated terms, RK4, FMI 2.0 functions).
+    model_description : str
+        ``modelDescription.xml``.
+    digest : str
+        Hash of the sources, compiler and flags (the cache key).
+    """
+
+    model_identifier: str
+    c_source: str
+    model_description: str
+    digest: str
+
+
+def _identifier(robot: Robot, elastic: bool) -> str:
+    kind = "elastic" if elastic else "rigid"
+    return re.sub(r"[^A-Za-z0-9]+", "_", f"{robot.name}_{kind}_plant")
+
+
+def plant_sources(
+    robot: Robot,
+    *,
+    elastic: bool = False,
+    substeps: int | None = None,
+    fault_injection: bool = False,
+    compiler: str = "cc",
+) -> PlantSources:
+    """Generate the sources of the plant FMU of ``robot`` (no compilation).
+
+    The GUID is derived from the hash of the sources written with a placeholder GUID, so that the
+    same inputs always give the same FMU.
+    """
+    substeps = DEFAULT_SUBSTEPS[elastic] if substeps is None else int(substeps)
+    if substeps < 1:
+        raise ValueError(f"substeps must be at least 1, got {substeps}")
+    terms = plant_terms_from_robot(robot, elastic=elastic)
+    identifier = _identifier(robot, elastic)
+    kind = "elastic-joint (2)-(3)" if elastic else "rigid (1)"
+    description = f"{robot.name}: {kind} arm plant, RK4 with {substeps} substep(s) per step"
+
+    def render(guid: str) -> tuple[str, str]:
+        wrapper = wrapper_source(
+            n=terms.n,
+            elastic=elastic,
+            guid=guid,
+            substeps=substeps,
+            work_sizes=terms.work_sizes,
+            motor_inertia=terms.motor_inertia,
+            stiffness=terms.stiffness,
+            fault_injection=fault_injection,
+        )
+        xml = model_description_xml(
+            model_identifier=identifier,
+            description=description,
+            guid=guid,
+            n=terms.n,
+            elastic=elastic,
+            substeps=substeps,
+            step_size=DEFAULT_STEP_SIZE,
+            fault_injection=fault_injection,
+        )
+        return terms.c_source() + wrapper, xml
+
+    draft = "\0".join([*render("{GUID}"), compiler, *FMU_COMPILE_FLAGS])
+    digest = hashlib.sha256(draft.encode()).hexdigest()
+    guid = "{" + str(uuid.UUID(digest[:32])) + "}"
+    source, xml = render(guid)
+    return PlantSources(identifier, source, xml, digest[:20])
+
+
+def platform_folder() -> str:
+    """The FMI 2.0 binaries folder of this platform (``linux64``).
+
+    Raises
+    ------
+    ToolchainError
+        On a platform the plant FMU cannot be built for.
+    """
+    if platform.system() == "Linux" and platform.architecture()[0] == "64bit":
+        return "linux64"
+    raise ToolchainError(
+        f"building the plant FMU needs 64-bit Linux (found {platform.system()} "
+        f"{platform.architecture()[0]})"
+    )
+
+
+def _compile(sources: PlantSources, compiler: str, scratch: Path) -> Path:
+    source = scratch / f"{sources.model_identifier}.c"
+    source.write_text(sources.c_source)
+    library = scratch / f"{sources.model_identifier}.so"
+    command = [compiler, *FMU_COMPILE_FLAGS, str(source), "-o", str(library), "-lm"]
+    logger.info("compiling %s", library.name)
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise ToolchainError(
+            f"compiling the plant FMU failed ({' '.join(command)}):\n{done.stderr[-2000:]}"
+        )
+    return library
+
+
+def _zip_fmu(sources: PlantSources, library: Path, target: Path) -> None:
+    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("modelDescription.xml", sources.model_description)
+        archive.write(library, f"binaries/{platform_folder()}/{library.name}")
+        archive.writestr(f"sources/{sources.model_identifier}.c", sources.c_source)
+
+
+def build_plant_fmu(
+    robot: Robot,
+    *,
+    elastic: bool = False,
+    substeps: int | None = None,
+    output: str | os.PathLike | None = None,
+    fault_injection: bool = False,
+    compiler: str | None = None,
+) -> Path:
+    """Build (or take from the cache) the FMI 2.0 co-simulation FMU of a robot's plant.
+
+    The plant integrates the rigid model (1) or the elastic-joint model (2)–(3), with viscous
+    and Coulomb friction, by classical RK4 with ``substeps`` steps per communication step.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot (catalog or file, see :func:`identification.load_robot`).
+    elastic : bool
+        Build the elastic-joint plant.
+    substeps : int, optional
+        RK4 steps per communication step (default :data:`DEFAULT_SUBSTEPS`); also the start
+        value of the FMU's ``substeps`` parameter.
+    output : path, optional
+        Copy the FMU there too (written atomically).
+    fault_injection : bool
+        Add the test parameters ``fault_time``, ``fault_status``, ``nan_time`` with which a
+        master's fault handling can be exercised. Off for every real use.
+    compiler : str, optional
+        C compiler command; default :func:`identification.compiled.c_compiler`.
+
+    Returns
+    -------
+    pathlib.Path
+        ``output`` when given, else the cached FMU.
+
+    Raises
+    ------
+    ToolchainError
+        When no C compiler is found, compilation fails or the platform is not 64-bit Linux.
+    """
+    compiler = compiler or c_compiler()
+    if compiler is None:
+        raise ToolchainError(
+            "no C compiler found (looked for $CC, cc, gcc): building an FMU needs one; install "
+            "it, e.g. 'apt-get install gcc', or set CC"
+        )
+    platform_folder()
+    sources = plant_sources(
+        robot,
+        elastic=elastic,
+        substeps=substeps,
+        fault_injection=fault_injection,
+        compiler=compiler,
+    )
+    cached = cache_directory() / "fmus" / f"{sources.model_identifier}-{sources.digest}.fmu"
+    if not cached.exists():
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=cached.parent) as scratch:
+            library = _compile(sources, compiler, Path(scratch))
+            archive = Path(scratch) / cached.name
+            _zip_fmu(sources, library, archive)
+            os.replace(archive, cached)
+    if output is None:
+        return cached
+    return copy_atomically(cached, Path(output))
+
+
+def copy_atomically(source: Path, target: Path) -> Path:
+    """Copy ``source`` to ``target`` through a temporary file in the target's folder."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
+    os.close(handle)
+    try:
+        shutil.copyfile(source, temporary)
+        os.replace(temporary, target)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return target

@@ -1,0 +1,368 @@
+"""Step one FMI 2.0 co-simulation FMU on a fixed grid, fast, checking every status.
+
+:class:`FMUDriver` loads the FMU with fmpy, initializes it, then bypasses fmpy's per-call
+wrappers: it calls ``fmi2SetReal``, ``fmi2GetReal`` and ``fmi2DoStep`` through function pointers
+cached once, on preallocated buffers whose rows are the recorded signals (no copies, no
+list↔ctypes conversion). Time is t_k = t0 + k·ts, never accumulated.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract
+from fmpy.fmi2 import FMU2Slave
+
+from fmus.errors import FMUFault, FMUFileError, FMUNonFiniteError, FMUStatusError, status_name
+from fmus.fmu_file import read_checked_description
+from fmus.native_step import CALL_NAMES, Stepper, stepper_function
+from fmus.variables import (
+    BLOCKS,
+    ELASTIC_BLOCKS,
+    REQUIRED,
+    VariableMap,
+    count_axes,
+    resolve_variables,
+)
+
+logger = logging.getLogger(__name__)
+
+OUTPUT_ORDER = ("q", "qd", "qdd", "theta", "thetad", "thetadd")
+CHECK_EVERY = 64
+"""Outputs are scanned for NaN/Inf every this many steps (and after any failed call); the
+error names the first non-finite sample, so checking in blocks changes no result."""
+
+_SET_GET = ctypes.CFUNCTYPE(
+    ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p
+)
+_DO_STEP = ctypes.CFUNCTYPE(
+    ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int
+)
+
+
+def _function(dll: ctypes.CDLL, name: str, prototype):
+    return prototype(ctypes.cast(getattr(dll, name), ctypes.c_void_p).value)
+
+
+@dataclass(frozen=True)
+class PlantInterface:
+    """How an FMU provides the plant: axes, blocks and value references in our order."""
+
+    n: int
+    outputs: tuple[str, ...]
+    has_tau_ext: bool
+    input_refs: np.ndarray
+    output_refs: np.ndarray
+    parameter_refs: dict[str, int]
+
+
+def plant_interface(description, mapping: VariableMap, *, path: Path) -> PlantInterface:
+    """Resolve our variables in ``description``; raise :class:`FMUFileError` if unusable."""
+    n = count_axes(description, mapping)
+    if n == 0:
+        raise FMUFileError(f"FMU {path}: no q[1] output (map our names to its names with a map)")
+    found, missing, problems = resolve_variables(description, mapping, n)
+    absent = [block for block in REQUIRED if block not in found]
+    if absent or problems:
+        details = problems + [f"missing {block}[1..{n}]" for block in absent]
+        raise FMUFileError(f"FMU {path}: cannot be used as a plant: {'; '.join(details)}")
+    if any(block in found for block in ELASTIC_BLOCKS) and not all(
+        block in found for block in ELASTIC_BLOCKS
+    ):
+        raise FMUFileError(f"FMU {path}: provides theta or thetad but not both")
+    outputs = tuple(block for block in OUTPUT_ORDER if block in found)
+    inputs = ("tau_m", "tau_ext") if "tau_ext" in found else ("tau_m",)
+
+    def refs(blocks):
+        return np.array([v.value_reference for b in blocks for v in found[b]], dtype=np.uint32)
+
+    parameters = {v.ours: v.value_reference for v in found.get("q0", [])}
+    logger.debug("FMU %s: %d axes, missing %s", path, n, missing)
+    return PlantInterface(n, outputs, "tau_ext" in found, refs(inputs), refs(outputs), parameters)
+
+
+class FMUDriver:
+    """One co-simulation FMU instance, stepped on t_k = t0 + k·ts with recorded rows.
+
+    ``inputs[k]`` holds our inputs ``tau_m[1..n], tau_ext[1..n]`` applied over [t_k, t_k+1);
+    ``outputs[k]`` the FMU's outputs at t_k in the order :attr:`output_names`. When the FMU has
+    no ``tau_ext`` input, τ_m + τ_ext is sent to its motor torque input.
+
+    Parameters
+    ----------
+    path : path
+        The FMU file.
+    n_steps : int
+        Communication steps to preallocate (outputs get ``n_steps + 1`` rows).
+    ts : float
+        Communication step (s).
+    t0 : float
+        Start time (s).
+    mapping : VariableMap, optional
+        Our names → the FMU's names.
+    start_values : dict, optional
+        Our parameter names (``"q0[2]"``) or FMU names → start values.
+
+    Raises
+    ------
+    FMUFileError
+        When the FMU cannot be driven (see :func:`fmus.fmu_file.read_checked_description`).
+    FMUStatusError
+        When instantiation or initialization fails.
+    """
+
+    def __init__(
+        self,
+        path,
+        *,
+        n_steps: int,
+        ts: float = 1e-3,
+        t0: float = 0.0,
+        mapping: VariableMap | None = None,
+        start_values: dict | None = None,
+    ):
+        self.path = Path(path).absolute()
+        self.description = read_checked_description(self.path)
+        if not str(self.description.fmiVersion).startswith("2"):
+            raise FMUFileError(f"FMU {self.path}: FMI 3.0 plants are not driven yet; use FMI 2.0")
+        self.interface = plant_interface(self.description, mapping or VariableMap(), path=self.path)
+        self.ts, self.t0, self.n_steps = float(ts), float(t0), int(n_steps)
+        self.n = self.interface.n
+        self.inputs = np.zeros((self.n_steps, 2 * self.n))
+        self.outputs = np.full((self.n_steps + 1, len(self.output_refs)), np.nan)
+        self._scratch = np.zeros(self.n)
+        self._checked = 0
+        self._worst_status = 0
+        self._unzip = Path(tempfile.mkdtemp(prefix="fmu-"))
+        self._fmu = None
+        try:
+            self._instantiate(start_values or {}, mapping or VariableMap())
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def output_refs(self) -> np.ndarray:
+        """Value references of :attr:`output_names`, in order."""
+        return self.interface.output_refs
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        """Our names of the output columns (``q[1]`` … ``qd[1]`` …)."""
+        return tuple(f"{b}[{j}]" for b in self.interface.outputs for j in range(1, self.n + 1))
+
+    def columns(self, block: str) -> slice | None:
+        """Columns of ``outputs`` that hold block ``block`` (``"qd"``), or None if absent."""
+        if block not in self.interface.outputs:
+            return None
+        start = self.interface.outputs.index(block) * self.n
+        return slice(start, start + self.n)
+
+    def _instantiate(self, start_values: dict, mapping: VariableMap) -> None:
+        extract(str(self.path), unzipdir=str(self._unzip))
+        d = self.description
+        self._fmu = FMU2Slave(
+            guid=d.guid,
+            modelIdentifier=d.coSimulation.modelIdentifier,
+            unzipDirectory=str(self._unzip),
+            instanceName="plant",
+        )
+        self._fmu.instantiate()
+        self._fmu.setupExperiment(startTime=self.t0)
+        self._fmu.enterInitializationMode()
+        setters = {
+            "Real": self._fmu.setReal,
+            "Integer": self._fmu.setInteger,
+            "Boolean": self._fmu.setBoolean,
+        }
+        for kind, (refs, values) in self._start_references(start_values, mapping).items():
+            setters[kind](refs, values)
+        self._fmu.exitInitializationMode()
+        self._bind_fast_path()
+
+    def _start_references(self, start_values: dict, mapping: VariableMap) -> dict:
+        """Start values grouped by FMI type: ``{"Real": (refs, values), …}``."""
+        by_name = {v.name: v for v in self.description.modelVariables}
+        grouped: dict[str, tuple[list, list]] = {}
+        for name, value in start_values.items():
+            ours = "[" in name and name.split("[")[0] in BLOCKS
+            theirs = mapping.their_name(name) if ours else name
+            variable = by_name.get(theirs)
+            if variable is None or variable.type not in ("Real", "Integer", "Boolean"):
+                raise FMUFileError(
+                    f"FMU {self.path}: no Real, Integer or Boolean variable {theirs!r} to start "
+                    f"at {value}"
+                )
+            convert = float if variable.type == "Real" else int
+            refs, values = grouped.setdefault(variable.type, ([], []))
+            refs.append(variable.valueReference)
+            values.append(convert(value))
+        return grouped
+
+    def _bind_fast_path(self) -> None:
+        dll = self._fmu.dll
+        self._set = _function(dll, "fmi2SetReal", _SET_GET)
+        self._get = _function(dll, "fmi2GetReal", _SET_GET)
+        self._do_step = _function(dll, "fmi2DoStep", _DO_STEP)
+        self._component = ctypes.c_void_p(self._fmu.component)
+        self._in_refs = self.interface.input_refs.ctypes.data
+        self._out_refs = self.interface.output_refs.ctypes.data
+        self._n_in, self._n_out = len(self.interface.input_refs), len(self.output_refs)
+        self._in_base, self._in_stride = self.inputs.ctypes.data, self.inputs.strides[0]
+        self._out_base, self._out_stride = self.outputs.ctypes.data, self.outputs.strides[0]
+        self._native = stepper_function()
+        if self._native is not None:
+            self._stepper = self._make_stepper(dll)
+            self._stepper_address = ctypes.addressof(self._stepper)
+        self.read_outputs(0)
+
+    def _make_stepper(self, dll: ctypes.CDLL) -> Stepper:
+        def address(name: str) -> int:
+            return ctypes.cast(getattr(dll, name), ctypes.c_void_p).value
+
+        return Stepper(
+            component=self._fmu.component,
+            set_real=address("fmi2SetReal"),
+            get_real=address("fmi2GetReal"),
+            do_step=address("fmi2DoStep"),
+            input_refs=self._in_refs,
+            n_inputs=self._n_in,
+            output_refs=self._out_refs,
+            n_outputs=self._n_out,
+            t0=self.t0,
+            ts=self.ts,
+            inputs=self._in_base,
+            input_stride=self.inputs.strides[0] // 8,
+            outputs=self._out_base,
+            output_stride=self.outputs.strides[0] // 8,
+            add_external=int(not self.interface.has_tau_ext),
+            scratch=self._scratch.ctypes.data,
+        )
+
+    def read_outputs(self, k: int) -> None:
+        """Read the FMU's outputs into ``outputs[k]`` (fmi2GetReal)."""
+        status = self._get(
+            self._component, self._out_refs, self._n_out, self._out_base + k * self._out_stride
+        )
+        if status:
+            self._status(status, "fmi2GetReal", k)
+
+    def step(self, k: int) -> None:
+        """Send ``inputs[k]``, read ``outputs[k]`` (direct feedthrough), step to t_k+1, read
+        ``outputs[k + 1]``.
+
+        Raises
+        ------
+        FMUStatusError
+            A call returned Discard, Error or Fatal.
+        FMUNonFiniteError
+            An output was NaN or Inf (found at most :data:`CHECK_EVERY` steps late).
+        """
+        if not 0 <= k < self.n_steps:
+            raise IndexError(f"step {k} outside the preallocated 0…{self.n_steps - 1}")
+        if self._native is not None:
+            code = self._native(self._stepper_address, k)
+            if code:
+                self._status(code & 7, CALL_NAMES[code >> 3], k)
+        else:
+            self._step_through_ctypes(k)
+        if k + 1 - self._checked >= CHECK_EVERY:
+            self.check_finite(k + 1)
+
+    def _step_through_ctypes(self, k: int) -> None:
+        c = self._component
+        address = self._in_base + k * self._in_stride
+        if not self.interface.has_tau_ext:
+            row = self.inputs[k]
+            np.add(row[: self.n], row[self.n :], out=self._scratch)
+            address = self._scratch.ctypes.data
+        status = self._set(c, self._in_refs, self._n_in, address)
+        if status:
+            self._status(status, "fmi2SetReal", k)
+        self.read_outputs(k)
+        status = self._do_step(c, self.t0 + k * self.ts, self.ts, 1)
+        if status:
+            self._status(status, "fmi2DoStep", k)
+        self.read_outputs(k + 1)
+
+    def check_finite(self, k: int) -> None:
+        """Raise :class:`FMUNonFiniteError` if ``outputs[:k + 1]`` holds NaN or Inf."""
+        block = self.outputs[self._checked : k + 1]
+        bad = ~np.isfinite(block)
+        if bad.any():
+            row, column = np.argwhere(bad)[0]
+            index = self._checked + int(row)
+            value = block[row, column]
+            kind = "NaN" if np.isnan(value) else "Inf"
+            raise FMUNonFiniteError(
+                f"FMU {self.path.name}: output {self.output_names[column]} is {kind} at "
+                f"t = {self.time(index):.6g} s (step {index})",
+                call="fmi2GetReal",
+                status=kind,
+                time=self.time(index),
+                step=index,
+            )
+        self._checked = k
+
+    def time(self, k: int) -> float:
+        """t_k = t0 + k·ts."""
+        return self.t0 + k * self.ts
+
+    def _status(self, status: int, call: str, k: int) -> None:
+        name = status_name(status)
+        if status == 1:
+            logger.warning(
+                "FMU %s: %s returned Warning at t = %g s", self.path.name, call, self.time(k)
+            )
+            return
+        self._worst_status = max(self._worst_status, status)
+        self.check_finite(k)
+        raise FMUStatusError(
+            f"FMU {self.path.name}: {call} returned {name} at t = {self.time(k):.6g} s (step {k})",
+            call=call,
+            status=name,
+            time=self.time(k),
+            step=k,
+        )
+
+    def get_state(self):
+        """The FMU's state (fmi2GetFMUstate); restore it with :meth:`set_state`."""
+        return self._fmu.getFMUstate()
+
+    def set_state(self, state) -> None:
+        """Restore a state from :meth:`get_state` (fmi2SetFMUstate)."""
+        self._fmu.setFMUstate(state)
+
+    def free_state(self, state) -> None:
+        """Free a state from :meth:`get_state`."""
+        self._fmu.freeFMUstate(state)
+
+    def close(self) -> None:
+        """Terminate and free the instance and delete the extracted files."""
+        if self._fmu is not None:
+            try:
+                # FMI 2.0, 2.1.6: after Error only fmi2FreeInstance; after Fatal nothing.
+                if self._fmu.component is not None and self._worst_status < 4:
+                    if self._worst_status < 3:
+                        self._fmu.terminate()
+                    self._fmu.freeInstance()
+            except Exception as error:  # fmpy raises FMICallException for Error/Fatal
+                logger.warning("FMU %s: terminating failed: %s", self.path.name, error)
+            self._fmu.freeLibrary()
+            self._fmu = None
+        shutil.rmtree(self._unzip, ignore_errors=True)
+
+    def __enter__(self) -> FMUDriver:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+__all__ = ["FMUDriver", "FMUFault", "PlantInterface", "plant_interface"]

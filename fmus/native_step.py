@@ -1,0 +1,140 @@
+"""One compiled call per communication step: set inputs, get outputs, doStep, get outputs.
+
+The four FMI 2.0 calls of :meth:`fmus.driver.FMUDriver.step` cost about 0.5 µs each from Python
+through ctypes, more than the plant's own RK4 step. This helper, a few lines of C compiled once
+with the system compiler and cached by the hash of its source (like
+:class:`identification.compiled.CompiledLibrary`), makes the same calls through the FMU's
+function pointers in one ctypes call. It returns 0, or ``8·call + status`` for the first call
+that did not return fmi2OK (calls 1…4 as above); it stops at Discard or worse and finishes the
+step on Warning. Without a C compiler the driver keeps its four ctypes calls.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import logging
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+from identification.compiled import c_compiler, cache_directory
+
+logger = logging.getLogger(__name__)
+
+SOURCE = r"""
+#include <stddef.h>
+typedef int (*SetGet)(void*, const unsigned int*, size_t, double*);
+typedef int (*DoStep)(void*, double, double, int);
+typedef struct {
+  void* component;
+  SetGet set_real, get_real;
+  DoStep do_step;
+  const unsigned int* input_refs;
+  size_t n_inputs;
+  const unsigned int* output_refs;
+  size_t n_outputs;
+  double t0, ts;
+  double* inputs;
+  size_t input_stride;
+  double* outputs;
+  size_t output_stride;
+  int add_external;  /* send tau_m + tau_ext to an FMU without tau_ext inputs */
+  double* scratch;
+} Stepper;
+
+#define CALL(index, expression)        \
+  do {                                  \
+    int s = (expression);               \
+    if (s) {                            \
+      if (!first) first = 8 * (index) + s; \
+      if (s > 1) return first;          \
+    }                                   \
+  } while (0)
+
+__attribute__((visibility("default"))) int stepper_step(const Stepper* p, long k) {
+  int first = 0;
+  double* in = p->inputs + k * p->input_stride;
+  double* out = p->outputs + k * p->output_stride;
+  if (p->add_external) {
+    size_t j;
+    for (j = 0; j < p->n_inputs; ++j) p->scratch[j] = in[j] + in[p->n_inputs + j];
+    in = p->scratch;
+  }
+  CALL(1, p->set_real(p->component, p->input_refs, p->n_inputs, in));
+  CALL(2, p->get_real(p->component, p->output_refs, p->n_outputs, out));
+  CALL(3, p->do_step(p->component, p->t0 + k * p->ts, p->ts, 1));
+  CALL(4, p->get_real(p->component, p->output_refs, p->n_outputs, out + p->output_stride));
+  return first;
+}
+"""
+
+CALL_NAMES = {1: "fmi2SetReal", 2: "fmi2GetReal", 3: "fmi2DoStep", 4: "fmi2GetReal"}
+FLAGS = ("-O2", "-shared", "-fPIC", "-std=c99", "-fvisibility=hidden")
+
+
+class Stepper(ctypes.Structure):
+    """The C ``Stepper`` structure of :data:`SOURCE`."""
+
+    _fields_ = [
+        ("component", ctypes.c_void_p),
+        ("set_real", ctypes.c_void_p),
+        ("get_real", ctypes.c_void_p),
+        ("do_step", ctypes.c_void_p),
+        ("input_refs", ctypes.c_void_p),
+        ("n_inputs", ctypes.c_size_t),
+        ("output_refs", ctypes.c_void_p),
+        ("n_outputs", ctypes.c_size_t),
+        ("t0", ctypes.c_double),
+        ("ts", ctypes.c_double),
+        ("inputs", ctypes.c_void_p),
+        ("input_stride", ctypes.c_size_t),
+        ("outputs", ctypes.c_void_p),
+        ("output_stride", ctypes.c_size_t),
+        ("add_external", ctypes.c_int),
+        ("scratch", ctypes.c_void_p),
+    ]
+
+
+_LIBRARY: ctypes.CDLL | None = None
+
+
+def stepper_function():
+    """``stepper_step(const Stepper*, long) -> int`` from the cached library, or None when no
+    C compiler is available (compiled on the first call, never at import)."""
+    global _LIBRARY
+    if _LIBRARY is None:
+        compiler = c_compiler()
+        if compiler is None:
+            logger.info("no C compiler: the FMU driver makes four ctypes calls per step")
+            return None
+        _LIBRARY = ctypes.CDLL(str(_build(compiler)))
+    function = _LIBRARY.stepper_step
+    function.restype = ctypes.c_int
+    function.argtypes = [ctypes.c_void_p, ctypes.c_long]
+    return function
+
+
+def _build(compiler: str) -> Path:
+    digest = hashlib.sha256("\0".join([SOURCE, compiler, *FLAGS]).encode()).hexdigest()[:20]
+    path = cache_directory() / f"fmu_stepper-{digest}.so"
+    if path.exists():
+        return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=path.parent) as scratch:
+        source = Path(scratch) / "stepper.c"
+        source.write_text(SOURCE)
+        target = Path(scratch) / path.name
+        done = subprocess.run(
+            [compiler, *FLAGS, str(source), "-o", str(target)],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        if done.returncode != 0:
+            from filters.errors import ToolchainError
+
+            raise ToolchainError(f"compiling the FMU stepper failed:\n{done.stderr[-2000:]}")
+        os.replace(target, path)
+    return path

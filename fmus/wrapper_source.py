@@ -1,0 +1,253 @@
+"""C source of the plant FMU: RK4 integration and the FMI 2.0 co-simulation interface.
+
+Written against the FMI 2.0 standard (Modelica Association, 2014): the platform types of section
+2.1.2, the status codes of 2.1.3, the callback structure of 2.1.5, the common functions of 2.1.6
+and the co-simulation functions of 4.2. The model part calls CasADi's generated ``plant_terms``
+(see :mod:`fmus.plant_terms`) and solves M x = b with a Cholesky factorization (M is symmetric
+positive definite). Each communication step is split into ``substeps`` classical RK4 steps with
+the inputs held (zero-order hold). :func:`wrapper_source` fills in the sizes and value references.
+"""
+
+from __future__ import annotations
+
+from fmus.fmi2_source import FMI2_FUNCTIONS
+
+_TEMPLATE = r"""
+/* ---- FMI 2.0 platform types and callbacks (FMI 2.0 standard, 2.1.2 and 2.1.5) ---- */
+#include <math.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <string.h>
+
+typedef void* fmi2Component;
+typedef void* fmi2ComponentEnvironment;
+typedef void* fmi2FMUstate;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef char fmi2Char;
+typedef const fmi2Char* fmi2String;
+typedef char fmi2Byte;
+typedef enum {{ fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending }} fmi2Status;
+typedef enum {{ fmi2ModelExchange, fmi2CoSimulation }} fmi2Type;
+typedef enum {{ fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated }}
+  fmi2StatusKind;
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String,
+                                   fmi2String, ...);
+typedef void* (*fmi2CallbackAllocateMemory)(size_t, size_t);
+typedef void (*fmi2CallbackFreeMemory)(void*);
+typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
+typedef struct {{
+  const fmi2CallbackLogger logger;
+  const fmi2CallbackAllocateMemory allocateMemory;
+  const fmi2CallbackFreeMemory freeMemory;
+  const fmi2StepFinished stepFinished;
+  const fmi2ComponentEnvironment componentEnvironment;
+}} fmi2CallbackFunctions;
+#define fmi2True 1
+#define fmi2False 0
+#define FMI2_EXPORT __attribute__((visibility("default")))
+
+/* ---- sizes and value references of this plant ---- */
+#define N_AXES {n}
+#define ELASTIC {elastic}
+#define FAULT_INJECTION {fault_injection}
+#define N_STATE ({state_blocks} * N_AXES)
+#define GUID "{guid}"
+#define DEFAULT_SUBSTEPS {substeps}
+#define SZ_ARG {sz_arg}
+#define SZ_RES {sz_res}
+#define SZ_IW {sz_iw}
+#define SZ_W {sz_w}
+/* Real value references: blocks of N_AXES in this order (modelDescription.xml matches). */
+enum {{ VR_TAU_M = 0, VR_TAU_EXT = 1, VR_Q = 2, VR_QD = 3, VR_QDD = 4, VR_THETA = 5,
+       VR_THETAD = 6, VR_THETADD = 7, VR_Q0 = {q0_block} }};
+#define VR_FAULT_TIME (({q0_block} + 1) * N_AXES)
+#define VR_NAN_TIME (VR_FAULT_TIME + 1)
+#define VR_SUBSTEPS 0
+#define VR_FAULT_STATUS 1
+static const double MOTOR_INERTIA[N_AXES] = {{ {motor_inertia} }};
+static const double STIFFNESS[N_AXES] = {{ {stiffness} }};
+
+typedef enum {{ MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEP, MODE_TERMINATED, MODE_ERROR }}
+  Mode;
+
+/* Everything fmi2GetFMUstate copies: the plant's whole state, nothing else. */
+typedef struct {{
+  unsigned int magic;
+  Mode mode;
+  double time;
+  double x[N_STATE];     /* q, qd (, theta, thetad) */
+  double xdot[N_STATE];  /* derivative at (x, inputs), valid when xdot_valid */
+  int xdot_valid;
+  double tau_m[N_AXES], tau_ext[N_AXES], q0[N_AXES];
+  int substeps;
+  double fault_time, nan_time;
+  int fault_status;
+}} PlantState;
+#define STATE_MAGIC 0x504c4e54u
+
+typedef struct {{
+  PlantState s;
+  const fmi2CallbackFunctions* callbacks;
+  char name[128];
+  int logging;
+  const casadi_real* arg[SZ_ARG + 1];
+  casadi_real* res[SZ_RES + 1];
+  casadi_int iw[SZ_IW + 1];
+  casadi_real w[SZ_W + 1];
+  double mass[N_AXES * N_AXES], h1[N_AXES], h2[N_AXES];
+}} Plant;
+
+static void log_message(Plant* p, fmi2Status status, const char* category, const char* text) {{
+  if (p->callbacks && p->callbacks->logger && (p->logging || status > fmi2Warning))
+    p->callbacks->logger(p->callbacks->componentEnvironment, p->name, status, category, "%s",
+                         text);
+}}
+
+/* ---- model: M x = b by Cholesky (M = L L^T, column-major storage) ---- */
+static int cholesky_solve(double* m, double* b) {{
+  int i, j, k;
+  for (j = 0; j < N_AXES; ++j) {{
+    double d = m[j + j * N_AXES];
+    for (k = 0; k < j; ++k) d -= m[j + k * N_AXES] * m[j + k * N_AXES];
+    if (!(d > 0.0)) return -1;
+    d = sqrt(d);
+    m[j + j * N_AXES] = d;
+    for (i = j + 1; i < N_AXES; ++i) {{
+      double v = m[i + j * N_AXES];
+      for (k = 0; k < j; ++k) v -= m[i + k * N_AXES] * m[j + k * N_AXES];
+      m[i + j * N_AXES] = v / d;
+    }}
+  }}
+  for (i = 0; i < N_AXES; ++i) {{
+    for (k = 0; k < i; ++k) b[i] -= m[i + k * N_AXES] * b[k];
+    b[i] /= m[i + i * N_AXES];
+  }}
+  for (i = N_AXES - 1; i >= 0; --i) {{
+    for (k = i + 1; k < N_AXES; ++k) b[i] -= m[k + i * N_AXES] * b[k];
+    b[i] /= m[i + i * N_AXES];
+  }}
+  return 0;
+}}
+
+/* State derivative f(x, u): rigid (1) or elastic (2)-(3), see fmus.plant_terms. */
+static int derivatives(Plant* p, const double* x, double* xdot) {{
+  int j;
+  const double* qd = x + N_AXES;
+  p->arg[0] = x;
+  p->arg[1] = qd;
+  p->res[0] = p->mass;
+  p->res[1] = p->h1;
+#if ELASTIC
+  p->arg[2] = x + 2 * N_AXES;
+  p->arg[3] = x + 3 * N_AXES;
+  p->res[2] = p->h2;
+#endif
+  if (plant_terms(p->arg, p->res, p->iw, p->w, 0)) return -1;
+  for (j = 0; j < N_AXES; ++j) {{
+    xdot[j] = qd[j];
+#if ELASTIC
+    xdot[N_AXES + j] = p->s.tau_ext[j] - p->h1[j];
+    xdot[2 * N_AXES + j] = x[3 * N_AXES + j];
+    xdot[3 * N_AXES + j] = (p->s.tau_m[j] - p->h2[j]) / MOTOR_INERTIA[j];
+#else
+    xdot[N_AXES + j] = p->s.tau_m[j] + p->s.tau_ext[j] - p->h1[j];
+#endif
+  }}
+  return cholesky_solve(p->mass, xdot + N_AXES);
+}}
+
+static int current_derivatives(Plant* p) {{
+  if (!p->s.xdot_valid) {{
+    if (derivatives(p, p->s.x, p->s.xdot)) return -1;
+    p->s.xdot_valid = 1;
+  }}
+  return 0;
+}}
+
+/* One classical Runge-Kutta step of size h; k1 = f(x, u) is the cached derivative. */
+static int rk4_step(Plant* p, double h) {{
+  double k2[N_STATE], k3[N_STATE], k4[N_STATE], y[N_STATE];
+  double* x = p->s.x;
+  int i;
+  if (current_derivatives(p)) return -1;
+  for (i = 0; i < N_STATE; ++i) y[i] = x[i] + 0.5 * h * p->s.xdot[i];
+  if (derivatives(p, y, k2)) return -1;
+  for (i = 0; i < N_STATE; ++i) y[i] = x[i] + 0.5 * h * k2[i];
+  if (derivatives(p, y, k3)) return -1;
+  for (i = 0; i < N_STATE; ++i) y[i] = x[i] + h * k3[i];
+  if (derivatives(p, y, k4)) return -1;
+  for (i = 0; i < N_STATE; ++i)
+    x[i] += h / 6.0 * (p->s.xdot[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+  p->s.xdot_valid = 0;
+  return 0;
+}}
+
+/* Start at rest in q0; the elastic plant starts in static equilibrium, theta = q0 + K^-1 G(q0). */
+static int initial_state(Plant* p) {{
+  int j;
+  memset(p->s.x, 0, sizeof(p->s.x));
+  for (j = 0; j < N_AXES; ++j) p->s.x[j] = p->s.q0[j];
+#if ELASTIC
+  for (j = 0; j < N_AXES; ++j) p->s.x[2 * N_AXES + j] = p->s.q0[j];
+  p->arg[0] = p->s.x;
+  p->arg[1] = p->s.x + N_AXES;
+  p->arg[2] = p->s.x + 2 * N_AXES;
+  p->arg[3] = p->s.x + 3 * N_AXES;
+  p->res[0] = p->mass;
+  p->res[1] = p->h1;
+  p->res[2] = p->h2;
+  if (plant_terms(p->arg, p->res, p->iw, p->w, 0)) return -1;
+  for (j = 0; j < N_AXES; ++j) p->s.x[2 * N_AXES + j] = p->s.q0[j] + p->h1[j] / STIFFNESS[j];
+#endif
+  p->s.xdot_valid = 0;
+  return 0;
+}}
+
+static int state_is_finite(const Plant* p) {{
+  int i;
+  for (i = 0; i < N_STATE; ++i)
+    if (!isfinite(p->s.x[i])) return 0;
+  return 1;
+}}
+
+"""
+
+
+def _c_array(values) -> str:
+    return ", ".join(repr(float(v)) for v in values)
+
+
+def wrapper_source(
+    *,
+    n: int,
+    elastic: bool,
+    guid: str,
+    substeps: int,
+    work_sizes: dict[str, int],
+    motor_inertia,
+    stiffness,
+    fault_injection: bool = False,
+) -> str:
+    """The FMI 2.0 wrapper and RK4 integrator in C, for a plant of ``n`` axes.
+
+    It expects CasADi's generated ``plant_terms`` above it in the same translation unit. The
+    value references are the ones :func:`fmus.model_description.plant_variables` lists.
+    """
+    return (_TEMPLATE + FMI2_FUNCTIONS).format(
+        n=n,
+        elastic=int(elastic),
+        fault_injection=int(fault_injection),
+        state_blocks=4 if elastic else 2,
+        guid=guid,
+        substeps=substeps,
+        q0_block=8 if elastic else 5,
+        sz_arg=work_sizes["arg"],
+        sz_res=work_sizes["res"],
+        sz_iw=work_sizes["iw"],
+        sz_w=work_sizes["w"],
+        motor_inertia=_c_array(motor_inertia),
+        stiffness=_c_array(stiffness),
+    )

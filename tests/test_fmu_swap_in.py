@@ -1,0 +1,187 @@
+"""Swap-in of an external plant FMU: a second FMU with other names (made here from ours by
+renaming its variables and dropping its tau_ext inputs), a mapping file, the check report and
+the refusals."""
+
+from __future__ import annotations
+
+import re
+import xml.etree.ElementTree as ET
+import zipfile
+
+import pytest
+from fmpy.validation import validate_fmu
+from pandas.testing import assert_frame_equal
+
+from fmus.build import build_plant_fmu
+from fmus.check import check_fmu
+from fmus.errors import FMUFileError
+from fmus.variables import read_variable_map
+from identification import DynamicModel, load_robot
+from workbench.cli import main
+from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
+from workbench.controller import gains_from_model
+from workbench.sensors import ExternalTorque
+from workbench.trajectories import SinusoidalTrajectory
+
+RENAMES = {
+    "tau_m": "drive{j}.torque",
+    "q": "joint{j}.angle",
+    "qd": "joint{j}.speed",
+    "qdd": "joint{j}.accel",
+    "q0": "joint{j}.angle_start",
+}
+MAP_TOML = "[variables]\n" + "".join(f'{ours} = "{theirs}"\n' for ours, theirs in RENAMES.items())
+
+
+def rewrite_fmu(source, target, edit) -> None:
+    """Copy an FMU, passing its parsed modelDescription.xml through ``edit(root)``."""
+    with zipfile.ZipFile(source) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    root = ET.fromstring(members.pop("modelDescription.xml"))
+    edit(root)
+    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("modelDescription.xml", ET.tostring(root, encoding="unicode"))
+        for name, data in members.items():
+            archive.writestr(name, data)
+
+
+def rename_and_drop_tau_ext(root) -> None:
+    variables = root.find("ModelVariables")
+    new_index = {}
+    for index, variable in enumerate(list(variables), start=1):
+        match = re.fullmatch(r"(\w+)\[(\d+)\]", variable.get("name"))
+        block, j = (match.group(1), match.group(2)) if match else (None, None)
+        if block == "tau_ext":
+            variables.remove(variable)
+            continue
+        if block in RENAMES:
+            variable.set("name", RENAMES[block].format(j=j))
+        new_index[index] = len(new_index) + 1
+    for unknown in root.iter("Unknown"):
+        unknown.set("index", str(new_index[int(unknown.get("index"))]))
+        if unknown.get("dependencies"):
+            kept = [
+                new_index[int(d)]
+                for d in unknown.get("dependencies").split()
+                if int(d) in new_index
+            ]
+            unknown.set("dependencies", " ".join(map(str, kept)))
+
+
+@pytest.fixture(scope="session")
+def plants(tmp_path_factory):
+    """Our tx40 plant, the renamed one without tau_ext, and the mapping file."""
+    folder = tmp_path_factory.mktemp("swap")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
+        ours = build_plant_fmu(load_robot("tx40"))
+    theirs = folder / "external_arm.fmu"
+    rewrite_fmu(ours, theirs, rename_and_drop_tau_ext)
+    mapping = folder / "map.toml"
+    mapping.write_text(MAP_TOML)
+    return ours, theirs, mapping
+
+
+def test_renamed_fmu_is_itself_a_valid_fmu(plants):
+    assert validate_fmu(str(plants[1])) == []
+
+
+def test_check_without_map_says_what_is_missing(plants, capsys):
+    report = check_fmu(plants[1])
+    assert not report.usable
+    assert "q[1]" in report.problems[0]
+    assert main(["fmu", "check", str(plants[1])]) == 1
+    assert "NOT usable" in capsys.readouterr().out
+
+
+def test_check_with_map_finds_every_variable(plants, capsys):
+    _, theirs, mapping = plants
+    report = check_fmu(theirs, mapping=read_variable_map(mapping))
+    assert report.usable and report.n_axes == 6 and not report.elastic
+    names = {ours: their for ours, their, _, _ in report.provided}
+    assert names["tau_m[3]"] == "drive3.torque" and names["q0[6]"] == "joint6.angle_start"
+    assert report.missing == tuple(f"tau_ext[{j}]" for j in range(1, 7))
+    assert any("added to the motor torque" in note for note in report.notes)
+    assert main(["fmu", "check", str(theirs), "--map", str(mapping)]) == 0
+    assert "drive1.torque … drive6.torque" in capsys.readouterr().out
+
+
+def test_swapped_in_fmu_gives_the_same_run(plants):
+    """Reference: the same closed loop on our FMU. Bit-identical: the rigid plant sees
+    τ_m + τ_ext either way (x + 0 = x in floating point)."""
+    ours, theirs, mapping = plants
+    config = ClosedLoopConfig(
+        trajectory=SinusoidalTrajectory(),
+        gains=gains_from_model(DynamicModel(load_robot("tx40"), evaluation="mapped")),
+        duration=0.6,
+        collisions=(ExternalTorque(axis=3, amplitude=2.0, start=0.2, duration=0.2),),
+    )
+    expected = simulate_closed_loop(ours, config).to_frame()
+    swapped = simulate_closed_loop(theirs, config, mapping=read_variable_map(mapping))
+    assert_frame_equal(swapped.to_frame(), expected, check_exact=True)
+
+
+def test_map_with_unknown_name_is_refused(tmp_path):
+    path = tmp_path / "map.toml"
+    path.write_text('[variables]\ntorque = "x"\n')
+    with pytest.raises(FMUFileError, match="unknown variable 'torque'"):
+        read_variable_map(path)
+
+
+def test_coarse_default_step_is_noted(plants, tmp_path):
+    def coarse(root):
+        root.find("DefaultExperiment").set("stepSize", "0.01")
+
+    rewrite_fmu(plants[0], tmp_path / "coarse.fmu", coarse)
+    notes = check_fmu(tmp_path / "coarse.fmu").notes
+    assert any("coarser than the 0.001 s communication step" in note for note in notes)
+
+
+def _model_exchange_only(root):
+    cs = root.find("CoSimulation")
+    root.remove(cs)
+    root.insert(0, ET.Element("ModelExchange", modelIdentifier=cs.get("modelIdentifier")))
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (_model_exchange_only, "no co-simulation interface"),
+        (
+            lambda root: root.find("CoSimulation").set("modelIdentifier", "other"),
+            "no binary for this platform",
+        ),
+        (lambda root: root.set("fmiVersion", "1.0"), "FMI 1.0|invalid modelDescription"),
+    ],
+)
+def test_unusable_fmus_are_refused_with_a_clear_message(plants, tmp_path, edit, message):
+    rewrite_fmu(plants[0], tmp_path / "bad.fmu", edit)
+    with pytest.raises(FMUFileError, match=message):
+        check_fmu(tmp_path / "bad.fmu")
+
+
+def test_not_a_zip_is_refused(tmp_path):
+    (tmp_path / "plain.fmu").write_text("not a zip")
+    with pytest.raises(FMUFileError, match="not a valid zip"):
+        check_fmu(tmp_path / "plain.fmu")
+
+
+def test_cli_builds_an_fmu(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path / "cache"))
+    target = tmp_path / "out" / "tx40.fmu"
+    assert main(["fmu", "build", "tx40", "-o", str(target)]) == 0
+    assert capsys.readouterr().out.strip() == str(target)
+    assert check_fmu(target).usable
+
+
+def test_plant_table_names_an_external_fmu_and_its_map(plants):
+    from workbench.plant import PlantSpec
+
+    _, theirs, mapping = plants
+    spec = PlantSpec.from_table({"fmu": theirs.name, "map": mapping.name}, base=theirs.parent)
+    fmu, variable_map = spec.resolve()
+    assert fmu == theirs and variable_map.templates["q"] == "joint{j}.angle"
+    with pytest.raises(ValueError, match="exactly one of 'robot' and 'fmu'"):
+        PlantSpec.from_table({"robot": "tx40", "fmu": "x.fmu"})
+    with pytest.raises(ValueError, match="unknown key"):
+        PlantSpec.from_table({"robot": "tx40", "gains": 1})

@@ -1,0 +1,152 @@
+"""``workbench bench cosim``: the co-simulation master's speed against the FMU's own cost.
+
+Measured in one run on the tx40 rigid plant FMU over 10 s at 1 kHz (each figure the median of
+several repeats after a warm-up; the FMU build is cached and not timed):
+
+- the closed loop of :func:`workbench.closed_loop.simulate_closed_loop` (T1 reference, PID,
+  encoder quantization, recording), in steps per second and µs per step;
+- the FMU's own ``fmi2DoStep`` cost, called through the cached function pointer;
+- the driver's full step (set, get, doStep, get) without the controller;
+- ``fmpy.simulate_fmu`` open loop on the same FMU, same step and output interval.
+
+Targets (issue 4): ≥ 50 000 closed-loop steps per second, at most 3× the FMU's doStep cost, and
+faster than ``fmpy.simulate_fmu``.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+
+import fmpy
+
+from fmus.build import build_plant_fmu
+from fmus.driver import FMUDriver
+from identification import DynamicModel, load_robot
+from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
+from workbench.controller import gains_from_model
+from workbench.trajectories import SinusoidalTrajectory
+
+
+def _median_seconds(work: Callable[[], object], repeats: int) -> float:
+    work()
+    durations = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        work()
+        durations.append(time.perf_counter() - start)
+    return statistics.median(durations)
+
+
+def _driver_costs(fmu, n_steps: int, repeats: int) -> tuple[float, float]:
+    """Seconds per raw fmi2DoStep and per driver step, open loop with a constant torque."""
+    with FMUDriver(fmu, n_steps=n_steps) as driver:
+        driver.inputs[:, :6] = 1.0
+        driver.step(0)
+        do_step, component, ts = driver._do_step, driver._component, driver.ts
+
+        def raw():
+            for k in range(n_steps):
+                do_step(component, k * ts, ts, 1)
+
+        step = driver.step
+
+        def full():
+            for k in range(n_steps):
+                step(k)
+            driver._checked = 0
+
+        state = driver.get_state()
+
+        def replayed(work):
+            def run():
+                driver.set_state(state)
+                work()
+
+            return run
+
+        costs = (
+            _median_seconds(replayed(raw), repeats) / n_steps,
+            _median_seconds(replayed(full), repeats) / n_steps,
+        )
+        driver.free_state(state)
+    return costs
+
+
+def benchmark_cosim(
+    robot_name: str = "tx40", *, duration: float = 10.0, ts: float = 1e-3, repeats: int = 3
+) -> dict:
+    """Measure the closed loop, the FMU's doStep and ``fmpy.simulate_fmu`` (module docstring).
+
+    Returns
+    -------
+    dict
+        Figures in steps/s and µs/step, their ratios and whether each target is met.
+    """
+    robot = load_robot(robot_name)
+    fmu = build_plant_fmu(robot)
+    config = ClosedLoopConfig(
+        trajectory=SinusoidalTrajectory(),
+        gains=gains_from_model(DynamicModel(robot, evaluation="mapped")),
+        duration=duration,
+        ts=ts,
+    )
+    n_steps = config.n_steps
+    closed = _median_seconds(lambda: simulate_closed_loop(fmu, config), repeats)
+    do_step, driver_step = _driver_costs(fmu, n_steps, repeats)
+    simulate = _median_seconds(
+        lambda: fmpy.simulate_fmu(
+            str(fmu), stop_time=duration, step_size=ts, output_interval=ts, start_values={}
+        ),
+        repeats,
+    )
+    closed_us = 1e6 * closed / n_steps
+    return {
+        "robot": robot_name,
+        "steps": n_steps,
+        "ts": ts,
+        "repeats": repeats,
+        "closed_loop_steps_per_s": n_steps / closed,
+        "closed_loop_us_per_step": closed_us,
+        "real_time_factor": duration / closed,
+        "fmu_do_step_us": 1e6 * do_step,
+        "driver_step_us": 1e6 * driver_step,
+        "fmpy_simulate_fmu_steps_per_s": n_steps / simulate,
+        "fmpy_simulate_fmu_us_per_step": 1e6 * simulate / n_steps,
+        "closed_loop_over_do_step": closed_us / (1e6 * do_step),
+        "speedup_over_simulate_fmu": simulate / closed,
+        "targets": {
+            "at_least_50000_steps_per_s": bool(n_steps / closed >= 50_000),
+            "within_3x_of_do_step": bool(closed_us <= 3 * 1e6 * do_step),
+            "faster_than_simulate_fmu": bool(closed < simulate),
+        },
+    }
+
+
+def format_cosim_benchmark(result: dict) -> str:
+    """A plain-text summary of :func:`benchmark_cosim`'s result."""
+    targets = result["targets"]
+    mark = {True: "met", False: "MISSED"}
+    return "\n".join(
+        [
+            f"co-simulation of {result['robot']} (rigid), {result['steps']} steps of "
+            f"{result['ts'] * 1e3:g} ms, median of {result['repeats']}",
+            f"closed loop        {result['closed_loop_steps_per_s']:>10.0f} steps/s "
+            f"{result['closed_loop_us_per_step']:>7.2f} µs/step "
+            f"({result['real_time_factor']:.0f}x real time)",
+            f"FMU fmi2DoStep     {'':>18}{result['fmu_do_step_us']:>7.2f} µs",
+            f"driver step        {'':>18}{result['driver_step_us']:>7.2f} µs "
+            "(set, get, doStep, get)",
+            f"fmpy.simulate_fmu  {result['fmpy_simulate_fmu_steps_per_s']:>10.0f} steps/s "
+            f"{result['fmpy_simulate_fmu_us_per_step']:>7.2f} µs/step",
+            f"targets: >= 50000 steps/s {mark[targets['at_least_50000_steps_per_s']]}; "
+            f"<= 3x doStep ({result['closed_loop_over_do_step']:.2f}x) "
+            f"{mark[targets['within_3x_of_do_step']]}; faster than simulate_fmu "
+            f"({result['speedup_over_simulate_fmu']:.1f}x) "
+            f"{mark[targets['faster_than_simulate_fmu']]}",
+        ]
+    )
+
+
+__all__ = ["benchmark_cosim", "format_cosim_benchmark"]

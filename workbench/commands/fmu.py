@@ -1,0 +1,76 @@
+"""``workbench fmu build|check``: build the plant FMU of a robot, or check an external FMU."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``fmu`` sub-command and its actions."""
+    parser = subparsers.add_parser("fmu", help="build the plant FMU or check an external FMU")
+    actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
+    build = actions.add_parser(
+        "build",
+        help="build the FMI 2.0 co-simulation plant FMU of a robot",
+        description="Generate, compile (system C compiler) and zip the plant FMU of a catalog "
+        "robot or a robot file. Builds are cached by the hash of their sources.",
+    )
+    build.add_argument("robot", help="catalog name or robot file")
+    build.add_argument("--elastic", action="store_true", help="elastic-joint plant (2)-(3)")
+    build.add_argument("--substeps", type=int, help="RK4 steps per communication step")
+    build.add_argument("-o", "--output", help="write the FMU here (default: print cache path)")
+    build.set_defaults(handler=run_build)
+    check = actions.add_parser(
+        "check",
+        help="say which plant variables an FMU provides and what is missing",
+        description="Read an FMU, find our plant variables in it (structured names, FMI 3 "
+        "arrays or a mapping file), check causalities, units and capabilities.",
+    )
+    check.add_argument("file", help="the FMU")
+    check.add_argument("--map", dest="mapping", help="mapping TOML: [variables] ours = theirs")
+    check.add_argument("--json", action="store_true", help="print JSON")
+    check.set_defaults(handler=run_check)
+
+
+def run_build(args: argparse.Namespace) -> int:
+    """Build the FMU and print its path."""
+    from fmus.build import build_plant_fmu
+    from identification import load_robot
+
+    path = build_plant_fmu(
+        load_robot(args.robot), elastic=args.elastic, substeps=args.substeps, output=args.output
+    )
+    print(path)
+    return 0
+
+
+def run_check(args: argparse.Namespace) -> int:
+    """Print the check report; exit status 1 when the FMU cannot be the plant."""
+    from fmus.check import check_fmu
+    from fmus.variables import read_variable_map
+
+    mapping = read_variable_map(args.mapping) if args.mapping else None
+    report = check_fmu(args.file, mapping=mapping)
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "file": str(report.path),
+                    "fmi_version": report.fmi_version,
+                    "model_name": report.model_name,
+                    "n_axes": report.n_axes,
+                    "elastic": report.elastic,
+                    "usable": report.usable,
+                    "provided": {ours: theirs for ours, theirs, _, _ in report.provided},
+                    "missing": list(report.missing),
+                    "problems": list(report.problems),
+                    "notes": list(report.notes),
+                    "capabilities": report.capabilities,
+                },
+                indent=2,
+            )
+        )
+    else:
+        print(report.format())
+    return 0 if report.usable else 1

@@ -1,0 +1,101 @@
+"""The signals of a closed-loop run, as a frozen record with a DataFrame view and file output.
+
+Columns (design.md): ``t``, and per axis j = 1…n ``q_ref{j}``, ``q{j}``, ``qd{j}``, ``qdd{j}``
+(true, from the plant), ``q_meas{j}`` (quantized), ``theta{j}``, ``theta_meas{j}`` (elastic),
+``tau_m{j}``, ``tau_ext{j}``.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pandas as pd
+
+from filters.errors import ConfigError
+
+FileFormat = Literal["parquet", "csv"]
+BLOCK_ORDER = ("q_ref", "q", "qd", "qdd", "q_meas", "theta", "theta_meas", "tau_m", "tau_ext")
+
+
+@dataclass(frozen=True)
+class ClosedLoopResult:
+    """Recorded signals on the grid t_k = t0 + k·ts.
+
+    Attributes
+    ----------
+    timepts : numpy.ndarray
+        (N,) t_k (s).
+    q_ref, q, qd, qdd, q_meas : numpy.ndarray
+        (N, n) reference, plant position, velocity, acceleration (under τ_k), quantized position.
+    tau_m, tau_ext : numpy.ndarray
+        (N, n) motor torque sent to the plant (with noise, if any) and external torque (N·m).
+    theta, theta_meas : numpy.ndarray or None
+        (N, n) motor position and its quantized reading (elastic plants).
+    ts : float
+        Sampling time (s).
+    """
+
+    timepts: np.ndarray
+    q_ref: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    q_meas: np.ndarray
+    tau_m: np.ndarray
+    tau_ext: np.ndarray
+    theta: np.ndarray | None
+    theta_meas: np.ndarray | None
+    ts: float
+
+    @property
+    def n(self) -> int:
+        """Number of axes."""
+        return self.q.shape[1]
+
+    def tracking_error(self, *, after: float = 0.0) -> np.ndarray:
+        """(n,) max |q_ref − q| per axis over t ≥ after (rad)."""
+        keep = self.timepts >= after
+        return np.abs(self.q_ref[keep] - self.q[keep]).max(axis=0)
+
+    def to_frame(self) -> pd.DataFrame:
+        """The signals as one DataFrame with the columns of the module docstring."""
+        columns = {"t": self.timepts}
+        for name in BLOCK_ORDER:
+            values = getattr(self, name)
+            if values is None:
+                continue
+            for j in range(self.n):
+                columns[f"{name}{j + 1}"] = values[:, j]
+        return pd.DataFrame(columns)
+
+    def save(self, path: str | os.PathLike, *, file_format: FileFormat | None = None) -> Path:
+        """Write :meth:`to_frame` as Parquet or CSV (from the suffix by default), atomically."""
+        return save_frame(self.to_frame(), path, file_format=file_format)
+
+
+def save_frame(
+    frame: pd.DataFrame, path: str | os.PathLike, *, file_format: FileFormat | None = None
+) -> Path:
+    """Write ``frame`` to a temporary file in the target folder, then rename it into place."""
+    path = Path(path)
+    file_format = file_format or {".parquet": "parquet", ".csv": "csv"}.get(path.suffix)
+    if file_format not in ("parquet", "csv"):
+        raise ConfigError(f"{path}: format must be 'parquet' or 'csv' (or a .parquet/.csv name)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    os.close(handle)
+    try:
+        if file_format == "parquet":
+            frame.to_parquet(temporary, index=False)
+        else:
+            frame.to_csv(temporary, index=False, float_format="%.17g")
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return path

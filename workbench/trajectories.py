@@ -1,0 +1,155 @@
+"""Reference trajectories of the paper's simulation study (Section IV, Table I).
+
+- T1, :class:`SinusoidalTrajectory`: q_ref,j(t) = q0_j + E0_j sin(2π f0_j t).
+- T2, :class:`FilteredTriangularTrajectory`: triangular waves of the same amplitude and
+  frequency, q0_j + E0_j (2/π) asin(sin(2π f0_j t)), passed through a critically damped
+  second-order low-pass filter of natural frequency ω_f (exact zero-order-hold discretization), so
+  that the velocity reversals become short acceleration peaks that excite the inertia errors.
+- :class:`FourierTrajectory`: the finite Fourier series of exciting trajectories for
+  identification (Swevers et al., 1997), q_j(t) = q0_j + Σ_l (a_jl/(lω) sin(lωt) − b_jl/(lω)
+  cos(lωt)) + c_j, with c_j chosen so that q(0) = q0.
+
+Each returns positions, velocities and accelerations on a time grid ``timepts`` (s).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import signal
+
+PAPER_AMPLITUDE = 0.2
+"""E0 of the paper (rad), every axis."""
+PAPER_FREQUENCIES = (0.7, 0.6, 0.5, 0.4, 0.3, 0.2)
+"""f0 of the paper (Hz), axes 1…6."""
+
+
+@dataclass(frozen=True)
+class TrajectorySamples:
+    """A reference trajectory sampled on a time grid.
+
+    Attributes
+    ----------
+    timepts : numpy.ndarray
+        (N,) times (s).
+    q, qd, qdd : numpy.ndarray
+        (N, n) positions (rad), velocities (rad/s), accelerations (rad/s²).
+    """
+
+    timepts: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+def _per_axis(value, n: int, name: str) -> np.ndarray:
+    array = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite, got {value}")
+    return array
+
+
+@dataclass(frozen=True)
+class SinusoidalTrajectory:
+    """T1: q0 + E0 sin(2π f0 t) per axis.
+
+    Parameters
+    ----------
+    amplitude : array_like
+        E0 per axis (rad), or one value for every axis.
+    frequency : array_like
+        f0 per axis (Hz).
+    offset : array_like
+        q0 per axis (rad).
+    """
+
+    amplitude: object = PAPER_AMPLITUDE
+    frequency: object = PAPER_FREQUENCIES
+    offset: object = 0.0
+
+    def sample(self, timepts: np.ndarray) -> TrajectorySamples:
+        """Positions, velocities and accelerations at ``timepts`` (analytic)."""
+        n = np.size(self.frequency)
+        e0 = _per_axis(self.amplitude, n, "amplitude")
+        omega = 2 * np.pi * _per_axis(self.frequency, n, "frequency")
+        phase = np.outer(timepts, omega)
+        q = _per_axis(self.offset, n, "offset") + e0 * np.sin(phase)
+        return TrajectorySamples(
+            np.asarray(timepts), q, e0 * omega * np.cos(phase), -e0 * omega**2 * np.sin(phase)
+        )
+
+
+@dataclass(frozen=True)
+class FilteredTriangularTrajectory:
+    """T2: triangular waves of amplitude E0 and frequency f0, low-pass filtered (module doc).
+
+    Parameters
+    ----------
+    amplitude, frequency, offset : array_like
+        As :class:`SinusoidalTrajectory`.
+    filter_frequency : float
+        Natural frequency of the critically damped filter (Hz); the velocity reversals then last
+        about 1/filter_frequency.
+    """
+
+    amplitude: object = PAPER_AMPLITUDE
+    frequency: object = PAPER_FREQUENCIES
+    offset: object = 0.0
+    filter_frequency: float = 5.0
+
+    def sample(self, timepts: np.ndarray) -> TrajectorySamples:
+        """Filter the triangle wave on the grid ``timepts`` (uniform, as the filter assumes)."""
+        timepts = np.asarray(timepts, dtype=float)
+        n = np.size(self.frequency)
+        e0 = _per_axis(self.amplitude, n, "amplitude")
+        phase = 2 * np.pi * np.outer(timepts, _per_axis(self.frequency, n, "frequency"))
+        triangle = e0 * (2 / np.pi) * np.arcsin(np.sin(phase))
+        ts = timepts[1] - timepts[0] if timepts.size > 1 else 1e-3
+        wf = 2 * np.pi * self.filter_frequency
+        # State x = (y, ẏ) of ÿ = wf²(u − y) − 2 wf ẏ; outputs y, ẏ, ÿ.
+        a = np.array([[0.0, 1.0], [-(wf**2), -2 * wf]])
+        b = np.array([[0.0], [wf**2]])
+        c = np.array([[1.0, 0.0], [0.0, 1.0], [-(wf**2), -2 * wf]])
+        d = np.array([[0.0], [0.0], [wf**2]])
+        ad, bd, cd, dd, _ = signal.cont2discrete((a, b, c, d), ts, method="zoh")
+        outputs = np.empty((3, *triangle.shape))
+        for j in range(n):
+            _, y, _ = signal.dlsim((ad, bd, cd, dd, ts), triangle[:, j])
+            outputs[:, :, j] = y.T
+        offset = _per_axis(self.offset, n, "offset")
+        return TrajectorySamples(timepts, offset + outputs[0], outputs[1], outputs[2])
+
+
+@dataclass(frozen=True)
+class FourierTrajectory:
+    """Finite Fourier series for identification (module docstring).
+
+    Parameters
+    ----------
+    sine, cosine : array_like
+        (n, L) coefficients a_jl and b_jl (rad/s).
+    base_frequency : float
+        ω/2π (Hz).
+    offset : array_like
+        q0 per axis (rad).
+    """
+
+    sine: np.ndarray
+    cosine: np.ndarray
+    base_frequency: float = 0.1
+    offset: object = field(default=0.0)
+
+    def sample(self, timepts: np.ndarray) -> TrajectorySamples:
+        """Positions, velocities and accelerations at ``timepts`` (analytic)."""
+        a, b = np.atleast_2d(self.sine), np.atleast_2d(self.cosine)
+        n, harmonics = a.shape
+        lw = 2 * np.pi * self.base_frequency * np.arange(1, harmonics + 1)
+        phase = np.multiply.outer(np.asarray(timepts, dtype=float), lw)  # (N, L)
+        sin, cos = np.sin(phase), np.cos(phase)
+        q = sin @ (a / lw).T - cos @ (b / lw).T + (b / lw).sum(axis=1)
+        qd = cos @ a.T + sin @ b.T
+        qdd = -sin @ (a * lw).T + cos @ (b * lw).T
+        return TrajectorySamples(
+            np.asarray(timepts), _per_axis(self.offset, n, "offset") + q, qd, qdd
+        )

@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from filters.errors import ConfigError
+from identification.samples import TrajectorySamples
 
 Criterion = Literal["condition", "d-optimality"]
 
@@ -75,6 +76,11 @@ class FourierTrajectory:
             return basis[0] @ self.sine.T + basis[1] @ self.cosine.T
 
         return self.offsets + combine(position), combine(velocity), combine(acceleration)
+
+    def sample(self, timepts: np.ndarray) -> TrajectorySamples:
+        """The trajectory on ``timepts`` as a record (the closed loop's trajectory interface)."""
+        timepts = np.asarray(timepts, dtype=float)
+        return TrajectorySamples(timepts, *self.evaluate(timepts))
 
     def coefficients(self) -> np.ndarray:
         """The flat vector c = (q0, a, b)."""

@@ -11,6 +11,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
+from identification.excitation import FourierTrajectory
 from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
 from workbench.controller import PIDController, PIDGains, gains_from_model
 from workbench.sensors import (
@@ -24,7 +25,6 @@ from workbench.sensors import (
 from workbench.trajectories import (
     PAPER_FREQUENCIES,
     FilteredTriangularTrajectory,
-    FourierTrajectory,
     SinusoidalTrajectory,
 )
 
@@ -171,7 +171,12 @@ def test_trajectories_match_their_derivatives():
     rng = np.random.default_rng(0)
     cases = [
         (SinusoidalTrajectory(), 1e-4),
-        (FourierTrajectory(rng.normal(0, 0.1, (6, 3)), rng.normal(0, 0.1, (6, 3))), 1e-4),
+        (
+            FourierTrajectory(
+                0.1, np.zeros(6), rng.normal(0, 0.1, (6, 3)), rng.normal(0, 0.1, (6, 3))
+            ),
+            1e-4,
+        ),
         (FilteredTriangularTrajectory(), 1e-3),
     ]
     for trajectory, tolerance in cases:

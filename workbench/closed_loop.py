@@ -27,6 +27,7 @@ from fmus.driver import FMUDriver
 from fmus.errors import FMUFault
 from fmus.fmu_file import read_checked_description
 from fmus.variables import VariableMap
+from identification.samples import TrajectorySamples
 from workbench.controller import PIDController, PIDGains
 from workbench.recording import ClosedLoopResult
 from workbench.sensors import (
@@ -36,7 +37,6 @@ from workbench.sensors import (
     external_torque_schedule,
     quantize,
 )
-from workbench.trajectories import TrajectorySamples
 
 logger = logging.getLogger(__name__)
 

@@ -5,42 +5,25 @@
   frequency, q0_j + E0_j (2/π) asin(sin(2π f0_j t)), passed through a critically damped
   second-order low-pass filter of natural frequency ω_f (exact zero-order-hold discretization), so
   that the velocity reversals become short acceleration peaks that excite the inertia errors.
-- :class:`FourierTrajectory`: the finite Fourier series of exciting trajectories for
-  identification (Swevers et al., 1997), q_j(t) = q0_j + Σ_l (a_jl/(lω) sin(lωt) − b_jl/(lω)
-  cos(lωt)) + c_j, with c_j chosen so that q(0) = q0.
+- the Fourier series of exciting trajectories for identification are
+  :class:`identification.excitation.FourierTrajectory` (same ``sample`` interface).
 
 Each returns positions, velocities and accelerations on a time grid ``timepts`` (s).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import signal
+
+from identification.samples import TrajectorySamples
 
 PAPER_AMPLITUDE = 0.2
 """E0 of the paper (rad), every axis."""
 PAPER_FREQUENCIES = (0.7, 0.6, 0.5, 0.4, 0.3, 0.2)
 """f0 of the paper (Hz), axes 1…6."""
-
-
-@dataclass(frozen=True)
-class TrajectorySamples:
-    """A reference trajectory sampled on a time grid.
-
-    Attributes
-    ----------
-    timepts : numpy.ndarray
-        (N,) times (s).
-    q, qd, qdd : numpy.ndarray
-        (N, n) positions (rad), velocities (rad/s), accelerations (rad/s²).
-    """
-
-    timepts: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
 
 
 def _per_axis(value, n: int, name: str) -> np.ndarray:
@@ -119,37 +102,3 @@ class FilteredTriangularTrajectory:
             outputs[:, :, j] = y.T
         offset = _per_axis(self.offset, n, "offset")
         return TrajectorySamples(timepts, offset + outputs[0], outputs[1], outputs[2])
-
-
-@dataclass(frozen=True)
-class FourierTrajectory:
-    """Finite Fourier series for identification (module docstring).
-
-    Parameters
-    ----------
-    sine, cosine : array_like
-        (n, L) coefficients a_jl and b_jl (rad/s).
-    base_frequency : float
-        ω/2π (Hz).
-    offset : array_like
-        q0 per axis (rad).
-    """
-
-    sine: np.ndarray
-    cosine: np.ndarray
-    base_frequency: float = 0.1
-    offset: object = field(default=0.0)
-
-    def sample(self, timepts: np.ndarray) -> TrajectorySamples:
-        """Positions, velocities and accelerations at ``timepts`` (analytic)."""
-        a, b = np.atleast_2d(self.sine), np.atleast_2d(self.cosine)
-        n, harmonics = a.shape
-        lw = 2 * np.pi * self.base_frequency * np.arange(1, harmonics + 1)
-        phase = np.multiply.outer(np.asarray(timepts, dtype=float), lw)  # (N, L)
-        sin, cos = np.sin(phase), np.cos(phase)
-        q = sin @ (a / lw).T - cos @ (b / lw).T + (b / lw).sum(axis=1)
-        qd = cos @ a.T + sin @ b.T
-        qdd = -sin @ (a * lw).T + cos @ (b * lw).T
-        return TrajectorySamples(
-            np.asarray(timepts), _per_axis(self.offset, n, "offset") + q, qd, qdd
-        )

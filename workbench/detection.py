@@ -3,7 +3,10 @@
 A collision on axis j over [start, start + duration) is detected when |r_j| exceeds the threshold
 on some sample of that window; the delay is the time from its start to the first such sample.
 A false alarm is an excursion |r_j| > threshold outside every collision window of axis j; the
-minimum detectable collision amplitude along the trajectory is the threshold itself.
+minimum detectable collision amplitude along the trajectory is the threshold itself (reported
+per collision as its median over the window). Note that a step collision can be detected below
+that amplitude: at its onset the filtered acceleration lags the jump it causes and the residual
+overshoots for a few samples.
 
 Beside the adaptive threshold (the envelopes' sum), the best constant per-axis threshold is the
 largest |r_j| of the collision-free run: the smallest static setting without false alarms there.
@@ -57,8 +60,11 @@ class DetectionVerdict:
     Attributes
     ----------
     table : pandas.DataFrame
-        One row per collision: ``axis, threshold_at_collision, detected, delay_s,
-        false_alarms, min_detectable, static_min_detectable``.
+        One row per collision: ``axis, amplitude, threshold_at_collision`` (at its first sample),
+        ``threshold_max`` (over its window), ``detected, delay_s, false_alarms`` (excursions
+        outside the axis's collisions), ``min_detectable`` (the median threshold over the
+        window: the amplitude that stands above the threshold for half of it) and
+        ``static_min_detectable``.
     """
 
     table: pd.DataFrame
@@ -117,15 +123,17 @@ def detect(
             if other.axis == collision.axis:
                 others |= other.window(timepts)
         hits = np.flatnonzero(alarm[:, j] & window)
+        inside = threshold[window, j]
         rows.append(
             {
                 "axis": collision.axis,
                 "amplitude": collision.amplitude,
-                "threshold_at_collision": float(np.max(threshold[window, j])),
+                "threshold_at_collision": float(inside[0]),
+                "threshold_max": float(np.max(inside)),
                 "detected": bool(hits.size),
                 "delay_s": float(timepts[hits[0]] - collision.start) if hits.size else np.nan,
                 "false_alarms": count_excursions(alarm[:, j] & ~others),
-                "min_detectable": float(np.max(threshold[window, j])),
+                "min_detectable": float(np.median(inside)),
                 "static_min_detectable": np.nan if static is None else float(static[j]),
             }
         )

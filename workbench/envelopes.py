@@ -92,7 +92,11 @@ class Envelopes:
 def parametric_sigma(regressor: np.ndarray, covariance: np.ndarray) -> np.ndarray:
     """σ_p = sqrt(diag(φ Σ φᵀ)) sample by sample, φ (N, n, n_b), Σ (n_b, n_b) full."""
     flat = regressor.reshape(-1, regressor.shape[2])
-    variance = np.einsum("ij,ij->i", flat @ covariance, flat)
+    diagonal = np.diag(covariance)
+    if np.array_equal(covariance, np.diag(diagonal)):  # U-configurations: O(N n n_b)
+        variance = (flat * flat) @ diagonal
+    else:
+        variance = np.einsum("ij,ij->i", flat @ covariance, flat)
     return np.sqrt(np.maximum(variance, 0.0)).reshape(regressor.shape[:2])
 
 

@@ -7,6 +7,7 @@ draw δχ ~ N(0, σ²), kept for every simulation of that configuration, and χ*
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +37,12 @@ class UConfiguration:
             raise ConfigError(
                 f"uncertainty {self.name!r}: max_percent = {self.max_percent} must lie in [0, 100)"
             )
+
+
+def derived_seed(seed: int, label: str) -> int:
+    """A seed for one named draw, derived from a study's seed and the label only (never from
+    the order of the runs or the state of a worker)."""
+    return int(np.random.SeedSequence([seed, zlib.crc32(label.encode())]).generate_state(1)[0])
 
 
 U1 = UConfiguration("U1", 5.0)

@@ -33,6 +33,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     cosim.add_argument("--repeats", type=int, default=3, help="timed repeats (median)")
     cosim.add_argument("--json", action="store_true", help="print JSON")
     cosim.set_defaults(handler=run_cosim)
+    envelopes = benchmarks.add_parser(
+        "envelopes",
+        help="time of both envelopes on 10 s at 1 kHz, and of the default campaign",
+        description="Parametric and differentiation envelopes on 10 s of co-simulated T1 data "
+        "(median of repeats), and the whole default study timed once.",
+    )
+    envelopes.add_argument("--repeats", type=int, default=7, help="timed repeats (median)")
+    envelopes.add_argument("--no-campaign", action="store_true", help="skip the campaign")
+    envelopes.add_argument("--json", action="store_true", help="print JSON")
+    envelopes.set_defaults(handler=run_envelopes)
 
 
 def run_dynamics(args: argparse.Namespace) -> int:
@@ -50,4 +60,13 @@ def run_cosim(args: argparse.Namespace) -> int:
 
     result = benchmark_cosim(args.robot, duration=args.duration, repeats=args.repeats)
     print(json.dumps(result, indent=2) if args.json else format_cosim_benchmark(result))
+    return 0
+
+
+def run_envelopes(args: argparse.Namespace) -> int:
+    """Run ``bench envelopes``."""
+    from workbench.bench.envelopes import benchmark_envelopes, format_envelopes_benchmark
+
+    result = benchmark_envelopes(repeats=args.repeats, campaign=not args.no_campaign)
+    print(json.dumps(result, indent=2) if args.json else format_envelopes_benchmark(result))
     return 0

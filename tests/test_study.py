@@ -1,0 +1,160 @@
+"""The paper's study on the co-simulated tx40: campaign, collision scenario, coverage, outputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from filters.errors import ConfigError
+from workbench.cli import main
+from workbench.study import run_study
+from workbench.study_config import CollisionScenario, StudyConfig
+
+SMALL = """
+[study]
+trajectories = ["T1"]
+uncertainties = ["U1", "U2"]
+differentiations = ["D1"]
+duration = 4.0
+monte_carlo_draws = 40
+[study.collision]
+first = 0.5
+spacing = 0.55
+duration = 0.3
+"""
+SUMMARY_COLUMNS = [
+    "trajectory",
+    "uncertainty",
+    "differentiation",
+    "axis",
+    "env_p_max",
+    "env_d_max",
+    "dtau_p_max",
+    "dtau_d_max",
+    "eps_max",
+    "outside_p",
+    "outside_d",
+]
+COLLISION_COLUMNS = [
+    "axis",
+    "threshold_at_collision",
+    "detected",
+    "delay_s",
+    "false_alarms",
+    "min_detectable",
+    "static_min_detectable",
+]
+
+
+@pytest.fixture(scope="module")
+def small_config(tmp_path_factory):
+    path = tmp_path_factory.mktemp("study") / "study.toml"
+    path.write_text(SMALL)
+    return StudyConfig.from_file(path)
+
+
+@pytest.fixture(scope="module")
+def small_study(small_config):
+    return run_study(small_config)
+
+
+def test_summary_has_every_configuration_and_axis(small_study):
+    summary = small_study.summary
+    assert list(summary.columns[: len(SUMMARY_COLUMNS)]) == SUMMARY_COLUMNS
+    assert len(summary) == 2 * 6
+    assert set(summary["uncertainty"]) == {"U1", "U2"}
+
+
+def test_approximation_gap_stays_below_the_paper_figures(small_study):
+    """ε of the co-simulated [T1, U, D1] stays below the paper's maxima
+    10⁻²·[2.16, 1.66, 1.03, 0.87, 0.57, 0.34] N·m (Section IV)."""
+    paper = 1e-2 * np.array([2.16, 1.66, 1.03, 0.87, 0.57, 0.34])
+    for _, group in small_study.summary.groupby("uncertainty"):
+        assert np.all(group.sort_values("axis")["eps_max"].to_numpy() <= paper)
+
+
+def test_collisions_well_below_the_threshold_go_unseen_well_above_are_detected(small_study):
+    """1 N·m for 0.3 s on each axis in turn. Where the threshold at the collision is ≤ 0.6 N·m
+    the collision is detected; where it is ≥ 1.8 N·m it is not (at the onset the residual
+    overshoots to about twice the step while the filtered acceleration lags, so "well above"
+    means more than twice the amplitude)."""
+    table = small_study.collision
+    assert list(table.columns[:2]) == ["axis", "amplitude"]
+    assert set(COLLISION_COLUMNS) <= set(table.columns)
+    low = table["threshold_at_collision"] <= 0.6
+    high = table["threshold_at_collision"] >= 1.8
+    assert low.any() and high.any()  # the scenario has both kinds on tx40
+    assert table.loc[low, "detected"].all()
+    assert not table.loc[high, "detected"].any()
+    assert (table["static_min_detectable"] > table["min_detectable"]).sum() >= 4
+
+
+def test_coverage_reports_online_and_true_state_rates(small_study):
+    """With σ_p at the true states the excursion rate must be the Gaussian 0.27 %: over 40 draws
+    × 6 axes × 2 configurations its mean lies within 0.05 %–0.8 % (samples within a run are
+    correlated, so the spread is about that of 480 draws). The online rate is reported as it
+    comes out (it is higher: the estimates lag a jerky closed-loop motion)."""
+    coverage = small_study.coverage
+    assert np.allclose(coverage["nominal_rate"], 0.0026998, rtol=1e-4)
+    assert 0.0005 <= coverage["outside_p_rate_true_states"].mean() <= 0.008
+    assert (coverage["outside_p_rate"] >= 0).all() and len(coverage) == 12
+
+
+def test_the_same_config_gives_the_same_numbers(small_config, small_study):
+    again = run_study(small_config)
+    pd.testing.assert_frame_equal(again.summary, small_study.summary)
+    pd.testing.assert_frame_equal(again.collision, small_study.collision)
+    pd.testing.assert_frame_equal(again.coverage, small_study.coverage)
+
+
+def test_results_are_written_and_read_back(tmp_path, small_study):
+    out = small_study.save(tmp_path / "out")
+    summary = pd.read_csv(out / "summary.csv")
+    pd.testing.assert_frame_equal(summary, small_study.summary, check_dtype=False)
+    assert (out / "collision.csv").exists() and (out / "coverage.csv").exists()
+    signals = pd.read_parquet(out / "signals" / "residual_T1_U1_D1.parquet")
+    assert {"t", "r1", "dtau_p1", "dtau_d1", "env_p1", "env_d1"} <= set(signals.columns)
+    assert not list(out.rglob(".*"))  # atomic writes leave no temporary files
+
+
+def test_findings_are_stated(small_study):
+    assert any(finding.startswith("U1:") for finding in small_study.findings)
+
+
+def test_study_command_writes_the_tables(tmp_path, small_config, capsys):
+    config = tmp_path / "study.toml"
+    config.write_text(SMALL.replace("monte_carlo_draws = 40", "monte_carlo_draws = 5"))
+    assert main(["study", str(config), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    assert "min_detectable" in capsys.readouterr().out
+    assert (tmp_path / "out" / "summary.csv").exists()
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[study]\nspeed = 1\n", r"unknown key study\.speed; accepted keys are robot"),
+        ('[study]\nduration = "long"\n', r"study\.duration = 'long' must be a number"),
+        ('[study]\ntrajectories = ["T3"]\n', r"'T3' is not one of 'T1', 'T2'"),
+        ('[study]\nuncertainties = ["U9"]\n', r"'U9' is not one of"),
+        ('[study]\ndifferentiations = ["D7"]\n', "neither a built-in scheme"),
+        ("[study.collision]\nwhen = 2\n", r"unknown key study\.collision\.when"),
+    ],
+)
+def test_bad_configs_name_the_key(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        StudyConfig.from_file(path)
+
+
+def test_collisions_must_fit_in_the_run():
+    config = StudyConfig(
+        trajectories=("T1",),
+        uncertainties=("U1",),
+        differentiations=("D1",),
+        duration=2.0,
+        collision=CollisionScenario(),
+    )
+    with pytest.raises(ConfigError, match="last collision ends at 9"):
+        run_study(config)

@@ -1,0 +1,89 @@
+"""``workbench bench envelopes``: time of the envelopes and of the whole default campaign.
+
+Measured in one run on tx40: both envelopes (parametric ±kσ_p with its regressor, and the
+differentiation worst case with M*, C*) on 10 s at 1 kHz of co-simulated T1 data, median of
+several repeats; the residual analysis beside; and the whole default study (2 co-simulations,
+8 configurations, the collision scenario, the Monte Carlo coverage), timed once. Targets (issue
+6): ≤ 50 ms for the envelopes, ≤ 60 s for the campaign on a 2-core machine.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+from filters import filter_by_name
+from fmus.build import build_plant_fmu
+from identification import DynamicModel, load_robot
+from workbench.envelopes import envelopes
+from workbench.residuals import rigid_residual
+from workbench.study import _bounds, _simulate, run_study
+from workbench.study_config import StudyConfig
+from workbench.uncertainty import U1, draw_uncertainty
+
+
+def _median_ms(work, repeats: int) -> float:
+    work()
+    durations = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        work()
+        durations.append(time.perf_counter() - start)
+    return 1e3 * statistics.median(durations)
+
+
+def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
+    """Measure the envelopes on 10 s at 1 kHz and (optionally) the default campaign."""
+    config = StudyConfig()
+    robot = load_robot(config.robot)
+    model = DynamicModel(robot)
+    record = _simulate(build_plant_fmu(robot), model, config, "T1")
+    uncertainty = draw_uncertainty(U1, model.base_names, model.base_values, seed=0)
+    scheme = filter_by_name("D1", ts=config.ts)
+    analysis = rigid_residual(model, record, uncertainty, scheme)
+    v_max, a_max = _bounds(config, record, analysis, round(config.settle_time / config.ts))
+
+    def both_envelopes():
+        return envelopes(
+            model,
+            analysis.states,
+            uncertainty,
+            scheme,
+            timepts=record.timepts,
+            v_max=v_max,
+            a_max=a_max,
+            kappa=config.kappa,
+        )
+
+    result = {
+        "robot": config.robot,
+        "samples": int(record.timepts.size),
+        "envelopes_ms": _median_ms(both_envelopes, repeats),
+        "residual_analysis_ms": _median_ms(
+            lambda: rigid_residual(model, record, uncertainty, scheme), repeats
+        ),
+        "envelopes_target_ms": 50.0,
+    }
+    if campaign:
+        start = time.perf_counter()
+        study = run_study(config)
+        result["campaign_s"] = time.perf_counter() - start
+        result["campaign_configurations"] = len(study.runs) - 1
+        result["campaign_target_s"] = 60.0
+    return result
+
+
+def format_envelopes_benchmark(result: dict) -> str:
+    """Plain-text lines of :func:`benchmark_envelopes`'s result."""
+    lines = [
+        f"envelopes of {result['robot']} on {result['samples']} samples: "
+        f"{result['envelopes_ms']:.1f} ms (target ≤ {result['envelopes_target_ms']:.0f} ms); "
+        f"residual analysis {result['residual_analysis_ms']:.1f} ms",
+    ]
+    if "campaign_s" in result:
+        lines.append(
+            f"default campaign ({result['campaign_configurations']} configurations, collision "
+            f"scenario, Monte Carlo): {result['campaign_s']:.1f} s "
+            f"(target ≤ {result['campaign_target_s']:.0f} s)"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,59 @@
+"""``workbench study [CONFIG] [--out DIR]``: the paper's study — campaign, collisions, coverage."""
+
+from __future__ import annotations
+
+import argparse
+
+import pandas as pd
+
+from workbench.progress import ProgressBar
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``study`` sub-command."""
+    parser = subparsers.add_parser(
+        "study",
+        help="run the paper's study: [T, U, D] campaign, collision scenario, Monte Carlo",
+        description="Co-simulate the plant on each trajectory, evaluate the residual and its "
+        "envelopes for every [T_i, U_j, D_k], run the collision scenario and the Monte Carlo "
+        "coverage, and write summary.csv, collision.csv, coverage.csv and the signals.",
+    )
+    parser.add_argument("config", nargs="?", help="study configuration (TOML, [study] table)")
+    parser.add_argument("--out", default="study-out", help="output folder (default study-out)")
+    parser.add_argument("--robot", help="catalog robot or robot file (overrides the config)")
+    parser.add_argument("--seed", type=int, help="seed (overrides the config)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the study and print the verdicts."""
+    from dataclasses import replace
+
+    from workbench.study import run_study
+    from workbench.study_config import StudyConfig
+
+    config = StudyConfig.from_file(args.config) if args.config else StudyConfig()
+    overrides = {key: getattr(args, key) for key in ("robot", "seed") if getattr(args, key)}
+    config = replace(config, **overrides)
+    bar = ProgressBar(quiet=args.quiet)
+    try:
+        result = run_study(config, progress=bar)
+    finally:
+        bar.close()
+    out = result.save(args.out)
+    with pd.option_context("display.width", 120, "display.precision", 3):
+        columns = [
+            "axis",
+            "threshold_at_collision",
+            "min_detectable",
+            "detected",
+            "delay_s",
+            "false_alarms",
+            "static_min_detectable",
+        ]
+        print(result.collision[columns].to_string(index=False))
+    for finding in result.findings:
+        print(f"- {finding}")
+    print(f"results in {out}/ (summary.csv, collision.csv, coverage.csv, signals/)")
+    return 0

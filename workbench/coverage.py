@@ -1,0 +1,91 @@
+"""Monte Carlo coverage of the envelopes: how often the actual errors leave them.
+
+The identified model χ* and its covariance Σ are fixed (they are what a detector has); the truth
+varies, χ = χ* − δχ with δχ ~ N(0, Σ), over seeded draws. Each draw gives δτ^p = φ(q, q̇, q̈) δχ
+along the co-simulated motion (Coulomb columns left out, as (21)), compared with the fixed
+±k σ_p envelope: the fraction of samples outside, beside the nominal P(|Z| > k) (0.27 % for
+k = 3), and the fraction of whole trajectories with at least one excursion. Both for the online
+envelope (σ_p evaluated at the estimated states q*, q̇*, q̈*, what a detector computes) and for
+σ_p at the true states (where δτ^p is Gaussian with exactly that deviation, so the nominal rate
+must come out: the check of the computation). The gap between the two is the cost of evaluating
+the envelope on filtered, lagging estimates of a closed-loop motion whose true acceleration is
+jerky (friction flips and quantization-driven corrections). The differentiation
+error does not depend on δχ; its rate outside the worst-case bound is that of the run itself.
+A bound that does not hold is a finding to show: the rates are reported as measured.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from workbench.envelopes import parametric_sigma
+from workbench.residuals import coulomb_indices
+from workbench.uncertainty import derived_seed
+
+DRAW_CHUNK = 50
+
+
+def nominal_rate(k: float) -> float:
+    """P(|Z| > k) for a standard normal Z (0.27 % for k = 3)."""
+    return math.erfc(k / math.sqrt(2.0))
+
+
+def parametric_excursions(model, record, run, *, draws: int, seed: int, skip: int):
+    """Per axis: fraction of samples and of trajectories where |φ δχ| > k σ_p, over ``draws``,
+    for the online envelope (σ_p at the estimated states) and for σ_p at the true states."""
+    phi = model.regressor(record.q[skip:], record.qd[skip:], record.qdd[skip:])
+    phi[:, :, coulomb_indices(model.base_names)] = 0.0
+    covariance = run.parameters.covariance
+    online = run.envelopes.parametric[skip:]
+    true_states = run.envelopes.k * parametric_sigma(phi, covariance)
+    eigenvalues, eigenvectors = np.linalg.eigh(covariance)
+    factor = eigenvectors * np.sqrt(np.maximum(eigenvalues, 0.0))  # Σ = F Fᵀ, PSD-safe
+    rng = np.random.default_rng(seed)
+    counts = {"online": np.zeros((2, model.n)), "true": np.zeros((2, model.n))}
+    for start in range(0, draws, DRAW_CHUNK):
+        count = min(DRAW_CHUNK, draws - start)
+        errors = np.abs(
+            np.einsum("kib,db->dki", phi, rng.standard_normal((count, len(covariance))) @ factor.T)
+        )
+        for name, envelope in (("online", online), ("true", true_states)):
+            outside = errors > envelope
+            counts[name][0] += outside.sum(axis=(0, 1))
+            counts[name][1] += outside.any(axis=1).sum(axis=0)
+    scale = np.array([[draws * phi.shape[0]], [draws]])
+    return {name: value / scale for name, value in counts.items()}
+
+
+def coverage_rows(model, record, run, config, *, skip: int) -> list[dict]:
+    """Rows of the coverage table for one configuration run, one per axis."""
+    label = f"coverage-{run.label}"
+    rates = parametric_excursions(
+        model,
+        record,
+        run,
+        draws=config.monte_carlo_draws,
+        seed=derived_seed(config.seed, label),
+        skip=skip,
+    )
+    outside_d = (
+        np.abs(run.analysis.differentiation_error[skip:]) > run.envelopes.differentiation[skip:]
+    )
+    return [
+        {
+            "trajectory": run.trajectory,
+            "uncertainty": run.uncertainty,
+            "differentiation": run.differentiation,
+            "axis": j + 1,
+            "draws": config.monte_carlo_draws,
+            "k": config.k,
+            "nominal_rate": nominal_rate(config.k),
+            "outside_p_rate": rates["online"][0, j],
+            "outside_p_trajectories": rates["online"][1, j],
+            "outside_p_rate_true_states": rates["true"][0, j],
+            "outside_p_trajectories_true_states": rates["true"][1, j],
+            "outside_d_rate": float(outside_d[:, j].mean()),
+            "outside_d_any": bool(outside_d[:, j].any()),
+        }
+        for j in range(model.n)
+    ]

@@ -1,0 +1,348 @@
+"""The paper's study (Section IV): the campaign [T_i, U_j, D_k], the collision scenario and the
+Monte Carlo coverage of the envelopes.
+
+For each trajectory the plant FMU is co-simulated once without collision (the residual does not
+act on the plant, so every U and D is evaluated on the same signals) and, for the collision
+scenario, once with the paper's 1 N·m collisions on each axis in turn. Each U-configuration is
+drawn once (one δχ kept for every simulation of that configuration, paper-notes).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from filters.errors import ConfigError
+from fmus.build import build_plant_fmu
+from identification import DynamicModel, load_robot
+from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
+from workbench.controller import gains_from_robot
+from workbench.coverage import coverage_rows
+from workbench.detection import detect, paper_collisions, static_thresholds
+from workbench.envelopes import Envelopes, envelopes, trajectory_bounds
+from workbench.recording import ClosedLoopResult, save_frame
+from workbench.residuals import ResidualAnalysis, rigid_residual
+from workbench.sensors import EncoderQuantization, ExternalTorque
+from workbench.study_config import TRAJECTORIES, StudyConfig
+from workbench.uncertainty import (
+    ParameterUncertainty,
+    derived_seed,
+    draw_uncertainty,
+    uncertainty_from_estimate,
+)
+
+logger = logging.getLogger(__name__)
+
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass(frozen=True)
+class ConfigurationRun:
+    """One [T, U, D] configuration: its parameters, residual analysis and envelopes."""
+
+    trajectory: str
+    uncertainty: str
+    differentiation: str
+    parameters: ParameterUncertainty
+    analysis: ResidualAnalysis
+    envelopes: Envelopes
+
+    @property
+    def label(self) -> str:
+        """``"T1_U1_D1"``."""
+        return f"{self.trajectory}_{self.uncertainty}_{self.differentiation}"
+
+    def signals(self) -> pd.DataFrame:
+        """Residual, error terms and envelopes in one table (design.md column names)."""
+        envelope = self.envelopes.to_frame().drop(columns="t")
+        return pd.concat([self.analysis.to_frame(), envelope], axis=1)
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """Tables of the study (see :func:`run_study`).
+
+    Attributes
+    ----------
+    summary : pandas.DataFrame
+        Per configuration and axis: maxima of the envelopes and of the actual errors, ε, and the
+        counts of samples where an error left its envelope.
+    collision : pandas.DataFrame
+        Per collision: threshold, detected, delay, false alarms, minimum detectable amplitude
+        (adaptive and static).
+    coverage : pandas.DataFrame
+        Monte Carlo coverage of the envelopes against the nominal rate.
+    findings : tuple of str
+        The paper's qualitative findings, checked on these results.
+    runs : tuple of ConfigurationRun
+        The campaign's runs (with the collision run last).
+    records : dict
+        Trajectory label → co-simulated signals (collision run under ``"<T>_collision"``).
+    config : StudyConfig
+        What produced it.
+    """
+
+    summary: pd.DataFrame
+    collision: pd.DataFrame
+    coverage: pd.DataFrame
+    findings: tuple[str, ...]
+    runs: tuple[ConfigurationRun, ...]
+    records: dict[str, ClosedLoopResult]
+    config: StudyConfig
+
+    def save(self, out_dir: str | Path) -> Path:
+        """Write ``summary.csv``, ``collision.csv``, ``coverage.csv``, ``findings.txt`` and the
+        signal tables as Parquet (``signals/``), each file atomically."""
+        out = Path(out_dir)
+        save_frame(self.summary, out / "summary.csv")
+        save_frame(self.collision, out / "collision.csv")
+        save_frame(self.coverage, out / "coverage.csv")
+        findings = pd.DataFrame({"finding": list(self.findings)})
+        save_frame(findings, out / "findings.csv")
+        for label, record in self.records.items():
+            record.save(out / "signals" / f"record_{label}.parquet")
+        for run in self.runs:
+            save_frame(run.signals(), out / "signals" / f"residual_{run.label}.parquet")
+        return out
+
+
+def _simulate(fmu, model, config: StudyConfig, trajectory: str, collisions=()):
+    closed_loop = ClosedLoopConfig(
+        trajectory=TRAJECTORIES[trajectory],
+        gains=gains_from_robot(model),
+        duration=config.duration,
+        ts=config.ts,
+        quantization=EncoderQuantization(joint=config.kappa, motor=config.kappa),
+        collisions=tuple(collisions),
+    )
+    return simulate_closed_loop(fmu, closed_loop)
+
+
+def _uncertainties(config: StudyConfig, model) -> dict[str, ParameterUncertainty]:
+    result = {}
+    for name, configuration in config.uncertainty_configurations().items():
+        if configuration is None:
+            estimate = config.load_estimate()
+            if estimate.names != model.base_names:
+                raise ConfigError(
+                    f"{config.estimate}: its base parameters ({len(estimate.names)}) are not "
+                    f"those of {model.robot.name!r} ({model.n_b})"
+                )
+            result[name] = uncertainty_from_estimate(estimate, label=name)
+        else:
+            result[name] = draw_uncertainty(
+                configuration,
+                model.base_names,
+                model.base_values,
+                seed=derived_seed(config.seed, name),
+            )
+    return result
+
+
+def _bounds(config: StudyConfig, record, analysis, skip):
+    if config.bounds_from == "reference":
+        return trajectory_bounds(record.q_ref, config.ts)
+    if config.bounds_from == "motion":
+        return np.abs(record.qd[skip:]).max(axis=0), np.abs(record.qdd[skip:]).max(axis=0)
+    states = analysis.states
+    return np.abs(states.qd[skip:]).max(axis=0), np.abs(states.qdd[skip:]).max(axis=0)
+
+
+def analyse(model, record, uncertainty, scheme, config: StudyConfig, labels) -> ConfigurationRun:
+    """Residual and envelopes of one configuration on one co-simulated record."""
+    skip = round(config.settle_time / config.ts)
+    analysis = rigid_residual(model, record, uncertainty, scheme)
+    v_max, a_max = _bounds(config, record, analysis, skip)
+    env = envelopes(
+        model,
+        analysis.states,
+        uncertainty,
+        scheme,
+        timepts=record.timepts,
+        v_max=v_max,
+        a_max=a_max,
+        kappa=config.kappa,
+        k=config.k,
+    )
+    return ConfigurationRun(*labels, parameters=uncertainty, analysis=analysis, envelopes=env)
+
+
+def summary_rows(run: ConfigurationRun, skip: int) -> list[dict]:
+    """The summary table's rows of one configuration, one per axis."""
+    a, env = run.analysis, run.envelopes
+    window = slice(skip, None)
+    dtau_p, dtau_d = np.abs(a.parametric_error[window]), np.abs(a.differentiation_error[window])
+    env_p, env_d = env.parametric[window], env.differentiation[window]
+    threshold = env.threshold()[window]
+    rows = []
+    for j in range(dtau_p.shape[1]):
+        rows.append(
+            {
+                "trajectory": run.trajectory,
+                "uncertainty": run.uncertainty,
+                "differentiation": run.differentiation,
+                "axis": j + 1,
+                "env_p_max": env_p[:, j].max(),
+                "env_d_max": env_d[:, j].max(),
+                "dtau_p_max": dtau_p[:, j].max(),
+                "dtau_d_max": dtau_d[:, j].max(),
+                "eps_max": a.gap[window, j].max(),
+                "outside_p": int(np.count_nonzero(dtau_p[:, j] > env_p[:, j])),
+                "outside_d": int(np.count_nonzero(dtau_d[:, j] > env_d[:, j])),
+                "env_c_max": env.coulomb[window, j].max(),
+                "dtau_c_max": np.abs(a.coulomb_error[window, j]).max(),
+                "threshold_max": threshold[:, j].max(),
+                "threshold_median": float(np.median(threshold[:, j])),
+                "false_alarm_samples": int(
+                    np.count_nonzero(np.abs(a.residual[window, j]) > threshold[:, j])
+                ),
+                "parametric_dominant_fraction": float(np.mean(env_p[:, j] >= env_d[:, j])),
+            }
+        )
+    return rows
+
+
+def run_study(
+    config: StudyConfig | None = None, *, progress: Progress | None = None
+) -> StudyResult:
+    """Run the paper's study: campaign, collision scenario, Monte Carlo coverage.
+
+    Parameters
+    ----------
+    config : StudyConfig, optional
+        Default: the paper's study on the default robot.
+    progress : callable, optional
+        ``progress(stage, done, total)`` after each step of the study.
+    """
+    config = config or StudyConfig()
+    robot = load_robot(config.robot)
+    model = DynamicModel(robot)
+    filters = config.filters()
+    uncertainties = _uncertainties(config, model)
+    scenario = config.collision
+    collisions = paper_collisions(
+        robot.n,
+        amplitude=scenario.amplitude,
+        duration=scenario.duration,
+        first=scenario.first,
+        spacing=scenario.spacing,
+    )
+    last_end = max(c.start + c.duration for c in collisions)
+    if last_end > config.duration:
+        raise ConfigError(
+            f"{config.source}: study.collision: the last collision ends at {last_end:g} s, after "
+            f"the {config.duration:g} s of the run (study.duration)"
+        )
+    skip = round(config.settle_time / config.ts)
+    combos = [(t, u, d) for t in config.trajectories for u in uncertainties for d in filters]
+    total = len(config.trajectories) + len(combos) + 3
+    done = 0
+
+    def step(stage):
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(stage, done, total)
+
+    fmu = build_plant_fmu(robot)
+    records = {}
+    for trajectory in config.trajectories:
+        records[trajectory] = _simulate(fmu, model, config, trajectory)
+        step(f"co-simulation {trajectory}")
+    runs = []
+    for t, u, d in combos:
+        runs.append(analyse(model, records[t], uncertainties[u], filters[d], config, (t, u, d)))
+        step(f"analysis {t}_{u}_{d}")
+    summary = pd.DataFrame([row for run in runs for row in summary_rows(run, skip)])
+    collision_run, collision_table = _collision_study(
+        fmu, model, config, records, uncertainties, filters, collisions, skip
+    )
+    records[f"{scenario.trajectory}_collision"] = collision_run.record
+    step("collision scenario")
+    coverage = pd.DataFrame(
+        [
+            row
+            for run in runs
+            for row in coverage_rows(model, records[run.trajectory], run, config, skip=skip)
+        ]
+    )
+    step("Monte Carlo coverage")
+    findings = qualitative_findings(summary)
+    step("findings")
+    return StudyResult(
+        summary=summary,
+        collision=collision_table,
+        coverage=coverage,
+        findings=findings,
+        runs=(*runs, collision_run.run),
+        records=records,
+        config=config,
+    )
+
+
+@dataclass(frozen=True)
+class _CollisionRun:
+    record: ClosedLoopResult
+    run: ConfigurationRun
+
+
+def _collision_study(fmu, model, config, records, uncertainties, filters, collisions, skip):
+    scenario = config.collision
+    external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in collisions]
+    record = _simulate(fmu, model, config, scenario.trajectory, external)
+    if scenario.trajectory not in records:
+        records[scenario.trajectory] = _simulate(fmu, model, config, scenario.trajectory)
+    uncertainty = (
+        uncertainties.get(scenario.uncertainty)
+        or _uncertainties(
+            StudyConfig(uncertainties=(scenario.uncertainty,), seed=config.seed), model
+        )[scenario.uncertainty]
+    )
+    scheme = filters.get(scenario.differentiation) or config.filters()[scenario.differentiation]
+    labels = (f"{scenario.trajectory}-collision", scenario.uncertainty, scenario.differentiation)
+    run = analyse(model, record, uncertainty, scheme, config, labels)
+    free = analyse(model, records[scenario.trajectory], uncertainty, scheme, config, labels)
+    static = static_thresholds(free.analysis.residual, skip=skip)
+    verdict = detect(
+        record.timepts,
+        run.analysis.residual,
+        run.envelopes.threshold(),
+        collisions,
+        static=static,
+        skip=skip,
+    )
+    table = verdict.to_frame()
+    table["static_to_adaptive"] = table["static_min_detectable"] / table["min_detectable"]
+    static_verdict = detect(record.timepts, run.analysis.residual, static, collisions, skip=skip)
+    table["static_detected"] = static_verdict.table["detected"].to_numpy()
+    table["static_false_alarms"] = static_verdict.table["false_alarms"].to_numpy()
+    return _CollisionRun(record, run), table
+
+
+def qualitative_findings(summary: pd.DataFrame) -> tuple[str, ...]:
+    """The paper's findings (paper-notes), stated as they come out of ``summary``."""
+    findings = []
+    ratio = summary.assign(ratio=summary["env_p_max"] / summary["env_d_max"])
+    for u, group in ratio.groupby("uncertainty"):
+        values = group["ratio"].to_numpy()
+        same_order = np.mean((values > 0.1) & (values < 10.0)) * 100
+        findings.append(
+            f"{u}: env_p/env_d per axis ranges {values.min():.2g}–{values.max():.2g} "
+            f"(median {np.median(values):.2g}); same order (within 10×) on {same_order:.0f} %, "
+            f"parametric dominant on {np.mean(values > 1) * 100:.0f} % of the "
+            "axis-configurations"
+        )
+    if {"T1", "T2"} <= set(summary["trajectory"]):
+        keyed = summary.set_index(["uncertainty", "differentiation", "axis", "trajectory"])
+        total = keyed["env_p_max"] + keyed["env_d_max"]
+        worse = (total.xs("T2", level="trajectory") > total.xs("T1", level="trajectory")).mean()
+        findings.append(
+            f"T2 gives a larger total envelope than T1 on {worse * 100:.0f} % of the "
+            "axis-configurations"
+        )
+    return tuple(findings)

@@ -1,0 +1,183 @@
+"""The configuration of the paper's study (Section IV): which [T_i, U_j, D_k] to run, and how.
+
+A TOML file with a ``[study]`` table (every key optional; the defaults are the paper's study on
+the default robot)::
+
+    [study]
+    robot = "tx40"                         # catalog name or robot file
+    trajectories = ["T1", "T2"]
+    uncertainties = ["U1", "U2"]           # U-configurations, and/or "estimate"
+    estimate = ""                          # an identification estimate.json, for "estimate"
+    differentiations = ["D1", "D2"]        # built-in schemes or filters of filters_file
+    filters_file = ""                      # a TOML file with [filters.NAME] tables
+    duration = 10.0                        # s per co-simulation
+    ts = 0.001                             # s
+    kappa = 5.99e-6                        # encoder resolution (rad)
+    k = 3.0                                # coverage factor of the envelopes
+    seed = 0
+    settle_time = 0.2                      # s left out at the start (filters, controller)
+    bounds_from = "estimated"              # v_max, a_max of the bounds A_d, A_dd
+    monte_carlo_draws = 200
+    [study.collision]                      # the collision scenario
+    trajectory = "T1"
+    uncertainty = "U1"
+    differentiation = "D1"
+    amplitude = 1.0                        # N·m
+    duration = 0.5                         # s, on each axis in turn
+    first = 1.0                            # s, start of the first collision
+    spacing = 1.5                          # s between starts
+    [study.uncertainty.U3]                 # more U-configurations: max %σ
+    max_percent = 10.0
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from filters import DiscreteFilter, filter_by_name, load_filter_config
+from filters.errors import ConfigError
+from identification.estimate import Estimate
+from workbench.config import Field, load_toml, read_table
+from workbench.sensors import DEFAULT_RESOLUTION
+from workbench.trajectories import FilteredTriangularTrajectory, SinusoidalTrajectory
+from workbench.uncertainty import U1, U2, UConfiguration
+
+BoundsSource = Literal["estimated", "reference", "motion"]
+TRAJECTORIES = {"T1": SinusoidalTrajectory(), "T2": FilteredTriangularTrajectory()}
+BUILT_IN_FILTERS = ("D1", "D2", "backward")
+
+COLLISION_SCHEMA = {
+    "trajectory": Field(str, "T1", choices=tuple(TRAJECTORIES)),
+    "uncertainty": Field(str, "U1"),
+    "differentiation": Field(str, "D1"),
+    "amplitude": Field(float, 1.0),
+    "duration": Field(float, 0.5, minimum=0.0),
+    "first": Field(float, 1.0, minimum=0.0),
+    "spacing": Field(float, 1.5, minimum=0.0),
+}
+STUDY_SCHEMA = {
+    "robot": Field(str, "tx40"),
+    "trajectories": Field(list, ["T1", "T2"], choices=tuple(TRAJECTORIES)),
+    "uncertainties": Field(list, ["U1", "U2"]),
+    "estimate": Field(str, ""),
+    "differentiations": Field(list, ["D1", "D2"]),
+    "filters_file": Field(str, ""),
+    "duration": Field(float, 10.0, minimum=0.01),
+    "ts": Field(float, 1e-3, minimum=1e-6),
+    "kappa": Field(float, DEFAULT_RESOLUTION, minimum=0.0),
+    "k": Field(float, 3.0, minimum=0.0),
+    "seed": Field(int, 0),
+    "settle_time": Field(float, 0.2, minimum=0.0),
+    "bounds_from": Field(str, "estimated", choices=("estimated", "reference", "motion")),
+    "monte_carlo_draws": Field(int, 200, minimum=1),
+    "collision": COLLISION_SCHEMA,
+}
+
+
+@dataclass(frozen=True)
+class CollisionScenario:
+    """The paper's collision test: ``amplitude`` N·m for ``duration`` s on each axis in turn."""
+
+    trajectory: str = "T1"
+    uncertainty: str = "U1"
+    differentiation: str = "D1"
+    amplitude: float = 1.0
+    duration: float = 0.5
+    first: float = 1.0
+    spacing: float = 1.5
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """What the study runs (see the module docstring for the meaning of each field)."""
+
+    robot: str = "tx40"
+    trajectories: tuple[str, ...] = ("T1", "T2")
+    uncertainties: tuple[str, ...] = ("U1", "U2")
+    estimate: str = ""
+    differentiations: tuple[str, ...] = ("D1", "D2")
+    filters_file: str = ""
+    duration: float = 10.0
+    ts: float = 1e-3
+    kappa: float = DEFAULT_RESOLUTION
+    k: float = 3.0
+    seed: int = 0
+    settle_time: float = 0.2
+    bounds_from: BoundsSource = "estimated"
+    monte_carlo_draws: int = 200
+    collision: CollisionScenario = field(default_factory=CollisionScenario)
+    extra_uncertainties: tuple[UConfiguration, ...] = ()
+    source: str = "<default>"
+
+    @classmethod
+    def from_mapping(cls, data: dict[str, Any], *, source: str = "<mapping>") -> StudyConfig:
+        """Build from a parsed TOML document with a ``[study]`` table (checked, see module)."""
+        study = dict(data.get("study", {}))
+        extra = study.pop("uncertainty", {})
+        values = read_table(study, STUDY_SCHEMA, path="study", source=source)
+        unknown_top = sorted(set(data) - {"study"})
+        if unknown_top:
+            raise ConfigError(f"{source}: unknown table {unknown_top[0]}; accepted: study")
+        extras = tuple(
+            UConfiguration(
+                name,
+                read_table(
+                    table,
+                    {"max_percent": Field(float, 5.0)},
+                    path=f"study.uncertainty.{name}",
+                    source=source,
+                )["max_percent"],
+            )
+            for name, table in extra.items()
+        )
+        values["collision"] = CollisionScenario(**values["collision"])
+        for key in ("trajectories", "uncertainties", "differentiations"):
+            values[key] = tuple(values[key])
+        config = cls(**values, extra_uncertainties=extras, source=source)
+        config.check()
+        return config
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> StudyConfig:
+        """Read a study configuration file."""
+        return cls.from_mapping(load_toml(path), source=str(path))
+
+    def uncertainty_configurations(self) -> dict[str, UConfiguration | None]:
+        """Name → U-configuration (None for ``"estimate"``, which reads :attr:`estimate`)."""
+        known = {"U1": U1, "U2": U2} | {u.name: u for u in self.extra_uncertainties}
+        return {name: (None if name == "estimate" else known[name]) for name in self.uncertainties}
+
+    def load_estimate(self) -> Estimate:
+        """The identification estimate named by :attr:`estimate`."""
+        return Estimate.load(self.estimate)
+
+    def filters(self) -> dict[str, DiscreteFilter]:
+        """Name → differentiation filter, built-in or from :attr:`filters_file`."""
+        user = load_filter_config(self.filters_file, ts=self.ts) if self.filters_file else {}
+        return {
+            name: user[name] if name in user else filter_by_name(name, ts=self.ts)
+            for name in self.differentiations
+        }
+
+    def check(self) -> None:
+        """Refuse names that do not resolve, naming the key and the accepted values."""
+        known = {"U1", "U2", "estimate"} | {u.name for u in self.extra_uncertainties}
+        for name in (*self.uncertainties, self.collision.uncertainty):
+            if name not in known:
+                raise ConfigError(
+                    f"{self.source}: study.uncertainties: {name!r} is not one of "
+                    f"{', '.join(sorted(known))}"
+                )
+        if "estimate" in self.uncertainties and not self.estimate:
+            raise ConfigError(f"{self.source}: study.estimate: a file is needed for 'estimate'")
+        user = (
+            set(load_filter_config(self.filters_file, ts=self.ts)) if self.filters_file else set()
+        )
+        for name in (*self.differentiations, self.collision.differentiation):
+            if name not in user and name not in BUILT_IN_FILTERS:
+                raise ConfigError(
+                    f"{self.source}: study.differentiations: {name!r} is neither a built-in "
+                    f"scheme ({', '.join(BUILT_IN_FILTERS)}) nor a filter of the filters_file"
+                )

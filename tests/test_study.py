@@ -158,3 +158,29 @@ def test_collisions_must_fit_in_the_run():
     )
     with pytest.raises(ConfigError, match="last collision ends at 9"):
         run_study(config)
+
+
+def test_elastic_study_runs_both_formulations():
+    """tx40-elastic, fl1 (22) and fl2 (23): the position term K*(δq − δθ) of fl1 stays within its
+    bound K*(κ_q + κ_θ)/2 (worst case of two quantizations, no sample may leave it), fl2 has none,
+    and ε stays below 1e-2·[2.16, 1.66, 1.03, 0.87, 0.57, 0.34] N·m as in the rigid study."""
+    config = StudyConfig(
+        robot="tx40-elastic",
+        model="elastic",
+        trajectories=("T1",),
+        uncertainties=("U1",),
+        differentiations=("D1",),
+        duration=4.0,
+        monte_carlo_draws=10,
+        collision=CollisionScenario(first=0.5, spacing=0.55, duration=0.3),
+    )
+    result = run_study(config)
+    summary = result.summary.set_index(["formulation", "axis"])
+    assert set(result.summary["formulation"]) == {"fl1", "fl2"}
+    fl1 = summary.loc["fl1"]
+    assert (fl1["position_max"] <= fl1["env_q_max"] * (1 + 1e-9)).all()
+    assert (fl1["env_q_max"] > 0).all() and (summary.loc["fl2", "position_max"] == 0).all()
+    paper = 1e-2 * np.array([2.16, 1.66, 1.03, 0.87, 0.57, 0.34])
+    for formulation in ("fl1", "fl2"):
+        assert np.all(summary.loc[formulation, "eps_max"].to_numpy() <= paper)
+    assert any(finding.startswith("elastic:") for finding in result.findings)

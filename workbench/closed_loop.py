@@ -224,4 +224,6 @@ class _Loop:
             theta=theta,
             theta_meas=None if theta is None else quantize(theta, quantization.motor),
             ts=self.config.ts,
+            thetad=block("thetad"),
+            thetadd=block("thetadd"),
         )

@@ -32,10 +32,23 @@ def nominal_rate(k: float) -> float:
     return math.erfc(k / math.sqrt(2.0))
 
 
+def true_regressor(model, record, formulation: str, skip: int) -> np.ndarray:
+    """φ along the true motion: (5) for the rigid model, the rows of (6) of an elastic one."""
+    window = slice(skip, None)
+    if formulation == "rigid":
+        return model.regressor(record.q[window], record.qd[window], record.qdd[window])
+    states = [
+        getattr(record, name)[window] for name in ("q", "qd", "qdd", "theta", "thetad", "thetadd")
+    ]
+    phi = model.regressor(*states)
+    n = model.n
+    return phi[:, :n] if formulation == "fl1" else phi[:, :n] + phi[:, n:]
+
+
 def parametric_excursions(model, record, run, *, draws: int, seed: int, skip: int):
     """Per axis: fraction of samples and of trajectories where |φ δχ| > k σ_p, over ``draws``,
     for the online envelope (σ_p at the estimated states) and for σ_p at the true states."""
-    phi = model.regressor(record.q[skip:], record.qd[skip:], record.qdd[skip:])
+    phi = true_regressor(model, record, run.formulation, skip)
     phi[:, :, coulomb_indices(model.base_names)] = 0.0
     covariance = run.parameters.covariance
     online = run.envelopes.parametric[skip:]
@@ -76,6 +89,7 @@ def coverage_rows(model, record, run, config, *, skip: int) -> list[dict]:
             "trajectory": run.trajectory,
             "uncertainty": run.uncertainty,
             "differentiation": run.differentiation,
+            "formulation": run.formulation,
             "axis": j + 1,
             "draws": config.monte_carlo_draws,
             "k": config.k,

@@ -56,6 +56,9 @@ class Envelopes:
         docstring): k σ_Fs, plus 4|F_s*| in the reversal zone.
     derivative_bounds : filters.DerivativeBounds
         b_d = A_d + kσ_d and b_dd = A_dd + kσ_dd per axis, with their parts.
+    position : numpy.ndarray or None
+        Bound on the position-quantization term K*(δq − δθ) of the elastic link equation (2)
+        (fl1), which (22) leaves out; None for the other formulations.
     """
 
     timepts: np.ndarray
@@ -65,10 +68,13 @@ class Envelopes:
     differentiation: np.ndarray
     coulomb: np.ndarray
     derivative_bounds: DerivativeBounds
+    position: np.ndarray | None = None
 
     def threshold(self, *, include_coulomb: bool = True) -> np.ndarray:
         """The adaptive detection threshold: the sum of the envelopes."""
         total = self.parametric + self.differentiation
+        if self.position is not None:
+            total = total + self.position
         return total + self.coulomb if include_coulomb else total
 
     def dominant(self) -> np.ndarray:
@@ -84,6 +90,8 @@ class Envelopes:
             "env_c": self.coulomb,
             "threshold": self.threshold(),
         }
+        if self.position is not None:
+            blocks["env_q"] = self.position
         for prefix, values in blocks.items():
             columns.update({f"{prefix}{j + 1}": values[:, j] for j in range(values.shape[1])})
         return pd.DataFrame(columns)

@@ -19,7 +19,19 @@ import pandas as pd
 from filters.errors import ConfigError
 
 FileFormat = Literal["parquet", "csv"]
-BLOCK_ORDER = ("q_ref", "q", "qd", "qdd", "q_meas", "theta", "theta_meas", "tau_m", "tau_ext")
+BLOCK_ORDER = (
+    "q_ref",
+    "q",
+    "qd",
+    "qdd",
+    "q_meas",
+    "theta",
+    "thetad",
+    "thetadd",
+    "theta_meas",
+    "tau_m",
+    "tau_ext",
+)
 
 
 @dataclass(frozen=True)
@@ -38,6 +50,9 @@ class ClosedLoopResult:
         (N, n) motor position and its quantized reading (elastic plants).
     ts : float
         Sampling time (s).
+    thetad, thetadd : numpy.ndarray or None
+        (N, n) motor velocity and acceleration (elastic plants), columns ``thetad{j}``,
+        ``thetadd{j}``.
     """
 
     timepts: np.ndarray
@@ -51,6 +66,8 @@ class ClosedLoopResult:
     theta: np.ndarray | None
     theta_meas: np.ndarray | None
     ts: float
+    thetad: np.ndarray | None = None
+    thetadd: np.ndarray | None = None
 
     @property
     def n(self) -> int:

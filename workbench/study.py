@@ -24,6 +24,7 @@ from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
 from workbench.controller import gains_from_robot
 from workbench.coverage import coverage_rows
 from workbench.detection import detect, paper_collisions, static_thresholds
+from workbench.elastic_residuals import elastic_envelopes, elastic_residual
 from workbench.envelopes import Envelopes, envelopes, trajectory_bounds
 from workbench.recording import ClosedLoopResult, save_frame
 from workbench.residuals import ResidualAnalysis, rigid_residual
@@ -51,11 +52,14 @@ class ConfigurationRun:
     parameters: ParameterUncertainty
     analysis: ResidualAnalysis
     envelopes: Envelopes
+    formulation: str = "rigid"
+    position_error: np.ndarray | None = None
 
     @property
     def label(self) -> str:
-        """``"T1_U1_D1"``."""
-        return f"{self.trajectory}_{self.uncertainty}_{self.differentiation}"
+        """``"T1_U1_D1"`` (``"T1_U1_D1_fl1"`` for an elastic formulation)."""
+        label = f"{self.trajectory}_{self.uncertainty}_{self.differentiation}"
+        return label if self.formulation == "rigid" else f"{label}_{self.formulation}"
 
     def signals(self) -> pd.DataFrame:
         """Residual, error terms and envelopes in one table (design.md column names)."""
@@ -111,8 +115,9 @@ class StudyResult:
         return out
 
 
-def _simulate(fmu, model, config: StudyConfig, trajectory: str, collisions=()):
-    closed_loop = ClosedLoopConfig(
+def simulate_trajectory(fmu, model, config: StudyConfig, trajectory: str, collisions=()):
+    """Co-simulate the closed loop on one of the study's trajectories (``"T1"``, ``"T2"``)."""
+    closed_loop = ClosedLoopConfig(  # the elastic plant feeds back the motor encoder
         trajectory=TRAJECTORIES[trajectory],
         gains=gains_from_robot(model),
         duration=config.duration,
@@ -144,20 +149,25 @@ def _uncertainties(config: StudyConfig, model) -> dict[str, ParameterUncertainty
     return result
 
 
-def _bounds(config: StudyConfig, record, analysis, skip):
+def motion_bounds(config: StudyConfig, record, states, skip):
+    """v_max, a_max for the bounds A_d, A_dd: of the reference, the true motion, or (default)
+    the estimated motion — the closed loop's motion has accelerations the reference lacks."""
     if config.bounds_from == "reference":
         return trajectory_bounds(record.q_ref, config.ts)
     if config.bounds_from == "motion":
         return np.abs(record.qd[skip:]).max(axis=0), np.abs(record.qdd[skip:]).max(axis=0)
-    states = analysis.states
     return np.abs(states.qd[skip:]).max(axis=0), np.abs(states.qdd[skip:]).max(axis=0)
 
 
-def analyse(model, record, uncertainty, scheme, config: StudyConfig, labels) -> ConfigurationRun:
+def analyse(
+    model, record, uncertainty, scheme, config: StudyConfig, labels, formulation="rigid"
+) -> ConfigurationRun:
     """Residual and envelopes of one configuration on one co-simulated record."""
     skip = round(config.settle_time / config.ts)
+    if formulation != "rigid":
+        return _analyse_elastic(model, record, uncertainty, scheme, config, labels, formulation)
     analysis = rigid_residual(model, record, uncertainty, scheme)
-    v_max, a_max = _bounds(config, record, analysis, skip)
+    v_max, a_max = motion_bounds(config, record, analysis.states, skip)
     env = envelopes(
         model,
         analysis.states,
@@ -172,6 +182,52 @@ def analyse(model, record, uncertainty, scheme, config: StudyConfig, labels) -> 
     return ConfigurationRun(*labels, parameters=uncertainty, analysis=analysis, envelopes=env)
 
 
+def _analyse_elastic(model, record, uncertainty, scheme, config, labels, formulation):
+    skip = round(config.settle_time / config.ts)
+    analysis, states, position = elastic_residual(model, record, uncertainty, scheme, formulation)
+    motor_record = _MotorView(record)
+    env = elastic_envelopes(
+        model,
+        states,
+        uncertainty,
+        scheme,
+        formulation,
+        timepts=record.timepts,
+        joint_bounds=motion_bounds(config, record, states.joint, skip),
+        motor_bounds=motion_bounds(config, motor_record, states.motor, skip),
+        kappa_joint=config.kappa,
+        kappa_motor=config.kappa,
+        k=config.k,
+    )
+    return ConfigurationRun(
+        *labels,
+        parameters=uncertainty,
+        analysis=analysis,
+        envelopes=env,
+        formulation=formulation,
+        position_error=position,
+    )
+
+
+@dataclass(frozen=True)
+class _MotorView:
+    """The motor side of an elastic record, seen as a joint record (for the bounds)."""
+
+    record: ClosedLoopResult
+
+    @property
+    def q_ref(self):
+        return self.record.q_ref
+
+    @property
+    def qd(self):
+        return self.record.thetad
+
+    @property
+    def qdd(self):
+        return self.record.thetadd
+
+
 def summary_rows(run: ConfigurationRun, skip: int) -> list[dict]:
     """The summary table's rows of one configuration, one per axis."""
     a, env = run.analysis, run.envelopes
@@ -179,31 +235,33 @@ def summary_rows(run: ConfigurationRun, skip: int) -> list[dict]:
     dtau_p, dtau_d = np.abs(a.parametric_error[window]), np.abs(a.differentiation_error[window])
     env_p, env_d = env.parametric[window], env.differentiation[window]
     threshold = env.threshold()[window]
+    alarms = np.abs(a.residual[window]) > threshold
     rows = []
     for j in range(dtau_p.shape[1]):
-        rows.append(
-            {
-                "trajectory": run.trajectory,
-                "uncertainty": run.uncertainty,
-                "differentiation": run.differentiation,
-                "axis": j + 1,
-                "env_p_max": env_p[:, j].max(),
-                "env_d_max": env_d[:, j].max(),
-                "dtau_p_max": dtau_p[:, j].max(),
-                "dtau_d_max": dtau_d[:, j].max(),
-                "eps_max": a.gap[window, j].max(),
-                "outside_p": int(np.count_nonzero(dtau_p[:, j] > env_p[:, j])),
-                "outside_d": int(np.count_nonzero(dtau_d[:, j] > env_d[:, j])),
-                "env_c_max": env.coulomb[window, j].max(),
-                "dtau_c_max": np.abs(a.coulomb_error[window, j]).max(),
-                "threshold_max": threshold[:, j].max(),
-                "threshold_median": float(np.median(threshold[:, j])),
-                "false_alarm_samples": int(
-                    np.count_nonzero(np.abs(a.residual[window, j]) > threshold[:, j])
-                ),
-                "parametric_dominant_fraction": float(np.mean(env_p[:, j] >= env_d[:, j])),
-            }
-        )
+        row = {
+            "trajectory": run.trajectory,
+            "uncertainty": run.uncertainty,
+            "differentiation": run.differentiation,
+            "axis": j + 1,
+            "env_p_max": env_p[:, j].max(),
+            "env_d_max": env_d[:, j].max(),
+            "dtau_p_max": dtau_p[:, j].max(),
+            "dtau_d_max": dtau_d[:, j].max(),
+            "eps_max": a.gap[window, j].max(),
+            "outside_p": int(np.count_nonzero(dtau_p[:, j] > env_p[:, j])),
+            "outside_d": int(np.count_nonzero(dtau_d[:, j] > env_d[:, j])),
+            "formulation": run.formulation,
+            "env_c_max": env.coulomb[window, j].max(),
+            "dtau_c_max": np.abs(a.coulomb_error[window, j]).max(),
+            "threshold_max": threshold[:, j].max(),
+            "threshold_median": float(np.median(threshold[:, j])),
+            "false_alarm_samples": int(np.count_nonzero(alarms[:, j])),
+            "parametric_dominant_fraction": float(np.mean(env_p[:, j] >= env_d[:, j])),
+        }
+        if run.position_error is not None:
+            row["position_max"] = np.abs(run.position_error[window, j]).max()
+            row["env_q_max"] = 0.0 if env.position is None else env.position[window, j].max()
+        rows.append(row)
     return rows
 
 
@@ -221,7 +279,7 @@ def run_study(
     """
     config = config or StudyConfig()
     robot = load_robot(config.robot)
-    model = DynamicModel(robot)
+    model = DynamicModel(robot, elastic=config.model == "elastic")
     filters = config.filters()
     uncertainties = _uncertainties(config, model)
     scenario = config.collision
@@ -239,7 +297,13 @@ def run_study(
             f"the {config.duration:g} s of the run (study.duration)"
         )
     skip = round(config.settle_time / config.ts)
-    combos = [(t, u, d) for t in config.trajectories for u in uncertainties for d in filters]
+    combos = [
+        (t, u, d, f)
+        for t in config.trajectories
+        for u in uncertainties
+        for d in filters
+        for f in config.residual_formulations()
+    ]
     total = len(config.trajectories) + len(combos) + 3
     done = 0
 
@@ -249,15 +313,15 @@ def run_study(
         if progress is not None:
             progress(stage, done, total)
 
-    fmu = build_plant_fmu(robot)
+    fmu = build_plant_fmu(robot, elastic=model.elastic)
     records = {}
     for trajectory in config.trajectories:
-        records[trajectory] = _simulate(fmu, model, config, trajectory)
+        records[trajectory] = simulate_trajectory(fmu, model, config, trajectory)
         step(f"co-simulation {trajectory}")
     runs = []
-    for t, u, d in combos:
-        runs.append(analyse(model, records[t], uncertainties[u], filters[d], config, (t, u, d)))
-        step(f"analysis {t}_{u}_{d}")
+    for t, u, d, f in combos:
+        runs.append(analyse(model, records[t], uncertainties[u], filters[d], config, (t, u, d), f))
+        step(f"analysis {runs[-1].label}")
     summary = pd.DataFrame([row for run in runs for row in summary_rows(run, skip)])
     collision_run, collision_table = _collision_study(
         fmu, model, config, records, uncertainties, filters, collisions, skip
@@ -294,9 +358,9 @@ class _CollisionRun:
 def _collision_study(fmu, model, config, records, uncertainties, filters, collisions, skip):
     scenario = config.collision
     external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in collisions]
-    record = _simulate(fmu, model, config, scenario.trajectory, external)
+    record = simulate_trajectory(fmu, model, config, scenario.trajectory, external)
     if scenario.trajectory not in records:
-        records[scenario.trajectory] = _simulate(fmu, model, config, scenario.trajectory)
+        records[scenario.trajectory] = simulate_trajectory(fmu, model, config, scenario.trajectory)
     uncertainty = (
         uncertainties.get(scenario.uncertainty)
         or _uncertainties(
@@ -305,8 +369,11 @@ def _collision_study(fmu, model, config, records, uncertainties, filters, collis
     )
     scheme = filters.get(scenario.differentiation) or config.filters()[scenario.differentiation]
     labels = (f"{scenario.trajectory}-collision", scenario.uncertainty, scenario.differentiation)
-    run = analyse(model, record, uncertainty, scheme, config, labels)
-    free = analyse(model, records[scenario.trajectory], uncertainty, scheme, config, labels)
+    formulation = config.residual_formulations()[0]
+    run = analyse(model, record, uncertainty, scheme, config, labels, formulation)
+    free = analyse(
+        model, records[scenario.trajectory], uncertainty, scheme, config, labels, formulation
+    )
     static = static_thresholds(free.analysis.residual, skip=skip)
     verdict = detect(
         record.timepts,
@@ -344,5 +411,15 @@ def qualitative_findings(summary: pd.DataFrame) -> tuple[str, ...]:
         findings.append(
             f"T2 gives a larger total envelope than T1 on {worse * 100:.0f} % of the "
             "axis-configurations"
+        )
+    if {"fl1", "fl2"} <= set(summary["formulation"]):
+        by_form = summary.groupby("formulation")
+        medians = by_form["threshold_median"].median()
+        alarms = by_form["false_alarm_samples"].sum()
+        findings.append(
+            f"elastic: median threshold fl1 {medians['fl1']:.3g} N·m vs fl2 {medians['fl2']:.3g} "
+            f"N·m; samples beyond the threshold without collision fl1 {alarms['fl1']} vs fl2 "
+            f"{alarms['fl2']} (fl1 carries the stiffness times the encoders' quantization and the "
+            "link's elastic oscillations; in fl2 the stiffness cancels)"
         )
     return tuple(findings)

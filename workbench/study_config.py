@@ -5,6 +5,8 @@ the default robot)::
 
     [study]
     robot = "tx40"                         # catalog name or robot file
+    model = "rigid"                        # or "elastic" (robot with elastic data)
+    formulations = ["fl1", "fl2"]          # elastic residuals: link eq. (2), summed eq. (4)
     trajectories = ["T1", "T2"]
     uncertainties = ["U1", "U2"]           # U-configurations, and/or "estimate"
     estimate = ""                          # an identification estimate.json, for "estimate"
@@ -59,6 +61,8 @@ COLLISION_SCHEMA = {
 }
 STUDY_SCHEMA = {
     "robot": Field(str, "tx40"),
+    "model": Field(str, "rigid", choices=("rigid", "elastic")),
+    "formulations": Field(list, ["fl1", "fl2"], choices=("fl1", "fl2")),
     "trajectories": Field(list, ["T1", "T2"], choices=tuple(TRAJECTORIES)),
     "uncertainties": Field(list, ["U1", "U2"]),
     "estimate": Field(str, ""),
@@ -94,6 +98,8 @@ class StudyConfig:
     """What the study runs (see the module docstring for the meaning of each field)."""
 
     robot: str = "tx40"
+    model: Literal["rigid", "elastic"] = "rigid"
+    formulations: tuple[str, ...] = ("fl1", "fl2")
     trajectories: tuple[str, ...] = ("T1", "T2")
     uncertainties: tuple[str, ...] = ("U1", "U2")
     estimate: str = ""
@@ -133,7 +139,7 @@ class StudyConfig:
             for name, table in extra.items()
         )
         values["collision"] = CollisionScenario(**values["collision"])
-        for key in ("trajectories", "uncertainties", "differentiations"):
+        for key in ("trajectories", "uncertainties", "differentiations", "formulations"):
             values[key] = tuple(values[key])
         config = cls(**values, extra_uncertainties=extras, source=source)
         config.check()
@@ -143,6 +149,10 @@ class StudyConfig:
     def from_file(cls, path: str | Path) -> StudyConfig:
         """Read a study configuration file."""
         return cls.from_mapping(load_toml(path), source=str(path))
+
+    def residual_formulations(self) -> tuple[str, ...]:
+        """``("rigid",)`` for the rigid model, else the configured elastic formulations."""
+        return ("rigid",) if self.model == "rigid" else self.formulations
 
     def uncertainty_configurations(self) -> dict[str, UConfiguration | None]:
         """Name → U-configuration (None for ``"estimate"``, which reads :attr:`estimate`)."""

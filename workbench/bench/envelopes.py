@@ -17,7 +17,7 @@ from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
 from workbench.envelopes import envelopes
 from workbench.residuals import rigid_residual
-from workbench.study import _bounds, _simulate, run_study
+from workbench.study import motion_bounds, run_study, simulate_trajectory
 from workbench.study_config import StudyConfig
 from workbench.uncertainty import U1, draw_uncertainty
 
@@ -37,11 +37,13 @@ def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
     config = StudyConfig()
     robot = load_robot(config.robot)
     model = DynamicModel(robot)
-    record = _simulate(build_plant_fmu(robot), model, config, "T1")
+    record = simulate_trajectory(build_plant_fmu(robot), model, config, "T1")
     uncertainty = draw_uncertainty(U1, model.base_names, model.base_values, seed=0)
     scheme = filter_by_name("D1", ts=config.ts)
     analysis = rigid_residual(model, record, uncertainty, scheme)
-    v_max, a_max = _bounds(config, record, analysis, round(config.settle_time / config.ts))
+    v_max, a_max = motion_bounds(
+        config, record, analysis.states, round(config.settle_time / config.ts)
+    )
 
     def both_envelopes():
         return envelopes(

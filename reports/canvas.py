@@ -1,0 +1,113 @@
+"""The drawing surface of the reports: figures on an Agg canvas and their PNG/SVG files.
+
+Figures are :class:`matplotlib.figure.Figure` objects attached to
+:class:`~matplotlib.backends.backend_agg.FigureCanvasAgg`: they render headless and never enter
+pyplot's figure registry. matplotlib is imported when a figure is made, not at import.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+
+from reports.files import check_file_stem, write_bytes_atomic
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+
+def new_figure(
+    *, nrows: int = 1, ncols: int = 1, size: tuple[float, float] = (8.0, 4.5), sharex: bool = False
+) -> tuple[Figure, np.ndarray]:
+    """Return a constrained-layout figure on an Agg canvas and its axes as a 2-D array.
+
+    Parameters
+    ----------
+    nrows, ncols : int, optional
+        Grid of axes.
+    size : tuple of float, optional
+        Width and height in inches.
+    sharex : bool, optional
+        Share the x axis between all axes.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=size, layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.subplots(nrows, ncols, sharex=sharex, squeeze=False)
+    return figure, axes
+
+
+@dataclass(frozen=True)
+class SavedFigure:
+    """Files of a saved figure and its PNG bytes (for embedding in the HTML page).
+
+    Attributes
+    ----------
+    name : str
+        The file stem.
+    png_path : Path
+        ``DIR/figures/NAME.png``.
+    svg_path : Path or None
+        ``DIR/figures/NAME.svg``, None when not written.
+    png : bytes
+        The PNG as written.
+    """
+
+    name: str
+    png_path: Path
+    svg_path: Path | None
+    png: bytes = field(repr=False)
+
+
+def figure_bytes(figure: Figure, *, fmt: Literal["png", "svg"] = "png", dpi: int = 150) -> bytes:
+    """Return the figure encoded as PNG or SVG, without a creation date (reproducible files)."""
+    from matplotlib import rc_context
+
+    buffer = io.BytesIO()
+    metadata = {"Date": None} if fmt == "svg" else None
+    with rc_context({"svg.hashsalt": "workbench", "svg.fonttype": "path"}):
+        figure.savefig(buffer, format=fmt, dpi=dpi, metadata=metadata)
+    return buffer.getvalue()
+
+
+def save_figure(
+    figure: Figure, out_dir: str | Path, name: str, *, dpi: int = 150, svg: bool = True
+) -> SavedFigure:
+    """Write ``out_dir/figures/NAME.png`` and ``NAME.svg`` atomically.
+
+    Parameters
+    ----------
+    figure : Figure
+        The figure.
+    out_dir : str or Path
+        The report folder.
+    name : str
+        The file stem (letters, digits, ``_ . -``).
+    dpi : int, optional
+        Resolution of the PNG.
+    svg : bool, optional
+        Also write the SVG (vector, for papers; large for long noisy signals).
+
+    Returns
+    -------
+    SavedFigure
+
+    Raises
+    ------
+    ConfigError
+        If ``name`` is not a plain file stem.
+    """
+    stem = check_file_stem(name, what="figure name")
+    folder = Path(out_dir) / "figures"
+    png = figure_bytes(figure, fmt="png", dpi=dpi)
+    png_path = write_bytes_atomic(folder / f"{stem}.png", png)
+    svg_path = None
+    if svg:
+        svg_path = write_bytes_atomic(folder / f"{stem}.svg", figure_bytes(figure, fmt="svg"))
+    return SavedFigure(name=stem, png_path=png_path, svg_path=svg_path, png=png)

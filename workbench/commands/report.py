@@ -1,0 +1,144 @@
+"""``workbench report``: write a report folder (``report filters``: the Bode/noise-variance part).
+
+Each sub-command renders one part of the main job's report on its own, into ``--out DIR``
+(``DIR/report.html``, ``DIR/figures/*.png|svg``, ``DIR/tables/*.csv``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from filters.schemes import DEFAULT_OMEGA_C, DEFAULT_TS
+from workbench import __version__
+from workbench.commands.filters import selected_filters
+
+DEFAULT_OUT = Path("workbench-report")
+"""Default report folder, relative to the working directory."""
+
+PROJECT_DISTRIBUTION = "impact-workbench"
+
+
+def register(
+    subparsers: argparse._SubParsersAction[argparse.ArgumentParser],
+) -> argparse.ArgumentParser:
+    """Add the ``report`` command and its sub-commands to ``subparsers``; return its parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``workbench`` parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``report`` parser, with ``handler`` set to :func:`run`, which dispatches on
+        ``args.report`` through :data:`PARTS`.
+    """
+    parser = subparsers.add_parser(
+        "report",
+        help="write one part of the report (filters: Bode and noise-variance report)",
+        description="Write one part of the workbench report as a self-contained HTML page "
+        "with its figures (PNG, SVG) and tables (CSV).",
+    )
+    parts = parser.add_subparsers(dest="report", required=True, metavar="PART")
+    register_filters(parts)
+    parser.set_defaults(handler=run)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the chosen part (``args.report``) and return its exit status."""
+    return PARTS[args.report](args)
+
+
+def register_filters(
+    parts: argparse._SubParsersAction[argparse.ArgumentParser],
+) -> argparse.ArgumentParser:
+    """Add ``report filters`` to the sub-commands of ``report`` and return its parser."""
+    parser = parts.add_parser(
+        "filters",
+        help="Bode plots (Fig. 1), noise-variance gains (Table I) and bounds A_d, A_dd",
+        description="Write the differentiation part of the report for D1 (11), D2 (12) and "
+        "the [filters.NAME] tables of a TOML file: Fig. 1, Table I beside the closed forms "
+        "(24), (25) and the paper's values, and the bounds A_d, A_dd on the paper's T1.",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_OUT,
+        metavar="DIR",
+        help="report folder (default: ./%(default)s)",
+    )
+    parser.add_argument(
+        "--ts", type=float, default=DEFAULT_TS, help="sampling time in s (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--wc",
+        type=float,
+        default=DEFAULT_OMEGA_C,
+        help="cut-off pulsation of D2 in rad/s (default: 2*pi*110 = %(default).6g)",
+    )
+    parser.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="TOML file with one [filters.NAME] table per user filter (num, den, optional ts)",
+    )
+    parser.add_argument(
+        "--kappa",
+        type=float,
+        default=None,
+        metavar="K",
+        help="position resolution in rad; noise variance K^2/12 "
+        "(default: 2*pi/(2^15*32), a 15-bit encoder behind 32:1 gears)",
+    )
+    return parser
+
+
+def _config_text(args: argparse.Namespace, *, kappa: float) -> str:
+    """The command's settings and the filter file (named without its folder), as TOML."""
+    note = "" if args.kappa is not None else "  # default: 2*pi/(2^15*32)"
+    lines = [
+        "# workbench report filters",
+        f"ts = {args.ts!r}",
+        f"wc = {args.wc!r}",
+        f"kappa = {kappa!r}{note}",
+    ]
+    if args.config is not None:
+        lines += ["", f"# filters from {args.config.name}:", args.config.read_text("utf-8")]
+    return "\n".join(lines)
+
+
+def run_filters(args: argparse.Namespace) -> int:
+    """Write the Bode/noise-variance report and print where it is; return 0.
+
+    Raises
+    ------
+    ConfigError
+        On a bad ``--ts``, ``--wc``, ``--kappa`` or ``--config``; the CLI prints it on one line.
+    """
+    from reports.filters_report import DEFAULT_KAPPA, build_filters_report
+    from reports.provenance import package_versions
+
+    chosen = selected_filters(ts=args.ts, omega_c=args.wc, config=args.config)
+    versions = package_versions()
+    if versions.get(PROJECT_DISTRIBUTION) == "not installed":
+        versions[PROJECT_DISTRIBUTION] = f"{__version__} (source tree)"
+    kappa = DEFAULT_KAPPA if args.kappa is None else args.kappa
+    page = build_filters_report(
+        chosen,
+        out_dir=args.out,
+        ts=args.ts,
+        omega_c=args.wc,
+        config_text=_config_text(args, kappa=kappa),
+        kappa=kappa,
+        versions=versions,
+    )
+    print(f"report written to {page}")
+    print(f"figures in {page.parent / 'figures'}, tables in {page.parent / 'tables'}")
+    return 0
+
+
+PARTS = {"filters": run_filters}
+"""Handler of each ``report`` sub-command, keyed by its name."""

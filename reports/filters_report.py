@@ -177,9 +177,9 @@ def build_filters_report(
     section = document.section("Filters")
     _describe_settings(section, ts=ts, omega_c=omega_c, kappa=kappa)
     section.table(filters_frame(chosen), caption="Filters G(z) = B(z⁻¹)/A(z⁻¹)")
-    _add_bode(document, bode.png, chosen, omega_c=omega_c)
-    _add_gains(document, gains)
-    _add_bounds(document, bounds, trajectory, k=k, response=response)
+    add_bode_section(document, bode.png, chosen, omega_c=omega_c)
+    add_gains_section(document, gains)
+    add_bounds_section(document, bounds, trajectory, k=k, response=response)
     add_provenance(
         document,
         config_text=config_text,
@@ -195,9 +195,10 @@ def build_filters_report(
     return write_html(document, folder / "report.html")
 
 
-def _add_bode(
+def add_bode_section(
     document: HtmlDocument, png: bytes, filters: Sequence[DiscreteFilter], *, omega_c: float
 ) -> None:
+    """Append Fig. 1 (the Bode figure ``png``) with its explanation."""
     names = ", ".join(filt.name for filt in filters)
     section = document.section("Frequency responses (Fig. 1)")
     section.paragraph(
@@ -214,7 +215,8 @@ def _add_bode(
     )
 
 
-def _add_gains(document: HtmlDocument, gains: pd.DataFrame) -> None:
+def add_gains_section(document: HtmlDocument, gains: pd.DataFrame) -> None:
+    """Append Table I (``noise_gains_frame``) beside the closed forms and the paper's values."""
     section = document.section("Noise-variance gains (Table I)")
     section.paragraph(
         "White position noise ξ of variance σξ² filtered by G has variance σd² = σξ²·Σ g[k]² "
@@ -229,7 +231,7 @@ def _add_gains(document: HtmlDocument, gains: pd.DataFrame) -> None:
     )
 
 
-def _add_bounds(
+def add_bounds_section(
     document: HtmlDocument,
     bounds: pd.DataFrame,
     trajectory: TrajectoryBounds,
@@ -237,6 +239,7 @@ def _add_bounds(
     k: float,
     response: ResponseKind,
 ) -> None:
+    """Append the derivative-approximation bounds of ``bounds_frame`` per filter."""
     section = document.section("Derivative-approximation bounds")
     kind = (
         "the exact discrete response G(e^{jω_eq Ts}) (a true bound for sampled sinusoids)"

@@ -46,8 +46,3 @@ def test_bench_dynamics_prints_figures_and_ratios(capsys):
     assert set(result["us_per_sample"]) == {"compiled", "casadi_map", "pin_loop"}
     assert all(v > 0 for v in result["ratio_pin_loop_over_compiled"].values())
     assert result["max_abs_difference"]["inverse_dynamics_vs_pin"] < 1e-9
-
-
-def test_run_builds_the_default_model(capsys):
-    assert main(["run"]) == 0
-    assert "52 base parameters" in capsys.readouterr().out

@@ -106,6 +106,7 @@ def save_frame(
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     os.close(handle)
+    os.chmod(temporary, 0o644)  # mkstemp's 0600 would make results unreadable to others
     try:
         if file_format == "parquet":
             frame.to_parquet(temporary, index=False)

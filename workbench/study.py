@@ -19,6 +19,7 @@ import pandas as pd
 
 from filters.errors import ConfigError
 from fmus.build import build_plant_fmu
+from fmus.variables import read_variable_map
 from identification import DynamicModel, load_robot
 from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
 from workbench.controller import gains_from_robot
@@ -115,7 +116,9 @@ class StudyResult:
         return out
 
 
-def simulate_trajectory(fmu, model, config: StudyConfig, trajectory: str, collisions=()):
+def simulate_trajectory(
+    fmu, model, config: StudyConfig, trajectory: str, collisions=(), *, mapping=None
+):
     """Co-simulate the closed loop on one of the study's trajectories (``"T1"``, ``"T2"``)."""
     closed_loop = ClosedLoopConfig(  # the elastic plant feeds back the motor encoder
         trajectory=TRAJECTORIES[trajectory],
@@ -125,7 +128,7 @@ def simulate_trajectory(fmu, model, config: StudyConfig, trajectory: str, collis
         quantization=EncoderQuantization(joint=config.kappa, motor=config.kappa),
         collisions=tuple(collisions),
     )
-    return simulate_closed_loop(fmu, closed_loop)
+    return simulate_closed_loop(fmu, closed_loop, mapping=mapping)
 
 
 def _uncertainties(config: StudyConfig, model) -> dict[str, ParameterUncertainty]:
@@ -147,6 +150,15 @@ def _uncertainties(config: StudyConfig, model) -> dict[str, ParameterUncertainty
                 seed=derived_seed(config.seed, name),
             )
     return result
+
+
+def plant_of(config: StudyConfig, robot, model):
+    """The plant FMU to drive and its variable map: the external ``fmu`` of the config, or the
+    robot's built-in plant (built once, cached)."""
+    if config.fmu:
+        mapping = read_variable_map(config.map) if config.map else None
+        return Path(config.fmu), mapping
+    return build_plant_fmu(robot, elastic=model.elastic), None
 
 
 def motion_bounds(config: StudyConfig, record, states, skip):
@@ -313,10 +325,10 @@ def run_study(
         if progress is not None:
             progress(stage, done, total)
 
-    fmu = build_plant_fmu(robot, elastic=model.elastic)
+    fmu, mapping = plant_of(config, robot, model)
     records = {}
     for trajectory in config.trajectories:
-        records[trajectory] = simulate_trajectory(fmu, model, config, trajectory)
+        records[trajectory] = simulate_trajectory(fmu, model, config, trajectory, mapping=mapping)
         step(f"co-simulation {trajectory}")
     runs = []
     for t, u, d, f in combos:
@@ -324,7 +336,7 @@ def run_study(
         step(f"analysis {runs[-1].label}")
     summary = pd.DataFrame([row for run in runs for row in summary_rows(run, skip)])
     collision_run, collision_table = _collision_study(
-        fmu, model, config, records, uncertainties, filters, collisions, skip
+        (fmu, mapping), model, config, records, uncertainties, filters, collisions, skip
     )
     records[f"{scenario.trajectory}_collision"] = collision_run.record
     step("collision scenario")
@@ -355,12 +367,15 @@ class _CollisionRun:
     run: ConfigurationRun
 
 
-def _collision_study(fmu, model, config, records, uncertainties, filters, collisions, skip):
+def _collision_study(plant, model, config, records, uncertainties, filters, collisions, skip):
     scenario = config.collision
+    fmu, mapping = plant
     external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in collisions]
-    record = simulate_trajectory(fmu, model, config, scenario.trajectory, external)
+    record = simulate_trajectory(fmu, model, config, scenario.trajectory, external, mapping=mapping)
     if scenario.trajectory not in records:
-        records[scenario.trajectory] = simulate_trajectory(fmu, model, config, scenario.trajectory)
+        records[scenario.trajectory] = simulate_trajectory(
+            fmu, model, config, scenario.trajectory, mapping=mapping
+        )
     uncertainty = (
         uncertainties.get(scenario.uncertainty)
         or _uncertainties(

@@ -6,6 +6,8 @@ the default robot)::
     [study]
     robot = "tx40"                         # catalog name or robot file
     model = "rigid"                        # or "elastic" (robot with elastic data)
+    fmu = ""                               # an external plant FMU instead of the built-in one
+    map = ""                               # its variable map (TOML: our name -> its name)
     formulations = ["fl1", "fl2"]          # elastic residuals: link eq. (2), summed eq. (4)
     trajectories = ["T1", "T2"]
     uncertainties = ["U1", "U2"]           # U-configurations, and/or "estimate"
@@ -62,6 +64,8 @@ COLLISION_SCHEMA = {
 STUDY_SCHEMA = {
     "robot": Field(str, "tx40"),
     "model": Field(str, "rigid", choices=("rigid", "elastic")),
+    "fmu": Field(str, ""),
+    "map": Field(str, ""),
     "formulations": Field(list, ["fl1", "fl2"], choices=("fl1", "fl2")),
     "trajectories": Field(list, ["T1", "T2"], choices=tuple(TRAJECTORIES)),
     "uncertainties": Field(list, ["U1", "U2"]),
@@ -99,6 +103,8 @@ class StudyConfig:
 
     robot: str = "tx40"
     model: Literal["rigid", "elastic"] = "rigid"
+    fmu: str = ""
+    map: str = ""
     formulations: tuple[str, ...] = ("fl1", "fl2")
     trajectories: tuple[str, ...] = ("T1", "T2")
     uncertainties: tuple[str, ...] = ("U1", "U2")

@@ -1,36 +1,56 @@
-"""``workbench run``: the main job.
-
-The full study of the paper (co-simulation, envelopes, detection, report) is built on the
-capabilities that are not all there yet; until then ``run`` loads the robot, builds and compiles
-its dynamic model, and prints its base parameters, so that a fresh install exercises the model.
-"""
+"""``workbench run [CONFIG] [--out DIR]``: the main job — the paper's study and its report."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from identification import DEFAULT_ROBOT, DynamicModel, load_robot
+from workbench.progress import ProgressBar
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``run`` sub-command."""
     parser = subparsers.add_parser(
         "run",
-        help="run the main job on a robot (default tx40)",
-        description="Load the robot, build and compile its dynamic model and summarize it.",
+        help="run the paper's study (default: tx40, T1/T2 × U1/U2 × D1/D2) and write the report",
+        description="Build the plant FMU if needed, co-simulate, bound the residual's errors, "
+        "test the collisions, and write report.html with its figures and tables.",
     )
-    parser.add_argument("--robot", default=DEFAULT_ROBOT, help="catalog name or robot file")
+    parser.add_argument("config", nargs="?", help="configuration (TOML); default: embedded")
+    parser.add_argument("--out", default="workbench-report", help="report folder")
+    parser.add_argument(
+        "--print-config",
+        action="store_true",
+        help="print the embedded default configuration, commented, and stop",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Build the model of the chosen robot and print its summary."""
-    robot = load_robot(args.robot)
-    model = DynamicModel(robot)
-    model.compile()
-    print(f"robot {robot.name}: {robot.n} joints, rigid model with {model.n_b} base parameters")
-    print(model.base.to_frame().to_string(index=False))
-    if robot.is_elastic:
-        elastic = DynamicModel(robot, elastic=True)
-        print(f"elastic model: {elastic.n_b} base parameters (rigid and flexible)")
+    """Run the main job and print where the report is and a verdict per axis."""
+    from workbench.main_job import DEFAULT_CONFIG, run_main_job, verdict_lines
+
+    if args.print_config:
+        print(DEFAULT_CONFIG, end="")
+        return 0
+    text = None
+    source = "<default>"
+    if args.config:
+        path = Path(args.config)
+        try:
+            text = path.read_text()
+        except OSError as error:
+            from filters.errors import ConfigError
+
+            raise ConfigError(f"{path}: cannot be read ({error.strerror})") from error
+        source = str(path)
+    bar = ProgressBar(quiet=args.quiet)
+    try:
+        result = run_main_job(text, source=source, out_dir=args.out, progress=bar)
+    finally:
+        bar.close()
+    print(f"report: {result.report}")
+    for line in verdict_lines(result):
+        print(f"  {line}")
     return 0

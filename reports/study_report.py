@@ -1,0 +1,212 @@
+"""The study report: what ``workbench run`` leaves for a reader (paper Figs. 1, 3, 4, 5).
+
+It renders tables and arrays it is given — it knows nothing of how they were computed:
+
+- the differentiation part: Fig. 1 and Table I of the filters used (:mod:`reports.filters_report`);
+- the identification part, when an estimate was used: its parameter table;
+- the uncertainty part: per configuration and axis, δτ^p and δτ^d with their envelopes along the
+  trajectory (Figs. 3 and 4) and the summary table;
+- the detection part: the residual of the collision run with the threshold and the collisions
+  (Fig. 5), the verdicts, the adaptive-versus-static comparison, the Monte Carlo coverage;
+- the configuration, the seed and the versions that produced it.
+
+Every figure is also written as ``figures/*.png`` and ``*.svg`` and every table as
+``tables/*.csv``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from filters import DiscreteFilter, frequency_response
+from reports.canvas import save_figure
+from reports.figures import bode_figure
+from reports.files import write_table_csv
+from reports.filters_report import add_bode_section, add_gains_section
+from reports.filters_tables import noise_gains_frame
+from reports.html import HtmlDocument, Section, write_html
+from reports.provenance import add_provenance
+from reports.series import Band, Panel, Span, panels_figure
+
+PLOT_POINTS = 1500
+"""Samples per curve in the time figures (the CSV/Parquet tables keep every sample)."""
+
+
+@dataclass(frozen=True, eq=False)
+class EnvelopeSeries:
+    """One configuration's actual errors and envelopes along the trajectory, (N, n) each (N·m)."""
+
+    label: str
+    timepts: np.ndarray
+    parametric_error: np.ndarray
+    parametric_envelope: np.ndarray
+    differentiation_error: np.ndarray
+    differentiation_envelope: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class CollisionSeries:
+    """The residual of the collision run with its thresholds and the collision windows."""
+
+    label: str
+    timepts: np.ndarray
+    residual: np.ndarray
+    threshold: np.ndarray
+    static_threshold: np.ndarray
+    collisions: Sequence[tuple[int, float, float]]
+
+
+def _every(timepts: np.ndarray) -> slice:
+    return slice(None, None, max(1, len(timepts) // PLOT_POINTS))
+
+
+def _error_figure(series: EnvelopeSeries, part: str):
+    errors = series.parametric_error if part == "p" else series.differentiation_error
+    widths = series.parametric_envelope if part == "p" else series.differentiation_envelope
+    symbol = "δτ^p" if part == "p" else "δτ^d"
+    band = "±kσ_p" if part == "p" else "[δτ^d_min, δτ^d_max]"
+    pick = _every(series.timepts)
+    panels = [
+        Panel(
+            {f"{symbol} (actual)": errors[pick, j]},
+            ylabel=f"axis {j + 1} (N·m)",
+            bands=[Band.symmetric(widths[pick, j], label=band)],
+        )
+        for j in range(errors.shape[1])
+    ]
+    title = f"{series.label}: {symbol} and its envelope"
+    return panels_figure(series.timepts[pick], panels, title=title)
+
+
+def _collision_figure(series: CollisionSeries):
+    pick = _every(series.timepts)
+    panels = []
+    for j in range(series.residual.shape[1]):
+        spans = [
+            Span(start, stop, "collision")
+            for axis, start, stop in series.collisions
+            if axis == j + 1
+        ]
+        panels.append(
+            Panel(
+                {
+                    "|r|": np.abs(series.residual[pick, j]),
+                    "static threshold": np.full(
+                        len(series.timepts[pick]), series.static_threshold[j]
+                    ),
+                },
+                ylabel=f"axis {j + 1} (N·m)",
+                bands=[Band(0.0, series.threshold[pick, j], label="below the adaptive threshold")],
+                spans=spans,
+            )
+        )
+    return panels_figure(series.timepts[pick], panels, title=f"{series.label}: residual (Fig. 5)")
+
+
+def _differentiation_part(document: HtmlDocument, folder: Path, filters, omega_c: float):
+    responses = [frequency_response(filt) for filt in filters]
+    bode = save_figure(bode_figure(responses, omega_c=omega_c), folder, "bode")
+    add_bode_section(document, bode.png, filters, omega_c=omega_c)
+    gains = noise_gains_frame(filters)
+    write_table_csv(gains, folder, "noise_gains")
+    add_gains_section(document, gains)
+
+
+def _uncertainty_part(section: Section, folder: Path, summary, series_list) -> None:
+    section.paragraph(
+        "For each configuration [T, U, D] and axis: the actual parametric error δτ^p = φ δχ and "
+        "differentiation error δτ^d of (21) (in simulation the truth is known) against the "
+        "±kσ_p envelope and the worst case [δτ^d_min, δτ^d_max] (Figs. 3 and 4 of the paper). "
+        "The summary gives the maxima, ε = |(20) − (21)| and the samples where an actual error "
+        "left its envelope; parametric_dominant_fraction says where the parametric part is the "
+        "larger one."
+    )
+    section.table(summary, caption="Summary per configuration and axis (tables/summary.csv)")
+    for series in series_list:
+        for part in ("p", "d"):
+            name = f"errors_{series.label}_{part}"
+            saved = save_figure(_error_figure(series, part), folder, name)
+            section.figure(
+                saved.png,
+                caption=f"{series.label}, δτ^{part} and its envelope (figures/{name}.png)",
+            )
+
+
+def _detection_part(section: Section, folder: Path, collision, coverage, series) -> None:
+    section.paragraph(
+        "The collision scenario: an external torque on each axis in turn. The adaptive threshold "
+        "is the sum of the envelopes; the static one is the best constant per axis without false "
+        "alarm on the collision-free run. min_detectable is the threshold at the collision "
+        "(median over its window): the smallest amplitude the detector can see without false "
+        "alarms."
+    )
+    if series is not None:
+        saved = save_figure(_collision_figure(series), folder, "residual_collision", svg=True)
+        section.figure(
+            saved.png,
+            caption="Fig. 5: |residual| against the adaptive and static thresholds, "
+            "collisions shaded (figures/residual_collision.png)",
+        )
+    section.table(collision, caption="Verdicts per collision (tables/collision.csv)")
+    section.paragraph(
+        "Monte Carlo coverage: with χ* and Σ fixed, the truth is drawn as χ = χ* − δχ, "
+        "δχ ~ N(0, Σ); the fraction of samples where δτ^p leaves ±kσ_p is shown beside the "
+        "nominal P(|Z| > k), for the online envelope (at the estimated states) and at the true "
+        "states; the differentiation bound's rate is that of the run. A bound that does not hold "
+        "is reported as measured."
+    )
+    section.table(coverage, caption="Coverage of the envelopes (tables/coverage.csv)")
+
+
+def build_study_report(
+    out_dir: str | Path,
+    *,
+    summary: pd.DataFrame,
+    collision: pd.DataFrame,
+    coverage: pd.DataFrame,
+    findings: Sequence[str],
+    envelope_series: Sequence[EnvelopeSeries],
+    collision_series: CollisionSeries | None,
+    filters: Sequence[DiscreteFilter],
+    omega_c: float,
+    estimate: pd.DataFrame | None = None,
+    config_text: str | None = None,
+    seed: int | None = None,
+    settings: Mapping[str, object] | None = None,
+    versions: Mapping[str, str] | None = None,
+) -> Path:
+    """Write ``out_dir/report.html`` with its figures and tables; return the page's path."""
+    folder = Path(out_dir)
+    for name, frame in (
+        ("summary", summary),
+        ("collision", collision),
+        ("coverage", coverage),
+        ("findings", pd.DataFrame({"finding": list(findings)})),
+    ):
+        write_table_csv(frame, folder, name)
+    document = HtmlDocument(
+        "Uncertainty-induced errors of collision detection: study report",
+        lead="Residual r = τ* − τ_m of the inverse dynamic model (16), its parametric and "
+        "differentiation errors (21) bounded along the trajectory, and the collisions it can "
+        "detect without false alarms.",
+    )
+    document.section("Findings").items(list(findings))
+    _differentiation_part(document, folder, list(filters), omega_c)
+    if estimate is not None:
+        write_table_csv(estimate, folder, "estimate")
+        document.section("Identification").table(
+            estimate, caption="Identified base parameters χ*, σ, %σ (8) (tables/estimate.csv)"
+        )
+    _uncertainty_part(
+        document.section("Uncertainty-induced errors"), folder, summary, envelope_series
+    )
+    _detection_part(document.section("Detection"), folder, collision, coverage, collision_series)
+    add_provenance(
+        document, config_text=config_text, seed=seed, settings=settings, versions=versions
+    )
+    return write_html(document, folder / "report.html")

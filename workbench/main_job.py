@@ -1,0 +1,179 @@
+"""The main job, ``workbench run``: the paper's study on a robot, and the report a person reads.
+
+With no configuration it runs the embedded default — the paper's Section IV on ``tx40``:
+T1/T2 × U1/U2 × D1/D2, the collision scenario and Table I — builds the plant FMU if needed, and
+writes the report folder. :data:`DEFAULT_CONFIG` is that configuration, commented; ``workbench
+run --print-config`` prints it so that a user can start from it.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from filters import DEFAULT_OMEGA_C
+from filters.errors import ConfigError
+from reports.study_report import CollisionSeries, EnvelopeSeries, build_study_report
+from workbench import __version__
+from workbench.study import StudyResult, run_study
+from workbench.study_config import StudyConfig
+
+DEFAULT_CONFIG = """\
+# The main job of the impact-detection workbench: the paper's study (Section IV).
+# Every key is optional; these are the defaults. Run: workbench run THIS_FILE --out DIR
+[study]
+robot = "tx40"                 # catalog name (workbench robots) or a robot file (TOML)
+model = "rigid"                # "elastic" for a robot with elastic data (formulations fl1, fl2)
+formulations = ["fl1", "fl2"]  # elastic residuals: link equation (2), summed equation (4)
+fmu = ""                       # an external plant FMU instead of the built-in one ...
+map = ""                       # ... and its variable map (TOML: our name -> its name)
+trajectories = ["T1", "T2"]    # T1 sinusoids, T2 filtered triangles (E0 0.2 rad, f0 0.7...0.2 Hz)
+uncertainties = ["U1", "U2"]   # %sigma drawn up to 5 % / 20 %; "estimate" reads estimate below
+estimate = ""                  # an identification estimate.json (workbench identify)
+differentiations = ["D1", "D2"]  # D1 (11), D2 (12), "backward", or filters of filters_file
+filters_file = ""              # a TOML file with [filters.NAME] num = [...], den = [...] tables
+duration = 10.0                # s per co-simulation, at ts
+ts = 0.001                     # s
+kappa = 5.992112452678286e-06  # encoder resolution (rad): 15-bit motor encoder behind 32:1 gears
+k = 3.0                        # coverage factor of the envelopes (99.7 %)
+seed = 0                       # every draw derives from it
+settle_time = 0.2              # s left out at the start (filters and controller settle)
+bounds_from = "estimated"      # v_max, a_max of A_d, A_dd: "estimated", "reference" or "motion"
+monte_carlo_draws = 200        # draws of delta chi for the coverage of the envelopes
+
+[study.collision]              # an external torque on each axis in turn
+trajectory = "T1"
+uncertainty = "U1"
+differentiation = "D1"
+amplitude = 1.0                # N.m
+duration = 0.5                 # s
+first = 1.0                    # s, start of the first collision
+spacing = 1.5                  # s between starts
+"""
+
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass(frozen=True)
+class MainJobResult:
+    """What the main job produced."""
+
+    study: StudyResult
+    report: Path
+    out_dir: Path
+
+
+def config_from_text(text: str, *, source: str) -> StudyConfig:
+    """Parse a study configuration from TOML text."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{source}: is not valid TOML ({error})") from error
+    return StudyConfig.from_mapping(data, source=source)
+
+
+def _settled(result: StudyResult) -> slice:
+    """The samples after the settle time (the start-up transient would hide everything else)."""
+    return slice(round(result.config.settle_time / result.config.ts), None)
+
+
+def _envelope_series(result: StudyResult) -> list[EnvelopeSeries]:
+    chosen = result.config.collision.differentiation
+    keep = _settled(result)
+    return [
+        EnvelopeSeries(
+            label=run.label,
+            timepts=run.analysis.timepts[keep],
+            parametric_error=run.analysis.parametric_error[keep],
+            parametric_envelope=run.envelopes.parametric[keep],
+            differentiation_error=run.analysis.differentiation_error[keep],
+            differentiation_envelope=run.envelopes.differentiation[keep],
+        )
+        for run in result.runs[:-1]
+        if run.differentiation == chosen
+    ]
+
+
+def _collision_series(result: StudyResult) -> CollisionSeries:
+    run = result.runs[-1]
+    scenario = result.config.collision
+    keep = _settled(result)
+    windows = [
+        (
+            int(row.axis),
+            scenario.first + i * scenario.spacing,
+            scenario.first + i * scenario.spacing + scenario.duration,
+        )
+        for i, row in enumerate(result.collision.itertuples())
+    ]
+    return CollisionSeries(
+        label=run.label,
+        timepts=run.analysis.timepts[keep],
+        residual=run.analysis.residual[keep],
+        threshold=run.envelopes.threshold()[keep],
+        static_threshold=result.collision.sort_values("axis")["static_min_detectable"].to_numpy(),
+        collisions=windows,
+    )
+
+
+def run_main_job(
+    config_text: str | None = None,
+    *,
+    source: str = "<default>",
+    out_dir: str | Path = "workbench-report",
+    progress: Progress | None = None,
+) -> MainJobResult:
+    """Run the study of ``config_text`` (default :data:`DEFAULT_CONFIG`) and write the report.
+
+    The folder gets ``report.html``, ``figures/``, ``tables/`` and the study's CSV and Parquet
+    outputs (``summary.csv``, ``collision.csv``, ``coverage.csv``, ``signals/``).
+    """
+    text = DEFAULT_CONFIG if config_text is None else config_text
+    config = config_from_text(text, source=source)
+    study = run_study(config, progress=progress)
+    out = study.save(out_dir)
+    estimate = config.load_estimate().to_frame() if "estimate" in config.uncertainties else None
+    filters = list(config.filters().values())
+    report = build_study_report(
+        out,
+        summary=study.summary,
+        collision=study.collision,
+        coverage=study.coverage,
+        findings=study.findings,
+        envelope_series=_envelope_series(study),
+        collision_series=_collision_series(study),
+        filters=filters,
+        omega_c=DEFAULT_OMEGA_C,
+        estimate=estimate,
+        config_text=text,
+        seed=config.seed,
+        settings={
+            "project version": __version__,
+            "robot": config.robot,
+            "ts (s)": config.ts,
+            "kappa (rad)": config.kappa,
+            "k": config.k,
+        },
+    )
+    if progress is not None:
+        progress("report", 1, 1)
+    return MainJobResult(study=study, report=report, out_dir=out)
+
+
+def verdict_lines(result: MainJobResult) -> list[str]:
+    """One short verdict per axis of the collision scenario."""
+    lines = []
+    for row in result.study.collision.itertuples():
+        seen = "detected" if row.detected else "not detected"
+        delay = f" after {row.delay_s * 1e3:.0f} ms" if row.detected else ""
+        lines.append(
+            f"axis {row.axis}: a {row.amplitude:g} N·m collision is {seen}{delay}; the smallest "
+            f"detectable without false alarms is about {row.min_detectable:.2g} N·m "
+            f"(static threshold: {row.static_min_detectable:.2g} N·m)"
+        )
+    return lines
+
+
+__all__ = ["DEFAULT_CONFIG", "MainJobResult", "config_from_text", "run_main_job", "verdict_lines"]

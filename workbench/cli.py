@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 from filters.errors import WorkbenchError
 
-COMMAND_MODULES = ("run", "robots", "filters", "bench", "fmu", "study", "report")
+COMMAND_MODULES = ("run", "robots", "filters", "bench", "fmu", "study", "report", "identify")
 
 
 def build_parser() -> argparse.ArgumentParser:

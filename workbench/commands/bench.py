@@ -33,6 +33,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     cosim.add_argument("--repeats", type=int, default=3, help="timed repeats (median)")
     cosim.add_argument("--json", action="store_true", help="print JSON")
     cosim.set_defaults(handler=run_cosim)
+    identification = benchmarks.add_parser(
+        "identification",
+        help="OLS and WLS with covariance on 60 000 rows, and the excitation optimization",
+        description="On tx40: ordinary and weighted least squares with covariance on 10 s of "
+        "1 kHz data (10 000 samples x 6 joints, no decimation) and the IPOPT optimization of "
+        "an exciting trajectory with its iteration count, measured in one run.",
+    )
+    identification.add_argument("--robot", default="tx40", help="catalog robot (default tx40)")
+    identification.add_argument("--repeats", type=int, default=3, help="timed repeats (median)")
+    identification.add_argument("--json", action="store_true", help="print JSON")
+    identification.set_defaults(handler=run_identification)
     envelopes = benchmarks.add_parser(
         "envelopes",
         help="time of both envelopes on 10 s at 1 kHz, and of the default campaign",
@@ -69,4 +80,16 @@ def run_envelopes(args: argparse.Namespace) -> int:
 
     result = benchmark_envelopes(repeats=args.repeats, campaign=not args.no_campaign)
     print(json.dumps(result, indent=2) if args.json else format_envelopes_benchmark(result))
+    return 0
+
+
+def run_identification(args: argparse.Namespace) -> int:
+    """Run ``bench identification``."""
+    from workbench.bench.identification import (
+        benchmark_identification,
+        format_identification_benchmark,
+    )
+
+    result = benchmark_identification(args.robot, repeats=args.repeats)
+    print(json.dumps(result, indent=2) if args.json else format_identification_benchmark(result))
     return 0

@@ -1,0 +1,98 @@
+"""``workbench identify`` and its ``[identify]`` configuration table."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+
+from filters.errors import ConfigError
+from workbench.cli import main
+from workbench.identify_config import load_identify_config
+
+SMALL_CONFIG = """
+[identify]
+harmonics = 3
+duration = 10
+max_iterations = 20
+torque_noise = 0.5
+method = "ols"
+
+[identify.conditioning]
+decimation = 10
+settle_time = 0.1
+"""
+
+
+def test_identify_writes_the_estimate_files_and_prints_the_table(tmp_path, capsys):
+    config = tmp_path / "identify.toml"
+    config.write_text(SMALL_CONFIG)
+    out = tmp_path / "out"
+    assert main(["identify", str(config), "--out", str(out), "--seed", "2"]) == 0
+    captured = capsys.readouterr()
+    assert "ZZ1R" in captured.out and "percent_std" in captured.out
+    assert "true_value" in captured.out and "OLS" in captured.out
+    assert "co-simulation" in captured.err and "[" in captured.err  # the progress bar
+    estimate = json.loads((out / "estimate.json").read_text())
+    assert estimate["method"] == "ols" and estimate["metadata"]["seed"] == 2
+    table = pd.read_csv(out / "estimate.csv")
+    assert list(table.columns) == [
+        "parameter",
+        "value",
+        "std",
+        "percent_std",
+        "true_value",
+        "error",
+    ]
+    assert list(table["parameter"]) == estimate["names"]
+    assert not list(out.glob(".*"))  # atomic writes left no temporary file
+
+
+def test_unknown_key_is_refused_with_its_path(tmp_path):
+    config = tmp_path / "bad.toml"
+    config.write_text("[identify]\nharmonics = 3\n[identify.conditioning]\ncutoff = 20\n")
+    with pytest.raises(ConfigError, match=r"bad\.toml: identify\.conditioning\.cutoff: unknown"):
+        load_identify_config(config)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("harmonics = 2.5", r"identify\.harmonics = 2\.5: must be an integer"),
+        ("method = 'lsq'", r"identify\.method = 'lsq': must be one of 'ols', 'wls'"),
+        ("duration = -1", r"identify\.duration = -1\.0: must be > 0"),
+        ("elastic = 1", r"identify\.elastic = 1: must be true or false"),
+        ("robots = 'tx40'", r"identify\.robots: unknown key \(accepted: robot, elastic"),
+    ],
+)
+def test_wrong_values_are_refused_with_the_accepted_ones(tmp_path, text, message):
+    config = tmp_path / "bad.toml"
+    config.write_text(f"[identify]\n{text}\n")
+    with pytest.raises(ConfigError, match=message):
+        load_identify_config(config)
+
+
+def test_config_reads_every_key(tmp_path):
+    config = tmp_path / "full.toml"
+    config.write_text(
+        "[identify]\nrobot = 'tx40-elastic'\nelastic = true\nkappa = 1e-5\nseed = 4\n"
+        "data = 'record.csv'\n[identify.conditioning]\nposition_cutoff = false\n"
+        "derivative = 'D1'\n"
+    )
+    options = load_identify_config(config)
+    assert options.elastic and options.seed == 4 and options.kappa == 1e-5
+    assert options.data == tmp_path / "record.csv"  # relative to the configuration file
+    assert options.conditioning.position_cutoff is None
+    assert options.conditioning.derivative == "D1"
+
+
+def test_cli_reports_a_missing_data_file_in_one_line(tmp_path, capsys):
+    missing = tmp_path / "absent.csv"
+    assert main(["identify", "--data", str(missing), "--out", str(tmp_path), "--quiet"]) == 2
+    assert "absent.csv" in capsys.readouterr().err
+
+
+def test_elastic_needs_an_elastic_robot(capsys, tmp_path):
+    assert main(["identify", "--elastic", "--quiet", "--out", str(tmp_path)]) == 2
+    assert "tx40-elastic" in capsys.readouterr().err

@@ -1,0 +1,118 @@
+"""``workbench identify``: the identification pipeline, its parameter table and estimate files."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+BAR_WIDTH = 30
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``identify`` sub-command."""
+    parser = subparsers.add_parser(
+        "identify",
+        help="identify the base parameters with their covariance (exciting trajectory, "
+        "co-simulation or data file, least squares)",
+        description="Optimize an exciting trajectory, co-simulate it on the plant FMU (or read "
+        "a CSV/Parquet data file), condition the data and estimate the base parameters with "
+        "their covariance and %%σ, eqs. (5)-(8). Writes DIR/estimate.json and DIR/estimate.csv.",
+    )
+    parser.add_argument("config", nargs="?", help="TOML file with an [identify] table")
+    parser.add_argument("--robot", help="catalog name or robot file (default tx40)")
+    parser.add_argument("--elastic", action="store_true", default=None, help="elastic model (6)")
+    parser.add_argument("--out", default="identification-out", help="output folder")
+    parser.add_argument("--data", help="recorded data (CSV/Parquet) instead of co-simulation")
+    parser.add_argument("--method", choices=("ols", "wls"), help="least squares (default wls)")
+    parser.add_argument("--seed", type=int, help="seed of the exciting trajectory")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the pipeline, print the table and write the estimate files."""
+    from workbench.identify import IdentifyOptions, identify
+    from workbench.identify_config import load_identify_config
+    from workbench.recording import save_frame
+
+    options = load_identify_config(args.config) if args.config else IdentifyOptions()
+    overrides = {
+        "robot": args.robot,
+        "elastic": args.elastic,
+        "data": None if args.data is None else Path(args.data),
+        "method": args.method,
+        "seed": args.seed,
+    }
+    options = replace(options, **{k: v for k, v in overrides.items() if v is not None})
+    bar = None if args.quiet else ProgressBar()
+    result = identify(options, progress=bar)
+    if bar is not None:
+        bar.close()
+    out = Path(args.out)
+    table = parameter_table(result.to_frame())
+    result.estimate.save(out / "estimate.json")
+    save_frame(table.reset_index(), out / "estimate.csv")
+    print(format_summary(result))
+    print(table.to_string(float_format=lambda x: f"{x:.6g}"))
+    print(f"wrote {out / 'estimate.json'} and {out / 'estimate.csv'}")
+    return 0
+
+
+def parameter_table(frame: pd.DataFrame) -> pd.DataFrame:
+    """Value, %σ and, when known, the true value and the error of every base parameter."""
+    columns = ["value", "std", "percent_std"] + [
+        c for c in ("true_value", "error") if c in frame.columns
+    ]
+    return frame[columns]
+
+
+def format_summary(result) -> str:
+    """A few lines on the run: source, rows, cond(W), residuals, cross-validation."""
+    estimate = result.estimate
+    lines = [
+        f"{estimate.robot} ({estimate.model}), {estimate.method.upper()} on {estimate.n_rows} rows "
+        f"({100 * result.kept_fraction:.0f} % kept after the stiction selection), "
+        f"source {estimate.metadata.get('source')}",
+        f"cond(W) = {estimate.condition_number:.4g}; residual σ per equation (N·m): "
+        + " ".join(f"{s:.3g}" for s in estimate.residual_std),
+    ]
+    if result.excitation is not None:
+        excitation = result.excitation
+        lines.append(
+            f"excitation: cond {excitation.before:.3g} -> {excitation.after:.3g} in "
+            f"{excitation.iterations} evaluations ({excitation.status})"
+        )
+    if result.validation is not None:
+        relative = result.validation.relative
+        shown = " ".join("-" if np.isnan(r) else f"{100 * r:.1f}%" for r in relative)
+        lines.append(f"cross-validation, relative RMS torque error per equation: {shown}")
+    return "\n".join(lines)
+
+
+class ProgressBar:
+    """A text bar on stderr, one line per stage: ``progress(stage, done, total)``."""
+
+    def __init__(self, stream=None):
+        self.stream = stream or sys.stderr
+        self.stage: str | None = None
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if stage != self.stage:
+            self.close()
+            self.stage = stage
+        filled = int(BAR_WIDTH * done / max(total, 1))
+        bar = "#" * filled + "." * (BAR_WIDTH - filled)
+        self.stream.write(f"\r{stage:<26} [{bar}] {done}/{total}")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End the current line."""
+        if self.stage is not None:
+            self.stream.write("\n")
+            self.stream.flush()
+        self.stage = None

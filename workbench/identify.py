@@ -1,0 +1,429 @@
+"""The identification pipeline: exciting trajectory → data → base parameters with covariance.
+
+:func:`identify` chains the building blocks of :mod:`identification` with the co-simulation of
+:mod:`workbench.closed_loop` (the first use of design.md):
+
+1. an exciting Fourier trajectory optimized with IPOPT from a seeded start
+   (:func:`identification.excitation.optimize_excitation`, on the rigid model of the robot);
+2. data: the closed loop around the plant FMU (encoders of resolution κ, optional white torque
+   noise on the motor torque), or a user's CSV/Parquet file with design.md's column names;
+3. conditioning (:mod:`identification.conditioning`: zero-phase low-pass, differentiation,
+   parallel filtering and decimation, settle drop), then *stiction rows dropped*: the row of
+   equation j at sample k is removed when the estimated speed of its axis (q̇_j, or θ̇_j for the
+   motor equations of (6)) falls below ``min_speed`` anywhere within the decimation filter's
+   reach. Near q̇ = 0 the plant sticks (its friction is anything in [−F_s, F_s], not
+   F_s sign(q̇)), so those rows violate (5) and would bias F_s and F_v (measured on tx40: without
+   the selection only 71 % of the parameters lie within 3σ of the truth);
+4. ordinary or weighted least squares, (5)–(8) (:mod:`identification.least_squares`);
+5. cross-validation: the torques of a second trajectory (seed + 1) predicted by the estimate.
+
+Configuration files hold an ``[identify]`` table (:mod:`workbench.identify_config`).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pandas as pd
+import scipy.ndimage
+import scipy.signal
+
+from filters.errors import ConfigError
+from identification import DynamicModel, load_robot
+from identification.conditioning import Conditioning, conditioned_problem
+from identification.estimate import Estimate
+from identification.excitation import ExcitationResult, FourierTrajectory, optimize_excitation
+from identification.least_squares import (
+    CrossValidation,
+    IdentificationError,
+    ObservationProblem,
+    OrdinaryLeastSquares,
+    WeightedLeastSquares,
+    cross_validate,
+    estimate,
+)
+from workbench.controller import DEFAULT_BANDWIDTH_HZ
+from workbench.sensors import DEFAULT_RESOLUTION
+
+logger = logging.getLogger(__name__)
+
+Method = Literal["ols", "wls"]
+Criterion = Literal["condition", "d-optimality"]
+Progress = Callable[[str, int, int], None]
+"""``progress(stage, done, total)``; stages ``"excitation"``, ``"co-simulation"`` and the same
+prefixed ``"validation "``."""
+
+ELASTIC_BANDWIDTH = 5.0
+"""PID bandwidth (Hz) for elastic plants (see :class:`IdentifyOptions`)."""
+
+FILTER_REACH = 20
+"""Samples added to the decimation filter's half-length (10·decimation taps) when dropping
+stiction rows: the reach of the position low-pass and of the central differences."""
+
+
+@dataclass(frozen=True)
+class IdentifyOptions:
+    """Options of :func:`identify` (the keys of the ``[identify]`` table).
+
+    Attributes
+    ----------
+    robot : str
+        Catalog name or robot file.
+    elastic : bool
+        Identify the elastic-joint model (6) from an elastic plant (uses ``theta_meas``).
+    harmonics, base_frequency : int, float
+        Fourier series of the exciting trajectory (L, Hz).
+    duration : float
+        Co-simulated time (s), at ts = 1 ms.
+    kappa : float
+        Encoder resolution κ (rad), joint and motor side; default 2π/(2¹⁵·32) ≈ 6.0e-6 rad
+        (:data:`workbench.sensors.DEFAULT_RESOLUTION`, the project's default in paper-notes).
+    torque_noise : float
+        Standard deviation (N·m) of the white noise added to the motor torque; 0 for none. The
+        default 0.5 N·m makes the residual noise-dominated, so that the covariance is meaningful.
+    method : {"ols", "wls"}
+        Ordinary or per-joint weighted least squares.
+    criterion : {"condition", "d-optimality"}
+        Excitation criterion.
+    max_iterations : int
+        IPOPT iterations of the excitation optimization.
+    seed : int
+        Seed of the excitation start; the torque noise uses ``seed``, the validation ``seed + 1``.
+    min_speed : float
+        Speed (rad/s) under which rows are dropped as stiction (module docstring); 0 keeps all.
+    bandwidth : float or None
+        Closed-loop bandwidth (Hz) of the PID gains; default 10 Hz rigid, 5 Hz elastic: with
+        10 Hz on motor encoders the elastic tx40 goes unstable on the exciting trajectories
+        (also with 32 RK4 substeps, so it is the loop, not the integration).
+    conditioning : Conditioning
+        Data conditioning.
+    data, validation_data : Path or None
+        Recorded data (CSV/Parquet) instead of the co-simulation, and optional validation data.
+    """
+
+    robot: str = "tx40"
+    elastic: bool = False
+    harmonics: int = 5
+    base_frequency: float = 0.1
+    duration: float = 20.0
+    kappa: float = DEFAULT_RESOLUTION
+    torque_noise: float = 0.5
+    method: Method = "wls"
+    criterion: Criterion = "condition"
+    max_iterations: int = 30
+    seed: int = 0
+    min_speed: float = 0.05
+    bandwidth: float | None = None
+    conditioning: Conditioning = field(default_factory=Conditioning)
+    data: Path | None = None
+    validation_data: Path | None = None
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Signals the identification needs, from a co-simulation or a file (N samples, n axes)."""
+
+    timepts: np.ndarray
+    q: np.ndarray
+    tau_m: np.ndarray
+    theta: np.ndarray | None
+    frame: pd.DataFrame
+    source: str
+
+
+@dataclass(frozen=True)
+class IdentificationRun:
+    """Result of :func:`identify`.
+
+    Attributes
+    ----------
+    estimate : Estimate
+        χ*, covariance, %σ (7)–(8), and the true values when the data are simulated.
+    excitation : ExcitationResult or None
+        The optimized trajectory (None when the data come from a file).
+    validation : CrossValidation or None
+        Torque prediction error on the second trajectory (None without validation data).
+    data : pandas.DataFrame
+        The recorded signals (design.md's columns).
+    kept_fraction : float
+        Fraction of the conditioned rows kept after the stiction selection.
+    options : IdentifyOptions
+        What was run.
+    """
+
+    estimate: Estimate
+    excitation: ExcitationResult | None
+    validation: CrossValidation | None
+    data: pd.DataFrame
+    kept_fraction: float
+    options: IdentifyOptions
+
+    def to_frame(self) -> pd.DataFrame:
+        """The parameter table of the estimate (see :meth:`Estimate.to_frame`)."""
+        return self.estimate.to_frame()
+
+
+def identify(
+    options: IdentifyOptions | None = None, *, progress: Progress | None = None
+) -> IdentificationRun:
+    """Run the identification pipeline of the module docstring.
+
+    Parameters
+    ----------
+    options : IdentifyOptions, optional
+        Default :class:`IdentifyOptions` (tx40, rigid, 20 s co-simulated, WLS).
+    progress : callable, optional
+        ``progress(stage, done, total)`` during the optimizations and co-simulations.
+
+    Returns
+    -------
+    IdentificationRun
+
+    Raises
+    ------
+    ConfigError
+        A robot without elastic data for ``elastic``; an unreadable data file.
+    IdentificationError
+        Missing columns in a data file (all listed); data that cannot identify the parameters.
+    """
+    options = options or IdentifyOptions()
+    robot = load_robot(options.robot)
+    if options.elastic and not robot.is_elastic:
+        raise ConfigError(f"robot {robot.name!r} has no elastic data: choose e.g. tx40-elastic")
+    model = DynamicModel(robot, elastic=options.elastic)
+    excitation, recording = _main_data(robot, model, options, progress)
+    problem, kept = _problem(model, recording, options)
+    metadata = _metadata(options, excitation, recording, kept)
+    if options.data is not None:
+        problem = replace(problem, true_values=None)
+    result = estimate(
+        replace(problem, metadata={**problem.metadata, **metadata}), method=_method(options)
+    )
+    validation = _validation(robot, model, options, progress)
+    return IdentificationRun(
+        estimate=result,
+        excitation=excitation,
+        validation=None if validation is None else cross_validate(result, validation),
+        data=recording.frame,
+        kept_fraction=kept,
+        options=options,
+    )
+
+
+def _method(options: IdentifyOptions):
+    return OrdinaryLeastSquares() if options.method == "ols" else WeightedLeastSquares()
+
+
+def _main_data(robot, model, options, progress):
+    if options.data is not None:
+        return None, read_recording(options.data, n=robot.n, elastic=options.elastic)
+    return _simulated(robot, model, options, options.seed, progress, "")
+
+
+def _validation(robot, model, options, progress) -> ObservationProblem | None:
+    if options.validation_data is not None:
+        recording = read_recording(options.validation_data, n=robot.n, elastic=options.elastic)
+    elif options.data is None:
+        _, recording = _simulated(robot, model, options, options.seed + 1, progress, "validation ")
+    else:
+        return None
+    return _problem(model, recording, options)[0]
+
+
+def _simulated(robot, model, options, seed, progress, prefix):
+    """Optimize an exciting trajectory and co-simulate it on the plant FMU."""
+    from fmus.build import build_plant_fmu
+    from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
+    from workbench.controller import gains_from_model
+    from workbench.sensors import EncoderQuantization, TorqueNoise
+
+    rigid = model if not model.elastic else DynamicModel(robot)
+    excitation = optimize_excitation(
+        rigid,
+        harmonics=options.harmonics,
+        base_frequency=options.base_frequency,
+        criterion=options.criterion,
+        max_iterations=options.max_iterations,
+        seed=seed,
+        progress=_stage(progress, prefix + "excitation"),
+    )
+    noise = TorqueNoise(options.torque_noise, seed=seed) if options.torque_noise > 0 else None
+    config = ClosedLoopConfig(
+        trajectory=excitation.trajectory,
+        gains=gains_from_model(model, bandwidth_hz=_bandwidth(options)),
+        duration=options.duration,
+        quantization=EncoderQuantization(joint=options.kappa, motor=options.kappa),
+        noise=noise,
+    )
+    fmu = build_plant_fmu(robot, elastic=options.elastic)
+    result = simulate_closed_loop(fmu, config, progress=_stage(progress, prefix + "co-simulation"))
+    recording = Recording(
+        timepts=result.timepts,
+        q=result.q_meas,
+        tau_m=result.tau_m,
+        theta=result.theta_meas,
+        frame=result.to_frame(),
+        source="co-simulation",
+    )
+    return excitation, recording
+
+
+def _bandwidth(options: IdentifyOptions) -> float:
+    if options.bandwidth is not None:
+        return options.bandwidth
+    return ELASTIC_BANDWIDTH if options.elastic else DEFAULT_BANDWIDTH_HZ
+
+
+def _stage(progress: Progress | None, stage: str):
+    if progress is None:
+        return None
+    return lambda done, total: progress(stage, done, total)
+
+
+def _problem(model, recording: Recording, options: IdentifyOptions):
+    """Conditioned observation problem of (5)/(6) without the stiction rows, and the kept
+    fraction."""
+    conditioning = options.conditioning
+    problem = conditioned_problem(
+        model,
+        recording.timepts,
+        recording.q,
+        recording.tau_m,
+        theta=recording.theta if model.elastic else None,
+        conditioning=conditioning,
+    )
+    if options.min_speed <= 0:
+        return problem, 1.0
+    keep = _moving_rows(problem, recording, conditioning, options.min_speed)
+    if not keep.any():
+        raise IdentificationError(
+            f"every row is within reach of a speed below min_speed = {options.min_speed} rad/s"
+        )
+    selected = replace(
+        problem,
+        matrix=problem.matrix[keep],
+        torque=problem.torque[keep],
+        equation=problem.equation[keep],
+    )
+    return selected, float(keep.mean())
+
+
+def _moving_rows(problem, recording, conditioning: Conditioning, min_speed: float) -> np.ndarray:
+    """Mask of the rows whose axis moves faster than ``min_speed`` over the filters' reach.
+
+    Row i·r + e of the problem is equation e at the decimated sample i, i.e. at the recorded
+    sample (i + drop)·decimation (conditioned_problem keeps every ``decimation``-th sample of
+    the zero-phase decimation and drops ``drop`` of them at each end).
+    """
+    ts = float(np.median(np.diff(recording.timepts)))
+    signals = [recording.q] + ([recording.theta] if problem.model == "elastic" else [])
+    speed = np.hstack(
+        [np.abs(np.gradient(_lowpass(s, conditioning, ts), ts, axis=0)) for s in signals]
+    )
+    factor = int(conditioning.decimation)
+    reach = 10 * factor * (factor > 1) + FILTER_REACH
+    slow = scipy.ndimage.maximum_filter1d(
+        (speed < min_speed).astype(np.uint8), 2 * reach + 1, axis=0
+    )
+    rows = speed.shape[1]
+    count = problem.n_rows // rows
+    drop = round(conditioning.settle_time / (ts * factor))
+    samples = (np.arange(count) + drop) * factor
+    if samples[-1] >= speed.shape[0] or problem.n_rows != count * rows:
+        raise IdentificationError("internal: conditioned rows do not map onto recorded samples")
+    return ~slow[samples].astype(bool).reshape(-1)
+
+
+def _lowpass(x: np.ndarray, conditioning: Conditioning, ts: float) -> np.ndarray:
+    if conditioning.position_cutoff is None:
+        return x
+    sos = scipy.signal.butter(
+        conditioning.filter_order, conditioning.position_cutoff, fs=1.0 / ts, output="sos"
+    )
+    return scipy.signal.sosfiltfilt(sos, x, axis=0)
+
+
+def _metadata(options, excitation, recording, kept) -> dict:
+    metadata = {
+        "source": recording.source,
+        "seed": options.seed,
+        "kappa": options.kappa,
+        "torque_noise": options.torque_noise,
+        "min_speed": options.min_speed,
+        "kept_fraction": kept,
+    }
+    if excitation is not None:
+        metadata["trajectory"] = _trajectory_dict(excitation.trajectory)
+        metadata["excitation"] = {
+            "criterion": excitation.criterion,
+            "condition_before": excitation.before,
+            "condition_after": excitation.after,
+            "iterations": excitation.iterations,
+            "status": excitation.status,
+        }
+    return metadata
+
+
+def _trajectory_dict(trajectory: FourierTrajectory) -> dict:
+    return {
+        "base_frequency": trajectory.base_frequency,
+        "offsets": trajectory.offsets.tolist(),
+        "sine": trajectory.sine.tolist(),
+        "cosine": trajectory.cosine.tolist(),
+    }
+
+
+def read_recording(path: str | Path, *, n: int, elastic: bool = False) -> Recording:
+    """Read recorded signals from a CSV or Parquet file with design.md's column names.
+
+    Needs ``t``, per axis j = 1…n ``q_meas{j}`` (or ``q{j}``) and ``tau_m{j}``, and for the
+    elastic model ``theta_meas{j}`` (or ``theta{j}``).
+
+    Raises
+    ------
+    ConfigError
+        When the file cannot be read or its suffix is neither .csv nor .parquet.
+    IdentificationError
+        When columns are missing; the message names the file and lists every missing column.
+    """
+    path = Path(path)
+    frame = _read_frame(path)
+    missing = [] if "t" in frame.columns else ["t"]
+    blocks = [("q_meas", "q"), ("tau_m", None)] + ([("theta_meas", "theta")] if elastic else [])
+    arrays = {}
+    for preferred, fallback in blocks:
+        names = []
+        for j in range(1, n + 1):
+            for name in (preferred, fallback):
+                if name is not None and f"{name}{j}" in frame.columns:
+                    names.append(f"{name}{j}")
+                    break
+            else:
+                missing.append(f"{preferred}{j}" + (f" (or {fallback}{j})" if fallback else ""))
+        arrays[preferred] = names
+    if missing:
+        raise IdentificationError(f"{path}: missing columns {', '.join(missing)}")
+    return Recording(
+        timepts=frame["t"].to_numpy(dtype=float),
+        q=frame[arrays["q_meas"]].to_numpy(dtype=float),
+        tau_m=frame[arrays["tau_m"]].to_numpy(dtype=float),
+        theta=frame[arrays["theta_meas"]].to_numpy(dtype=float) if elastic else None,
+        frame=frame,
+        source=str(path),
+    )
+
+
+def _read_frame(path: Path) -> pd.DataFrame:
+    try:
+        if path.suffix == ".parquet":
+            return pd.read_parquet(path)
+        if path.suffix == ".csv":
+            return pd.read_csv(path)
+    except (OSError, ValueError) as error:
+        raise ConfigError(f"{path}: cannot read the data file ({error})") from error
+    raise ConfigError(f"{path}: data files must be .csv or .parquet")

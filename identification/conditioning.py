@@ -5,13 +5,22 @@ robots with power model"; Gautier & Poignet 2001):
 
 1. positions (joint, and motor for elastic robots) low-pass filtered without phase shift
    (Butterworth forward and backward), cutting the quantization noise before differentiation;
+   the torques optionally by the same filter (``filter_torques``). Off by default: the
+   decimation low-pass of step 3 already band-limits both sides of (5), and a torque filter
+   below the decimated Nyquist frequency makes the residual samples correlated, so that
+   σ²(WᵀW)⁻¹ underestimates the covariance (measured on tx40: 56 % instead of 98 % of the
+   parameters within 3σ). The price of leaving it off is that the band between the position
+   cut-off and the decimated Nyquist frequency is in τ but not in W;
 2. velocities and accelerations by a differentiation scheme: zero-phase central differences by
    default, or any :mod:`filters` scheme (D1, D2, a user filter) — a linear-phase FIR scheme is
    realigned by its group delay, an IIR one is not (its phase lag then biases the estimate);
 3. parallel filtering and decimation: the torques and every column of the observation matrix pass
    the same zero-phase decimation low-pass (linear filtering commutes with the linear model), and
    are kept one sample in ``decimation``;
-4. the samples near both ends, where the zero-phase filters have not settled, are dropped.
+4. the samples near both ends, where the zero-phase filters have not settled, are dropped;
+5. optionally, the rows of an equation j near stiction — where joint (or motor) j moves slower
+   than ``min_speed`` within the filters' reach — are left out: there the friction is anywhere in
+   [−F_s, F_s], not F_s sign(q̇), and the row violates (5).
 """
 
 from __future__ import annotations
@@ -20,6 +29,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+import scipy.ndimage
 import scipy.signal
 
 from filters import DiscreteFilter, apply_filter, filter_by_name
@@ -44,6 +54,13 @@ class Conditioning:
         Keep one sample in ``decimation`` after the parallel low-pass; 1 keeps all.
     settle_time : float
         Time (s) dropped at each end of the record, where the filters have not settled.
+    filter_torques : bool
+        Low-pass the torques by the position filter too (see the module docstring).
+    min_speed : float
+        Rows of equation j are left out where axis j moves slower than this (rad/s) within the
+        filters' reach (``stiction_reach`` samples, plus the decimation filter's); 0 keeps all.
+    stiction_reach : int
+        Samples around a slow sample whose rows are left out too.
     """
 
     position_cutoff: float | None = 20.0
@@ -51,6 +68,9 @@ class Conditioning:
     derivative: DerivativeScheme | DiscreteFilter = "central"
     decimation: int = 10
     settle_time: float = 0.1
+    filter_torques: bool = False
+    min_speed: float = 0.0
+    stiction_reach: int = 20
 
     def check(self, ts: float) -> None:
         """Refuse settings that cannot work at sampling time ``ts``."""
@@ -63,6 +83,8 @@ class Conditioning:
             raise IdentificationError(f"decimation = {self.decimation} must be an integer ≥ 1")
         if self.settle_time < 0:
             raise IdentificationError(f"settle_time = {self.settle_time} s must be ≥ 0")
+        if self.min_speed < 0:
+            raise IdentificationError(f"min_speed = {self.min_speed} rad/s must be ≥ 0")
 
 
 def sampling_time_of(timepts: np.ndarray, *, ts: float | None = None) -> float:
@@ -121,6 +143,19 @@ def differentiate(
     return first, second
 
 
+def _moving(states, conditioning: Conditioning, factor: int) -> np.ndarray:
+    """(N, rows) mask: False where the equation's axis is near stiction (see module docstring)."""
+    # Elastic rows are the link equations (joint speeds) then the motor ones (motor speeds).
+    speed = np.hstack([np.abs(states[1])] + ([np.abs(states[4])] if len(states) == 6 else []))
+    if conditioning.min_speed <= 0:
+        return np.ones(speed.shape, dtype=bool)
+    reach = conditioning.stiction_reach + (10 * factor if factor > 1 else 0)
+    slow = scipy.ndimage.maximum_filter1d(
+        (speed < conditioning.min_speed).astype(np.uint8), 2 * reach + 1, axis=0
+    )
+    return ~slow.astype(bool)
+
+
 def conditioned_problem(
     model,
     timepts: np.ndarray,
@@ -171,6 +206,8 @@ def conditioned_problem(
         states.extend([smooth, *differentiate(smooth, step, conditioning.derivative)])
     regressor = model.regressor(*states)
     torque = np.asarray(tau_m, dtype=float)
+    if conditioning.filter_torques:
+        torque = _smooth(torque, conditioning, step)
     if model.elastic:
         torque = np.hstack([np.zeros_like(torque), torque])
     factor = int(conditioning.decimation)
@@ -184,11 +221,17 @@ def conditioned_problem(
         )
     kept = slice(drop, regressor.shape[0] - drop)
     regressor, torque = regressor[kept], torque[kept]
+    moving = _moving(states, conditioning, factor)[::factor][kept]
     count, rows, _ = regressor.shape
+    rows_kept = moving.reshape(-1)
+    if not rows_kept.any():
+        raise IdentificationError(
+            f"every row is near stiction (slower than min_speed = {conditioning.min_speed} rad/s)"
+        )
     return ObservationProblem(
-        matrix=regressor.reshape(count * rows, -1),
-        torque=torque.reshape(-1),
-        equation=np.tile(np.arange(rows), count),
+        matrix=regressor.reshape(count * rows, -1)[rows_kept],
+        torque=torque.reshape(-1)[rows_kept],
+        equation=np.tile(np.arange(rows), count)[rows_kept],
         names=model.base_names,
         model="elastic" if model.elastic else "rigid",
         robot=model.robot.name,
@@ -204,6 +247,9 @@ def conditioned_problem(
                 ),
                 "decimation": factor,
                 "settle_time": conditioning.settle_time,
+                "filter_torques": conditioning.filter_torques,
+                "min_speed": conditioning.min_speed,
+                "kept_fraction": float(rows_kept.mean()),
             },
         },
     )

@@ -386,14 +386,19 @@ def optimize_excitation(
     initial = _at_rest(start, rest)
     solution = solver(x0=initial, lbg=bounds_low, ubg=bounds_high)
     optimized = shrink_to_limits(start.with_coefficients(np.asarray(solution["x"]).ravel()), limits)
+    before = scaled_condition_number(model, start, samples=samples)
+    after = scaled_condition_number(model, optimized, samples=samples)
+    status = solver.stats()["return_status"]
+    if after > before:  # a short run, then the shrink to the limits, can end worse than it began
+        optimized, after, status = start, before, f"{status} (start kept: it was better)"
     return ExcitationResult(
         trajectory=optimized,
         start=start,
         criterion=criterion,
-        before=scaled_condition_number(model, start, samples=samples),
-        after=scaled_condition_number(model, optimized, samples=samples),
+        before=before,
+        after=after,
         iterations=evaluations[0],
-        status=solver.stats()["return_status"],
+        status=status,
     )
 
 

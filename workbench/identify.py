@@ -30,8 +30,6 @@ from typing import Literal
 
 import numpy as np
 import pandas as pd
-import scipy.ndimage
-import scipy.signal
 
 from filters.errors import ConfigError
 from identification import DynamicModel, load_robot
@@ -60,10 +58,6 @@ prefixed ``"validation "``."""
 
 ELASTIC_BANDWIDTH = 5.0
 """PID bandwidth (Hz) for elastic plants (see :class:`IdentifyOptions`)."""
-
-FILTER_REACH = 20
-"""Samples added to the decimation filter's half-length (10·decimation taps) when dropping
-stiction rows: the reach of the position low-pass and of the central differences."""
 
 
 @dataclass(frozen=True)
@@ -288,7 +282,7 @@ def _stage(progress: Progress | None, stage: str):
 def _problem(model, recording: Recording, options: IdentifyOptions):
     """Conditioned observation problem of (5)/(6) without the stiction rows, and the kept
     fraction."""
-    conditioning = options.conditioning
+    conditioning = replace(options.conditioning, min_speed=options.min_speed)
     problem = conditioned_problem(
         model,
         recording.timepts,
@@ -297,55 +291,7 @@ def _problem(model, recording: Recording, options: IdentifyOptions):
         theta=recording.theta if model.elastic else None,
         conditioning=conditioning,
     )
-    if options.min_speed <= 0:
-        return problem, 1.0
-    keep = _moving_rows(problem, recording, conditioning, options.min_speed)
-    if not keep.any():
-        raise IdentificationError(
-            f"every row is within reach of a speed below min_speed = {options.min_speed} rad/s"
-        )
-    selected = replace(
-        problem,
-        matrix=problem.matrix[keep],
-        torque=problem.torque[keep],
-        equation=problem.equation[keep],
-    )
-    return selected, float(keep.mean())
-
-
-def _moving_rows(problem, recording, conditioning: Conditioning, min_speed: float) -> np.ndarray:
-    """Mask of the rows whose axis moves faster than ``min_speed`` over the filters' reach.
-
-    Row i·r + e of the problem is equation e at the decimated sample i, i.e. at the recorded
-    sample (i + drop)·decimation (conditioned_problem keeps every ``decimation``-th sample of
-    the zero-phase decimation and drops ``drop`` of them at each end).
-    """
-    ts = float(np.median(np.diff(recording.timepts)))
-    signals = [recording.q] + ([recording.theta] if problem.model == "elastic" else [])
-    speed = np.hstack(
-        [np.abs(np.gradient(_lowpass(s, conditioning, ts), ts, axis=0)) for s in signals]
-    )
-    factor = int(conditioning.decimation)
-    reach = 10 * factor * (factor > 1) + FILTER_REACH
-    slow = scipy.ndimage.maximum_filter1d(
-        (speed < min_speed).astype(np.uint8), 2 * reach + 1, axis=0
-    )
-    rows = speed.shape[1]
-    count = problem.n_rows // rows
-    drop = round(conditioning.settle_time / (ts * factor))
-    samples = (np.arange(count) + drop) * factor
-    if samples[-1] >= speed.shape[0] or problem.n_rows != count * rows:
-        raise IdentificationError("internal: conditioned rows do not map onto recorded samples")
-    return ~slow[samples].astype(bool).reshape(-1)
-
-
-def _lowpass(x: np.ndarray, conditioning: Conditioning, ts: float) -> np.ndarray:
-    if conditioning.position_cutoff is None:
-        return x
-    sos = scipy.signal.butter(
-        conditioning.filter_order, conditioning.position_cutoff, fs=1.0 / ts, output="sos"
-    )
-    return scipy.signal.sosfiltfilt(sos, x, axis=0)
+    return problem, problem.metadata["conditioning"]["kept_fraction"]
 
 
 def _metadata(options, excitation, recording, kept) -> dict:

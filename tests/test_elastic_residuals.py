@@ -60,9 +60,7 @@ def test_fl1_position_term_is_within_its_quantization_bound(elastic_model, elast
     """|K*(δq − δθ)| ≤ K*(κ_q + κ_θ)/2 at every sample (two roundings of at most κ/2)."""
     uncertainty = draw_uncertainty(U1, elastic_model.base_names, elastic_model.base_values, seed=3)
     scheme = filter_by_name("D1")
-    _, states, position = elastic_residual(
-        elastic_model, elastic_run, uncertainty, scheme, "fl1"
-    )
+    _, states, position = elastic_residual(elastic_model, elastic_run, uncertainty, scheme, "fl1")
     bounds = (np.abs(states.joint.qd[SKIP:]).max(0), np.abs(states.joint.qdd[SKIP:]).max(0))
     motor = (np.abs(states.motor.qd[SKIP:]).max(0), np.abs(states.motor.qdd[SKIP:]).max(0))
     env = elastic_envelopes(

@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from filters import DiscreteFilter, frequency_response
-from reports.canvas import save_figure
+from reports.canvas import new_figure, save_figure
 from reports.figures import bode_figure
 from reports.files import write_table_csv
 from reports.filters_report import add_bode_section, add_gains_section
@@ -163,6 +163,43 @@ def _detection_part(section: Section, folder: Path, collision, coverage, series)
     section.table(coverage, caption="Coverage of the envelopes (tables/coverage.csv)")
 
 
+def _comparison_figure(comparison: pd.DataFrame):
+    figure, axes = new_figure(size=(8.0, 3.8))
+    ax = axes[0, 0]
+    table = comparison.pivot(index="axis", columns="detector", values="min_detectable")
+    width = 0.8 / max(len(table.columns), 1)
+    for i, detector in enumerate(table.columns):
+        ax.bar(
+            table.index + (i - (len(table.columns) - 1) / 2) * width,
+            table[detector],
+            width=width,
+            label=detector,
+        )
+    ax.set_xlabel("axis")
+    ax.set_ylabel("minimum detectable amplitude (N·m)")
+    ax.set_yscale("log")
+    ax.legend(fontsize="small", ncols=2)
+    ax.grid(True, axis="y", alpha=0.3)
+    return figure
+
+
+def _comparison_part(section: Section, folder: Path, comparison: pd.DataFrame) -> None:
+    section.paragraph(
+        "The same co-simulated data and χ* through the direct residual (16) with each "
+        "differentiation filter and through the generalized-momentum observer (De Luca et al. "
+        "2006) with each gain K_O, each bounded the same way: threshold, minimum detectable "
+        "amplitude, measured detection delay beside the lag's prediction t_d = −ln(1 − h/F)/K_O, "
+        "false alarms on the collision-free and the collision runs."
+    )
+    write_table_csv(comparison, folder, "comparison")
+    saved = save_figure(_comparison_figure(comparison), folder, "comparison")
+    section.figure(
+        saved.png,
+        caption="Minimum detectable amplitude per axis and detector (figures/comparison.png)",
+    )
+    section.table(comparison, caption="Detectors head to head (tables/comparison.csv)")
+
+
 def build_study_report(
     out_dir: str | Path,
     *,
@@ -175,6 +212,7 @@ def build_study_report(
     filters: Sequence[DiscreteFilter],
     omega_c: float,
     estimate: pd.DataFrame | None = None,
+    comparison: pd.DataFrame | None = None,
     config_text: str | None = None,
     seed: int | None = None,
     settings: Mapping[str, object] | None = None,
@@ -206,6 +244,10 @@ def build_study_report(
         document.section("Uncertainty-induced errors"), folder, summary, envelope_series
     )
     _detection_part(document.section("Detection"), folder, collision, coverage, collision_series)
+    if comparison is not None:
+        _comparison_part(
+            document.section("Direct residual versus momentum observer"), folder, comparison
+        )
     add_provenance(
         document, config_text=config_text, seed=seed, settings=settings, versions=versions
     )

@@ -70,7 +70,13 @@ def test_report_is_self_contained_with_every_part(report_dir):
 
 def test_figures_and_tables_are_written(report_dir):
     figures = {path.name for path in (report_dir / "figures").iterdir()}
-    for stem in ("bode", "errors_T1_U1_D1_p", "errors_T1_U1_D1_d", "residual_collision"):
+    for stem in (
+        "bode",
+        "errors_T1_U1_D1_p",
+        "errors_T1_U1_D1_d",
+        "residual_collision",
+        "comparison",
+    ):
         assert f"{stem}.png" in figures and f"{stem}.svg" in figures
     for path in (report_dir / "figures").glob("*.png"):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

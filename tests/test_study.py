@@ -18,6 +18,7 @@ uncertainties = ["U1", "U2"]
 differentiations = ["D1"]
 duration = 4.0
 monte_carlo_draws = 40
+observer_gains = [30.0]
 [study.collision]
 first = 0.5
 spacing = 0.55
@@ -62,15 +63,24 @@ def small_study(small_config):
 def test_summary_has_every_configuration_and_axis(small_study):
     summary = small_study.summary
     assert list(summary.columns[: len(SUMMARY_COLUMNS)]) == SUMMARY_COLUMNS
-    assert len(summary) == 2 * 6
+    assert len(summary) == 2 * 2 * 6  # 2 uncertainties × (direct-D1, observer-K30) × 6 axes
     assert set(summary["uncertainty"]) == {"U1", "U2"}
+    assert set(summary["detector"]) == {"direct-D1", "observer-K30"}
+
+
+def test_comparison_table_has_both_detectors(small_study):
+    table = small_study.comparison
+    assert set(table["detector"]) == {"direct-D1", "observer-K30"}
+    assert {"threshold_median", "min_detectable", "delay_s", "predicted_delay_s"} <= set(table)
+    assert any("lowest minimum detectable" in finding for finding in small_study.findings)
 
 
 def test_approximation_gap_stays_below_the_paper_figures(small_study):
     """ε of the co-simulated [T1, U, D1] stays below the paper's maxima
     10⁻²·[2.16, 1.66, 1.03, 0.87, 0.57, 0.34] N·m (Section IV)."""
     paper = 1e-2 * np.array([2.16, 1.66, 1.03, 0.87, 0.57, 0.34])
-    for _, group in small_study.summary.groupby("uncertainty"):
+    direct = small_study.summary[small_study.summary["detector"] == "direct-D1"]
+    for _, group in direct.groupby("uncertainty"):
         assert np.all(group.sort_values("axis")["eps_max"].to_numpy() <= paper)
 
 
@@ -80,7 +90,7 @@ def test_collisions_well_below_the_threshold_go_unseen_well_above_are_detected(s
     overshoots to about twice the step while the filtered acceleration lags, so "well above"
     means more than twice the amplitude)."""
     table = small_study.collision
-    assert list(table.columns[:2]) == ["axis", "amplitude"]
+    assert list(table.columns[:2]) == ["axis", "amplitude"] and "detector" in table
     assert set(COLLISION_COLUMNS) <= set(table.columns)
     low = table["threshold_at_collision"] <= 0.6
     high = table["threshold_at_collision"] >= 1.8
@@ -97,8 +107,9 @@ def test_coverage_reports_online_and_true_state_rates(small_study):
     comes out (it is higher: the estimates lag a jerky closed-loop motion)."""
     coverage = small_study.coverage
     assert np.allclose(coverage["nominal_rate"], 0.0026998, rtol=1e-4)
-    assert 0.0005 <= coverage["outside_p_rate_true_states"].mean() <= 0.008
-    assert (coverage["outside_p_rate"] >= 0).all() and len(coverage) == 12
+    direct = coverage[coverage["detector"] == "direct-D1"]
+    assert 0.0005 <= direct["outside_p_rate_true_states"].mean() <= 0.008
+    assert (coverage["outside_p_rate"] >= 0).all() and len(coverage) == 24
 
 
 def test_the_same_config_gives_the_same_numbers(small_config, small_study):

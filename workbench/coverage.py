@@ -53,15 +53,44 @@ def parametric_excursions(model, record, run, *, draws: int, seed: int, skip: in
     covariance = run.parameters.covariance
     online = run.envelopes.parametric[skip:]
     true_states = run.envelopes.k * parametric_sigma(phi, covariance)
+    return excursion_rates(phi, online, true_states, covariance, draws=draws, seed=seed)
+
+
+def excursion_rates(
+    phi: np.ndarray,
+    online: np.ndarray,
+    true_states: np.ndarray,
+    covariance: np.ndarray,
+    *,
+    draws: int,
+    seed: int,
+) -> dict[str, np.ndarray]:
+    """Rates at which φ δχ, δχ ~ N(0, Σ) seeded, leaves two envelopes.
+
+    Parameters
+    ----------
+    phi : numpy.ndarray
+        (N, n, n_b) regressor of the error along the true motion (δτ^p = φ δχ).
+    online, true_states : numpy.ndarray
+        (N, n) envelope half-widths to test (online, and at the true states).
+    covariance : numpy.ndarray
+        (n_b, n_b) Σ (positive semi-definite).
+
+    Returns
+    -------
+    dict
+        ``{"online": (2, n), "true": (2, n)}``: row 0 the fraction of samples outside, row 1 the
+        fraction of draws (whole trajectories) with at least one sample outside.
+    """
     eigenvalues, eigenvectors = np.linalg.eigh(covariance)
     factor = eigenvectors * np.sqrt(np.maximum(eigenvalues, 0.0))  # Σ = F Fᵀ, PSD-safe
     rng = np.random.default_rng(seed)
-    counts = {"online": np.zeros((2, model.n)), "true": np.zeros((2, model.n))}
+    n = phi.shape[1]
+    counts = {"online": np.zeros((2, n)), "true": np.zeros((2, n))}
     for start in range(0, draws, DRAW_CHUNK):
         count = min(DRAW_CHUNK, draws - start)
-        errors = np.abs(
-            np.einsum("kib,db->dki", phi, rng.standard_normal((count, len(covariance))) @ factor.T)
-        )
+        delta = rng.standard_normal((count, len(covariance))) @ factor.T
+        errors = np.abs(np.einsum("kib,db->dki", phi, delta))
         for name, envelope in (("online", online), ("true", true_states)):
             outside = errors > envelope
             counts[name][0] += outside.sum(axis=(0, 1))

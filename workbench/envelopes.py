@@ -126,6 +126,22 @@ def trajectory_bounds(q_ref: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndar
     return np.max(np.abs(velocity), axis=0), np.max(np.abs(acceleration), axis=0)
 
 
+def motion_bounds(
+    record, qd: np.ndarray, qdd: np.ndarray, *, skip: int, source: str, ts: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """v_max, a_max per axis for the bounds A_d, A_dd.
+
+    ``source``: ``"reference"`` (the reference trajectory ``record.q_ref``), ``"motion"`` (the
+    plant's true ``record.qd``, ``record.qdd``) or ``"estimated"`` (the estimates ``qd``, ``qdd``:
+    the closed loop's motion has accelerations the reference lacks), after ``skip`` samples.
+    """
+    if source == "reference":
+        return trajectory_bounds(record.q_ref, ts)
+    if source == "motion":
+        qd, qdd = record.qd, record.qdd
+    return np.abs(qd[skip:]).max(axis=0), np.abs(qdd[skip:]).max(axis=0)
+
+
 def envelopes(
     model,
     states: EstimatedStates,

@@ -147,6 +147,7 @@ def run_main_job(
         filters=filters,
         omega_c=DEFAULT_OMEGA_C,
         estimate=estimate,
+        comparison=study.comparison,
         config_text=text,
         seed=config.seed,
         settings={

@@ -26,11 +26,12 @@ from workbench.controller import gains_from_robot
 from workbench.coverage import coverage_rows
 from workbench.detection import detect, paper_collisions, static_thresholds
 from workbench.elastic_residuals import elastic_envelopes, elastic_residual
-from workbench.envelopes import Envelopes, envelopes, trajectory_bounds
+from workbench.envelopes import Envelopes, envelopes, motion_bounds
 from workbench.recording import ClosedLoopResult, save_frame
 from workbench.residuals import ResidualAnalysis, rigid_residual
 from workbench.sensors import EncoderQuantization, ExternalTorque
 from workbench.study_config import TRAJECTORIES, StudyConfig
+from workbench.study_observer import comparison, observer_coverage, observer_runs
 from workbench.uncertainty import (
     ParameterUncertainty,
     derived_seed,
@@ -55,12 +56,16 @@ class ConfigurationRun:
     envelopes: Envelopes
     formulation: str = "rigid"
     position_error: np.ndarray | None = None
+    detector: str = "direct"
 
     @property
     def label(self) -> str:
-        """``"T1_U1_D1"`` (``"T1_U1_D1_fl1"`` for an elastic formulation)."""
+        """``"T1_U1_D1"`` (``…_fl1`` for an elastic formulation, ``…_observer-K30`` for the
+        momentum observer)."""
         label = f"{self.trajectory}_{self.uncertainty}_{self.differentiation}"
-        return label if self.formulation == "rigid" else f"{label}_{self.formulation}"
+        if self.formulation != "rigid":
+            label = f"{label}_{self.formulation}"
+        return label if self.detector == "direct" else f"{label}_{self.detector}"
 
     def signals(self) -> pd.DataFrame:
         """Residual, error terms and envelopes in one table (design.md column names)."""
@@ -90,6 +95,9 @@ class StudyResult:
         Trajectory label → co-simulated signals (collision run under ``"<T>_collision"``).
     config : StudyConfig
         What produced it.
+    comparison : pandas.DataFrame or None
+        Direct residual versus momentum observer on the collision scenario, per detector and
+        axis (None when no observer gain is configured, or for elastic models).
     """
 
     summary: pd.DataFrame
@@ -99,6 +107,7 @@ class StudyResult:
     runs: tuple[ConfigurationRun, ...]
     records: dict[str, ClosedLoopResult]
     config: StudyConfig
+    comparison: pd.DataFrame | None = None
 
     def save(self, out_dir: str | Path) -> Path:
         """Write ``summary.csv``, ``collision.csv``, ``coverage.csv``, ``findings.txt`` and the
@@ -107,6 +116,8 @@ class StudyResult:
         save_frame(self.summary, out / "summary.csv")
         save_frame(self.collision, out / "collision.csv")
         save_frame(self.coverage, out / "coverage.csv")
+        if self.comparison is not None:
+            save_frame(self.comparison, out / "comparison.csv")
         findings = pd.DataFrame({"finding": list(self.findings)})
         save_frame(findings, out / "findings.csv")
         for label, record in self.records.items():
@@ -161,14 +172,10 @@ def plant_of(config: StudyConfig, robot, model):
     return build_plant_fmu(robot, elastic=model.elastic), None
 
 
-def motion_bounds(config: StudyConfig, record, states, skip):
-    """v_max, a_max for the bounds A_d, A_dd: of the reference, the true motion, or (default)
-    the estimated motion — the closed loop's motion has accelerations the reference lacks."""
-    if config.bounds_from == "reference":
-        return trajectory_bounds(record.q_ref, config.ts)
-    if config.bounds_from == "motion":
-        return np.abs(record.qd[skip:]).max(axis=0), np.abs(record.qdd[skip:]).max(axis=0)
-    return np.abs(states.qd[skip:]).max(axis=0), np.abs(states.qdd[skip:]).max(axis=0)
+def _bounds(config: StudyConfig, record, states, skip: int):
+    return motion_bounds(
+        record, states.qd, states.qdd, skip=skip, source=config.bounds_from, ts=config.ts
+    )
 
 
 def analyse(
@@ -179,7 +186,7 @@ def analyse(
     if formulation != "rigid":
         return _analyse_elastic(model, record, uncertainty, scheme, config, labels, formulation)
     analysis = rigid_residual(model, record, uncertainty, scheme)
-    v_max, a_max = motion_bounds(config, record, analysis.states, skip)
+    v_max, a_max = _bounds(config, record, analysis.states, skip)
     env = envelopes(
         model,
         analysis.states,
@@ -205,8 +212,8 @@ def _analyse_elastic(model, record, uncertainty, scheme, config, labels, formula
         scheme,
         formulation,
         timepts=record.timepts,
-        joint_bounds=motion_bounds(config, record, states.joint, skip),
-        motor_bounds=motion_bounds(config, motor_record, states.motor, skip),
+        joint_bounds=_bounds(config, record, states.joint, skip),
+        motor_bounds=_bounds(config, motor_record, states.motor, skip),
         kappa_joint=config.kappa,
         kappa_motor=config.kappa,
         k=config.k,
@@ -263,6 +270,9 @@ def summary_rows(run: ConfigurationRun, skip: int) -> list[dict]:
             "outside_p": int(np.count_nonzero(dtau_p[:, j] > env_p[:, j])),
             "outside_d": int(np.count_nonzero(dtau_d[:, j] > env_d[:, j])),
             "formulation": run.formulation,
+            "detector": run.detector
+            if run.detector != "direct"
+            else f"direct-{run.differentiation}",
             "env_c_max": env.coulomb[window, j].max(),
             "dtau_c_max": np.abs(a.coulomb_error[window, j]).max(),
             "threshold_max": threshold[:, j].max(),
@@ -334,21 +344,53 @@ def run_study(
     for t, u, d, f in combos:
         runs.append(analyse(model, records[t], uncertainties[u], filters[d], config, (t, u, d), f))
         step(f"analysis {runs[-1].label}")
-    summary = pd.DataFrame([row for run in runs for row in summary_rows(run, skip)])
+    observing = bool(config.observer_gains) and not model.elastic
+    scheme_name = scenario.differentiation
+    scheme = filters.get(scheme_name) or config.filters()[scheme_name]
+    observed = []
+    if observing:
+        observed = observer_runs(
+            model,
+            {t: records[t] for t in config.trajectories},
+            uncertainties,
+            scheme,
+            scheme_name,
+            config,
+            skip,
+            ConfigurationRun,
+        )
+    summary = pd.DataFrame([row for run in (*runs, *observed) for row in summary_rows(run, skip)])
     collision_run, collision_table = _collision_study(
         (fmu, mapping), model, config, records, uncertainties, filters, collisions, skip
     )
     records[f"{scenario.trajectory}_collision"] = collision_run.record
+    head_to_head = None
+    if observing:
+        head_to_head = comparison(
+            model,
+            records[scenario.trajectory],
+            collision_run.record,
+            collision_run.run.parameters,
+            config,
+            collisions,
+            filters,
+            scheme,
+        )
     step("collision scenario")
     coverage = pd.DataFrame(
         [
-            row
+            {"detector": f"direct-{run.differentiation}", **row}
             for run in runs
             for row in coverage_rows(model, records[run.trajectory], run, config, skip=skip)
         ]
+        + observer_coverage(model, records, observed, scheme, config, skip)
     )
     step("Monte Carlo coverage")
     findings = qualitative_findings(summary)
+    if head_to_head is not None:
+        findings = (*findings, *head_to_head.verdicts)
+    elif config.observer_gains:
+        findings = (*findings, "momentum observer: not compared on elastic models yet")
     step("findings")
     return StudyResult(
         summary=summary,
@@ -358,6 +400,7 @@ def run_study(
         runs=(*runs, collision_run.run),
         records=records,
         config=config,
+        comparison=None if head_to_head is None else head_to_head.table,
     )
 
 
@@ -399,6 +442,7 @@ def _collision_study(plant, model, config, records, uncertainties, filters, coll
         skip=skip,
     )
     table = verdict.to_frame()
+    table["detector"] = f"direct-{scenario.differentiation}"
     table["static_to_adaptive"] = table["static_min_detectable"] / table["min_detectable"]
     static_verdict = detect(record.timepts, run.analysis.residual, static, collisions, skip=skip)
     table["static_detected"] = static_verdict.table["detected"].to_numpy()

@@ -22,6 +22,7 @@ the default robot)::
     settle_time = 0.2                      # s left out at the start (filters, controller)
     bounds_from = "estimated"              # v_max, a_max of the bounds A_d, A_dd
     monte_carlo_draws = 200
+    observer_gains = [10.0, 30.0, 100.0]   # K_O (1/s) of the momentum observer; [] to skip
     [study.collision]                      # the collision scenario
     trajectory = "T1"
     uncertainty = "U1"
@@ -80,6 +81,7 @@ STUDY_SCHEMA = {
     "settle_time": Field(float, 0.2, minimum=0.0),
     "bounds_from": Field(str, "estimated", choices=("estimated", "reference", "motion")),
     "monte_carlo_draws": Field(int, 200, minimum=1),
+    "observer_gains": Field(list, [10.0, 30.0, 100.0]),
     "collision": COLLISION_SCHEMA,
 }
 
@@ -119,6 +121,7 @@ class StudyConfig:
     settle_time: float = 0.2
     bounds_from: BoundsSource = "estimated"
     monte_carlo_draws: int = 200
+    observer_gains: tuple[float, ...] = (10.0, 30.0, 100.0)
     collision: CollisionScenario = field(default_factory=CollisionScenario)
     extra_uncertainties: tuple[UConfiguration, ...] = ()
     source: str = "<default>"
@@ -145,7 +148,8 @@ class StudyConfig:
             for name, table in extra.items()
         )
         values["collision"] = CollisionScenario(**values["collision"])
-        for key in ("trajectories", "uncertainties", "differentiations", "formulations"):
+        for key in ("trajectories", "uncertainties", "differentiations", "formulations",
+                    "observer_gains"):
             values[key] = tuple(values[key])
         config = cls(**values, extra_uncertainties=extras, source=source)
         config.check()
@@ -179,6 +183,11 @@ class StudyConfig:
 
     def check(self) -> None:
         """Refuse names that do not resolve, naming the key and the accepted values."""
+        for gain in self.observer_gains:
+            if isinstance(gain, bool) or not isinstance(gain, int | float) or not gain > 0:
+                raise ConfigError(
+                    f"{self.source}: study.observer_gains: {gain!r} must be a positive number"
+                )
         known = {"U1", "U2", "estimate"} | {u.name for u in self.extra_uncertainties}
         for name in (*self.uncertainties, self.collision.uncertainty):
             if name not in known:

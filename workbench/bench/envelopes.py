@@ -15,9 +15,9 @@ import time
 from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
-from workbench.envelopes import envelopes
+from workbench.envelopes import envelopes, motion_bounds
 from workbench.residuals import rigid_residual
-from workbench.study import motion_bounds, run_study, simulate_trajectory
+from workbench.study import run_study, simulate_trajectory
 from workbench.study_config import StudyConfig
 from workbench.uncertainty import U1, draw_uncertainty
 

@@ -54,6 +54,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     envelopes.add_argument("--no-campaign", action="store_true", help="skip the campaign")
     envelopes.add_argument("--json", action="store_true", help="print JSON")
     envelopes.set_defaults(handler=run_envelopes)
+    observer = benchmarks.add_parser(
+        "observer",
+        help="momentum-observer residual and both envelopes on 10 s at 1 kHz",
+        description="The generalized-momentum observer's residual and its parametric and "
+        "differentiation envelopes on 10 s of co-simulated T1 data (median of repeats).",
+    )
+    observer.add_argument("--repeats", type=int, default=7, help="timed repeats (median)")
+    observer.add_argument("--json", action="store_true", help="print JSON")
+    observer.set_defaults(handler=run_observer)
 
 
 def run_dynamics(args: argparse.Namespace) -> int:
@@ -92,4 +101,13 @@ def run_identification(args: argparse.Namespace) -> int:
 
     result = benchmark_identification(args.robot, repeats=args.repeats)
     print(json.dumps(result, indent=2) if args.json else format_identification_benchmark(result))
+    return 0
+
+
+def run_observer(args: argparse.Namespace) -> int:
+    """Run ``bench observer``."""
+    from workbench.bench.observer import benchmark_observer, format_observer_benchmark
+
+    result = benchmark_observer(repeats=args.repeats)
+    print(json.dumps(result, indent=2) if args.json else format_observer_benchmark(result))
     return 0

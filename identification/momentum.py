@@ -1,0 +1,173 @@
+"""Generalized momentum and its regressors, for the momentum observer (De Luca et al. 2006).
+
+The generalized momentum p and its balance ṗ = u + τ_ext, with every model term linear in the
+base parameters χ (the same χ as the regression (5), (6)):
+
+- rigid model (1): p = M_rig(q) q̇ (M_rig = M + J_mot), and u = τ_m + β with
+  β = C(q, q̇)ᵀ q̇ − G(q) − τ_f(q̇), since ṗ = M q̈ + Ṁ q̇ and Ṁ = C + Cᵀ for the Christoffel C;
+- elastic model (2)–(3): the total momentum of links and motors, p = M(q) q̇ + J_mot θ̇. Summing
+  (2) and (3) as in (4) gives ṗ = τ_m + τ_ext + Cᵀ q̇ − G − τ_fa(q̇) − τ_fm(θ̇): the stiffness
+  torque K (q − θ) acts on both sides and cancels, so neither p nor β depends on K or on θ.
+
+For the Christoffel-symbol C, (Cᵀ q̇)_i = ½ q̇ᵀ (∂M/∂q_i) q̇ = ∂T/∂q_i with the kinetic energy
+T = ½ q̇ᵀ M q̇, which is how β is built (one reverse-mode gradient). With the base-parameter
+substitution X = E χ (χ on the kept standard columns, zero elsewhere, as
+:class:`identification.DynamicModel` does), p and β are linear in χ, so the momentum regressor
+Y_p = ∂p/∂χ and the input regressor Y_u = ∂β/∂χ are exact: p = Y_p χ, β = Y_u χ.
+
+The velocities v are q̇ (rigid) or (q̇, θ̇) stacked (elastic); nothing here needs an
+acceleration. Functions are compiled on first use through :mod:`identification.compiled`.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from filters.errors import DimensionError
+from identification.compiled import CompiledLibrary, MappedFunctions
+from identification.dynamics import DynamicModel
+
+
+class MomentumModel:
+    """Momentum p, momentum input β and their regressors for a :class:`DynamicModel`.
+
+    Every method takes q (N, n) and the velocities: ``qd`` (N, n) and, for an elastic model,
+    ``thetad`` (N, n) motor velocities after the reduction; single samples (n,) also work and
+    lose their first axis. ``params`` is a base parameter vector χ* (default: the model's true
+    :attr:`DynamicModel.base_values`).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid or elastic model whose symbolic expressions and base parameters are used.
+    """
+
+    def __init__(self, model: DynamicModel):
+        self.model = model
+        self._evaluator: CompiledLibrary | MappedFunctions | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.model.n
+
+    @property
+    def n_v(self) -> int:
+        """Number of velocities: n (rigid) or 2n (q̇ and θ̇, elastic)."""
+        return 2 * self.n if self.model.elastic else self.n
+
+    @cached_property
+    def functions(self) -> dict[str, ca.Function]:
+        """The CasADi functions ``momentum_values(q, v, χ) -> (p, β)`` and
+        ``momentum_terms(q, v, χ) -> (Y_p, Y_u, ∂p/∂v, ∂p/∂q)``."""
+        model, s = self.model, self.model.symbolic
+        chi = ca.SX.sym("chi", model.n_b)
+        as_base = ca.SX(np.eye(len(model.standard_values))[:, model.base.kept]) @ chi
+        velocity = ca.vertcat(s.qd, s.thetad) if model.elastic else s.qd
+        momentum, beta = _momentum_expressions(s)
+        p_chi, beta_chi = (ca.substitute(e, s.standard, as_base) for e in (momentum, beta))
+
+        def flat(expression):  # row-major (rows × columns) blocks, as DynamicModel returns
+            return ca.densify(expression.T)
+
+        kept = model.base.kept.tolist()
+        regressors = [ca.jacobian(e, s.standard)[:, kept] for e in (momentum, beta)]
+        jacobians = [ca.jacobian(p_chi, velocity), ca.jacobian(p_chi, s.q)]
+        inputs = [s.q, velocity, chi]
+        return {
+            "momentum_values": ca.Function(
+                "momentum_values", inputs, [ca.densify(p_chi), ca.densify(beta_chi)]
+            ),
+            "momentum_terms": ca.Function(
+                "momentum_terms", inputs, [flat(e) for e in (*regressors, *jacobians)]
+            ),
+        }
+
+    def _evaluate(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:
+        if self._evaluator is None:
+            functions = list(self.functions.values())
+            if self.model.evaluation == "compiled":
+                label = f"{self.model._label}_momentum"
+                self._evaluator = CompiledLibrary(functions, label=label)
+            else:
+                self._evaluator = MappedFunctions(functions)
+        return self._evaluator.evaluate(name, inputs, count)
+
+    def _inputs(self, q, qd, thetad, params) -> tuple[list[np.ndarray], int, bool]:
+        arrays = (q, qd) if not self.model.elastic else (q, qd, thetad)
+        if self.model.elastic and thetad is None:
+            raise DimensionError("the elastic model's momentum needs the motor velocities thetad")
+        names = ("q", "qd", "thetad")[: len(arrays)]
+        states, count, single = self.model._states(names, arrays)
+        velocity = np.hstack(states[1:]) if len(states) > 2 else states[1]
+        return [states[0], velocity, self.model._params(params)], count, single
+
+    def values(self, q, qd, thetad=None, params=None) -> tuple[np.ndarray, np.ndarray]:
+        """The momentum p and the momentum input β (``u = τ_m + β``), each (N, n).
+
+        Returns
+        -------
+        p : numpy.ndarray
+            M_rig q̇ (rigid) or M q̇ + J_mot θ̇ (elastic), N·m·s.
+        beta : numpy.ndarray
+            Cᵀ q̇ − G − τ_f (rigid) or Cᵀ q̇ − G − τ_fa − τ_fm (elastic), N·m.
+        """
+        inputs, count, single = self._inputs(q, qd, thetad, params)
+        p, beta = self._evaluate("momentum_values", inputs, count)
+        return (p[0], beta[0]) if single else (p, beta)
+
+    def terms(self, q, qd, thetad=None, params=None) -> tuple[np.ndarray, ...]:
+        """Regressors and velocity Jacobians along the samples, in one evaluation.
+
+        Returns
+        -------
+        momentum_regressor : numpy.ndarray
+            (N, n, n_b) Y_p with p = Y_p χ (independent of ``params``).
+        input_regressor : numpy.ndarray
+            (N, n, n_b) Y_u with β = Y_u χ (independent of ``params``).
+        momentum_jacobian : numpy.ndarray
+            (N, n, n_v) ∂p/∂v: M_rig (rigid) or [M, diag J_mot] (elastic), with ``params``.
+        position_jacobian : numpy.ndarray
+            (N, n, n) J = ∂p/∂q, with ``params``. Since (Cᵀq̇)_i = ½ q̇ᵀ (∂M/∂q_i) q̇, the velocity
+            sensitivity of the momentum input is ∂β/∂q̇ = Jᵀ − F_v (− F_va elastic; and
+            ∂β/∂θ̇ = −F_vm), Coulomb friction aside: far cheaper than differentiating β.
+        """
+        inputs, count, single = self._inputs(q, qd, thetad, params)
+        outputs = self._evaluate("momentum_terms", inputs, count)
+        widths = (self.model.n_b, self.model.n_b, self.n_v, self.n)
+        shaped = [out.reshape(count, self.n, w) for out, w in zip(outputs, widths, strict=True)]
+        return tuple(s[0] for s in shaped) if single else tuple(shaped)
+
+    def regressors(self, q, qd, thetad=None) -> tuple[np.ndarray, np.ndarray]:
+        """(Y_p, Y_u), each (N, n, n_b): p = Y_p χ and β = Y_u χ exactly."""
+        momentum_regressor, input_regressor, _, _ = self.terms(q, qd, thetad)
+        return momentum_regressor, input_regressor
+
+
+def _momentum_expressions(s) -> tuple[ca.SX, ca.SX]:
+    """p and β from the Newton–Euler torque expression, without forming M or C explicitly.
+
+    M q̇ is the torque of the recursion at zero velocity and gravity with q̈ := q̇; then
+    Cᵀq̇ = Ṁ q̇ − C q̇ (Ṁ = C + Cᵀ), with Ṁ q̇ = (∂(M q̇)/∂q) q̇ a forward directional derivative
+    and C q̇ + G + τ_f the torque at q̈ = 0. Far fewer operations than Christoffel symbols.
+    """
+    n = s.q.numel()
+    zeros = ca.SX.zeros(n)
+    if s.elastic:
+        link = s.torque[:n]
+        at_rest = ca.substitute(
+            link, ca.vertcat(s.qd, s.qdd, s.theta), ca.vertcat(zeros, s.qd, s.q)
+        )
+        link_momentum = at_rest - s.gravity
+        bias = ca.substitute(link, ca.vertcat(s.qdd, s.theta), ca.vertcat(zeros, s.q))
+        momentum = link_momentum + s.motor_inertia * s.thetad
+        beta = ca.jtimes(link_momentum, s.q, s.qd) - bias - s.motor_friction
+    else:
+        at_rest = ca.substitute(s.torque, ca.vertcat(s.qd, s.qdd), ca.vertcat(zeros, s.qd))
+        momentum = at_rest - s.gravity
+        bias = ca.substitute(s.torque, s.qdd, zeros)
+        beta = ca.jtimes(momentum, s.q, s.qd) - bias
+    return momentum, beta

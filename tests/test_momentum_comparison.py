@@ -1,0 +1,63 @@
+"""Direct residual and momentum observer head to head on the co-simulated tx40 (T1, U1)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from filters import filter_by_name
+from fmus.build import build_plant_fmu
+from workbench.comparison import compare_detectors, observer_coverage_rows
+from workbench.detection import paper_collisions
+from workbench.momentum import MomentumObserver
+from workbench.sensors import ExternalTorque
+from workbench.study import simulate_trajectory
+from workbench.study_config import StudyConfig
+from workbench.uncertainty import U1, derived_seed, draw_uncertainty
+
+
+@pytest.fixture(scope="module")
+def cosim(tx40_model):
+    config = StudyConfig(duration=4.0, monte_carlo_draws=20)
+    fmu = build_plant_fmu(tx40_model.robot)
+    collisions = paper_collisions(6, first=0.5, spacing=0.55, duration=0.3)
+    external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in collisions]
+    free = simulate_trajectory(fmu, tx40_model, config, "T1")
+    hit = simulate_trajectory(fmu, tx40_model, config, "T1", external)
+    u = draw_uncertainty(
+        U1, tx40_model.base_names, tx40_model.base_values, seed=derived_seed(0, "U1")
+    )
+    return config, collisions, free, hit, u
+
+
+@pytest.mark.slow
+def test_comparison_table_has_every_detector_and_axis(tx40_model, cosim):
+    """One row per detector and axis, positive thresholds, a verdict per axis; the observer's
+    predicted delays −ln(1 − h/F)/K_O are positive where finite (h < F)."""
+    config, collisions, free, hit, u = cosim
+    result = compare_detectors(
+        tx40_model, free, hit, u, config, collisions,
+        schemes=config.filters(), observer_scheme=filter_by_name("D1"), gains=(10.0, 30.0),
+    )  # fmt: skip
+    table = result.to_frame()
+    assert set(table["detector"]) == {"direct-D1", "direct-D2", "observer-K10", "observer-K30"}
+    assert len(table) == 4 * 6
+    assert np.all(table["threshold_median"] > 0)
+    assert any(line.startswith("axis 1:") for line in result.verdicts)
+    observer = table[table["detector"] == "observer-K30"]
+    onset = [c.amplitude for c in collisions]
+    finite = observer["predicted_delay_s"] < np.inf
+    assert np.all(observer["predicted_delay_s"][finite] > 0) and len(onset) == 6
+
+
+@pytest.mark.slow
+def test_observer_parametric_coverage_at_true_states_is_near_nominal(tx40_model, cosim):
+    """At the true states Φ_O δχ is Gaussian with exactly σ_p: the sample rate outside ±3σ_p
+    must come out near the nominal 0.27 %. Tolerance: below 5 % on every axis (20 seeded draws
+    of strongly time-correlated trajectories make the Monte Carlo estimate coarse)."""
+    config, _, free, _, u = cosim
+    rows = observer_coverage_rows(
+        tx40_model, free, u, filter_by_name("D1"), MomentumObserver(30.0), config, skip=200
+    )
+    assert len(rows) == 6
+    assert all(row["outside_p_rate_true_states"] < 0.05 for row in rows)

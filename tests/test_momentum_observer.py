@@ -1,0 +1,199 @@
+"""The generalized-momentum observer on the paper's T1 trajectory, tracked perfectly.
+
+As in test_residuals_envelopes: the plant is the model itself along T1 (τ_m = τ(q, q̇, q̈) − τ_ext
+with the true χ), so the truth is exact and τ_m varies smoothly (``torque_hold="linear"``).
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from filters import filter_by_name
+from workbench.detection import Collision, detect
+from workbench.momentum import (
+    MomentumObserver,
+    ObserverGainError,
+    momentum_model,
+    observer_residual,
+    true_velocities,
+)
+from workbench.momentum_envelopes import observer_envelopes, observer_phi, velocity_lag
+from workbench.uncertainty import U1, ParameterUncertainty, draw_uncertainty
+
+TS = 1e-3
+KAPPA = 2 * np.pi / (2**15 * 32)
+OMEGA = 2 * np.pi * np.array([0.7, 0.6, 0.5, 0.4, 0.3, 0.2])
+STEP = Collision(axis=4, amplitude=1.0, start=2.0, duration=0.5)
+
+
+@pytest.fixture(scope="module")
+def t1_record(tx40_model):
+    t = np.arange(0.0, 4.0, TS)
+    arg = OMEGA * t[:, None]
+    q, qd, qdd = 0.2 * np.sin(arg), 0.2 * OMEGA * np.cos(arg), -0.2 * OMEGA**2 * np.sin(arg)
+    tau_ext = np.zeros_like(q)
+    tau_ext[STEP.window(t), STEP.axis - 1] = STEP.amplitude
+    return SimpleNamespace(
+        timepts=t,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        q_meas=np.round(q / KAPPA) * KAPPA,
+        tau_m=tx40_model.inverse_dynamics(q, qd, qdd) - tau_ext,
+        tau_ext=tau_ext,
+    )
+
+
+def exact(model):
+    values = model.base_values
+    return ParameterUncertainty(
+        "exact", model.base_names, values, np.zeros((values.size,) * 2), values
+    )
+
+
+def test_momentum_terms_match_the_dynamic_model(tx40_model):
+    """p = M q̇ and β = Cᵀq̇ − G − τ_f against DynamicModel's M, C (Christoffel), G, τ_f, and
+    p = Y_p χ, β = Y_u χ: two independent computations, agreement to rounding (1e-10)."""
+    rng = np.random.default_rng(1)
+    q, qd = rng.uniform(-1, 1, (50, 6)), rng.uniform(-2, 2, (50, 6))
+    m = tx40_model
+    p, beta = momentum_model(m).values(q, qd)
+    expected_beta = (
+        np.einsum("kji,kj->ki", m.coriolis_matrix(q, qd), qd) - m.gravity(q) - m.friction(qd)
+    )
+    np.testing.assert_allclose(p, np.einsum("kij,kj->ki", m.mass_matrix(q), qd), atol=1e-10)
+    np.testing.assert_allclose(beta, expected_beta, atol=1e-10)
+    y_p, y_u = momentum_model(m).regressors(q, qd)
+    np.testing.assert_allclose(y_p @ m.base_values, p, atol=1e-10)
+    np.testing.assert_allclose(y_u @ m.base_values, beta, atol=1e-10)
+
+
+def test_ideal_observer_is_the_lagged_external_torque(tx40_model, t1_record):
+    """Exact χ and true velocities: r = L[τ_ext] up to the trapezoidal rule's error on u, which
+    per step is at most T²/12·max|d³p/dt³| and passes the unit-DC-gain lag unamplified
+    (bound estimated from the samples of p, times 2 for the finite differences)."""
+    rec = t1_record
+    observer = MomentumObserver(30.0, ts=TS, torque_hold="linear")
+    analysis = observer_residual(
+        tx40_model, rec, exact(tx40_model), filter_by_name("D1"), observer,
+        states=true_velocities(rec, elastic=False),
+    )  # fmt: skip
+    p = analysis.momentum
+    jerk = np.gradient(np.gradient(np.gradient(p, TS, axis=0), TS, axis=0), TS, axis=0)
+    tolerance = 2 * TS**2 / 12 * np.abs(jerk).max(axis=0)
+    assert np.all(np.abs(analysis.residual - analysis.lagged_external).max(axis=0) <= tolerance)
+
+
+def test_parametric_part_is_the_observer_regressor_prediction(tx40_model, t1_record):
+    """r(χ + δχ) − r(χ) = Φ_O δχ exactly (r is linear in χ): to rounding, 1e-9 N·m on residuals
+    of tens of N·m."""
+    rec = t1_record
+    observer = MomentumObserver(30.0, ts=TS)
+    scheme = filter_by_name("D1")
+    u = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=3)
+    run = observer_residual(tx40_model, rec, u, scheme, observer, with_truth=False)
+    base = observer_residual(tx40_model, rec, exact(tx40_model), scheme, observer, with_truth=False)
+    phi = observer_phi(tx40_model, observer, run.states)
+    np.testing.assert_allclose(run.residual - base.residual, phi @ u.error, rtol=0, atol=1e-9)
+
+
+def test_error_terms_split_the_residual(tx40_model, t1_record):
+    """r = L[τ_ext] + δr + δr_Coulomb + δr_T by construction (1e-10), and δr^d stays inside
+    its worst-case envelope after the observer settles (5/K_O plus the filter start)."""
+    u = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=5)
+    observer = MomentumObserver(30.0, ts=TS, torque_hold="linear")
+    scheme = filter_by_name("D1")
+    a = observer_residual(tx40_model, t1_record, u, scheme, observer)
+    total = a.lagged_external + a.exact_error + a.coulomb_error + a.discretization_error
+    np.testing.assert_allclose(a.residual, total, rtol=0, atol=1e-10)
+    env = observer_envelopes(
+        tx40_model, a.states, u, scheme, observer, timepts=t1_record.timepts,
+        v_max=0.2 * OMEGA, a_max=0.2 * OMEGA**2, kappa=KAPPA,
+    )  # fmt: skip
+    settled = slice(round(5 / 30.0 / TS) + 50, None)
+    assert np.all(np.abs(a.differentiation_error[settled]) <= env.differentiation[settled])
+    assert np.all(np.abs(a.coulomb_error[settled]) <= env.coulomb[settled] + 1e-12)
+    assert set(a.to_frame().columns) >= {"t", "r1", "dtau_p6", "dtau_d3", "eps2", "dtau_c1"}
+
+
+@pytest.mark.parametrize("gain", [0.5, 5.0])
+def test_euler_and_exact_pole_agree_for_small_gain_times_step(gain):
+    """Poles 1 − K_O T and e^{−K_O T} differ by ≤ (K_O T)²/2; their step responses
+    1 − (1 − x)^k and 1 − e^{−kx} (x = K_O T) by at most x/(2e) (first order in x, reached at
+    kx = 1), and the trapezoidal pole by O(x³) (x³/12 bound)."""
+    x = gain * TS
+    step = np.ones((int(6 / x), 1))
+    euler = MomentumObserver(gain, ts=TS, form="euler").lag(step)
+    pole = MomentumObserver(gain, ts=TS, form="exact")
+    trapezoid = MomentumObserver(gain, ts=TS, form="trapezoidal")
+    assert (
+        abs(
+            MomentumObserver(gain, ts=TS, form="euler").coefficients(1).a[0]
+            - pole.coefficients(1).a[0]
+        )
+        <= x**2 / 2
+    )
+    assert abs(trapezoid.coefficients(1).a[0] - pole.coefficients(1).a[0]) <= x**3 / 12
+    np.testing.assert_allclose(euler, pole.lag(step), rtol=0, atol=x / (2 * np.e) * 1.01)
+
+
+@pytest.mark.parametrize("gain", [30.0, 100.0])
+def test_measured_delay_of_a_step_collision_matches_the_lag(tx40_model, t1_record, gain):
+    """Step of F = 1 N·m, threshold h = 0.5 N·m: t_d = −ln(1 − h/F)/K_O. Measured with D1
+    velocities of quantized positions and exact χ; tolerance one sample plus the velocity
+    filter's lag τ_g (2 ms for D1)."""
+    observer = MomentumObserver(gain, ts=TS)
+    scheme = filter_by_name("D1")
+    a = observer_residual(
+        tx40_model, t1_record, exact(tx40_model), scheme, observer, with_truth=False
+    )
+    verdict = detect(t1_record.timepts, a.residual, np.full(6, 0.5), [STEP], skip=300)
+    measured = verdict.table["delay_s"].iloc[0]
+    predicted = float(observer.step_delay(STEP.amplitude, 0.5)[0])
+    np.testing.assert_allclose(predicted, np.log(2) / gain, rtol=1e-12)
+    assert abs(measured - predicted) <= TS + velocity_lag(scheme)
+
+
+def test_elastic_total_momentum_cancels_the_stiffness(elastic_model):
+    """Same data, χ* differing only in the stiffnesses K (×3): identical observer output (the K
+    columns of Y_p and Y_u are exactly zero), compared with no tolerance."""
+    rng = np.random.default_rng(2)
+    t = np.arange(0.0, 1.0, TS)
+    q = 0.2 * np.sin(OMEGA * t[:, None])
+    theta = q + 1e-4 * rng.standard_normal(q.shape)
+    record = SimpleNamespace(
+        timepts=t, q_meas=q, theta_meas=theta, tau_m=rng.standard_normal(q.shape)
+    )
+    names = elastic_model.base_names
+    stiff = np.array([name.startswith("K") for name in names])
+    values = elastic_model.base_values
+    changed = np.where(stiff, 3.0 * values, values)
+    scheme, observer = filter_by_name("D1"), MomentumObserver(30.0, ts=TS)
+    runs = [
+        observer_residual(
+            elastic_model, record,
+            ParameterUncertainty("x", names, chi, np.zeros((chi.size,) * 2), None),
+            scheme, observer, with_truth=False,
+        ).residual
+        for chi in (values, changed)
+    ]  # fmt: skip
+    np.testing.assert_array_equal(runs[0], runs[1])
+    y_p, y_u = momentum_model(elastic_model).regressors(q, q, q)
+    assert np.all(y_p[:, :, stiff] == 0.0) and np.all(y_u[:, :, stiff] == 0.0)
+
+
+@pytest.mark.parametrize(
+    ("gain", "form", "text"),
+    [(0.0, "exact", "0.0"), (-5.0, "exact", "-5.0"), (np.nan, "exact", "nan"),
+     (2000.0, "euler", "2000"), (2500.0, "trapezoidal", "2500")],
+)  # fmt: skip
+def test_bad_gains_are_refused_with_the_value(gain, form, text):
+    """K_O ≤ 0, NaN, and K_O·T ≥ 2 in the Euler/trapezoidal forms raise ObserverGainError
+    (also a ValueError) naming the value; the exact form takes any positive K_O."""
+    with pytest.raises(ObserverGainError, match=text):
+        MomentumObserver(gain, ts=TS, form=form)
+    assert isinstance(ObserverGainError("x"), ValueError)
+    MomentumObserver(5000.0, ts=TS, form="exact")

@@ -1,0 +1,261 @@
+"""The direct residual (16) and the momentum observer head to head, on the same data and χ*.
+
+:func:`compare_detectors` takes the study's co-simulated records (collision-free and with the
+paper's collisions), one parameter estimate χ* with its covariance, the differentiation schemes
+of the direct residual and the observer gains, and returns a :class:`DetectorComparison`: per
+detector (``direct-D1``, ``direct-D2``, ``observer-K30`` …) and axis, the median adaptive
+threshold on the free run, the minimum detectable amplitude (median threshold over the collision
+window, as :mod:`workbench.detection`), the measured detection delay beside the lag's prediction
+t_d = −ln(1 − h/F)/K_O (h the threshold at the onset), false alarms, and verdicts stated from
+those numbers. :func:`observer_coverage_rows` is the Monte Carlo coverage of the observer's
+parametric envelope, as :mod:`workbench.coverage` does for the direct residual.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from filters import DiscreteFilter
+from workbench.coverage import excursion_rates, nominal_rate
+from workbench.detection import Collision, count_excursions, detect
+from workbench.envelopes import envelopes, motion_bounds, parametric_sigma
+from workbench.momentum import MomentumObserver, observer_residual, true_velocities
+from workbench.momentum_envelopes import observer_envelopes, observer_phi
+from workbench.residuals import coulomb_indices, estimate_states, rigid_residual
+from workbench.uncertainty import ParameterUncertainty, derived_seed
+
+DEFAULT_GAINS = (10.0, 30.0, 100.0)
+
+
+@dataclass(frozen=True)
+class DetectorRun:
+    """One detector on the free and the collision record: residuals and thresholds (N, n)."""
+
+    detector: str
+    free_residual: np.ndarray
+    free_threshold: np.ndarray
+    collision_residual: np.ndarray
+    collision_threshold: np.ndarray
+    gain: float | None
+
+
+@dataclass(frozen=True)
+class DetectorComparison:
+    """The comparison table, its verdicts and the runs behind them.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per detector and axis: ``detector, axis, threshold_median, min_detectable,
+        detected, delay_s, predicted_delay_s, false_alarms_free, false_alarms``.
+    verdicts : tuple of str
+        Where each detector is favourable, stated from the table.
+    runs : tuple of DetectorRun
+    """
+
+    table: pd.DataFrame
+    verdicts: tuple[str, ...]
+    runs: tuple[DetectorRun, ...]
+
+    def to_frame(self) -> pd.DataFrame:
+        """The comparison table."""
+        return self.table.copy()
+
+
+def _bounds(record, qd, qdd, skip: int, config):
+    return motion_bounds(record, qd, qdd, skip=skip, source=config.bounds_from, ts=config.ts)
+
+
+def _direct(model, record, uncertainty, scheme, config, skip):
+    analysis = rigid_residual(model, record, uncertainty, scheme, with_truth=False)
+    s = analysis.states
+    v_max, a_max = _bounds(record, s.qd, s.qdd, skip, config)
+    env = envelopes(
+        model, s, uncertainty, scheme, timepts=record.timepts, v_max=v_max, a_max=a_max,
+        kappa=config.kappa, k=config.k,
+    )  # fmt: skip
+    return analysis.residual, env.threshold()
+
+
+def _observer(model, record, uncertainty, scheme, observer, config, skip, bounds):
+    analysis = observer_residual(model, record, uncertainty, scheme, observer, with_truth=False)
+    env = observer_envelopes(
+        model, analysis.states, uncertainty, scheme, observer, timepts=record.timepts,
+        v_max=bounds[0], a_max=bounds[1], kappa=config.kappa, k=config.k,
+    )  # fmt: skip
+    return analysis.residual, env.threshold()
+
+
+def detector_runs(
+    model,
+    free_record,
+    collision_record,
+    uncertainty: ParameterUncertainty,
+    config,
+    *,
+    schemes: dict[str, DiscreteFilter],
+    observer_scheme: DiscreteFilter,
+    gains: Sequence[float] = DEFAULT_GAINS,
+) -> list[DetectorRun]:
+    """Residuals and adaptive thresholds of every detector on both records (rigid model).
+
+    ``config`` is a :class:`workbench.study_config.StudyConfig` (``ts, kappa, k, settle_time,
+    bounds_from`` are used). The observer's v_max, a_max come from the direct residual's
+    estimated motion with ``observer_scheme`` (the same bounds for all detectors).
+    """
+    skip = round(config.settle_time / config.ts)
+    runs = []
+    for name, scheme in schemes.items():
+        free = _direct(model, free_record, uncertainty, scheme, config, skip)
+        hit = _direct(model, collision_record, uncertainty, scheme, config, skip)
+        runs.append(DetectorRun(f"direct-{name}", *free, *hit, gain=None))
+    states = rigid_residual(model, free_record, uncertainty, observer_scheme, with_truth=False)
+    bounds = _bounds(free_record, states.states.qd, states.states.qdd, skip, config)
+    for gain in gains:
+        observer = MomentumObserver(float(gain), ts=config.ts)
+        free = _observer(
+            model, free_record, uncertainty, observer_scheme, observer, config, skip, bounds
+        )
+        hit = _observer(
+            model, collision_record, uncertainty, observer_scheme, observer, config, skip, bounds
+        )
+        runs.append(DetectorRun(observer.label, *free, *hit, gain=float(gain)))
+    return runs
+
+
+def comparison_rows(run: DetectorRun, timepts, collisions, skip: int) -> list[dict]:
+    """The comparison table's rows of one detector, one per collision (= axis)."""
+    verdict = detect(
+        timepts, run.collision_residual, run.collision_threshold, collisions, skip=skip
+    )
+    rows = []
+    for collision, row in zip(collisions, verdict.table.to_dict("records"), strict=True):
+        j = collision.axis - 1
+        free_alarm = np.abs(run.free_residual[skip:, j]) > run.free_threshold[skip:, j]
+        onset = row["threshold_at_collision"]
+        predicted = 0.0
+        if run.gain is not None:
+            ratio = onset / collision.amplitude
+            predicted = -np.log1p(-ratio) / run.gain if ratio < 1.0 else np.inf
+        rows.append(
+            {
+                "detector": run.detector,
+                "axis": collision.axis,
+                "threshold_median": float(np.median(run.free_threshold[skip:, j])),
+                "min_detectable": row["min_detectable"],
+                "detected": row["detected"],
+                "delay_s": row["delay_s"],
+                "predicted_delay_s": predicted,
+                "false_alarms_free": count_excursions(free_alarm),
+                "false_alarms": row["false_alarms"],
+            }
+        )
+    return rows
+
+
+def comparison_verdicts(table: pd.DataFrame) -> tuple[str, ...]:
+    """Per axis the detector with the lowest minimum detectable amplitude and the fastest
+    detection, and overall counts, from the numbers of ``table``."""
+    verdicts = []
+    for axis, group in table.groupby("axis"):
+        best = group.loc[group["min_detectable"].idxmin()]
+        detected = group[group["detected"]]
+        fastest = detected.loc[detected["delay_s"].idxmin()] if len(detected) else None
+        line = (
+            f"axis {axis}: lowest minimum detectable amplitude {best['min_detectable']:.3g} N·m "
+            f"with {best['detector']}"
+        )
+        direct = group[group["detector"].str.startswith("direct")]
+        if len(direct):
+            ref = direct.loc[direct["min_detectable"].idxmin()]
+            line += (
+                f" ({ref['min_detectable'] / best['min_detectable']:.2g}× below {ref['detector']})"
+            )
+        if fastest is not None:
+            line += (
+                f"; fastest detection {1e3 * fastest['delay_s']:.0f} ms with {fastest['detector']}"
+            )
+        verdicts.append(line)
+    wins = table.loc[table.groupby("axis")["min_detectable"].idxmin(), "detector"].value_counts()
+    verdicts.append(
+        "lowest threshold per axis: "
+        + ", ".join(f"{name} on {count} axes" for name, count in wins.items())
+    )
+    alarms = table.groupby("detector")[["false_alarms_free", "false_alarms"]].sum()
+    verdicts.append(
+        "false alarms (free run / collision run, all axes): "
+        + ", ".join(
+            f"{d} {int(r.false_alarms_free)}/{int(r.false_alarms)}" for d, r in alarms.iterrows()
+        )
+    )
+    return tuple(verdicts)
+
+
+def compare_detectors(
+    model,
+    free_record,
+    collision_record,
+    uncertainty: ParameterUncertainty,
+    config,
+    collisions: Sequence[Collision],
+    *,
+    schemes: dict[str, DiscreteFilter],
+    observer_scheme: DiscreteFilter,
+    gains: Sequence[float] = DEFAULT_GAINS,
+) -> DetectorComparison:
+    """Run the direct residual (each scheme) and the observer (each gain) on the same records
+    and χ*, and compare them (module docstring). Rigid model; ``config`` a StudyConfig."""
+    skip = round(config.settle_time / config.ts)
+    runs = detector_runs(
+        model, free_record, collision_record, uncertainty, config,
+        schemes=schemes, observer_scheme=observer_scheme, gains=gains,
+    )  # fmt: skip
+    timepts = np.asarray(collision_record.timepts)
+    table = pd.DataFrame(
+        [r for run in runs for r in comparison_rows(run, timepts, collisions, skip)]
+    )
+    return DetectorComparison(table=table, verdicts=comparison_verdicts(table), runs=tuple(runs))
+
+
+def observer_coverage_rows(
+    model, record, uncertainty, scheme, observer, config, *, skip: int, draws: int | None = None
+) -> list[dict]:
+    """Monte Carlo coverage of the observer's ±kσ_p: χ = χ* − δχ, δχ ~ N(0, Σ) seeded draws;
+    per axis the fraction of samples (and of trajectories) where |Φ_O(true) δχ| leaves the
+    online envelope (Φ_O at the estimated states) and the one at the true states."""
+    draws = draws or config.monte_carlo_draws
+    analysis = observer_residual(model, record, uncertainty, scheme, observer, with_truth=False)
+    states = analysis.states
+    estimated = estimate_states(record.q_meas, scheme)  # the same bounds as the direct residual
+    v_max, a_max = _bounds(record, estimated.qd, estimated.qdd, skip, config)
+    env = observer_envelopes(
+        model, states, uncertainty, scheme, observer, timepts=record.timepts, v_max=v_max,
+        a_max=a_max, kappa=config.kappa, k=config.k,
+    )  # fmt: skip
+    phi = observer_phi(model, observer, true_velocities(record, elastic=False))
+    phi[:, :, coulomb_indices(model.base_names)] = 0.0
+    phi = phi[skip:]
+    online = env.parametric[skip:]
+    true_env = config.k * parametric_sigma(phi, uncertainty.covariance)
+    rates = excursion_rates(
+        phi, online, true_env, uncertainty.covariance, draws=draws,
+        seed=derived_seed(config.seed, f"coverage-{observer.label}"),
+    )  # fmt: skip
+    return [
+        {
+            "detector": observer.label,
+            "axis": j + 1,
+            "draws": draws,
+            "k": config.k,
+            "nominal_rate": nominal_rate(config.k),
+            "outside_p_rate": rates["online"][0, j],
+            "outside_p_trajectories": rates["online"][1, j],
+            "outside_p_rate_true_states": rates["true"][0, j],
+            "outside_p_trajectories_true_states": rates["true"][1, j],
+        }
+        for j in range(model.n)
+    ]

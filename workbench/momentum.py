@@ -1,0 +1,365 @@
+"""The generalized-momentum residual (De Luca et al. 2006; Haddadin et al. 2017) and its errors.
+
+With the momentum p = M(q) q̇ (total link and motor momentum M q̇ + J_mot θ̇ for elastic joints,
+where the stiffness cancels, :mod:`identification.momentum`) and ṗ = u + τ_ext,
+u = τ_m + Cᵀq̇ − G − τ_f, the observer
+
+    r(t) = K_O [p̂(t) − p̂(0) − ∫₀ᵗ (τ_m + β̂ + r) ds],   β̂ = Ĉᵀq̇* − Ĝ − τ̂_f,
+
+obeys ṙ = K_O (τ_ext − r) in the ideal case: r is τ_ext through a first-order lag of gain K_O
+per axis, with the sign convention of the direct residual (16)–(18). It needs the velocity
+estimates q̇* only (no q̈*). Discretized on t_k = t0 + k T, every form reads
+
+    r_k = a r_{k−1} + g (p̂_k − p̂_{k−1}) − c0 u_k − c1 u_{k−1},   r_0 = 0,
+
+- ``"euler"`` (the issue's form, backward rectangle): a = 1 − K_O T, g = K_O, c0 = K_O T,
+  c1 = 0. Stable only for 0 < K_O T < 2, and alternating in sign (not a lag) for K_O T > 1;
+  K_O T ≥ 2 is refused. Its pole differs from the exact one by O((K_O T)²).
+- ``"trapezoidal"`` (Tustin): a = (2 − K_O T)/(2 + K_O T), g = 2K_O/(2 + K_O T),
+  c0 = c1 = K_O T/(2 + K_O T). Stable for every K_O T > 0 but ringing (a < 0) for K_O T > 2,
+  which is refused as no longer a lag.
+- ``"exact"``: a = Λ = e^{−K_O T}, g = (1 − Λ)/T, c0 = c1 = (1 − Λ)/2: the lag's exact pole for
+  an input constant over each step, with the trapezoidal mean of u; stable for any K_O > 0.
+
+Every form has unit DC gain (g T = c0 + c1 = 1 − a). ``torque_hold="zoh"`` takes τ_m as held
+over [t_{k−1}, t_k) at τ_m,k−1 (the co-simulation's zero-order hold, so its part of u is
+(c0 + c1) τ_m,k−1); ``"linear"`` uses τ_m,k and τ_m,k−1 like the rest of u.
+
+Since p̂ and β̂ are linear in χ* (p̂ = Y_p χ*, β̂ = Y_u χ*), r(χ*) − r(χ) = Φ_O δχ exactly, with the
+observer regressor Φ_O = L[g ΔY_p − c0 Y_u,k − c1 Y_u,k−1] (the regressors passed through the
+observer's filter L), which gives σ_p as (21) does for the direct residual.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import pandas as pd
+import scipy.signal
+
+from filters import DiscreteFilter, velocity_from_position
+from filters.errors import ConfigError
+from identification.momentum import MomentumModel
+from workbench.residuals import without_coulomb
+from workbench.uncertainty import ParameterUncertainty
+
+ObserverForm = Literal["euler", "trapezoidal", "exact"]
+TorqueHold = Literal["zoh", "linear"]
+
+
+class ObserverGainError(ConfigError):
+    """An observer gain K_O that is not positive and finite, or unstable in the chosen form."""
+
+
+@functools.lru_cache(maxsize=8)
+def momentum_model(model) -> MomentumModel:
+    """The (cached) :class:`identification.momentum.MomentumModel` of a dynamic model."""
+    return MomentumModel(model)
+
+
+@dataclass(frozen=True)
+class ObserverCoefficients:
+    """Per-axis coefficients (n,) of r_k = a r_{k−1} + g Δp_k − c0 u_k − c1 u_{k−1}."""
+
+    a: np.ndarray
+    g: np.ndarray
+    c0: np.ndarray
+    c1: np.ndarray
+
+
+@dataclass(frozen=True)
+class MomentumObserver:
+    """A discrete generalized-momentum observer (see the module docstring).
+
+    Parameters
+    ----------
+    gain : float or tuple of float
+        K_O (s⁻¹), one for all axes or one per axis.
+    ts : float
+        Sampling time T (s).
+    form : {"exact", "euler", "trapezoidal"}
+        Discretization.
+    torque_hold : {"zoh", "linear"}
+        How τ_m varies between samples.
+
+    Raises
+    ------
+    ObserverGainError
+        For K_O ≤ 0 or non-finite, and for K_O T ≥ 2 in the Euler (unstable) and trapezoidal
+        (ringing) forms; the message names the axis and the value.
+    """
+
+    gain: float | tuple[float, ...]
+    ts: float = 1e-3
+    form: ObserverForm = "exact"
+    torque_hold: TorqueHold = "zoh"
+
+    def __post_init__(self):
+        if self.form not in ("exact", "euler", "trapezoidal"):
+            raise ConfigError(f"observer form {self.form!r}: use exact, euler or trapezoidal")
+        if self.torque_hold not in ("zoh", "linear"):
+            raise ConfigError(f"torque_hold {self.torque_hold!r}: use zoh or linear")
+        if not (math.isfinite(self.ts) and self.ts > 0.0):
+            raise ConfigError(f"observer ts = {self.ts!r} s: must be positive and finite")
+        gains = np.atleast_1d(np.asarray(self.gain, dtype=float))
+        for axis, value in enumerate(gains, start=1):
+            if not (math.isfinite(value) and value > 0.0):
+                raise ObserverGainError(
+                    f"observer gain K_O[axis {axis}] = {value!r} s⁻¹: must be positive and finite"
+                )
+            if self.form != "exact" and value * self.ts >= 2.0:
+                why = "unstable" if self.form == "euler" else "ringing (pole < 0), not a lag"
+                raise ObserverGainError(
+                    f"observer gain K_O[axis {axis}] = {value:g} s⁻¹ with ts = {self.ts:g} s: "
+                    f"K_O·T = {value * self.ts:g} ≥ 2 is {why} in the {self.form} form; lower "
+                    f"K_O below {2.0 / self.ts:g} s⁻¹ or use form='exact'"
+                )
+        if gains.size > 1:
+            object.__setattr__(self, "gain", tuple(float(v) for v in gains))
+
+    @property
+    def label(self) -> str:
+        """``"observer-K30"`` (gains joined by ``-`` when they differ per axis)."""
+        gains = np.unique(np.atleast_1d(self.gain))
+        return "observer-K" + "-".join(f"{g:g}" for g in gains)
+
+    def gains(self, n: int) -> np.ndarray:
+        """(n,) K_O per axis."""
+        gains = np.atleast_1d(np.asarray(self.gain, dtype=float))
+        if gains.size not in (1, n):
+            raise ConfigError(f"observer has {gains.size} gains for {n} axes")
+        return np.broadcast_to(gains, (n,)).copy()
+
+    def coefficients(self, n: int) -> ObserverCoefficients:
+        """The recursion's coefficients per axis (module docstring)."""
+        kt = self.gains(n) * self.ts
+        if self.form == "euler":
+            return ObserverCoefficients(1.0 - kt, kt / self.ts, kt, np.zeros(n))
+        if self.form == "trapezoidal":
+            c = kt / (2.0 + kt)
+            return ObserverCoefficients((2.0 - kt) / (2.0 + kt), 2.0 * c / self.ts, c, c)
+        pole = np.exp(-kt)
+        return ObserverCoefficients(
+            pole, (1.0 - pole) / self.ts, (1.0 - pole) / 2, (1.0 - pole) / 2
+        )
+
+    def recursion(self, drive: np.ndarray) -> np.ndarray:
+        """r_k = a r_{k−1} + drive_k along axis 0, per axis (drive (N, n) or (N, n, m))."""
+        coeffs = self.coefficients(drive.shape[1])
+        # lfilter runs fastest along a contiguous last axis: time last, per axis j.
+        series = np.ascontiguousarray(np.moveaxis(drive, 0, -1))
+        for j, pole in enumerate(coeffs.a):
+            series[j] = scipy.signal.lfilter([1.0], [1.0, -pole], series[j], axis=-1)
+        return np.moveaxis(series, -1, 0)
+
+    def drive(self, p: np.ndarray, beta: np.ndarray, tau_m: np.ndarray | None) -> np.ndarray:
+        """g Δp_k − c0 u_k − c1 u_{k−1} (zero at k = 0), with u = τ_m + β; p, β (N, n[, m])."""
+        c = self.coefficients(p.shape[1])
+        shape = (1, -1) + (1,) * (p.ndim - 2)
+        g, c0, c1 = (v.reshape(shape) for v in (c.g, c.c0, c.c1))
+        out = np.zeros_like(p)
+        out[1:] = g * (p[1:] - p[:-1]) - c0 * beta[1:] - c1 * beta[:-1]
+        if tau_m is not None:
+            if self.torque_hold == "zoh":
+                out[1:] -= (c0 + c1) * tau_m[:-1]
+            else:
+                out[1:] -= c0 * tau_m[1:] + c1 * tau_m[:-1]
+        return out
+
+    def residual(self, p: np.ndarray, beta: np.ndarray, tau_m: np.ndarray | None) -> np.ndarray:
+        """The observer output r (N, n) from p̂, β̂ and τ_m (None: the χ-part only)."""
+        return self.recursion(self.drive(p, beta, tau_m))
+
+    def filter_regressor(self, momentum_reg: np.ndarray, input_reg: np.ndarray) -> np.ndarray:
+        """Φ_O (N, n, n_b) with r(χ*) = Φ_O χ* − L[τ_m]: Y_p, Y_u through the observer."""
+        return self.recursion(self.drive(momentum_reg, input_reg, None))
+
+    def lag(self, signal: np.ndarray) -> np.ndarray:
+        """A signal entering as τ_ext does (ṗ = u + τ_ext, held like τ_m) through the lag."""
+        c = self.coefficients(signal.shape[1])
+        held = np.zeros_like(signal)
+        if self.torque_hold == "zoh":
+            held[1:] = (c.c0 + c.c1) * signal[:-1]
+        else:
+            held[1:] = c.c0 * signal[1:] + c.c1 * signal[:-1]
+        return self.recursion(held)
+
+    def step_delay(self, amplitude, threshold) -> np.ndarray:
+        """t_d = −ln(1 − h/F)/K_O: when the lag's step response F(1 − e^{−K_O t}) reaches h
+        (inf where h ≥ F); broadcast over the axes' gains and the thresholds."""
+        gains = np.atleast_1d(np.asarray(self.gain, dtype=float))
+        ratio = np.asarray(threshold, dtype=float) / np.asarray(amplitude, dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            delay = -np.log1p(-np.minimum(ratio, 1.0)) / gains
+        return np.where(ratio < 1.0, delay, np.inf)
+
+
+@dataclass(frozen=True)
+class VelocityStates:
+    """Positions and velocity estimates q*, q̇* (and θ̇* of elastic joints) from a scheme."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    thetad: np.ndarray | None
+    scheme: str
+
+
+def estimate_velocities(record, scheme: DiscreteFilter, *, elastic: bool) -> VelocityStates:
+    """q* = q_meas, q̇* = G q* and, for elastic joints, θ̇* = G θ*_meas (filters at rest)."""
+    thetad = velocity_from_position(scheme, record.theta_meas) if elastic else None
+    q = np.asarray(record.q_meas, dtype=float)
+    return VelocityStates(q, velocity_from_position(scheme, q), thetad, scheme.name)
+
+
+def true_velocities(record, *, elastic: bool) -> VelocityStates:
+    """The plant's q, q̇ (and θ̇) as states."""
+    return VelocityStates(record.q, record.qd, record.thetad if elastic else None, "true")
+
+
+@dataclass(frozen=True)
+class ObserverAnalysis:
+    """The observer residual and, in simulation, its error terms (all (N, n), N·m).
+
+    With the truth, r = L[τ_ext] + δr + δr_Coulomb + δr_T exactly, where δr = δr^p + δr^d.
+
+    Attributes
+    ----------
+    timepts : numpy.ndarray
+        (N,) time (s).
+    residual : numpy.ndarray
+        r, the observer output.
+    momentum : numpy.ndarray
+        p̂ = M̂(q*) q̇* (+ Ĵ_mot θ̇*), N·m·s.
+    lagged_external : numpy.ndarray or None
+        L[τ_ext]: the external torque through the lag (what r is ideally).
+    exact_error, parametric_error, differentiation_error : numpy.ndarray or None
+        δr (Coulomb left out, as (20)); δr^p = Φ_O(true states) δχ; δr^d = the change of r from
+        the true velocities to the estimates, with χ*.
+    discretization_error : numpy.ndarray or None
+        δr_T = r(true states, χ) − L[τ_ext]: the discrete form's error on the plant's motion.
+    coulomb_error : numpy.ndarray or None
+        The Coulomb part of r(χ*, estimates) − r(χ, truth).
+    states : VelocityStates
+    observer : MomentumObserver
+    """
+
+    timepts: np.ndarray
+    residual: np.ndarray
+    momentum: np.ndarray
+    lagged_external: np.ndarray | None
+    exact_error: np.ndarray | None
+    parametric_error: np.ndarray | None
+    differentiation_error: np.ndarray | None
+    discretization_error: np.ndarray | None
+    coulomb_error: np.ndarray | None
+    states: VelocityStates
+    observer: MomentumObserver
+
+    @property
+    def gap(self) -> np.ndarray | None:
+        """The observer's ε: its discretization error (the counterpart of the direct residual's
+        |(20) − (21)| in the study's summary)."""
+        return self.discretization_error
+
+    def to_frame(self) -> pd.DataFrame:
+        """Columns ``t``, ``r{j}``, ``p{j}`` and when known ``r_ext{j}``, ``dtau{j}``,
+        ``dtau_p{j}``, ``dtau_d{j}``, ``eps{j}`` (δr_T), ``dtau_c{j}``."""
+        blocks = {
+            "r": self.residual,
+            "p": self.momentum,
+            "r_ext": self.lagged_external,
+            "dtau": self.exact_error,
+            "dtau_p": self.parametric_error,
+            "dtau_d": self.differentiation_error,
+            "eps": self.discretization_error,
+            "dtau_c": self.coulomb_error,
+        }
+        columns = {"t": self.timepts}
+        for prefix, values in blocks.items():
+            if values is not None:
+                columns.update({f"{prefix}{j + 1}": values[:, j] for j in range(values.shape[1])})
+        return pd.DataFrame(columns)
+
+
+def _model_part(momentum: MomentumModel, observer, states: VelocityStates, params) -> np.ndarray:
+    p, beta = momentum.values(states.q, states.qd, states.thetad, params)
+    return observer.residual(p, beta, None)
+
+
+def observer_residual(
+    model,
+    record,
+    uncertainty: ParameterUncertainty,
+    scheme: DiscreteFilter,
+    observer: MomentumObserver,
+    *,
+    with_truth: bool = True,
+    states: VelocityStates | None = None,
+) -> ObserverAnalysis:
+    """Run the momentum observer on recorded signals and split its error terms.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        Rigid or elastic model (true parameters :attr:`base_values`).
+    record
+        ``timepts``, ``q_meas``, ``tau_m`` (and ``theta_meas`` for elastic models); for the error
+        terms the plant's ``q``, ``qd`` (``thetad``) and ``tau_ext``
+        (a :class:`workbench.recording.ClosedLoopResult`).
+    uncertainty : ParameterUncertainty
+        χ* (and the truth, for δχ).
+    scheme : filters.DiscreteFilter
+        Velocity estimation q̇* = G q*.
+    observer : MomentumObserver
+        Gain and discrete form.
+    with_truth : bool
+        Compute the error terms.
+    states : VelocityStates, optional
+        Instead of estimating from ``record`` with ``scheme``.
+    """
+    momentum = momentum_model(model)
+    states = states or estimate_velocities(record, scheme, elastic=model.elastic)
+    chi_star = uncertainty.estimate
+    p, beta = momentum.values(states.q, states.qd, states.thetad, chi_star)
+    residual = observer.residual(p, beta, np.asarray(record.tau_m, dtype=float))
+    terms = dict.fromkeys(("lagged", "exact", "parametric", "differentiation", "discrete", "c"))
+    if with_truth:
+        terms = _error_terms(model, momentum, observer, record, states, chi_star, residual)
+    return ObserverAnalysis(
+        timepts=np.asarray(record.timepts),
+        residual=residual,
+        momentum=p,
+        lagged_external=terms["lagged"],
+        exact_error=terms["exact"],
+        parametric_error=terms["parametric"],
+        differentiation_error=terms["differentiation"],
+        discretization_error=terms["discrete"],
+        coulomb_error=terms["c"],
+        states=states,
+        observer=observer,
+    )
+
+
+def _error_terms(model, momentum, observer, record, states, chi_star, residual) -> dict:
+    names, chi = model.base_names, model.base_values
+    star, true = without_coulomb(chi_star, names), without_coulomb(chi, names)
+    truth = true_velocities(record, elastic=model.elastic)
+    est_star = _model_part(momentum, observer, states, star)
+    true_star = _model_part(momentum, observer, truth, star)
+    true_true = _model_part(momentum, observer, truth, true)
+    lagged = observer.lag(np.asarray(record.tau_ext, dtype=float))
+    truth_full = _model_part(momentum, observer, truth, chi)
+    est_full = _model_part(momentum, observer, states, chi_star)
+    tau_part = residual - est_full  # −L[τ_m]: the same for every state and parameter vector
+    return {
+        "lagged": lagged,
+        "exact": est_star - true_true,
+        "parametric": true_star - true_true,
+        "differentiation": est_star - true_star,
+        "discrete": truth_full + tau_part - lagged,
+        "c": (est_full - est_star) - (truth_full - true_true),
+    }

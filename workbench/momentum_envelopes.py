@@ -1,0 +1,201 @@
+"""Envelopes of the momentum observer's errors, bounded like the direct residual's (III-C).
+
+Every error enters the observer through r_k = a r_{k−1} + g Δp_k − c0 u_k − c1 u_{k−1}
+(:mod:`workbench.momentum`), so it is a sum of two first-order filters: F_p = g(1 − z⁻¹)/(1 − az⁻¹)
+on the momentum error δp and F_u = (c0 + c1 z⁻¹)/(1 − az⁻¹) on the input error δu. For a filter
+with impulse response h and |x_k| ≤ X_k, |Σ h_m x_{k−m}| ≤ Σ |h_m| X_{k−m}; the |h| of a first-order
+filter is again first order (:func:`absolute_filter`), so each worst case is one lfilter.
+
+- Parametric: δr^p = Φ_O δχ, δχ ~ N(0, Σ_χ*) (full covariance): ±k σ_p with
+  σ_p = sqrt(diag(Φ_O Σ Φ_Oᵀ)), Φ_O at the estimated states, Coulomb columns left out.
+- Differentiation: only |δq̇_j| ≤ b_d,j = A_d,j + kσ_d,j enters (no q̈*): δp = (∂p/∂v) δv with
+  ∂p/∂q̇ = M̂ (and ∂p/∂θ̇ = Ĵ_mot), δβ = (Jᵀ − F̂_v) δq̇ (− F̂_vm δθ̇); the envelope is
+  |F_p|[|∂p/∂v| b] + |F_u|[|∂β/∂v| b]. Note |F_p| has DC gain 2g/(1 − a) ≈ 2K_O per unit
+  of δp: the observer's differentiation envelope grows with K_O.
+- Coulomb, as the direct residual does it: |F_u|[kσ_Fs + 2|F̂_s| z] with z the reversal zone
+  (|q̇*| ≤ b_d, widened by the filter's memory), plus the velocity error of the friction's
+  acceleration jump 2F_s/M at a reversal, δq̇ ≈ 2|F̂_s| τ_g / M̂_jj (τ_g the velocity filter's
+  lag, :func:`velocity_lag`), through |F_p| M̂.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.signal
+
+from filters import (
+    DiscreteFilter,
+    derivative_bounds,
+    quantization_variance,
+    velocity_from_position,
+)
+from workbench.envelopes import Envelopes, filter_memory, parametric_sigma, reversal_zone
+from workbench.momentum import MomentumObserver, VelocityStates, momentum_model
+from workbench.residuals import coulomb_indices, without_coulomb
+from workbench.uncertainty import ParameterUncertainty
+
+
+def absolute_filter(b0: float, b1: float, a: float) -> tuple[list[float], list[float]]:
+    """(b, a) of the filter whose impulse response is |h| for h of (b0 + b1 z⁻¹)/(1 − a z⁻¹).
+
+    h_0 = b0 and h_m = a^{m−1}(a b0 + b1) for m ≥ 1, so |h| is the response of
+    (|b0| + (|a b0 + b1| − |a||b0|) z⁻¹)/(1 − |a| z⁻¹).
+    """
+    return [abs(b0), abs(a * b0 + b1) - abs(a) * abs(b0)], [1.0, -abs(a)]
+
+
+def _worst_case(observer: MomentumObserver, part: str, bound: np.ndarray) -> np.ndarray:
+    """Σ |h_m| X_{k−m} of F_p (``part="p"``) or F_u (``"u"``), per axis, for X (N, n) ≥ 0."""
+    c = observer.coefficients(bound.shape[1])
+    out = np.empty_like(bound)
+    for j in range(bound.shape[1]):
+        b0, b1 = (c.g[j], -c.g[j]) if part == "p" else (c.c0[j], c.c1[j])
+        num, den = absolute_filter(b0, b1, c.a[j])
+        out[:, j] = scipy.signal.lfilter(num, den, bound[:, j])
+    return out
+
+
+def velocity_lag(scheme: DiscreteFilter, *, samples: int = 400) -> float:
+    """τ_g (s): the steady velocity error of the scheme on a unit velocity ramp (q = t²/2)."""
+    t = np.arange(samples) * scheme.ts
+    estimate = velocity_from_position(scheme, 0.5 * t**2)
+    return float(t[-1] - estimate[-1])
+
+
+def observer_phi(model, observer: MomentumObserver, states: VelocityStates, terms=None):
+    """Φ_O (N, n, n_b) along the states (see :mod:`workbench.momentum`)."""
+    terms = terms or momentum_model(model).terms(states.q, states.qd, states.thetad)
+    return observer.filter_regressor(terms[0], terms[1])
+
+
+def _uncertain_columns(model, uncertainty, terms) -> np.ndarray:
+    """Columns that can contribute to σ_p: uncertain, not Coulomb, and not structurally zero
+    in Y_p or Y_u (the others are left out of Φ_O only to save time; σ_p is unchanged)."""
+    used = np.any(terms[0] != 0.0, axis=(0, 1)) | np.any(terms[1] != 0.0, axis=(0, 1))
+    uncertain = np.any(uncertainty.covariance != 0.0, axis=0)
+    used[coulomb_indices(model.base_names)] = False
+    return np.flatnonzero(used & uncertain)
+
+
+def _input_jacobian(model, terms, params) -> np.ndarray:
+    """∂β/∂v = [Jᵀ − F_v (, −F_vm)] (N, n, n_v), Coulomb aside (identification.momentum)."""
+    eye = np.eye(model.n)
+    plain = without_coulomb(params, model.base_names)
+    viscous = [np.diag(model.friction(eye, plain))]
+    if model.elastic:
+        viscous.append(np.diag(model.motor_friction(eye, plain)))
+    jacobian = np.zeros_like(terms[2])
+    jacobian[:, :, : model.n] = np.swapaxes(terms[3], 1, 2)
+    return jacobian - np.hstack([np.diag(v) for v in viscous])[None]
+
+
+def _coulomb_levels(model, params) -> np.ndarray:
+    """|F̂_s| per joint (and per motor, stacked, for elastic models): (n_v,)."""
+    eye = np.eye(model.n)
+    plain = without_coulomb(params, model.base_names)
+    levels = [np.diag(model.friction(eye, params) - model.friction(eye, plain))]
+    if model.elastic:
+        levels.append(np.diag(model.motor_friction(eye, params) - model.motor_friction(eye, plain)))
+    return np.abs(np.concatenate(levels))
+
+
+def _coulomb_std(model, uncertainty) -> np.ndarray:
+    names = model.base_names
+    std = np.zeros(2 * model.n if model.elastic else model.n)
+    for index in coulomb_indices(names):
+        joint = int("".join(ch for ch in names[index] if ch.isdigit())) - 1
+        offset = model.n if names[index].startswith("Fsm") else 0
+        std[offset + joint] = np.sqrt(uncertainty.covariance[index, index])
+    return std
+
+
+def observer_envelopes(
+    model,
+    states: VelocityStates,
+    uncertainty: ParameterUncertainty,
+    scheme: DiscreteFilter,
+    observer: MomentumObserver,
+    *,
+    timepts: np.ndarray,
+    v_max: np.ndarray,
+    a_max: np.ndarray,
+    kappa: float | np.ndarray,
+    k: float = 3.0,
+    motor_bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    kappa_motor: float | np.ndarray | None = None,
+) -> Envelopes:
+    """Parametric, differentiation and Coulomb envelopes of the observer residual.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        Rigid or elastic model.
+    states : VelocityStates
+        q*, q̇* (θ̇*) where Φ_O, M̂ and J are evaluated.
+    uncertainty : ParameterUncertainty
+        χ* and Σ_χ*.
+    scheme : filters.DiscreteFilter
+        The velocity filter (its A_d and σ_d enter; A_dd, σ_dd do not).
+    observer : MomentumObserver
+        Gain and discrete form.
+    timepts : numpy.ndarray
+        (N,) time (s).
+    v_max, a_max : numpy.ndarray
+        (n,) joint velocity and acceleration bounds of the trajectory.
+    kappa : float or numpy.ndarray
+        Joint encoder resolution κ (rad); noise variance κ²/12.
+    k : float
+        Coverage factor (3 in the paper).
+    motor_bounds : tuple, optional
+        (v_max, a_max) of the motor side (elastic models; default the joint bounds).
+    kappa_motor : float or numpy.ndarray, optional
+        Motor encoder resolution (elastic; default ``kappa``).
+    """
+    bounds = derivative_bounds(
+        scheme, v_max=v_max, a_max=a_max, noise_variance=quantization_variance(kappa), k=k
+    )
+    velocity_bound = bounds.total_d
+    zone_states = [states.qd]
+    if model.elastic:
+        motor_v, motor_a = motor_bounds or (v_max, a_max)
+        motor = derivative_bounds(
+            scheme,
+            v_max=motor_v,
+            a_max=motor_a,
+            noise_variance=quantization_variance(kappa if kappa_motor is None else kappa_motor),
+            k=k,
+        )
+        velocity_bound = np.concatenate([velocity_bound, motor.total_d])
+        zone_states.append(states.thetad)
+    star = uncertainty.estimate
+    terms = momentum_model(model).terms(states.q, states.qd, states.thetad, star)
+    keep = _uncertain_columns(model, uncertainty, terms)
+    phi = observer.filter_regressor(terms[0][:, :, keep], terms[1][:, :, keep])
+    sigma_p = parametric_sigma(phi, uncertainty.covariance[np.ix_(keep, keep)])
+    momentum_jacobian = np.abs(terms[2])
+    differentiation = _worst_case(observer, "p", momentum_jacobian @ velocity_bound) + _worst_case(
+        observer, "u", np.abs(_input_jacobian(model, terms, star)) @ velocity_bound
+    )
+    zone = reversal_zone(np.hstack(zone_states), velocity_bound, filter_memory(scheme))
+    coulomb = _coulomb_bound(model, observer, uncertainty, terms, zone, velocity_lag(scheme), k)
+    return Envelopes(
+        timepts=np.asarray(timepts),
+        k=k,
+        sigma_p=sigma_p,
+        parametric=k * sigma_p,
+        differentiation=differentiation,
+        coulomb=coulomb,
+        derivative_bounds=bounds,
+    )
+
+
+def _coulomb_bound(model, observer, uncertainty, terms, zone, lag, k) -> np.ndarray:
+    n = model.n
+    levels = _coulomb_levels(model, uncertainty.estimate)
+    input_bound = k * _coulomb_std(model, uncertainty) + 2.0 * levels * zone
+    joint_input = input_bound[:, :n] + (input_bound[:, n:] if model.elastic else 0.0)
+    diagonal = np.abs(np.diagonal(terms[2][:, :, :n], axis1=1, axis2=2))
+    jump = np.zeros_like(input_bound)
+    jump[:, :n] = 2.0 * levels[:n] * lag * zone[:, :n] / np.maximum(diagonal, 1e-12)
+    momentum_bound = np.einsum("kij,kj->ki", np.abs(terms[2]), jump)
+    return _worst_case(observer, "u", joint_input) + _worst_case(observer, "p", momentum_bound)

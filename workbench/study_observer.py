@@ -1,0 +1,98 @@
+"""The momentum observer in the paper's study: its campaign rows, coverage and the head-to-head
+comparison with the direct residual (issue "beyond the paper"; De Luca et al. 2006).
+
+On the same co-simulated records and the same χ* as the direct residual, for each gain K_O of
+the configuration: the observer's residual and envelopes give summary rows (``detector`` =
+``observer-K30`` …), the Monte Carlo coverage of its parametric envelope, and, on the collision
+scenario, the comparison table of :func:`workbench.comparison.compare_detectors`.
+"""
+
+from __future__ import annotations
+
+from workbench.comparison import DetectorComparison, compare_detectors, observer_coverage_rows
+from workbench.envelopes import motion_bounds
+from workbench.momentum import MomentumObserver, observer_residual
+from workbench.momentum_envelopes import observer_envelopes
+from workbench.residuals import estimate_states
+
+
+def observer_runs(model, records, uncertainties, scheme, scheme_name, config, skip, run_type):
+    """Summary-ready runs of the observer for every trajectory, uncertainty and gain.
+
+    ``run_type`` is :class:`workbench.study.ConfigurationRun` (passed in, so that this module
+    does not import the study).
+    """
+    runs = []
+    for trajectory, record in records.items():
+        estimated = estimate_states(record.q_meas, scheme)
+        v_max, a_max = motion_bounds(
+            record, estimated.qd, estimated.qdd, skip=skip, source=config.bounds_from, ts=config.ts
+        )
+        for name, uncertainty in uncertainties.items():
+            for gain in config.observer_gains:
+                observer = MomentumObserver(float(gain), ts=config.ts)
+                analysis = observer_residual(model, record, uncertainty, scheme, observer)
+                env = observer_envelopes(
+                    model,
+                    analysis.states,
+                    uncertainty,
+                    scheme,
+                    observer,
+                    timepts=record.timepts,
+                    v_max=v_max,
+                    a_max=a_max,
+                    kappa=config.kappa,
+                    k=config.k,
+                )
+                runs.append(
+                    run_type(
+                        trajectory,
+                        name,
+                        scheme_name,
+                        parameters=uncertainty,
+                        analysis=analysis,
+                        envelopes=env,
+                        detector=observer.label,
+                    )
+                )
+    return runs
+
+
+def observer_coverage(model, records, runs, scheme, config, skip) -> list[dict]:
+    """Coverage rows of the observer's parametric envelope, one per run and axis."""
+    rows = []
+    for run in runs:
+        observer = run.analysis.observer
+        for row in observer_coverage_rows(
+            model, records[run.trajectory], run.parameters, scheme, observer, config, skip=skip
+        ):
+            rows.append(
+                {
+                    "trajectory": run.trajectory,
+                    "uncertainty": run.uncertainty,
+                    "differentiation": run.differentiation,
+                    **row,
+                }
+            )
+    return rows
+
+
+def comparison(
+    model, free_record, collision_record, uncertainty, config, collisions, filters, scheme
+) -> DetectorComparison:
+    """The head-to-head table on the collision scenario (direct with each filter, observer with
+    each gain)."""
+    return compare_detectors(
+        model,
+        free_record,
+        collision_record,
+        uncertainty,
+        config,
+        collisions,
+        schemes=filters,
+        observer_scheme=scheme,
+        gains=tuple(config.observer_gains),
+    )
+
+
+__all__ = ["comparison", "observer_coverage", "observer_runs"]

@@ -30,6 +30,7 @@ from reports.files import write_table_csv
 from reports.filters_report import add_bode_section, add_gains_section
 from reports.filters_tables import noise_gains_frame
 from reports.html import HtmlDocument, Section, write_html
+from reports.identification_report import add_identification_section
 from reports.provenance import add_provenance
 from reports.series import Band, Panel, Span, panels_figure
 
@@ -236,10 +237,7 @@ def build_study_report(
     document.section("Findings").items(list(findings))
     _differentiation_part(document, folder, list(filters), omega_c)
     if estimate is not None:
-        write_table_csv(estimate, folder, "estimate")
-        document.section("Identification").table(
-            estimate, caption="Identified base parameters χ*, σ, %σ (8) (tables/estimate.csv)"
-        )
+        add_identification_section(document, folder, estimate, {"parameters": len(estimate)})
     _uncertainty_part(
         document.section("Uncertainty-induced errors"), folder, summary, envelope_series
     )

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import shutil
+import subprocess
 
 import pandas as pd
 import pytest
 
 from filters.errors import ConfigError
+from reports.tables import format_number
 from workbench.cli import main
 from workbench.main_job import DEFAULT_CONFIG, config_from_text
 from workbench.study_config import StudyConfig
@@ -83,6 +86,47 @@ def test_figures_and_tables_are_written(report_dir):
     collision = pd.read_csv(report_dir / "tables" / "collision.csv")
     assert list(collision["axis"]) == [1, 2, 3, 4, 5, 6]
     assert (report_dir / "summary.csv").exists() and (report_dir / "signals").is_dir()
+
+
+def test_report_tables_equal_the_study_outputs(report_dir):
+    """The tables under tables/ are the study's own numbers (CSV at full precision: exact)."""
+    summary = pd.read_csv(report_dir / "summary.csv")
+    tables = report_dir / "tables"
+    pd.testing.assert_frame_equal(pd.read_csv(tables / "summary.csv"), summary, check_dtype=False)
+    collision = pd.read_csv(report_dir / "collision.csv")
+    pd.testing.assert_frame_equal(
+        pd.read_csv(tables / "collision.csv"), collision, check_dtype=False
+    )
+    html = (report_dir / "report.html").read_text()
+    for value in collision["min_detectable"]:
+        assert format_number(value) in html  # the verdicts table shows the computed values
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="needs Debian's chromium")
+def test_report_renders_in_a_headless_browser(report_dir, tmp_path):
+    """A screenshot of report.html by headless Chromium: a real browser loads the page."""
+    shot = tmp_path / "report.png"
+    subprocess.run(
+        [
+            "chromium",
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={tmp_path / 'profile'}",
+            f"--screenshot={shot}",
+            "--window-size=1200,2400",
+            (report_dir / "report.html").as_uri(),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and shot.stat().st_size > 20_000
 
 
 def test_run_prints_a_verdict_per_axis(tmp_path, capsys):

@@ -43,6 +43,7 @@ def register(
     )
     parts = parser.add_subparsers(dest="report", required=True, metavar="PART")
     register_filters(parts)
+    register_identification(parts)
     parser.set_defaults(handler=run)
     return parser
 
@@ -140,5 +141,51 @@ def run_filters(args: argparse.Namespace) -> int:
     return 0
 
 
-PARTS = {"filters": run_filters}
+def register_identification(
+    parts: argparse._SubParsersAction[argparse.ArgumentParser],
+) -> argparse.ArgumentParser:
+    """Add ``report identification ESTIMATE.json`` to the sub-commands of ``report``."""
+    parser = parts.add_parser(
+        "identification",
+        help="the identification part: an estimate's parameters, σ and %σ (8)",
+        description="Write the identification part of the report for an estimate.json of "
+        "'workbench identify': the base parameters, σ, %σ and, when simulated, the truth.",
+    )
+    parser.add_argument("estimate", type=Path, help="an estimate.json")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_OUT,
+        metavar="DIR",
+        help="report folder (default: ./%(default)s)",
+    )
+    return parser
+
+
+def run_identification(args: argparse.Namespace) -> int:
+    """Write the identification report of ``args.estimate`` and print where it is."""
+    from identification.estimate import Estimate
+    from reports.identification_report import build_identification_report
+
+    estimate = Estimate.load(args.estimate)
+    summary = {
+        "robot": estimate.robot,
+        "model": estimate.model,
+        "method": estimate.method,
+        "rows of W": estimate.n_rows,
+        "cond(W)": estimate.condition_number,
+        "residual σ per equation (N·m)": ", ".join(f"{v:.3g}" for v in estimate.residual_std),
+    }
+    page = build_identification_report(
+        estimate.to_frame(),
+        out_dir=args.out,
+        summary=summary,
+        config_text=f"# estimate {args.estimate.name}",
+        seed=estimate.metadata.get("seed"),
+    )
+    print(f"report written to {page}")
+    return 0
+
+
+PARTS = {"filters": run_filters, "identification": run_identification}
 """Handler of each ``report`` sub-command, keyed by its name."""

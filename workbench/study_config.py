@@ -148,8 +148,13 @@ class StudyConfig:
             for name, table in extra.items()
         )
         values["collision"] = CollisionScenario(**values["collision"])
-        for key in ("trajectories", "uncertainties", "differentiations", "formulations",
-                    "observer_gains"):
+        for key in (
+            "trajectories",
+            "uncertainties",
+            "differentiations",
+            "formulations",
+            "observer_gains",
+        ):
             values[key] = tuple(values[key])
         config = cls(**values, extra_uncertainties=extras, source=source)
         config.check()

@@ -221,3 +221,32 @@ def test_quantization_rounds_to_the_nearest_step(q, resolution):
     measured = quantize(np.array([q]), resolution)[0]
     assert abs(measured - q) <= resolution / 2 * (1 + 1e-9) + 1e-12 * abs(q)
     assert float(np.rint(measured / resolution)) == pytest.approx(measured / resolution, abs=1e-6)
+
+
+def test_outputs_held_between_steps_are_flagged(caplog):
+    """A plant that changes its outputs every other step (a coarse internal step) is flagged;
+    one that changes them every step is not (reference: the counts of held rows, exact)."""
+    import logging
+
+    from workbench.closed_loop import held_output_fraction, warn_if_coarse
+    from workbench.recording import ClosedLoopResult
+
+    t = np.arange(100) * 1e-3
+    smooth = np.sin(t)[:, None] * np.ones((1, 2))
+    staircase = smooth.copy()
+    staircase[1::2] = staircase[0::2][: len(staircase[1::2])]
+    velocity = np.ones_like(smooth)
+    assert held_output_fraction(smooth, velocity) == 0.0
+    np.testing.assert_allclose(held_output_fraction(staircase, velocity), 50 / 99)
+
+    def record(q):
+        zeros = np.zeros_like(q)
+        return ClosedLoopResult(t, q, q, velocity, zeros, q, zeros, zeros, None, None, 1e-3)
+
+    with caplog.at_level(logging.WARNING, logger="workbench.closed_loop"):
+        warn_if_coarse(record(smooth), "smooth.fmu")
+        assert not caplog.records
+        held = staircase.copy()
+        held[2::3] = held[1::3][: len(held[2::3])]
+        warn_if_coarse(record(held), "coarse.fmu")
+    assert any("coarse.fmu" in r.getMessage() for r in caplog.records)

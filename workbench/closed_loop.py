@@ -147,7 +147,43 @@ def simulate_closed_loop(
         except FMUFault as error:
             error.signals = loop.result(error.step)
             raise
-        return loop.result(config.n_steps)
+        result = loop.result(config.n_steps)
+    warn_if_coarse(result, fmu)
+    return result
+
+
+COARSE_FRACTION = 0.5
+"""Share of moving steps with unchanged positions above which the plant's outputs are deemed
+coarser than the communication step."""
+
+
+def held_output_fraction(q: np.ndarray, qd: np.ndarray) -> float:
+    """Share of the steps where the plant moves (|q̇| > 0) but its position output did not change.
+
+    A plant that integrates on its own coarser grid holds its outputs between internal steps; a
+    plant stepped at the communication step changes them at every moving step.
+    """
+    moving = np.any(np.abs(qd[1:]) > 0.0, axis=1)
+    if not moving.any():
+        return 0.0
+    held = np.all(q[1:] == q[:-1], axis=1)
+    return float(np.mean(held[moving]))
+
+
+def warn_if_coarse(result: ClosedLoopResult, fmu) -> float:
+    """Log a warning when the plant's outputs change more coarsely than the communication step
+    (see :func:`held_output_fraction`); return the held fraction."""
+    fraction = held_output_fraction(result.q, result.qd)
+    if fraction > COARSE_FRACTION:
+        logger.warning(
+            "plant %s: its positions stay unchanged on %.0f %% of the moving steps of %g s; its "
+            "outputs change more coarsely than the communication step (an internal step coarser "
+            "than ts?), so derivatives and residuals will see a staircase",
+            fmu,
+            100 * fraction,
+            result.ts,
+        )
+    return fraction
 
 
 def _existing_parameters(fmu, start: dict, mapping: VariableMap | None) -> dict:

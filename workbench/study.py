@@ -31,7 +31,12 @@ from workbench.recording import ClosedLoopResult, save_frame
 from workbench.residuals import ResidualAnalysis, rigid_residual
 from workbench.sensors import EncoderQuantization, ExternalTorque
 from workbench.study_config import TRAJECTORIES, StudyConfig
-from workbench.study_observer import comparison, observer_coverage, observer_runs
+from workbench.study_observer import (
+    comparison,
+    favourable_verdicts,
+    observer_coverage,
+    observer_runs,
+)
 from workbench.uncertainty import (
     ParameterUncertainty,
     derived_seed,
@@ -388,7 +393,7 @@ def run_study(
     step("Monte Carlo coverage")
     findings = qualitative_findings(summary)
     if head_to_head is not None:
-        findings = (*findings, *head_to_head.verdicts)
+        findings = (*findings, *head_to_head.verdicts, *favourable_verdicts(summary))
     elif config.observer_gains:
         findings = (*findings, "momentum observer: not compared on elastic models yet")
     step("findings")

@@ -96,3 +96,18 @@ def comparison(
 
 
 __all__ = ["comparison", "observer_coverage", "observer_runs"]
+
+
+def favourable_verdicts(summary) -> tuple[str, ...]:
+    """Where each detector is favourable, by trajectory and parameter accuracy, from the summary:
+    per (trajectory, uncertainty), the detector with the lowest median threshold on most axes."""
+    verdicts = []
+    for (trajectory, uncertainty), group in summary.groupby(["trajectory", "uncertainty"]):
+        best = group.loc[group.groupby("axis")["threshold_median"].idxmin()]
+        counts = best["detector"].value_counts()
+        ranking = ", ".join(f"{name} on {count}" for name, count in counts.items())
+        verdicts.append(
+            f"[{trajectory}, {uncertainty}]: lowest threshold per axis — {ranking} of "
+            f"{group['axis'].nunique()} axes"
+        )
+    return tuple(verdicts)

@@ -46,3 +46,12 @@ def test_bench_dynamics_prints_figures_and_ratios(capsys):
     assert set(result["us_per_sample"]) == {"compiled", "casadi_map", "pin_loop"}
     assert all(v > 0 for v in result["ratio_pin_loop_over_compiled"].values())
     assert result["max_abs_difference"]["inverse_dynamics_vs_pin"] < 1e-9
+
+
+def test_bench_envelopes_and_observer_print_their_figures(capsys):
+    """Small runs of the two benchmarks (figures reported, not asserted: speed is never tested)."""
+    assert main(["bench", "envelopes", "--no-campaign", "--repeats", "1", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["envelopes_ms"] > 0 and result["samples"] == 10_000
+    assert main(["bench", "observer", "--repeats", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["observer_ms"] > 0

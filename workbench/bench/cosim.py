@@ -15,28 +15,15 @@ faster than ``fmpy.simulate_fmu``.
 
 from __future__ import annotations
 
-import statistics
-import time
-from collections.abc import Callable
-
 import fmpy
 
 from fmus.build import build_plant_fmu
 from fmus.driver import FMUDriver
 from identification import DynamicModel, load_robot
+from workbench.bench.timing import median_seconds
 from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
 from workbench.controller import gains_from_model
 from workbench.trajectories import SinusoidalTrajectory
-
-
-def _median_seconds(work: Callable[[], object], repeats: int) -> float:
-    work()
-    durations = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        work()
-        durations.append(time.perf_counter() - start)
-    return statistics.median(durations)
 
 
 def _driver_costs(fmu, n_steps: int, repeats: int) -> tuple[float, float]:
@@ -67,8 +54,8 @@ def _driver_costs(fmu, n_steps: int, repeats: int) -> tuple[float, float]:
             return run
 
         costs = (
-            _median_seconds(replayed(raw), repeats) / n_steps,
-            _median_seconds(replayed(full), repeats) / n_steps,
+            median_seconds(replayed(raw), repeats) / n_steps,
+            median_seconds(replayed(full), repeats) / n_steps,
         )
         driver.free_state(state)
     return costs
@@ -93,9 +80,9 @@ def benchmark_cosim(
         ts=ts,
     )
     n_steps = config.n_steps
-    closed = _median_seconds(lambda: simulate_closed_loop(fmu, config), repeats)
+    closed = median_seconds(lambda: simulate_closed_loop(fmu, config), repeats)
     do_step, driver_step = _driver_costs(fmu, n_steps, repeats)
-    simulate = _median_seconds(
+    simulate = median_seconds(
         lambda: fmpy.simulate_fmu(
             str(fmu), stop_time=duration, step_size=ts, output_interval=ts, start_values={}
         ),

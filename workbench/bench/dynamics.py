@@ -9,24 +9,11 @@ warm-up (compilation is excluded: it is cached on disk).
 
 from __future__ import annotations
 
-import statistics
-import time
-from collections.abc import Callable
-
 import numpy as np
 
 from identification import DynamicModel, catalog_path, load_robot
 from workbench.bench.pinocchio_peer import PinocchioPeer
-
-
-def _median_seconds(work: Callable[[], object], repeats: int) -> float:
-    work()
-    durations = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        work()
-        durations.append(time.perf_counter() - start)
-    return statistics.median(durations)
+from workbench.bench.timing import median_seconds
 
 
 def benchmark_dynamics(
@@ -88,7 +75,7 @@ def benchmark_dynamics(
     }
     per_sample = {
         method: {
-            quantity: 1e6 * _median_seconds(work, repeats) / n_samples
+            quantity: 1e6 * median_seconds(work, repeats) / n_samples
             for quantity, work in quantities.items()
         }
         for method, quantities in cases.items()

@@ -9,27 +9,17 @@ several repeats; the residual analysis beside; and the whole default study (2 co
 
 from __future__ import annotations
 
-import statistics
 import time
 
 from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
+from workbench.bench.timing import median_seconds
 from workbench.envelopes import envelopes, motion_bounds
 from workbench.residuals import rigid_residual
 from workbench.study import run_study, simulate_trajectory
 from workbench.study_config import StudyConfig
 from workbench.uncertainty import U1, draw_uncertainty
-
-
-def _median_ms(work, repeats: int) -> float:
-    work()
-    durations = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        work()
-        durations.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(durations)
 
 
 def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
@@ -41,8 +31,14 @@ def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
     uncertainty = draw_uncertainty(U1, model.base_names, model.base_values, seed=0)
     scheme = filter_by_name("D1", ts=config.ts)
     analysis = rigid_residual(model, record, uncertainty, scheme)
+    states = analysis.states
     v_max, a_max = motion_bounds(
-        config, record, analysis.states, round(config.settle_time / config.ts)
+        record,
+        states.qd,
+        states.qdd,
+        skip=round(config.settle_time / config.ts),
+        source=config.bounds_from,
+        ts=config.ts,
     )
 
     def both_envelopes():
@@ -60,10 +56,9 @@ def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
     result = {
         "robot": config.robot,
         "samples": int(record.timepts.size),
-        "envelopes_ms": _median_ms(both_envelopes, repeats),
-        "residual_analysis_ms": _median_ms(
-            lambda: rigid_residual(model, record, uncertainty, scheme), repeats
-        ),
+        "envelopes_ms": 1e3 * median_seconds(both_envelopes, repeats),
+        "residual_analysis_ms": 1e3
+        * median_seconds(lambda: rigid_residual(model, record, uncertainty, scheme), repeats),
         "envelopes_target_ms": 50.0,
     }
     if campaign:

@@ -16,9 +16,7 @@ Target (issue 5): under 1 s for each estimation. The figures are reported, not a
 
 from __future__ import annotations
 
-import statistics
 import time
-from collections.abc import Callable
 
 import numpy as np
 
@@ -30,16 +28,7 @@ from identification.least_squares import (
     estimate,
     observation_problem,
 )
-
-
-def _median_seconds(work: Callable[[], object], repeats: int) -> float:
-    work()
-    durations = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        work()
-        durations.append(time.perf_counter() - start)
-    return statistics.median(durations)
+from workbench.bench.timing import median_seconds
 
 
 def benchmark_identification(
@@ -69,8 +58,8 @@ def benchmark_identification(
     start = time.perf_counter()
     problem = observation_problem(model, (q, qd, qdd), tau)
     build = time.perf_counter() - start
-    ols = _median_seconds(lambda: estimate(problem, method=OrdinaryLeastSquares()), repeats)
-    wls = _median_seconds(lambda: estimate(problem, method=WeightedLeastSquares()), repeats)
+    ols = median_seconds(lambda: estimate(problem, method=OrdinaryLeastSquares()), repeats)
+    wls = median_seconds(lambda: estimate(problem, method=WeightedLeastSquares()), repeats)
     start = time.perf_counter()
     excitation = optimize_excitation(
         model, harmonics=harmonics, max_iterations=max_iterations, seed=seed

@@ -8,29 +8,17 @@ median of several repeats. Target (issue 8): ≤ 50 ms, as for the direct residu
 
 from __future__ import annotations
 
-import statistics
-import time
-
 import numpy as np
 
 from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
+from workbench.bench.timing import median_seconds
 from workbench.momentum import MomentumObserver, observer_residual
 from workbench.momentum_envelopes import observer_envelopes
 from workbench.study import simulate_trajectory
 from workbench.study_config import StudyConfig
 from workbench.uncertainty import U1, draw_uncertainty
-
-
-def _median_ms(work, repeats: int) -> float:
-    work()
-    durations = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        work()
-        durations.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(durations)
 
 
 def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
@@ -74,8 +62,8 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
         "robot": config.robot,
         "samples": int(record.timepts.size),
         "gain": gain,
-        "observer_ms": _median_ms(residual_and_envelopes, repeats),
-        "residual_ms": _median_ms(residual, repeats),
+        "observer_ms": 1e3 * median_seconds(residual_and_envelopes, repeats),
+        "residual_ms": 1e3 * median_seconds(residual, repeats),
         "target_ms": 50.0,
     }
 

@@ -15,7 +15,17 @@ from collections.abc import Sequence
 
 from filters.errors import WorkbenchError
 
-COMMAND_MODULES = ("run", "robots", "filters", "bench", "fmu", "study", "report", "identify")
+COMMAND_MODULES = (
+    "run",
+    "robots",
+    "filters",
+    "bench",
+    "fmu",
+    "study",
+    "report",
+    "identify",
+    "campaign",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

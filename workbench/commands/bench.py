@@ -54,6 +54,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     envelopes.add_argument("--no-campaign", action="store_true", help="skip the campaign")
     envelopes.add_argument("--json", action="store_true", help="print JSON")
     envelopes.set_defaults(handler=run_envelopes)
+    campaign = benchmarks.add_parser(
+        "campaign",
+        help="a 32-run campaign in-process and on a 2-worker Dask LocalCluster",
+        description="The same 32 short runs (4 s of co-simulation each) in-process and on a "
+        "LocalCluster of one-thread workers, measured in one run: both times, the speed-up, "
+        "the cluster's start and warm-up, and the Dask path's per-run overhead.",
+    )
+    campaign.add_argument("--workers", type=int, default=2, help="Dask workers (default 2)")
+    campaign.add_argument("--json", action="store_true", help="print JSON")
+    campaign.set_defaults(handler=run_campaign)
     observer = benchmarks.add_parser(
         "observer",
         help="momentum-observer residual and both envelopes on 10 s at 1 kHz",
@@ -89,6 +99,17 @@ def run_envelopes(args: argparse.Namespace) -> int:
 
     result = benchmark_envelopes(repeats=args.repeats, campaign=not args.no_campaign)
     print(json.dumps(result, indent=2) if args.json else format_envelopes_benchmark(result))
+    return 0
+
+
+def run_campaign(args: argparse.Namespace) -> int:
+    """Run ``bench campaign``."""
+    from workbench.bench.campaign import benchmark_campaign, format_campaign_benchmark
+    from workbench.commands.campaign import quiet_dask_logs
+
+    quiet_dask_logs(verbose=args.verbose)
+    result = benchmark_campaign(workers=args.workers)
+    print(json.dumps(result, indent=2) if args.json else format_campaign_benchmark(result))
     return 0
 
 

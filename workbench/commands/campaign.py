@@ -1,0 +1,99 @@
+"""``workbench campaign CONFIG [--executor local|processes|dask] [--scheduler ADDRESS]
+[--workers N] [--out DIR] [--dry-run]``: many independent study runs, resumable."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+
+from workbench.progress import ProgressBar
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``campaign`` sub-command."""
+    parser = subparsers.add_parser(
+        "campaign",
+        help="run a campaign of independent study runs (in-process, processes or Dask)",
+        description="Cross the [campaign] axes of CONFIG (robots or FMUs, trajectories, "
+        "U-configurations, filters, κ, k, seeds) into runs, execute the unfinished ones and "
+        "write one result file per run (DIR/runs/), summary.csv, coverage.csv and "
+        "failures.csv. Rerunning resumes: finished runs are not recomputed.",
+    )
+    parser.add_argument("config", help="campaign file (TOML, [study] and [campaign] tables)")
+    parser.add_argument(
+        "--executor",
+        choices=("local", "processes", "dask"),
+        help="where runs execute (default: the config's, else local = in-process)",
+    )
+    parser.add_argument("--scheduler", help="Dask scheduler address (default: a LocalCluster)")
+    parser.add_argument("--workers", type=int, help="processes or LocalCluster workers")
+    parser.add_argument(
+        "--out", default="campaign-out", help="output folder (default campaign-out)"
+    )
+    parser.add_argument("--dry-run", action="store_true", help="list the runs and stop")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(handler=run)
+
+
+def quiet_dask_logs(*, verbose: bool) -> None:
+    """Keep Dask's INFO chatter (cluster start, cancelled keys, closed comms) off the terminal
+    unless ``-v``; its warnings still show. Dask sets its loggers' levels when imported."""
+    import distributed  # noqa: F401
+
+    if not verbose:
+        logging.getLogger("distributed").setLevel(logging.WARNING)
+
+
+def _duration(seconds: float | None) -> str:
+    if seconds is None:
+        return "?"
+    minutes, seconds = divmod(round(seconds), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}h{minutes:02d}m" if hours else f"{minutes}m{seconds:02d}s"
+
+
+def dry_run(campaign, out) -> int:
+    """Print the runs, one per line, with whether ``out`` has them finished."""
+    from workbench.executors import finished_keys
+
+    finished = finished_keys(out)
+    for run in campaign.runs:
+        state = "done" if run.key in finished else "todo"
+        print(f"{state}  {run.key}")
+    todo = sum(run.key not in finished for run in campaign.runs)
+    print(f"{len(campaign.runs)} runs, {todo} to compute ({campaign.source})")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run (or list) the campaign; exit status 1 when a run failed."""
+    from workbench.campaign import campaign_from_file
+    from workbench.executors import DaskExecutor, executor_from_name, run_campaign
+
+    campaign = campaign_from_file(args.config)
+    if args.dry_run:
+        return dry_run(campaign, args.out)
+    executor = executor_from_name(
+        args.executor or campaign.executor,
+        scheduler=campaign.scheduler if args.scheduler is None else args.scheduler,
+        workers=campaign.workers if args.workers is None else args.workers,
+    )
+    if isinstance(executor, DaskExecutor):
+        quiet_dask_logs(verbose=args.verbose)
+    bar = ProgressBar(quiet=args.quiet)
+
+    def progress(state):
+        stage = f"{state.done}/{state.total} runs, {state.failed} failed, ETA "
+        bar(stage + _duration(state.remaining), state.done, state.total)
+
+    try:
+        result = run_campaign(campaign, out=args.out, executor=executor, progress=progress)
+    finally:
+        bar.close()
+    print(
+        f"{len(result.computed)} runs computed, {len(result.skipped)} already done, "
+        f"{len(result.failures)} failed; results in {result.out}/ (summary.csv, runs/)"
+    )
+    for row in result.failures.itertuples():
+        print(f"failed: {row.run}: {row.error}")
+    return 1 if len(result.failures) else 0

@@ -9,7 +9,9 @@ import json
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``bench`` sub-command and its benchmarks."""
     parser = subparsers.add_parser("bench", help="run a benchmark and print its figures")
-    benchmarks = parser.add_subparsers(dest="benchmark", metavar="BENCHMARK", required=True)
+    parser.add_argument("--json", action="store_true", help="print JSON (with no BENCHMARK)")
+    parser.set_defaults(handler=run_all)
+    benchmarks = parser.add_subparsers(dest="benchmark", metavar="BENCHMARK")
     dynamics = benchmarks.add_parser(
         "dynamics",
         help="compiled dynamic model vs a Pinocchio loop (µs per sample)",
@@ -131,4 +133,35 @@ def run_observer(args: argparse.Namespace) -> int:
 
     result = benchmark_observer(repeats=args.repeats)
     print(json.dumps(result, indent=2) if args.json else format_observer_benchmark(result))
+    return 0
+
+
+ALL_BENCHMARKS = ("dynamics", "cosim", "identification", "envelopes", "observer", "campaign")
+"""What ``workbench bench`` runs with no BENCHMARK, in this order, each with its defaults."""
+
+
+def run_all(args: argparse.Namespace) -> int:
+    """Run every benchmark with its defaults and print them in one object (``--json``)."""
+    from workbench.bench.campaign import benchmark_campaign
+    from workbench.bench.cosim import benchmark_cosim
+    from workbench.bench.dynamics import benchmark_dynamics
+    from workbench.bench.envelopes import benchmark_envelopes
+    from workbench.bench.identification import benchmark_identification
+    from workbench.bench.observer import benchmark_observer
+
+    functions = {
+        "dynamics": lambda: benchmark_dynamics("tx40"),
+        "cosim": lambda: benchmark_cosim("tx40"),
+        "identification": lambda: benchmark_identification("tx40"),
+        "envelopes": benchmark_envelopes,
+        "observer": benchmark_observer,
+        "campaign": benchmark_campaign,
+    }
+    results = {}
+    for name in ALL_BENCHMARKS:
+        results[name] = functions[name]()
+        if not args.json:
+            print(f"{name}: {json.dumps(results[name])}", flush=True)
+    if args.json:
+        print(json.dumps(results, indent=2))
     return 0

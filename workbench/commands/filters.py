@@ -24,6 +24,25 @@ from filters.schemes import (
 )
 
 
+def add_filter_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--ts``, ``--wc`` and ``--config`` (the filters of a command) to ``parser``."""
+    parser.add_argument(
+        "--ts", type=float, default=DEFAULT_TS, help="sampling time in s (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--wc",
+        type=float,
+        default=DEFAULT_OMEGA_C,
+        help="cut-off pulsation of D2 in rad/s (default: 2*pi*110 = %(default).6g)",
+    )
+    parser.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="TOML file with one [filters.NAME] table per user filter (num, den, optional ts)",
+    )
+
+
 def register(
     subparsers: argparse._SubParsersAction[argparse.ArgumentParser],
 ) -> argparse.ArgumentParser:
@@ -47,21 +66,7 @@ def register(
             "noise of D1 (11), D2 (12) and the [filters.NAME] tables of a TOML file."
         ),
     )
-    parser.add_argument(
-        "--ts", type=float, default=DEFAULT_TS, help="sampling time in s (default: %(default)s)"
-    )
-    parser.add_argument(
-        "--wc",
-        type=float,
-        default=DEFAULT_OMEGA_C,
-        help="cut-off pulsation of D2 in rad/s (default: 2*pi*110 = %(default).6g)",
-    )
-    parser.add_argument(
-        "--config",
-        type=Path,
-        metavar="FILE",
-        help="TOML file with one [filters.NAME] table per user filter (num, den, optional ts)",
-    )
+    add_filter_arguments(parser)
     parser.add_argument(
         "--json", action="store_true", help="print one JSON object keyed by filter name"
     )

@@ -9,9 +9,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from filters.schemes import DEFAULT_OMEGA_C, DEFAULT_TS
 from workbench import __version__
-from workbench.commands.filters import selected_filters
+from workbench.commands.filters import add_filter_arguments, selected_filters
 
 DEFAULT_OUT = Path("workbench-report")
 """Default report folder, relative to the working directory."""
@@ -71,21 +70,7 @@ def register_filters(
         metavar="DIR",
         help="report folder (default: ./%(default)s)",
     )
-    parser.add_argument(
-        "--ts", type=float, default=DEFAULT_TS, help="sampling time in s (default: %(default)s)"
-    )
-    parser.add_argument(
-        "--wc",
-        type=float,
-        default=DEFAULT_OMEGA_C,
-        help="cut-off pulsation of D2 in rad/s (default: 2*pi*110 = %(default).6g)",
-    )
-    parser.add_argument(
-        "--config",
-        type=Path,
-        metavar="FILE",
-        help="TOML file with one [filters.NAME] table per user filter (num, den, optional ts)",
-    )
+    add_filter_arguments(parser)
     parser.add_argument(
         "--kappa",
         type=float,

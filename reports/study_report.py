@@ -167,6 +167,8 @@ def _detection_part(section: Section, folder: Path, collision, coverage, series)
 def _comparison_figure(comparison: pd.DataFrame):
     figure, axes = new_figure(size=(8.0, 3.8))
     ax = axes[0, 0]
+    if "kappa" in comparison:  # the study's own encoder resolution comes first
+        comparison = comparison[comparison["kappa"] == comparison["kappa"].iloc[0]]
     table = comparison.pivot(index="axis", columns="detector", values="min_detectable")
     width = 0.8 / max(len(table.columns), 1)
     for i, detector in enumerate(table.columns):
@@ -190,7 +192,8 @@ def _comparison_part(section: Section, folder: Path, comparison: pd.DataFrame) -
         "differentiation filter and through the generalized-momentum observer (De Luca et al. "
         "2006) with each gain K_O, each bounded the same way: threshold, minimum detectable "
         "amplitude, measured detection delay beside the lag's prediction t_d = −ln(1 − h/F)/K_O, "
-        "false alarms on the collision-free and the collision runs."
+        "false alarms on the collision-free and the collision runs; repeated at further "
+        "encoder resolutions κ (column kappa; the figure shows the study's own κ)."
     )
     write_table_csv(comparison, folder, "comparison")
     saved = save_figure(_comparison_figure(comparison), folder, "comparison")

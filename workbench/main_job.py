@@ -43,6 +43,7 @@ settle_time = 0.2              # s left out at the start (filters and controller
 bounds_from = "estimated"      # v_max, a_max of A_d, A_dd: "estimated", "reference" or "motion"
 monte_carlo_draws = 200        # draws of delta chi for the coverage of the envelopes
 observer_gains = [10.0, 30.0, 100.0]  # K_O (1/s) of the momentum observer compared; [] skips
+observer_kappas = [1.5e-6, 2.4e-5]    # the comparison repeated at these encoder resolutions
 
 [study.collision]              # an external torque on each axis in turn
 trajectory = "T1"

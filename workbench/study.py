@@ -36,6 +36,7 @@ from workbench.study_observer import (
     favourable_verdicts,
     observer_coverage,
     observer_runs,
+    resolution_sweep,
 )
 from workbench.uncertainty import (
     ParameterUncertainty,
@@ -369,7 +370,7 @@ def run_study(
         (fmu, mapping), model, config, records, uncertainties, filters, collisions, skip
     )
     records[f"{scenario.trajectory}_collision"] = collision_run.record
-    head_to_head = None
+    head_to_head, swept, sweep_verdicts = None, [], ()
     if observing:
         head_to_head = comparison(
             model,
@@ -380,6 +381,16 @@ def run_study(
             collisions,
             filters,
             scheme,
+        )
+
+        def simulate(swept_config, scheduled):
+            external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in scheduled]
+            return simulate_trajectory(
+                fmu, model, swept_config, scenario.trajectory, external, mapping=mapping
+            )
+
+        swept, sweep_verdicts = resolution_sweep(
+            simulate, model, config, collision_run.run.parameters, collisions, filters, scheme
         )
     step("collision scenario")
     coverage = pd.DataFrame(
@@ -393,7 +404,12 @@ def run_study(
     step("Monte Carlo coverage")
     findings = qualitative_findings(summary)
     if head_to_head is not None:
-        findings = (*findings, *head_to_head.verdicts, *favourable_verdicts(summary))
+        findings = (
+            *findings,
+            *head_to_head.verdicts,
+            *favourable_verdicts(summary),
+            *sweep_verdicts,
+        )
     elif config.observer_gains:
         findings = (*findings, "momentum observer: not compared on elastic models yet")
     step("findings")
@@ -405,7 +421,9 @@ def run_study(
         runs=(*runs, collision_run.run),
         records=records,
         config=config,
-        comparison=None if head_to_head is None else head_to_head.table,
+        comparison=None
+        if head_to_head is None
+        else pd.concat([head_to_head.table.assign(kappa=config.kappa), *swept], ignore_index=True),
     )
 
 

@@ -23,6 +23,7 @@ the default robot)::
     bounds_from = "estimated"              # v_max, a_max of the bounds A_d, A_dd
     monte_carlo_draws = 200
     observer_gains = [10.0, 30.0, 100.0]   # K_O (1/s) of the momentum observer; [] to skip
+    observer_kappas = [1.5e-6, 2.4e-5]     # further encoder resolutions for the comparison
     [study.collision]                      # the collision scenario
     trajectory = "T1"
     uncertainty = "U1"
@@ -82,6 +83,7 @@ STUDY_SCHEMA = {
     "bounds_from": Field(str, "estimated", choices=("estimated", "reference", "motion")),
     "monte_carlo_draws": Field(int, 200, minimum=1),
     "observer_gains": Field(list, [10.0, 30.0, 100.0]),
+    "observer_kappas": Field(list, [1.5e-6, 2.4e-5]),
     "collision": COLLISION_SCHEMA,
 }
 
@@ -122,6 +124,7 @@ class StudyConfig:
     bounds_from: BoundsSource = "estimated"
     monte_carlo_draws: int = 200
     observer_gains: tuple[float, ...] = (10.0, 30.0, 100.0)
+    observer_kappas: tuple[float, ...] = (1.5e-6, 2.4e-5)
     collision: CollisionScenario = field(default_factory=CollisionScenario)
     extra_uncertainties: tuple[UConfiguration, ...] = ()
     source: str = "<default>"
@@ -154,6 +157,7 @@ class StudyConfig:
             "differentiations",
             "formulations",
             "observer_gains",
+            "observer_kappas",
         ):
             values[key] = tuple(values[key])
         config = cls(**values, extra_uncertainties=extras, source=source)
@@ -188,11 +192,12 @@ class StudyConfig:
 
     def check(self) -> None:
         """Refuse names that do not resolve, naming the key and the accepted values."""
-        for gain in self.observer_gains:
-            if isinstance(gain, bool) or not isinstance(gain, int | float) or not gain > 0:
-                raise ConfigError(
-                    f"{self.source}: study.observer_gains: {gain!r} must be a positive number"
-                )
+        for key in ("observer_gains", "observer_kappas"):
+            for value in getattr(self, key):
+                if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+                    raise ConfigError(
+                        f"{self.source}: study.{key}: {value!r} must be a positive number"
+                    )
         known = {"U1", "U2", "estimate"} | {u.name for u in self.extra_uncertainties}
         for name in (*self.uncertainties, self.collision.uncertainty):
             if name not in known:

@@ -9,6 +9,8 @@ scenario, the comparison table of :func:`workbench.comparison.compare_detectors`
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from workbench.comparison import DetectorComparison, compare_detectors, observer_coverage_rows
 from workbench.envelopes import motion_bounds
 from workbench.momentum import MomentumObserver, observer_residual
@@ -111,3 +113,33 @@ def favourable_verdicts(summary) -> tuple[str, ...]:
             f"{group['axis'].nunique()} axes"
         )
     return tuple(verdicts)
+
+
+def resolution_sweep(simulate, model, config, uncertainty, collisions, filters, scheme):
+    """The comparison repeated at each encoder resolution of ``config.observer_kappas``.
+
+    ``simulate(config, collisions)`` co-simulates the collision trajectory at that config's κ
+    (the closed loop feeds back the quantized encoder, so κ changes the motion too).
+
+    Returns
+    -------
+    tables : list of pandas.DataFrame
+        One comparison table per κ, with a ``kappa`` column.
+    verdicts : tuple of str
+        Per κ, which detector has the lowest minimum detectable amplitude on how many axes.
+    """
+    tables, verdicts = [], []
+    for kappa in config.observer_kappas:
+        swept = replace(config, kappa=float(kappa))
+        free, hit = simulate(swept, ()), simulate(swept, collisions)
+        table = comparison(
+            model, free, hit, uncertainty, swept, collisions, filters, scheme
+        ).table.assign(kappa=float(kappa))
+        tables.append(table)
+        wins = table.loc[table.groupby("axis")["min_detectable"].idxmin(), "detector"]
+        ranking = ", ".join(f"{name} on {count}" for name, count in wins.value_counts().items())
+        verdicts.append(
+            f"encoder resolution κ = {kappa:.3g} rad: lowest minimum detectable "
+            f"amplitude — {ranking} of {table['axis'].nunique()} axes"
+        )
+    return tables, tuple(verdicts)

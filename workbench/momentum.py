@@ -161,8 +161,15 @@ class MomentumObserver:
         c = self.coefficients(p.shape[1])
         shape = (1, -1) + (1,) * (p.ndim - 2)
         g, c0, c1 = (v.reshape(shape) for v in (c.g, c.c0, c.c1))
-        out = np.zeros_like(p)
-        out[1:] = g * (p[1:] - p[:-1]) - c0 * beta[1:] - c1 * beta[:-1]
+        out = np.empty_like(p)
+        out[0] = 0.0
+        body = out[1:]  # in place: these arrays are (N, n, n_b) for the regressors
+        np.subtract(p[1:], p[:-1], out=body)
+        body *= g
+        scratch = np.multiply(beta[1:], c0)
+        body -= scratch
+        np.multiply(beta[:-1], c1, out=scratch)
+        body -= scratch
         if tau_m is not None:
             if self.torque_hold == "zoh":
                 out[1:] -= (c0 + c1) * tau_m[:-1]

@@ -1,9 +1,10 @@
-"""The arm-plant FMU and the co-simulation master (FMI 2.0 through fmpy).
+"""The arm-plant FMU and the co-simulation master (FMI 2.0 and 3.0 through fmpy).
 
-- :func:`build_plant_fmu` builds (or takes from the cache) the FMI 2.0 co-simulation FMU of a
-  robot's rigid (1) or elastic (2)–(3) plant;
-- :class:`FMUDriver` steps any FMI 2.0 co-simulation FMU on t_k = t0 + k·ts, fast, checking
-  every status;
+- :func:`build_plant_fmu` builds (or takes from the cache) the FMI 2.0 (or, with
+  ``fmi_version="3.0"``, FMI 3.0) co-simulation FMU of a robot's rigid (1) or elastic (2)–(3)
+  plant;
+- :class:`FMUDriver` steps any FMI 2.0 or 3.0 co-simulation FMU on t_k = t0 + k·ts, fast,
+  checking every status;
 - :func:`check_fmu` and :func:`read_variable_map` swap in external plant FMUs.
 
 Nothing is built or loaded at import time.

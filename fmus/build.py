@@ -1,4 +1,4 @@
-"""Build the arm-plant FMU: generated C, FMI 2.0 wrapper, model description, zip.
+"""Build the arm-plant FMU: generated C, FMI 2.0 (or 3.0) wrapper, model description, zip.
 
 The FMU is built in the cache folder (:func:`identification.compiled.cache_directory`) under the
 SHA-256 of everything that goes into it (C source, model description, compiler and flags), so a
@@ -22,8 +22,9 @@ from pathlib import Path
 
 from filters.errors import ToolchainError
 from fmus.model_description import model_description_xml
+from fmus.model_description3 import model_description3_xml
 from fmus.plant_terms import plant_terms_from_robot
-from fmus.wrapper_source import wrapper_source
+from fmus.wrapper_source import FMIVersion, wrapper_source
 from identification.compiled import c_compiler, cache_directory
 from identification.robot import Robot
 
@@ -45,17 +46,20 @@ class PlantSources:
     model_identifier : str
         Name of the shared library and of the model.
     c_source : str
-        The one C translation unit (generated terms, RK4, FMI 2.0 functions).
+        The one C translation unit (generated terms, RK4, FMI 2.0 or 3.0 functions).
     model_description : str
         ``modelDescription.xml``.
     digest : str
         Hash of the sources, compiler and flags (the cache key).
+    fmi_version : {"2.0", "3.0"}
+        The FMI version of the wrapper and model description.
     """
 
     model_identifier: str
     c_source: str
     model_description: str
     digest: str
+    fmi_version: FMIVersion = "2.0"
 
 
 def _identifier(robot: Robot, elastic: bool) -> str:
@@ -70,12 +74,15 @@ def plant_sources(
     substeps: int | None = None,
     fault_injection: bool = False,
     compiler: str = "cc",
+    fmi_version: FMIVersion = "2.0",
 ) -> PlantSources:
     """Generate the sources of the plant FMU of ``robot`` (no compilation).
 
     The GUID is derived from the hash of the sources written with a placeholder GUID, so that the
     same inputs always give the same FMU.
     """
+    if fmi_version not in ("2.0", "3.0"):
+        raise ValueError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
     substeps = DEFAULT_SUBSTEPS[elastic] if substeps is None else int(substeps)
     if substeps < 1:
         raise ValueError(f"substeps must be at least 1, got {substeps}")
@@ -94,8 +101,10 @@ def plant_sources(
             motor_inertia=terms.motor_inertia,
             stiffness=terms.stiffness,
             fault_injection=fault_injection,
+            fmi_version=fmi_version,
         )
-        xml = model_description_xml(
+        describe = model_description_xml if fmi_version == "2.0" else model_description3_xml
+        xml = describe(
             model_identifier=identifier,
             description=description,
             guid=guid,
@@ -107,15 +116,18 @@ def plant_sources(
         )
         return terms.c_source() + wrapper, xml
 
-    draft = "\0".join([*render("{GUID}"), compiler, *FMU_COMPILE_FLAGS])
+    # FMI 2.0 keeps its historical key; any other version is part of the key too.
+    version_key = [] if fmi_version == "2.0" else [f"fmi_version={fmi_version}"]
+    draft = "\0".join([*render("{GUID}"), compiler, *FMU_COMPILE_FLAGS, *version_key])
     digest = hashlib.sha256(draft.encode()).hexdigest()
     guid = "{" + str(uuid.UUID(digest[:32])) + "}"
     source, xml = render(guid)
-    return PlantSources(identifier, source, xml, digest[:20])
+    return PlantSources(identifier, source, xml, digest[:20], fmi_version)
 
 
-def platform_folder() -> str:
-    """The FMI 2.0 binaries folder of this platform (``linux64``).
+def platform_folder(fmi_version: FMIVersion = "2.0") -> str:
+    """The binaries folder of this platform: ``linux64`` (FMI 2.0, section 2.3) or
+    ``x86_64-linux`` (FMI 3.0, section 2.5.1.1).
 
     Raises
     ------
@@ -123,7 +135,7 @@ def platform_folder() -> str:
         On a platform the plant FMU cannot be built for.
     """
     if platform.system() == "Linux" and platform.architecture()[0] == "64bit":
-        return "linux64"
+        return "linux64" if fmi_version == "2.0" else "x86_64-linux"
     raise ToolchainError(
         f"building the plant FMU needs 64-bit Linux (found {platform.system()} "
         f"{platform.architecture()[0]})"
@@ -147,7 +159,8 @@ def _compile(sources: PlantSources, compiler: str, scratch: Path) -> Path:
 def _zip_fmu(sources: PlantSources, library: Path, target: Path) -> None:
     with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr("modelDescription.xml", sources.model_description)
-        archive.write(library, f"binaries/{platform_folder()}/{library.name}")
+        folder = platform_folder(sources.fmi_version)
+        archive.write(library, f"binaries/{folder}/{library.name}")
         archive.writestr(f"sources/{sources.model_identifier}.c", sources.c_source)
 
 
@@ -159,8 +172,9 @@ def build_plant_fmu(
     output: str | os.PathLike | None = None,
     fault_injection: bool = False,
     compiler: str | None = None,
+    fmi_version: FMIVersion = "2.0",
 ) -> Path:
-    """Build (or take from the cache) the FMI 2.0 co-simulation FMU of a robot's plant.
+    """Build (or take from the cache) the FMI 2.0 (or 3.0) co-simulation FMU of a robot's plant.
 
     The plant integrates the rigid model (1) or the elastic-joint model (2)–(3), with viscous
     and Coulomb friction, by classical RK4 with ``substeps`` steps per communication step.
@@ -181,6 +195,9 @@ def build_plant_fmu(
         master's fault handling can be exercised. Off for every real use.
     compiler : str, optional
         C compiler command; default :func:`identification.compiled.c_compiler`.
+    fmi_version : {"2.0", "3.0"}
+        FMI version of the FMU: the same generated plant behind an FMI 2.0 or an FMI 3.0
+        co-simulation interface (:mod:`fmus.fmi3_source`); part of the cache key.
 
     Returns
     -------
@@ -205,6 +222,7 @@ def build_plant_fmu(
         substeps=substeps,
         fault_injection=fault_injection,
         compiler=compiler,
+        fmi_version=fmi_version,
     )
     cached = cache_directory() / "fmus" / f"{sources.model_identifier}-{sources.digest}.fmu"
     if not cached.exists():

@@ -1,9 +1,10 @@
-"""Step one FMI 2.0 co-simulation FMU on a fixed grid, fast, checking every status.
+"""Step one FMI 2.0 or 3.0 co-simulation FMU on a fixed grid, fast, checking every status.
 
 :class:`FMUDriver` loads the FMU with fmpy, initializes it, then bypasses fmpy's per-call
-wrappers: it calls ``fmi2SetReal``, ``fmi2GetReal`` and ``fmi2DoStep`` through function pointers
-cached once, on preallocated buffers whose rows are the recorded signals (no copies, no
-list↔ctypes conversion). Time is t_k = t0 + k·ts, never accumulated.
+wrappers: it calls ``fmi2SetReal``, ``fmi2GetReal`` and ``fmi2DoStep`` (FMI 3.0:
+``fmi3SetFloat64``, ``fmi3GetFloat64``, ``fmi3DoStep``, see :mod:`fmus.fmi3_slave`) through
+function pointers cached once, on preallocated buffers whose rows are the recorded signals (no
+copies, no list↔ctypes conversion). Time is t_k = t0 + k·ts, never accumulated.
 """
 
 from __future__ import annotations
@@ -12,28 +13,29 @@ import ctypes
 import logging
 import shutil
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from fmpy import extract
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 from fmus.errors import FMUFault, FMUFileError, FMUNonFiniteError, FMUStatusError, status_name
+from fmus.fmi3_slave import SETTERS3, addresses3, bind_calls3, close_fmu3, instantiate_fmu3
 from fmus.fmu_file import read_checked_description
-from fmus.native_step import CALL_NAMES, Stepper, stepper_function
-from fmus.variables import (
-    BLOCKS,
-    ELASTIC_BLOCKS,
-    REQUIRED,
-    VariableMap,
-    count_axes,
-    resolve_variables,
+from fmus.native_step import (
+    CALL_NAMES,
+    CALL_NAMES3,
+    TERMINATE_SIMULATION,
+    Stepper,
+    stepper3_function,
+    stepper_function,
 )
+from fmus.plant_interface import PlantInterface, plant_interface
+from fmus.variables import BLOCKS, VariableMap
 
 logger = logging.getLogger(__name__)
 
-OUTPUT_ORDER = ("q", "qd", "qdd", "theta", "thetad", "thetadd")
 CHECK_EVERY = 64
 """Outputs are scanned for NaN/Inf every this many steps (and after any failed call); the
 error names the first non-finite sample, so checking in blocks changes no result."""
@@ -50,45 +52,12 @@ def _function(dll: ctypes.CDLL, name: str, prototype):
     return prototype(ctypes.cast(getattr(dll, name), ctypes.c_void_p).value)
 
 
-@dataclass(frozen=True)
-class PlantInterface:
-    """How an FMU provides the plant: axes, blocks and value references in our order."""
-
-    n: int
-    outputs: tuple[str, ...]
-    has_tau_ext: bool
-    input_refs: np.ndarray
-    output_refs: np.ndarray
-    parameter_refs: dict[str, int]
-
-
-def plant_interface(description, mapping: VariableMap, *, path: Path) -> PlantInterface:
-    """Resolve our variables in ``description``; raise :class:`FMUFileError` if unusable."""
-    n = count_axes(description, mapping)
-    if n == 0:
-        raise FMUFileError(f"FMU {path}: no q[1] output (map our names to its names with a map)")
-    found, missing, problems = resolve_variables(description, mapping, n)
-    absent = [block for block in REQUIRED if block not in found]
-    if absent or problems:
-        details = problems + [f"missing {block}[1..{n}]" for block in absent]
-        raise FMUFileError(f"FMU {path}: cannot be used as a plant: {'; '.join(details)}")
-    if any(block in found for block in ELASTIC_BLOCKS) and not all(
-        block in found for block in ELASTIC_BLOCKS
-    ):
-        raise FMUFileError(f"FMU {path}: provides theta or thetad but not both")
-    outputs = tuple(block for block in OUTPUT_ORDER if block in found)
-    inputs = ("tau_m", "tau_ext") if "tau_ext" in found else ("tau_m",)
-
-    def refs(blocks):
-        return np.array([v.value_reference for b in blocks for v in found[b]], dtype=np.uint32)
-
-    parameters = {v.ours: v.value_reference for v in found.get("q0", [])}
-    logger.debug("FMU %s: %d axes, missing %s", path, n, missing)
-    return PlantInterface(n, outputs, "tau_ext" in found, refs(inputs), refs(outputs), parameters)
+_SETTERS2 = {"Real": float, "Integer": int, "Boolean": int}
 
 
 class FMUDriver:
-    """One co-simulation FMU instance, stepped on t_k = t0 + k·ts with recorded rows.
+    """One FMI 2.0 or 3.0 co-simulation FMU instance, stepped on t_k = t0 + k·ts with recorded
+    rows.
 
     ``inputs[k]`` holds our inputs ``tau_m[1..n], tau_ext[1..n]`` applied over [t_k, t_k+1);
     ``outputs[k]`` the FMU's outputs at t_k in the order :attr:`output_names`. When the FMU has
@@ -114,7 +83,8 @@ class FMUDriver:
     FMUFileError
         When the FMU cannot be driven (see :func:`fmus.fmu_file.read_checked_description`).
     FMUStatusError
-        When instantiation or initialization fails.
+        When instantiation or initialization fails (an FMI call returned Error or Fatal, or
+        the FMU refused to instantiate).
     """
 
     def __init__(
@@ -129,8 +99,8 @@ class FMUDriver:
     ):
         self.path = Path(path).absolute()
         self.description = read_checked_description(self.path)
-        if not str(self.description.fmiVersion).startswith("2"):
-            raise FMUFileError(f"FMU {self.path}: FMI 3.0 plants are not driven yet; use FMI 2.0")
+        self.fmi_major = 3 if str(self.description.fmiVersion).startswith("3") else 2
+        self._names = CALL_NAMES3 if self.fmi_major == 3 else CALL_NAMES
         self.interface = plant_interface(self.description, mapping or VariableMap(), path=self.path)
         self.ts, self.t0, self.n_steps = float(ts), float(t0), int(n_steps)
         self.n = self.interface.n
@@ -143,6 +113,16 @@ class FMUDriver:
         self._fmu = None
         try:
             self._instantiate(start_values or {}, mapping or VariableMap())
+        except FMICallException as error:
+            self.close()
+            raise FMUStatusError(
+                f"FMU {self.path.name}: {error.function} returned {status_name(error.status)} "
+                f"while initializing at t = {self.t0:.6g} s",
+                call=error.function,
+                status=status_name(error.status),
+                time=self.t0,
+                step=0,
+            ) from error
         except BaseException:
             self.close()
             raise
@@ -167,6 +147,11 @@ class FMUDriver:
     def _instantiate(self, start_values: dict, mapping: VariableMap) -> None:
         extract(str(self.path), unzipdir=str(self._unzip))
         d = self.description
+        if self.fmi_major == 3:
+            starts = self._start_references(start_values, mapping)
+            self._fmu = instantiate_fmu3(d, str(self._unzip), t0=self.t0, start_values=starts)
+            self._bind_fast_path()
+            return
         self._fmu = FMU2Slave(
             guid=d.guid,
             modelIdentifier=d.coSimulation.modelIdentifier,
@@ -194,12 +179,13 @@ class FMUDriver:
             ours = "[" in name and name.split("[")[0] in BLOCKS
             theirs = mapping.their_name(name) if ours else name
             variable = by_name.get(theirs)
-            if variable is None or variable.type not in ("Real", "Integer", "Boolean"):
+            settable = SETTERS3 if self.fmi_major == 3 else _SETTERS2
+            if variable is None or variable.type not in settable:
                 raise FMUFileError(
-                    f"FMU {self.path}: no Real, Integer or Boolean variable {theirs!r} to start "
+                    f"FMU {self.path}: no {', '.join(settable)} variable {theirs!r} to start "
                     f"at {value}"
                 )
-            convert = float if variable.type == "Real" else int
+            convert = settable[variable.type]
             refs, values = grouped.setdefault(variable.type, ([], []))
             refs.append(variable.valueReference)
             values.append(convert(value))
@@ -207,16 +193,19 @@ class FMUDriver:
 
     def _bind_fast_path(self) -> None:
         dll = self._fmu.dll
-        self._set = _function(dll, "fmi2SetReal", _SET_GET)
-        self._get = _function(dll, "fmi2GetReal", _SET_GET)
-        self._do_step = _function(dll, "fmi2DoStep", _DO_STEP)
+        if self.fmi_major == 3:
+            self._set, self._get, self._do_step = bind_calls3(dll)
+        else:
+            self._set = _function(dll, "fmi2SetReal", _SET_GET)
+            self._get = _function(dll, "fmi2GetReal", _SET_GET)
+            self._do_step = _function(dll, "fmi2DoStep", _DO_STEP)
         self._component = ctypes.c_void_p(self._fmu.component)
         self._in_refs = self.interface.input_refs.ctypes.data
         self._out_refs = self.interface.output_refs.ctypes.data
         self._n_in, self._n_out = len(self.interface.input_refs), len(self.output_refs)
         self._in_base, self._in_stride = self.inputs.ctypes.data, self.inputs.strides[0]
         self._out_base, self._out_stride = self.outputs.ctypes.data, self.outputs.strides[0]
-        self._native = stepper_function()
+        self._native = stepper3_function() if self.fmi_major == 3 else stepper_function()
         if self._native is not None:
             self._stepper = self._make_stepper(dll)
             self._stepper_address = ctypes.addressof(self._stepper)
@@ -226,11 +215,15 @@ class FMUDriver:
         def address(name: str) -> int:
             return ctypes.cast(getattr(dll, name), ctypes.c_void_p).value
 
+        if self.fmi_major == 3:
+            pointers = addresses3(dll)
+        else:
+            names = ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
+            keys = ("set_real", "get_real", "do_step")
+            pointers = dict(zip(keys, map(address, names), strict=True))
         return Stepper(
             component=self._fmu.component,
-            set_real=address("fmi2SetReal"),
-            get_real=address("fmi2GetReal"),
-            do_step=address("fmi2DoStep"),
+            **pointers,
             input_refs=self._in_refs,
             n_inputs=self._n_in,
             output_refs=self._out_refs,
@@ -246,12 +239,12 @@ class FMUDriver:
         )
 
     def read_outputs(self, k: int) -> None:
-        """Read the FMU's outputs into ``outputs[k]`` (fmi2GetReal)."""
+        """Read the FMU's outputs into ``outputs[k]`` (fmi2GetReal or fmi3GetFloat64)."""
         status = self._get(
             self._component, self._out_refs, self._n_out, self._out_base + k * self._out_stride
         )
         if status:
-            self._status(status, "fmi2GetReal", k)
+            self._status(status, self._names[2], k)
 
     def step(self, k: int) -> None:
         """Send ``inputs[k]``, read ``outputs[k]`` (direct feedthrough), step to t_k+1, read
@@ -269,7 +262,7 @@ class FMUDriver:
         if self._native is not None:
             code = self._native(self._stepper_address, k)
             if code:
-                self._status(code & 7, CALL_NAMES[code >> 3], k)
+                self._status(code & 7, self._names[code >> 3], k)
         else:
             self._step_through_ctypes(k)
         if k + 1 - self._checked >= CHECK_EVERY:
@@ -284,11 +277,11 @@ class FMUDriver:
             address = self._scratch.ctypes.data
         status = self._set(c, self._in_refs, self._n_in, address)
         if status:
-            self._status(status, "fmi2SetReal", k)
+            self._status(status, self._names[1], k)
         self.read_outputs(k)
         status = self._do_step(c, self.t0 + k * self.ts, self.ts, 1)
         if status:
-            self._status(status, "fmi2DoStep", k)
+            self._status(status, self._names[3], k)
         self.read_outputs(k + 1)
 
     def check_finite(self, k: int) -> None:
@@ -303,7 +296,7 @@ class FMUDriver:
             raise FMUNonFiniteError(
                 f"FMU {self.path.name}: output {self.output_names[column]} is {kind} at "
                 f"t = {self.time(index):.6g} s (step {index})",
-                call="fmi2GetReal",
+                call=self._names[2],
                 status=kind,
                 time=self.time(index),
                 step=index,
@@ -315,13 +308,14 @@ class FMUDriver:
         return self.t0 + k * self.ts
 
     def _status(self, status: int, call: str, k: int) -> None:
-        name = status_name(status)
+        terminate = status == TERMINATE_SIMULATION
+        name = "terminateSimulation" if terminate else status_name(status)
         if status == 1:
             logger.warning(
                 "FMU %s: %s returned Warning at t = %g s", self.path.name, call, self.time(k)
             )
             return
-        self._worst_status = max(self._worst_status, status)
+        self._worst_status = max(self._worst_status, 0 if terminate else status)
         self.check_finite(k)
         raise FMUStatusError(
             f"FMU {self.path.name}: {call} returned {name} at t = {self.time(k):.6g} s (step {k})",
@@ -332,19 +326,29 @@ class FMUDriver:
         )
 
     def get_state(self):
-        """The FMU's state (fmi2GetFMUstate); restore it with :meth:`set_state`."""
-        return self._fmu.getFMUstate()
+        """The FMU's state (fmi2GetFMUstate, fmi3GetFMUState); restore it with
+        :meth:`set_state`."""
+        return self._fmu.getFMUState() if self.fmi_major == 3 else self._fmu.getFMUstate()
 
     def set_state(self, state) -> None:
-        """Restore a state from :meth:`get_state` (fmi2SetFMUstate)."""
-        self._fmu.setFMUstate(state)
+        """Restore a state from :meth:`get_state` (fmi2SetFMUstate, fmi3SetFMUState)."""
+        if self.fmi_major == 3:
+            self._fmu.setFMUState(state)
+        else:
+            self._fmu.setFMUstate(state)
 
     def free_state(self, state) -> None:
         """Free a state from :meth:`get_state`."""
-        self._fmu.freeFMUstate(state)
+        if self.fmi_major == 3:
+            self._fmu.freeFMUState(state)
+        else:
+            self._fmu.freeFMUstate(state)
 
     def close(self) -> None:
         """Terminate and free the instance and delete the extracted files."""
+        if self._fmu is not None and self.fmi_major == 3:
+            close_fmu3(self._fmu, self._worst_status)
+            self._fmu = None
         if self._fmu is not None:
             try:
                 # FMI 2.0, 2.1.6: after Error only fmi2FreeInstance; after Fatal nothing.

@@ -7,6 +7,11 @@ with the system compiler and cached by the hash of its source (like
 function pointers in one ctypes call. It returns 0, or ``8·call + status`` for the first call
 that did not return fmi2OK (calls 1…4 as above); it stops at Discard or worse and finishes the
 step on Warning. Without a C compiler the driver keeps its four ctypes calls.
+
+``stepper_step3`` makes the same four calls on an FMI 3.0 FMU (``fmi3SetFloat64``,
+``fmi3GetFloat64`` with their ``nValues`` argument, ``fmi3DoStep`` with its out-arguments,
+FMI 3.0 standard 2.2.6.2 and 4.2.1); a step that asks to terminate the simulation returns
+``8·3 + TERMINATE_SIMULATION``.
 """
 
 from __future__ import annotations
@@ -24,9 +29,12 @@ from identification.compiled import c_compiler, cache_directory
 logger = logging.getLogger(__name__)
 
 SOURCE = r"""
+#include <stdbool.h>
 #include <stddef.h>
 typedef int (*SetGet)(void*, const unsigned int*, size_t, double*);
 typedef int (*DoStep)(void*, double, double, int);
+typedef int (*SetGet3)(void*, const unsigned int*, size_t, double*, size_t);
+typedef int (*DoStep3)(void*, double, double, bool, bool*, bool*, bool*, double*);
 typedef struct {
   void* component;
   SetGet set_real, get_real;
@@ -68,9 +76,36 @@ __attribute__((visibility("default"))) int stepper_step(const Stepper* p, long k
   CALL(4, p->get_real(p->component, p->output_refs, p->n_outputs, out + p->output_stride));
   return first;
 }
+
+/* The same for FMI 3.0; the Stepper's pointers are then fmi3SetFloat64, fmi3GetFloat64 and
+   fmi3DoStep (cast back to their own types before each call). */
+__attribute__((visibility("default"))) int stepper_step3(const Stepper* p, long k) {
+  int first = 0;
+  bool event_needed = false, terminate = false, early_return = false;
+  double last_time = 0.0;
+  double* in = p->inputs + k * p->input_stride;
+  double* out = p->outputs + k * p->output_stride;
+  SetGet3 set_float64 = (SetGet3)p->set_real, get_float64 = (SetGet3)p->get_real;
+  if (p->add_external) {
+    size_t j;
+    for (j = 0; j < p->n_inputs; ++j) p->scratch[j] = in[j] + in[p->n_inputs + j];
+    in = p->scratch;
+  }
+  CALL(1, set_float64(p->component, p->input_refs, p->n_inputs, in, p->n_inputs));
+  CALL(2, get_float64(p->component, p->output_refs, p->n_outputs, out, p->n_outputs));
+  CALL(3, ((DoStep3)p->do_step)(p->component, p->t0 + k * p->ts, p->ts, true, &event_needed,
+                                &terminate, &early_return, &last_time));
+  if (terminate) return 8 * 3 + 6;
+  CALL(4, get_float64(p->component, p->output_refs, p->n_outputs, out + p->output_stride,
+                      p->n_outputs));
+  return first;
+}
 """
 
 CALL_NAMES = {1: "fmi2SetReal", 2: "fmi2GetReal", 3: "fmi2DoStep", 4: "fmi2GetReal"}
+CALL_NAMES3 = {1: "fmi3SetFloat64", 2: "fmi3GetFloat64", 3: "fmi3DoStep", 4: "fmi3GetFloat64"}
+TERMINATE_SIMULATION = 6
+"""Pseudo status of a step after which the FMU set ``terminateSimulation`` (FMI 3.0, 4.2.1)."""
 FLAGS = ("-O2", "-shared", "-fPIC", "-std=c99", "-fvisibility=hidden")
 
 
@@ -103,6 +138,16 @@ _LIBRARY: ctypes.CDLL | None = None
 def stepper_function():
     """``stepper_step(const Stepper*, long) -> int`` from the cached library, or None when no
     C compiler is available (compiled on the first call, never at import)."""
+    return _library_function("stepper_step")
+
+
+def stepper3_function():
+    """``stepper_step3(const Stepper*, long) -> int``, the FMI 3.0 variant, or None when no C
+    compiler is available."""
+    return _library_function("stepper_step3")
+
+
+def _library_function(name: str):
     global _LIBRARY
     if _LIBRARY is None:
         compiler = c_compiler()
@@ -110,7 +155,7 @@ def stepper_function():
             logger.info("no C compiler: the FMU driver makes four ctypes calls per step")
             return None
         _LIBRARY = ctypes.CDLL(str(_build(compiler)))
-    function = _LIBRARY.stepper_step
+    function = getattr(_LIBRARY, name)
     function.restype = ctypes.c_int
     function.argtypes = [ctypes.c_void_p, ctypes.c_long]
     return function

@@ -1,4 +1,4 @@
-"""C source of the plant FMU: RK4 integration and the FMI 2.0 co-simulation interface.
+"""C source of the plant FMU: RK4 integration and the FMI 2.0 (or 3.0) co-simulation interface.
 
 Written against the FMI 2.0 standard (Modelica Association, 2014): the platform types of section
 2.1.2, the status codes of 2.1.3, the callback structure of 2.1.5, the common functions of 2.1.6
@@ -6,13 +6,20 @@ and the co-simulation functions of 4.2. The model part calls CasADi's generated 
 (see :mod:`fmus.plant_terms`) and solves M x = b with a Cholesky factorization (M is symmetric
 positive definite). Each communication step is split into ``substeps`` classical RK4 steps with
 the inputs held (zero-order hold). :func:`wrapper_source` fills in the sizes and value references.
+The FMI 3.0 variant shares the model part and swaps the FMI layer (:mod:`fmus.fmi3_source`).
 """
 
 from __future__ import annotations
 
-from fmus.fmi2_source import FMI2_FUNCTIONS
+from typing import Literal
 
-_TEMPLATE = r"""
+from fmus.fmi2_source import FMI2_FUNCTIONS
+from fmus.fmi3_source import FMI3_CALLBACKS, FMI3_FUNCTIONS, FMI3_LOG, FMI3_TYPES
+from fmus.fmi3_stubs import fmi3_stubs
+
+FMIVersion = Literal["2.0", "3.0"]
+
+_FMI2_TYPES = r"""
 /* ---- FMI 2.0 platform types and callbacks (FMI 2.0 standard, 2.1.2 and 2.1.5) ---- */
 #include <math.h>
 #include <stddef.h>
@@ -48,7 +55,9 @@ typedef struct {{
 #define fmi2True 1
 #define fmi2False 0
 #define FMI2_EXPORT __attribute__((visibility("default")))
+"""
 
+_SIZES_AND_STATE = r"""
 /* ---- sizes and value references of this plant ---- */
 #define N_AXES {n}
 #define ELASTIC {elastic}
@@ -90,8 +99,12 @@ typedef struct {{
 
 typedef struct {{
   PlantState s;
-  const fmi2CallbackFunctions* callbacks;
-  char name[128];
+"""
+
+_FMI2_CALLBACKS = r"""  const fmi2CallbackFunctions* callbacks;
+"""
+
+_WORKSPACE = r"""  char name[128];
   int logging;
   const casadi_real* arg[SZ_ARG + 1];
   casadi_real* res[SZ_RES + 1];
@@ -100,13 +113,20 @@ typedef struct {{
   double mass[N_AXES * N_AXES], h1[N_AXES], h2[N_AXES];
 }} Plant;
 
-static void log_message(Plant* p, fmi2Status status, const char* category, const char* text) {{
+"""
+
+_FMI2_LOG = (
+    r"""static void log_message(Plant* p, fmi2Status status, const char* category, """
+    r"""const char* text) {{
   if (p->callbacks && p->callbacks->logger && (p->logging || status > fmi2Warning))
     p->callbacks->logger(p->callbacks->componentEnvironment, p->name, status, category, "%s",
                          text);
 }}
 
-/* ---- model: M x = b by Cholesky (M = L L^T, column-major storage) ---- */
+"""
+)
+
+_MODEL = r"""/* ---- model: M x = b by Cholesky (M = L L^T, column-major storage) ---- */
 static int cholesky_solve(double* m, double* b) {{
   int i, j, k;
   for (j = 0; j < N_AXES; ++j) {{
@@ -230,13 +250,26 @@ def wrapper_source(
     motor_inertia,
     stiffness,
     fault_injection: bool = False,
+    fmi_version: FMIVersion = "2.0",
 ) -> str:
-    """The FMI 2.0 wrapper and RK4 integrator in C, for a plant of ``n`` axes.
+    """The FMI 2.0 (or 3.0) wrapper and RK4 integrator in C, for a plant of ``n`` axes.
 
     It expects CasADi's generated ``plant_terms`` above it in the same translation unit. The
-    value references are the ones :func:`fmus.model_description.plant_variables` lists.
+    value references are the ones :func:`fmus.model_description.plant_variables` lists; the
+    FMI 3.0 wrapper (:mod:`fmus.fmi3_source`) adds ``time`` and moves the integer parameters
+    after the Float64 ones (FMI 3.0 value references are unique across types).
     """
-    return (_TEMPLATE + FMI2_FUNCTIONS).format(
+    if fmi_version == "3.0":
+        template = (
+            FMI3_TYPES + _SIZES_AND_STATE + FMI3_CALLBACKS + _WORKSPACE + FMI3_LOG + _MODEL
+        ) + FMI3_FUNCTIONS
+    elif fmi_version == "2.0":
+        template = (
+            _FMI2_TYPES + _SIZES_AND_STATE + _FMI2_CALLBACKS + _WORKSPACE + _FMI2_LOG + _MODEL
+        ) + FMI2_FUNCTIONS
+    else:
+        raise ValueError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
+    source = template.format(
         n=n,
         elastic=int(elastic),
         fault_injection=int(fault_injection),
@@ -251,3 +284,4 @@ def wrapper_source(
         motor_inertia=_c_array(motor_inertia),
         stiffness=_c_array(stiffness),
     )
+    return source if fmi_version == "2.0" else source + fmi3_stubs()

@@ -20,6 +20,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--elastic", action="store_true", help="elastic-joint plant (2)-(3)")
     build.add_argument("--substeps", type=int, help="RK4 steps per communication step")
     build.add_argument("-o", "--output", help="write the FMU here (default: print cache path)")
+    build.add_argument(
+        "--fmi-version",
+        choices=("2.0", "3.0"),
+        default="2.0",
+        help="FMI version of the co-simulation FMU (default 2.0)",
+    )
     build.set_defaults(handler=run_build)
     check = actions.add_parser(
         "check",
@@ -39,7 +45,11 @@ def run_build(args: argparse.Namespace) -> int:
     from identification import load_robot
 
     path = build_plant_fmu(
-        load_robot(args.robot), elastic=args.elastic, substeps=args.substeps, output=args.output
+        load_robot(args.robot),
+        elastic=args.elastic,
+        substeps=args.substeps,
+        output=args.output,
+        fmi_version=args.fmi_version,
     )
     print(path)
     return 0

@@ -1,0 +1,158 @@
+"""FMI 3.0 co-simulation FMUs through fmpy: instantiation, the per-step calls, shutdown.
+
+:class:`fmus.driver.FMUDriver` drives FMI 2.0 and 3.0 FMUs alike; this module holds what differs
+for FMI 3.0 (standard of the Modelica Association, 2022): ``fmi3InstantiateCoSimulation`` without
+Event Mode and early return (section 4.3.1), start values in Initialization Mode, whose entry
+carries the start time (2.3.3), ctypes prototypes of ``fmi3SetFloat64``/``fmi3GetFloat64``
+(2.2.6.2, with their ``nValues`` argument) and ``fmi3DoStep`` (4.2.1, with its out-arguments),
+and the shutdown order (``fmi3Terminate`` unless after Error, ``fmi3FreeInstance`` unless after
+Fatal, then the library is unloaded once). The FMU's log messages go to :mod:`logging`.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+from collections.abc import Callable
+
+from fmpy.fmi3 import FMU3Slave
+
+from fmus.native_step import TERMINATE_SIMULATION
+
+logger = logging.getLogger(__name__)
+
+_SET_GET3 = ctypes.CFUNCTYPE(
+    ctypes.c_int,
+    ctypes.c_void_p,
+    ctypes.c_void_p,
+    ctypes.c_size_t,
+    ctypes.c_void_p,
+    ctypes.c_size_t,
+)
+_DO_STEP3 = ctypes.CFUNCTYPE(
+    ctypes.c_int,
+    ctypes.c_void_p,
+    ctypes.c_double,
+    ctypes.c_double,
+    ctypes.c_bool,
+    ctypes.c_void_p,
+    ctypes.c_void_p,
+    ctypes.c_void_p,
+    ctypes.c_void_p,
+)
+SETTERS3 = {
+    "Float64": float,
+    "Float32": float,
+    "Int8": int,
+    "UInt8": int,
+    "Int16": int,
+    "UInt16": int,
+    "Int32": int,
+    "UInt32": int,
+    "Int64": int,
+    "UInt64": int,
+    "Boolean": bool,
+}
+"""FMI 3.0 variable types a start value may be given for, with their Python conversion."""
+
+_LEVELS = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL)
+
+
+def _log_message(environment, status: int, category: bytes, message: bytes) -> None:
+    level = _LEVELS[status] if 0 <= status < len(_LEVELS) else logging.ERROR
+    text = message.decode("utf-8", "replace") if message else ""
+    logger.log(level, "FMU [%s] %s", (category or b"").decode("utf-8", "replace"), text)
+
+
+def instantiate_fmu3(
+    description, unzip_directory: str, *, t0: float, start_values: dict[str, tuple[list, list]]
+) -> FMU3Slave:
+    """Load, instantiate and initialize an FMI 3.0 co-simulation FMU.
+
+    Parameters
+    ----------
+    description : fmpy.model_description.ModelDescription
+        Its model description.
+    unzip_directory : str
+        Absolute folder the FMU was extracted to.
+    t0 : float
+        Start time (s), given to ``fmi3EnterInitializationMode``.
+    start_values : dict
+        FMI 3.0 type name → (value references, values), set in Initialization Mode.
+
+    Returns
+    -------
+    FMU3Slave
+        The instance, in Step Mode.
+
+    Raises
+    ------
+    fmpy.fmi1.FMICallException
+        A call returned Error or Fatal (the caller turns it into a typed error).
+    """
+    fmu = FMU3Slave(
+        guid=description.guid,
+        modelIdentifier=description.coSimulation.modelIdentifier,
+        unzipDirectory=unzip_directory,
+        instanceName="plant",
+    )
+    fmu.instantiate(logMessage=_log_message)
+    fmu.enterInitializationMode(startTime=t0)
+    for kind, (refs, values) in start_values.items():
+        getattr(fmu, f"set{kind}")(refs, [SETTERS3[kind](v) for v in values])
+    fmu.exitInitializationMode()
+    return fmu
+
+
+def addresses3(dll: ctypes.CDLL) -> dict[str, int]:
+    """Addresses of ``fmi3SetFloat64``, ``fmi3GetFloat64``, ``fmi3DoStep`` (for the stepper)."""
+    names = {"set_real": "fmi3SetFloat64", "get_real": "fmi3GetFloat64", "do_step": "fmi3DoStep"}
+    return {key: ctypes.cast(getattr(dll, f), ctypes.c_void_p).value for key, f in names.items()}
+
+
+def bind_calls3(dll: ctypes.CDLL) -> tuple[Callable, Callable, Callable]:
+    """The three per-step calls with the FMI 2.0 driver's signatures.
+
+    Returns ``set(c, refs, n, values)``, ``get(c, refs, n, values)`` and ``do_step(c, t, h,
+    no_set)``, calling the FMI 3.0 functions through cached pointers; ``do_step`` returns
+    :data:`fmus.native_step.TERMINATE_SIMULATION` when the FMU asked to terminate.
+    """
+    pointers = addresses3(dll)
+    set3 = _SET_GET3(pointers["set_real"])
+    get3 = _SET_GET3(pointers["get_real"])
+    step3 = _DO_STEP3(pointers["do_step"])
+    # The out-arguments live as long as the closures (do_step holds both buffers).
+    flags = (ctypes.c_bool * 3)()
+    last_time = ctypes.c_double()
+    event, terminate, early = (ctypes.addressof(flags) + i for i in range(3))
+    last = ctypes.addressof(last_time)
+
+    def set_float64(c, refs, n, values):
+        return set3(c, refs, n, values, n)
+
+    def get_float64(c, refs, n, values):
+        return get3(c, refs, n, values, n)
+
+    def do_step(c, t, h, no_set):
+        status = step3(c, t, h, bool(no_set), event, terminate, early, last)
+        return status or (TERMINATE_SIMULATION if flags[1] else 0)
+
+    do_step.buffers = (flags, last_time)
+
+    return set_float64, get_float64, do_step
+
+
+def close_fmu3(fmu: FMU3Slave, worst_status: int) -> None:
+    """Terminate and free the instance as the FMI 3.0 state machine allows, unload the library."""
+    try:
+        if fmu.component is not None and worst_status < 4:
+            if worst_status < 3:
+                fmu.terminate()
+            fmu.fmi3FreeInstance(fmu.component)
+    except Exception as error:  # fmpy raises FMICallException for Error/Fatal
+        logger.warning("FMU %s: terminating failed: %s", fmu.modelIdentifier, error)
+    fmu.component = None
+    fmu.freeLibrary()
+
+
+__all__ = ["SETTERS3", "addresses3", "bind_calls3", "close_fmu3", "instantiate_fmu3"]

@@ -1,0 +1,381 @@
+"""C source of the plant FMU's FMI 3.0 layer: types, variable access, life cycle, FMU state and
+co-simulation stepping.
+
+Written from the FMI 3.0 standard (Modelica Association, 2022, https://fmi-standard.org/docs/3.0/):
+the platform types of section 2.2.2 (``fmi3PlatformTypes.h``), the status codes of 2.2.3, the
+logging callback of 2.2.4, instantiation and the life cycle of 2.3.1–2.3.3 (Figure 13, the
+co-simulation state machine without Event Mode), variable access of 2.2.6.2, FMU state of
+2.2.6.4 and ``fmi3DoStep`` of 4.2.1 with its out-arguments. ``str.format`` templates (braces
+doubled) joined by :func:`fmus.wrapper_source.wrapper_source` to the shared model part, whose
+``Plant`` structure, value references and ``rk4_step`` they use. Every other function of the
+FMI 3.0 API is a stub (:mod:`fmus.fmi3_stubs`).
+
+Value references are unique across types in FMI 3.0 (section 2.4.7): the Float64 blocks keep the
+FMI 2.0 layout, then come ``time`` and the Int32 parameters (:data:`VR3_OFFSETS`).
+"""
+
+VR3_OFFSETS = {"time": 2, "substeps": 3, "fault_status": 4}
+"""Value references of the FMI 3.0 extras, as offsets from the first fault-injection Float64
+(``(q0_block + 1)·n``, which is reserved even without fault injection)."""
+
+FMI3_TYPES = r"""
+/* ---- FMI 3.0 platform types and callbacks (FMI 3.0 standard, 2.2.2–2.2.4) ---- */
+#include <math.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef void* fmi3Instance;
+typedef void* fmi3InstanceEnvironment;
+typedef void* fmi3FMUState;
+typedef uint32_t fmi3ValueReference;
+typedef float fmi3Float32;
+typedef double fmi3Float64;
+typedef int8_t fmi3Int8;
+typedef uint8_t fmi3UInt8;
+typedef int16_t fmi3Int16;
+typedef uint16_t fmi3UInt16;
+typedef int32_t fmi3Int32;
+typedef uint32_t fmi3UInt32;
+typedef int64_t fmi3Int64;
+typedef uint64_t fmi3UInt64;
+typedef bool fmi3Boolean;
+typedef char fmi3Char;
+typedef const fmi3Char* fmi3String;
+typedef uint8_t fmi3Byte;
+typedef const fmi3Byte* fmi3Binary;
+typedef bool fmi3Clock;
+typedef enum {{ fmi3OK, fmi3Warning, fmi3Discard, fmi3Error, fmi3Fatal }} fmi3Status;
+typedef enum {{ fmi3Independent, fmi3Constant, fmi3Fixed, fmi3Tunable, fmi3Discrete,
+               fmi3Dependent }} fmi3DependencyKind;
+typedef enum {{ fmi3IntervalNotYetKnown, fmi3IntervalUnchanged, fmi3IntervalChanged }}
+  fmi3IntervalQualifier;
+typedef void (*fmi3LogMessageCallback)(fmi3InstanceEnvironment, fmi3Status, fmi3String,
+                                       fmi3String);
+typedef void (*fmi3IntermediateUpdateCallback)(fmi3InstanceEnvironment, fmi3Float64, fmi3Boolean,
+                                               fmi3Boolean, fmi3Boolean, fmi3Boolean,
+                                               fmi3Boolean*, fmi3Float64*);
+typedef void (*fmi3ClockUpdateCallback)(fmi3InstanceEnvironment);
+typedef void (*fmi3LockPreemptionCallback)(void);
+typedef void (*fmi3UnlockPreemptionCallback)(void);
+#define FMI3_EXPORT __attribute__((visibility("default")))
+"""
+
+FMI3_CALLBACKS = r"""  fmi3LogMessageCallback log_callback;
+  fmi3InstanceEnvironment environment;
+"""
+
+FMI3_LOG = r"""static void log_message(Plant* p, fmi3Status status, const char* category,
+                        const char* text) {{
+  if (p->log_callback && (p->logging || status > fmi3Warning))
+    p->log_callback(p->environment, status, category, text);
+}}
+
+"""
+
+FMI3_FUNCTIONS = r"""
+/* ---- FMI 3.0 value references beyond the Float64 blocks (fmus.fmi3_source.VR3_OFFSETS) ---- */
+#define VR3_TIME (VR_FAULT_TIME + 2)
+#define VR3_SUBSTEPS (VR_FAULT_TIME + 3)
+#define VR3_FAULT_STATUS (VR_FAULT_TIME + 4)
+
+static fmi3Status fail(Plant* p, fmi3Status status, const char* text) {{
+  log_message(p, status, "logStatusError", text);
+  if (status >= fmi3Error) p->s.mode = MODE_ERROR;
+  return status;
+}}
+
+/* Stubs of the functions this FMU does not provide (fmus.fmi3_stubs). */
+static fmi3Status unsupported(fmi3Instance instance, const char* function) {{
+  char text[160];
+  if (!instance) return fmi3Error;
+  snprintf(text, sizeof text, "%s: not provided by this co-simulation FMU", function);
+  return fail((Plant*)instance, fmi3Error, text);
+}}
+
+static fmi3Status no_variables(fmi3Instance instance, size_t nvr, const char* function) {{
+  return nvr ? unsupported(instance, function) : fmi3OK;
+}}
+
+/* ---- variable access (FMI 3.0, 2.2.6.2) ---- */
+static double* float64_variable(Plant* p, fmi3ValueReference vr, int* is_output_derivative) {{
+  unsigned int block = vr / N_AXES, j = vr % N_AXES;
+  *is_output_derivative = 0;
+  if (vr == VR3_TIME) return &p->s.time;
+#if FAULT_INJECTION
+  if (vr == VR_FAULT_TIME) return &p->s.fault_time;
+  if (vr == VR_NAN_TIME) return &p->s.nan_time;
+#endif
+  switch (block) {{
+    case VR_TAU_M: return &p->s.tau_m[j];
+    case VR_TAU_EXT: return &p->s.tau_ext[j];
+    case VR_Q: return &p->s.x[j];
+    case VR_QD: return &p->s.x[N_AXES + j];
+    case VR_QDD: *is_output_derivative = 1; return &p->s.xdot[N_AXES + j];
+#if ELASTIC
+    case VR_THETA: return &p->s.x[2 * N_AXES + j];
+    case VR_THETAD: return &p->s.x[3 * N_AXES + j];
+    case VR_THETADD: *is_output_derivative = 1; return &p->s.xdot[3 * N_AXES + j];
+#endif
+    case VR_Q0: return &p->s.q0[j];
+    default: return NULL;
+  }}
+}}
+
+FMI3_EXPORT fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[],
+                                      size_t nvr, fmi3Float64 values[], size_t nValues) {{
+  Plant* p = (Plant*)instance;
+  size_t i;
+  int derivative;
+  char text[112];
+  if (nValues < nvr) return fail(p, fmi3Error, "fmi3GetFloat64: nValues < nValueReferences");
+  for (i = 0; i < nvr; ++i) {{
+    double* v = float64_variable(p, vr[i], &derivative);
+    if (!v) {{
+      snprintf(text, sizeof text, "fmi3GetFloat64: no Float64 variable with value reference %u",
+               (unsigned)vr[i]);
+      return fail(p, fmi3Error, text);
+    }}
+    if (derivative && p->s.mode == MODE_STEP && current_derivatives(p))
+      return fail(p, fmi3Error, "fmi3GetFloat64: the mass matrix is not positive definite");
+    values[i] = (derivative && p->s.mode != MODE_STEP) ? 0.0 : *v;
+#if FAULT_INJECTION
+    if (p->s.mode == MODE_STEP && p->s.time >= p->s.nan_time && vr[i] == VR_Q * N_AXES)
+      values[i] = NAN;
+#endif
+  }}
+  return fmi3OK;
+}}
+
+FMI3_EXPORT fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[],
+                                      size_t nvr, const fmi3Float64 values[], size_t nValues) {{
+  Plant* p = (Plant*)instance;
+  size_t i;
+  int derivative;
+  char text[112];
+  if (nValues < nvr) return fail(p, fmi3Error, "fmi3SetFloat64: nValues < nValueReferences");
+  for (i = 0; i < nvr; ++i) {{
+    unsigned int block = vr[i] / N_AXES;
+    double* v = vr[i] == VR3_TIME ? NULL : float64_variable(p, vr[i], &derivative);
+    int tunable_now = block == VR_TAU_M || block == VR_TAU_EXT || p->s.mode <= MODE_INITIALIZATION;
+    if (!v || !tunable_now || (block > VR_TAU_EXT && block < VR_Q0)) {{
+      snprintf(text, sizeof text, "fmi3SetFloat64: value reference %u cannot be set now",
+               (unsigned)vr[i]);
+      return fail(p, fmi3Error, text);
+    }}
+    *v = values[i];
+  }}
+  p->s.xdot_valid = 0;
+  return fmi3OK;
+}}
+
+FMI3_EXPORT fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[],
+                                    size_t nvr, fmi3Int32 values[], size_t nValues) {{
+  Plant* p = (Plant*)instance;
+  size_t i;
+  if (nValues < nvr) return fail(p, fmi3Error, "fmi3GetInt32: nValues < nValueReferences");
+  for (i = 0; i < nvr; ++i) {{
+    if (vr[i] == VR3_SUBSTEPS) values[i] = p->s.substeps;
+#if FAULT_INJECTION
+    else if (vr[i] == VR3_FAULT_STATUS) values[i] = p->s.fault_status;
+#endif
+    else return fail(p, fmi3Error, "fmi3GetInt32: unknown value reference");
+  }}
+  return fmi3OK;
+}}
+
+FMI3_EXPORT fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[],
+                                    size_t nvr, const fmi3Int32 values[], size_t nValues) {{
+  Plant* p = (Plant*)instance;
+  size_t i;
+  if (nValues < nvr) return fail(p, fmi3Error, "fmi3SetInt32: nValues < nValueReferences");
+  if (p->s.mode > MODE_INITIALIZATION)
+    return fail(p, fmi3Error, "fmi3SetInt32: parameters are fixed after initialization");
+  for (i = 0; i < nvr; ++i) {{
+    if (vr[i] == VR3_SUBSTEPS && values[i] >= 1) p->s.substeps = values[i];
+#if FAULT_INJECTION
+    else if (vr[i] == VR3_FAULT_STATUS) p->s.fault_status = values[i];
+#endif
+    else return fail(p, fmi3Error, "fmi3SetInt32: unknown value reference or substeps < 1");
+  }}
+  return fmi3OK;
+}}
+
+/* ---- common functions (FMI 3.0, 2.3.1) ---- */
+FMI3_EXPORT const char* fmi3GetVersion(void) {{ return "3.0"; }}
+
+FMI3_EXPORT fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn,
+                                           size_t nCategories, const fmi3String categories[]) {{
+  (void)nCategories; (void)categories;
+  ((Plant*)instance)->logging = loggingOn;
+  return fmi3OK;
+}}
+
+static void reset_state(Plant* p) {{
+  memset(&p->s, 0, sizeof(p->s));
+  p->s.magic = STATE_MAGIC;
+  p->s.mode = MODE_INSTANTIATED;
+  p->s.substeps = DEFAULT_SUBSTEPS;
+  p->s.fault_time = INFINITY;
+  p->s.nan_time = INFINITY;
+  p->s.fault_status = fmi3OK;
+}}
+
+FMI3_EXPORT fmi3Instance fmi3InstantiateCoSimulation(
+    fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
+    fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
+    fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
+    size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
+    fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {{
+  Plant* p;
+  (void)resourcePath; (void)visible; (void)earlyReturnAllowed; (void)intermediateUpdate;
+  (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables;
+  if (!instantiationToken || strcmp(instantiationToken, GUID) != 0 || eventModeUsed) {{
+    if (logMessage)
+      logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                 "fmi3InstantiateCoSimulation: needs this FMU's instantiationToken and "
+                 "eventModeUsed = false (the FMU has no Event Mode)");
+    return NULL;
+  }}
+  p = (Plant*)calloc(1, sizeof(Plant));
+  if (!p) return NULL;
+  p->log_callback = logMessage;
+  p->environment = instanceEnvironment;
+  p->logging = loggingOn;
+  snprintf(p->name, sizeof p->name, "%s", instanceName ? instanceName : "plant");
+  reset_state(p);
+  return p;
+}}
+
+FMI3_EXPORT void fmi3FreeInstance(fmi3Instance instance) {{ free(instance); }}
+
+FMI3_EXPORT fmi3Status fmi3EnterInitializationMode(fmi3Instance instance,
+                                                   fmi3Boolean toleranceDefined,
+                                                   fmi3Float64 tolerance, fmi3Float64 startTime,
+                                                   fmi3Boolean stopTimeDefined,
+                                                   fmi3Float64 stopTime) {{
+  Plant* p = (Plant*)instance;
+  (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
+  if (p->s.mode != MODE_INSTANTIATED)
+    return fail(p, fmi3Error, "fmi3EnterInitializationMode: not after instantiation");
+  p->s.time = startTime;
+  p->s.mode = MODE_INITIALIZATION;
+  return fmi3OK;
+}}
+
+FMI3_EXPORT fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {{
+  Plant* p = (Plant*)instance;
+  if (p->s.mode != MODE_INITIALIZATION)
+    return fail(p, fmi3Error, "fmi3ExitInitializationMode: not in Initialization Mode");
+  if (initial_state(p)) return fail(p, fmi3Error, "initial state: model evaluation failed");
+  p->s.mode = MODE_STEP;
+  return fmi3OK;
+}}
+
+FMI3_EXPORT fmi3Status fmi3Terminate(fmi3Instance instance) {{
+  ((Plant*)instance)->s.mode = MODE_TERMINATED;
+  return fmi3OK;
+}}
+
+FMI3_EXPORT fmi3Status fmi3Reset(fmi3Instance instance) {{
+  reset_state((Plant*)instance);
+  return fmi3OK;
+}}
+
+/* ---- FMU state (FMI 3.0, 2.2.6.4): a copy of PlantState ---- */
+FMI3_EXPORT fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {{
+  Plant* p = (Plant*)instance;
+  if (!*FMUState) *FMUState = malloc(sizeof(PlantState));
+  if (!*FMUState) return fail(p, fmi3Error, "fmi3GetFMUState: out of memory");
+  memcpy(*FMUState, &p->s, sizeof(PlantState));
+  return fmi3OK;
+}}
+
+FMI3_EXPORT fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {{
+  Plant* p = (Plant*)instance;
+  if (!FMUState || ((PlantState*)FMUState)->magic != STATE_MAGIC)
+    return fail(p, fmi3Error, "fmi3SetFMUState: not a state of this FMU");
+  memcpy(&p->s, FMUState, sizeof(PlantState));
+  return fmi3OK;
+}}
+
+FMI3_EXPORT fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {{
+  (void)instance;
+  if (FMUState && *FMUState) {{
+    free(*FMUState);
+    *FMUState = NULL;
+  }}
+  return fmi3OK;
+}}
+
+FMI3_EXPORT fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState,
+                                                  size_t* size) {{
+  (void)instance; (void)FMUState;
+  *size = sizeof(PlantState);
+  return fmi3OK;
+}}
+
+FMI3_EXPORT fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
+                                             fmi3Byte serializedState[], size_t size) {{
+  if (size < sizeof(PlantState))
+    return fail((Plant*)instance, fmi3Error, "fmi3SerializeFMUState: buffer too small");
+  memcpy(serializedState, FMUState, sizeof(PlantState));
+  return fmi3OK;
+}}
+
+FMI3_EXPORT fmi3Status fmi3DeserializeFMUState(fmi3Instance instance,
+                                               const fmi3Byte serializedState[], size_t size,
+                                               fmi3FMUState* FMUState) {{
+  Plant* p = (Plant*)instance;
+  if (size != sizeof(PlantState) || ((const PlantState*)serializedState)->magic != STATE_MAGIC)
+    return fail(p, fmi3Error, "fmi3DeserializeFMUState: not a serialized state of this FMU");
+  if (!*FMUState) *FMUState = malloc(sizeof(PlantState));
+  if (!*FMUState) return fail(p, fmi3Error, "fmi3DeserializeFMUState: out of memory");
+  memcpy(*FMUState, serializedState, sizeof(PlantState));
+  return fmi3OK;
+}}
+
+/* ---- co-simulation (FMI 3.0, 4.2.1): fmi3DoStep and its out-arguments ---- */
+static void step_results(fmi3Boolean* eventHandlingNeeded, fmi3Boolean* terminateSimulation,
+                         fmi3Boolean* earlyReturn, fmi3Float64* lastSuccessfulTime, double t) {{
+  if (eventHandlingNeeded) *eventHandlingNeeded = false;
+  if (terminateSimulation) *terminateSimulation = false;
+  if (earlyReturn) *earlyReturn = false;
+  if (lastSuccessfulTime) *lastSuccessfulTime = t;
+}}
+
+FMI3_EXPORT fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
+                                  fmi3Float64 communicationStepSize,
+                                  fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                  fmi3Boolean* eventHandlingNeeded,
+                                  fmi3Boolean* terminateSimulation, fmi3Boolean* earlyReturn,
+                                  fmi3Float64* lastSuccessfulTime) {{
+  Plant* p = (Plant*)instance;
+  int i;
+  double h;
+  (void)noSetFMUStatePriorToCurrentPoint;
+  step_results(eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime,
+               p->s.time);
+  if (p->s.mode != MODE_STEP) return fail(p, fmi3Error, "fmi3DoStep: not in Step Mode");
+  if (!(communicationStepSize > 0.0))
+    return fail(p, fmi3Error, "fmi3DoStep: the communication step size must be positive");
+#if FAULT_INJECTION
+  if (currentCommunicationPoint >= p->s.fault_time && p->s.fault_status != fmi3OK)
+    return fail(p, (fmi3Status)p->s.fault_status, "fmi3DoStep: injected fault");
+#endif
+  h = communicationStepSize / p->s.substeps;
+  for (i = 0; i < p->s.substeps; ++i)
+    if (rk4_step(p, h))
+      return fail(p, fmi3Discard,
+                  "fmi3DoStep: model not evaluable (state not finite or mass matrix not "
+                  "positive definite); step discarded");
+  p->s.time = currentCommunicationPoint + communicationStepSize;
+  if (!state_is_finite(p))
+    return fail(p, fmi3Discard, "fmi3DoStep: the state is no longer finite (step discarded)");
+  if (lastSuccessfulTime) *lastSuccessfulTime = p->s.time;
+  return fmi3OK;
+}}
+"""

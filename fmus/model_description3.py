@@ -1,0 +1,105 @@
+"""``modelDescription.xml`` of the FMI 3.0 plant FMU (FMI 3.0 standard, section 2.4).
+
+The same scalar variables as the FMI 2.0 description
+(:func:`fmus.model_description.plant_variables`, structured names ``tau_m[1]``…, allowed by the
+structured naming convention of section 2.4.7.5.1), typed ``Float64`` and ``Int32`` (2.4.7.4),
+plus the independent variable ``time`` that FMI 3.0 requires (2.4.7.4). Value references are
+unique across types in FMI 3.0: the Float64 blocks keep the FMI 2.0 numbers and ``time``,
+``substeps``, ``fault_status`` follow (:data:`fmus.fmi3_source.VR3_OFFSETS`). The model structure
+(2.4.8) lists outputs and initial unknowns by value reference.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from xml.sax.saxutils import quoteattr
+
+from fmus.fmi3_source import VR3_OFFSETS
+from fmus.model_description import DIRECT_FEEDTHROUGH, UNITS, Variable, plant_variables
+
+_TYPES3 = {"Real": "Float64", "Integer": "Int32"}
+
+
+def plant_variables3(n: int, *, elastic: bool, fault_injection: bool = False) -> list[Variable]:
+    """The FMI 3.0 plant variables: the FMI 2.0 ones with FMI 3.0 value references."""
+    q0_block = 8 if elastic else 5
+    first_extra = (q0_block + 1) * n
+    variables = []
+    for v in plant_variables(n, elastic=elastic, fault_injection=fault_injection):
+        if v.kind == "Integer":
+            v = replace(v, value_reference=first_extra + VR3_OFFSETS[v.name])
+        variables.append(v)
+    return variables
+
+
+def _variable_xml(v: Variable, substeps: int) -> str:
+    attributes = {
+        "input": 'variability="continuous"',
+        "output": 'variability="continuous" initial="calculated"',
+        "parameter": 'variability="fixed" initial="exact"',
+    }[v.causality]
+    start = str(substeps) if v.start == "{substeps}" else v.start
+    typed = f' unit="{v.unit}"' if v.unit else ""
+    typed += f' start="{start}"' if start is not None else ""
+    description = v.description.replace("fmi2DoStep", "fmi3DoStep")
+    return (
+        f"    <{_TYPES3[v.kind]} name={quoteattr(v.name)} valueReference="
+        f'"{v.value_reference}" causality="{v.causality}" {attributes}{typed} '
+        f"description={quoteattr(description)}/>"
+    )
+
+
+def _structure(variables: list[Variable]) -> str:
+    inputs = " ".join(str(v.value_reference) for v in variables if v.causality == "input")
+    outputs = [v for v in variables if v.causality == "output"]
+    lines = []
+    for v in outputs:
+        feedthrough = v.name.split("[")[0] in DIRECT_FEEDTHROUGH
+        lines.append(
+            f'    <Output valueReference="{v.value_reference}" '
+            f'dependencies="{inputs if feedthrough else ""}"/>'
+        )
+    lines += [f'    <InitialUnknown valueReference="{v.value_reference}"/>' for v in outputs]
+    return "\n".join(lines)
+
+
+def model_description3_xml(
+    *,
+    model_identifier: str,
+    description: str,
+    guid: str,
+    n: int,
+    elastic: bool,
+    substeps: int,
+    step_size: float,
+    fault_injection: bool = False,
+) -> str:
+    """The FMI 3.0 model description of a plant FMU, as text (co-simulation only)."""
+    variables = plant_variables3(n, elastic=elastic, fault_injection=fault_injection)
+    time_reference = (9 if elastic else 6) * n + VR3_OFFSETS["time"]
+    units = "\n".join(
+        f'    <Unit name="{name}"><BaseUnit {base}/></Unit>' for name, base in UNITS.items()
+    )
+    body = "\n".join(_variable_xml(v, substeps) for v in variables)
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="{model_identifier}" instantiationToken="{guid}"
+  description={quoteattr(description)} generationTool="impact-workbench"
+  variableNamingConvention="structured">
+  <CoSimulation modelIdentifier="{model_identifier}" canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false"
+    providesAdjointDerivatives="false" hasEventMode="false"
+    canReturnEarlyAfterIntermediateUpdate="false" providesIntermediateUpdate="false"/>
+  <UnitDefinitions>
+{units}
+  </UnitDefinitions>
+  <DefaultExperiment startTime="0" stopTime="10" stepSize="{step_size!r}"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="{time_reference}" causality="independent"
+      variability="continuous" unit="s" description="simulation time"/>
+{body}
+  </ModelVariables>
+  <ModelStructure>
+{_structure(variables)}
+  </ModelStructure>
+</fmiModelDescription>
+"""

@@ -1,0 +1,71 @@
+"""How an FMU provides the plant: the axes, our blocks and their value references in our order.
+
+:func:`plant_interface` resolves our variables (:mod:`fmus.variables`) in a model description of
+FMI 2.0 or 3.0 and refuses, with a message naming what is missing, FMUs that cannot be the plant.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fmus.errors import FMUFileError
+from fmus.variables import ELASTIC_BLOCKS, REQUIRED, VariableMap, count_axes, resolve_variables
+
+logger = logging.getLogger(__name__)
+
+OUTPUT_ORDER = ("q", "qd", "qdd", "theta", "thetad", "thetadd")
+
+
+@dataclass(frozen=True)
+class PlantInterface:
+    """How an FMU provides the plant: axes, blocks and value references in our order.
+
+    Attributes
+    ----------
+    n : int
+        Number of axes.
+    outputs : tuple of str
+        Our output blocks it provides, in :data:`OUTPUT_ORDER`.
+    has_tau_ext : bool
+        Whether it has ``tau_ext`` inputs.
+    input_refs, output_refs : numpy.ndarray
+        Value references (uint32) of our inputs and outputs, block by block.
+    parameter_refs : dict
+        Our ``q0[j]`` names → value references.
+    """
+
+    n: int
+    outputs: tuple[str, ...]
+    has_tau_ext: bool
+    input_refs: np.ndarray
+    output_refs: np.ndarray
+    parameter_refs: dict[str, int]
+
+
+def plant_interface(description, mapping: VariableMap, *, path: Path) -> PlantInterface:
+    """Resolve our variables in ``description``; raise :class:`FMUFileError` if unusable."""
+    n = count_axes(description, mapping)
+    if n == 0:
+        raise FMUFileError(f"FMU {path}: no q[1] output (map our names to its names with a map)")
+    found, missing, problems = resolve_variables(description, mapping, n)
+    absent = [block for block in REQUIRED if block not in found]
+    if absent or problems:
+        details = problems + [f"missing {block}[1..{n}]" for block in absent]
+        raise FMUFileError(f"FMU {path}: cannot be used as a plant: {'; '.join(details)}")
+    if any(block in found for block in ELASTIC_BLOCKS) and not all(
+        block in found for block in ELASTIC_BLOCKS
+    ):
+        raise FMUFileError(f"FMU {path}: provides theta or thetad but not both")
+    outputs = tuple(block for block in OUTPUT_ORDER if block in found)
+    inputs = ("tau_m", "tau_ext") if "tau_ext" in found else ("tau_m",)
+
+    def refs(blocks):
+        return np.array([v.value_reference for b in blocks for v in found[b]], dtype=np.uint32)
+
+    parameters = {v.ours: v.value_reference for v in found.get("q0", [])}
+    logger.debug("FMU %s: %d axes, missing %s", path, n, missing)
+    return PlantInterface(n, outputs, "tau_ext" in found, refs(inputs), refs(outputs), parameters)

@@ -186,8 +186,11 @@ def test_elastic_study_runs_both_formulations():
         collision=CollisionScenario(first=0.5, spacing=0.55, duration=0.3),
     )
     result = run_study(config)
-    summary = result.summary.set_index(["formulation", "axis"])
-    assert set(result.summary["formulation"]) == {"fl1", "fl2"}
+    direct = result.summary[result.summary["detector"].str.startswith("direct")]
+    summary = direct.set_index(["formulation", "axis"])
+    assert set(result.summary["formulation"]) == {"fl1", "fl2", "total-momentum"}
+    assert {"direct-fl1-D1", "direct-fl2-D1"} <= set(result.summary["detector"])
+    assert result.comparison is not None and "direct-fl1-D1" in set(result.comparison["detector"])
     fl1 = summary.loc["fl1"]
     assert (fl1["position_max"] <= fl1["env_q_max"] * (1 + 1e-9)).all()
     assert (fl1["env_q_max"] > 0).all() and (summary.loc["fl2", "position_max"] == 0).all()

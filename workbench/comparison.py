@@ -22,6 +22,7 @@ import pandas as pd
 from filters import DiscreteFilter
 from workbench.coverage import excursion_rates, nominal_rate
 from workbench.detection import Collision, count_excursions, detect
+from workbench.elastic_residuals import elastic_envelopes, elastic_residual
 from workbench.envelopes import envelopes, motion_bounds, parametric_sigma
 from workbench.momentum import MomentumObserver, observer_residual, true_velocities
 from workbench.momentum_envelopes import observer_envelopes, observer_phi
@@ -70,7 +71,52 @@ def _bounds(record, qd, qdd, skip: int, config):
     return motion_bounds(record, qd, qdd, skip=skip, source=config.bounds_from, ts=config.ts)
 
 
+def observer_bounds(model, record, scheme, config, skip) -> dict:
+    """v_max, a_max of the estimated motion (joint, and motor for elastic models), as keyword
+    arguments of :func:`workbench.momentum_envelopes.observer_envelopes`."""
+    joint = estimate_states(record.q_meas, scheme)
+    v_max, a_max = _bounds(record, joint.qd, joint.qdd, skip, config)
+    bounds = {"v_max": v_max, "a_max": a_max}
+    if model.elastic:
+        motor = estimate_states(record.theta_meas, scheme)
+        bounds["motor_bounds"] = _bounds(_MotorSide(record), motor.qd, motor.qdd, skip, config)
+        bounds["kappa_motor"] = config.kappa
+    return bounds
+
+
+@dataclass(frozen=True)
+class _MotorSide:
+    """The motor side of an elastic record seen as a joint record (for the bounds)."""
+
+    record: object
+
+    @property
+    def q_ref(self):
+        return self.record.q_ref
+
+    @property
+    def qd(self):
+        return self.record.thetad
+
+    @property
+    def qdd(self):
+        return self.record.thetadd
+
+
 def _direct(model, record, uncertainty, scheme, config, skip):
+    if model.elastic:
+        formulation = config.residual_formulations()[0]
+        analysis, states, _ = elastic_residual(
+            model, record, uncertainty, scheme, formulation, with_truth=False
+        )
+        joint, motor = states.joint, states.motor
+        env = elastic_envelopes(
+            model, states, uncertainty, scheme, formulation, timepts=record.timepts,
+            joint_bounds=_bounds(record, joint.qd, joint.qdd, skip, config),
+            motor_bounds=_bounds(_MotorSide(record), motor.qd, motor.qdd, skip, config),
+            kappa_joint=config.kappa, kappa_motor=config.kappa, k=config.k,
+        )  # fmt: skip
+        return analysis.residual, env.threshold()
     analysis = rigid_residual(model, record, uncertainty, scheme, with_truth=False)
     s = analysis.states
     v_max, a_max = _bounds(record, s.qd, s.qdd, skip, config)
@@ -81,11 +127,11 @@ def _direct(model, record, uncertainty, scheme, config, skip):
     return analysis.residual, env.threshold()
 
 
-def _observer(model, record, uncertainty, scheme, observer, config, skip, bounds):
+def _observer(model, record, uncertainty, scheme, observer, config, bounds):
     analysis = observer_residual(model, record, uncertainty, scheme, observer, with_truth=False)
     env = observer_envelopes(
         model, analysis.states, uncertainty, scheme, observer, timepts=record.timepts,
-        v_max=bounds[0], a_max=bounds[1], kappa=config.kappa, k=config.k,
+        kappa=config.kappa, k=config.k, **bounds,
     )  # fmt: skip
     return analysis.residual, env.threshold()
 
@@ -101,27 +147,27 @@ def detector_runs(
     observer_scheme: DiscreteFilter,
     gains: Sequence[float] = DEFAULT_GAINS,
 ) -> list[DetectorRun]:
-    """Residuals and adaptive thresholds of every detector on both records (rigid model).
+    """Residuals and adaptive thresholds of every detector on both records.
 
     ``config`` is a :class:`workbench.study_config.StudyConfig` (``ts, kappa, k, settle_time,
-    bounds_from`` are used). The observer's v_max, a_max come from the direct residual's
-    estimated motion with ``observer_scheme`` (the same bounds for all detectors).
+    bounds_from`` are used; for elastic models the direct residual is the config's first
+    formulation, labelled ``direct-fl1-D1`` …, and the observer uses the total momentum). The
+    observer's v_max, a_max come from the estimated motion of the collision-free record with
+    ``observer_scheme`` (the same bounds for all detectors).
     """
     skip = round(config.settle_time / config.ts)
     runs = []
+    prefix = f"direct-{config.residual_formulations()[0]}-" if model.elastic else "direct-"
     for name, scheme in schemes.items():
         free = _direct(model, free_record, uncertainty, scheme, config, skip)
         hit = _direct(model, collision_record, uncertainty, scheme, config, skip)
-        runs.append(DetectorRun(f"direct-{name}", *free, *hit, gain=None))
-    states = rigid_residual(model, free_record, uncertainty, observer_scheme, with_truth=False)
-    bounds = _bounds(free_record, states.states.qd, states.states.qdd, skip, config)
+        runs.append(DetectorRun(f"{prefix}{name}", *free, *hit, gain=None))
+    bounds = observer_bounds(model, free_record, observer_scheme, config, skip)
     for gain in gains:
         observer = MomentumObserver(float(gain), ts=config.ts)
-        free = _observer(
-            model, free_record, uncertainty, observer_scheme, observer, config, skip, bounds
-        )
+        free = _observer(model, free_record, uncertainty, observer_scheme, observer, config, bounds)
         hit = _observer(
-            model, collision_record, uncertainty, observer_scheme, observer, config, skip, bounds
+            model, collision_record, uncertainty, observer_scheme, observer, config, bounds
         )
         runs.append(DetectorRun(observer.label, *free, *hit, gain=float(gain)))
     return runs
@@ -229,14 +275,11 @@ def observer_coverage_rows(
     online envelope (Φ_O at the estimated states) and the one at the true states."""
     draws = draws or config.monte_carlo_draws
     analysis = observer_residual(model, record, uncertainty, scheme, observer, with_truth=False)
-    states = analysis.states
-    estimated = estimate_states(record.q_meas, scheme)  # the same bounds as the direct residual
-    v_max, a_max = _bounds(record, estimated.qd, estimated.qdd, skip, config)
     env = observer_envelopes(
-        model, states, uncertainty, scheme, observer, timepts=record.timepts, v_max=v_max,
-        a_max=a_max, kappa=config.kappa, k=config.k,
+        model, analysis.states, uncertainty, scheme, observer, timepts=record.timepts,
+        kappa=config.kappa, k=config.k, **observer_bounds(model, record, scheme, config, skip),
     )  # fmt: skip
-    phi = observer_phi(model, observer, true_velocities(record, elastic=False))
+    phi = observer_phi(model, observer, true_velocities(record, elastic=model.elastic))
     phi[:, :, coulomb_indices(model.base_names)] = 0.0
     phi = phi[skip:]
     online = env.parametric[skip:]

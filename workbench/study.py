@@ -253,6 +253,15 @@ class _MotorView:
         return self.record.thetadd
 
 
+def _detector_name(run: ConfigurationRun) -> str:
+    """``direct-D1``, ``direct-fl1-D1`` (elastic) or the observer's label."""
+    if run.detector != "direct":
+        return run.detector
+    if run.formulation == "rigid":
+        return f"direct-{run.differentiation}"
+    return f"direct-{run.formulation}-{run.differentiation}"
+
+
 def summary_rows(run: ConfigurationRun, skip: int) -> list[dict]:
     """The summary table's rows of one configuration, one per axis."""
     a, env = run.analysis, run.envelopes
@@ -276,9 +285,7 @@ def summary_rows(run: ConfigurationRun, skip: int) -> list[dict]:
             "outside_p": int(np.count_nonzero(dtau_p[:, j] > env_p[:, j])),
             "outside_d": int(np.count_nonzero(dtau_d[:, j] > env_d[:, j])),
             "formulation": run.formulation,
-            "detector": run.detector
-            if run.detector != "direct"
-            else f"direct-{run.differentiation}",
+            "detector": _detector_name(run),
             "env_c_max": env.coulomb[window, j].max(),
             "dtau_c_max": np.abs(a.coulomb_error[window, j]).max(),
             "threshold_max": threshold[:, j].max(),
@@ -350,7 +357,7 @@ def run_study(
     for t, u, d, f in combos:
         runs.append(analyse(model, records[t], uncertainties[u], filters[d], config, (t, u, d), f))
         step(f"analysis {runs[-1].label}")
-    observing = bool(config.observer_gains) and not model.elastic
+    observing = bool(config.observer_gains)
     scheme_name = scenario.differentiation
     scheme = filters.get(scheme_name) or config.filters()[scheme_name]
     observed = []
@@ -402,7 +409,7 @@ def run_study(
         + observer_coverage(model, records, observed, scheme, config, skip)
     )
     step("Monte Carlo coverage")
-    findings = qualitative_findings(summary)
+    findings = qualitative_findings(summary[summary["detector"].str.startswith("direct")])
     if head_to_head is not None:
         findings = (
             *findings,
@@ -410,8 +417,6 @@ def run_study(
             *favourable_verdicts(summary),
             *sweep_verdicts,
         )
-    elif config.observer_gains:
-        findings = (*findings, "momentum observer: not compared on elastic models yet")
     step("findings")
     return StudyResult(
         summary=summary,

@@ -11,11 +11,14 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from workbench.comparison import DetectorComparison, compare_detectors, observer_coverage_rows
-from workbench.envelopes import motion_bounds
+from workbench.comparison import (
+    DetectorComparison,
+    compare_detectors,
+    observer_bounds,
+    observer_coverage_rows,
+)
 from workbench.momentum import MomentumObserver, observer_residual
 from workbench.momentum_envelopes import observer_envelopes
-from workbench.residuals import estimate_states
 
 
 def observer_runs(model, records, uncertainties, scheme, scheme_name, config, skip, run_type):
@@ -26,26 +29,15 @@ def observer_runs(model, records, uncertainties, scheme, scheme_name, config, sk
     """
     runs = []
     for trajectory, record in records.items():
-        estimated = estimate_states(record.q_meas, scheme)
-        v_max, a_max = motion_bounds(
-            record, estimated.qd, estimated.qdd, skip=skip, source=config.bounds_from, ts=config.ts
-        )
+        bounds = observer_bounds(model, record, scheme, config, skip)
         for name, uncertainty in uncertainties.items():
             for gain in config.observer_gains:
                 observer = MomentumObserver(float(gain), ts=config.ts)
                 analysis = observer_residual(model, record, uncertainty, scheme, observer)
                 env = observer_envelopes(
-                    model,
-                    analysis.states,
-                    uncertainty,
-                    scheme,
-                    observer,
-                    timepts=record.timepts,
-                    v_max=v_max,
-                    a_max=a_max,
-                    kappa=config.kappa,
-                    k=config.k,
-                )
+                    model, analysis.states, uncertainty, scheme, observer,
+                    timepts=record.timepts, kappa=config.kappa, k=config.k, **bounds,
+                )  # fmt: skip
                 runs.append(
                     run_type(
                         trajectory,
@@ -55,6 +47,7 @@ def observer_runs(model, records, uncertainties, scheme, scheme_name, config, sk
                         analysis=analysis,
                         envelopes=env,
                         detector=observer.label,
+                        formulation="total-momentum" if model.elastic else "rigid",
                     )
                 )
     return runs

@@ -156,6 +156,21 @@ def _moving(states, conditioning: Conditioning, factor: int) -> np.ndarray:
     return ~slow.astype(bool)
 
 
+def _check_finite(**signals) -> None:
+    """Refuse recorded signals holding NaN or Inf, with their count and first samples: the
+    zero-phase filters would spread one bad value over the whole record."""
+    for name, values in signals.items():
+        if values is None:
+            continue
+        bad = ~np.all(np.isfinite(np.asarray(values, dtype=float)), axis=1)
+        if bad.any():
+            samples = np.flatnonzero(bad)
+            shown = ", ".join(str(k) for k in samples[:10]) + (" …" if samples.size > 10 else "")
+            raise IdentificationError(
+                f"{name}: {samples.size} samples hold NaN or Inf, at samples {shown}"
+            )
+
+
 def conditioned_problem(
     model,
     timepts: np.ndarray,
@@ -193,6 +208,7 @@ def conditioned_problem(
         record too short for the filters to settle.
     """
     conditioning = conditioning or Conditioning()
+    _check_finite(q=q, tau_m=tau_m, theta=theta)
     step = sampling_time_of(timepts, ts=ts)
     conditioning.check(step)
     signals = [np.asarray(q, dtype=float)]

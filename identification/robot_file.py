@@ -127,6 +127,9 @@ def robot_from_mapping(data: Mapping[str, Any], *, source: Path | None = None) -
     if not isinstance(joint_tables, list) or not joint_tables:
         reader.fail("must be a non-empty array of [[joint]] tables", field="joint")
     n = len(joint_tables)
+    for j, table in enumerate(joint_tables):
+        if not isinstance(table, Mapping):
+            reader.fail(f"entry {j + 1} is {table!r}, not a [[joint]] table", field="joint")
     names = [str(table.get("name", j + 1)) for j, table in enumerate(joint_tables)]
     rows = [reader.dh_row(table, convention, names[j]) for j, table in enumerate(joint_tables)]
     if convention == "modified":

@@ -96,3 +96,25 @@ def test_cli_reports_a_missing_data_file_in_one_line(tmp_path, capsys):
 def test_elastic_needs_an_elastic_robot(capsys, tmp_path):
     assert main(["identify", "--elastic", "--quiet", "--out", str(tmp_path)]) == 2
     assert "tx40-elastic" in capsys.readouterr().err
+
+
+def test_non_finite_values_in_a_data_file_are_refused_naming_file_row_and_column(tmp_path):
+    """One NaN at file row 40 in q_meas3: refused before any filter spreads it."""
+    import numpy as np
+    import pandas as pd
+    import pytest
+
+    from identification.least_squares import IdentificationError
+    from workbench.identify import read_recording
+
+    t = np.arange(200) * 1e-3
+    columns = {"t": t} | {f"q_meas{j}": np.sin(t) for j in range(1, 7)}
+    columns |= {f"tau_m{j}": np.cos(t) for j in range(1, 7)}
+    frame = pd.DataFrame(columns)
+    frame.loc[40, "q_meas3"] = np.nan
+    path = tmp_path / "data.csv"
+    frame.to_csv(path, index=False)
+    with pytest.raises(
+        IdentificationError, match=r"data\.csv: 1 rows hold NaN or Inf \(row 40 column q_meas3"
+    ):
+        read_recording(path, n=6)

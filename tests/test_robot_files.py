@@ -220,3 +220,10 @@ def test_catalog_limits_are_in_radians():
     robot = load_robot("tx40")
     np.testing.assert_allclose(robot.q_limits[1], np.radians([-125.0, 125.0]), rtol=1e-15)
     np.testing.assert_allclose(robot.qd_max[5], math.radians(700.0), rtol=1e-15)
+
+
+def test_joint_entries_that_are_not_tables_are_refused(tmp_path):
+    path = tmp_path / "arm.toml"
+    path.write_text('name = "arm"\ngravity = [0.0, 0.0, -9.81]\njoint = [1, 2]\n')
+    with pytest.raises(RobotFileError, match=r"arm\.toml, field 'joint': entry 1 is 1"):
+        load_robot(path)

@@ -61,7 +61,8 @@ class DetectionVerdict:
     ----------
     table : pandas.DataFrame
         One row per collision: ``axis, amplitude, threshold_at_collision`` (at its first sample),
-        ``threshold_max`` (over its window), ``detected, delay_s, false_alarms`` (excursions
+        ``threshold_max`` (over its window), ``detected``, ``samples_beyond`` (samples of the
+        window where |r| exceeds the threshold), ``delay_s, false_alarms`` (excursions
         outside the axis's collisions), ``min_detectable`` (the median threshold over the
         window: the amplitude that stands above the threshold for half of it) and
         ``static_min_detectable``.
@@ -131,6 +132,7 @@ def detect(
                 "threshold_at_collision": float(inside[0]),
                 "threshold_max": float(np.max(inside)),
                 "detected": bool(hits.size),
+                "samples_beyond": int(hits.size),
                 "delay_s": float(timepts[hits[0]] - collision.start) if hits.size else np.nan,
                 "false_alarms": count_excursions(alarm[:, j] & ~others),
                 "min_detectable": float(np.median(inside)),

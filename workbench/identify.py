@@ -354,6 +354,18 @@ def read_recording(path: str | Path, *, n: int, elastic: bool = False) -> Record
         arrays[preferred] = names
     if missing:
         raise IdentificationError(f"{path}: missing columns {', '.join(missing)}")
+    used = ["t"] + [name for names in arrays.values() for name in names]
+    values = frame[used].to_numpy(dtype=float)
+    bad = ~np.isfinite(values)
+    if bad.any():
+        rows, columns = np.nonzero(bad)
+        where = ", ".join(
+            f"row {r} column {used[c]}" for r, c in zip(rows[:5], columns[:5], strict=True)
+        )
+        raise IdentificationError(
+            f"{path}: {len(np.unique(rows))} rows hold NaN or Inf ({where}"
+            f"{' …' if rows.size > 5 else ''})"
+        )
     return Recording(
         timepts=frame["t"].to_numpy(dtype=float),
         q=frame[arrays["q_meas"]].to_numpy(dtype=float),

@@ -168,15 +168,19 @@ def run_main_job(
 def verdict_lines(result: MainJobResult) -> list[str]:
     """One short verdict per axis of the collision scenario."""
     lines = []
+    window = result.study.config.collision.duration
     for row in result.study.collision.itertuples():
-        seen = "detected" if row.detected else "not detected"
-        delay = f" after {row.delay_s * 1e3:.0f} ms" if row.detected else ""
+        if row.detected:
+            seen = (
+                f"crosses the threshold after {row.delay_s * 1e3:.0f} ms, on "
+                f"{row.samples_beyond} samples of its {window:g} s"
+            )
+        else:
+            seen = "stays below the threshold"
+        guarantee = "above" if row.amplitude > row.min_detectable else "below"
         lines.append(
-            f"axis {row.axis}: a {row.amplitude:g} N·m collision is {seen}{delay}; the smallest "
-            f"detectable without false alarms is about {row.min_detectable:.2g} N·m "
-            f"(static threshold: {row.static_min_detectable:.2g} N·m)"
+            f"axis {row.axis}: the residual of a {row.amplitude:g} N·m collision {seen}; the "
+            f"threshold there is about {row.min_detectable:.2g} N·m ({guarantee} the collision; "
+            f"best static threshold {row.static_min_detectable:.2g} N·m)"
         )
     return lines
-
-
-__all__ = ["DEFAULT_CONFIG", "MainJobResult", "config_from_text", "run_main_job", "verdict_lines"]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -359,7 +359,7 @@ def run_study(
         step(f"analysis {runs[-1].label}")
     observing = bool(config.observer_gains)
     scheme_name = scenario.differentiation
-    scheme = filters.get(scheme_name) or config.filters()[scheme_name]
+    scheme = filters.get(scheme_name) or config.filter_named(scheme_name)
     observed = []
     if observing:
         observed = observer_runs(
@@ -449,11 +449,11 @@ def _collision_study(plant, model, config, records, uncertainties, filters, coll
         )
     uncertainty = (
         uncertainties.get(scenario.uncertainty)
-        or _uncertainties(
-            StudyConfig(uncertainties=(scenario.uncertainty,), seed=config.seed), model
-        )[scenario.uncertainty]
+        or _uncertainties(replace(config, uncertainties=(scenario.uncertainty,)), model)[
+            scenario.uncertainty
+        ]
     )
-    scheme = filters.get(scenario.differentiation) or config.filters()[scenario.differentiation]
+    scheme = filters.get(scenario.differentiation) or config.filter_named(scenario.differentiation)
     labels = (f"{scenario.trajectory}-collision", scenario.uncertainty, scenario.differentiation)
     formulation = config.residual_formulations()[0]
     run = analyse(model, record, uncertainty, scheme, config, labels, formulation)

@@ -132,24 +132,29 @@ class StudyConfig:
     @classmethod
     def from_mapping(cls, data: dict[str, Any], *, source: str = "<mapping>") -> StudyConfig:
         """Build from a parsed TOML document with a ``[study]`` table (checked, see module)."""
-        study = dict(data.get("study", {}))
+        study = data.get("study", {})
+        if not isinstance(study, dict):
+            raise ConfigError(f"{source}: study must be a table")
+        study = dict(study)
         extra = study.pop("uncertainty", {})
+        if not isinstance(extra, dict) or not all(isinstance(t, dict) for t in extra.values()):
+            raise ConfigError(
+                f"{source}: study.uncertainty must hold tables [study.uncertainty.NAME] with "
+                "max_percent"
+            )
         values = read_table(study, STUDY_SCHEMA, path="study", source=source)
         unknown_top = sorted(set(data) - {"study"})
         if unknown_top:
             raise ConfigError(f"{source}: unknown table {unknown_top[0]}; accepted: study")
-        extras = tuple(
-            UConfiguration(
-                name,
-                read_table(
-                    table,
-                    {"max_percent": Field(float, 5.0)},
-                    path=f"study.uncertainty.{name}",
-                    source=source,
-                )["max_percent"],
-            )
-            for name, table in extra.items()
-        )
+        extras = []
+        for name, table in extra.items():
+            path = f"study.uncertainty.{name}"
+            schema = {"max_percent": Field(float, 5.0, minimum=0.0)}
+            percent = read_table(table, schema, path=path, source=source)["max_percent"]
+            if not percent < 100.0:
+                raise ConfigError(f"{source}: {path}.max_percent = {percent} must be below 100")
+            extras.append(UConfiguration(name, percent))
+        extras = tuple(extras)
         values["collision"] = CollisionScenario(**values["collision"])
         for key in (
             "trajectories",
@@ -183,12 +188,14 @@ class StudyConfig:
         return Estimate.load(self.estimate)
 
     def filters(self) -> dict[str, DiscreteFilter]:
-        """Name → differentiation filter, built-in or from :attr:`filters_file`."""
+        """Name → differentiation filter of :attr:`differentiations`, built-in or from
+        :attr:`filters_file`."""
+        return {name: self.filter_named(name) for name in self.differentiations}
+
+    def filter_named(self, name: str) -> DiscreteFilter:
+        """One differentiation filter by name (e.g. the collision scenario's)."""
         user = load_filter_config(self.filters_file, ts=self.ts) if self.filters_file else {}
-        return {
-            name: user[name] if name in user else filter_by_name(name, ts=self.ts)
-            for name in self.differentiations
-        }
+        return user[name] if name in user else filter_by_name(name, ts=self.ts)
 
     def check(self) -> None:
         """Refuse names that do not resolve, naming the key and the accepted values."""
@@ -199,20 +206,25 @@ class StudyConfig:
                         f"{self.source}: study.{key}: {value!r} must be a positive number"
                     )
         known = {"U1", "U2", "estimate"} | {u.name for u in self.extra_uncertainties}
-        for name in (*self.uncertainties, self.collision.uncertainty):
-            if name not in known:
-                raise ConfigError(
-                    f"{self.source}: study.uncertainties: {name!r} is not one of "
-                    f"{', '.join(sorted(known))}"
-                )
+        for key, names in (
+            ("study.uncertainties", self.uncertainties),
+            ("study.collision.uncertainty", (self.collision.uncertainty,)),
+        ):
+            for name in names:
+                if name not in known:
+                    raise ConfigError(
+                        f"{self.source}: {key}: {name!r} is not one of {', '.join(sorted(known))}"
+                    )
         if "estimate" in self.uncertainties and not self.estimate:
             raise ConfigError(f"{self.source}: study.estimate: a file is needed for 'estimate'")
         user = (
             set(load_filter_config(self.filters_file, ts=self.ts)) if self.filters_file else set()
         )
-        for name in (*self.differentiations, self.collision.differentiation):
+        named = [("study.differentiations", name) for name in self.differentiations]
+        named.append(("study.collision.differentiation", self.collision.differentiation))
+        for key, name in named:
             if name not in user and name not in BUILT_IN_FILTERS:
                 raise ConfigError(
-                    f"{self.source}: study.differentiations: {name!r} is neither a built-in "
+                    f"{self.source}: {key}: {name!r} is neither a built-in "
                     f"scheme ({', '.join(BUILT_IN_FILTERS)}) nor a filter of the filters_file"
                 )

@@ -21,7 +21,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "co-simulation or data file, least squares)",
         description="Optimize an exciting trajectory, co-simulate it on the plant FMU (or read "
         "a CSV/Parquet data file), condition the data and estimate the base parameters with "
-        "their covariance and %%σ, eqs. (5)-(8). Writes DIR/estimate.json and DIR/estimate.csv.",
+        "their covariance and %σ, eqs. (5)-(8). Writes DIR/estimate.json and DIR/estimate.csv.",
     )
     parser.add_argument("config", nargs="?", help="TOML file with an [identify] table")
     parser.add_argument("--robot", help="catalog name or robot file (default tx40)")

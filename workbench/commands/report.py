@@ -132,7 +132,7 @@ def register_identification(
     """Add ``report identification ESTIMATE.json`` to the sub-commands of ``report``."""
     parser = parts.add_parser(
         "identification",
-        help="the identification part: an estimate's parameters, σ and %σ (8)",
+        help="the identification part: an estimate's parameters, σ and %%σ (8)",
         description="Write the identification part of the report for an estimate.json of "
         "'workbench identify': the base parameters, σ, %σ and, when simulated, the truth.",
     )

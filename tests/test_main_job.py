@@ -63,9 +63,10 @@ def test_report_is_self_contained_with_every_part(report_dir):
         "Noise-variance gains (Table I)",
         "Uncertainty-induced errors",
         "Detection",
+        "Direct residual versus momentum observer",
         "Provenance",
     ):
-        assert heading in html
+        assert f">{heading}</h2>" in html, heading  # a section, not the page title
     assert "http://" not in html and "https://" not in html
     assert html.count("data:image/png;base64,") >= 4  # Fig. 1, δτ^p, δτ^d, Fig. 5
     assert "1.00e+05" in html and "1.98e+10" in html  # Table I as printed in the paper

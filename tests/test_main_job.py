@@ -136,3 +136,28 @@ def test_run_prints_a_verdict_per_axis(tmp_path, capsys):
     assert main(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "report:" in out and out.count("axis ") == 6
+
+
+def test_report_with_an_identification_estimate_has_the_identification_part(tmp_path):
+    """uncertainties = ["estimate"]: χ* and Σ come from an estimate.json (here identified on
+    model-generated torques with 0.1 N·m noise); the report gains its identification section."""
+    import numpy as np
+
+    from identification import DynamicModel, load_robot
+    from identification.least_squares import estimate, observation_problem
+    from tests.helpers import random_states
+
+    model = DynamicModel(load_robot("tx40"))
+    q, qd, qdd = random_states(model.robot, 300, seed=90)
+    tau = model.inverse_dynamics(q, qd, qdd) + np.random.default_rng(91).normal(size=q.shape) * 0.1
+    path = estimate(observation_problem(model, (q, qd, qdd), tau)).save(tmp_path / "est.json")
+    config = tmp_path / "run.toml"
+    config.write_text(
+        SMALL.replace('uncertainties = ["U1"]', 'uncertainties = ["estimate"]')
+        .replace("[study.collision]", '[study.collision]\nuncertainty = "estimate"')
+        .replace("[study]\n", f'[study]\nestimate = "{path}"\nobserver_gains = []\n', 1)
+    )
+    assert main(["run", str(config), "--out", str(tmp_path / "rep"), "--quiet"]) == 0
+    html = (tmp_path / "rep" / "report.html").read_text()
+    assert ">Identification</h2>" in html and "ZZ1R" in html
+    assert (tmp_path / "rep" / "tables" / "estimate.csv").exists()

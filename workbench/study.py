@@ -27,6 +27,7 @@ from workbench.coverage import coverage_rows
 from workbench.detection import detect, paper_collisions, static_thresholds
 from workbench.elastic_residuals import elastic_envelopes, elastic_residual
 from workbench.envelopes import Envelopes, envelopes, motion_bounds
+from workbench.findings import qualitative_findings
 from workbench.recording import ClosedLoopResult, save_frame
 from workbench.residuals import ResidualAnalysis, rigid_residual
 from workbench.sensors import EncoderQuantization, ExternalTorque
@@ -300,6 +301,55 @@ def summary_rows(run: ConfigurationRun, skip: int) -> list[dict]:
     return rows
 
 
+def _scenario_collisions(config: StudyConfig, n: int):
+    """The collision scenario's torques, refused when the last one ends after the run."""
+    scenario = config.collision
+    collisions = paper_collisions(
+        n,
+        amplitude=scenario.amplitude,
+        duration=scenario.duration,
+        first=scenario.first,
+        spacing=scenario.spacing,
+    )
+    last_end = max(c.start + c.duration for c in collisions)
+    if last_end > config.duration:
+        raise ConfigError(
+            f"{config.source}: study.collision: the last collision ends at {last_end:g} s, after "
+            f"the {config.duration:g} s of the run (study.duration)"
+        )
+    return collisions
+
+
+def _head_to_head(plant, model, config, records, collision_run, collisions, filters, scheme):
+    """The detector comparison at the study's κ and at each ``observer_kappas``: the table (with
+    a ``kappa`` column) and the verdicts."""
+    fmu, mapping = plant
+    scenario = config.collision
+    parameters = collision_run.run.parameters
+    main = comparison(
+        model,
+        records[scenario.trajectory],
+        collision_run.record,
+        parameters,
+        config,
+        collisions,
+        filters,
+        scheme,
+    )
+
+    def simulate(swept_config, scheduled):
+        external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in scheduled]
+        return simulate_trajectory(
+            fmu, model, swept_config, scenario.trajectory, external, mapping=mapping
+        )
+
+    swept, sweep_verdicts = resolution_sweep(
+        simulate, model, config, parameters, collisions, filters, scheme
+    )
+    table = pd.concat([main.table.assign(kappa=config.kappa), *swept], ignore_index=True)
+    return table, (*main.verdicts, *sweep_verdicts)
+
+
 def run_study(
     config: StudyConfig | None = None, *, progress: Progress | None = None
 ) -> StudyResult:
@@ -318,19 +368,7 @@ def run_study(
     filters = config.filters()
     uncertainties = _uncertainties(config, model)
     scenario = config.collision
-    collisions = paper_collisions(
-        robot.n,
-        amplitude=scenario.amplitude,
-        duration=scenario.duration,
-        first=scenario.first,
-        spacing=scenario.spacing,
-    )
-    last_end = max(c.start + c.duration for c in collisions)
-    if last_end > config.duration:
-        raise ConfigError(
-            f"{config.source}: study.collision: the last collision ends at {last_end:g} s, after "
-            f"the {config.duration:g} s of the run (study.duration)"
-        )
+    collisions = _scenario_collisions(config, robot.n)
     skip = round(config.settle_time / config.ts)
     combos = [
         (t, u, d, f)
@@ -377,27 +415,10 @@ def run_study(
         (fmu, mapping), model, config, records, uncertainties, filters, collisions, skip
     )
     records[f"{scenario.trajectory}_collision"] = collision_run.record
-    head_to_head, swept, sweep_verdicts = None, [], ()
+    head_to_head = None
     if observing:
-        head_to_head = comparison(
-            model,
-            records[scenario.trajectory],
-            collision_run.record,
-            collision_run.run.parameters,
-            config,
-            collisions,
-            filters,
-            scheme,
-        )
-
-        def simulate(swept_config, scheduled):
-            external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in scheduled]
-            return simulate_trajectory(
-                fmu, model, swept_config, scenario.trajectory, external, mapping=mapping
-            )
-
-        swept, sweep_verdicts = resolution_sweep(
-            simulate, model, config, collision_run.run.parameters, collisions, filters, scheme
+        head_to_head = _head_to_head(
+            (fmu, mapping), model, config, records, collision_run, collisions, filters, scheme
         )
     step("collision scenario")
     coverage = pd.DataFrame(
@@ -411,12 +432,7 @@ def run_study(
     step("Monte Carlo coverage")
     findings = qualitative_findings(summary[summary["detector"].str.startswith("direct")])
     if head_to_head is not None:
-        findings = (
-            *findings,
-            *head_to_head.verdicts,
-            *favourable_verdicts(summary),
-            *sweep_verdicts,
-        )
+        findings = (*findings, *head_to_head[1], *favourable_verdicts(summary))
     step("findings")
     return StudyResult(
         summary=summary,
@@ -426,9 +442,7 @@ def run_study(
         runs=(*runs, collision_run.run),
         records=records,
         config=config,
-        comparison=None
-        if head_to_head is None
-        else pd.concat([head_to_head.table.assign(kappa=config.kappa), *swept], ignore_index=True),
+        comparison=None if head_to_head is None else head_to_head[0],
     )
 
 
@@ -476,37 +490,3 @@ def _collision_study(plant, model, config, records, uncertainties, filters, coll
     table["static_detected"] = static_verdict.table["detected"].to_numpy()
     table["static_false_alarms"] = static_verdict.table["false_alarms"].to_numpy()
     return _CollisionRun(record, run), table
-
-
-def qualitative_findings(summary: pd.DataFrame) -> tuple[str, ...]:
-    """The paper's findings (paper-notes), stated as they come out of ``summary``."""
-    findings = []
-    ratio = summary.assign(ratio=summary["env_p_max"] / summary["env_d_max"])
-    for u, group in ratio.groupby("uncertainty"):
-        values = group["ratio"].to_numpy()
-        same_order = np.mean((values > 0.1) & (values < 10.0)) * 100
-        findings.append(
-            f"{u}: env_p/env_d per axis ranges {values.min():.2g}–{values.max():.2g} "
-            f"(median {np.median(values):.2g}); same order (within 10×) on {same_order:.0f} %, "
-            f"parametric dominant on {np.mean(values > 1) * 100:.0f} % of the "
-            "axis-configurations"
-        )
-    if {"T1", "T2"} <= set(summary["trajectory"]):
-        keyed = summary.set_index(["uncertainty", "differentiation", "axis", "trajectory"])
-        total = keyed["env_p_max"] + keyed["env_d_max"]
-        worse = (total.xs("T2", level="trajectory") > total.xs("T1", level="trajectory")).mean()
-        findings.append(
-            f"T2 gives a larger total envelope than T1 on {worse * 100:.0f} % of the "
-            "axis-configurations"
-        )
-    if {"fl1", "fl2"} <= set(summary["formulation"]):
-        by_form = summary.groupby("formulation")
-        medians = by_form["threshold_median"].median()
-        alarms = by_form["false_alarm_samples"].sum()
-        findings.append(
-            f"elastic: median threshold fl1 {medians['fl1']:.3g} N·m vs fl2 {medians['fl2']:.3g} "
-            f"N·m; samples beyond the threshold without collision fl1 {alarms['fl1']} vs fl2 "
-            f"{alarms['fl2']} (fl1 carries the stiffness times the encoders' quantization and the "
-            "link's elastic oscillations; in fl2 the stiffness cancels)"
-        )
-    return tuple(findings)

@@ -25,7 +25,7 @@ from fmus.model_description import model_description_xml
 from fmus.model_description3 import model_description3_xml
 from fmus.plant_terms import plant_terms_from_robot
 from fmus.wrapper_source import FMIVersion, wrapper_source
-from identification.compiled import c_compiler, cache_directory
+from identification.compiled import c_compiler, cache_directory, compiler_identity
 from identification.robot import Robot
 
 logger = logging.getLogger(__name__)
@@ -118,7 +118,8 @@ def plant_sources(
 
     # FMI 2.0 keeps its historical key; any other version is part of the key too.
     version_key = [] if fmi_version == "2.0" else [f"fmi_version={fmi_version}"]
-    draft = "\0".join([*render("{GUID}"), compiler, *FMU_COMPILE_FLAGS, *version_key])
+    identity = compiler_identity(compiler)
+    draft = "\0".join([*render("{GUID}"), identity, *FMU_COMPILE_FLAGS, *version_key])
     digest = hashlib.sha256(draft.encode()).hexdigest()
     guid = "{" + str(uuid.UUID(digest[:32])) + "}"
     source, xml = render(guid)

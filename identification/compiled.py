@@ -15,6 +15,7 @@ Every output comes back as ``(N, size)`` in CasADi's column-major order of the o
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import logging
 import os
@@ -72,6 +73,23 @@ def c_compiler() -> str | None:
         if candidate and shutil.which(candidate):
             return candidate
     return None
+
+
+@functools.cache
+def compiler_identity(compiler: str) -> str:
+    """The compiler's command and the first line of its ``--version`` (part of cache keys, so
+    that a compiler upgrade rebuilds); the command alone when it does not answer."""
+    path = shutil.which(compiler)
+    if path is None:
+        return compiler
+    try:
+        done = subprocess.run(
+            [path, "--version"], capture_output=True, text=True, timeout=10, check=False
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return compiler
+    first = done.stdout.splitlines()[0] if done.stdout else ""
+    return f"{compiler} {first}".strip()
 
 
 def _check_inputs(function: ca.Function, inputs: Sequence[np.ndarray], n_samples: int):
@@ -165,7 +183,7 @@ class CompiledLibrary:
         """Where the compiled library is (or will be) cached."""
         compiler = self._compiler or c_compiler() or "cc"
         digest = hashlib.sha256(
-            "\0".join([self.source, compiler, *COMPILE_FLAGS]).encode()
+            "\0".join([self.source, compiler_identity(compiler), *COMPILE_FLAGS]).encode()
         ).hexdigest()[:20]
         return cache_directory() / f"{self._label}-{digest}.so"
 

@@ -116,3 +116,14 @@ def test_elastic_only_methods_refuse_the_rigid_model(tx40_model, elastic_model):
         tx40_model.link_torque(np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6))
     with pytest.raises(TypeError, match="link_torque"):
         elastic_model.inverse_dynamics(np.zeros(6), np.zeros(6), np.zeros(6))
+
+
+def test_the_compiler_version_is_part_of_the_cache_key():
+    """Two compilers of the same command name but other versions must not share a library:
+    the key holds the first line of ``--version`` (here of the system compiler)."""
+    from identification.compiled import c_compiler, compiler_identity
+
+    compiler = c_compiler()
+    identity = compiler_identity(compiler)
+    assert identity.startswith(compiler) and len(identity) > len(compiler)
+    assert compiler_identity("no-such-cc") == "no-such-cc"

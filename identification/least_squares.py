@@ -136,6 +136,16 @@ def check_problem(problem: ObservationProblem, *, rows_per_sample: int | None = 
         )
 
 
+def _independent_columns(block: np.ndarray) -> np.ndarray:
+    """Indices of a full-rank set of the columns of one equation's rows (an equation alone does
+    not see every base parameter, and may not separate those it sees)."""
+    scale = np.linalg.norm(block, axis=0)
+    present = np.flatnonzero(scale > 0.0)
+    scaled = block[:, present] / scale[present]
+    rank, _ = rank_of(scaled)
+    return np.sort(present[_pivot_order(scaled)[:rank]])
+
+
 def _pivot_order(matrix: np.ndarray) -> np.ndarray:
     import scipy.linalg
 
@@ -223,10 +233,10 @@ class WeightedLeastSquares:
             rows = problem.equation == j
             block, target = problem.matrix[rows], problem.torque[rows]
             if np.any(target != 0.0):
-                columns = np.linalg.norm(block, axis=0) > 0.0
+                columns = _independent_columns(block)
                 values, _ = solve_least_squares(block[:, columns], target)
                 residual = target - block[:, columns] @ values
-                dof = max(rows.sum() - columns.sum(), 1)
+                dof = max(rows.sum() - columns.size, 1)
             else:
                 if overall is None:
                     values, _ = solve_least_squares(problem.matrix, problem.torque)

@@ -118,3 +118,26 @@ def test_non_finite_values_in_a_data_file_are_refused_naming_file_row_and_column
         IdentificationError, match=r"data\.csv: 1 rows hold NaN or Inf \(row 40 column q_meas3"
     ):
         read_recording(path, n=6)
+
+
+def test_validation_data_with_another_sampling_time_are_refused(tmp_path):
+    """Identification data at 1 ms, validation data at 2 ms: refused naming both times."""
+    import numpy as np
+    import pandas as pd
+    import pytest
+
+    from identification.least_squares import IdentificationError
+    from workbench.identify import IdentifyOptions, identify
+
+    def write(path, ts):
+        t = np.arange(3000) * ts
+        columns = {"t": t} | {f"q_meas{j}": 0.3 * np.sin(2 * t + j) for j in range(1, 7)}
+        columns |= {f"tau_m{j}": np.cos(3 * t + j) for j in range(1, 7)}
+        pd.DataFrame(columns).to_csv(path, index=False)
+        return path
+
+    options = IdentifyOptions(
+        data=write(tmp_path / "data.csv", 1e-3), validation_data=write(tmp_path / "check.csv", 2e-3)
+    )
+    with pytest.raises(IdentificationError, match=r"sampled at 0\.002 s, not at ts = 0\.001 s"):
+        identify(options)

@@ -195,10 +195,11 @@ def identify(
     metadata = _metadata(options, excitation, recording, kept)
     if options.data is not None:
         problem = replace(problem, true_values=None)
+    # The validation data are read (and checked against ts) before the estimation runs.
+    validation = _validation(robot, model, options, progress, ts=problem.metadata["ts"])
     result = estimate(
         replace(problem, metadata={**problem.metadata, **metadata}), method=_method(options)
     )
-    validation = _validation(robot, model, options, progress)
     return IdentificationRun(
         estimate=result,
         excitation=excitation,
@@ -219,14 +220,16 @@ def _main_data(robot, model, options, progress):
     return _simulated(robot, model, options, options.seed, progress, "")
 
 
-def _validation(robot, model, options, progress) -> ObservationProblem | None:
+def _validation(robot, model, options, progress, *, ts) -> ObservationProblem | None:
+    """The cross-validation problem: the validation file, or a second co-simulated trajectory;
+    its sampling time must be the identification data's ``ts``."""
     if options.validation_data is not None:
         recording = read_recording(options.validation_data, n=robot.n, elastic=options.elastic)
     elif options.data is None:
         _, recording = _simulated(robot, model, options, options.seed + 1, progress, "validation ")
     else:
         return None
-    return _problem(model, recording, options)[0]
+    return _problem(model, recording, options, ts=ts)[0]
 
 
 def _simulated(robot, model, options, seed, progress, prefix):
@@ -279,9 +282,9 @@ def _stage(progress: Progress | None, stage: str):
     return lambda done, total: progress(stage, done, total)
 
 
-def _problem(model, recording: Recording, options: IdentifyOptions):
+def _problem(model, recording: Recording, options: IdentifyOptions, *, ts=None):
     """Conditioned observation problem of (5)/(6) without the stiction rows, and the kept
-    fraction."""
+    fraction (``ts``: the sampling time the record must have, when given)."""
     conditioning = replace(options.conditioning, min_speed=options.min_speed)
     problem = conditioned_problem(
         model,
@@ -290,6 +293,7 @@ def _problem(model, recording: Recording, options: IdentifyOptions):
         recording.tau_m,
         theta=recording.theta if model.elastic else None,
         conditioning=conditioning,
+        ts=ts,
     )
     return problem, problem.metadata["conditioning"]["kept_fraction"]
 

@@ -66,7 +66,8 @@ def test_tx40_regrouping_follows_khalil(tx40_model):
 
 
 def test_base_values_reproduce_the_dynamics_of_any_standard_vector(tx40_model):
-    """χ_b = K X for a random X: φ χ_b = Y X (1e-12 relative). Regrouping is exact for any X."""
+    """χ_b = K X for a random X: φ χ_b = Y X (1e-10, the regrouping coefficients are least-squares
+    solutions rounded below 1e-10). Regrouping is exact for any X."""
     rng = np.random.default_rng(21)
     standard = rng.normal(size=len(tx40_model.standard_values))
     q, qd, qdd = random_states(tx40_model.robot, 20, seed=22)

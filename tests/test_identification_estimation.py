@@ -137,8 +137,8 @@ def test_cross_validation_on_a_second_trajectory(tx40_model):
 
 def test_elastic_model_identifies_the_stiffness(elastic_model):
     """Elastic data that satisfy (2) exactly: θ = q + (M q̈ + C q̇ + G + τ_fa)/K, τ_m from (3) with
-    θ̇, θ̈ by fourth-order finite differences of a densely sampled θ. K is recovered to 1e-6
-    relative (the finite differences leave O(h⁴) inconsistency)."""
+    θ̇, θ̈ by second-order central differences of a densely sampled θ. K is recovered to 1e-6
+    relative (τ_m is computed from the same θ̇, θ̈, so the data are consistent to rounding)."""
     model = elastic_model
     t = np.arange(0.0, 6.0, 1e-3)
     frequencies = np.array([0.3, 0.45, 0.6, 0.75, 0.9, 1.05])

@@ -67,8 +67,10 @@ class DetectorComparison:
         return self.table.copy()
 
 
-def _bounds(record, qd, qdd, skip: int, config):
-    return motion_bounds(record, qd, qdd, skip=skip, source=config.bounds_from, ts=config.ts)
+def _bounds(record, qd, qdd, skip: int, config, side="joint"):
+    return motion_bounds(
+        record, qd, qdd, skip=skip, source=config.bounds_from, ts=config.ts, side=side
+    )
 
 
 def observer_bounds(model, record, scheme, config, skip) -> dict:
@@ -79,28 +81,9 @@ def observer_bounds(model, record, scheme, config, skip) -> dict:
     bounds = {"v_max": v_max, "a_max": a_max}
     if model.elastic:
         motor = estimate_states(record.theta_meas, scheme)
-        bounds["motor_bounds"] = _bounds(_MotorSide(record), motor.qd, motor.qdd, skip, config)
+        bounds["motor_bounds"] = _bounds(record, motor.qd, motor.qdd, skip, config, "motor")
         bounds["kappa_motor"] = config.kappa
     return bounds
-
-
-@dataclass(frozen=True)
-class _MotorSide:
-    """The motor side of an elastic record seen as a joint record (for the bounds)."""
-
-    record: object
-
-    @property
-    def q_ref(self):
-        return self.record.q_ref
-
-    @property
-    def qd(self):
-        return self.record.thetad
-
-    @property
-    def qdd(self):
-        return self.record.thetadd
 
 
 def _direct(model, record, uncertainty, scheme, config, skip):
@@ -113,7 +96,7 @@ def _direct(model, record, uncertainty, scheme, config, skip):
         env = elastic_envelopes(
             model, states, uncertainty, scheme, formulation, timepts=record.timepts,
             joint_bounds=_bounds(record, joint.qd, joint.qdd, skip, config),
-            motor_bounds=_bounds(_MotorSide(record), motor.qd, motor.qdd, skip, config),
+            motor_bounds=_bounds(record, motor.qd, motor.qdd, skip, config, "motor"),
             kappa_joint=config.kappa, kappa_motor=config.kappa, k=config.k,
         )  # fmt: skip
         return analysis.residual, env.threshold()

@@ -20,6 +20,7 @@ The threshold of the detector is the sum of the envelopes.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import pandas as pd
@@ -127,18 +128,27 @@ def trajectory_bounds(q_ref: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndar
 
 
 def motion_bounds(
-    record, qd: np.ndarray, qdd: np.ndarray, *, skip: int, source: str, ts: float
+    record,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    *,
+    skip: int,
+    source: str,
+    ts: float,
+    side: Literal["joint", "motor"] = "joint",
 ) -> tuple[np.ndarray, np.ndarray]:
     """v_max, a_max per axis for the bounds A_d, A_dd.
 
-    ``source``: ``"reference"`` (the reference trajectory ``record.q_ref``), ``"motion"`` (the
-    plant's true ``record.qd``, ``record.qdd``) or ``"estimated"`` (the estimates ``qd``, ``qdd``:
-    the closed loop's motion has accelerations the reference lacks), after ``skip`` samples.
+    ``source``: ``"reference"`` (the reference trajectory ``record.q_ref``, which both sides of
+    an elastic joint follow), ``"motion"`` (the plant's true velocity and acceleration of the
+    joint, or of the motor with ``side="motor"``) or ``"estimated"`` (the estimates ``qd``,
+    ``qdd``: the closed loop's motion has accelerations the reference lacks), after ``skip``
+    samples.
     """
     if source == "reference":
         return trajectory_bounds(record.q_ref, ts)
     if source == "motion":
-        qd, qdd = record.qd, record.qdd
+        qd, qdd = (record.qd, record.qdd) if side == "joint" else (record.thetad, record.thetadd)
     return np.abs(qd[skip:]).max(axis=0), np.abs(qdd[skip:]).max(axis=0)
 
 

@@ -179,9 +179,15 @@ def plant_of(config: StudyConfig, robot, model):
     return build_plant_fmu(robot, elastic=model.elastic), None
 
 
-def _bounds(config: StudyConfig, record, states, skip: int):
+def _bounds(config: StudyConfig, record, states, skip: int, side="joint"):
     return motion_bounds(
-        record, states.qd, states.qdd, skip=skip, source=config.bounds_from, ts=config.ts
+        record,
+        states.qd,
+        states.qdd,
+        skip=skip,
+        source=config.bounds_from,
+        ts=config.ts,
+        side=side,
     )
 
 
@@ -211,7 +217,6 @@ def analyse(
 def _analyse_elastic(model, record, uncertainty, scheme, config, labels, formulation):
     skip = round(config.settle_time / config.ts)
     analysis, states, position = elastic_residual(model, record, uncertainty, scheme, formulation)
-    motor_record = _MotorView(record)
     env = elastic_envelopes(
         model,
         states,
@@ -220,7 +225,7 @@ def _analyse_elastic(model, record, uncertainty, scheme, config, labels, formula
         formulation,
         timepts=record.timepts,
         joint_bounds=_bounds(config, record, states.joint, skip),
-        motor_bounds=_bounds(config, motor_record, states.motor, skip),
+        motor_bounds=_bounds(config, record, states.motor, skip, side="motor"),
         kappa_joint=config.kappa,
         kappa_motor=config.kappa,
         k=config.k,
@@ -233,25 +238,6 @@ def _analyse_elastic(model, record, uncertainty, scheme, config, labels, formula
         formulation=formulation,
         position_error=position,
     )
-
-
-@dataclass(frozen=True)
-class _MotorView:
-    """The motor side of an elastic record, seen as a joint record (for the bounds)."""
-
-    record: ClosedLoopResult
-
-    @property
-    def q_ref(self):
-        return self.record.q_ref
-
-    @property
-    def qd(self):
-        return self.record.thetad
-
-    @property
-    def qdd(self):
-        return self.record.thetadd
 
 
 def _detector_name(run: ConfigurationRun) -> str:

@@ -92,6 +92,54 @@ def compiler_identity(compiler: str) -> str:
     return f"{compiler} {first}".strip()
 
 
+def library_path(source: str, *, label: str, compiler: str | None = None) -> Path:
+    """Where the shared library of a C ``source`` is (or will be) cached: the folder of
+    :func:`cache_directory`, under the SHA-256 of the source, the compiler and the flags."""
+    compiler = compiler or c_compiler() or "cc"
+    digest = hashlib.sha256(
+        "\0".join([source, compiler_identity(compiler), *COMPILE_FLAGS]).encode()
+    ).hexdigest()[:20]
+    return cache_directory() / f"{label}-{digest}.so"
+
+
+def build_library(source: str, *, label: str, compiler: str | None = None) -> Path:
+    """Compile C ``source`` to a shared library unless the cache has it; return its path.
+
+    The library is written in a scratch folder beside its cache place and moved there in one
+    step, so concurrent builds and interrupted ones never leave a partial file.
+
+    Raises
+    ------
+    ToolchainError
+        When no C compiler is found or compilation fails (the message holds the command and
+        the compiler's last output).
+    """
+    compiler = compiler or c_compiler()
+    if compiler is None or shutil.which(compiler) is None:
+        looked_for = compiler or "$CC, cc, gcc"
+        raise ToolchainError(
+            f"no C compiler found (looked for {looked_for}): install one, e.g. "
+            "'apt-get install gcc', or set CC"
+        )
+    path = library_path(source, label=label, compiler=compiler)
+    if path.exists():
+        return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=path.parent) as scratch:
+        source_file = Path(scratch) / f"{label}.c"
+        source_file.write_text(source)
+        target = Path(scratch) / path.name
+        command = [compiler, *COMPILE_FLAGS, str(source_file), "-o", str(target), "-lm"]
+        logger.info("compiling %s", path.name)
+        done = subprocess.run(command, capture_output=True, text=True, check=False)
+        if done.returncode != 0:
+            raise ToolchainError(
+                f"compiling {label} failed ({' '.join(command)}):\n{done.stderr[-2000:]}"
+            )
+        os.replace(target, path)
+    return path
+
+
 def _check_inputs(function: ca.Function, inputs: Sequence[np.ndarray], n_samples: int):
     arrays = []
     for index, array in enumerate(inputs):
@@ -181,38 +229,11 @@ class CompiledLibrary:
 
     def library_path(self) -> Path:
         """Where the compiled library is (or will be) cached."""
-        compiler = self._compiler or c_compiler() or "cc"
-        digest = hashlib.sha256(
-            "\0".join([self.source, compiler_identity(compiler), *COMPILE_FLAGS]).encode()
-        ).hexdigest()[:20]
-        return cache_directory() / f"{self._label}-{digest}.so"
+        return library_path(self.source, label=self._label, compiler=self._compiler)
 
     def build(self) -> Path:
         """Compile the library unless the cache has it; return its path."""
-        compiler = self._compiler or c_compiler()
-        if compiler is None or shutil.which(compiler) is None:
-            looked_for = compiler or "$CC, cc, gcc"
-            raise ToolchainError(
-                f"no C compiler found (looked for {looked_for}): install one, e.g. "
-                "'apt-get install gcc', or set CC"
-            )
-        path = self.library_path()
-        if path.exists():
-            return path
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=path.parent) as scratch:
-            source = Path(scratch) / f"{self._label}.c"
-            source.write_text(self.source)
-            target = Path(scratch) / path.name
-            command = [compiler, *COMPILE_FLAGS, str(source), "-o", str(target), "-lm"]
-            logger.info("compiling %s", path.name)
-            done = subprocess.run(command, capture_output=True, text=True, check=False)
-            if done.returncode != 0:
-                raise ToolchainError(
-                    f"compiling {self._label} failed ({' '.join(command)}):\n{done.stderr[-2000:]}"
-                )
-            os.replace(target, path)
-        return path
+        return build_library(self.source, label=self._label, compiler=self._compiler)
 
     def _entry_point(self, name: str):
         if self._library is None:

@@ -59,10 +59,23 @@ class MomentumModel:
         """Number of velocities: n (rigid) or 2n (q̇ and θ̇, elastic)."""
         return 2 * self.n if self.model.elastic else self.n
 
-    @cached_property
+    @property
     def functions(self) -> dict[str, ca.Function]:
         """The CasADi functions ``momentum_values(q, v, χ) -> (p, β)`` and
         ``momentum_terms(q, v, χ) -> (Y_p, Y_u, ∂p/∂v, ∂p/∂q)``."""
+        return self._symbolic[0]
+
+    @property
+    def regressor_columns(self) -> np.ndarray:
+        """Base columns that are structurally non-zero in Y_p or Y_u (sorted indices).
+
+        From the sparsity of the symbolic regressors: any other column is zero at every state,
+        so it can be left out of anything computed from the regressors.
+        """
+        return self._symbolic[1]
+
+    @cached_property
+    def _symbolic(self) -> tuple[dict[str, ca.Function], np.ndarray]:
         model, s = self.model, self.model.symbolic
         chi = ca.SX.sym("chi", model.n_b)
         as_base = ca.SX(np.eye(len(model.standard_values))[:, model.base.kept]) @ chi
@@ -75,9 +88,12 @@ class MomentumModel:
 
         kept = model.base.kept.tolist()
         regressors = [ca.jacobian(e, s.standard)[:, kept] for e in (momentum, beta)]
+        used = np.zeros(model.n_b, dtype=bool)
+        for regressor in regressors:
+            used[regressor.sparsity().get_col()] = True
         jacobians = [ca.jacobian(p_chi, velocity), ca.jacobian(p_chi, s.q)]
         inputs = [s.q, velocity, chi]
-        return {
+        functions = {
             "momentum_values": ca.Function(
                 "momentum_values", inputs, [ca.densify(p_chi), ca.densify(beta_chi)]
             ),
@@ -85,6 +101,7 @@ class MomentumModel:
                 "momentum_terms", inputs, [flat(e) for e in (*regressors, *jacobians)]
             ),
         }
+        return functions, np.flatnonzero(used)
 
     def _evaluate(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:
         if self._evaluator is None:

@@ -54,4 +54,5 @@ def test_bench_envelopes_and_observer_print_their_figures(capsys):
     result = json.loads(capsys.readouterr().out)
     assert result["envelopes_ms"] > 0 and result["samples"] == 10_000
     assert main(["bench", "observer", "--repeats", "1", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["observer_ms"] > 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["observer_ms"] > 0 and result["direct_ms"] > 0 and result["phi_speedup"] > 0

@@ -197,3 +197,44 @@ def test_bad_gains_are_refused_with_the_value(gain, form, text):
         MomentumObserver(gain, ts=TS, form=form)
     assert isinstance(ObserverGainError("x"), ValueError)
     MomentumObserver(5000.0, ts=TS, form="exact")
+
+
+@pytest.mark.parametrize("form", ["exact", "euler", "trapezoidal"])
+def test_compiled_regressor_pass_equals_the_numpy_recursion(form):
+    """Φ_O from the compiled one-pass kernel against the numpy reference (drive array through
+    scipy.signal.lfilter) on random regressors, per-axis gains and a column subset: the same
+    operations in the same order, so compared with no tolerance."""
+    rng = np.random.default_rng(3)
+    y_p, y_u = rng.standard_normal((2, 500, 6, 20))
+    columns = np.array([0, 3, 4, 11, 19])
+    observer = MomentumObserver((30.0, 10.0, 20.0, 5.0, 100.0, 300.0), ts=TS, form=form)
+    reference = observer.recursion(observer.drive(y_p[..., columns], y_u[..., columns], None))
+    np.testing.assert_array_equal(observer.filter_regressor(y_p, y_u, columns), reference)
+    np.testing.assert_array_equal(
+        observer.filter_regressor(y_p, y_u), observer.recursion(observer.drive(y_p, y_u, None))
+    )
+
+
+def test_compiled_regressor_pass_refuses_bad_columns_and_shapes():
+    """A column outside 0 … n_b − 1 and mismatched regressors raise ValueError naming them."""
+    y = np.zeros((10, 6, 4))
+    observer = MomentumObserver(30.0, ts=TS)
+    with pytest.raises(ValueError, match=r"outside 0 … 3"):
+        observer.filter_regressor(y, y, np.array([1, 4]))
+    with pytest.raises(ValueError, match=r"\(10, 6, 3\)"):
+        observer.filter_regressor(y, y[..., :3])
+
+
+def test_structural_regressor_columns_are_the_numerically_used_ones(tx40_model, elastic_model):
+    """MomentumModel.regressor_columns (from the symbolic sparsity) against the columns of Y_p,
+    Y_u that are non-zero at random states: equal sets; the elastic stiffnesses K are not in
+    it (they cancel from the total momentum)."""
+    rng = np.random.default_rng(4)
+    q, qd, thetad = rng.standard_normal((3, 200, 6))
+    for model in (tx40_model, elastic_model):
+        momentum = momentum_model(model)
+        y_p, y_u = momentum.regressors(q, qd, thetad if model.elastic else None)
+        numeric = np.flatnonzero(np.any(y_p != 0.0, axis=(0, 1)) | np.any(y_u != 0.0, axis=(0, 1)))
+        np.testing.assert_array_equal(momentum.regressor_columns, numeric)
+    stiff = [i for i, name in enumerate(elastic_model.base_names) if name.startswith("K")]
+    assert stiff and not set(stiff) & set(momentum_model(elastic_model).regressor_columns)

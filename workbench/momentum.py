@@ -44,6 +44,7 @@ import scipy.signal
 from filters import DiscreteFilter, velocity_from_position
 from filters.errors import ConfigError
 from identification.momentum import MomentumModel
+from workbench import observer_regressor
 from workbench.residuals import without_coulomb
 from workbench.uncertainty import ParameterUncertainty
 
@@ -181,9 +182,32 @@ class MomentumObserver:
         """The observer output r (N, n) from p̂, β̂ and τ_m (None: the χ-part only)."""
         return self.recursion(self.drive(p, beta, tau_m))
 
-    def filter_regressor(self, momentum_reg: np.ndarray, input_reg: np.ndarray) -> np.ndarray:
-        """Φ_O (N, n, n_b) with r(χ*) = Φ_O χ* − L[τ_m]: Y_p, Y_u through the observer."""
-        return self.recursion(self.drive(momentum_reg, input_reg, None))
+    def filter_regressor(
+        self, momentum_reg: np.ndarray, input_reg: np.ndarray, columns=None
+    ) -> np.ndarray:
+        """Φ_O (N, n, m) with r(χ*) = Φ_O χ* − L[τ_m]: Y_p, Y_u through the observer.
+
+        Parameters
+        ----------
+        momentum_reg, input_reg : numpy.ndarray
+            Y_p and Y_u, (N, n, n_b).
+        columns : array_like of int, optional
+            The m base columns to filter (default all n_b).
+
+        Notes
+        -----
+        Computed in one compiled pass (:mod:`workbench.observer_regressor`) when a C compiler
+        is there, else as :meth:`recursion` of :meth:`drive`; the two agree to the last bit.
+        """
+        if columns is None:
+            columns = np.arange(momentum_reg.shape[-1])
+        if not observer_regressor.available():
+            picked = (momentum_reg[..., columns], input_reg[..., columns])
+            return self.recursion(self.drive(*picked, None))
+        c = self.coefficients(momentum_reg.shape[1])
+        return observer_regressor.filtered_regressor(
+            momentum_reg, input_reg, columns, a=c.a, g=c.g, c0=c.c0, c1=c.c1
+        )
 
     def lag(self, signal: np.ndarray) -> np.ndarray:
         """A signal entering as τ_ext does (ṗ = u + τ_ext, held like τ_m) through the lag."""

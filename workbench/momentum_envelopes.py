@@ -68,10 +68,11 @@ def observer_phi(model, observer: MomentumObserver, states: VelocityStates, term
     return observer.filter_regressor(terms[0], terms[1])
 
 
-def _uncertain_columns(model, uncertainty, terms) -> np.ndarray:
+def _uncertain_columns(model, uncertainty) -> np.ndarray:
     """Columns that can contribute to σ_p: uncertain, not Coulomb, and not structurally zero
     in Y_p or Y_u (the others are left out of Φ_O only to save time; σ_p is unchanged)."""
-    used = np.any(terms[0] != 0.0, axis=(0, 1)) | np.any(terms[1] != 0.0, axis=(0, 1))
+    used = np.zeros(model.n_b, dtype=bool)
+    used[momentum_model(model).regressor_columns] = True
     uncertain = np.any(uncertainty.covariance != 0.0, axis=0)
     used[coulomb_indices(model.base_names)] = False
     return np.flatnonzero(used & uncertain)
@@ -169,8 +170,8 @@ def observer_envelopes(
         zone_states.append(states.thetad)
     star = uncertainty.estimate
     terms = momentum_model(model).terms(states.q, states.qd, states.thetad, star)
-    keep = _uncertain_columns(model, uncertainty, terms)
-    phi = observer.filter_regressor(terms[0][:, :, keep], terms[1][:, :, keep])
+    keep = _uncertain_columns(model, uncertainty)
+    phi = observer.filter_regressor(terms[0], terms[1], keep)
     sigma_p = parametric_sigma(phi, uncertainty.covariance[np.ix_(keep, keep)])
     momentum_jacobian = np.abs(terms[2])
     differentiation = _worst_case(observer, "p", momentum_jacobian @ velocity_bound) + _worst_case(

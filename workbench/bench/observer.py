@@ -3,7 +3,10 @@
 On tx40, 10 s at 1 kHz of co-simulated T1 data (the study's default run), [U1, D1], K_O = 30 s⁻¹
 in the exact form: the observer residual and both envelopes (parametric ±kσ_p through the
 observer's regressor Φ_O, and the differentiation worst case through M̂ and the observer),
-median of several repeats. Target (issue 8): ≤ 50 ms, as for the direct residual.
+median of several repeats. Target (issue 8): ≤ 50 ms, as for the direct residual, whose residual
+and envelopes are timed in the same run on the same data. Beside, the observer regressor Φ_O
+alone, by the compiled one-pass kernel and by its numpy reference (a drive array through
+``scipy.signal.lfilter``), with their ratio.
 """
 
 from __future__ import annotations
@@ -14,8 +17,10 @@ from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
 from workbench.bench.timing import median_seconds
-from workbench.momentum import MomentumObserver, observer_residual
+from workbench.envelopes import envelopes, motion_bounds
+from workbench.momentum import MomentumObserver, momentum_model, observer_residual
 from workbench.momentum_envelopes import observer_envelopes
+from workbench.residuals import rigid_residual
 from workbench.study import simulate_trajectory
 from workbench.study_config import StudyConfig
 from workbench.uncertainty import U1, draw_uncertainty
@@ -28,7 +33,8 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
     -------
     dict
         ``robot, samples, gain, observer_ms`` (residual and envelopes), ``residual_ms``
-        (residual alone) and ``target_ms``.
+        (residual alone), ``direct_ms`` (the direct residual and its envelopes),
+        ``phi_compiled_ms``, ``phi_numpy_ms`` and their ratio ``phi_speedup``, ``target_ms``.
     """
     config = StudyConfig()
     robot = load_robot(config.robot)
@@ -58,14 +64,53 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
             k=config.k,
         )
 
-    return {
+    states = residual().states
+    momentum_reg, input_reg, _, _ = momentum_model(model).terms(states.q, states.qd)
+    columns = np.arange(model.n_b)
+
+    def compiled_phi():
+        return observer.filter_regressor(momentum_reg, input_reg, columns)
+
+    def numpy_phi():
+        return observer.recursion(observer.drive(momentum_reg, input_reg, None))
+
+    result = {
         "robot": config.robot,
         "samples": int(record.timepts.size),
         "gain": gain,
         "observer_ms": 1e3 * median_seconds(residual_and_envelopes, repeats),
         "residual_ms": 1e3 * median_seconds(residual, repeats),
+        "direct_ms": 1e3 * median_seconds(_direct(model, record, uncertainty, config), repeats),
+        "phi_compiled_ms": 1e3 * median_seconds(compiled_phi, repeats),
+        "phi_numpy_ms": 1e3 * median_seconds(numpy_phi, repeats),
         "target_ms": 50.0,
     }
+    result["phi_speedup"] = result["phi_numpy_ms"] / result["phi_compiled_ms"]
+    return result
+
+
+def _direct(model, record, uncertainty, config):
+    """The direct residual (16) with D1 and its envelopes, as one callable."""
+    scheme = filter_by_name("D1", ts=config.ts)
+    skip = round(config.settle_time / config.ts)
+
+    def residual_and_envelopes():
+        states = rigid_residual(model, record, uncertainty, scheme, with_truth=False).states
+        v_max, a_max = motion_bounds(
+            record, states.qd, states.qdd, skip=skip, source=config.bounds_from, ts=config.ts
+        )
+        return envelopes(
+            model,
+            states,
+            uncertainty,
+            scheme,
+            timepts=record.timepts,
+            v_max=v_max,
+            a_max=a_max,
+            kappa=config.kappa,
+        )
+
+    return residual_and_envelopes
 
 
 def format_observer_benchmark(result: dict) -> str:
@@ -73,5 +118,9 @@ def format_observer_benchmark(result: dict) -> str:
     return (
         f"momentum observer (K_O = {result['gain']:g} s⁻¹) of {result['robot']} on "
         f"{result['samples']} samples: residual and envelopes {result['observer_ms']:.1f} ms "
-        f"(target ≤ {result['target_ms']:.0f} ms); residual alone {result['residual_ms']:.1f} ms"
+        f"(target ≤ {result['target_ms']:.0f} ms); residual alone {result['residual_ms']:.1f} ms; "
+        f"direct residual and envelopes {result['direct_ms']:.1f} ms\n"
+        f"  observer regressor Φ_O (all {result['samples']}×n×n_b): compiled pass "
+        f"{result['phi_compiled_ms']:.1f} ms, numpy with scipy.signal.lfilter "
+        f"{result['phi_numpy_ms']:.1f} ms ({result['phi_speedup']:.1f}× faster)"
     )

@@ -238,3 +238,14 @@ def test_structural_regressor_columns_are_the_numerically_used_ones(tx40_model, 
         np.testing.assert_array_equal(momentum.regressor_columns, numeric)
     stiff = [i for i, name in enumerate(elastic_model.base_names) if name.startswith("K")]
     assert stiff and not set(stiff) & set(momentum_model(elastic_model).regressor_columns)
+
+
+def test_regressor_pass_without_a_compiler_is_the_numpy_recursion(monkeypatch):
+    """Where no C compiler is found, filter_regressor falls back to the numpy recursion: the same
+    Φ_O as the compiled pass, compared with no tolerance."""
+    rng = np.random.default_rng(5)
+    y_p, y_u = rng.standard_normal((2, 300, 6, 8))
+    observer, columns = MomentumObserver(30.0, ts=TS), np.array([1, 2, 7])
+    compiled = observer.filter_regressor(y_p, y_u, columns)
+    monkeypatch.setattr("workbench.observer_regressor.available", lambda: False)
+    np.testing.assert_array_equal(observer.filter_regressor(y_p, y_u, columns), compiled)

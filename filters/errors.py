@@ -20,6 +20,10 @@ class DimensionError(WorkbenchError, ValueError):
     """An array has the wrong shape or length for the model it is given to."""
 
 
+class ModelKindError(WorkbenchError, TypeError):
+    """An operation that needs an elastic-joint model was asked of a rigid one, or the reverse."""
+
+
 class NumericalError(WorkbenchError, ArithmeticError):
     """A computation met a value it cannot work with (NaN, Inf, a singular matrix)."""
 

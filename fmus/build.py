@@ -20,7 +20,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from filters.errors import ToolchainError
+from filters.errors import ConfigError, ToolchainError
 from fmus.model_description import model_description_xml
 from fmus.model_description3 import model_description3_xml
 from fmus.plant_terms import plant_terms_from_robot
@@ -82,10 +82,10 @@ def plant_sources(
     same inputs always give the same FMU.
     """
     if fmi_version not in ("2.0", "3.0"):
-        raise ValueError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
+        raise ConfigError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
     substeps = DEFAULT_SUBSTEPS[elastic] if substeps is None else int(substeps)
     if substeps < 1:
-        raise ValueError(f"substeps must be at least 1, got {substeps}")
+        raise ConfigError(f"substeps must be at least 1, got {substeps}")
     terms = plant_terms_from_robot(robot, elastic=elastic)
     identifier = _identifier(robot, elastic)
     kind = "elastic-joint (2)-(3)" if elastic else "rigid (1)"

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from filters.errors import ConfigError
 from identification.robot import Robot
 from identification.symbolic import build_symbolic_model
 
@@ -79,7 +80,7 @@ def plant_terms_from_robot(robot: Robot, *, elastic: bool = False) -> PlantTerms
         When ``elastic`` is asked of a robot without elastic data.
     """
     if elastic and not robot.is_elastic:
-        raise ValueError(f"robot {robot.name!r} has no elastic data (a [joint.elastic] table)")
+        raise ConfigError(f"robot {robot.name!r} has no elastic data (a [joint.elastic] table)")
     s = build_symbolic_model(robot, elastic=elastic)
     values = robot.standard_parameters(elastic=elastic)
     n = robot.n

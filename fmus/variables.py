@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from filters.errors import ConfigError
 from fmus.errors import FMUFileError
 
 Role = Literal["input", "output", "parameter"]
@@ -75,7 +76,7 @@ def split_name(name: str) -> tuple[str, int]:
     """``"tau_m[3]"`` → ``("tau_m", 3)``."""
     match = re.fullmatch(r"([A-Za-z_]\w*)\[(\d+)\]", name)
     if match is None:
-        raise ValueError(f"not an indexed variable name: {name!r}")
+        raise ConfigError(f"not an indexed variable name: {name!r} (expected like 'tau_m[3]')")
     return match.group(1), int(match.group(2))
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+from filters.errors import ConfigError
 from fmus.fmi2_source import FMI2_FUNCTIONS
 from fmus.fmi3_source import FMI3_CALLBACKS, FMI3_FUNCTIONS, FMI3_LOG, FMI3_TYPES
 from fmus.fmi3_stubs import fmi3_stubs
@@ -268,7 +269,7 @@ def wrapper_source(
             _FMI2_TYPES + _SIZES_AND_STATE + _FMI2_CALLBACKS + _WORKSPACE + _FMI2_LOG + _MODEL
         ) + FMI2_FUNCTIONS
     else:
-        raise ValueError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
+        raise ConfigError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
     source = template.format(
         n=n,
         elastic=int(elastic),

@@ -29,7 +29,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from filters.errors import ToolchainError
+from filters.errors import DimensionError, ToolchainError
 
 logger = logging.getLogger(__name__)
 
@@ -146,7 +146,7 @@ def _check_inputs(function: ca.Function, inputs: Sequence[np.ndarray], n_samples
         size = function.size1_in(index) * function.size2_in(index)
         array = np.ascontiguousarray(array, dtype=float)
         if array.shape not in ((n_samples, size), (size,)):
-            raise ValueError(
+            raise DimensionError(
                 f"{function.name()} input {function.name_in(index)}: shape {array.shape}, "
                 f"expected ({n_samples}, {size}) or ({size},)"
             )

@@ -16,7 +16,7 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-from filters.errors import DimensionError
+from filters.errors import ConfigError, DimensionError, ModelKindError
 from identification.base_parameters import BaseParameters, base_parameters_from_observations
 from identification.compiled import CompiledLibrary, MappedFunctions, c_compiler
 from identification.robot import Robot
@@ -65,7 +65,7 @@ class DynamicModel:
         seed: int = 0,
     ):
         if elastic and not robot.is_elastic:
-            raise ValueError(f"robot {robot.name!r} has no elastic data (a [joint.elastic] table)")
+            raise ConfigError(f"robot {robot.name!r} has no elastic data (a [joint.elastic] table)")
         self.robot = robot
         self.elastic = elastic
         self.symbolic: SymbolicModel = build_symbolic_model(robot, elastic=elastic)
@@ -400,4 +400,4 @@ class DynamicModel:
         if self.elastic != elastic:
             kind = "an elastic" if elastic else "a rigid"
             hint = "" if elastic else " (use link_torque, motor_torque or total_torque)"
-            raise TypeError(f"{what} needs {kind} model{hint}")
+            raise ModelKindError(f"{what} needs {kind} model{hint}")

@@ -15,6 +15,8 @@ from typing import Literal
 
 import numpy as np
 
+from filters.errors import ConfigError
+
 INERTIAL_NAMES = ("XX", "XY", "XZ", "YY", "YZ", "ZZ", "MX", "MY", "MZ", "M")
 RIGID_DRIVE_NAMES = ("Ia", "Fv", "Fs")
 ELASTIC_DRIVE_NAMES = ("Ia", "Fva", "Fsa", "K", "Fvm", "Fsm")
@@ -170,7 +172,9 @@ class Robot:
             if elastic:
                 data = joint.elastic
                 if data is None:
-                    raise ValueError(f"robot {self.name!r}: joint {joint.name} has no elastic data")
+                    raise ConfigError(
+                        f"robot {self.name!r}: joint {joint.name} has no elastic data"
+                    )
                 drive = [joint.Ia, data.Fva, data.Fsa, data.K, data.Fvm, data.Fsm]
             else:
                 drive = [joint.Ia, joint.Fv, joint.Fs]

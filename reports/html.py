@@ -25,6 +25,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from filters.errors import ConfigError
 from reports.files import write_text_atomic
 from reports.tables import format_number, table_html
 
@@ -62,7 +63,7 @@ def image_data_uri(image: bytes) -> str:
     elif head.startswith(b"<?xml") or head.startswith(b"<svg") or b"<svg" in head:
         media = "image/svg+xml"
     else:
-        raise ValueError("image is neither PNG (signature bytes) nor SVG (an <svg> element)")
+        raise ConfigError("image is neither PNG (signature bytes) nor SVG (an <svg> element)")
     return f"data:{media};base64,{base64.b64encode(image).decode('ascii')}"
 
 

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from filters.errors import DimensionError
+from filters.errors import DimensionError, ModelKindError
 from identification import DynamicModel, load_robot
 from identification.compiled import CompiledLibrary
 from tests.helpers import random_states
@@ -112,9 +112,9 @@ def test_bad_shapes_raise_dimension_errors(tx40_model, call, message):
 
 
 def test_elastic_only_methods_refuse_the_rigid_model(tx40_model, elastic_model):
-    with pytest.raises(TypeError, match="elastic model"):
+    with pytest.raises(ModelKindError, match="elastic model"):
         tx40_model.link_torque(np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6))
-    with pytest.raises(TypeError, match="link_torque"):
+    with pytest.raises(ModelKindError, match="link_torque"):
         elastic_model.inverse_dynamics(np.zeros(6), np.zeros(6), np.zeros(6))
 
 

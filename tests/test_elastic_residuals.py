@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from filters import filter_by_name
+from filters.errors import ConfigError, ModelKindError
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
 from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
@@ -81,10 +82,10 @@ def test_fl1_position_term_is_within_its_quantization_bound(elastic_model, elast
 
 def test_rigid_model_is_refused_for_elastic_formulations(tx40_model, elastic_run):
     uncertainty = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=4)
-    with pytest.raises(TypeError, match="elastic model"):
+    with pytest.raises(ModelKindError, match="elastic model"):
         elastic_residual(tx40_model, elastic_run, uncertainty, filter_by_name("D1"), "fl1")
 
 
 def test_elastic_model_of_a_rigid_file_is_refused():
-    with pytest.raises(ValueError, match="no elastic data"):
+    with pytest.raises(ConfigError, match="no elastic data"):
         DynamicModel(load_robot("tx40"), elastic=True)

@@ -13,6 +13,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 from numpy.testing import assert_array_equal
 
+from filters.errors import ConfigError
 from fmus.build import build_plant_fmu, plant_sources
 from fmus.check import check_fmu
 from fmus.driver import FMUDriver
@@ -79,7 +80,7 @@ def test_fmi_version_is_part_of_the_cache_key():
     robot = load_robot("tx40")
     digests = {plant_sources(robot, fmi_version=v).digest for v in ("2.0", "3.0")}
     assert len(digests) == 2
-    with pytest.raises(ValueError, match="fmi_version"):
+    with pytest.raises(ConfigError, match="fmi_version"):
         plant_sources(robot, fmi_version="1.0")
 
 

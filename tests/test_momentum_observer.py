@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from filters import filter_by_name
+from filters.errors import DimensionError
 from workbench.detection import Collision, detect
 from workbench.momentum import (
     MomentumObserver,
@@ -216,12 +217,12 @@ def test_compiled_regressor_pass_equals_the_numpy_recursion(form):
 
 
 def test_compiled_regressor_pass_refuses_bad_columns_and_shapes():
-    """A column outside 0 … n_b − 1 and mismatched regressors raise ValueError naming them."""
+    """A column outside 0 … n_b − 1 and mismatched regressors raise DimensionError naming them."""
     y = np.zeros((10, 6, 4))
     observer = MomentumObserver(30.0, ts=TS)
-    with pytest.raises(ValueError, match=r"outside 0 … 3"):
+    with pytest.raises(DimensionError, match=r"outside 0 … 3"):
         observer.filter_regressor(y, y, np.array([1, 4]))
-    with pytest.raises(ValueError, match=r"\(10, 6, 3\)"):
+    with pytest.raises(DimensionError, match=r"\(10, 6, 3\)"):
         observer.filter_regressor(y, y[..., :3])
 
 

@@ -89,7 +89,7 @@ def test_image_kinds():
     assert image_data_uri(PNG_1X1).startswith("data:image/png;base64,")
     svg = b'<?xml version="1.0"?>\n<svg xmlns="http://www.w3.org/2000/svg"></svg>'
     assert image_data_uri(svg).startswith("data:image/svg+xml;base64,")
-    with pytest.raises(ValueError, match="neither PNG"):
+    with pytest.raises(ConfigError, match="neither PNG"):
         image_data_uri(b"GIF89a")
 
 

@@ -212,7 +212,7 @@ def test_invalid_toml_names_the_file(tmp_path):
 def test_standard_dh_file_without_elastic_data_refuses_elastic_model():
     from identification import DynamicModel
 
-    with pytest.raises(ValueError, match="no elastic data"):
+    with pytest.raises(ConfigError, match="no elastic data"):
         DynamicModel(load_robot("puma560"), elastic=True)
 
 

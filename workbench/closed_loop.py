@@ -23,6 +23,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from filters.errors import ConfigError, DimensionError
 from fmus.driver import FMUDriver
 from fmus.errors import FMUFault
 from fmus.fmu_file import read_checked_description
@@ -140,7 +141,7 @@ def simulate_closed_loop(
         fmu, n_steps=config.n_steps, ts=config.ts, t0=config.t0, mapping=mapping, start_values=start
     ) as driver:
         if driver.n != config.gains.n:
-            raise ValueError(f"gains for {config.gains.n} axes, the plant has {driver.n}")
+            raise DimensionError(f"gains for {config.gains.n} axes, the plant has {driver.n}")
         loop = _Loop(driver, config, reference.q)
         try:
             loop.run(progress)
@@ -206,7 +207,7 @@ class _Loop:
         elastic = driver.columns("theta") is not None
         motor = config.feedback == "motor" or (config.feedback == "auto" and elastic)
         if motor and not elastic:
-            raise ValueError("feedback 'motor' needs a plant with theta outputs (elastic)")
+            raise ConfigError("feedback 'motor' needs a plant with theta outputs (elastic)")
         self.motor_feedback = motor
         self.resolution = config.quantization.motor if motor else config.quantization.joint
         self.measured_all = driver.outputs[:, driver.columns("theta" if motor else "q")]

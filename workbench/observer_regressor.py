@@ -18,6 +18,7 @@ import functools
 
 import numpy as np
 
+from filters.errors import DimensionError
 from identification.compiled import build_library, c_compiler
 
 SOURCE = r"""
@@ -94,20 +95,20 @@ def filtered_regressor(
     ------
     ToolchainError
         When the kernel cannot be compiled.
-    ValueError
+    DimensionError
         On mismatched shapes or a column outside ``0 … n_b − 1``.
     """
     yp = np.ascontiguousarray(momentum_reg, dtype=float)
     yu = np.ascontiguousarray(input_reg, dtype=float)
     if yp.ndim != 3 or yp.shape != yu.shape:
-        raise ValueError(
+        raise DimensionError(
             f"observer regressors: shapes {yp.shape} and {yu.shape}, expected equal (N, n, n_b)"
         )
     samples, axes, width = yp.shape
     picked = np.ascontiguousarray(columns, dtype=np.int64)
     coefficients = [np.ascontiguousarray(v, dtype=float) for v in (a, g, c0, c1)]
     if any(v.shape != (axes,) for v in coefficients):
-        raise ValueError(f"observer coefficients: expected {axes} per axis")
+        raise DimensionError(f"observer coefficients: expected {axes} per axis")
     phi = np.empty((samples, axes, picked.size))
     status = _kernel()(
         samples,
@@ -121,5 +122,7 @@ def filtered_regressor(
         phi.ctypes.data,
     )
     if status != 0:
-        raise ValueError(f"observer regressor columns {picked.tolist()}: outside 0 … {width - 1}")
+        raise DimensionError(
+            f"observer regressor columns {picked.tolist()}: outside 0 … {width - 1}"
+        )
     return phi

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
+from filters.errors import ConfigError
 from identification.samples import TrajectorySamples
 
 PAPER_AMPLITUDE = 0.2
@@ -29,7 +30,7 @@ PAPER_FREQUENCIES = (0.7, 0.6, 0.5, 0.4, 0.3, 0.2)
 def _per_axis(value, n: int, name: str) -> np.ndarray:
     array = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
     if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be finite, got {value}")
+        raise ConfigError(f"{name} must be finite, got {value}")
     return array
 
 

@@ -85,7 +85,9 @@ def test_figures_and_tables_are_written(report_dir):
     for path in (report_dir / "figures").glob("*.png"):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     collision = pd.read_csv(report_dir / "tables" / "collision.csv")
-    assert list(collision["axis"]) == [1, 2, 3, 4, 5, 6]
+    for _, rows in collision.groupby("detector"):  # direct-D1 and each observer gain
+        assert list(rows["axis"]) == [1, 2, 3, 4, 5, 6]
+    assert collision["detector"].nunique() >= 2
     assert (report_dir / "summary.csv").exists() and (report_dir / "signals").is_dir()
 
 

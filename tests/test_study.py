@@ -90,14 +90,16 @@ def test_collisions_well_below_the_threshold_go_unseen_well_above_are_detected(s
     overshoots to about twice the step while the filtered acceleration lags, so "well above"
     means more than twice the amplitude)."""
     table = small_study.collision
-    assert list(table.columns[:2]) == ["axis", "amplitude"] and "detector" in table
+    assert list(table.columns[:2]) == ["axis", "amplitude"]
+    assert set(table["detector"]) == {"direct-D1", "observer-K30"} and len(table) == 2 * 6
     assert set(COLLISION_COLUMNS) <= set(table.columns)
     low = table["threshold_at_collision"] <= 0.6
     high = table["threshold_at_collision"] >= 1.8
     assert low.any() and high.any()  # the scenario has both kinds on tx40
     assert table.loc[low, "detected"].all()
     assert not table.loc[high, "detected"].any()
-    assert (table["static_min_detectable"] > table["min_detectable"]).sum() >= 4
+    direct = small_study.scenario_collision
+    assert (direct["static_min_detectable"] > direct["min_detectable"]).sum() >= 4
 
 
 def test_coverage_reports_online_and_true_state_rates(small_study):
@@ -110,6 +112,7 @@ def test_coverage_reports_online_and_true_state_rates(small_study):
     direct = coverage[coverage["detector"] == "direct-D1"]
     assert 0.0005 <= direct["outside_p_rate_true_states"].mean() <= 0.008
     assert (coverage["outside_p_rate"] >= 0).all() and len(coverage) == 24
+    assert coverage[["outside_d_rate", "outside_d_any"]].notna().all().all()
 
 
 def test_the_same_config_gives_the_same_numbers(small_config, small_study):

@@ -251,26 +251,52 @@ def compare_detectors(
 
 
 def observer_coverage_rows(
-    model, record, uncertainty, scheme, observer, config, *, skip: int, draws: int | None = None
+    model,
+    record,
+    uncertainty,
+    scheme,
+    observer,
+    config,
+    *,
+    skip: int,
+    draws: int | None = None,
+    computed: tuple | None = None,
+    label: str | None = None,
 ) -> list[dict]:
-    """Monte Carlo coverage of the observer's ±kσ_p: χ = χ* − δχ, δχ ~ N(0, Σ) seeded draws;
-    per axis the fraction of samples (and of trajectories) where |Φ_O(true) δχ| leaves the
-    online envelope (Φ_O at the estimated states) and the one at the true states."""
+    """Monte Carlo coverage of the observer's envelopes, one row per axis.
+
+    Parametric part: χ = χ* − δχ, δχ ~ N(0, Σ) seeded draws; the fraction of samples (and of
+    trajectories) where |Φ_O(true) δχ| leaves the online ±kσ_p (Φ_O at the estimated states) and
+    the one at the true states. Differentiation part: the fraction of samples where the actual
+    δr^d leaves its envelope, and whether it ever does.
+
+    Parameters
+    ----------
+    computed : tuple, optional
+        (ObserverAnalysis with the truth, Envelopes) of this record, uncertainty and observer,
+        when already computed; else they are.
+    label : str, optional
+        What the draws' seed is derived from (with ``config.seed``); default the observer's
+        label. The study passes each run's label, so that runs draw independently.
+    """
     draws = draws or config.monte_carlo_draws
-    analysis = observer_residual(model, record, uncertainty, scheme, observer, with_truth=False)
-    env = observer_envelopes(
-        model, analysis.states, uncertainty, scheme, observer, timepts=record.timepts,
-        kappa=config.kappa, k=config.k, **observer_bounds(model, record, scheme, config, skip),
-    )  # fmt: skip
+    if computed is None:
+        analysis = observer_residual(model, record, uncertainty, scheme, observer)
+        env = observer_envelopes(
+            model, analysis.states, uncertainty, scheme, observer, timepts=record.timepts,
+            kappa=config.kappa, k=config.k, **observer_bounds(model, record, scheme, config, skip),
+        )  # fmt: skip
+    else:
+        analysis, env = computed
     phi = observer_phi(model, observer, true_velocities(record, elastic=model.elastic))
     phi[:, :, coulomb_indices(model.base_names)] = 0.0
     phi = phi[skip:]
-    online = env.parametric[skip:]
     true_env = config.k * parametric_sigma(phi, uncertainty.covariance)
     rates = excursion_rates(
-        phi, online, true_env, uncertainty.covariance, draws=draws,
-        seed=derived_seed(config.seed, f"coverage-{observer.label}"),
+        phi, env.parametric[skip:], true_env, uncertainty.covariance, draws=draws,
+        seed=derived_seed(config.seed, f"coverage-{label or observer.label}"),
     )  # fmt: skip
+    outside_d = np.abs(analysis.differentiation_error[skip:]) > env.differentiation[skip:]
     return [
         {
             "detector": observer.label,
@@ -282,6 +308,8 @@ def observer_coverage_rows(
             "outside_p_trajectories": rates["online"][1, j],
             "outside_p_rate_true_states": rates["true"][0, j],
             "outside_p_trajectories_true_states": rates["true"][1, j],
+            "outside_d_rate": float(outside_d[:, j].mean()),
+            "outside_d_any": bool(outside_d[:, j].any()),
         }
         for j in range(model.n)
     ]

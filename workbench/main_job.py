@@ -108,14 +108,16 @@ def _collision_series(result: StudyResult) -> CollisionSeries:
             scenario.first + i * scenario.spacing,
             scenario.first + i * scenario.spacing + scenario.duration,
         )
-        for i, row in enumerate(result.collision.itertuples())
+        for i, row in enumerate(result.scenario_collision.itertuples())
     ]
     return CollisionSeries(
         label=run.label,
         timepts=run.analysis.timepts[keep],
         residual=run.analysis.residual[keep],
         threshold=run.envelopes.threshold()[keep],
-        static_threshold=result.collision.sort_values("axis")["static_min_detectable"].to_numpy(),
+        static_threshold=result.scenario_collision.sort_values("axis")[
+            "static_min_detectable"
+        ].to_numpy(),
         collisions=windows,
     )
 
@@ -166,10 +168,11 @@ def run_main_job(
 
 
 def verdict_lines(result: MainJobResult) -> list[str]:
-    """One short verdict per axis of the collision scenario."""
+    """One short verdict per axis of the collision scenario (the direct residual with the
+    scenario's filter; the observer's rows are in the collision and comparison tables)."""
     lines = []
     window = result.study.config.collision.duration
-    for row in result.study.collision.itertuples():
+    for row in result.study.scenario_collision.itertuples():
         if row.detected:
             seen = (
                 f"crosses the threshold after {row.delay_s * 1e3:.0f} ms, on "

@@ -90,8 +90,9 @@ class StudyResult:
         Per configuration and axis: maxima of the envelopes and of the actual errors, ε, and the
         counts of samples where an error left its envelope.
     collision : pandas.DataFrame
-        Per collision: threshold, detected, delay, false alarms, minimum detectable amplitude
-        (adaptive and static).
+        Per detector and collision: threshold, detected, delay, false alarms, minimum detectable
+        amplitude (adaptive and static); the direct residual with the scenario's filter, then
+        each observer gain.
     coverage : pandas.DataFrame
         Monte Carlo coverage of the envelopes against the nominal rate.
     findings : tuple of str
@@ -104,7 +105,8 @@ class StudyResult:
         What produced it.
     comparison : pandas.DataFrame or None
         Direct residual versus momentum observer on the collision scenario, per detector and
-        axis (None when no observer gain is configured, or for elastic models).
+        axis, at the study's κ and each ``observer_kappas`` (None when no observer gain is
+        configured).
     """
 
     summary: pd.DataFrame
@@ -115,6 +117,13 @@ class StudyResult:
     records: dict[str, ClosedLoopResult]
     config: StudyConfig
     comparison: pd.DataFrame | None = None
+
+    @property
+    def scenario_collision(self) -> pd.DataFrame:
+        """The collision rows of the scenario's own detector (the direct residual with the
+        scenario's filter), one per collision."""
+        detector = f"direct-{self.config.collision.differentiation}"
+        return self.collision[self.collision["detector"] == detector]
 
     def save(self, out_dir: str | Path) -> Path:
         """Write ``summary.csv``, ``collision.csv``, ``coverage.csv``, ``findings.txt`` and the
@@ -308,7 +317,7 @@ def _scenario_collisions(config: StudyConfig, n: int):
 
 def _head_to_head(plant, model, config, records, collision_run, collisions, filters, scheme):
     """The detector comparison at the study's κ and at each ``observer_kappas``: the table (with
-    a ``kappa`` column) and the verdicts."""
+    a ``kappa`` column), the verdicts, and the collision-table rows of each observer gain."""
     fmu, mapping = plant
     scenario = config.collision
     parameters = collision_run.run.parameters
@@ -333,7 +342,19 @@ def _head_to_head(plant, model, config, records, collision_run, collisions, filt
         simulate, model, config, parameters, collisions, filters, scheme
     )
     table = pd.concat([main.table.assign(kappa=config.kappa), *swept], ignore_index=True)
-    return table, (*main.verdicts, *sweep_verdicts)
+    observer_collisions = [
+        collision_rows(
+            run.detector,
+            collision_run.record.timepts,
+            (run.collision_residual, run.collision_threshold),
+            run.free_residual,
+            collisions,
+            skip=round(config.settle_time / config.ts),
+        )
+        for run in main.runs
+        if run.gain is not None
+    ]
+    return table, (*main.verdicts, *sweep_verdicts), observer_collisions
 
 
 def run_study(
@@ -406,6 +427,7 @@ def run_study(
         head_to_head = _head_to_head(
             (fmu, mapping), model, config, records, collision_run, collisions, filters, scheme
         )
+        collision_table = pd.concat([collision_table, *head_to_head[2]], ignore_index=True)
     step("collision scenario")
     coverage = pd.DataFrame(
         [
@@ -460,19 +482,42 @@ def _collision_study(plant, model, config, records, uncertainties, filters, coll
     free = analyse(
         model, records[scenario.trajectory], uncertainty, scheme, config, labels, formulation
     )
-    static = static_thresholds(free.analysis.residual, skip=skip)
-    verdict = detect(
+    table = collision_rows(
+        f"direct-{scenario.differentiation}",
         record.timepts,
-        run.analysis.residual,
-        run.envelopes.threshold(),
+        (run.analysis.residual, run.envelopes.threshold()),
+        free.analysis.residual,
         collisions,
-        static=static,
         skip=skip,
     )
+    return _CollisionRun(record, run), table
+
+
+def collision_rows(detector, timepts, hit, free_residual, collisions, *, skip) -> pd.DataFrame:
+    """The collision table of one detector: its adaptive verdict and, beside it, the best static
+    threshold (from its collision-free residual) with its own verdict.
+
+    Parameters
+    ----------
+    detector : str
+        The ``detector`` column (``direct-D1``, ``observer-K30`` …).
+    timepts : numpy.ndarray
+        (N,) time of the collision record (s).
+    hit : tuple of numpy.ndarray
+        (residual, adaptive threshold), each (N, n), on the collision record.
+    free_residual : numpy.ndarray
+        (M, n) the same detector's residual on the collision-free record.
+    collisions : sequence of Collision
+    skip : int
+        Samples of the initial transient left out.
+    """
+    residual, threshold = hit
+    static = static_thresholds(free_residual, skip=skip)
+    verdict = detect(timepts, residual, threshold, collisions, static=static, skip=skip)
     table = verdict.to_frame()
-    table["detector"] = f"direct-{scenario.differentiation}"
+    table["detector"] = detector
     table["static_to_adaptive"] = table["static_min_detectable"] / table["min_detectable"]
-    static_verdict = detect(record.timepts, run.analysis.residual, static, collisions, skip=skip)
+    static_verdict = detect(timepts, residual, static, collisions, skip=skip)
     table["static_detected"] = static_verdict.table["detected"].to_numpy()
     table["static_false_alarms"] = static_verdict.table["false_alarms"].to_numpy()
-    return _CollisionRun(record, run), table
+    return table

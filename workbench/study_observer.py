@@ -54,13 +54,14 @@ def observer_runs(model, records, uncertainties, scheme, scheme_name, config, sk
 
 
 def observer_coverage(model, records, runs, scheme, config, skip) -> list[dict]:
-    """Coverage rows of the observer's parametric envelope, one per run and axis."""
+    """Coverage rows of the observer's envelopes, one per run and axis."""
     rows = []
     for run in runs:
         observer = run.analysis.observer
         for row in observer_coverage_rows(
-            model, records[run.trajectory], run.parameters, scheme, observer, config, skip=skip
-        ):
+            model, records[run.trajectory], run.parameters, scheme, observer, config,
+            skip=skip, computed=(run.analysis, run.envelopes), label=run.label,
+        ):  # fmt: skip
             rows.append(
                 {
                     "trajectory": run.trajectory,

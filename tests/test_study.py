@@ -193,7 +193,8 @@ def test_elastic_study_runs_both_formulations():
     summary = direct.set_index(["formulation", "axis"])
     assert set(result.summary["formulation"]) == {"fl1", "fl2", "total-momentum"}
     assert {"direct-fl1-D1", "direct-fl2-D1"} <= set(result.summary["detector"])
-    assert result.comparison is not None and "direct-fl1-D1" in set(result.comparison["detector"])
+    assert result.comparison is not None
+    assert {"direct-fl1-D1", "direct-fl2-D1"} <= set(result.comparison["detector"])
     fl1 = summary.loc["fl1"]
     assert (fl1["position_max"] <= fl1["env_q_max"] * (1 + 1e-9)).all()
     assert (fl1["env_q_max"] > 0).all() and (summary.loc["fl2", "position_max"] == 0).all()

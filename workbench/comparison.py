@@ -86,9 +86,8 @@ def observer_bounds(model, record, scheme, config, skip) -> dict:
     return bounds
 
 
-def _direct(model, record, uncertainty, scheme, config, skip):
+def _direct(model, record, uncertainty, scheme, config, skip, formulation):
     if model.elastic:
-        formulation = config.residual_formulations()[0]
         analysis, states, _ = elastic_residual(
             model, record, uncertainty, scheme, formulation, with_truth=False
         )
@@ -133,18 +132,20 @@ def detector_runs(
     """Residuals and adaptive thresholds of every detector on both records.
 
     ``config`` is a :class:`workbench.study_config.StudyConfig` (``ts, kappa, k, settle_time,
-    bounds_from`` are used; for elastic models the direct residual is the config's first
-    formulation, labelled ``direct-fl1-D1`` …, and the observer uses the total momentum). The
-    observer's v_max, a_max come from the estimated motion of the collision-free record with
-    ``observer_scheme`` (the same bounds for all detectors).
+    bounds_from`` are used; for elastic models the direct residual runs in each of the config's
+    formulations, labelled ``direct-fl1-D1``, ``direct-fl2-D1`` …, and the observer uses the
+    total momentum). The observer's v_max, a_max come from the estimated motion of the
+    collision-free record with ``observer_scheme`` (the same bounds for all detectors).
     """
     skip = round(config.settle_time / config.ts)
     runs = []
-    prefix = f"direct-{config.residual_formulations()[0]}-" if model.elastic else "direct-"
-    for name, scheme in schemes.items():
-        free = _direct(model, free_record, uncertainty, scheme, config, skip)
-        hit = _direct(model, collision_record, uncertainty, scheme, config, skip)
-        runs.append(DetectorRun(f"{prefix}{name}", *free, *hit, gain=None))
+    formulations = config.residual_formulations() if model.elastic else ("rigid",)
+    for formulation in formulations:
+        prefix = f"direct-{formulation}-" if model.elastic else "direct-"
+        for name, scheme in schemes.items():
+            free = _direct(model, free_record, uncertainty, scheme, config, skip, formulation)
+            hit = _direct(model, collision_record, uncertainty, scheme, config, skip, formulation)
+            runs.append(DetectorRun(f"{prefix}{name}", *free, *hit, gain=None))
     bounds = observer_bounds(model, free_record, observer_scheme, config, skip)
     for gain in gains:
         observer = MomentumObserver(float(gain), ts=config.ts)
@@ -165,11 +166,10 @@ def comparison_rows(run: DetectorRun, timepts, collisions, skip: int) -> list[di
     for collision, row in zip(collisions, verdict.table.to_dict("records"), strict=True):
         j = collision.axis - 1
         free_alarm = np.abs(run.free_residual[skip:, j]) > run.free_threshold[skip:, j]
-        onset = row["threshold_at_collision"]
-        predicted = 0.0
+        predicted = np.nan  # the direct residual has no lag to predict from
         if run.gain is not None:
-            ratio = onset / collision.amplitude
-            predicted = -np.log1p(-ratio) / run.gain if ratio < 1.0 else np.inf
+            lag = MomentumObserver(run.gain)
+            predicted = float(lag.step_delay(collision.amplitude, row["threshold_at_collision"])[0])
         rows.append(
             {
                 "detector": run.detector,
@@ -237,7 +237,9 @@ def compare_detectors(
     gains: Sequence[float] = DEFAULT_GAINS,
 ) -> DetectorComparison:
     """Run the direct residual (each scheme) and the observer (each gain) on the same records
-    and χ*, and compare them (module docstring). Rigid model; ``config`` a StudyConfig."""
+    and χ*, and compare them (module docstring). Rigid or elastic model (the direct residual
+    then in each of the config's formulations, :func:`detector_runs`); ``config`` a
+    StudyConfig."""
     skip = round(config.settle_time / config.ts)
     runs = detector_runs(
         model, free_record, collision_record, uncertainty, config,

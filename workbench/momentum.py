@@ -220,11 +220,14 @@ class MomentumObserver:
         return self.recursion(held)
 
     def step_delay(self, amplitude, threshold) -> np.ndarray:
-        """t_d = −ln(1 − h/F)/K_O: when the lag's step response F(1 − e^{−K_O t}) reaches h
-        (inf where h ≥ F); broadcast over the axes' gains and the thresholds."""
+        """t_d = −ln(1 − |h|/|F|)/K_O: when the lag's step response F(1 − e^{−K_O t}) reaches the
+        threshold ±h (inf where |h| ≥ |F|, also for F = 0); broadcast over the axes' gains and
+        the thresholds."""
         gains = np.atleast_1d(np.asarray(self.gain, dtype=float))
-        ratio = np.asarray(threshold, dtype=float) / np.asarray(amplitude, dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.abs(np.asarray(threshold, dtype=float)) / np.abs(
+                np.asarray(amplitude, dtype=float)
+            )
             delay = -np.log1p(-np.minimum(ratio, 1.0)) / gains
         return np.where(ratio < 1.0, delay, np.inf)
 
@@ -292,8 +295,12 @@ class ObserverAnalysis:
 
     @property
     def gap(self) -> np.ndarray | None:
-        """The observer's ε: its discretization error (the counterpart of the direct residual's
-        |(20) − (21)| in the study's summary)."""
+        """The observer's ε in the study's summary: its discretization error δr_T.
+
+        Not the same quantity as the direct residual's |(20) − (21)|: on co-simulated data δr_T
+        also holds the plant's Coulomb friction jumping within a step at velocity reversals
+        (measured on tx40 T1: 0.5–5 N·m there, growing with K_O, against 1e-4–3e-3 N·m
+        elsewhere), which the observer's Coulomb envelope covers."""
         return self.discretization_error
 
     def to_frame(self) -> pd.DataFrame:

@@ -10,8 +10,8 @@ filter is again first order (:func:`absolute_filter`), so each worst case is one
   σ_p = sqrt(diag(Φ_O Σ Φ_Oᵀ)), Φ_O at the estimated states, Coulomb columns left out.
 - Differentiation: only |δq̇_j| ≤ b_d,j = A_d,j + kσ_d,j enters (no q̈*): δp = (∂p/∂v) δv with
   ∂p/∂q̇ = M̂ (and ∂p/∂θ̇ = Ĵ_mot), δβ = (Jᵀ − F̂_v) δq̇ (− F̂_vm δθ̇); the envelope is
-  |F_p|[|∂p/∂v| b] + |F_u|[|∂β/∂v| b]. Note |F_p| has DC gain 2g/(1 − a) ≈ 2K_O per unit
-  of δp: the observer's differentiation envelope grows with K_O.
+  |F_p|[|∂p/∂v| b] + |F_u|[|∂β/∂v| b]. Note |F_p| has the gain Σ|h_m| = 2g ≈ 2K_O per unit
+  of δp (h_0 = g, then g(a − 1)a^{m−1}): the observer's differentiation envelope grows with K_O.
 - Coulomb, as the direct residual does it: |F_u|[kσ_Fs + 2|F̂_s| z] with z the reversal zone
   (|q̇*| ≤ b_d, widened by the filter's memory), plus the velocity error of the friction's
   acceleration jump 2F_s/M at a reversal, δq̇ ≈ 2|F̂_s| τ_g / M̂_jj (τ_g the velocity filter's

@@ -122,8 +122,7 @@ class StudyResult:
     def scenario_collision(self) -> pd.DataFrame:
         """The collision rows of the scenario's own detector (the direct residual with the
         scenario's filter), one per collision."""
-        detector = f"direct-{self.config.collision.differentiation}"
-        return self.collision[self.collision["detector"] == detector]
+        return self.collision[self.collision["detector"] == scenario_detector(self.config)]
 
     def save(self, out_dir: str | Path) -> Path:
         """Write ``summary.csv``, ``collision.csv``, ``coverage.csv``, ``findings.txt`` and the
@@ -483,7 +482,7 @@ def _collision_study(plant, model, config, records, uncertainties, filters, coll
         model, records[scenario.trajectory], uncertainty, scheme, config, labels, formulation
     )
     table = collision_rows(
-        f"direct-{scenario.differentiation}",
+        scenario_detector(config),
         record.timepts,
         (run.analysis.residual, run.envelopes.threshold()),
         free.analysis.residual,
@@ -491,6 +490,15 @@ def _collision_study(plant, model, config, records, uncertainties, filters, coll
         skip=skip,
     )
     return _CollisionRun(record, run), table
+
+
+def scenario_detector(config: StudyConfig) -> str:
+    """The label of the collision scenario's direct residual: ``direct-D1`` (rigid) or
+    ``direct-fl1-D1`` (elastic, the config's first formulation), as in the comparison."""
+    scheme = config.collision.differentiation
+    if config.model == "elastic":
+        return f"direct-{config.residual_formulations()[0]}-{scheme}"
+    return f"direct-{scheme}"
 
 
 def collision_rows(detector, timepts, hit, free_residual, collisions, *, skip) -> pd.DataFrame:

@@ -72,20 +72,62 @@ def test_momentum_terms_match_the_dynamic_model(tx40_model):
     np.testing.assert_allclose(y_u @ m.base_values, beta, atol=1e-10)
 
 
-def test_ideal_observer_is_the_lagged_external_torque(tx40_model, t1_record):
-    """Exact χ and true velocities: r = L[τ_ext] up to the trapezoidal rule's error on u, which
-    per step is at most T²/12·max|d³p/dt³| and passes the unit-DC-gain lag unamplified
-    (bound estimated from the samples of p, times 2 for the finite differences)."""
+def discretization_tolerance(p: np.ndarray, form: str) -> np.ndarray:
+    """Bound on |r − L[τ_ext]| of the ideal observer, per axis, from the samples of p.
+
+    In the ideal case u_k = ṗ_k − τ_ext,k, so the drive differs from the lag of τ_ext by
+    g Δp_k − c0 ṗ_k − c1 ṗ_{k−1}: the trapezoidal rule's error (≤ T³/12·max|p⃛|) times g for the
+    exact and trapezoidal forms, the rectangle rule's (≤ T²/2·max|p̈|) times K_O for Euler; the
+    pole sums the per-step errors with the gain 1/(1 − a) = 1/(gT), so T²/12·max|p⃛| and
+    T/2·max|p̈|. Derivatives estimated by finite differences, times 2 for their error."""
+    derivatives = [p]
+    for _ in range(3):
+        derivatives.append(np.gradient(derivatives[-1], TS, axis=0))
+    if form == "euler":
+        return 2 * TS / 2 * np.abs(derivatives[2]).max(axis=0)
+    return 2 * TS**2 / 12 * np.abs(derivatives[3]).max(axis=0)
+
+
+@pytest.mark.parametrize("form", ["exact", "trapezoidal", "euler"])
+def test_ideal_observer_is_the_lagged_external_torque(tx40_model, t1_record, form):
+    """Exact χ and true velocities: r = L[τ_ext] (L the same form's lag) up to the form's
+    quadrature error on u (:func:`discretization_tolerance`)."""
     rec = t1_record
-    observer = MomentumObserver(30.0, ts=TS, torque_hold="linear")
+    observer = MomentumObserver(30.0, ts=TS, torque_hold="linear", form=form)
     analysis = observer_residual(
         tx40_model, rec, exact(tx40_model), filter_by_name("D1"), observer,
         states=true_velocities(rec, elastic=False),
     )  # fmt: skip
-    p = analysis.momentum
-    jerk = np.gradient(np.gradient(np.gradient(p, TS, axis=0), TS, axis=0), TS, axis=0)
-    tolerance = 2 * TS**2 / 12 * np.abs(jerk).max(axis=0)
+    tolerance = discretization_tolerance(analysis.momentum, form)
     assert np.all(np.abs(analysis.residual - analysis.lagged_external).max(axis=0) <= tolerance)
+    assert np.abs(analysis.lagged_external).max() > 0.9 * STEP.amplitude
+
+
+def test_ideal_elastic_observer_is_the_lagged_external_torque(elastic_model):
+    """Elastic joints, prescribed link and motor motions q(t), θ(t) (analytic derivatives), with
+    τ_ext the link equation (2) and τ_m the motor equation (3) they need: the total-momentum
+    observer with exact χ and true velocities gives r = L[τ_ext] up to the exact form's
+    quadrature error (:func:`discretization_tolerance`). Wrong motor momentum J_mot θ̇ or a
+    missing motor friction would leave errors of their own size (N·m)."""
+    t = np.arange(0.0, 3.0, TS)
+    arg, arg2 = OMEGA * t[:, None], 2 * OMEGA * t[:, None] + 0.3
+    q, qd, qdd = 0.2 * np.sin(arg), 0.2 * OMEGA * np.cos(arg), -0.2 * OMEGA**2 * np.sin(arg)
+    theta = q + 1e-3 * np.sin(arg2)
+    thetad = qd + 2e-3 * OMEGA * np.cos(arg2)
+    thetadd = qdd - 4e-3 * OMEGA**2 * np.sin(arg2)
+    tau_ext = elastic_model.link_torque(q, qd, qdd, theta)
+    record = SimpleNamespace(
+        timepts=t, q=q, qd=qd, thetad=thetad, q_meas=q, theta_meas=theta, tau_ext=tau_ext,
+        tau_m=elastic_model.motor_torque(q, theta, thetad, thetadd),
+    )  # fmt: skip
+    observer = MomentumObserver(30.0, ts=TS, torque_hold="linear")
+    analysis = observer_residual(
+        elastic_model, record, exact(elastic_model), filter_by_name("D1"), observer,
+        states=true_velocities(record, elastic=True),
+    )  # fmt: skip
+    tolerance = discretization_tolerance(analysis.momentum, "exact")
+    assert np.all(np.abs(analysis.residual - analysis.lagged_external).max(axis=0) <= tolerance)
+    assert np.all(np.abs(analysis.lagged_external).max(axis=0) > 1e-2)
 
 
 def test_parametric_part_is_the_observer_regressor_prediction(tx40_model, t1_record):
@@ -99,6 +141,36 @@ def test_parametric_part_is_the_observer_regressor_prediction(tx40_model, t1_rec
     base = observer_residual(tx40_model, rec, exact(tx40_model), scheme, observer, with_truth=False)
     phi = observer_phi(tx40_model, observer, run.states)
     np.testing.assert_allclose(run.residual - base.residual, phi @ u.error, rtol=0, atol=1e-9)
+
+
+def test_online_parametric_sigma_is_the_spread_of_perturbed_observer_runs(tx40_model, t1_record):
+    """σ_p of the observer's envelope (Φ_O from the compiled regressors, Coulomb columns out)
+    against runs of the observer itself (its momentum values, not the regressors) with χ* moved
+    by one standard deviation per uncertain non-Coulomb parameter, on the same estimated states:
+    U1 has a diagonal Σ, so σ_p² = Σ_c (r(χ* + σ_c e_c) − r(χ*))². Rounding tolerance 1e-9 N·m."""
+    u = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=6)
+    observer, scheme = MomentumObserver(30.0, ts=TS), filter_by_name("D1")
+    base = observer_residual(tx40_model, t1_record, u, scheme, observer, with_truth=False)
+    env = observer_envelopes(
+        tx40_model, base.states, u, scheme, observer, timepts=t1_record.timepts,
+        v_max=0.2 * OMEGA, a_max=0.2 * OMEGA**2, kappa=KAPPA,
+    )  # fmt: skip
+    coulomb = {i for i, name in enumerate(tx40_model.base_names) if name.startswith("Fs")}
+    variance = np.zeros_like(base.residual)
+    for c in range(tx40_model.n_b):
+        sigma = np.sqrt(u.covariance[c, c])
+        if c in coulomb or sigma == 0.0:
+            continue
+        moved = ParameterUncertainty(
+            "moved", u.names, u.estimate + sigma * np.eye(tx40_model.n_b)[c], u.covariance, None
+        )
+        run = observer_residual(
+            tx40_model, t1_record, moved, scheme, observer, with_truth=False, states=base.states
+        )
+        variance += (run.residual - base.residual) ** 2
+    np.testing.assert_allclose(env.sigma_p, np.sqrt(variance), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(env.parametric, 3.0 * env.sigma_p, rtol=1e-15)
+    assert env.sigma_p.max() > 1e-3
 
 
 def test_error_terms_split_the_residual(tx40_model, t1_record):

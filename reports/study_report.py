@@ -164,25 +164,42 @@ def _detection_part(section: Section, folder: Path, collision, coverage, series)
     section.table(coverage, caption="Coverage of the envelopes (tables/coverage.csv)")
 
 
+COMPARISON_PANELS = (
+    ("threshold_median", "median threshold (N·m)", True),
+    ("min_detectable", "minimum detectable amplitude (N·m)", True),
+    ("delay_ms", "detection delay (ms)", False),
+    ("alarms", "false alarms (free + collision run)", False),
+)
+"""Panels of the comparison figure: column, axis label, logarithmic."""
+
+
+def _own_setting(comparison: pd.DataFrame) -> pd.DataFrame:
+    """The rows at the study's own κ and speed (they come first)."""
+    for column in ("kappa", "speed"):
+        if column in comparison:
+            comparison = comparison[comparison[column] == comparison[column].iloc[0]]
+    return comparison.assign(
+        delay_ms=1e3 * comparison["delay_s"],
+        alarms=comparison["false_alarms_free"] + comparison["false_alarms"],
+    )
+
+
 def _comparison_figure(comparison: pd.DataFrame):
-    figure, axes = new_figure(size=(8.0, 3.8))
-    ax = axes[0, 0]
-    if "kappa" in comparison:  # the study's own encoder resolution comes first
-        comparison = comparison[comparison["kappa"] == comparison["kappa"].iloc[0]]
-    table = comparison.pivot(index="axis", columns="detector", values="min_detectable")
-    width = 0.8 / max(len(table.columns), 1)
-    for i, detector in enumerate(table.columns):
-        ax.bar(
-            table.index + (i - (len(table.columns) - 1) / 2) * width,
-            table[detector],
-            width=width,
-            label=detector,
-        )
-    ax.set_xlabel("axis")
-    ax.set_ylabel("minimum detectable amplitude (N·m)")
-    ax.set_yscale("log")
-    ax.legend(fontsize="small", ncols=2)
-    ax.grid(True, axis="y", alpha=0.3)
+    figure, axes = new_figure(nrows=2, ncols=2, size=(10.0, 6.5), sharex=True)
+    rows = _own_setting(comparison)
+    for ax, (column, label, log) in zip(axes.ravel(), COMPARISON_PANELS, strict=True):
+        table = rows.pivot(index="axis", columns="detector", values=column)
+        width = 0.8 / max(len(table.columns), 1)
+        for i, detector in enumerate(table.columns):
+            offset = (i - (len(table.columns) - 1) / 2) * width
+            ax.bar(table.index + offset, table[detector], width=width, label=detector)
+        ax.set_ylabel(label)
+        if log:
+            ax.set_yscale("log")
+        ax.grid(True, axis="y", alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("axis")
+    axes[0, 0].legend(fontsize="small", ncols=2)
     return figure
 
 
@@ -193,13 +210,15 @@ def _comparison_part(section: Section, folder: Path, comparison: pd.DataFrame) -
         "2006) with each gain K_O, each bounded the same way: threshold, minimum detectable "
         "amplitude, measured detection delay beside the lag's prediction t_d = −ln(1 − h/F)/K_O, "
         "false alarms on the collision-free and the collision runs; repeated at further "
-        "encoder resolutions κ (column kappa; the figure shows the study's own κ)."
+        "encoder resolutions κ and trajectory speeds (columns kappa and speed; the figure "
+        "shows the study's own κ and speed; a missing delay bar is a collision not detected)."
     )
     write_table_csv(comparison, folder, "comparison")
     saved = save_figure(_comparison_figure(comparison), folder, "comparison")
     section.figure(
         saved.png,
-        caption="Minimum detectable amplitude per axis and detector (figures/comparison.png)",
+        caption="Threshold, minimum detectable amplitude, detection delay and false alarms per "
+        "axis and detector (figures/comparison.png)",
     )
     section.table(comparison, caption="Detectors head to head (tables/comparison.csv)")
 

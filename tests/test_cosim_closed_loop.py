@@ -189,6 +189,19 @@ def test_trajectories_match_their_derivatives():
     )
 
 
+@pytest.mark.parametrize("trajectory", [SinusoidalTrajectory(), FilteredTriangularTrajectory()])
+def test_a_faster_trajectory_is_the_same_path_in_less_time(trajectory):
+    """at_speed(s) sampled at t equals the original sampled at s·t: q equal, q̇ times s, q̈ times
+    s². T1 analytically; T2 because the zero-order-hold discretization of the time-scaled filter
+    at T is that of the original at s·T (both to rounding, 1e-9 relative)."""
+    speed, timepts = 2.0, np.arange(0.0, 3.0, 1e-3)
+    fast = trajectory.at_speed(speed).sample(timepts)
+    slow = trajectory.sample(speed * timepts)
+    assert_allclose(fast.q, slow.q, rtol=1e-9, atol=1e-12)
+    assert_allclose(fast.qd, speed * slow.qd, rtol=1e-9, atol=1e-12)
+    assert_allclose(fast.qdd, speed**2 * slow.qdd, rtol=1e-9, atol=1e-9)
+
+
 def test_quantization_rejects_negative_resolution():
     with pytest.raises(ValueError, match="resolution"):
         EncoderQuantization(joint=-1.0)

@@ -73,6 +73,10 @@ def test_comparison_table_has_both_detectors(small_study):
     assert set(table["detector"]) == {"direct-D1", "observer-K30"}
     assert {"threshold_median", "min_detectable", "delay_s", "predicted_delay_s"} <= set(table)
     assert any("lowest minimum detectable" in finding for finding in small_study.findings)
+    settings = set(zip(table["kappa"], table["speed"], strict=True))
+    kappa = small_study.config.kappa
+    assert settings == {(kappa, 1.0), (1.5e-6, 1.0), (2.4e-5, 1.0), (kappa, 0.5), (kappa, 2.0)}
+    assert any(f.startswith("trajectory speed ×2") for f in small_study.findings)
 
 
 def test_approximation_gap_stays_below_the_paper_figures(small_study):
@@ -147,7 +151,7 @@ def test_study_command_writes_the_tables(tmp_path, small_config, capsys):
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("[study]\nspeed = 1\n", r"unknown key study\.speed; accepted keys are robot"),
+        ("[study]\nvelocity = 1\n", r"unknown key study\.velocity; accepted keys are robot"),
         ('[study]\nduration = "long"\n', r"study\.duration = 'long' must be a number"),
         ('[study]\ntrajectories = ["T3"]\n', r"'T3' is not one of 'T1', 'T2'"),
         ('[study]\nuncertainties = ["U9"]\n', r"'U9' is not one of"),

@@ -35,6 +35,7 @@ estimate = ""                  # an identification estimate.json (workbench iden
 differentiations = ["D1", "D2"]  # D1 (11), D2 (12), "backward", or filters of filters_file
 filters_file = ""              # a TOML file with [filters.NAME] num = [...], den = [...] tables
 duration = 10.0                # s per co-simulation, at ts
+speed = 1.0                    # trajectory speed: the frequencies f0 times this
 ts = 0.001                     # s
 kappa = 5.992112452678286e-06  # encoder resolution (rad): 15-bit motor encoder behind 32:1 gears
 k = 3.0                        # coverage factor of the envelopes (99.7 %)
@@ -44,6 +45,7 @@ bounds_from = "estimated"      # v_max, a_max of A_d, A_dd: "estimated", "refere
 monte_carlo_draws = 200        # draws of delta chi for the coverage of the envelopes
 observer_gains = [10.0, 30.0, 100.0]  # K_O (1/s) of the momentum observer compared; [] skips
 observer_kappas = [1.5e-6, 2.4e-5]    # the comparison repeated at these encoder resolutions
+observer_speeds = [0.5, 2.0]          # ... and at these trajectory speeds
 
 [study.collision]              # an external torque on each axis in turn
 trajectory = "T1"

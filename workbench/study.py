@@ -34,10 +34,10 @@ from workbench.sensors import EncoderQuantization, ExternalTorque
 from workbench.study_config import TRAJECTORIES, StudyConfig
 from workbench.study_observer import (
     comparison,
+    comparison_sweeps,
     favourable_verdicts,
     observer_coverage,
     observer_runs,
-    resolution_sweep,
 )
 from workbench.uncertainty import (
     ParameterUncertainty,
@@ -105,8 +105,8 @@ class StudyResult:
         What produced it.
     comparison : pandas.DataFrame or None
         Direct residual versus momentum observer on the collision scenario, per detector and
-        axis, at the study's κ and each ``observer_kappas`` (None when no observer gain is
-        configured).
+        axis, at the study's κ and speed and each ``observer_kappas`` and ``observer_speeds``
+        (None when no observer gain is configured).
     """
 
     summary: pd.DataFrame
@@ -145,9 +145,10 @@ class StudyResult:
 def simulate_trajectory(
     fmu, model, config: StudyConfig, trajectory: str, collisions=(), *, mapping=None
 ):
-    """Co-simulate the closed loop on one of the study's trajectories (``"T1"``, ``"T2"``)."""
+    """Co-simulate the closed loop on one of the study's trajectories (``"T1"``, ``"T2"``), at
+    the config's speed."""
     closed_loop = ClosedLoopConfig(  # the elastic plant feeds back the motor encoder
-        trajectory=TRAJECTORIES[trajectory],
+        trajectory=TRAJECTORIES[trajectory].at_speed(config.speed),
         gains=gains_from_robot(model),
         duration=config.duration,
         ts=config.ts,
@@ -315,8 +316,9 @@ def _scenario_collisions(config: StudyConfig, n: int):
 
 
 def _head_to_head(plant, model, config, records, collision_run, collisions, filters, scheme):
-    """The detector comparison at the study's κ and at each ``observer_kappas``: the table (with
-    a ``kappa`` column), the verdicts, and the collision-table rows of each observer gain."""
+    """The detector comparison at the study's κ and speed, then at each ``observer_kappas`` and
+    ``observer_speeds``: the table (with ``kappa`` and ``speed`` columns), the verdicts, and the
+    collision-table rows of each observer gain."""
     fmu, mapping = plant
     scenario = config.collision
     parameters = collision_run.run.parameters
@@ -337,10 +339,11 @@ def _head_to_head(plant, model, config, records, collision_run, collisions, filt
             fmu, model, swept_config, scenario.trajectory, external, mapping=mapping
         )
 
-    swept, sweep_verdicts = resolution_sweep(
+    swept, sweep_verdicts = comparison_sweeps(
         simulate, model, config, parameters, collisions, filters, scheme
     )
-    table = pd.concat([main.table.assign(kappa=config.kappa), *swept], ignore_index=True)
+    main_table = main.table.assign(kappa=config.kappa, speed=config.speed)
+    table = pd.concat([main_table, *swept], ignore_index=True)
     observer_collisions = [
         collision_rows(
             run.detector,

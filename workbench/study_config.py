@@ -15,6 +15,7 @@ the default robot)::
     differentiations = ["D1", "D2"]        # built-in schemes or filters of filters_file
     filters_file = ""                      # a TOML file with [filters.NAME] tables
     duration = 10.0                        # s per co-simulation
+    speed = 1.0                            # trajectory speed: frequencies f0 times this
     ts = 0.001                             # s
     kappa = 5.99e-6                        # encoder resolution (rad)
     k = 3.0                                # coverage factor of the envelopes
@@ -24,6 +25,7 @@ the default robot)::
     monte_carlo_draws = 200
     observer_gains = [10.0, 30.0, 100.0]   # K_O (1/s) of the momentum observer; [] to skip
     observer_kappas = [1.5e-6, 2.4e-5]     # further encoder resolutions for the comparison
+    observer_speeds = [0.5, 2.0]           # further trajectory speeds for the comparison
     [study.collision]                      # the collision scenario
     trajectory = "T1"
     uncertainty = "U1"
@@ -75,6 +77,7 @@ STUDY_SCHEMA = {
     "differentiations": Field(list, ["D1", "D2"]),
     "filters_file": Field(str, ""),
     "duration": Field(float, 10.0, minimum=0.01),
+    "speed": Field(float, 1.0, minimum=0.0),
     "ts": Field(float, 1e-3, minimum=1e-6),
     "kappa": Field(float, DEFAULT_RESOLUTION, minimum=0.0),
     "k": Field(float, 3.0, minimum=0.0),
@@ -84,6 +87,7 @@ STUDY_SCHEMA = {
     "monte_carlo_draws": Field(int, 200, minimum=1),
     "observer_gains": Field(list, [10.0, 30.0, 100.0]),
     "observer_kappas": Field(list, [1.5e-6, 2.4e-5]),
+    "observer_speeds": Field(list, [0.5, 2.0]),
     "collision": COLLISION_SCHEMA,
 }
 
@@ -116,6 +120,7 @@ class StudyConfig:
     differentiations: tuple[str, ...] = ("D1", "D2")
     filters_file: str = ""
     duration: float = 10.0
+    speed: float = 1.0
     ts: float = 1e-3
     kappa: float = DEFAULT_RESOLUTION
     k: float = 3.0
@@ -125,6 +130,7 @@ class StudyConfig:
     monte_carlo_draws: int = 200
     observer_gains: tuple[float, ...] = (10.0, 30.0, 100.0)
     observer_kappas: tuple[float, ...] = (1.5e-6, 2.4e-5)
+    observer_speeds: tuple[float, ...] = (0.5, 2.0)
     collision: CollisionScenario = field(default_factory=CollisionScenario)
     extra_uncertainties: tuple[UConfiguration, ...] = ()
     source: str = "<default>"
@@ -163,6 +169,7 @@ class StudyConfig:
             "formulations",
             "observer_gains",
             "observer_kappas",
+            "observer_speeds",
         ):
             values[key] = tuple(values[key])
         config = cls(**values, extra_uncertainties=extras, source=source)
@@ -199,7 +206,9 @@ class StudyConfig:
 
     def check(self) -> None:
         """Refuse names that do not resolve, naming the key and the accepted values."""
-        for key in ("observer_gains", "observer_kappas"):
+        if not self.speed > 0:
+            raise ConfigError(f"{self.source}: study.speed = {self.speed!r} must be positive")
+        for key in ("observer_gains", "observer_kappas", "observer_speeds"):
             for value in getattr(self, key):
                 if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
                     raise ConfigError(

@@ -109,31 +109,41 @@ def favourable_verdicts(summary) -> tuple[str, ...]:
     return tuple(verdicts)
 
 
-def resolution_sweep(simulate, model, config, uncertainty, collisions, filters, scheme):
-    """The comparison repeated at each encoder resolution of ``config.observer_kappas``.
+SWEEPS = {
+    "kappa": ("observer_kappas", "encoder resolution κ = {:.3g} rad"),
+    "speed": ("observer_speeds", "trajectory speed ×{:g} (f0 times this)"),
+}
+"""Setting swept → (config key of its values, how a verdict names the value)."""
 
-    ``simulate(config, collisions)`` co-simulates the collision trajectory at that config's κ
+
+def comparison_sweeps(simulate, model, config, uncertainty, collisions, filters, scheme):
+    """The comparison repeated at each encoder resolution of ``config.observer_kappas`` and each
+    trajectory speed of ``config.observer_speeds``, one setting changed at a time.
+
+    ``simulate(config, collisions)`` co-simulates the collision trajectory with that config
     (the closed loop feeds back the quantized encoder, so κ changes the motion too).
 
     Returns
     -------
     tables : list of pandas.DataFrame
-        One comparison table per κ, with a ``kappa`` column.
+        One comparison table per swept value, with ``kappa`` and ``speed`` columns.
     verdicts : tuple of str
-        Per κ, which detector has the lowest minimum detectable amplitude on how many axes.
+        Per swept value, which detector has the lowest minimum detectable amplitude on how many
+        axes.
     """
     tables, verdicts = [], []
-    for kappa in config.observer_kappas:
-        swept = replace(config, kappa=float(kappa))
-        free, hit = simulate(swept, ()), simulate(swept, collisions)
-        table = comparison(
-            model, free, hit, uncertainty, swept, collisions, filters, scheme
-        ).table.assign(kappa=float(kappa))
-        tables.append(table)
-        wins = table.loc[table.groupby("axis")["min_detectable"].idxmin(), "detector"]
-        ranking = ", ".join(f"{name} on {count}" for name, count in wins.value_counts().items())
-        verdicts.append(
-            f"encoder resolution κ = {kappa:.3g} rad: lowest minimum detectable "
-            f"amplitude — {ranking} of {table['axis'].nunique()} axes"
-        )
+    for setting, (key, describe) in SWEEPS.items():
+        for value in getattr(config, key):
+            swept = replace(config, **{setting: float(value)})
+            free, hit = simulate(swept, ()), simulate(swept, collisions)
+            table = comparison(
+                model, free, hit, uncertainty, swept, collisions, filters, scheme
+            ).table.assign(kappa=swept.kappa, speed=swept.speed)
+            tables.append(table)
+            wins = table.loc[table.groupby("axis")["min_detectable"].idxmin(), "detector"]
+            ranking = ", ".join(f"{name} on {n}" for name, n in wins.value_counts().items())
+            verdicts.append(
+                f"{describe.format(value)}: lowest minimum detectable amplitude — {ranking} of "
+                f"{table['axis'].nunique()} axes"
+            )
     return tables, tuple(verdicts)

@@ -13,7 +13,7 @@ Each returns positions, velocities and accelerations on a time grid ``timepts`` 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import signal
@@ -52,6 +52,11 @@ class SinusoidalTrajectory:
     frequency: object = PAPER_FREQUENCIES
     offset: object = 0.0
 
+    def at_speed(self, speed: float) -> SinusoidalTrajectory:
+        """The same path run ``speed`` times faster, q_s(t) = q(speed·t): velocities times
+        ``speed``, accelerations times ``speed``²."""
+        return replace(self, frequency=speed * np.asarray(self.frequency, dtype=float))
+
     def sample(self, timepts: np.ndarray) -> TrajectorySamples:
         """Positions, velocities and accelerations at ``timepts`` (analytic)."""
         n = np.size(self.frequency)
@@ -81,6 +86,15 @@ class FilteredTriangularTrajectory:
     frequency: object = PAPER_FREQUENCIES
     offset: object = 0.0
     filter_frequency: float = 5.0
+
+    def at_speed(self, speed: float) -> FilteredTriangularTrajectory:
+        """The same path run ``speed`` times faster, q_s(t) = q(speed·t): the wave's and the
+        filter's frequencies both times ``speed`` (exact for the continuous filter)."""
+        return replace(
+            self,
+            frequency=speed * np.asarray(self.frequency, dtype=float),
+            filter_frequency=speed * self.filter_frequency,
+        )
 
     def sample(self, timepts: np.ndarray) -> TrajectorySamples:
         """Filter the triangle wave on the grid ``timepts`` (uniform, as the filter assumes)."""

@@ -77,6 +77,14 @@ def test_comparison_table_has_both_detectors(small_study):
     kappa = small_study.config.kappa
     assert settings == {(kappa, 1.0), (1.5e-6, 1.0), (2.4e-5, 1.0), (kappa, 0.5), (kappa, 2.0)}
     assert any(f.startswith("trajectory speed ×2") for f in small_study.findings)
+    observer = table[table["detector"] == "observer-K30"]
+    lag = 1.0 - np.exp(-30.0 * 0.05)  # the K_O = 30 lag's step response at the 50 ms deadline
+    np.testing.assert_allclose(
+        observer["min_detectable_by_deadline"], observer["min_detectable"] / lag, rtol=1e-12
+    )
+    direct = table[table["detector"] == "direct-D1"]
+    assert (direct["min_detectable_by_deadline"] == direct["min_detectable"]).all()
+    assert direct["predicted_delay_s"].isna().all()
 
 
 def test_approximation_gap_stays_below_the_paper_figures(small_study):
@@ -157,6 +165,9 @@ def test_study_command_writes_the_tables(tmp_path, small_config, capsys):
         ('[study]\nuncertainties = ["U9"]\n', r"'U9' is not one of"),
         ('[study]\ndifferentiations = ["D7"]\n', "neither a built-in scheme"),
         ("[study.collision]\nwhen = 2\n", r"unknown key study\.collision\.when"),
+        ("[study]\nspeed = 0.0\n", r"study\.speed = 0\.0 must be positive"),
+        ("[study]\ndetection_deadline = 0.0\n", r"study\.detection_deadline = 0\.0 must be"),
+        ("[study]\nobserver_speeds = [-1.0]\n", r"study\.observer_speeds: -1\.0 must be"),
     ],
 )
 def test_bad_configs_name_the_key(tmp_path, text, message):

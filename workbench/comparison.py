@@ -52,7 +52,8 @@ class DetectorComparison:
     ----------
     table : pandas.DataFrame
         One row per detector and axis: ``detector, axis, threshold_median, min_detectable,
-        detected, delay_s, predicted_delay_s, false_alarms_free, false_alarms``.
+        deadline_s, min_detectable_by_deadline, detected, delay_s, predicted_delay_s,
+        false_alarms_free, false_alarms`` (:func:`comparison_rows`).
     verdicts : tuple of str
         Where each detector is favourable, stated from the table.
     runs : tuple of DetectorRun
@@ -157,8 +158,16 @@ def detector_runs(
     return runs
 
 
-def comparison_rows(run: DetectorRun, timepts, collisions, skip: int) -> list[dict]:
-    """The comparison table's rows of one detector, one per collision (= axis)."""
+def comparison_rows(
+    run: DetectorRun, timepts, collisions, skip: int, deadline: float = 0.05
+) -> list[dict]:
+    """The comparison table's rows of one detector, one per collision (= axis).
+
+    ``min_detectable_by_deadline`` is the smallest step collision the detector would flag
+    within ``deadline`` seconds: the observer's lag reaches F(1 − e^{−K_O t}), so it needs
+    F = h/(1 − e^{−K_O·deadline}); the direct residual follows τ_ext without a lag, so its figure
+    is its minimum detectable amplitude itself.
+    """
     verdict = detect(
         timepts, run.collision_residual, run.collision_threshold, collisions, skip=skip
     )
@@ -167,7 +176,9 @@ def comparison_rows(run: DetectorRun, timepts, collisions, skip: int) -> list[di
         j = collision.axis - 1
         free_alarm = np.abs(run.free_residual[skip:, j]) > run.free_threshold[skip:, j]
         predicted = np.nan  # the direct residual has no lag to predict from
+        by_deadline = row["min_detectable"]
         if run.gain is not None:
+            by_deadline = by_deadline / -np.expm1(-run.gain * deadline)
             lag = MomentumObserver(run.gain)
             predicted = float(lag.step_delay(collision.amplitude, row["threshold_at_collision"])[0])
         rows.append(
@@ -176,6 +187,8 @@ def comparison_rows(run: DetectorRun, timepts, collisions, skip: int) -> list[di
                 "axis": collision.axis,
                 "threshold_median": float(np.median(run.free_threshold[skip:, j])),
                 "min_detectable": row["min_detectable"],
+                "deadline_s": deadline,
+                "min_detectable_by_deadline": float(by_deadline),
                 "detected": row["detected"],
                 "delay_s": row["delay_s"],
                 "predicted_delay_s": predicted,
@@ -199,11 +212,12 @@ def comparison_verdicts(table: pd.DataFrame) -> tuple[str, ...]:
             f"with {best['detector']}"
         )
         direct = group[group["detector"].str.startswith("direct")]
-        if len(direct):
+        if (
+            len(direct)
+            and best["detector"] != direct.loc[direct["min_detectable"].idxmin()]["detector"]
+        ):
             ref = direct.loc[direct["min_detectable"].idxmin()]
-            line += (
-                f" ({ref['min_detectable'] / best['min_detectable']:.2g}× below {ref['detector']})"
-            )
+            line += f" ({_relation(ref['min_detectable'] / best['min_detectable'], ref)})"
         if fastest is not None:
             line += (
                 f"; fastest detection {1e3 * fastest['delay_s']:.0f} ms with {fastest['detector']}"
@@ -214,6 +228,13 @@ def comparison_verdicts(table: pd.DataFrame) -> tuple[str, ...]:
         "lowest threshold per axis: "
         + ", ".join(f"{name} on {count} axes" for name, count in wins.items())
     )
+    if "min_detectable_by_deadline" in table:
+        quick = table.loc[table.groupby("axis")["min_detectable_by_deadline"].idxmin()]
+        deadline = 1e3 * float(table["deadline_s"].iloc[0])
+        verdicts.append(
+            f"lowest amplitude detected within {deadline:.0g} ms (the observer's lag counted): "
+            + ", ".join(f"{d} on {n} axes" for d, n in quick["detector"].value_counts().items())
+        )
     alarms = table.groupby("detector")[["false_alarms_free", "false_alarms"]].sum()
     verdicts.append(
         "false alarms (free run / collision run, all axes): "
@@ -222,6 +243,13 @@ def comparison_verdicts(table: pd.DataFrame) -> tuple[str, ...]:
         )
     )
     return tuple(verdicts)
+
+
+def _relation(ratio: float, reference) -> str:
+    """How much lower than the reference detector, in words that survive a ratio near 1."""
+    if ratio < 1.05:
+        return f"on par with {reference['detector']}, within 5 %"
+    return f"{ratio:.2g}× below {reference['detector']}"
 
 
 def compare_detectors(
@@ -247,7 +275,11 @@ def compare_detectors(
     )  # fmt: skip
     timepts = np.asarray(collision_record.timepts)
     table = pd.DataFrame(
-        [r for run in runs for r in comparison_rows(run, timepts, collisions, skip)]
+        [
+            r
+            for run in runs
+            for r in comparison_rows(run, timepts, collisions, skip, config.detection_deadline)
+        ]
     )
     return DetectorComparison(table=table, verdicts=comparison_verdicts(table), runs=tuple(runs))
 

@@ -26,6 +26,7 @@ the default robot)::
     observer_gains = [10.0, 30.0, 100.0]   # K_O (1/s) of the momentum observer; [] to skip
     observer_kappas = [1.5e-6, 2.4e-5]     # further encoder resolutions for the comparison
     observer_speeds = [0.5, 2.0]           # further trajectory speeds for the comparison
+    detection_deadline = 0.05              # s: the comparison's amplitude detected within it
     [study.collision]                      # the collision scenario
     trajectory = "T1"
     uncertainty = "U1"
@@ -88,6 +89,7 @@ STUDY_SCHEMA = {
     "observer_gains": Field(list, [10.0, 30.0, 100.0]),
     "observer_kappas": Field(list, [1.5e-6, 2.4e-5]),
     "observer_speeds": Field(list, [0.5, 2.0]),
+    "detection_deadline": Field(float, 0.05, minimum=0.0),
     "collision": COLLISION_SCHEMA,
 }
 
@@ -131,6 +133,7 @@ class StudyConfig:
     observer_gains: tuple[float, ...] = (10.0, 30.0, 100.0)
     observer_kappas: tuple[float, ...] = (1.5e-6, 2.4e-5)
     observer_speeds: tuple[float, ...] = (0.5, 2.0)
+    detection_deadline: float = 0.05
     collision: CollisionScenario = field(default_factory=CollisionScenario)
     extra_uncertainties: tuple[UConfiguration, ...] = ()
     source: str = "<default>"
@@ -206,8 +209,11 @@ class StudyConfig:
 
     def check(self) -> None:
         """Refuse names that do not resolve, naming the key and the accepted values."""
-        if not self.speed > 0:
-            raise ConfigError(f"{self.source}: study.speed = {self.speed!r} must be positive")
+        for key in ("speed", "detection_deadline"):
+            if not getattr(self, key) > 0:
+                raise ConfigError(
+                    f"{self.source}: study.{key} = {getattr(self, key)!r} must be positive"
+                )
         for key in ("observer_gains", "observer_kappas", "observer_speeds"):
             for value in getattr(self, key):
                 if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:

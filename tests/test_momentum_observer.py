@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from filters import filter_by_name
-from filters.errors import DimensionError
+from filters.errors import ConfigError, DimensionError
 from workbench.detection import Collision, detect
 from workbench.momentum import (
     MomentumObserver,
@@ -261,7 +261,9 @@ def test_elastic_total_momentum_cancels_the_stiffness(elastic_model):
 @pytest.mark.parametrize(
     ("gain", "form", "text"),
     [(0.0, "exact", "0.0"), (-5.0, "exact", "-5.0"), (np.nan, "exact", "nan"),
-     (2000.0, "euler", "2000"), (2500.0, "trapezoidal", "2500")],
+     (2000.0, "euler", "2000"), (1500.0, "euler", "pole at -0.5"),
+     (2500.0, "trapezoidal", "2500"), ("30", "exact", "'30': must be a number"),
+     (np.float64(-1.0), "exact", "= -1.0 s")],
 )  # fmt: skip
 def test_bad_gains_are_refused_with_the_value(gain, form, text):
     """K_O ≤ 0, NaN, and K_O·T ≥ 2 in the Euler/trapezoidal forms raise ObserverGainError
@@ -322,3 +324,20 @@ def test_regressor_pass_without_a_compiler_is_the_numpy_recursion(monkeypatch):
     compiled = observer.filter_regressor(y_p, y_u, columns)
     monkeypatch.setattr("workbench.observer_regressor.available", lambda: False)
     np.testing.assert_array_equal(observer.filter_regressor(y_p, y_u, columns), compiled)
+
+
+def test_records_the_observer_cannot_run_on_are_refused(tx40_model, elastic_model, t1_record):
+    """A τ_m of the wrong shape, a filter or record at another sampling time, and an elastic
+    record without motor positions raise typed errors naming the signal and the values."""
+    u, scheme, observer = exact(tx40_model), filter_by_name("D1"), MomentumObserver(30.0, ts=TS)
+    short = SimpleNamespace(**{**vars(t1_record), "tau_m": t1_record.tau_m[:, :5]})
+    with pytest.raises(DimensionError, match=r"tau_m has shape \(4000, 5\), expected \(4000, 6\)"):
+        observer_residual(tx40_model, short, u, scheme, observer)
+    with pytest.raises(ConfigError, match=r"filter D1's ts is 0\.002 s but the observer's ts is"):
+        observer_residual(tx40_model, t1_record, u, filter_by_name("D1", ts=2e-3), observer)
+    with pytest.raises(ConfigError, match=r"the record's time step is 0\.001 s"):
+        observer_residual(
+            tx40_model, t1_record, u, filter_by_name("D1", ts=2e-3), MomentumObserver(30.0, ts=2e-3)
+        )
+    with pytest.raises(DimensionError, match="no theta_meas"):
+        observer_residual(elastic_model, t1_record, exact(elastic_model), scheme, observer)

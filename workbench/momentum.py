@@ -12,9 +12,9 @@ estimates q̇* only (no q̈*). Discretized on t_k = t0 + k T, every form reads
 
     r_k = a r_{k−1} + g (p̂_k − p̂_{k−1}) − c0 u_k − c1 u_{k−1},   r_0 = 0,
 
-- ``"euler"`` (the issue's form, backward rectangle): a = 1 − K_O T, g = K_O, c0 = K_O T,
-  c1 = 0. Stable only for 0 < K_O T < 2, and alternating in sign (not a lag) for K_O T > 1;
-  K_O T ≥ 2 is refused. Its pole differs from the exact one by O((K_O T)²).
+- ``"euler"`` (the forward form of De Luca et al., backward rectangle): a = 1 − K_O T, g = K_O,
+  c0 = K_O T, c1 = 0. Stable only for 0 < K_O T < 2, and alternating in sign (not a lag) for
+  K_O T > 1, which is refused. Its pole differs from the exact one by O((K_O T)²).
 - ``"trapezoidal"`` (Tustin): a = (2 − K_O T)/(2 + K_O T), g = 2K_O/(2 + K_O T),
   c0 = c1 = K_O T/(2 + K_O T). Stable for every K_O T > 0 but ringing (a < 0) for K_O T > 2,
   which is refused as no longer a lag.
@@ -42,7 +42,7 @@ import pandas as pd
 import scipy.signal
 
 from filters import DiscreteFilter, velocity_from_position
-from filters.errors import ConfigError
+from filters.errors import ConfigError, DimensionError
 from identification.momentum import MomentumModel
 from workbench import observer_regressor
 from workbench.residuals import without_coulomb
@@ -72,6 +72,34 @@ class ObserverCoefficients:
     c1: np.ndarray
 
 
+def _checked_gains(gain, ts: float, form: str) -> list[float]:
+    """The gains K_O as floats, or ObserverGainError (see :class:`MomentumObserver`)."""
+    raw = tuple(np.ravel(gain)) if isinstance(gain, tuple | list | np.ndarray) else (gain,)
+    for axis, value in enumerate(raw, start=1):
+        if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+            raise ObserverGainError(
+                f"observer gain K_O[axis {axis}] = {value!r}: must be a number (s⁻¹)"
+            )
+    gains = [float(v) for v in raw]
+    for axis, value in enumerate(gains, start=1):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ObserverGainError(
+                f"observer gain K_O[axis {axis}] = {value!r} s⁻¹: must be positive and finite"
+            )
+        if form == "exact":
+            continue
+        x = value * ts
+        pole, limit = (1.0 - x, 1.0) if form == "euler" else ((2 - x) / (2 + x), 2.0)
+        if pole < 0.0:
+            raise ObserverGainError(
+                f"observer gain K_O[axis {axis}] = {value:g} s⁻¹ with ts = {ts:g} s: "
+                f"K_O·T = {x:g} > {limit:g} puts the {form} form's pole at {pole:.3g} < 0 "
+                f"(alternating in sign, not a lag); lower K_O to {limit / ts:g} s⁻¹ or "
+                "less, or use form='exact'"
+            )
+    return gains
+
+
 @dataclass(frozen=True)
 class MomentumObserver:
     """A discrete generalized-momentum observer (see the module docstring).
@@ -90,8 +118,9 @@ class MomentumObserver:
     Raises
     ------
     ObserverGainError
-        For K_O ≤ 0 or non-finite, and for K_O T ≥ 2 in the Euler (unstable) and trapezoidal
-        (ringing) forms; the message names the axis and the value.
+        For K_O not a number, ≤ 0 or non-finite, and where the pole turns negative (alternating,
+        not a lag): K_O T > 1 in the Euler form (unstable from 2), K_O T > 2 in the trapezoidal
+        form; the message names the axis and the value.
     """
 
     gain: float | tuple[float, ...]
@@ -106,21 +135,8 @@ class MomentumObserver:
             raise ConfigError(f"torque_hold {self.torque_hold!r}: use zoh or linear")
         if not (math.isfinite(self.ts) and self.ts > 0.0):
             raise ConfigError(f"observer ts = {self.ts!r} s: must be positive and finite")
-        gains = np.atleast_1d(np.asarray(self.gain, dtype=float))
-        for axis, value in enumerate(gains, start=1):
-            if not (math.isfinite(value) and value > 0.0):
-                raise ObserverGainError(
-                    f"observer gain K_O[axis {axis}] = {value!r} s⁻¹: must be positive and finite"
-                )
-            if self.form != "exact" and value * self.ts >= 2.0:
-                why = "unstable" if self.form == "euler" else "ringing (pole < 0), not a lag"
-                raise ObserverGainError(
-                    f"observer gain K_O[axis {axis}] = {value:g} s⁻¹ with ts = {self.ts:g} s: "
-                    f"K_O·T = {value * self.ts:g} ≥ 2 is {why} in the {self.form} form; lower "
-                    f"K_O below {2.0 / self.ts:g} s⁻¹ or use form='exact'"
-                )
-        if gains.size > 1:
-            object.__setattr__(self, "gain", tuple(float(v) for v in gains))
+        gains = _checked_gains(self.gain, self.ts, self.form)
+        object.__setattr__(self, "gain", tuple(gains) if len(gains) > 1 else gains[0])
 
     @property
     def label(self) -> str:
@@ -328,6 +344,39 @@ def _model_part(momentum: MomentumModel, observer, states: VelocityStates, param
     return observer.residual(p, beta, None)
 
 
+def check_observer_inputs(model, record, scheme, observer, *, with_truth: bool, states=None):
+    """Refuse a record the observer cannot run on, before any work.
+
+    Raises
+    ------
+    DimensionError
+        A signal the run needs is missing (``theta_meas`` of an elastic plant; the plant's
+        ``q``, ``qd``, ``tau_ext`` for the error terms) or ``tau_m`` is not (N, n).
+    ConfigError
+        The record, the velocity filter and the observer do not share one sampling time.
+    """
+    needed = ["timepts", "tau_m"] + ([] if states is not None else ["q_meas"])
+    if model.elastic and states is None:
+        needed.append("theta_meas")
+    if with_truth:
+        needed += ["q", "qd", "tau_ext"] + (["thetad"] if model.elastic else [])
+    missing = [name for name in needed if getattr(record, name, None) is None]
+    if missing:
+        raise DimensionError(
+            f"the observer's record has no {', '.join(missing)} (needed: {', '.join(needed)})"
+        )
+    timepts = np.asarray(record.timepts, dtype=float)
+    shape = np.shape(record.tau_m)
+    if shape != (timepts.size, model.n):
+        raise DimensionError(f"tau_m has shape {shape}, expected ({timepts.size}, {model.n})")
+    step = float(timepts[1] - timepts[0]) if timepts.size > 1 else observer.ts
+    for what, ts in (("the record's time step", step), (f"filter {scheme.name}'s ts", scheme.ts)):
+        if not math.isclose(ts, observer.ts, rel_tol=1e-6):
+            raise ConfigError(
+                f"{what} is {ts:g} s but the observer's ts is {observer.ts:g} s: they must agree"
+            )
+
+
 def observer_residual(
     model,
     record,
@@ -359,6 +408,7 @@ def observer_residual(
     states : VelocityStates, optional
         Instead of estimating from ``record`` with ``scheme``.
     """
+    check_observer_inputs(model, record, scheme, observer, with_truth=with_truth, states=states)
     momentum = momentum_model(model)
     states = states or estimate_velocities(record, scheme, elastic=model.elastic)
     chi_star = uncertainty.estimate

@@ -12,6 +12,7 @@ import pytest
 
 from workbench.campaign import campaign_from_file
 from workbench.executors import DaskExecutor, InProcessExecutor, ProcessExecutor, run_campaign
+from workbench.study_config import CollisionScenario
 
 SMALL = """
 [study]
@@ -23,6 +24,7 @@ monte_carlo_draws = 20
 uncertainties = ["U1", "U2"]
 seeds = {start = 0, count = 2}
 coverage = true
+observer_gains = [30.0]
 """
 
 
@@ -49,7 +51,9 @@ def assert_same_tables(result, reference):
 def test_in_process_campaign_has_every_run_and_axis(campaign, reference):
     assert len(campaign.runs) == 4
     assert reference.failures.empty
-    assert len(reference.summary) == 4 * 6 and len(reference.coverage) == 4 * 6
+    assert len(reference.summary) == 4 * 2 * 6 and len(reference.coverage) == 4 * 2 * 6
+    assert set(reference.summary["detector"]) == {"direct-D1", "observer-K30"}
+    assert set(reference.coverage["detector"]) == {"direct-D1", "observer-K30"}
     assert list(reference.summary["run"]) == sorted(reference.summary["run"])
     assert set(reference.summary["seed"]) == {0, 1}
     assert (reference.out / "summary.csv").exists() and (reference.out / "coverage.csv").exists()
@@ -82,3 +86,25 @@ def test_dask_local_cluster_gives_the_same_rows(campaign, reference, tmp_path):
         cluster.close()
     assert result.failures.empty
     assert_same_tables(result, reference)
+
+
+def test_campaign_rows_are_the_study_rows(reference):
+    """The campaign's seed-0 runs against run_study with the same inputs (T1, U1 and U2, D1,
+    1 s, the observer at K_O = 30): the same summary numbers for both detectors. Tolerance
+    1e-12 relative: the campaign pins BLAS to one thread, the study does not (last bits)."""
+    from workbench.study import run_study
+    from workbench.study_config import StudyConfig
+
+    config = StudyConfig(
+        trajectories=("T1",), uncertainties=("U1", "U2"), differentiations=("D1",),
+        duration=1.0, monte_carlo_draws=20, observer_gains=(30.0,), observer_speeds=(),
+        observer_kappas=(),
+        collision=CollisionScenario(first=0.3, spacing=0.1, duration=0.05),
+    )  # fmt: skip
+    study = run_study(config).summary
+    campaign = reference.summary[reference.summary["seed"] == 0]
+    keys = ["detector", "uncertainty", "axis"]
+    numbers = ["env_p_max", "env_d_max", "dtau_p_max", "dtau_d_max", "eps_max"]
+    ours = campaign.sort_values(keys)[keys + numbers].reset_index(drop=True)
+    theirs = study.sort_values(keys)[keys + numbers].reset_index(drop=True)
+    pd.testing.assert_frame_equal(ours, theirs, check_exact=False, rtol=1e-12, atol=0.0)

@@ -17,6 +17,7 @@ optional; a list axis left out takes the study's value::
     k = [3.0]                                  # coverage factors, list or range
     seeds = {start = 0, count = 8}             # list or range
     coverage = false                           # also the Monte Carlo coverage rows
+    observer_gains = []                        # K_O (1/s): momentum observers on each run's data
     executor = "local"                         # or "processes", "dask"
     scheduler = ""                             # a Dask scheduler address ("" = LocalCluster)
     workers = 0                                # processes / LocalCluster workers (0 = cores)
@@ -46,10 +47,20 @@ from threadpoolctl import threadpool_limits
 
 from filters.errors import ConfigError
 from identification import DynamicModel, load_robot
+from workbench.comparison import observer_bounds, observer_coverage_rows
 from workbench.config import REQUIRED, Field, load_toml, read_table
 from workbench.coverage import coverage_rows
-from workbench.study import analyse, plant_of, simulate_trajectory, summary_rows
+from workbench.momentum import MomentumObserver
+from workbench.study import (
+    ConfigurationRun,
+    analyse,
+    detector_name,
+    plant_of,
+    simulate_trajectory,
+    summary_rows,
+)
 from workbench.study_config import TRAJECTORIES, BoundsSource, StudyConfig
+from workbench.study_observer import observer_run
 from workbench.uncertainty import (
     UConfiguration,
     derived_seed,
@@ -77,6 +88,7 @@ CAMPAIGN_SCHEMA = {
     "k": Field(AXIS, None),
     "seeds": Field(AXIS, None),
     "coverage": Field(bool, False),
+    "observer_gains": Field(list, []),
     "executor": Field(str, "local", choices=("local", "processes", "dask")),
     "scheduler": Field(str, ""),
     "workers": Field(int, 0, minimum=0),
@@ -134,11 +146,14 @@ class RunSettings:
     filters_file: str = ""
     estimate: str = ""
     coverage: bool = False
+    observer_gains: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
 class CampaignRun:
-    """One independent run: a plant, a trajectory, a parameter draw, a filter, a detector.
+    """One independent run: a plant, a trajectory, a parameter draw, a filter; the direct
+    residual and, on the same record and χ*, the momentum observer with each of the settings'
+    ``observer_gains`` (velocities from the run's filter).
 
     Attributes
     ----------
@@ -158,6 +173,9 @@ class CampaignRun:
     seed : int
         Seed of the run (its draws depend on it and on their label only).
     settings : RunSettings
+    observe : bool
+        Whether this run also runs the observers (for elastic plants only the first
+        formulation's run does: the total-momentum observer has no formulation).
     """
 
     plant: PlantSpec
@@ -169,6 +187,7 @@ class CampaignRun:
     k: float
     seed: int
     settings: RunSettings
+    observe: bool = True
 
     @property
     def uncertainty_name(self) -> str:
@@ -319,6 +338,7 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
         )
     }
     checked = replace(study, **{k: v for k, v in lists.items() if k != "trajectories"})
+    checked = replace(checked, observer_gains=tuple(table["observer_gains"]))
     checked.check()
     known = checked.uncertainty_configurations()
     percents = _numbers(table["percents"], "campaign.percents", source, integer=False)
@@ -342,14 +362,16 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
         filters_file=_absolute(study.filters_file),
         estimate=_absolute(study.estimate),
         coverage=table["coverage"],
+        observer_gains=tuple(float(g) for g in table["observer_gains"]),
     )
+    formulations = ("rigid",) if study.model == "rigid" else lists["formulations"]
     runs = tuple(
-        CampaignRun(plant, t, u, d, f, kappa, k, seed, settings)
+        CampaignRun(plant, t, u, d, f, kappa, k, seed, settings, observe=f == formulations[0])
         for plant in _plants(table, study, source)
         for t in lists["trajectories"]
         for u in configurations
         for d in lists["differentiations"]
-        for f in (("rigid",) if study.model == "rigid" else lists["formulations"])
+        for f in formulations
         for kappa in axes["kappa"]
         for k in axes["k"]
         for seed in axes["seeds"]
@@ -416,12 +438,42 @@ def _execute(run: CampaignRun, model, plant) -> RunRows:
     record = simulate_trajectory(fmu, model, config, run.trajectory, mapping=mapping)
     labels = (run.trajectory, run.uncertainty_name, run.differentiation)
     scheme = config.filters()[run.differentiation]
-    result = analyse(
-        model, record, _uncertainty(run, model, config), scheme, config, labels, run.formulation
-    )
+    uncertainty = _uncertainty(run, model, config)
+    results = [analyse(model, record, uncertainty, scheme, config, labels, run.formulation)]
+    if run.observe and run.settings.observer_gains:
+        bounds = observer_bounds(model, record, scheme, config, skip)
+        results += [
+            observer_run(
+                model, record, uncertainty, scheme, MomentumObserver(gain, ts=config.ts), config,
+                labels=labels, bounds=bounds, run_type=ConfigurationRun,
+            )
+            for gain in run.settings.observer_gains
+        ]  # fmt: skip
     inputs = run.inputs()
-    summary = [inputs | row for row in summary_rows(result, skip)]
+    summary = [inputs | row for result in results for row in summary_rows(result, skip)]
     coverage = []
     if run.settings.coverage:
-        coverage = [inputs | row for row in coverage_rows(model, record, result, config, skip=skip)]
+        coverage = [
+            inputs | row
+            for result in results
+            for row in _coverage_rows(model, record, result, scheme, config, skip)
+        ]
     return RunRows(summary, coverage)
+
+
+def _coverage_rows(model, record, result, scheme, config, skip) -> list[dict]:
+    """Coverage rows of one result: the direct residual's or the observer's."""
+    if result.detector == "direct":
+        rows = coverage_rows(model, record, result, config, skip=skip)
+        return [{"detector": detector_name(result)} | row for row in rows]
+    rows = observer_coverage_rows(
+        model, record, result.parameters, scheme, result.analysis.observer, config,
+        skip=skip, computed=(result.analysis, result.envelopes), label=result.label,
+    )  # fmt: skip
+    head = {
+        "trajectory": result.trajectory,
+        "uncertainty": result.uncertainty,
+        "differentiation": result.differentiation,
+        "formulation": result.formulation,
+    }
+    return [head | row for row in rows]

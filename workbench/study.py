@@ -249,7 +249,7 @@ def _analyse_elastic(model, record, uncertainty, scheme, config, labels, formula
     )
 
 
-def _detector_name(run: ConfigurationRun) -> str:
+def detector_name(run: ConfigurationRun) -> str:
     """``direct-D1``, ``direct-fl1-D1`` (elastic) or the observer's label."""
     if run.detector != "direct":
         return run.detector
@@ -281,7 +281,7 @@ def summary_rows(run: ConfigurationRun, skip: int) -> list[dict]:
             "outside_p": int(np.count_nonzero(dtau_p[:, j] > env_p[:, j])),
             "outside_d": int(np.count_nonzero(dtau_d[:, j] > env_d[:, j])),
             "formulation": run.formulation,
-            "detector": _detector_name(run),
+            "detector": detector_name(run),
             "env_c_max": env.coulomb[window, j].max(),
             "dtau_c_max": np.abs(a.coulomb_error[window, j]).max(),
             "threshold_max": threshold[:, j].max(),
@@ -433,7 +433,7 @@ def run_study(
     step("collision scenario")
     coverage = pd.DataFrame(
         [
-            {"detector": f"direct-{run.differentiation}", **row}
+            {"detector": detector_name(run), **row}
             for run in runs
             for row in coverage_rows(model, records[run.trajectory], run, config, skip=skip)
         ]

@@ -33,24 +33,31 @@ def observer_runs(model, records, uncertainties, scheme, scheme_name, config, sk
         for name, uncertainty in uncertainties.items():
             for gain in config.observer_gains:
                 observer = MomentumObserver(float(gain), ts=config.ts)
-                analysis = observer_residual(model, record, uncertainty, scheme, observer)
-                env = observer_envelopes(
-                    model, analysis.states, uncertainty, scheme, observer,
-                    timepts=record.timepts, kappa=config.kappa, k=config.k, **bounds,
+                run = observer_run(
+                    model, record, uncertainty, scheme, observer, config,
+                    labels=(trajectory, name, scheme_name), bounds=bounds, run_type=run_type,
                 )  # fmt: skip
-                runs.append(
-                    run_type(
-                        trajectory,
-                        name,
-                        scheme_name,
-                        parameters=uncertainty,
-                        analysis=analysis,
-                        envelopes=env,
-                        detector=observer.label,
-                        formulation="total-momentum" if model.elastic else "rigid",
-                    )
-                )
+                runs.append(run)
     return runs
+
+
+def observer_run(model, record, uncertainty, scheme, observer, config, *, labels, bounds, run_type):
+    """One observer run on a record: its analysis (with the truth) and envelopes, as a
+    ``run_type`` (:class:`workbench.study.ConfigurationRun`) labelled ``labels`` = (trajectory,
+    uncertainty, differentiation), with ``bounds`` from :func:`observer_bounds`."""
+    analysis = observer_residual(model, record, uncertainty, scheme, observer)
+    env = observer_envelopes(
+        model, analysis.states, uncertainty, scheme, observer,
+        timepts=record.timepts, kappa=config.kappa, k=config.k, **bounds,
+    )  # fmt: skip
+    return run_type(
+        *labels,
+        parameters=uncertainty,
+        analysis=analysis,
+        envelopes=env,
+        detector=observer.label,
+        formulation="total-momentum" if model.elastic else "rigid",
+    )
 
 
 def observer_coverage(model, records, runs, scheme, config, skip) -> list[dict]:
@@ -91,7 +98,7 @@ def comparison(
     )
 
 
-__all__ = ["comparison", "observer_coverage", "observer_runs"]
+__all__ = ["comparison", "observer_coverage", "observer_run", "observer_runs"]
 
 
 def favourable_verdicts(summary) -> tuple[str, ...]:

@@ -66,11 +66,16 @@ def _every(timepts: np.ndarray) -> slice:
     return slice(None, None, max(1, len(timepts) // PLOT_POINTS))
 
 
+def _error_symbol(label: str, part: str) -> str:
+    """δτ^p, δτ^d for the direct residual; δr^p, δr^d for the momentum observer's runs."""
+    return f"{'δr' if 'observer' in label else 'δτ'}^{part}"
+
+
 def _error_figure(series: EnvelopeSeries, part: str):
     errors = series.parametric_error if part == "p" else series.differentiation_error
     widths = series.parametric_envelope if part == "p" else series.differentiation_envelope
-    symbol = "δτ^p" if part == "p" else "δτ^d"
-    band = "±kσ_p" if part == "p" else "[δτ^d_min, δτ^d_max]"
+    symbol = _error_symbol(series.label, part)
+    band = "±kσ_p" if part == "p" else f"[{symbol}_min, {symbol}_max]"
     pick = _every(series.timepts)
     panels = [
         Panel(
@@ -125,7 +130,10 @@ def _uncertainty_part(section: Section, folder: Path, summary, series_list) -> N
         "±kσ_p envelope and the worst case [δτ^d_min, δτ^d_max] (Figs. 3 and 4 of the paper). "
         "The summary gives the maxima, ε = |(20) − (21)| and the samples where an actual error "
         "left its envelope; parametric_dominant_fraction says where the parametric part is the "
-        "larger one."
+        "larger one. Rows and figures labelled observer-K… are the generalized-momentum "
+        "observer's errors δr^p = Φ_O δχ and δr^d against its own envelopes, on the same data; "
+        "its eps_max is its discretization error, which also holds the plant's Coulomb friction "
+        "jumping within a step at velocity reversals, so it is not the ε of (20)–(21)."
     )
     section.table(summary, caption="Summary per configuration and axis (tables/summary.csv)")
     for series in series_list:
@@ -134,7 +142,8 @@ def _uncertainty_part(section: Section, folder: Path, summary, series_list) -> N
             saved = save_figure(_error_figure(series, part), folder, name)
             section.figure(
                 saved.png,
-                caption=f"{series.label}, δτ^{part} and its envelope (figures/{name}.png)",
+                caption=f"{series.label}, {_error_symbol(series.label, part)} and its envelope "
+                f"(figures/{name}.png)",
             )
 
 

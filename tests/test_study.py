@@ -141,6 +141,8 @@ def test_results_are_written_and_read_back(tmp_path, small_study):
     assert (out / "collision.csv").exists() and (out / "coverage.csv").exists()
     signals = pd.read_parquet(out / "signals" / "residual_T1_U1_D1.parquet")
     assert {"t", "r1", "dtau_p1", "dtau_d1", "env_p1", "env_d1"} <= set(signals.columns)
+    observer = pd.read_parquet(out / "signals" / "residual_T1_U1_D1_observer-K30.parquet")
+    assert {"t", "r1", "p1", "r_ext1", "dtau_p1", "env_p1", "env_c1"} <= set(observer.columns)
     assert not list(out.rglob(".*"))  # atomic writes leave no temporary files
 
 

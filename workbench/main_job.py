@@ -84,6 +84,15 @@ def _settled(result: StudyResult) -> slice:
     return slice(round(result.config.settle_time / result.config.ts), None)
 
 
+def _plotted(run, config) -> bool:
+    """Every direct run is plotted; the observer's only on the collision scenario's trajectory
+    and uncertainty (one figure pair per gain, not per configuration)."""
+    scenario = config.collision
+    if run.detector == "direct":
+        return True
+    return (run.trajectory, run.uncertainty) == (scenario.trajectory, scenario.uncertainty)
+
+
 def _envelope_series(result: StudyResult) -> list[EnvelopeSeries]:
     chosen = result.config.collision.differentiation
     keep = _settled(result)
@@ -97,7 +106,7 @@ def _envelope_series(result: StudyResult) -> list[EnvelopeSeries]:
             differentiation_envelope=run.envelopes.differentiation[keep],
         )
         for run in result.runs[:-1]
-        if run.differentiation == chosen
+        if run.differentiation == chosen and _plotted(run, result.config)
     ]
 
 

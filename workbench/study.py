@@ -98,7 +98,8 @@ class StudyResult:
     findings : tuple of str
         The paper's qualitative findings, checked on these results.
     runs : tuple of ConfigurationRun
-        The campaign's runs (with the collision run last).
+        The campaign's runs: the direct residual's, then the observer's (``detector`` =
+        ``observer-K30`` …), with the collision run last.
     records : dict
         Trajectory label → co-simulated signals (collision run under ``"<T>_collision"``).
     config : StudyConfig
@@ -449,7 +450,7 @@ def run_study(
         collision=collision_table,
         coverage=coverage,
         findings=findings,
-        runs=(*runs, collision_run.run),
+        runs=(*runs, *observed, collision_run.run),
         records=records,
         config=config,
         comparison=None if head_to_head is None else head_to_head[0],

@@ -17,6 +17,7 @@ from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
 from workbench.bench.timing import median_seconds
+from workbench.comparison import observer_bounds
 from workbench.envelopes import envelopes, motion_bounds
 from workbench.momentum import MomentumObserver, momentum_model, observer_residual
 from workbench.momentum_envelopes import observer_envelopes
@@ -48,9 +49,8 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
     def residual():
         return observer_residual(model, record, uncertainty, scheme, observer, with_truth=False)
 
-    def residual_and_envelopes():
+    def residual_and_envelopes():  # the bounds as the study takes them (config.bounds_from)
         analysis = residual()
-        qd = analysis.states.qd[skip:]
         return observer_envelopes(
             model,
             analysis.states,
@@ -58,10 +58,9 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
             scheme,
             observer,
             timepts=record.timepts,
-            v_max=np.abs(qd).max(axis=0),
-            a_max=np.abs(record.qdd[skip:]).max(axis=0),
             kappa=config.kappa,
             k=config.k,
+            **observer_bounds(model, record, scheme, config, skip),
         )
 
     states = residual().states

@@ -232,7 +232,7 @@ def comparison_verdicts(table: pd.DataFrame) -> tuple[str, ...]:
         quick = table.loc[table.groupby("axis")["min_detectable_by_deadline"].idxmin()]
         deadline = 1e3 * float(table["deadline_s"].iloc[0])
         verdicts.append(
-            f"lowest amplitude detected within {deadline:.0g} ms (the observer's lag counted): "
+            f"lowest amplitude detected within {deadline:g} ms (the observer's lag counted): "
             + ", ".join(f"{d} on {n} axes" for d, n in quick["detector"].value_counts().items())
         )
     alarms = table.groupby("detector")[["false_alarms_free", "false_alarms"]].sum()

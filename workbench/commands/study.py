@@ -14,9 +14,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "study",
         help="run the paper's study: [T, U, D] campaign, collision scenario, Monte Carlo",
-        description="Co-simulate the plant on each trajectory, evaluate the residual and its "
-        "envelopes for every [T_i, U_j, D_k], run the collision scenario and the Monte Carlo "
-        "coverage, and write summary.csv, collision.csv, coverage.csv and the signals.",
+        description="Co-simulate the plant on each trajectory, evaluate the direct residual and "
+        "its envelopes for every [T_i, U_j, D_k] and the generalized-momentum observer for each "
+        "gain of observer_gains on the same data, run the collision scenario, the head-to-head "
+        "comparison (repeated at observer_kappas and observer_speeds) and the Monte Carlo "
+        "coverage, and write summary.csv, collision.csv, coverage.csv, comparison.csv, "
+        "findings.csv and the signals (every table has a detector column).",
     )
     parser.add_argument("config", nargs="?", help="study configuration (TOML, [study] table)")
     parser.add_argument("--out", default="study-out", help="output folder (default study-out)")

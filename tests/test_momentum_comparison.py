@@ -53,11 +53,16 @@ def test_comparison_table_has_every_detector_and_axis(tx40_model, cosim):
 @pytest.mark.slow
 def test_observer_parametric_coverage_at_true_states_is_near_nominal(tx40_model, cosim):
     """At the true states Φ_O δχ is Gaussian with exactly σ_p: the sample rate outside ±3σ_p
-    must come out near the nominal 0.27 %. Tolerance: below 5 % on every axis (20 seeded draws
-    of strongly time-correlated trajectories make the Monte Carlo estimate coarse)."""
+    must come out near the nominal 0.27 %. Tolerance as for the direct residual (test_study):
+    the mean over the 6 axes of 200 seeded draws within 0.05 %–0.8 % (samples of one draw are
+    strongly correlated in time, so the spread is about that of 1200 independent draws); each
+    axis below 2 % (an envelope 0.7× too narrow would give 3.6 %)."""
     config, _, free, _, u = cosim
     rows = observer_coverage_rows(
-        tx40_model, free, u, filter_by_name("D1"), MomentumObserver(30.0), config, skip=200
-    )
-    assert len(rows) == 6
-    assert all(row["outside_p_rate_true_states"] < 0.05 for row in rows)
+        tx40_model, free, u, filter_by_name("D1"), MomentumObserver(30.0), config, skip=200,
+        draws=200,
+    )  # fmt: skip
+    rates = np.array([row["outside_p_rate_true_states"] for row in rows])
+    assert len(rows) == 6 and np.all(rates < 0.02)
+    assert 0.0005 <= rates.mean() <= 0.008
+    assert all(row["outside_d_rate"] == 0.0 for row in rows)

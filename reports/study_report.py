@@ -198,6 +198,7 @@ def _comparison_figure(comparison: pd.DataFrame):
     rows = _own_setting(comparison)
     for ax, (column, label, log) in zip(axes.ravel(), COMPARISON_PANELS, strict=True):
         table = rows.pivot(index="axis", columns="detector", values=column)
+        table = table[list(rows["detector"].unique())]  # the comparison's order, not sorted
         width = 0.8 / max(len(table.columns), 1)
         for i, detector in enumerate(table.columns):
             offset = (i - (len(table.columns) - 1) / 2) * width

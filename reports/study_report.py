@@ -183,10 +183,9 @@ COMPARISON_PANELS = (
 
 
 def _own_setting(comparison: pd.DataFrame) -> pd.DataFrame:
-    """The rows at the study's own κ and speed (they come first)."""
-    for column in ("kappa", "speed"):
-        if column in comparison:
-            comparison = comparison[comparison[column] == comparison[column].iloc[0]]
+    """The rows at the study's own κ and speed (``sweep`` = ``"none"``)."""
+    if "sweep" in comparison:
+        comparison = comparison[comparison["sweep"] == "none"]
     return comparison.assign(
         delay_ms=1e3 * comparison["delay_s"],
         alarms=comparison["false_alarms_free"] + comparison["false_alarms"],
@@ -220,8 +219,9 @@ def _comparison_part(section: Section, folder: Path, comparison: pd.DataFrame) -
         "2006) with each gain K_O, each bounded the same way: threshold, minimum detectable "
         "amplitude, measured detection delay beside the lag's prediction t_d = −ln(1 − h/F)/K_O, "
         "false alarms on the collision-free and the collision runs; repeated at further "
-        "encoder resolutions κ and trajectory speeds (columns kappa and speed; the figure "
-        "shows the study's own κ and speed; a missing delay bar is a collision not detected)."
+        "encoder resolutions κ and trajectory speeds (columns kappa, speed and sweep; the figure "
+        "shows the study's own κ and speed, sweep = none; a missing delay bar is a collision not "
+        "detected). Verdicts rank, per axis, only the detectors without false alarms there."
     )
     write_table_csv(comparison, folder, "comparison")
     saved = save_figure(_comparison_figure(comparison), folder, "comparison")

@@ -68,11 +68,24 @@ def test_keys_are_stable_and_change_with_any_input():
         ({"trajectory": ["T1"]}, "unknown key campaign.trajectory"),
         ({"uncertainties": ["U9"]}, "'U9'"),
         ({"executor": "threads"}, "campaign.executor"),
+        ({"observer_gains": [-1.0]}, r"campaign\.observer_gains: -1\.0 must be a positive"),
     ],
 )
 def test_bad_values_are_refused_with_the_key(table, message):
     with pytest.raises(ConfigError, match=message):
         campaign(table)
+
+
+@pytest.mark.parametrize("key", ["observer_gains", "observer_kappas", "detection_deadline"])
+def test_study_keys_campaigns_do_not_use_are_refused(key):
+    with pytest.raises(ConfigError, match=rf"study\.{key} is not used by campaigns"):
+        campaign({}, study=STUDY | {key: [30.0] if key != "detection_deadline" else 0.1})
+
+
+def test_the_study_speed_reaches_every_run():
+    runs = campaign({}, study=STUDY | {"speed": 2.0}).runs
+    assert all(run.study_config().speed == 2.0 for run in runs)
+    assert runs[0].key != campaign({}).runs[0].key  # the speed is part of the run's key
 
 
 def test_dry_run_lists_the_runs(tmp_path, capsys):

@@ -90,8 +90,8 @@ def test_dask_local_cluster_gives_the_same_rows(campaign, reference, tmp_path):
 
 def test_campaign_rows_are_the_study_rows(reference):
     """The campaign's seed-0 runs against run_study with the same inputs (T1, U1 and U2, D1,
-    1 s, the observer at K_O = 30): the same summary numbers for both detectors. Tolerance
-    1e-12 relative: the campaign pins BLAS to one thread, the study does not (last bits)."""
+    1 s, the observer at K_O = 30): the same summary and coverage numbers for both detectors.
+    Tolerance 1e-12 relative: the campaign pins BLAS to one thread, the study does not."""
     from workbench.study import run_study
     from workbench.study_config import StudyConfig
 
@@ -101,10 +101,13 @@ def test_campaign_rows_are_the_study_rows(reference):
         observer_kappas=(),
         collision=CollisionScenario(first=0.3, spacing=0.1, duration=0.05),
     )  # fmt: skip
-    study = run_study(config).summary
-    campaign = reference.summary[reference.summary["seed"] == 0]
+    study = run_study(config)
     keys = ["detector", "uncertainty", "axis"]
-    numbers = ["env_p_max", "env_d_max", "dtau_p_max", "dtau_d_max", "eps_max"]
-    ours = campaign.sort_values(keys)[keys + numbers].reset_index(drop=True)
-    theirs = study.sort_values(keys)[keys + numbers].reset_index(drop=True)
-    pd.testing.assert_frame_equal(ours, theirs, check_exact=False, rtol=1e-12, atol=0.0)
+    for table, numbers in (
+        ("summary", ["env_p_max", "env_d_max", "dtau_p_max", "dtau_d_max", "eps_max"]),
+        ("coverage", ["outside_p_rate", "outside_p_rate_true_states", "outside_d_rate"]),
+    ):
+        ours = getattr(reference, table)
+        ours = ours[ours["seed"] == 0].sort_values(keys)[keys + numbers].reset_index(drop=True)
+        theirs = getattr(study, table).sort_values(keys)[keys + numbers].reset_index(drop=True)
+        pd.testing.assert_frame_equal(ours, theirs, check_exact=False, rtol=1e-12, atol=0.0)

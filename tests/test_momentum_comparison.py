@@ -11,8 +11,8 @@ from workbench.comparison import compare_detectors, observer_coverage_rows
 from workbench.detection import paper_collisions
 from workbench.momentum import MomentumObserver
 from workbench.sensors import ExternalTorque
-from workbench.study import simulate_trajectory
 from workbench.study_config import StudyConfig
+from workbench.study_runs import simulate_trajectory
 from workbench.uncertainty import U1, derived_seed, draw_uncertainty
 
 

@@ -263,7 +263,8 @@ def test_elastic_total_momentum_cancels_the_stiffness(elastic_model):
     [(0.0, "exact", "0.0"), (-5.0, "exact", "-5.0"), (np.nan, "exact", "nan"),
      (2000.0, "euler", "2000"), (1500.0, "euler", "pole at -0.5"),
      (2500.0, "trapezoidal", "2500"), ("30", "exact", "'30': must be a number"),
-     (np.float64(-1.0), "exact", "= -1.0 s")],
+     (np.float64(-1.0), "exact", "= -1.0 s"), ((), "exact", "none given"),
+     ([30.0, "x"], "exact", r"axis 2\] = 'x'")],
 )  # fmt: skip
 def test_bad_gains_are_refused_with_the_value(gain, form, text):
     """K_O ≤ 0, NaN, and K_O·T ≥ 2 in the Euler/trapezoidal forms raise ObserverGainError

@@ -8,6 +8,7 @@ import pytest
 
 from filters.errors import ConfigError
 from workbench.cli import main
+from workbench.momentum import MomentumObserver
 from workbench.study import run_study
 from workbench.study_config import CollisionScenario, StudyConfig
 
@@ -77,11 +78,13 @@ def test_comparison_table_has_both_detectors(small_study):
     kappa = small_study.config.kappa
     assert settings == {(kappa, 1.0), (1.5e-6, 1.0), (2.4e-5, 1.0), (kappa, 0.5), (kappa, 2.0)}
     assert any(f.startswith("trajectory speed ×2") for f in small_study.findings)
-    observer = table[table["detector"] == "observer-K30"]
-    lag = 1.0 - np.exp(-30.0 * 0.05)  # the K_O = 30 lag's step response at the 50 ms deadline
-    np.testing.assert_allclose(
-        observer["min_detectable_by_deadline"], observer["min_detectable"] / lag, rtol=1e-12
-    )
+    observer = table[(table["detector"] == "observer-K30") & (table["sweep"] == "none")]
+    for row in observer.itertuples():  # a step of that amplitude through the discrete lag
+        response = MomentumObserver(30.0, ts=1e-3).lag(
+            np.full((200, 1), row.min_detectable_by_deadline)
+        )
+        crossing = 1e-3 * np.argmax(response[:, 0] >= row.min_detectable * (1 - 1e-12))
+        assert abs(crossing - row.deadline_s) <= 1e-3  # reaches h at the deadline, ± one sample
     direct = table[table["detector"] == "direct-D1"]
     assert (direct["min_detectable_by_deadline"] == direct["min_detectable"]).all()
     assert direct["predicted_delay_s"].isna().all()

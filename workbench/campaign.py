@@ -1,10 +1,11 @@
 """Campaigns: a declarative list of independent runs of the study, each a pure function of its
 inputs and seed.
 
-A campaign file is a study file (its ``[study]`` table gives the shared settings: duration, ts,
-settle_time, bounds_from, monte_carlo_draws, filters_file, estimate, model, extra
-U-configurations) with a ``[campaign]`` table whose axes are crossed into runs. Every key is
-optional; a list axis left out takes the study's value::
+A campaign file is a study file (its ``[study]`` table gives the shared settings: duration,
+speed, ts, settle_time, bounds_from, monte_carlo_draws, filters_file, estimate, model, extra
+U-configurations; the keys of the collision scenario and the comparison, :data:`STUDY_ONLY`, are
+refused) with a ``[campaign]`` table whose axes are crossed into runs. Every key is optional; a
+list axis left out takes the study's value::
 
     [campaign]
     robots = ["tx40"]                          # catalog names or robot files
@@ -47,20 +48,19 @@ from threadpoolctl import threadpool_limits
 
 from filters.errors import ConfigError
 from identification import DynamicModel, load_robot
-from workbench.comparison import observer_bounds, observer_coverage_rows
+from workbench.comparison import observer_bounds
 from workbench.config import REQUIRED, Field, load_toml, read_table
 from workbench.coverage import coverage_rows
 from workbench.momentum import MomentumObserver
-from workbench.study import (
-    ConfigurationRun,
+from workbench.study_config import TRAJECTORIES, BoundsSource, StudyConfig
+from workbench.study_observer import observer_coverage_of, observer_run
+from workbench.study_runs import (
     analyse,
     detector_name,
     plant_of,
     simulate_trajectory,
     summary_rows,
 )
-from workbench.study_config import TRAJECTORIES, BoundsSource, StudyConfig
-from workbench.study_observer import observer_run
 from workbench.uncertainty import (
     UConfiguration,
     derived_seed,
@@ -139,6 +139,7 @@ class RunSettings:
     paths absolute)."""
 
     duration: float = 10.0
+    speed: float = 1.0
     ts: float = 1e-3
     settle_time: float = 0.2
     bounds_from: BoundsSource = "estimated"
@@ -241,6 +242,7 @@ class CampaignRun:
             differentiations=(self.differentiation,),
             filters_file=s.filters_file,
             duration=s.duration,
+            speed=s.speed,
             ts=s.ts,
             kappa=self.kappa,
             k=self.k,
@@ -314,6 +316,20 @@ def _plants(table: dict, study: StudyConfig, source: str) -> tuple[PlantSpec, ..
     return tuple(plant(robot) for robot in table["robots"] or ()) + tuple(plants)
 
 
+STUDY_ONLY = frozenset(
+    {"observer_gains", "observer_kappas", "observer_speeds", "detection_deadline", "collision"}
+)
+"""Keys of the ``[study]`` table that a campaign file refuses: campaign runs do not use them."""
+
+
+def _check_gains(gains, source: str) -> None:
+    for value in gains:
+        if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+            raise ConfigError(
+                f"{source}: campaign.observer_gains: {value!r} must be a positive number (1/s)"
+            )
+
+
 def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") -> Campaign:
     """Build a campaign from a parsed TOML document (``[study]`` and ``[campaign]``, module
     docstring), checking every key.
@@ -326,6 +342,13 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
     unknown = sorted(set(data) - {"study", "campaign"})
     if unknown:
         raise ConfigError(f"{source}: unknown table {unknown[0]}; accepted: study, campaign")
+    unused = sorted(STUDY_ONLY & set(data.get("study", {})))
+    if unused:
+        raise ConfigError(
+            f"{source}: study.{unused[0]} is not used by campaigns (each run is one configuration "
+            "without the collision scenario and the comparison); the observer's gains are "
+            "campaign.observer_gains"
+        )
     study = StudyConfig.from_mapping({"study": data.get("study", {})}, source=source)
     table = read_table(data.get("campaign", {}), CAMPAIGN_SCHEMA, path="campaign", source=source)
     lists = {
@@ -338,8 +361,8 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
         )
     }
     checked = replace(study, **{k: v for k, v in lists.items() if k != "trajectories"})
-    checked = replace(checked, observer_gains=tuple(table["observer_gains"]))
     checked.check()
+    _check_gains(table["observer_gains"], source)
     known = checked.uncertainty_configurations()
     percents = _numbers(table["percents"], "campaign.percents", source, integer=False)
     configurations = [known[name] for name in lists["uncertainties"]]
@@ -355,6 +378,7 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
     }
     settings = RunSettings(
         duration=study.duration,
+        speed=study.speed,
         ts=study.ts,
         settle_time=study.settle_time,
         bounds_from=study.bounds_from,
@@ -445,7 +469,7 @@ def _execute(run: CampaignRun, model, plant) -> RunRows:
         results += [
             observer_run(
                 model, record, uncertainty, scheme, MomentumObserver(gain, ts=config.ts), config,
-                labels=labels, bounds=bounds, run_type=ConfigurationRun,
+                labels=labels, bounds=bounds,
             )
             for gain in run.settings.observer_gains
         ]  # fmt: skip
@@ -466,14 +490,4 @@ def _coverage_rows(model, record, result, scheme, config, skip) -> list[dict]:
     if result.detector == "direct":
         rows = coverage_rows(model, record, result, config, skip=skip)
         return [{"detector": detector_name(result)} | row for row in rows]
-    rows = observer_coverage_rows(
-        model, record, result.parameters, scheme, result.analysis.observer, config,
-        skip=skip, computed=(result.analysis, result.envelopes), label=result.label,
-    )  # fmt: skip
-    head = {
-        "trajectory": result.trajectory,
-        "uncertainty": result.uncertainty,
-        "differentiation": result.differentiation,
-        "formulation": result.formulation,
-    }
-    return [head | row for row in rows]
+    return observer_coverage_of(model, record, result, scheme, config, skip)

@@ -20,11 +20,17 @@ import numpy as np
 import pandas as pd
 
 from filters import DiscreteFilter
+from workbench.comparison_verdicts import comparison_verdicts
 from workbench.coverage import excursion_rates, nominal_rate
 from workbench.detection import Collision, count_excursions, detect
 from workbench.elastic_residuals import elastic_envelopes, elastic_residual
-from workbench.envelopes import envelopes, motion_bounds, parametric_sigma
-from workbench.momentum import MomentumObserver, observer_residual, true_velocities
+from workbench.envelopes import Envelopes, envelopes, motion_bounds, parametric_sigma
+from workbench.momentum import (
+    MomentumObserver,
+    ObserverAnalysis,
+    observer_residual,
+    true_velocities,
+)
 from workbench.momentum_envelopes import observer_envelopes, observer_phi
 from workbench.residuals import coulomb_indices, estimate_states, rigid_residual
 from workbench.uncertainty import ParameterUncertainty, derived_seed
@@ -110,12 +116,50 @@ def _direct(model, record, uncertainty, scheme, config, skip, formulation):
     return analysis.residual, env.threshold()
 
 
-def _observer(model, record, uncertainty, scheme, observer, config, bounds):
-    analysis = observer_residual(model, record, uncertainty, scheme, observer, with_truth=False)
+def observe(
+    model,
+    record,
+    uncertainty: ParameterUncertainty,
+    scheme: DiscreteFilter,
+    observer: MomentumObserver,
+    config,
+    bounds: dict,
+    *,
+    with_truth: bool = True,
+) -> tuple[ObserverAnalysis, Envelopes]:
+    """The observer's residual (and, with the truth, its error terms) and its envelopes.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+    record
+        Co-simulated signals (:class:`workbench.recording.ClosedLoopResult`).
+    uncertainty : ParameterUncertainty
+        χ* and Σ_χ*.
+    scheme : filters.DiscreteFilter
+        The velocity filter.
+    observer : MomentumObserver
+    config
+        A :class:`workbench.study_config.StudyConfig` (``kappa`` and ``k`` are used).
+    bounds : dict
+        The motion bounds, from :func:`observer_bounds`.
+    with_truth : bool
+        Also split the residual's error terms (simulation only).
+    """
+    analysis = observer_residual(
+        model, record, uncertainty, scheme, observer, with_truth=with_truth
+    )
     env = observer_envelopes(
         model, analysis.states, uncertainty, scheme, observer, timepts=record.timepts,
         kappa=config.kappa, k=config.k, **bounds,
     )  # fmt: skip
+    return analysis, env
+
+
+def _observer(model, record, uncertainty, scheme, observer, config, bounds):
+    analysis, env = observe(
+        model, record, uncertainty, scheme, observer, config, bounds, with_truth=False
+    )
     return analysis.residual, env.threshold()
 
 
@@ -159,14 +203,20 @@ def detector_runs(
 
 
 def comparison_rows(
-    run: DetectorRun, timepts, collisions, skip: int, deadline: float = 0.05
+    run: DetectorRun, timepts, collisions, skip: int, *, deadline: float
 ) -> list[dict]:
     """The comparison table's rows of one detector, one per collision (= axis).
 
-    ``min_detectable_by_deadline`` is the smallest step collision the detector would flag
-    within ``deadline`` seconds: the observer's lag reaches F(1 − e^{−K_O t}), so it needs
-    F = h/(1 − e^{−K_O·deadline}); the direct residual follows τ_ext without a lag, so its figure
-    is its minimum detectable amplitude itself.
+    With h the minimum detectable amplitude (the median threshold over the collision's window,
+    :mod:`workbench.detection`):
+
+    - ``predicted_delay_s`` (observer only) is the lag's t_d = −ln(1 − h/F)/K_O for the step of
+      amplitude F (inf where h ≥ F);
+    - ``min_detectable_by_deadline`` is the smallest step the detector flags within
+      t_max = min(``deadline``, the collision's duration): the observer's lag reaches
+      F(1 − e^{−K_O t}), so it needs F = h/(1 − e^{−K_O t_max}); the direct residual follows τ_ext
+      without a lag of its own (its velocity and acceleration filters' few samples aside), so
+      its figure is h.
     """
     verdict = detect(
         timepts, run.collision_residual, run.collision_threshold, collisions, skip=skip
@@ -175,19 +225,20 @@ def comparison_rows(
     for collision, row in zip(collisions, verdict.table.to_dict("records"), strict=True):
         j = collision.axis - 1
         free_alarm = np.abs(run.free_residual[skip:, j]) > run.free_threshold[skip:, j]
-        predicted = np.nan  # the direct residual has no lag to predict from
-        by_deadline = row["min_detectable"]
+        threshold = row["min_detectable"]
+        predicted, by_deadline = np.nan, threshold  # the direct residual has no lag
+        window = min(deadline, collision.duration)
         if run.gain is not None:
-            by_deadline = by_deadline / -np.expm1(-run.gain * deadline)
             lag = MomentumObserver(run.gain)
-            predicted = float(lag.step_delay(collision.amplitude, row["threshold_at_collision"])[0])
+            by_deadline = threshold / -np.expm1(-run.gain * window)
+            predicted = float(lag.step_delay(collision.amplitude, threshold)[0])
         rows.append(
             {
                 "detector": run.detector,
                 "axis": collision.axis,
                 "threshold_median": float(np.median(run.free_threshold[skip:, j])),
-                "min_detectable": row["min_detectable"],
-                "deadline_s": deadline,
+                "min_detectable": threshold,
+                "deadline_s": window,
                 "min_detectable_by_deadline": float(by_deadline),
                 "detected": row["detected"],
                 "delay_s": row["delay_s"],
@@ -197,59 +248,6 @@ def comparison_rows(
             }
         )
     return rows
-
-
-def comparison_verdicts(table: pd.DataFrame) -> tuple[str, ...]:
-    """Per axis the detector with the lowest minimum detectable amplitude and the fastest
-    detection, and overall counts, from the numbers of ``table``."""
-    verdicts = []
-    for axis, group in table.groupby("axis"):
-        best = group.loc[group["min_detectable"].idxmin()]
-        detected = group[group["detected"]]
-        fastest = detected.loc[detected["delay_s"].idxmin()] if len(detected) else None
-        line = (
-            f"axis {axis}: lowest minimum detectable amplitude {best['min_detectable']:.3g} N·m "
-            f"with {best['detector']}"
-        )
-        direct = group[group["detector"].str.startswith("direct")]
-        if (
-            len(direct)
-            and best["detector"] != direct.loc[direct["min_detectable"].idxmin()]["detector"]
-        ):
-            ref = direct.loc[direct["min_detectable"].idxmin()]
-            line += f" ({_relation(ref['min_detectable'] / best['min_detectable'], ref)})"
-        if fastest is not None:
-            line += (
-                f"; fastest detection {1e3 * fastest['delay_s']:.0f} ms with {fastest['detector']}"
-            )
-        verdicts.append(line)
-    wins = table.loc[table.groupby("axis")["min_detectable"].idxmin(), "detector"].value_counts()
-    verdicts.append(
-        "lowest threshold per axis: "
-        + ", ".join(f"{name} on {count} axes" for name, count in wins.items())
-    )
-    if "min_detectable_by_deadline" in table:
-        quick = table.loc[table.groupby("axis")["min_detectable_by_deadline"].idxmin()]
-        deadline = 1e3 * float(table["deadline_s"].iloc[0])
-        verdicts.append(
-            f"lowest amplitude detected within {deadline:g} ms (the observer's lag counted): "
-            + ", ".join(f"{d} on {n} axes" for d, n in quick["detector"].value_counts().items())
-        )
-    alarms = table.groupby("detector")[["false_alarms_free", "false_alarms"]].sum()
-    verdicts.append(
-        "false alarms (free run / collision run, all axes): "
-        + ", ".join(
-            f"{d} {int(r.false_alarms_free)}/{int(r.false_alarms)}" for d, r in alarms.iterrows()
-        )
-    )
-    return tuple(verdicts)
-
-
-def _relation(ratio: float, reference) -> str:
-    """How much lower than the reference detector, in words that survive a ratio near 1."""
-    if ratio < 1.05:
-        return f"on par with {reference['detector']}, within 5 %"
-    return f"{ratio:.2g}× below {reference['detector']}"
 
 
 def compare_detectors(
@@ -278,7 +276,9 @@ def compare_detectors(
         [
             r
             for run in runs
-            for r in comparison_rows(run, timepts, collisions, skip, config.detection_deadline)
+            for r in comparison_rows(
+                run, timepts, collisions, skip, deadline=config.detection_deadline
+            )
         ]
     )
     return DetectorComparison(table=table, verdicts=comparison_verdicts(table), runs=tuple(runs))
@@ -314,14 +314,10 @@ def observer_coverage_rows(
         label. The study passes each run's label, so that runs draw independently.
     """
     draws = draws or config.monte_carlo_draws
-    if computed is None:
-        analysis = observer_residual(model, record, uncertainty, scheme, observer)
-        env = observer_envelopes(
-            model, analysis.states, uncertainty, scheme, observer, timepts=record.timepts,
-            kappa=config.kappa, k=config.k, **observer_bounds(model, record, scheme, config, skip),
-        )  # fmt: skip
-    else:
-        analysis, env = computed
+    bounds = None if computed else observer_bounds(model, record, scheme, config, skip)
+    analysis, env = computed or observe(
+        model, record, uncertainty, scheme, observer, config, bounds
+    )
     phi = observer_phi(model, observer, true_velocities(record, elastic=model.elastic))
     phi[:, :, coulomb_indices(model.base_names)] = 0.0
     phi = phi[skip:]

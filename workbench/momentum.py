@@ -74,7 +74,12 @@ class ObserverCoefficients:
 
 def _checked_gains(gain, ts: float, form: str) -> list[float]:
     """The gains K_O as floats, or ObserverGainError (see :class:`MomentumObserver`)."""
-    raw = tuple(np.ravel(gain)) if isinstance(gain, tuple | list | np.ndarray) else (gain,)
+    if isinstance(gain, np.ndarray):
+        raw = tuple(gain.ravel().tolist())
+    else:
+        raw = tuple(gain) if isinstance(gain, tuple | list) else (gain,)
+    if not raw:
+        raise ObserverGainError("observer gain K_O: none given (one for all axes, or one per axis)")
     for axis, value in enumerate(raw, start=1):
         if isinstance(value, bool) or not isinstance(value, int | float | np.number):
             raise ObserverGainError(

@@ -14,70 +14,36 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from filters.errors import ConfigError
-from fmus.build import build_plant_fmu
-from fmus.variables import read_variable_map
 from identification import DynamicModel, load_robot
-from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
-from workbench.controller import gains_from_robot
+from workbench.comparison_verdicts import favourable_verdicts
 from workbench.coverage import coverage_rows
 from workbench.detection import detect, paper_collisions, static_thresholds
-from workbench.elastic_residuals import elastic_envelopes, elastic_residual
-from workbench.envelopes import Envelopes, envelopes, motion_bounds
 from workbench.findings import qualitative_findings
 from workbench.recording import ClosedLoopResult, save_frame
-from workbench.residuals import ResidualAnalysis, rigid_residual
-from workbench.sensors import EncoderQuantization, ExternalTorque
-from workbench.study_config import TRAJECTORIES, StudyConfig
+from workbench.sensors import ExternalTorque
+from workbench.study_config import StudyConfig
 from workbench.study_observer import (
     comparison,
     comparison_sweeps,
-    favourable_verdicts,
     observer_coverage,
     observer_runs,
 )
-from workbench.uncertainty import (
-    ParameterUncertainty,
-    derived_seed,
-    draw_uncertainty,
-    uncertainty_from_estimate,
+from workbench.study_runs import (
+    ConfigurationRun,
+    analyse,
+    detector_name,
+    plant_of,
+    simulate_trajectory,
+    summary_rows,
+    uncertainties_of,
 )
 
 logger = logging.getLogger(__name__)
 
 Progress = Callable[[str, int, int], None]
-
-
-@dataclass(frozen=True)
-class ConfigurationRun:
-    """One [T, U, D] configuration: its parameters, residual analysis and envelopes."""
-
-    trajectory: str
-    uncertainty: str
-    differentiation: str
-    parameters: ParameterUncertainty
-    analysis: ResidualAnalysis
-    envelopes: Envelopes
-    formulation: str = "rigid"
-    position_error: np.ndarray | None = None
-    detector: str = "direct"
-
-    @property
-    def label(self) -> str:
-        """``"T1_U1_D1"`` (``…_fl1`` for an elastic formulation, ``…_observer-K30`` for the
-        momentum observer)."""
-        label = f"{self.trajectory}_{self.uncertainty}_{self.differentiation}"
-        if self.formulation != "rigid":
-            label = f"{label}_{self.formulation}"
-        return label if self.detector == "direct" else f"{label}_{self.detector}"
-
-    def signals(self) -> pd.DataFrame:
-        """Residual, error terms and envelopes in one table (design.md column names)."""
-        envelope = self.envelopes.to_frame().drop(columns="t")
-        return pd.concat([self.analysis.to_frame(), envelope], axis=1)
 
 
 @dataclass(frozen=True)
@@ -143,160 +109,6 @@ class StudyResult:
         return out
 
 
-def simulate_trajectory(
-    fmu, model, config: StudyConfig, trajectory: str, collisions=(), *, mapping=None
-):
-    """Co-simulate the closed loop on one of the study's trajectories (``"T1"``, ``"T2"``), at
-    the config's speed."""
-    closed_loop = ClosedLoopConfig(  # the elastic plant feeds back the motor encoder
-        trajectory=TRAJECTORIES[trajectory].at_speed(config.speed),
-        gains=gains_from_robot(model),
-        duration=config.duration,
-        ts=config.ts,
-        quantization=EncoderQuantization(joint=config.kappa, motor=config.kappa),
-        collisions=tuple(collisions),
-    )
-    return simulate_closed_loop(fmu, closed_loop, mapping=mapping)
-
-
-def _uncertainties(config: StudyConfig, model) -> dict[str, ParameterUncertainty]:
-    result = {}
-    for name, configuration in config.uncertainty_configurations().items():
-        if configuration is None:
-            estimate = config.load_estimate()
-            if estimate.names != model.base_names:
-                raise ConfigError(
-                    f"{config.estimate}: its base parameters ({len(estimate.names)}) are not "
-                    f"those of {model.robot.name!r} ({model.n_b})"
-                )
-            result[name] = uncertainty_from_estimate(estimate, label=name)
-        else:
-            result[name] = draw_uncertainty(
-                configuration,
-                model.base_names,
-                model.base_values,
-                seed=derived_seed(config.seed, name),
-            )
-    return result
-
-
-def plant_of(config: StudyConfig, robot, model):
-    """The plant FMU to drive and its variable map: the external ``fmu`` of the config, or the
-    robot's built-in plant (built once, cached)."""
-    if config.fmu:
-        mapping = read_variable_map(config.map) if config.map else None
-        return Path(config.fmu), mapping
-    return build_plant_fmu(robot, elastic=model.elastic), None
-
-
-def _bounds(config: StudyConfig, record, states, skip: int, side="joint"):
-    return motion_bounds(
-        record,
-        states.qd,
-        states.qdd,
-        skip=skip,
-        source=config.bounds_from,
-        ts=config.ts,
-        side=side,
-    )
-
-
-def analyse(
-    model, record, uncertainty, scheme, config: StudyConfig, labels, formulation="rigid"
-) -> ConfigurationRun:
-    """Residual and envelopes of one configuration on one co-simulated record."""
-    skip = round(config.settle_time / config.ts)
-    if formulation != "rigid":
-        return _analyse_elastic(model, record, uncertainty, scheme, config, labels, formulation)
-    analysis = rigid_residual(model, record, uncertainty, scheme)
-    v_max, a_max = _bounds(config, record, analysis.states, skip)
-    env = envelopes(
-        model,
-        analysis.states,
-        uncertainty,
-        scheme,
-        timepts=record.timepts,
-        v_max=v_max,
-        a_max=a_max,
-        kappa=config.kappa,
-        k=config.k,
-    )
-    return ConfigurationRun(*labels, parameters=uncertainty, analysis=analysis, envelopes=env)
-
-
-def _analyse_elastic(model, record, uncertainty, scheme, config, labels, formulation):
-    skip = round(config.settle_time / config.ts)
-    analysis, states, position = elastic_residual(model, record, uncertainty, scheme, formulation)
-    env = elastic_envelopes(
-        model,
-        states,
-        uncertainty,
-        scheme,
-        formulation,
-        timepts=record.timepts,
-        joint_bounds=_bounds(config, record, states.joint, skip),
-        motor_bounds=_bounds(config, record, states.motor, skip, side="motor"),
-        kappa_joint=config.kappa,
-        kappa_motor=config.kappa,
-        k=config.k,
-    )
-    return ConfigurationRun(
-        *labels,
-        parameters=uncertainty,
-        analysis=analysis,
-        envelopes=env,
-        formulation=formulation,
-        position_error=position,
-    )
-
-
-def detector_name(run: ConfigurationRun) -> str:
-    """``direct-D1``, ``direct-fl1-D1`` (elastic) or the observer's label."""
-    if run.detector != "direct":
-        return run.detector
-    if run.formulation == "rigid":
-        return f"direct-{run.differentiation}"
-    return f"direct-{run.formulation}-{run.differentiation}"
-
-
-def summary_rows(run: ConfigurationRun, skip: int) -> list[dict]:
-    """The summary table's rows of one configuration, one per axis."""
-    a, env = run.analysis, run.envelopes
-    window = slice(skip, None)
-    dtau_p, dtau_d = np.abs(a.parametric_error[window]), np.abs(a.differentiation_error[window])
-    env_p, env_d = env.parametric[window], env.differentiation[window]
-    threshold = env.threshold()[window]
-    alarms = np.abs(a.residual[window]) > threshold
-    rows = []
-    for j in range(dtau_p.shape[1]):
-        row = {
-            "trajectory": run.trajectory,
-            "uncertainty": run.uncertainty,
-            "differentiation": run.differentiation,
-            "axis": j + 1,
-            "env_p_max": env_p[:, j].max(),
-            "env_d_max": env_d[:, j].max(),
-            "dtau_p_max": dtau_p[:, j].max(),
-            "dtau_d_max": dtau_d[:, j].max(),
-            "eps_max": a.gap[window, j].max(),
-            "outside_p": int(np.count_nonzero(dtau_p[:, j] > env_p[:, j])),
-            "outside_d": int(np.count_nonzero(dtau_d[:, j] > env_d[:, j])),
-            "formulation": run.formulation,
-            "detector": detector_name(run),
-            "env_c_max": env.coulomb[window, j].max(),
-            "dtau_c_max": np.abs(a.coulomb_error[window, j]).max(),
-            "threshold_max": threshold[:, j].max(),
-            "threshold_median": float(np.median(threshold[:, j])),
-            "false_alarm_samples": int(np.count_nonzero(alarms[:, j])),
-            "parametric_dominant_fraction": float(np.mean(env_p[:, j] >= env_d[:, j])),
-        }
-        if run.position_error is not None:
-            row["position_max"] = np.abs(run.position_error[window, j]).max()
-            row["env_q_max"] = 0.0 if env.position is None else env.position[window, j].max()
-        rows.append(row)
-    return rows
-
-
 def _scenario_collisions(config: StudyConfig, n: int):
     """The collision scenario's torques, refused when the last one ends after the run."""
     scenario = config.collision
@@ -343,7 +155,7 @@ def _head_to_head(plant, model, config, records, collision_run, collisions, filt
     swept, sweep_verdicts = comparison_sweeps(
         simulate, model, config, parameters, collisions, filters, scheme
     )
-    main_table = main.table.assign(kappa=config.kappa, speed=config.speed)
+    main_table = main.table.assign(kappa=config.kappa, speed=config.speed, sweep="none")
     table = pd.concat([main_table, *swept], ignore_index=True)
     observer_collisions = [
         collision_rows(
@@ -376,7 +188,7 @@ def run_study(
     robot = load_robot(config.robot)
     model = DynamicModel(robot, elastic=config.model == "elastic")
     filters = config.filters()
-    uncertainties = _uncertainties(config, model)
+    uncertainties = uncertainties_of(config, model)
     scenario = config.collision
     collisions = _scenario_collisions(config, robot.n)
     skip = round(config.settle_time / config.ts)
@@ -418,7 +230,6 @@ def run_study(
             scheme_name,
             config,
             skip,
-            ConfigurationRun,
         )
     summary = pd.DataFrame([row for run in (*runs, *observed) for row in summary_rows(run, skip)])
     collision_run, collision_table = _collision_study(
@@ -474,7 +285,7 @@ def _collision_study(plant, model, config, records, uncertainties, filters, coll
         )
     uncertainty = (
         uncertainties.get(scenario.uncertainty)
-        or _uncertainties(replace(config, uncertainties=(scenario.uncertainty,)), model)[
+        or uncertainties_of(replace(config, uncertainties=(scenario.uncertainty,)), model)[
             scenario.uncertainty
         ]
     )

@@ -11,22 +11,22 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from filters import DiscreteFilter
 from workbench.comparison import (
     DetectorComparison,
     compare_detectors,
+    observe,
     observer_bounds,
     observer_coverage_rows,
 )
-from workbench.momentum import MomentumObserver, observer_residual
-from workbench.momentum_envelopes import observer_envelopes
+from workbench.comparison_verdicts import setting_verdict
+from workbench.momentum import MomentumObserver
+from workbench.study_runs import ConfigurationRun
+from workbench.uncertainty import ParameterUncertainty
 
 
-def observer_runs(model, records, uncertainties, scheme, scheme_name, config, skip, run_type):
-    """Summary-ready runs of the observer for every trajectory, uncertainty and gain.
-
-    ``run_type`` is :class:`workbench.study.ConfigurationRun` (passed in, so that this module
-    does not import the study).
-    """
+def observer_runs(model, records, uncertainties, scheme, scheme_name, config, skip):
+    """Summary-ready runs of the observer for every trajectory, uncertainty and gain."""
     runs = []
     for trajectory, record in records.items():
         bounds = observer_bounds(model, record, scheme, config, skip)
@@ -35,22 +35,44 @@ def observer_runs(model, records, uncertainties, scheme, scheme_name, config, sk
                 observer = MomentumObserver(float(gain), ts=config.ts)
                 run = observer_run(
                     model, record, uncertainty, scheme, observer, config,
-                    labels=(trajectory, name, scheme_name), bounds=bounds, run_type=run_type,
+                    labels=(trajectory, name, scheme_name), bounds=bounds,
                 )  # fmt: skip
                 runs.append(run)
     return runs
 
 
-def observer_run(model, record, uncertainty, scheme, observer, config, *, labels, bounds, run_type):
-    """One observer run on a record: its analysis (with the truth) and envelopes, as a
-    ``run_type`` (:class:`workbench.study.ConfigurationRun`) labelled ``labels`` = (trajectory,
-    uncertainty, differentiation), with ``bounds`` from :func:`observer_bounds`."""
-    analysis = observer_residual(model, record, uncertainty, scheme, observer)
-    env = observer_envelopes(
-        model, analysis.states, uncertainty, scheme, observer,
-        timepts=record.timepts, kappa=config.kappa, k=config.k, **bounds,
-    )  # fmt: skip
-    return run_type(
+def observer_run(
+    model,
+    record,
+    uncertainty: ParameterUncertainty,
+    scheme: DiscreteFilter,
+    observer: MomentumObserver,
+    config,
+    *,
+    labels: tuple[str, str, str],
+    bounds: dict,
+) -> ConfigurationRun:
+    """One observer run on a record, with the truth, as a summary-ready configuration run.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+    record
+        Co-simulated signals.
+    uncertainty : ParameterUncertainty
+        χ* and Σ_χ*.
+    scheme : filters.DiscreteFilter
+        The velocity filter.
+    observer : MomentumObserver
+    config
+        A :class:`workbench.study_config.StudyConfig`.
+    labels : tuple of str
+        (trajectory, uncertainty, differentiation) of the run.
+    bounds : dict
+        Motion bounds from :func:`workbench.comparison.observer_bounds`.
+    """
+    analysis, env = observe(model, record, uncertainty, scheme, observer, config, bounds)
+    return ConfigurationRun(
         *labels,
         parameters=uncertainty,
         analysis=analysis,
@@ -60,24 +82,30 @@ def observer_run(model, record, uncertainty, scheme, observer, config, *, labels
     )
 
 
+def observer_coverage_of(model, record, run, scheme: DiscreteFilter, config, skip: int):
+    """Coverage rows of one observer run (an :func:`observer_run`), one per axis, headed by the
+    run's trajectory, uncertainty, differentiation and formulation; its draws' seed derives from
+    the run's label."""
+    head = {
+        "trajectory": run.trajectory,
+        "uncertainty": run.uncertainty,
+        "differentiation": run.differentiation,
+        "formulation": run.formulation,
+    }
+    rows = observer_coverage_rows(
+        model, record, run.parameters, scheme, run.analysis.observer, config,
+        skip=skip, computed=(run.analysis, run.envelopes), label=run.label,
+    )  # fmt: skip
+    return [head | row for row in rows]
+
+
 def observer_coverage(model, records, runs, scheme, config, skip) -> list[dict]:
     """Coverage rows of the observer's envelopes, one per run and axis."""
-    rows = []
-    for run in runs:
-        observer = run.analysis.observer
-        for row in observer_coverage_rows(
-            model, records[run.trajectory], run.parameters, scheme, observer, config,
-            skip=skip, computed=(run.analysis, run.envelopes), label=run.label,
-        ):  # fmt: skip
-            rows.append(
-                {
-                    "trajectory": run.trajectory,
-                    "uncertainty": run.uncertainty,
-                    "differentiation": run.differentiation,
-                    **row,
-                }
-            )
-    return rows
+    return [
+        row
+        for run in runs
+        for row in observer_coverage_of(model, records[run.trajectory], run, scheme, config, skip)
+    ]
 
 
 def comparison(
@@ -96,24 +124,6 @@ def comparison(
         observer_scheme=scheme,
         gains=tuple(config.observer_gains),
     )
-
-
-__all__ = ["comparison", "observer_coverage", "observer_run", "observer_runs"]
-
-
-def favourable_verdicts(summary) -> tuple[str, ...]:
-    """Where each detector is favourable, by trajectory and parameter accuracy, from the summary:
-    per (trajectory, uncertainty), the detector with the lowest median threshold on most axes."""
-    verdicts = []
-    for (trajectory, uncertainty), group in summary.groupby(["trajectory", "uncertainty"]):
-        best = group.loc[group.groupby("axis")["threshold_median"].idxmin()]
-        counts = best["detector"].value_counts()
-        ranking = ", ".join(f"{name} on {count}" for name, count in counts.items())
-        verdicts.append(
-            f"[{trajectory}, {uncertainty}]: lowest threshold per axis — {ranking} of "
-            f"{group['axis'].nunique()} axes"
-        )
-    return tuple(verdicts)
 
 
 SWEEPS = {
@@ -146,11 +156,6 @@ def comparison_sweeps(simulate, model, config, uncertainty, collisions, filters,
             table = comparison(
                 model, free, hit, uncertainty, swept, collisions, filters, scheme
             ).table.assign(kappa=swept.kappa, speed=swept.speed)
-            tables.append(table)
-            wins = table.loc[table.groupby("axis")["min_detectable"].idxmin(), "detector"]
-            ranking = ", ".join(f"{name} on {n}" for name, n in wins.value_counts().items())
-            verdicts.append(
-                f"{describe.format(value)}: lowest minimum detectable amplitude — {ranking} of "
-                f"{table['axis'].nunique()} axes"
-            )
+            tables.append(table.assign(sweep=setting))
+            verdicts.append(setting_verdict(describe.format(value), table))
     return tables, tuple(verdicts)

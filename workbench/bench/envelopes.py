@@ -17,8 +17,9 @@ from identification import DynamicModel, load_robot
 from workbench.bench.timing import median_seconds
 from workbench.envelopes import envelopes, motion_bounds
 from workbench.residuals import rigid_residual
-from workbench.study import run_study, simulate_trajectory
+from workbench.study import run_study
 from workbench.study_config import StudyConfig
+from workbench.study_runs import simulate_trajectory
 from workbench.uncertainty import U1, draw_uncertainty
 
 

@@ -17,13 +17,12 @@ from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
 from workbench.bench.timing import median_seconds
-from workbench.comparison import observer_bounds
+from workbench.comparison import observe, observer_bounds
 from workbench.envelopes import envelopes, motion_bounds
 from workbench.momentum import MomentumObserver, momentum_model, observer_residual
-from workbench.momentum_envelopes import observer_envelopes
 from workbench.residuals import rigid_residual
-from workbench.study import simulate_trajectory
 from workbench.study_config import StudyConfig
+from workbench.study_runs import simulate_trajectory
 from workbench.uncertainty import U1, draw_uncertainty
 
 
@@ -50,17 +49,9 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
         return observer_residual(model, record, uncertainty, scheme, observer, with_truth=False)
 
     def residual_and_envelopes():  # the bounds as the study takes them (config.bounds_from)
-        analysis = residual()
-        return observer_envelopes(
-            model,
-            analysis.states,
-            uncertainty,
-            scheme,
-            observer,
-            timepts=record.timepts,
-            kappa=config.kappa,
-            k=config.k,
-            **observer_bounds(model, record, scheme, config, skip),
+        bounds = observer_bounds(model, record, scheme, config, skip)
+        return observe(
+            model, record, uncertainty, scheme, observer, config, bounds, with_truth=False
         )
 
     states = residual().states

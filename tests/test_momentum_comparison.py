@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from workbench.comparison import compare_detectors, observer_coverage_rows
+from workbench.comparison_verdicts import comparison_verdicts
 from workbench.detection import paper_collisions
 from workbench.momentum import MomentumObserver
 from workbench.sensors import ExternalTorque
@@ -66,3 +68,29 @@ def test_observer_parametric_coverage_at_true_states_is_near_nominal(tx40_model,
     assert len(rows) == 6 and np.all(rates < 0.02)
     assert 0.0005 <= rates.mean() <= 0.008
     assert all(row["outside_d_rate"] == 0.0 for row in rows)
+
+
+def test_verdicts_leave_out_detectors_with_false_alarms():
+    """On a hand-made table where the detector with the lowest figures has false alarms on the
+    collision-free run, the verdicts rank the others and name it as left out."""
+    table = pd.DataFrame(
+        {
+            "detector": ["direct-D1", "observer-K30"] * 2,
+            "axis": [1, 1, 2, 2],
+            "min_detectable": [0.5, 0.8, 0.3, 0.9],
+            "min_detectable_by_deadline": [0.5, 1.0, 0.3, 1.1],
+            "deadline_s": 0.05,
+            "detected": [True, True, True, True],
+            "delay_s": [0.002, 0.03, 0.002, 0.03],
+            "false_alarms_free": [4, 0, 0, 0],
+            "false_alarms": [0, 0, 0, 0],
+        }
+    )
+    verdicts = comparison_verdicts(table)
+    assert verdicts[0].startswith("axis 1: lowest minimum detectable amplitude 0.8 N·m with obs")
+    assert "fastest detection 30 ms with observer-K30" in verdicts[0]
+    assert verdicts[1].startswith("axis 2: lowest minimum detectable amplitude 0.3 N·m with dir")
+    assert verdicts[2] == (
+        "lowest minimum detectable amplitude per axis: observer-K30 on 1, direct-D1 on 1 of 2 "
+        "axes (left out for false alarms: direct-D1 on axis 1)"
+    )

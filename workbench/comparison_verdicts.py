@@ -64,7 +64,7 @@ def _axis_line(axis, group: pd.DataFrame, best) -> str:
         if ref["detector"] != best["detector"]:
             ratio = ref["min_detectable"] / best["min_detectable"]
             line += f" ({_relation(ratio, ref['detector'])})"
-    detected = group[group["detected"]]
+    detected = group[group["detected"] & (group["false_alarms_free"] == 0)]
     if len(detected):
         fastest = detected.loc[detected["delay_s"].idxmin()]
         line += f"; fastest detection {1e3 * fastest['delay_s']:.0f} ms with {fastest['detector']}"

@@ -349,7 +349,15 @@ def _model_part(momentum: MomentumModel, observer, states: VelocityStates, param
     return observer.residual(p, beta, None)
 
 
-def check_observer_inputs(model, record, scheme, observer, *, with_truth: bool, states=None):
+def check_observer_inputs(
+    model,
+    record,
+    scheme: DiscreteFilter,
+    observer: MomentumObserver,
+    *,
+    with_truth: bool,
+    states: VelocityStates | None = None,
+) -> None:
     """Refuse a record the observer cannot run on, before any work.
 
     Raises

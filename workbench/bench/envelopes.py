@@ -66,7 +66,9 @@ def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
         start = time.perf_counter()
         study = run_study(config)
         result["campaign_s"] = time.perf_counter() - start
-        result["campaign_configurations"] = len(study.runs) - 1
+        configured = study.runs[:-1]  # the collision run is last
+        result["campaign_configurations"] = sum(r.detector == "direct" for r in configured)
+        result["campaign_observer_runs"] = sum(r.detector != "direct" for r in configured)
         result["campaign_target_s"] = 60.0
     return result
 
@@ -80,8 +82,9 @@ def format_envelopes_benchmark(result: dict) -> str:
     ]
     if "campaign_s" in result:
         lines.append(
-            f"default campaign ({result['campaign_configurations']} configurations, collision "
-            f"scenario, Monte Carlo): {result['campaign_s']:.1f} s "
+            f"default study ({result['campaign_configurations']} configurations and "
+            f"{result['campaign_observer_runs']} observer runs, collision scenario, comparison "
+            f"with its sweeps, Monte Carlo): {result['campaign_s']:.1f} s "
             f"(target ≤ {result['campaign_target_s']:.0f} s)"
         )
     return "\n".join(lines)

@@ -90,8 +90,8 @@ def test_dask_local_cluster_gives_the_same_rows(campaign, reference, tmp_path):
 
 def test_campaign_rows_are_the_study_rows(reference):
     """The campaign's seed-0 runs against run_study with the same inputs (T1, U1 and U2, D1,
-    1 s, the observer at K_O = 30): the same summary and coverage numbers for both detectors.
-    Tolerance 1e-12 relative: the campaign pins BLAS to one thread, the study does not."""
+    1 s, the observer at K_O = 30): the same summary and coverage numbers for both detectors,
+    to the last bit (both compute on one BLAS thread)."""
     from workbench.study import run_study
     from workbench.study_config import StudyConfig
 
@@ -110,4 +110,4 @@ def test_campaign_rows_are_the_study_rows(reference):
         ours = getattr(reference, table)
         ours = ours[ours["seed"] == 0].sort_values(keys)[keys + numbers].reset_index(drop=True)
         theirs = getattr(study, table).sort_values(keys)[keys + numbers].reset_index(drop=True)
-        pd.testing.assert_frame_equal(ours, theirs, check_exact=False, rtol=1e-12, atol=0.0)
+        pd.testing.assert_frame_equal(ours, theirs, check_exact=True)

@@ -55,6 +55,7 @@ from workbench.momentum import MomentumObserver
 from workbench.study_config import TRAJECTORIES, BoundsSource, StudyConfig
 from workbench.study_observer import observer_coverage_of, observer_run
 from workbench.study_runs import (
+    BLAS_THREADS,
     analyse,
     detector_name,
     plant_of,
@@ -68,11 +69,6 @@ from workbench.uncertainty import (
     uncertainty_from_estimate,
 )
 
-BLAS_THREADS = 1
-"""Runs and models are computed on one BLAS thread: OpenBLAS splits products differently with
-more threads, which changes last bits (measured: env_d_max differs by 1 ulp between 1 and 2
-threads), and a run's rows must not depend on the machine it lands on. Parallelism is across
-runs."""
 ExecutorName = Literal["local", "processes", "dask"]
 Formulation = Literal["rigid", "fl1", "fl2"]
 AXIS = (list, dict)

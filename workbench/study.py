@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import pandas as pd
+from threadpoolctl import threadpool_limits
 
 from filters.errors import ConfigError
 from identification import DynamicModel, load_robot
@@ -32,6 +33,7 @@ from workbench.study_observer import (
     observer_runs,
 )
 from workbench.study_runs import (
+    BLAS_THREADS,
     ConfigurationRun,
     analyse,
     detector_name,
@@ -183,8 +185,17 @@ def run_study(
         Default: the paper's study on the default robot.
     progress : callable, optional
         ``progress(stage, done, total)`` after each step of the study.
+
+    Notes
+    -----
+    Computed on :data:`workbench.study_runs.BLAS_THREADS` BLAS threads, as campaign runs are, so
+    that the study and a campaign with the same inputs give the same rows to the last bit.
     """
-    config = config or StudyConfig()
+    with threadpool_limits(limits=BLAS_THREADS):
+        return _run_study(config or StudyConfig(), progress)
+
+
+def _run_study(config: StudyConfig, progress: Progress | None) -> StudyResult:
     robot = load_robot(config.robot)
     model = DynamicModel(robot, elastic=config.model == "elastic")
     filters = config.filters()

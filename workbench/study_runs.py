@@ -30,6 +30,12 @@ from workbench.uncertainty import (
     uncertainty_from_estimate,
 )
 
+BLAS_THREADS = 1
+"""Runs and models are computed on one BLAS thread: OpenBLAS splits products differently with
+more threads, which changes last bits (measured: env_d_max differs by 1 ulp between 1 and 2
+threads), and a run's rows must not depend on the machine it lands on. Parallelism is across
+runs."""
+
 
 @dataclass(frozen=True)
 class ConfigurationRun:

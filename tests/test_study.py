@@ -173,6 +173,12 @@ def test_study_command_writes_the_tables(tmp_path, small_config, capsys):
         ("[study]\nspeed = 0.0\n", r"study\.speed = 0\.0 must be positive"),
         ("[study]\ndetection_deadline = 0.0\n", r"study\.detection_deadline = 0\.0 must be"),
         ("[study]\nobserver_speeds = [-1.0]\n", r"study\.observer_speeds: -1\.0 must be"),
+        ("[study]\nspeed = -0.5\n", r"study\.speed = -0\.5 must be positive"),
+        ("[study]\nobserver_gains = [inf]\n", r"study\.observer_gains: inf must be a positive"),
+        ("[study]\nobserver_gains = [10.0, 10.0]\n", r"\[10\.0, 10\.0\] repeats a value"),
+        ("[study]\ndetection_deadline = 1e-9\n", r"shorter than one sample \(ts = 0\.001 s\)"),
+        ('[study]\nobserver_form = "euler"\nobserver_gains = [1500.0]\n', r"pole at -0\.5"),
+        ('[study]\nobserver_form = "rk4"\n', r"study\.observer_form = 'rk4': 'rk4' is not one of"),
     ],
 )
 def test_bad_configs_name_the_key(tmp_path, text, message):
@@ -222,3 +228,8 @@ def test_elastic_study_runs_both_formulations():
     for formulation in ("fl1", "fl2"):
         assert np.all(summary.loc[formulation, "eps_max"].to_numpy() <= paper)
     assert any(finding.startswith("elastic:") for finding in result.findings)
+
+
+def test_the_observer_of_a_config_has_its_form_and_sampling_time():
+    config = StudyConfig(ts=2e-3, observer_form="trapezoidal")
+    assert config.observer(30) == MomentumObserver(30.0, ts=2e-3, form="trapezoidal")

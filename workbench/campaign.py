@@ -51,7 +51,6 @@ from identification import DynamicModel, load_robot
 from workbench.comparison import observer_bounds
 from workbench.config import REQUIRED, Field, load_toml, read_table
 from workbench.coverage import coverage_rows
-from workbench.momentum import MomentumObserver
 from workbench.study_config import TRAJECTORIES, BoundsSource, StudyConfig
 from workbench.study_observer import observer_coverage_of, observer_run
 from workbench.study_runs import (
@@ -144,6 +143,7 @@ class RunSettings:
     estimate: str = ""
     coverage: bool = False
     observer_gains: tuple[float, ...] = ()
+    observer_form: str = "exact"
 
 
 @dataclass(frozen=True)
@@ -246,6 +246,7 @@ class CampaignRun:
             settle_time=s.settle_time,
             bounds_from=s.bounds_from,
             monte_carlo_draws=s.monte_carlo_draws,
+            observer_form=s.observer_form,
             extra_uncertainties=extra,
             source=self.key,
         )
@@ -318,12 +319,13 @@ STUDY_ONLY = frozenset(
 """Keys of the ``[study]`` table that a campaign file refuses: campaign runs do not use them."""
 
 
-def _check_gains(gains, source: str) -> None:
-    for value in gains:
-        if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-            raise ConfigError(
-                f"{source}: campaign.observer_gains: {value!r} must be a positive number (1/s)"
-            )
+def _check_gains(gains, study: StudyConfig, source: str) -> None:
+    """The observer gains as the study checks its own, named as the campaign's key."""
+    try:
+        replace(study, observer_gains=tuple(gains), source=source).check_observer_settings()
+    except ConfigError as error:
+        message = str(error).replace("study.observer_gains", "campaign.observer_gains")
+        raise ConfigError(message) from None
 
 
 def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") -> Campaign:
@@ -358,7 +360,7 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
     }
     checked = replace(study, **{k: v for k, v in lists.items() if k != "trajectories"})
     checked.check()
-    _check_gains(table["observer_gains"], source)
+    _check_gains(table["observer_gains"], study, source)
     known = checked.uncertainty_configurations()
     percents = _numbers(table["percents"], "campaign.percents", source, integer=False)
     configurations = [known[name] for name in lists["uncertainties"]]
@@ -383,6 +385,7 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
         estimate=_absolute(study.estimate),
         coverage=table["coverage"],
         observer_gains=tuple(float(g) for g in table["observer_gains"]),
+        observer_form=study.observer_form,
     )
     formulations = ("rigid",) if study.model == "rigid" else lists["formulations"]
     runs = tuple(
@@ -464,7 +467,7 @@ def _execute(run: CampaignRun, model, plant) -> RunRows:
         bounds = observer_bounds(model, record, scheme, config, skip)
         results += [
             observer_run(
-                model, record, uncertainty, scheme, MomentumObserver(gain, ts=config.ts), config,
+                model, record, uncertainty, scheme, config.observer(gain), config,
                 labels=labels, bounds=bounds,
             )
             for gain in run.settings.observer_gains

@@ -193,7 +193,7 @@ def detector_runs(
             runs.append(DetectorRun(f"{prefix}{name}", *free, *hit, gain=None))
     bounds = observer_bounds(model, free_record, observer_scheme, config, skip)
     for gain in gains:
-        observer = MomentumObserver(float(gain), ts=config.ts)
+        observer = config.observer(gain)
         free = _observer(model, free_record, uncertainty, observer_scheme, observer, config, bounds)
         hit = _observer(
             model, collision_record, uncertainty, observer_scheme, observer, config, bounds

@@ -47,6 +47,7 @@ observer_gains = [10.0, 30.0, 100.0]  # K_O (1/s) of the momentum observer compa
 observer_kappas = [1.5e-6, 2.4e-5]    # the comparison repeated at these encoder resolutions
 observer_speeds = [0.5, 2.0]          # ... and at these trajectory speeds
 detection_deadline = 0.05             # s: the comparison's smallest collision flagged within it
+observer_form = "exact"               # its discrete form: "exact", "euler" or "trapezoidal"
 
 [study.collision]              # an external torque on each axis in turn
 trajectory = "T1"

@@ -27,6 +27,7 @@ the default robot)::
     observer_kappas = [1.5e-6, 2.4e-5]     # further encoder resolutions for the comparison
     observer_speeds = [0.5, 2.0]           # further trajectory speeds for the comparison
     detection_deadline = 0.05              # s: the comparison's amplitude detected within it
+    observer_form = "exact"                # or "euler", "trapezoidal" (workbench.momentum)
     [study.collision]                      # the collision scenario
     trajectory = "T1"
     uncertainty = "U1"
@@ -41,6 +42,7 @@ the default robot)::
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -49,6 +51,7 @@ from filters import DiscreteFilter, filter_by_name, load_filter_config
 from filters.errors import ConfigError
 from identification.estimate import Estimate
 from workbench.config import Field, load_toml, read_table
+from workbench.momentum import MomentumObserver, ObserverForm, ObserverGainError
 from workbench.sensors import DEFAULT_RESOLUTION
 from workbench.trajectories import FilteredTriangularTrajectory, SinusoidalTrajectory
 from workbench.uncertainty import U1, U2, UConfiguration
@@ -78,7 +81,7 @@ STUDY_SCHEMA = {
     "differentiations": Field(list, ["D1", "D2"]),
     "filters_file": Field(str, ""),
     "duration": Field(float, 10.0, minimum=0.01),
-    "speed": Field(float, 1.0, minimum=0.0),
+    "speed": Field(float, 1.0),
     "ts": Field(float, 1e-3, minimum=1e-6),
     "kappa": Field(float, DEFAULT_RESOLUTION, minimum=0.0),
     "k": Field(float, 3.0, minimum=0.0),
@@ -89,7 +92,8 @@ STUDY_SCHEMA = {
     "observer_gains": Field(list, [10.0, 30.0, 100.0]),
     "observer_kappas": Field(list, [1.5e-6, 2.4e-5]),
     "observer_speeds": Field(list, [0.5, 2.0]),
-    "detection_deadline": Field(float, 0.05, minimum=0.0),
+    "detection_deadline": Field(float, 0.05),
+    "observer_form": Field(str, "exact", choices=("exact", "euler", "trapezoidal")),
     "collision": COLLISION_SCHEMA,
 }
 
@@ -134,6 +138,7 @@ class StudyConfig:
     observer_kappas: tuple[float, ...] = (1.5e-6, 2.4e-5)
     observer_speeds: tuple[float, ...] = (0.5, 2.0)
     detection_deadline: float = 0.05
+    observer_form: ObserverForm = "exact"
     collision: CollisionScenario = field(default_factory=CollisionScenario)
     extra_uncertainties: tuple[UConfiguration, ...] = ()
     source: str = "<default>"
@@ -202,24 +207,47 @@ class StudyConfig:
         :attr:`filters_file`."""
         return {name: self.filter_named(name) for name in self.differentiations}
 
+    def observer(self, gain: float) -> MomentumObserver:
+        """The momentum observer of gain K_O (1/s) at the study's ts and in its form."""
+        return MomentumObserver(float(gain), ts=self.ts, form=self.observer_form)
+
+    def check_observer_settings(self) -> None:
+        """Refuse observer gains, sweep values, speed and deadline out of range (ConfigError
+        naming the key)."""
+        for key in ("speed", "detection_deadline"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"{self.source}: study.{key} = {value!r} must be positive")
+        if self.detection_deadline < self.ts:
+            raise ConfigError(
+                f"{self.source}: study.detection_deadline = {self.detection_deadline!r} s is "
+                f"shorter than one sample (ts = {self.ts!r} s)"
+            )
+        for key in ("observer_gains", "observer_kappas", "observer_speeds"):
+            values = getattr(self, key)
+            for value in values:
+                number = isinstance(value, int | float) and not isinstance(value, bool)
+                if not (number and math.isfinite(value) and value > 0):
+                    raise ConfigError(
+                        f"{self.source}: study.{key}: {value!r} must be a positive finite number"
+                    )
+            if len(set(values)) != len(values):
+                raise ConfigError(f"{self.source}: study.{key}: {list(values)} repeats a value")
+        for gain in self.observer_gains:
+            try:
+                self.observer(gain)
+            except ObserverGainError as error:
+                raise ConfigError(f"{self.source}: study.observer_gains: {error}") from error
+
     def filter_named(self, name: str) -> DiscreteFilter:
         """One differentiation filter by name (e.g. the collision scenario's)."""
         user = load_filter_config(self.filters_file, ts=self.ts) if self.filters_file else {}
         return user[name] if name in user else filter_by_name(name, ts=self.ts)
 
     def check(self) -> None:
-        """Refuse names that do not resolve, naming the key and the accepted values."""
-        for key in ("speed", "detection_deadline"):
-            if not getattr(self, key) > 0:
-                raise ConfigError(
-                    f"{self.source}: study.{key} = {getattr(self, key)!r} must be positive"
-                )
-        for key in ("observer_gains", "observer_kappas", "observer_speeds"):
-            for value in getattr(self, key):
-                if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-                    raise ConfigError(
-                        f"{self.source}: study.{key}: {value!r} must be a positive number"
-                    )
+        """Refuse names that do not resolve and values out of range, naming the key and the
+        accepted values."""
+        self.check_observer_settings()
         known = {"U1", "U2", "estimate"} | {u.name for u in self.extra_uncertainties}
         for key, names in (
             ("study.uncertainties", self.uncertainties),

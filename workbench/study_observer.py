@@ -32,7 +32,7 @@ def observer_runs(model, records, uncertainties, scheme, scheme_name, config, sk
         bounds = observer_bounds(model, record, scheme, config, skip)
         for name, uncertainty in uncertainties.items():
             for gain in config.observer_gains:
-                observer = MomentumObserver(float(gain), ts=config.ts)
+                observer = config.observer(gain)
                 run = observer_run(
                     model, record, uncertainty, scheme, observer, config,
                     labels=(trajectory, name, scheme_name), bounds=bounds,
@@ -135,7 +135,8 @@ SWEEPS = {
 
 def comparison_sweeps(simulate, model, config, uncertainty, collisions, filters, scheme):
     """The comparison repeated at each encoder resolution of ``config.observer_kappas`` and each
-    trajectory speed of ``config.observer_speeds``, one setting changed at a time.
+    trajectory speed of ``config.observer_speeds``, one setting changed at a time (a value equal
+    to the study's own is skipped).
 
     ``simulate(config, collisions)`` co-simulates the collision trajectory with that config
     (the closed loop feeds back the quantized encoder, so κ changes the motion too).
@@ -151,6 +152,8 @@ def comparison_sweeps(simulate, model, config, uncertainty, collisions, filters,
     tables, verdicts = [], []
     for setting, (key, describe) in SWEEPS.items():
         for value in getattr(config, key):
+            if float(value) == getattr(config, setting):
+                continue  # the study's own setting: its comparison is there already
             swept = replace(config, **{setting: float(value)})
             free, hit = simulate(swept, ()), simulate(swept, collisions)
             table = comparison(

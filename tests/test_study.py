@@ -79,12 +79,14 @@ def test_comparison_table_has_both_detectors(small_study):
     assert settings == {(kappa, 1.0), (1.5e-6, 1.0), (2.4e-5, 1.0), (kappa, 0.5), (kappa, 2.0)}
     assert any(f.startswith("trajectory speed ×2") for f in small_study.findings)
     observer = table[(table["detector"] == "observer-K30") & (table["sweep"] == "none")]
-    for row in observer.itertuples():  # a step of that amplitude through the discrete lag
-        response = MomentumObserver(30.0, ts=1e-3).lag(
-            np.full((200, 1), row.min_detectable_by_deadline)
-        )
-        crossing = 1e-3 * np.argmax(response[:, 0] >= row.min_detectable * (1 - 1e-12))
-        assert abs(crossing - row.deadline_s) <= 1e-3  # reaches h at the deadline, ± one sample
+    lag = MomentumObserver(30.0, ts=1e-3)
+    for row in observer.itertuples():  # steps of those amplitudes through the discrete lag
+        h = row.threshold_window_median * (1 - 1e-12)
+        for amplitude, seconds in ((row.min_detectable_by_deadline, row.deadline_s),
+                                   (row.min_detectable, 0.3)):  # fmt: skip
+            response = lag.lag(np.full((400, 1), amplitude))[:, 0]
+            crossing = 1e-3 * np.argmax(response >= h)
+            assert abs(crossing - seconds) <= 1e-3  # reaches h at that time, ± one sample
     direct = table[table["detector"] == "direct-D1"]
     assert (direct["min_detectable_by_deadline"] == direct["min_detectable"]).all()
     assert direct["predicted_delay_s"].isna().all()

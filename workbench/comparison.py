@@ -207,16 +207,15 @@ def comparison_rows(
 ) -> list[dict]:
     """The comparison table's rows of one detector, one per collision (= axis).
 
-    With h the minimum detectable amplitude (the median threshold over the collision's window,
-    :mod:`workbench.detection`):
+    With h the median threshold over the collision's window (:mod:`workbench.detection`):
 
+    - ``min_detectable`` is the smallest step the detector flags before the collision ends: h
+      for the direct residual, which follows τ_ext without a lag of its own (its velocity and
+      acceleration filters' few samples aside); h/(1 − e^{−K_O d}) for the observer, whose lag
+      reaches F(1 − e^{−K_O t}) after t (d the collision's duration);
+    - ``min_detectable_by_deadline`` is the same within t_max = min(``deadline``, d);
     - ``predicted_delay_s`` (observer only) is the lag's t_d = −ln(1 − h/F)/K_O for the step of
-      amplitude F (inf where h ≥ F);
-    - ``min_detectable_by_deadline`` is the smallest step the detector flags within
-      t_max = min(``deadline``, the collision's duration): the observer's lag reaches
-      F(1 − e^{−K_O t}), so it needs F = h/(1 − e^{−K_O t_max}); the direct residual follows τ_ext
-      without a lag of its own (its velocity and acceleration filters' few samples aside), so
-      its figure is h.
+      amplitude F (inf where h ≥ F).
     """
     verdict = detect(
         timepts, run.collision_residual, run.collision_threshold, collisions, skip=skip
@@ -226,18 +225,21 @@ def comparison_rows(
         j = collision.axis - 1
         free_alarm = np.abs(run.free_residual[skip:, j]) > run.free_threshold[skip:, j]
         threshold = row["min_detectable"]
-        predicted, by_deadline = np.nan, threshold  # the direct residual has no lag
         window = min(deadline, collision.duration)
+        smallest, by_deadline, predicted = threshold, threshold, np.nan  # direct: no lag
         if run.gain is not None:
             lag = MomentumObserver(run.gain)
-            by_deadline = threshold / -np.expm1(-run.gain * window)
+            smallest = threshold / float(lag.step_fraction(collision.duration)[0])
+            by_deadline = threshold / float(lag.step_fraction(window)[0])
             predicted = float(lag.step_delay(collision.amplitude, threshold)[0])
         rows.append(
             {
                 "detector": run.detector,
                 "axis": collision.axis,
                 "threshold_median": float(np.median(run.free_threshold[skip:, j])),
-                "min_detectable": threshold,
+                "amplitude": collision.amplitude,
+                "threshold_window_median": threshold,
+                "min_detectable": smallest,
                 "deadline_s": window,
                 "min_detectable_by_deadline": float(by_deadline),
                 "detected": row["detected"],

@@ -240,6 +240,13 @@ class MomentumObserver:
             held[1:] = c.c0 * signal[1:] + c.c1 * signal[:-1]
         return self.recursion(held)
 
+    def step_fraction(self, duration: float) -> np.ndarray:
+        """1 − e^{−K_O t}: the part of a step of τ_ext the lag has reached after ``duration``
+        seconds, per gain; a step of amplitude F crosses a threshold h within it when
+        F ≥ h/(1 − e^{−K_O t})."""
+        gains = np.atleast_1d(np.asarray(self.gain, dtype=float))
+        return -np.expm1(-gains * duration)
+
     def step_delay(self, amplitude, threshold) -> np.ndarray:
         """t_d = −ln(1 − |h|/|F|)/K_O: when the lag's step response F(1 − e^{−K_O t}) reaches the
         threshold ±h (inf where |h| ≥ |F|, also for F = 0); broadcast over the axes' gains and

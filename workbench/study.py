@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 from threadpoolctl import threadpool_limits
 
@@ -23,6 +24,7 @@ from workbench.comparison_verdicts import favourable_verdicts
 from workbench.coverage import coverage_rows
 from workbench.detection import detect, paper_collisions, static_thresholds
 from workbench.findings import qualitative_findings
+from workbench.momentum import MomentumObserver
 from workbench.recording import ClosedLoopResult, save_frame
 from workbench.sensors import ExternalTorque
 from workbench.study_config import StudyConfig
@@ -167,9 +169,10 @@ def _head_to_head(plant, model, config, records, collision_run, collisions, filt
             run.free_residual,
             collisions,
             skip=round(config.settle_time / config.ts),
+            gain=run.gain,
         )
         for run in main.runs
-        if run.gain is not None
+        if run.detector != scenario_detector(config)
     ]
     return table, (*main.verdicts, *sweep_verdicts), observer_collisions
 
@@ -327,7 +330,9 @@ def scenario_detector(config: StudyConfig) -> str:
     return f"direct-{scheme}"
 
 
-def collision_rows(detector, timepts, hit, free_residual, collisions, *, skip) -> pd.DataFrame:
+def collision_rows(
+    detector, timepts, hit, free_residual, collisions, *, skip, gain=None
+) -> pd.DataFrame:
     """The collision table of one detector: its adaptive verdict and, beside it, the best static
     threshold (from its collision-free residual) with its own verdict.
 
@@ -344,12 +349,20 @@ def collision_rows(detector, timepts, hit, free_residual, collisions, *, skip) -
     collisions : sequence of Collision
     skip : int
         Samples of the initial transient left out.
+    gain : float, optional
+        K_O of an observer: its minimum detectable amplitudes (adaptive and static) are the
+        thresholds over the lag's reach by the collision's end, h/(1 − e^{−K_O d})
+        (:meth:`workbench.momentum.MomentumObserver.step_fraction`).
     """
     residual, threshold = hit
     static = static_thresholds(free_residual, skip=skip)
     verdict = detect(timepts, residual, threshold, collisions, static=static, skip=skip)
     table = verdict.to_frame()
     table["detector"] = detector
+    if gain is not None:
+        reach = MomentumObserver(gain).step_fraction(np.array([c.duration for c in collisions]))
+        for column in ("min_detectable", "static_min_detectable"):
+            table[column] = table[column] / reach
     table["static_to_adaptive"] = table["static_min_detectable"] / table["min_detectable"]
     static_verdict = detect(timepts, residual, static, collisions, skip=skip)
     table["static_detected"] = static_verdict.table["detected"].to_numpy()

@@ -193,10 +193,16 @@ def verdict_lines(result: MainJobResult) -> list[str]:
             )
         else:
             seen = "stays below the threshold"
-        guarantee = "above" if row.amplitude > row.min_detectable else "below"
+        if row.amplitude > row.min_detectable:
+            guarantee = "a collision that large is always flagged"
+        else:
+            guarantee = "larger than the collision: detection is not guaranteed"
+        alarms = f"; {row.false_alarms} false alarms outside the collisions" * bool(
+            row.false_alarms
+        )
         lines.append(
             f"axis {row.axis}: the residual of a {row.amplitude:g} N·m collision {seen}; the "
-            f"threshold there is about {row.min_detectable:.2g} N·m ({guarantee} the collision; "
-            f"best static threshold {row.static_min_detectable:.2g} N·m)"
+            f"threshold there is about {row.min_detectable:.2g} N·m ({guarantee}; best static "
+            f"threshold {row.static_min_detectable:.2g} N·m){alarms}"
         )
     return lines

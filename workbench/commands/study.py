@@ -47,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     out = result.save(args.out)
     with pd.option_context("display.width", 120, "display.precision", 3):
         columns = [
+            "detector",
             "axis",
             "threshold_at_collision",
             "min_detectable",
@@ -58,5 +59,8 @@ def run(args: argparse.Namespace) -> int:
         print(result.collision[columns].to_string(index=False))
     for finding in result.findings:
         print(f"- {finding}")
-    print(f"results in {out}/ (summary.csv, collision.csv, coverage.csv, signals/)")
+    written = "summary.csv, collision.csv, coverage.csv, comparison.csv, findings.csv, signals/"
+    if result.comparison is None:
+        written = written.replace("comparison.csv, ", "")
+    print(f"results in {out}/ ({written})")
     return 0

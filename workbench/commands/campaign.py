@@ -62,6 +62,14 @@ def dry_run(campaign, out) -> int:
         print(f"{state}  {run.key}")
     todo = sum(run.key not in finished for run in campaign.runs)
     print(f"{len(campaign.runs)} runs, {todo} to compute ({campaign.source})")
+    gains = campaign.runs[0].settings.observer_gains if campaign.runs else ()
+    if gains:
+        observed = sum(run.observe for run in campaign.runs)
+        print(
+            f"each of {observed} runs also runs the momentum observer with K_O = "
+            + ", ".join(f"{g:g}" for g in gains)
+            + " 1/s on its data"
+        )
     return 0
 
 

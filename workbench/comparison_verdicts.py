@@ -69,7 +69,7 @@ def _axis_line(axis, group: pd.DataFrame, best) -> str:
         fastest = detected.loc[detected["delay_s"].idxmin()]
         line += f"; fastest detection {1e3 * fastest['delay_s']:.0f} ms with {fastest['detector']}"
         if "amplitude" in fastest and fastest["amplitude"] <= fastest["min_detectable"]:
-            line += " (a crossing by chance: the collision is below its minimum detectable one)"
+            line += " (not guaranteed: the collision is below that detector's minimum detectable)"
     return line
 
 

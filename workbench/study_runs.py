@@ -7,6 +7,7 @@ these, so that a campaign run and the study with the same inputs give the same r
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +30,8 @@ from workbench.uncertainty import (
     draw_uncertainty,
     uncertainty_from_estimate,
 )
+
+logger = logging.getLogger(__name__)
 
 BLAS_THREADS = 1
 """Runs and models are computed on one BLAS thread: OpenBLAS splits products differently with
@@ -70,9 +73,11 @@ def simulate_trajectory(
     fmu, model, config: StudyConfig, trajectory: str, collisions=(), *, mapping=None
 ):
     """Co-simulate the closed loop on one of the study's trajectories (``"T1"``, ``"T2"``), at
-    the config's speed."""
+    the config's speed (a warning is logged where its reference passes a joint's qd_max)."""
+    reference = TRAJECTORIES[trajectory].at_speed(config.speed)
+    _warn_above_velocity_limits(reference, model.robot, trajectory, config)
     closed_loop = ClosedLoopConfig(  # the elastic plant feeds back the motor encoder
-        trajectory=TRAJECTORIES[trajectory].at_speed(config.speed),
+        trajectory=reference,
         gains=gains_from_robot(model),
         duration=config.duration,
         ts=config.ts,
@@ -80,6 +85,19 @@ def simulate_trajectory(
         collisions=tuple(collisions),
     )
     return simulate_closed_loop(fmu, closed_loop, mapping=mapping)
+
+
+def _warn_above_velocity_limits(reference, robot, trajectory: str, config: StudyConfig) -> None:
+    timepts = np.arange(0.0, config.duration, config.ts)
+    peak = np.abs(reference.sample(timepts).qd).max(axis=0)
+    over = np.flatnonzero(peak > robot.qd_max)
+    if over.size:
+        axes = ", ".join(f"{j + 1} ({peak[j]:.3g} > {robot.qd_max[j]:.3g} rad/s)" for j in over)
+        logger.warning(
+            "%s at speed ×%g passes the velocity limit of %s on axes %s: results describe a motion "
+            "the robot cannot make",
+            trajectory, config.speed, robot.name, axes,
+        )  # fmt: skip
 
 
 def uncertainties_of(config: StudyConfig, model) -> dict[str, ParameterUncertainty]:

@@ -9,7 +9,7 @@ import pytest
 from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from workbench.comparison import compare_detectors, observer_coverage_rows
-from workbench.comparison_verdicts import comparison_verdicts
+from workbench.comparison_verdicts import comparison_verdicts, static_verdicts
 from workbench.detection import paper_collisions
 from workbench.momentum import MomentumObserver
 from workbench.sensors import ExternalTorque
@@ -93,4 +93,20 @@ def test_verdicts_leave_out_detectors_with_false_alarms():
     assert verdicts[2] == (
         "lowest minimum detectable amplitude per axis: observer-K30 on 1, direct-D1 on 1 of 2 "
         "axes (left out for false alarms: direct-D1 on axis 1)"
+    )
+
+
+def test_static_verdicts_name_the_axes_where_a_static_threshold_is_lower():
+    collision = pd.DataFrame(
+        {
+            "detector": ["direct-D1"] * 2 + ["observer-K10"] * 2,
+            "axis": [1, 2, 1, 2],
+            "static_to_adaptive": [3.0, 0.5, 0.2, 0.4],
+        }
+    )
+    assert static_verdicts(collision) == (
+        "direct-D1: the best static threshold is below the adaptive one on axis 2 "
+        "(static/adaptive 0.5); it holds only for this trajectory",
+        "observer-K10: the best static threshold is below the adaptive one on axes 1, 2 "
+        "(static/adaptive 0.2–0.4); it holds only for this trajectory",
     )

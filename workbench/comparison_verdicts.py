@@ -120,3 +120,23 @@ def favourable_verdicts(summary: pd.DataFrame) -> tuple[str, ...]:
             f"[{trajectory}, {uncertainty}]: lowest threshold per axis — {ranking(best)}{excluded}"
         )
     return tuple(verdicts)
+
+
+def static_verdicts(collision: pd.DataFrame) -> tuple[str, ...]:
+    """Per detector, the axes where the best static threshold (the largest |r| of the
+    collision-free run) is below the adaptive one: there the envelopes are looser than the
+    residual's actual spread on this trajectory (a static threshold holds only for the motion it
+    was taken on)."""
+    verdicts = []
+    for detector, rows in collision.groupby("detector", sort=False):
+        below = rows[rows["static_to_adaptive"] < 1.0]
+        if len(below):
+            axes = ", ".join(str(a) for a in sorted(below["axis"]))
+            ratios = below["static_to_adaptive"]
+            spread = f"{ratios.min():.2g}" + (f"–{ratios.max():.2g}" if len(ratios) > 1 else "")
+            where = "axis" if len(below) == 1 else "axes"
+            verdicts.append(
+                f"{detector}: the best static threshold is below the adaptive one on {where} "
+                f"{axes} (static/adaptive {spread}); it holds only for this trajectory"
+            )
+    return tuple(verdicts)

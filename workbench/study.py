@@ -20,7 +20,7 @@ from threadpoolctl import threadpool_limits
 
 from filters.errors import ConfigError
 from identification import DynamicModel, load_robot
-from workbench.comparison_verdicts import favourable_verdicts
+from workbench.comparison_verdicts import favourable_verdicts, static_verdicts
 from workbench.coverage import coverage_rows
 from workbench.detection import detect, paper_collisions, static_thresholds
 from workbench.findings import qualitative_findings
@@ -268,7 +268,12 @@ def _run_study(config: StudyConfig, progress: Progress | None) -> StudyResult:
     step("Monte Carlo coverage")
     findings = qualitative_findings(summary[summary["detector"].str.startswith("direct")])
     if head_to_head is not None:
-        findings = (*findings, *head_to_head[1], *favourable_verdicts(summary))
+        findings = (
+            *findings,
+            *head_to_head[1],
+            *favourable_verdicts(summary),
+            *static_verdicts(collision_table),
+        )
     step("findings")
     return StudyResult(
         summary=summary,

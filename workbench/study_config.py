@@ -24,6 +24,7 @@ the default robot)::
     bounds_from = "estimated"              # v_max, a_max of the bounds A_d, A_dd
     monte_carlo_draws = 200
     observer_gains = [10.0, 30.0, 100.0]   # K_O (1/s) of the momentum observer; [] to skip
+                                           # (its velocities: the collision's differentiation)
     observer_kappas = [1.5e-6, 2.4e-5]     # further encoder resolutions for the comparison
     observer_speeds = [0.5, 2.0]           # further trajectory speeds for the comparison
     detection_deadline = 0.05              # s: the comparison's amplitude detected within it

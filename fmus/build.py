@@ -8,12 +8,10 @@ changed robot or option never reuses a stale FMU. Nothing is built at import tim
 from __future__ import annotations
 
 import hashlib
-import logging
 import os
 import platform
 import re
 import shutil
-import subprocess
 import tempfile
 import uuid
 import zipfile
@@ -25,10 +23,13 @@ from fmus.model_description import model_description_xml
 from fmus.model_description3 import model_description3_xml
 from fmus.plant_terms import plant_terms_from_robot
 from fmus.wrapper_source import FMIVersion, wrapper_source
-from identification.compiled import c_compiler, cache_directory, compiler_identity
+from identification.compiled import (
+    c_compiler,
+    cache_directory,
+    compile_shared,
+    compiler_identity,
+)
 from identification.robot import Robot
-
-logger = logging.getLogger(__name__)
 
 FMU_COMPILE_FLAGS = ("-O2", "-shared", "-fPIC", "-std=c99", "-fvisibility=hidden")
 DEFAULT_SUBSTEPS = {False: 1, True: 8}
@@ -144,17 +145,13 @@ def platform_folder(fmi_version: FMIVersion = "2.0") -> str:
 
 
 def _compile(sources: PlantSources, compiler: str, scratch: Path) -> Path:
-    source = scratch / f"{sources.model_identifier}.c"
-    source.write_text(sources.c_source)
-    library = scratch / f"{sources.model_identifier}.so"
-    command = [compiler, *FMU_COMPILE_FLAGS, str(source), "-o", str(library), "-lm"]
-    logger.info("compiling %s", library.name)
-    done = subprocess.run(command, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise ToolchainError(
-            f"compiling the plant FMU failed ({' '.join(command)}):\n{done.stderr[-2000:]}"
-        )
-    return library
+    return compile_shared(
+        sources.c_source,
+        scratch / f"{sources.model_identifier}.so",
+        compiler=compiler,
+        flags=FMU_COMPILE_FLAGS,
+        what="the plant FMU",
+    )
 
 
 def _zip_fmu(sources: PlantSources, library: Path, target: Path) -> None:

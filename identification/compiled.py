@@ -126,18 +126,34 @@ def build_library(source: str, *, label: str, compiler: str | None = None) -> Pa
         return path
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=path.parent) as scratch:
-        source_file = Path(scratch) / f"{label}.c"
-        source_file.write_text(source)
         target = Path(scratch) / path.name
-        command = [compiler, *COMPILE_FLAGS, str(source_file), "-o", str(target), "-lm"]
-        logger.info("compiling %s", path.name)
-        done = subprocess.run(command, capture_output=True, text=True, check=False)
-        if done.returncode != 0:
-            raise ToolchainError(
-                f"compiling {label} failed ({' '.join(command)}):\n{done.stderr[-2000:]}"
-            )
+        compile_shared(source, target, compiler=compiler, flags=COMPILE_FLAGS, what=label)
         os.replace(target, path)
     return path
+
+
+def compile_shared(
+    source: str, target: Path, *, compiler: str, flags: Sequence[str], what: str
+) -> Path:
+    """Compile C ``source`` into the shared library ``target`` (its folder also gets the
+    ``.c``), linking libm.
+
+    Raises
+    ------
+    ToolchainError
+        When the compiler fails: the message holds ``what``, the command and the compiler's last
+        output.
+    """
+    source_file = target.with_suffix(".c")
+    source_file.write_text(source)
+    command = [compiler, *flags, str(source_file), "-o", str(target), "-lm"]
+    logger.info("compiling %s", target.name)
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise ToolchainError(
+            f"compiling {what} failed ({' '.join(command)}):\n{done.stderr[-2000:]}"
+        )
+    return target
 
 
 def _check_inputs(function: ca.Function, inputs: Sequence[np.ndarray], n_samples: int):

@@ -2,8 +2,8 @@
 
 The four FMI 2.0 calls of :meth:`fmus.driver.FMUDriver.step` cost about 0.5 µs each from Python
 through ctypes, more than the plant's own RK4 step. This helper, a few lines of C compiled once
-with the system compiler and cached by the hash of its source (like
-:class:`identification.compiled.CompiledLibrary`), makes the same calls through the FMU's
+with the system compiler and cached by the hash of its source, compiler and flags
+(:func:`identification.compiled.build_library`), makes the same calls through the FMU's
 function pointers in one ctypes call. It returns 0, or ``8·call + status`` for the first call
 that did not return fmi2OK (calls 1…4 as above); it stops at Discard or worse and finishes the
 step on Warning. Without a C compiler the driver keeps its four ctypes calls.
@@ -17,14 +17,9 @@ FMI 3.0 standard 2.2.6.2 and 4.2.1); a step that asks to terminate the simulatio
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import logging
-import os
-import subprocess
-import tempfile
-from pathlib import Path
 
-from identification.compiled import c_compiler, cache_directory
+from identification.compiled import build_library, c_compiler
 
 logger = logging.getLogger(__name__)
 
@@ -154,32 +149,9 @@ def _library_function(name: str):
         if compiler is None:
             logger.info("no C compiler: the FMU driver makes four ctypes calls per step")
             return None
-        _LIBRARY = ctypes.CDLL(str(_build(compiler)))
+        path = build_library(SOURCE, label="fmu_stepper", compiler=compiler, flags=FLAGS)
+        _LIBRARY = ctypes.CDLL(str(path))
     function = getattr(_LIBRARY, name)
     function.restype = ctypes.c_int
     function.argtypes = [ctypes.c_void_p, ctypes.c_long]
     return function
-
-
-def _build(compiler: str) -> Path:
-    digest = hashlib.sha256("\0".join([SOURCE, compiler, *FLAGS]).encode()).hexdigest()[:20]
-    path = cache_directory() / f"fmu_stepper-{digest}.so"
-    if path.exists():
-        return path
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=path.parent) as scratch:
-        source = Path(scratch) / "stepper.c"
-        source.write_text(SOURCE)
-        target = Path(scratch) / path.name
-        done = subprocess.run(
-            [compiler, *FLAGS, str(source), "-o", str(target)],
-            capture_output=True,
-            text=True,
-            check=False,
-        )
-        if done.returncode != 0:
-            from filters.errors import ToolchainError
-
-            raise ToolchainError(f"compiling the FMU stepper failed:\n{done.stderr[-2000:]}")
-        os.replace(target, path)
-    return path

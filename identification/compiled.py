@@ -92,17 +92,29 @@ def compiler_identity(compiler: str) -> str:
     return f"{compiler} {first}".strip()
 
 
-def library_path(source: str, *, label: str, compiler: str | None = None) -> Path:
+def library_path(
+    source: str,
+    *,
+    label: str,
+    compiler: str | None = None,
+    flags: Sequence[str] = COMPILE_FLAGS,
+) -> Path:
     """Where the shared library of a C ``source`` is (or will be) cached: the folder of
     :func:`cache_directory`, under the SHA-256 of the source, the compiler and the flags."""
     compiler = compiler or c_compiler() or "cc"
     digest = hashlib.sha256(
-        "\0".join([source, compiler_identity(compiler), *COMPILE_FLAGS]).encode()
+        "\0".join([source, compiler_identity(compiler), *flags]).encode()
     ).hexdigest()[:20]
     return cache_directory() / f"{label}-{digest}.so"
 
 
-def build_library(source: str, *, label: str, compiler: str | None = None) -> Path:
+def build_library(
+    source: str,
+    *,
+    label: str,
+    compiler: str | None = None,
+    flags: Sequence[str] = COMPILE_FLAGS,
+) -> Path:
     """Compile C ``source`` to a shared library unless the cache has it; return its path.
 
     The library is written in a scratch folder beside its cache place and moved there in one
@@ -121,13 +133,13 @@ def build_library(source: str, *, label: str, compiler: str | None = None) -> Pa
             f"no C compiler found (looked for {looked_for}): install one, e.g. "
             "'apt-get install gcc', or set CC"
         )
-    path = library_path(source, label=label, compiler=compiler)
+    path = library_path(source, label=label, compiler=compiler, flags=flags)
     if path.exists():
         return path
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=path.parent) as scratch:
         target = Path(scratch) / path.name
-        compile_shared(source, target, compiler=compiler, flags=COMPILE_FLAGS, what=label)
+        compile_shared(source, target, compiler=compiler, flags=flags, what=label)
         os.replace(target, path)
     return path
 

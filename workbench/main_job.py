@@ -197,7 +197,8 @@ def verdict_lines(result: MainJobResult) -> list[str]:
             guarantee = "a collision that large is always flagged"
         else:
             guarantee = "larger than the collision: detection is not guaranteed"
-        alarms = f"; {row.false_alarms} false alarms outside the collisions" * bool(
+        plural = "" if row.false_alarms == 1 else "s"
+        alarms = f"; {row.false_alarms} false alarm{plural} outside the collisions" * bool(
             row.false_alarms
         )
         lines.append(

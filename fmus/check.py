@@ -17,6 +17,7 @@ from fmus.variables import (
     ELASTIC_BLOCKS,
     REQUIRED,
     VariableMap,
+    array_problem,
     count_axes,
     resolve_variables,
 )
@@ -162,6 +163,7 @@ def check_fmu(
     if n == 0:
         problems = [f"no output {mapping.their_name('q[1]')!r} (q[1]): map our names to its names"]
     problems += [f"missing {block}[1..{n}]" for block in REQUIRED if n and block not in found]
+    problems += [problem for problem in (array_problem(found),) if problem]
     elastic = all(block in found for block in ELASTIC_BLOCKS)
     if not elastic and any(block in found for block in ELASTIC_BLOCKS):
         problems.append("provides only one of theta, thetad")

@@ -13,7 +13,14 @@ from pathlib import Path
 import numpy as np
 
 from fmus.errors import FMUFileError
-from fmus.variables import ELASTIC_BLOCKS, REQUIRED, VariableMap, count_axes, resolve_variables
+from fmus.variables import (
+    ELASTIC_BLOCKS,
+    REQUIRED,
+    VariableMap,
+    array_problem,
+    count_axes,
+    resolve_variables,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -52,6 +59,7 @@ def plant_interface(description, mapping: VariableMap, *, path: Path) -> PlantIn
     if n == 0:
         raise FMUFileError(f"FMU {path}: no q[1] output (map our names to its names with a map)")
     found, missing, problems = resolve_variables(description, mapping, n)
+    problems += [problem for problem in (array_problem(found),) if problem]
     absent = [block for block in REQUIRED if block not in found]
     if absent or problems:
         details = problems + [f"missing {block}[1..{n}]" for block in absent]

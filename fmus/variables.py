@@ -119,13 +119,16 @@ class ResolvedVariable:
     value_reference: int
     causality: str
     unit: str | None
+    element: int | None = None
+    """0-based index into an FMI 3.0 array variable (None for a scalar)."""
 
 
-def _lookup(model_description) -> dict[str, tuple[int, object]]:
-    """Name → (array offset, variable), with FMI 3.0 arrays expanded to ``name[j]`` (1-based)."""
+def _lookup(model_description) -> dict[str, tuple[int | None, object]]:
+    """Name → (array element or None, variable), with FMI 3.0 arrays expanded to ``name[j]``
+    (1-based)."""
     found = {}
     for variable in model_description.modelVariables:
-        found[variable.name] = (0, variable)
+        found[variable.name] = (None, variable)
         shape = getattr(variable, "shape", None) or ()
         if len(shape) == 1:
             for j in range(shape[0]):
@@ -166,7 +169,7 @@ def resolve_variables(
             if theirs not in lookup:
                 missing.append(ours)
                 continue
-            offset, variable = lookup[theirs]
+            element, variable = lookup[theirs]
             problem = _check_variable(ours, theirs, variable, role, unit)
             if problem:
                 problems.append(problem)
@@ -175,14 +178,29 @@ def resolve_variables(
                 ResolvedVariable(
                     ours,
                     theirs,
-                    variable.valueReference + offset,
+                    variable.valueReference,
                     variable.causality,
                     variable.unit,
+                    element,
                 )
             )
         if len(resolved) == n:
             found[block] = resolved
     return found, missing, problems
+
+
+def array_problem(found: dict[str, list[ResolvedVariable]]) -> str | None:
+    """Why resolved variables that are elements of FMI 3.0 arrays cannot be driven yet, or
+    None: the master sets and gets scalar variables only (``fmu check`` reads arrays)."""
+    arrays = sorted(
+        {v.theirs.split("[")[0] for b in found.values() for v in b if v.element is not None}
+    )
+    if not arrays:
+        return None
+    return (
+        f"our variables are elements of the FMI 3.0 array variables {', '.join(arrays)}, which "
+        "the master does not drive yet (scalar variables such as tau_m[1], … are driven)"
+    )
 
 
 def _check_variable(ours: str, theirs: str, variable, role: Role, unit: str) -> str | None:

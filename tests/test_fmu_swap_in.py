@@ -185,3 +185,47 @@ def test_plant_table_names_an_external_fmu_and_its_map(plants):
         PlantSpec.from_table({"robot": "tx40", "fmu": "x.fmu"})
     with pytest.raises(ValueError, match="unknown key"):
         PlantSpec.from_table({"robot": "tx40", "gains": 1})
+
+
+def _tau_m_as_one_array(root) -> None:
+    """Our six Float64 tau_m[j] inputs as one FMI 3.0 array variable tau_m of dimension 6."""
+    variables = root.find("ModelVariables")
+    scalars = [v for v in variables if re.fullmatch(r"tau_m\[\d\]", v.get("name"))]
+    position = list(variables).index(scalars[0])
+    for variable in scalars:
+        variables.remove(variable)
+    array = ET.Element(
+        "Float64",
+        name="tau_m",
+        valueReference=scalars[0].get("valueReference"),
+        causality="input",
+        variability="continuous",
+        unit="N.m",
+        start=" ".join("0" for _ in scalars),
+    )
+    ET.SubElement(array, "Dimension", start=str(len(scalars)))
+    variables.insert(position, array)
+    removed = {v.get("valueReference") for v in scalars[1:]}
+    for unknown in root.find("ModelStructure"):
+        if unknown.get("dependencies"):
+            kept = [d for d in unknown.get("dependencies").split() if d not in removed]
+            unknown.set("dependencies", " ".join(kept))
+
+
+def test_fmi3_array_variables_are_read_but_refused_for_driving(tmp_path, monkeypatch):
+    """An FMI 3.0 FMU whose tau_m is one array variable: fmu check finds tau_m[1..6] as its
+    elements, under the array's value reference, and says the master cannot drive it; the driver
+    refuses it with the same reason instead of setting the wrong value references."""
+    from fmus.driver import FMUDriver
+
+    monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path / "cache"))
+    ours = build_plant_fmu(load_robot("tx40"), fmi_version="3.0")
+    rewrite_fmu(ours, tmp_path / "arrays.fmu", _tau_m_as_one_array)
+    assert validate_fmu(str(tmp_path / "arrays.fmu")) == []
+    report = check_fmu(tmp_path / "arrays.fmu")
+    provided = {name: (theirs, reference) for name, theirs, reference, _ in report.provided}
+    assert provided["tau_m[4]"] == ("tau_m[4]", provided["tau_m[1]"][1])
+    assert not report.usable
+    assert any("FMI 3.0 array variables tau_m" in problem for problem in report.problems)
+    with pytest.raises(FMUFileError, match="array variables tau_m, which the master does not"):
+        FMUDriver(tmp_path / "arrays.fmu", n_steps=10)

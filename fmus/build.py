@@ -76,6 +76,7 @@ def plant_sources(
     fault_injection: bool = False,
     compiler: str = "cc",
     fmi_version: FMIVersion = "2.0",
+    array_variables: bool = False,
 ) -> PlantSources:
     """Generate the sources of the plant FMU of ``robot`` (no compilation).
 
@@ -84,6 +85,8 @@ def plant_sources(
     """
     if fmi_version not in ("2.0", "3.0"):
         raise ConfigError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
+    if array_variables and fmi_version != "3.0":
+        raise ConfigError("array variables need fmi_version '3.0' (FMI 2.0 has scalars only)")
     substeps = DEFAULT_SUBSTEPS[elastic] if substeps is None else int(substeps)
     if substeps < 1:
         raise ConfigError(f"substeps must be at least 1, got {substeps}")
@@ -103,6 +106,7 @@ def plant_sources(
             stiffness=terms.stiffness,
             fault_injection=fault_injection,
             fmi_version=fmi_version,
+            array_variables=array_variables,
         )
         describe = model_description_xml if fmi_version == "2.0" else model_description3_xml
         xml = describe(
@@ -114,11 +118,13 @@ def plant_sources(
             substeps=substeps,
             step_size=DEFAULT_STEP_SIZE,
             fault_injection=fault_injection,
+            **({"array_variables": True} if array_variables else {}),
         )
         return terms.c_source() + wrapper, xml
 
     # FMI 2.0 keeps its historical key; any other version is part of the key too.
     version_key = [] if fmi_version == "2.0" else [f"fmi_version={fmi_version}"]
+    version_key += ["array_variables"] if array_variables else []
     identity = compiler_identity(compiler)
     draft = "\0".join([*render("{GUID}"), identity, *FMU_COMPILE_FLAGS, *version_key])
     digest = hashlib.sha256(draft.encode()).hexdigest()
@@ -171,6 +177,7 @@ def build_plant_fmu(
     fault_injection: bool = False,
     compiler: str | None = None,
     fmi_version: FMIVersion = "2.0",
+    array_variables: bool = False,
 ) -> Path:
     """Build (or take from the cache) the FMI 2.0 (or 3.0) co-simulation FMU of a robot's plant.
 
@@ -196,6 +203,9 @@ def build_plant_fmu(
     fmi_version : {"2.0", "3.0"}
         FMI version of the FMU: the same generated plant behind an FMI 2.0 or an FMI 3.0
         co-simulation interface (:mod:`fmus.fmi3_source`); part of the cache key.
+    array_variables : bool
+        FMI 3.0 only: declare each block (``tau_m``, ``q`` …) as one array variable of
+        dimension n instead of n scalars ``tau_m[1]`` …; part of the cache key.
 
     Returns
     -------
@@ -221,6 +231,7 @@ def build_plant_fmu(
         fault_injection=fault_injection,
         compiler=compiler,
         fmi_version=fmi_version,
+        array_variables=array_variables,
     )
     cached = cache_directory() / "fmus" / f"{sources.model_identifier}-{sources.digest}.fmu"
     if not cached.exists():

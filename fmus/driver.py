@@ -32,7 +32,7 @@ from fmus.native_step import (
     stepper_function,
 )
 from fmus.plant_interface import PlantInterface, plant_interface
-from fmus.variables import BLOCKS, VariableMap
+from fmus.variables import BLOCKS, VariableMap, variable_lookup
 
 logger = logging.getLogger(__name__)
 
@@ -105,7 +105,7 @@ class FMUDriver:
         self.ts, self.t0, self.n_steps = float(ts), float(t0), int(n_steps)
         self.n = self.interface.n
         self.inputs = np.zeros((self.n_steps, 2 * self.n))
-        self.outputs = np.full((self.n_steps + 1, len(self.output_refs)), np.nan)
+        self.outputs = np.full((self.n_steps + 1, self.n * len(self.interface.outputs)), np.nan)
         self._scratch = np.zeros(self.n)
         self._checked = 0
         self._worst_status = 0
@@ -172,29 +172,47 @@ class FMUDriver:
         self._bind_fast_path()
 
     def _start_references(self, start_values: dict, mapping: VariableMap) -> dict:
-        """Start values grouped by FMI type: ``{"Real": (refs, values), …}``."""
-        by_name = {v.name: v for v in self.description.modelVariables}
+        """Start values grouped by FMI type: ``{"Real": (refs, values), …}``; elements of an
+        FMI 3.0 array variable are gathered into the whole array (every element needed)."""
+        lookup = variable_lookup(self.description)
+        settable = SETTERS3 if self.fmi_major == 3 else _SETTERS2
         grouped: dict[str, tuple[list, list]] = {}
+        arrays: dict[int, tuple[object, dict[int, object]]] = {}
         for name, value in start_values.items():
             ours = "[" in name and name.split("[")[0] in BLOCKS
             theirs = mapping.their_name(name) if ours else name
-            variable = by_name.get(theirs)
-            settable = SETTERS3 if self.fmi_major == 3 else _SETTERS2
+            element, variable = lookup.get(theirs, (None, None))
             if variable is None or variable.type not in settable:
                 raise FMUFileError(
                     f"FMU {self.path}: no {', '.join(settable)} variable {theirs!r} to start "
                     f"at {value}"
                 )
-            convert = settable[variable.type]
+            if element is not None:
+                arrays.setdefault(variable.valueReference, (variable, {}))[1][element] = value
+                continue
             refs, values = grouped.setdefault(variable.type, ([], []))
             refs.append(variable.valueReference)
-            values.append(convert(value))
+            values.append(settable[variable.type](value))
+        for reference, (variable, elements) in arrays.items():
+            size = int(variable.shape[0])
+            if sorted(elements) != list(range(size)):
+                raise FMUFileError(
+                    f"FMU {self.path}: start values for {len(elements)} of the {size} elements "
+                    f"of array variable {variable.name!r}: give all of them"
+                )
+            refs, values = grouped.setdefault(variable.type, ([], []))
+            refs.append(reference)
+            values.extend(settable[variable.type](elements[e]) for e in range(size))
         return grouped
 
     def _bind_fast_path(self) -> None:
         dll = self._fmu.dll
+        n_in_values = self.n * (2 if self.interface.has_tau_ext else 1)
+        n_out_values = self.outputs.shape[1]
         if self.fmi_major == 3:
-            self._set, self._get, self._do_step = bind_calls3(dll)
+            self._set, self._get, self._do_step = bind_calls3(
+                dll, input_values=n_in_values, output_values=n_out_values
+            )
         else:
             self._set = _function(dll, "fmi2SetReal", _SET_GET)
             self._get = _function(dll, "fmi2GetReal", _SET_GET)
@@ -226,8 +244,10 @@ class FMUDriver:
             **pointers,
             input_refs=self._in_refs,
             n_inputs=self._n_in,
+            n_input_values=self.n * (2 if self.interface.has_tau_ext else 1),
             output_refs=self._out_refs,
             n_outputs=self._n_out,
+            n_output_values=self.outputs.shape[1],
             t0=self.t0,
             ts=self.ts,
             inputs=self._in_base,

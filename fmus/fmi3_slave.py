@@ -110,12 +110,16 @@ def addresses3(dll: ctypes.CDLL) -> dict[str, int]:
     return {key: ctypes.cast(getattr(dll, f), ctypes.c_void_p).value for key, f in names.items()}
 
 
-def bind_calls3(dll: ctypes.CDLL) -> tuple[Callable, Callable, Callable]:
+def bind_calls3(
+    dll: ctypes.CDLL, *, input_values: int, output_values: int
+) -> tuple[Callable, Callable, Callable]:
     """The three per-step calls with the FMI 2.0 driver's signatures.
 
     Returns ``set(c, refs, n, values)``, ``get(c, refs, n, values)`` and ``do_step(c, t, h,
     no_set)``, calling the FMI 3.0 functions through cached pointers; ``do_step`` returns
-    :data:`fmus.native_step.TERMINATE_SIMULATION` when the FMU asked to terminate.
+    :data:`fmus.native_step.TERMINATE_SIMULATION` when the FMU asked to terminate. ``n`` is the
+    number of value references; the calls pass ``input_values`` (set) and ``output_values``
+    (get) as ``nValues``, which differ from it where array variables carry whole blocks.
     """
     pointers = addresses3(dll)
     set3 = _SET_GET3(pointers["set_real"])
@@ -128,10 +132,10 @@ def bind_calls3(dll: ctypes.CDLL) -> tuple[Callable, Callable, Callable]:
     last = ctypes.addressof(last_time)
 
     def set_float64(c, refs, n, values):
-        return set3(c, refs, n, values, n)
+        return set3(c, refs, n, values, input_values)
 
     def get_float64(c, refs, n, values):
-        return get3(c, refs, n, values, n)
+        return get3(c, refs, n, values, output_values)
 
     def do_step(c, t, h, no_set):
         status = step3(c, t, h, bool(no_set), event, terminate, early, last)

@@ -78,6 +78,7 @@ FMI3_LOG = r"""static void log_message(Plant* p, fmi3Status status, const char* 
 
 FMI3_FUNCTIONS = r"""
 /* ---- FMI 3.0 value references beyond the Float64 blocks (fmus.fmi3_source.VR3_OFFSETS) ---- */
+#define ARRAY_VARIABLES {array_variables}
 #define VR3_TIME (VR_FAULT_TIME + 2)
 #define VR3_SUBSTEPS (VR_FAULT_TIME + 3)
 #define VR3_FAULT_STATUS (VR_FAULT_TIME + 4)
@@ -125,27 +126,47 @@ static double* float64_variable(Plant* p, fmi3ValueReference vr, int* is_output_
   }}
 }}
 
+/* Values behind a Float64 value reference: N_AXES for a block's array variable (ARRAY_VARIABLES,
+   whose reference is its first element's, 2.4.7.4 "Dimension"), else 1. */
+static size_t float64_count(fmi3ValueReference vr) {{
+#if ARRAY_VARIABLES
+  if (vr % N_AXES == 0 && vr / N_AXES <= VR_Q0) return N_AXES;
+#endif
+  (void)vr;
+  return 1;
+}}
+
+static int values_match(const fmi3ValueReference vr[], size_t nvr, size_t nValues) {{
+  size_t i, total = 0;
+  for (i = 0; i < nvr; ++i) total += float64_count(vr[i]);
+  return total == nValues;
+}}
+
 FMI3_EXPORT fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[],
                                       size_t nvr, fmi3Float64 values[], size_t nValues) {{
   Plant* p = (Plant*)instance;
-  size_t i;
+  size_t i, e, k = 0;
   int derivative;
   char text[112];
-  if (nValues < nvr) return fail(p, fmi3Error, "fmi3GetFloat64: nValues < nValueReferences");
+  if (!values_match(vr, nvr, nValues))
+    return fail(p, fmi3Error, "fmi3GetFloat64: nValues is not the number of values referenced");
   for (i = 0; i < nvr; ++i) {{
-    double* v = float64_variable(p, vr[i], &derivative);
-    if (!v) {{
-      snprintf(text, sizeof text, "fmi3GetFloat64: no Float64 variable with value reference %u",
-               (unsigned)vr[i]);
-      return fail(p, fmi3Error, text);
-    }}
-    if (derivative && p->s.mode == MODE_STEP && current_derivatives(p))
-      return fail(p, fmi3Error, "fmi3GetFloat64: the mass matrix is not positive definite");
-    values[i] = (derivative && p->s.mode != MODE_STEP) ? 0.0 : *v;
+    for (e = 0; e < float64_count(vr[i]); ++e, ++k) {{
+      fmi3ValueReference r = vr[i] + (fmi3ValueReference)e;
+      double* v = float64_variable(p, r, &derivative);
+      if (!v) {{
+        snprintf(text, sizeof text,
+                 "fmi3GetFloat64: no Float64 variable with value reference %u", (unsigned)r);
+        return fail(p, fmi3Error, text);
+      }}
+      if (derivative && p->s.mode == MODE_STEP && current_derivatives(p))
+        return fail(p, fmi3Error, "fmi3GetFloat64: the mass matrix is not positive definite");
+      values[k] = (derivative && p->s.mode != MODE_STEP) ? 0.0 : *v;
 #if FAULT_INJECTION
-    if (p->s.mode == MODE_STEP && p->s.time >= p->s.nan_time && vr[i] == VR_Q * N_AXES)
-      values[i] = NAN;
+      if (p->s.mode == MODE_STEP && p->s.time >= p->s.nan_time && r == VR_Q * N_AXES)
+        values[k] = NAN;
 #endif
+    }}
   }}
   return fmi3OK;
 }}
@@ -153,20 +174,25 @@ FMI3_EXPORT fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueRefe
 FMI3_EXPORT fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[],
                                       size_t nvr, const fmi3Float64 values[], size_t nValues) {{
   Plant* p = (Plant*)instance;
-  size_t i;
+  size_t i, e, k = 0;
   int derivative;
   char text[112];
-  if (nValues < nvr) return fail(p, fmi3Error, "fmi3SetFloat64: nValues < nValueReferences");
+  if (!values_match(vr, nvr, nValues))
+    return fail(p, fmi3Error, "fmi3SetFloat64: nValues is not the number of values referenced");
   for (i = 0; i < nvr; ++i) {{
-    unsigned int block = vr[i] / N_AXES;
-    double* v = vr[i] == VR3_TIME ? NULL : float64_variable(p, vr[i], &derivative);
-    int tunable_now = block == VR_TAU_M || block == VR_TAU_EXT || p->s.mode <= MODE_INITIALIZATION;
-    if (!v || !tunable_now || (block > VR_TAU_EXT && block < VR_Q0)) {{
-      snprintf(text, sizeof text, "fmi3SetFloat64: value reference %u cannot be set now",
-               (unsigned)vr[i]);
-      return fail(p, fmi3Error, text);
+    for (e = 0; e < float64_count(vr[i]); ++e, ++k) {{
+      fmi3ValueReference r = vr[i] + (fmi3ValueReference)e;
+      unsigned int block = r / N_AXES;
+      double* v = r == VR3_TIME ? NULL : float64_variable(p, r, &derivative);
+      int tunable_now =
+          block == VR_TAU_M || block == VR_TAU_EXT || p->s.mode <= MODE_INITIALIZATION;
+      if (!v || !tunable_now || (block > VR_TAU_EXT && block < VR_Q0)) {{
+        snprintf(text, sizeof text, "fmi3SetFloat64: value reference %u cannot be set now",
+                 (unsigned)r);
+        return fail(p, fmi3Error, text);
+      }}
+      *v = values[k];
     }}
-    *v = values[i];
   }}
   p->s.xdot_valid = 0;
   return fmi3OK;

@@ -11,6 +11,7 @@ unique across types in FMI 3.0: the Float64 blocks keep the FMI 2.0 numbers and 
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 from xml.sax.saxutils import quoteattr
 
@@ -32,7 +33,33 @@ def plant_variables3(n: int, *, elastic: bool, fault_injection: bool = False) ->
     return variables
 
 
-def _variable_xml(v: Variable, substeps: int) -> str:
+def as_arrays(variables: list[Variable], n: int) -> tuple[list[Variable], set[str]]:
+    """The blocks ``x[1]`` … ``x[n]`` as one array variable ``x`` each (FMI 3.0, 2.4.7.4): the
+    first element's value reference, the elements' start values joined, the description without
+    its axis; other variables as they are. Returns the variables and the arrays' names."""
+    grouped: dict[str, list[Variable]] = {}
+    for v in variables:
+        grouped.setdefault(v.name.split("[")[0] if "[" in v.name else v.name, []).append(v)
+    merged, arrays = [], set()
+    for name, members in grouped.items():
+        if len(members) != n or "[" not in members[0].name:
+            merged.extend(members)
+            continue
+        starts = [m.start for m in members]
+        first = members[0]
+        merged.append(
+            replace(
+                first,
+                name=name,
+                start=None if None in starts else " ".join(starts),
+                description=re.sub(r", axis 1\b", "", first.description),
+            )
+        )
+        arrays.add(name)
+    return merged, arrays
+
+
+def _variable_xml(v: Variable, substeps: int, dimension: int | None = None) -> str:
     attributes = {
         "input": 'variability="continuous"',
         "output": 'variability="continuous" initial="calculated"',
@@ -42,11 +69,14 @@ def _variable_xml(v: Variable, substeps: int) -> str:
     typed = f' unit="{v.unit}"' if v.unit else ""
     typed += f' start="{start}"' if start is not None else ""
     description = v.description.replace("fmi2DoStep", "fmi3DoStep")
-    return (
+    head = (
         f"    <{_TYPES3[v.kind]} name={quoteattr(v.name)} valueReference="
         f'"{v.value_reference}" causality="{v.causality}" {attributes}{typed} '
-        f"description={quoteattr(description)}/>"
+        f"description={quoteattr(description)}"
     )
+    if dimension is None:
+        return head + "/>"
+    return f'{head}><Dimension start="{dimension}"/></{_TYPES3[v.kind]}>'
 
 
 def _structure(variables: list[Variable]) -> str:
@@ -73,14 +103,19 @@ def model_description3_xml(
     substeps: int,
     step_size: float,
     fault_injection: bool = False,
+    array_variables: bool = False,
 ) -> str:
-    """The FMI 3.0 model description of a plant FMU, as text (co-simulation only)."""
+    """The FMI 3.0 model description of a plant FMU, as text (co-simulation only); with
+    ``array_variables`` each block is one array variable of dimension n (:func:`as_arrays`)."""
     variables = plant_variables3(n, elastic=elastic, fault_injection=fault_injection)
+    arrays: set[str] = set()
+    if array_variables:
+        variables, arrays = as_arrays(variables, n)
     time_reference = (9 if elastic else 6) * n + VR3_OFFSETS["time"]
     units = "\n".join(
         f'    <Unit name="{name}"><BaseUnit {base}/></Unit>' for name, base in UNITS.items()
     )
-    body = "\n".join(_variable_xml(v, substeps) for v in variables)
+    body = "\n".join(_variable_xml(v, substeps, n if v.name in arrays else None) for v in variables)
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="3.0" modelName="{model_identifier}" instantiationToken="{guid}"
   description={quoteattr(description)} generationTool="impact-workbench"

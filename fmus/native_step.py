@@ -35,9 +35,9 @@ typedef struct {
   SetGet set_real, get_real;
   DoStep do_step;
   const unsigned int* input_refs;
-  size_t n_inputs;
+  size_t n_inputs, n_input_values;  /* references, and the values behind them (FMI 3 arrays) */
   const unsigned int* output_refs;
-  size_t n_outputs;
+  size_t n_outputs, n_output_values;
   double t0, ts;
   double* inputs;
   size_t input_stride;
@@ -83,16 +83,16 @@ __attribute__((visibility("default"))) int stepper_step3(const Stepper* p, long 
   SetGet3 set_float64 = (SetGet3)p->set_real, get_float64 = (SetGet3)p->get_real;
   if (p->add_external) {
     size_t j;
-    for (j = 0; j < p->n_inputs; ++j) p->scratch[j] = in[j] + in[p->n_inputs + j];
+    for (j = 0; j < p->n_input_values; ++j) p->scratch[j] = in[j] + in[p->n_input_values + j];
     in = p->scratch;
   }
-  CALL(1, set_float64(p->component, p->input_refs, p->n_inputs, in, p->n_inputs));
-  CALL(2, get_float64(p->component, p->output_refs, p->n_outputs, out, p->n_outputs));
+  CALL(1, set_float64(p->component, p->input_refs, p->n_inputs, in, p->n_input_values));
+  CALL(2, get_float64(p->component, p->output_refs, p->n_outputs, out, p->n_output_values));
   CALL(3, ((DoStep3)p->do_step)(p->component, p->t0 + k * p->ts, p->ts, true, &event_needed,
                                 &terminate, &early_return, &last_time));
   if (terminate) return 8 * 3 + 6;
   CALL(4, get_float64(p->component, p->output_refs, p->n_outputs, out + p->output_stride,
-                      p->n_outputs));
+                      p->n_output_values));
   return first;
 }
 """
@@ -114,8 +114,10 @@ class Stepper(ctypes.Structure):
         ("do_step", ctypes.c_void_p),
         ("input_refs", ctypes.c_void_p),
         ("n_inputs", ctypes.c_size_t),
+        ("n_input_values", ctypes.c_size_t),
         ("output_refs", ctypes.c_void_p),
         ("n_outputs", ctypes.c_size_t),
+        ("n_output_values", ctypes.c_size_t),
         ("t0", ctypes.c_double),
         ("ts", ctypes.c_double),
         ("inputs", ctypes.c_void_p),

@@ -18,6 +18,7 @@ from fmus.variables import (
     REQUIRED,
     VariableMap,
     array_problem,
+    block_references,
     count_axes,
     resolve_variables,
 )
@@ -40,7 +41,9 @@ class PlantInterface:
     has_tau_ext : bool
         Whether it has ``tau_ext`` inputs.
     input_refs, output_refs : numpy.ndarray
-        Value references (uint32) of our inputs and outputs, block by block.
+        Value references (uint32) of our inputs and outputs, block by block: n per block of
+        scalars, one per block held by an FMI 3.0 array variable; either way each block has n
+        values.
     parameter_refs : dict
         Our ``q0[j]`` names → value references.
     """
@@ -72,7 +75,7 @@ def plant_interface(description, mapping: VariableMap, *, path: Path) -> PlantIn
     inputs = ("tau_m", "tau_ext") if "tau_ext" in found else ("tau_m",)
 
     def refs(blocks):
-        return np.array([v.value_reference for b in blocks for v in found[b]], dtype=np.uint32)
+        return np.array([r for b in blocks for r in block_references(found[b])], dtype=np.uint32)
 
     parameters = {v.ours: v.value_reference for v in found.get("q0", [])}
     logger.debug("FMU %s: %d axes, missing %s", path, n, missing)

@@ -121,9 +121,11 @@ class ResolvedVariable:
     unit: str | None
     element: int | None = None
     """0-based index into an FMI 3.0 array variable (None for a scalar)."""
+    array_size: int | None = None
+    """Number of elements of that array variable (None for a scalar)."""
 
 
-def _lookup(model_description) -> dict[str, tuple[int | None, object]]:
+def variable_lookup(model_description) -> dict[str, tuple[int | None, object]]:
     """Name → (array element or None, variable), with FMI 3.0 arrays expanded to ``name[j]``
     (1-based)."""
     found = {}
@@ -138,7 +140,7 @@ def _lookup(model_description) -> dict[str, tuple[int | None, object]]:
 
 def count_axes(model_description, mapping: VariableMap) -> int:
     """Number of axes: how many of ``q[1]``, ``q[2]``, … the FMU provides."""
-    lookup = _lookup(model_description)
+    lookup = variable_lookup(model_description)
     n = 0
     while mapping.their_name(f"q[{n + 1}]") in lookup:
         n += 1
@@ -159,7 +161,7 @@ def resolve_variables(
     problems : list of str
         Wrong causality, type or unit: what is provided but unusable.
     """
-    lookup = _lookup(model_description)
+    lookup = variable_lookup(model_description)
     found, missing, problems = {}, [], []
     for block, (role, unit) in BLOCKS.items():
         resolved = []
@@ -182,6 +184,7 @@ def resolve_variables(
                     variable.causality,
                     variable.unit,
                     element,
+                    None if element is None else int(variable.shape[0]),
                 )
             )
         if len(resolved) == n:
@@ -189,18 +192,38 @@ def resolve_variables(
     return found, missing, problems
 
 
+def block_references(variables: list[ResolvedVariable]) -> list[int]:
+    """The value references that carry one of our blocks, in the order of its n values: one per
+    scalar, or the one array variable that holds the whole block (see :func:`array_problem`)."""
+    if variables[0].element is None:
+        return [v.value_reference for v in variables]
+    return [variables[0].value_reference]
+
+
 def array_problem(found: dict[str, list[ResolvedVariable]]) -> str | None:
-    """Why resolved variables that are elements of FMI 3.0 arrays cannot be driven yet, or
-    None: the master sets and gets scalar variables only (``fmu check`` reads arrays)."""
-    arrays = sorted(
-        {v.theirs.split("[")[0] for b in found.values() for v in b if v.element is not None}
-    )
-    if not arrays:
-        return None
-    return (
-        f"our variables are elements of the FMI 3.0 array variables {', '.join(arrays)}, which "
-        "the master does not drive yet (scalar variables such as tau_m[1], … are driven)"
-    )
+    """Why our blocks cannot be driven as FMI 3.0 array variables, or None.
+
+    A block is driven from an array when our ``x[1]`` … ``x[n]`` are the elements 1 … n of one
+    array variable of n elements, in order: then one value reference carries the block's n
+    values. Scalar variables are always driven.
+    """
+    for block, variables in found.items():
+        elements = [v.element for v in variables]
+        if all(e is None for e in elements):
+            continue
+        n = len(variables)
+        whole = (
+            elements == list(range(n))
+            and len({v.value_reference for v in variables}) == 1
+            and variables[0].array_size == n
+        )
+        if not whole:
+            theirs = ", ".join(v.theirs for v in variables)
+            return (
+                f"our {block}[1..{n}] map to {theirs}: a block is driven from an FMI 3.0 array "
+                f"only when it is the whole array, of {n} elements, in order"
+            )
+    return None
 
 
 def _check_variable(ours: str, theirs: str, variable, role: Role, unit: str) -> str | None:

@@ -252,13 +252,15 @@ def wrapper_source(
     stiffness,
     fault_injection: bool = False,
     fmi_version: FMIVersion = "2.0",
+    array_variables: bool = False,
 ) -> str:
     """The FMI 2.0 (or 3.0) wrapper and RK4 integrator in C, for a plant of ``n`` axes.
 
     It expects CasADi's generated ``plant_terms`` above it in the same translation unit. The
     value references are the ones :func:`fmus.model_description.plant_variables` lists; the
     FMI 3.0 wrapper (:mod:`fmus.fmi3_source`) adds ``time`` and moves the integer parameters
-    after the Float64 ones (FMI 3.0 value references are unique across types).
+    after the Float64 ones (FMI 3.0 value references are unique across types) and, with
+    ``array_variables``, takes each block's reference as the whole block of n values.
     """
     if fmi_version == "3.0":
         template = (
@@ -284,5 +286,6 @@ def wrapper_source(
         sz_w=work_sizes["w"],
         motor_inertia=_c_array(motor_inertia),
         stiffness=_c_array(stiffness),
+        array_variables=int(array_variables),
     )
     return source if fmi_version == "2.0" else source + fmi3_stubs()

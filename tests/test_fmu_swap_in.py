@@ -187,45 +187,42 @@ def test_plant_table_names_an_external_fmu_and_its_map(plants):
         PlantSpec.from_table({"robot": "tx40", "gains": 1})
 
 
-def _tau_m_as_one_array(root) -> None:
-    """Our six Float64 tau_m[j] inputs as one FMI 3.0 array variable tau_m of dimension 6."""
-    variables = root.find("ModelVariables")
-    scalars = [v for v in variables if re.fullmatch(r"tau_m\[\d\]", v.get("name"))]
-    position = list(variables).index(scalars[0])
-    for variable in scalars:
-        variables.remove(variable)
-    array = ET.Element(
-        "Float64",
-        name="tau_m",
-        valueReference=scalars[0].get("valueReference"),
-        causality="input",
-        variability="continuous",
-        unit="N.m",
-        start=" ".join("0" for _ in scalars),
+def test_fmi3_array_variables_are_driven(tmp_path, monkeypatch):
+    """Our plant as an FMI 3.0 FMU whose blocks are array variables (tau_m of dimension 6, …),
+    valid for fmpy: fmu check finds tau_m[1..6] as the elements of one value reference, and the
+    closed loop on it is bit-identical to the same loop on the FMU of scalar variables (the same
+    plant; only how the values are addressed differs)."""
+    monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path / "cache"))
+    robot = load_robot("tx40")
+    scalars = build_plant_fmu(robot, fmi_version="3.0")
+    arrays = build_plant_fmu(robot, fmi_version="3.0", array_variables=True)
+    assert validate_fmu(str(arrays)) == []
+    report = check_fmu(arrays)
+    references = {name: reference for name, _, reference, _ in report.provided}
+    assert report.usable and references["tau_m[4]"] == references["tau_m[1]"]
+    config = ClosedLoopConfig(  # offsets: the q0 array is set too
+        trajectory=SinusoidalTrajectory(offset=(0.1, -0.2, 0.3, 0.1, -0.1, 0.2)),
+        gains=gains_from_model(DynamicModel(robot, evaluation="mapped")),
+        duration=0.6,
+        collisions=(ExternalTorque(axis=2, amplitude=2.0, start=0.2, duration=0.2),),
     )
-    ET.SubElement(array, "Dimension", start=str(len(scalars)))
-    variables.insert(position, array)
-    removed = {v.get("valueReference") for v in scalars[1:]}
-    for unknown in root.find("ModelStructure"):
-        if unknown.get("dependencies"):
-            kept = [d for d in unknown.get("dependencies").split() if d not in removed]
-            unknown.set("dependencies", " ".join(kept))
+    expected = simulate_closed_loop(scalars, config).to_frame()
+    assert expected["q1"].iloc[0] == 0.1
+    assert_frame_equal(simulate_closed_loop(arrays, config).to_frame(), expected, check_exact=True)
 
 
-def test_fmi3_array_variables_are_read_but_refused_for_driving(tmp_path, monkeypatch):
-    """An FMI 3.0 FMU whose tau_m is one array variable: fmu check finds tau_m[1..6] as its
-    elements, under the array's value reference, and says the master cannot drive it; the driver
-    refuses it with the same reason instead of setting the wrong value references."""
+def test_fmi3_array_elements_out_of_order_are_refused(tmp_path, monkeypatch):
+    """A map that sends our tau_m[1], tau_m[2] to the array's elements 2, 1: fmu check and the
+    driver refuse it (a block is driven from a whole array in order), naming the variables."""
     from fmus.driver import FMUDriver
 
     monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path / "cache"))
-    ours = build_plant_fmu(load_robot("tx40"), fmi_version="3.0")
-    rewrite_fmu(ours, tmp_path / "arrays.fmu", _tau_m_as_one_array)
-    assert validate_fmu(str(tmp_path / "arrays.fmu")) == []
-    report = check_fmu(tmp_path / "arrays.fmu")
-    provided = {name: (theirs, reference) for name, theirs, reference, _ in report.provided}
-    assert provided["tau_m[4]"] == ("tau_m[4]", provided["tau_m[1]"][1])
-    assert not report.usable
-    assert any("FMI 3.0 array variables tau_m" in problem for problem in report.problems)
-    with pytest.raises(FMUFileError, match="array variables tau_m, which the master does not"):
-        FMUDriver(tmp_path / "arrays.fmu", n_steps=10)
+    arrays = build_plant_fmu(load_robot("tx40"), fmi_version="3.0", array_variables=True)
+    path = tmp_path / "swap.toml"
+    path.write_text('[variables]\n"tau_m[1]" = "tau_m[2]"\n"tau_m[2]" = "tau_m[1]"\n')
+    mapping = read_variable_map(path)
+    report = check_fmu(arrays, mapping=mapping)
+    message = r"our tau_m\[1\.\.6\] map to tau_m\[2\], tau_m\[1\], tau_m\[3\]"
+    assert not report.usable and any(re.search(message, p) for p in report.problems)
+    with pytest.raises(FMUFileError, match=message):
+        FMUDriver(arrays, n_steps=10, mapping=mapping)

@@ -27,7 +27,7 @@ from filters.errors import ConfigError, DimensionError
 from fmus.driver import FMUDriver
 from fmus.errors import FMUFault
 from fmus.fmu_file import read_checked_description
-from fmus.variables import VariableMap
+from fmus.variables import VariableMap, variable_lookup
 from identification.samples import TrajectorySamples
 from workbench.controller import PIDController, PIDGains
 from workbench.recording import ClosedLoopResult
@@ -189,8 +189,8 @@ def warn_if_coarse(result: ClosedLoopResult, fmu) -> float:
 
 def _existing_parameters(fmu, start: dict, mapping: VariableMap | None) -> dict:
     """Keep the q0 start values the FMU has (an external FMU may have no q0 parameters)."""
-    description = read_checked_description(fmu)
-    names = {v.name for v in description.modelVariables if v.causality == "parameter"}
+    lookup = variable_lookup(read_checked_description(fmu))  # FMI 3 array elements too
+    names = {name for name, (_, v) in lookup.items() if v.causality == "parameter"}
     mapping = mapping or VariableMap()
     kept = {ours: value for ours, value in start.items() if mapping.their_name(ours) in names}
     if len(kept) < len(start):

@@ -26,6 +26,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="2.0",
         help="FMI version of the co-simulation FMU (default 2.0)",
     )
+    build.add_argument(
+        "--array-variables",
+        action="store_true",
+        help="FMI 3.0: each block (tau_m, q, ...) as one array variable instead of scalars",
+    )
     build.set_defaults(handler=run_build)
     check = actions.add_parser(
         "check",
@@ -50,6 +55,7 @@ def run_build(args: argparse.Namespace) -> int:
         substeps=args.substeps,
         output=args.output,
         fmi_version=args.fmi_version,
+        array_variables=args.array_variables,
     )
     print(path)
     return 0

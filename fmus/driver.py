@@ -207,11 +207,12 @@ class FMUDriver:
 
     def _bind_fast_path(self) -> None:
         dll = self._fmu.dll
-        n_in_values = self.n * (2 if self.interface.has_tau_ext else 1)
-        n_out_values = self.outputs.shape[1]
+        # Values behind the references: n per block, also where one FMI 3 array holds a block.
+        self._n_in_values = self.n * (2 if self.interface.has_tau_ext else 1)
+        self._n_out_values = self.outputs.shape[1]
         if self.fmi_major == 3:
             self._set, self._get, self._do_step = bind_calls3(
-                dll, input_values=n_in_values, output_values=n_out_values
+                dll, input_values=self._n_in_values, output_values=self._n_out_values
             )
         else:
             self._set = _function(dll, "fmi2SetReal", _SET_GET)
@@ -244,10 +245,10 @@ class FMUDriver:
             **pointers,
             input_refs=self._in_refs,
             n_inputs=self._n_in,
-            n_input_values=self.n * (2 if self.interface.has_tau_ext else 1),
+            n_input_values=self._n_in_values,
             output_refs=self._out_refs,
             n_outputs=self._n_out,
-            n_output_values=self.outputs.shape[1],
+            n_output_values=self._n_out_values,
             t0=self.t0,
             ts=self.ts,
             inputs=self._in_base,

@@ -55,6 +55,20 @@ def _function(dll: ctypes.CDLL, name: str, prototype):
 _SETTERS2 = {"Real": float, "Integer": int, "Boolean": int}
 
 
+def _whole(path: Path, variable, elements: dict[int, object]) -> list:
+    """All values of an FMI 3.0 array variable (row-major): the given ``elements`` (index →
+    value), the others from its declared start values."""
+    declared = str(variable.start or "").split()
+    size = int(np.prod(variable.shape))
+    missing = [e for e in range(size) if e not in elements]
+    if missing and len(declared) != size:
+        raise FMUFileError(
+            f"FMU {path}: array variable {variable.name!r} has no start values for its "
+            f"elements {[e + 1 for e in missing]}: give all of them"
+        )
+    return [elements[e] if e in elements else declared[e] for e in range(size)]
+
+
 class FMUDriver:
     """One FMI 2.0 or 3.0 co-simulation FMU instance, stepped on t_k = t0 + k·ts with recorded
     rows.
@@ -172,8 +186,12 @@ class FMUDriver:
         self._bind_fast_path()
 
     def _start_references(self, start_values: dict, mapping: VariableMap) -> dict:
-        """Start values grouped by FMI type: ``{"Real": (refs, values), …}``; elements of an
-        FMI 3.0 array variable are gathered into the whole array (every element needed)."""
+        """Start values grouped by FMI type: ``{"Real": (refs, values), …}``.
+
+        An FMI 3.0 array variable is set whole (nValues counts all its elements): named by its
+        own name, it takes a sequence of all its values; named by its elements (``q0[2]``), the
+        elements not given keep the array's declared start values.
+        """
         lookup = variable_lookup(self.description)
         settable = SETTERS3 if self.fmi_major == 3 else _SETTERS2
         grouped: dict[str, tuple[list, list]] = {}
@@ -187,6 +205,17 @@ class FMUDriver:
                     f"FMU {self.path}: no {', '.join(settable)} variable {theirs!r} to start "
                     f"at {value}"
                 )
+            if getattr(variable, "shape", None) and element is None:
+                values = np.atleast_1d(np.asarray(value, dtype=object)).ravel()
+                if values.size != int(np.prod(variable.shape)):
+                    raise FMUFileError(
+                        f"FMU {self.path}: array variable {theirs!r} of shape {variable.shape} "
+                        f"started with {values.size} value(s): give all of them"
+                    )
+                arrays.setdefault(variable.valueReference, (variable, {}))[1].update(
+                    enumerate(values)
+                )
+                continue
             if element is not None:
                 arrays.setdefault(variable.valueReference, (variable, {}))[1][element] = value
                 continue
@@ -194,15 +223,9 @@ class FMUDriver:
             refs.append(variable.valueReference)
             values.append(settable[variable.type](value))
         for reference, (variable, elements) in arrays.items():
-            size = int(variable.shape[0])
-            if sorted(elements) != list(range(size)):
-                raise FMUFileError(
-                    f"FMU {self.path}: start values for {len(elements)} of the {size} elements "
-                    f"of array variable {variable.name!r}: give all of them"
-                )
             refs, values = grouped.setdefault(variable.type, ([], []))
             refs.append(reference)
-            values.extend(settable[variable.type](elements[e]) for e in range(size))
+            values.extend(map(settable[variable.type], _whole(self.path, variable, elements)))
         return grouped
 
     def _bind_fast_path(self) -> None:

@@ -127,10 +127,11 @@ static double* float64_variable(Plant* p, fmi3ValueReference vr, int* is_output_
 }}
 
 /* Values behind a Float64 value reference: N_AXES for a block's array variable (ARRAY_VARIABLES,
-   whose reference is its first element's, 2.4.7.4 "Dimension"), else 1. */
+   whose reference is its first element's, 2.4.7.4 "Dimension"), 0 for the other references of
+   such a block (not declared: refused), else 1. */
 static size_t float64_count(fmi3ValueReference vr) {{
 #if ARRAY_VARIABLES
-  if (vr % N_AXES == 0 && vr / N_AXES <= VR_Q0) return N_AXES;
+  if (vr / N_AXES <= VR_Q0) return vr % N_AXES == 0 ? N_AXES : 0;
 #endif
   (void)vr;
   return 1;
@@ -151,6 +152,11 @@ FMI3_EXPORT fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueRefe
   if (!values_match(vr, nvr, nValues))
     return fail(p, fmi3Error, "fmi3GetFloat64: nValues is not the number of values referenced");
   for (i = 0; i < nvr; ++i) {{
+    if (!float64_count(vr[i])) {{
+      snprintf(text, sizeof text,
+               "fmi3GetFloat64: no Float64 variable with value reference %u", (unsigned)vr[i]);
+      return fail(p, fmi3Error, text);
+    }}
     for (e = 0; e < float64_count(vr[i]); ++e, ++k) {{
       fmi3ValueReference r = vr[i] + (fmi3ValueReference)e;
       double* v = float64_variable(p, r, &derivative);
@@ -180,6 +186,11 @@ FMI3_EXPORT fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueRefe
   if (!values_match(vr, nvr, nValues))
     return fail(p, fmi3Error, "fmi3SetFloat64: nValues is not the number of values referenced");
   for (i = 0; i < nvr; ++i) {{
+    if (!float64_count(vr[i])) {{
+      snprintf(text, sizeof text, "fmi3SetFloat64: value reference %u cannot be set now",
+               (unsigned)vr[i]);
+      return fail(p, fmi3Error, text);
+    }}
     for (e = 0; e < float64_count(vr[i]); ++e, ++k) {{
       fmi3ValueReference r = vr[i] + (fmi3ValueReference)e;
       unsigned int block = r / N_AXES;

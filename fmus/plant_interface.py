@@ -44,8 +44,6 @@ class PlantInterface:
         Value references (uint32) of our inputs and outputs, block by block: n per block of
         scalars, one per block held by an FMI 3.0 array variable; either way each block has n
         values.
-    parameter_refs : dict
-        Our ``q0[j]`` names → value references.
     """
 
     n: int
@@ -53,7 +51,6 @@ class PlantInterface:
     has_tau_ext: bool
     input_refs: np.ndarray
     output_refs: np.ndarray
-    parameter_refs: dict[str, int]
 
 
 def plant_interface(description, mapping: VariableMap, *, path: Path) -> PlantInterface:
@@ -77,6 +74,5 @@ def plant_interface(description, mapping: VariableMap, *, path: Path) -> PlantIn
     def refs(blocks):
         return np.array([r for b in blocks for r in block_references(found[b])], dtype=np.uint32)
 
-    parameters = {v.ours: v.value_reference for v in found.get("q0", [])}
     logger.debug("FMU %s: %d axes, missing %s", path, n, missing)
-    return PlantInterface(n, outputs, "tau_ext" in found, refs(inputs), refs(outputs), parameters)
+    return PlantInterface(n, outputs, "tau_ext" in found, refs(inputs), refs(outputs))

@@ -187,28 +187,88 @@ def test_plant_table_names_an_external_fmu_and_its_map(plants):
         PlantSpec.from_table({"robot": "tx40", "gains": 1})
 
 
-def test_fmi3_array_variables_are_driven(tmp_path, monkeypatch):
+@pytest.fixture(scope="module")
+def fmi3_plants(tmp_path_factory):
+    """Our tx40 plant in FMI 3.0 with scalar variables, with array variables, and the array
+    FMU rewritten without its tau_ext input (the master then adds τ_ext to τ_m)."""
+    folder = tmp_path_factory.mktemp("fmi3")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("IMPACT_WORKBENCH_CACHE", str(folder / "cache"))
+        robot = load_robot("tx40")
+        scalars = build_plant_fmu(robot, fmi_version="3.0")
+        arrays = build_plant_fmu(robot, fmi_version="3.0", array_variables=True)
+    without = folder / "arrays_without_tau_ext.fmu"
+    rewrite_fmu(arrays, without, _drop_array_tau_ext)
+    return scalars, arrays, without
+
+
+def _drop_array_tau_ext(root) -> None:
+    variables = root.find("ModelVariables")
+    tau_ext = next(v for v in variables if v.get("name") == "tau_ext")
+    variables.remove(tau_ext)
+    for unknown in root.find("ModelStructure"):
+        kept = [
+            d for d in unknown.get("dependencies", "").split() if d != tau_ext.get("valueReference")
+        ]
+        if unknown.get("dependencies") is not None:
+            unknown.set("dependencies", " ".join(kept))
+
+
+@pytest.mark.parametrize("native", [True, False], ids=["native-stepper", "ctypes"])
+@pytest.mark.parametrize("which", [1, 2], ids=["arrays", "arrays-without-tau_ext"])
+def test_fmi3_array_variables_are_driven(fmi3_plants, monkeypatch, native, which):
     """Our plant as an FMI 3.0 FMU whose blocks are array variables (tau_m of dimension 6, …),
     valid for fmpy: fmu check finds tau_m[1..6] as the elements of one value reference, and the
-    closed loop on it is bit-identical to the same loop on the FMU of scalar variables (the same
-    plant; only how the values are addressed differs)."""
-    monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path / "cache"))
-    robot = load_robot("tx40")
-    scalars = build_plant_fmu(robot, fmi_version="3.0")
-    arrays = build_plant_fmu(robot, fmi_version="3.0", array_variables=True)
-    assert validate_fmu(str(arrays)) == []
-    report = check_fmu(arrays)
+    closed loop on it (native stepper or ctypes calls; with its tau_ext, or without, where τ_ext
+    is added to τ_m) is bit-identical to the same loop on the FMU of scalar variables."""
+    scalars, plant = fmi3_plants[0], fmi3_plants[which]
+    assert validate_fmu(str(plant)) == []
+    report = check_fmu(plant)
     references = {name: reference for name, _, reference, _ in report.provided}
     assert report.usable and references["tau_m[4]"] == references["tau_m[1]"]
     config = ClosedLoopConfig(  # offsets: the q0 array is set too
         trajectory=SinusoidalTrajectory(offset=(0.1, -0.2, 0.3, 0.1, -0.1, 0.2)),
-        gains=gains_from_model(DynamicModel(robot, evaluation="mapped")),
+        gains=gains_from_model(DynamicModel(load_robot("tx40"), evaluation="mapped")),
         duration=0.6,
         collisions=(ExternalTorque(axis=2, amplitude=2.0, start=0.2, duration=0.2),),
     )
     expected = simulate_closed_loop(scalars, config).to_frame()
     assert expected["q1"].iloc[0] == 0.1
-    assert_frame_equal(simulate_closed_loop(arrays, config).to_frame(), expected, check_exact=True)
+    if not native:
+        monkeypatch.setattr("fmus.driver.stepper3_function", lambda: None)
+    assert_frame_equal(simulate_closed_loop(plant, config).to_frame(), expected, check_exact=True)
+
+
+def test_fmi3_array_start_values_are_set_whole(fmi3_plants):
+    """Start values of an array variable: all of them by its name, some by element (the rest
+    keep the declared start 0), too few by name refused; an undeclared value reference inside
+    an array block is refused by the FMU itself."""
+    from fmpy.fmi1 import FMICallException
+
+    from fmus.driver import FMUDriver
+
+    arrays = fmi3_plants[1]
+    starts = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
+    for given, expected in (({"q0": starts}, starts), ({"q0[2]": 0.5}, [0, 0.5, 0, 0, 0, 0])):
+        driver = FMUDriver(arrays, n_steps=2, start_values=given)
+        try:
+            assert list(driver.outputs[0, driver.columns("q")]) == expected
+            with pytest.raises(FMICallException):
+                driver._fmu.getFloat64([1])
+        finally:
+            driver.close()
+    with pytest.raises(FMUFileError, match=r"'q0' of shape \(6,\) started with 1 value"):
+        FMUDriver(arrays, n_steps=2, start_values={"q0": 0.5})
+
+
+def test_fmi3_array_of_another_length_is_refused(fmi3_plants, tmp_path):
+    def seven(root):
+        q = next(v for v in root.find("ModelVariables") if v.get("name") == "qd")
+        q.find("Dimension").set("start", "7")
+
+    rewrite_fmu(fmi3_plants[1], tmp_path / "seven.fmu", seven)
+    report = check_fmu(tmp_path / "seven.fmu")
+    assert any("whole array, of 6 elements, in order" in p for p in report.problems)
 
 
 def test_fmi3_array_elements_out_of_order_are_refused(tmp_path, monkeypatch):

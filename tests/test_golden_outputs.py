@@ -59,7 +59,10 @@ def test_tables_are_those_recorded(produced, name):
     assert expected_files, f"no golden tables for {name}"
     assert regenerate.tables(produced / name) == expected_files
     for relative in expected_files:
-        actual_path, expected_path = produced / name / relative, GOLDEN / "expected" / name / relative
+        actual_path, expected_path = (
+            produced / name / relative,
+            GOLDEN / "expected" / name / relative,
+        )
         if SAME_ENVIRONMENT:
             assert actual_path.read_bytes() == expected_path.read_bytes(), f"{name}/{relative}"
         elif relative.suffix == ".csv":

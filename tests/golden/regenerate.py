@@ -33,9 +33,8 @@ LIBRARIES = ("numpy", "scipy", "casadi", "pandas", "pyarrow", "control", "thread
 
 def fingerprint() -> dict[str, str]:
     """What the last bits of the tables depend on besides the code."""
-    from threadpoolctl import threadpool_info
-
     import numpy  # noqa: F401  (loads the BLAS that threadpool_info reports)
+    from threadpoolctl import threadpool_info
 
     compiler = subprocess.run(["cc", "--version"], capture_output=True, text=True, check=False)
     blas = sorted(f"{i['internal_api']} {i.get('architecture')}" for i in threadpool_info())

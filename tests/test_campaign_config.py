@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from filters.errors import ConfigError
-from workbench.campaign import campaign_from_mapping
+from workbench.campaign.spec import campaign_from_mapping
 from workbench.cli import main
 
 STUDY = {"duration": 1.0, "trajectories": ["T1"], "differentiations": ["D1"]}
@@ -117,7 +117,7 @@ def test_an_external_fmu_swaps_in_for_the_built_in_plant(tmp_path):
     file must give the same rows. Tolerance: none (exact, same FMU, same inputs)."""
     from fmus.build import build_plant_fmu
     from identification import load_robot
-    from workbench.executors import run_campaign
+    from workbench.campaign.executors import run_campaign
 
     fmu = build_plant_fmu(load_robot("tx40"), output=tmp_path / "arm.fmu")
     table = {"uncertainties": ["U1"], "robots": ["tx40"], "fmu": [{"path": str(fmu)}]}

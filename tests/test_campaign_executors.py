@@ -10,9 +10,14 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from workbench.campaign import campaign_from_file
-from workbench.executors import DaskExecutor, InProcessExecutor, ProcessExecutor, run_campaign
-from workbench.study_config import CollisionScenario
+from workbench.campaign.executors import (
+    DaskExecutor,
+    InProcessExecutor,
+    ProcessExecutor,
+    run_campaign,
+)
+from workbench.campaign.spec import campaign_from_file
+from workbench.study.config import CollisionScenario
 
 SMALL = """
 [study]
@@ -92,8 +97,8 @@ def test_campaign_rows_are_the_study_rows(reference):
     """The campaign's seed-0 runs against run_study with the same inputs (T1, U1 and U2, D1,
     1 s, the observer at K_O = 30): the same summary and coverage numbers for both detectors,
     to the last bit (both compute on one BLAS thread)."""
-    from workbench.study import run_study
-    from workbench.study_config import StudyConfig
+    from workbench.study.config import StudyConfig
+    from workbench.study.run import run_study
 
     config = StudyConfig(
         trajectories=("T1",), uncertainties=("U1", "U2"), differentiations=("D1",),

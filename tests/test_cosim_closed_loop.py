@@ -12,9 +12,9 @@ from numpy.testing import assert_allclose, assert_array_equal
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
 from identification.excitation import FourierTrajectory
-from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
-from workbench.controller import PIDController, PIDGains, gains_from_model
-from workbench.sensors import (
+from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
+from workbench.simulation.controller import PIDController, PIDGains, gains_from_model
+from workbench.simulation.sensors import (
     DEFAULT_RESOLUTION,
     EncoderQuantization,
     ExternalTorque,
@@ -22,7 +22,7 @@ from workbench.sensors import (
     external_torque_schedule,
     quantize,
 )
-from workbench.trajectories import (
+from workbench.simulation.trajectories import (
     PAPER_FREQUENCIES,
     FilteredTriangularTrajectory,
     SinusoidalTrajectory,
@@ -241,8 +241,8 @@ def test_outputs_held_between_steps_are_flagged(caplog):
     one that changes them every step is not (reference: the counts of held rows, exact)."""
     import logging
 
-    from workbench.closed_loop import held_output_fraction, warn_if_coarse
-    from workbench.recording import ClosedLoopResult
+    from workbench.simulation.closed_loop import held_output_fraction, warn_if_coarse
+    from workbench.simulation.recording import ClosedLoopResult
 
     t = np.arange(100) * 1e-3
     smooth = np.sin(t)[:, None] * np.ones((1, 2))
@@ -256,7 +256,7 @@ def test_outputs_held_between_steps_are_flagged(caplog):
         zeros = np.zeros_like(q)
         return ClosedLoopResult(t, q, q, velocity, zeros, q, zeros, zeros, None, None, 1e-3)
 
-    with caplog.at_level(logging.WARNING, logger="workbench.closed_loop"):
+    with caplog.at_level(logging.WARNING, logger="workbench.simulation.closed_loop"):
         warn_if_coarse(record(smooth), "smooth.fmu")
         assert not caplog.records
         held = staircase.copy()

@@ -9,11 +9,11 @@ import pytest
 from fmus.build import build_plant_fmu
 from fmus.errors import FMUFault, FMUNonFiniteError, FMUStatusError
 from identification import DynamicModel, load_robot
-from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
-from workbench.controller import gains_from_model
-from workbench.recording import ClosedLoopResult
-from workbench.sensors import ExternalTorque
-from workbench.trajectories import SinusoidalTrajectory
+from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
+from workbench.simulation.controller import gains_from_model
+from workbench.simulation.recording import ClosedLoopResult
+from workbench.simulation.sensors import ExternalTorque
+from workbench.simulation.trajectories import SinusoidalTrajectory
 
 
 @pytest.fixture(scope="session")

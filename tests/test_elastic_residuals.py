@@ -9,12 +9,12 @@ from filters import filter_by_name
 from filters.errors import ConfigError, ModelKindError
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
-from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
-from workbench.controller import gains_from_robot
-from workbench.elastic_residuals import elastic_envelopes, elastic_residual
-from workbench.sensors import DEFAULT_RESOLUTION, EncoderQuantization, ExternalTorque
-from workbench.trajectories import SinusoidalTrajectory
-from workbench.uncertainty import U1, ParameterUncertainty, draw_uncertainty
+from workbench.detection.elastic import elastic_envelopes, elastic_residual
+from workbench.detection.uncertainty import U1, ParameterUncertainty, draw_uncertainty
+from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
+from workbench.simulation.controller import gains_from_robot
+from workbench.simulation.sensors import DEFAULT_RESOLUTION, EncoderQuantization, ExternalTorque
+from workbench.simulation.trajectories import SinusoidalTrajectory
 
 SKIP = 200
 

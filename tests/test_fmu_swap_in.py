@@ -18,10 +18,10 @@ from fmus.errors import FMUFileError
 from fmus.variables import read_variable_map
 from identification import DynamicModel, load_robot
 from workbench.cli import main
-from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
-from workbench.controller import gains_from_model
-from workbench.sensors import ExternalTorque
-from workbench.trajectories import SinusoidalTrajectory
+from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
+from workbench.simulation.controller import gains_from_model
+from workbench.simulation.sensors import ExternalTorque
+from workbench.simulation.trajectories import SinusoidalTrajectory
 
 RENAMES = {
     "tau_m": "drive{j}.torque",

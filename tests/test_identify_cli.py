@@ -9,7 +9,7 @@ import pytest
 
 from filters.errors import ConfigError
 from workbench.cli import main
-from workbench.identify_config import load_identify_config
+from workbench.identify.config import load_identify_config
 
 SMALL_CONFIG = """
 [identify]
@@ -105,7 +105,7 @@ def test_non_finite_values_in_a_data_file_are_refused_naming_file_row_and_column
     import pytest
 
     from identification.least_squares import IdentificationError
-    from workbench.identify import read_recording
+    from workbench.identify.pipeline import read_recording
 
     t = np.arange(200) * 1e-3
     columns = {"t": t} | {f"q_meas{j}": np.sin(t) for j in range(1, 7)}
@@ -127,7 +127,7 @@ def test_validation_data_with_another_sampling_time_are_refused(tmp_path):
     import pytest
 
     from identification.least_squares import IdentificationError
-    from workbench.identify import IdentifyOptions, identify
+    from workbench.identify.pipeline import IdentifyOptions, identify
 
     def write(path, ts):
         t = np.arange(3000) * ts

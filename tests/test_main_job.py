@@ -12,8 +12,8 @@ import pytest
 from filters.errors import ConfigError
 from reports.tables import format_number
 from workbench.cli import main
-from workbench.main_job import DEFAULT_CONFIG, config_from_text
-from workbench.study_config import StudyConfig
+from workbench.study.config import StudyConfig
+from workbench.study.main_job import DEFAULT_CONFIG, config_from_text
 
 SMALL = """
 [study]

@@ -8,14 +8,14 @@ import pytest
 
 from filters import filter_by_name
 from fmus.build import build_plant_fmu
-from workbench.comparison import compare_detectors, observer_coverage_rows
-from workbench.comparison_verdicts import comparison_verdicts, static_verdicts
-from workbench.detection import paper_collisions
-from workbench.momentum import MomentumObserver
-from workbench.sensors import ExternalTorque
-from workbench.study_config import StudyConfig
-from workbench.study_runs import simulate_trajectory
-from workbench.uncertainty import U1, derived_seed, draw_uncertainty
+from workbench.detection.momentum import MomentumObserver
+from workbench.detection.uncertainty import U1, derived_seed, draw_uncertainty
+from workbench.detection.verdicts import paper_collisions
+from workbench.simulation.sensors import ExternalTorque
+from workbench.study.comparison import compare_detectors, observer_coverage_rows
+from workbench.study.config import StudyConfig
+from workbench.study.configuration import simulate_trajectory
+from workbench.study.verdicts import comparison_verdicts, static_verdicts
 
 
 @pytest.fixture(scope="module")

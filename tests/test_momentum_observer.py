@@ -13,16 +13,16 @@ import pytest
 
 from filters import filter_by_name
 from filters.errors import ConfigError, DimensionError
-from workbench.detection import Collision, detect
-from workbench.momentum import (
+from workbench.detection.momentum import (
     MomentumObserver,
     ObserverGainError,
     momentum_model,
     observer_residual,
     true_velocities,
 )
-from workbench.momentum_envelopes import observer_envelopes, observer_phi, velocity_lag
-from workbench.uncertainty import U1, ParameterUncertainty, draw_uncertainty
+from workbench.detection.momentum_envelopes import observer_envelopes, observer_phi, velocity_lag
+from workbench.detection.uncertainty import U1, ParameterUncertainty, draw_uncertainty
+from workbench.detection.verdicts import Collision, detect
 
 TS = 1e-3
 KAPPA = 2 * np.pi / (2**15 * 32)
@@ -323,7 +323,7 @@ def test_regressor_pass_without_a_compiler_is_the_numpy_recursion(monkeypatch):
     y_p, y_u = rng.standard_normal((2, 300, 6, 8))
     observer, columns = MomentumObserver(30.0, ts=TS), np.array([1, 2, 7])
     compiled = observer.filter_regressor(y_p, y_u, columns)
-    monkeypatch.setattr("workbench.observer_regressor.available", lambda: False)
+    monkeypatch.setattr("workbench.detection.observer_regressor.available", lambda: False)
     np.testing.assert_array_equal(observer.filter_regressor(y_p, y_u, columns), compiled)
 
 

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from filters import filter_by_name
-from workbench.detection import Collision, count_excursions, detect, static_thresholds
-from workbench.envelopes import envelopes, trajectory_bounds
-from workbench.residuals import EstimatedStates, rigid_residual, without_coulomb
-from workbench.uncertainty import U1, ParameterUncertainty, draw_uncertainty
+from workbench.detection.envelopes import envelopes, trajectory_bounds
+from workbench.detection.residuals import EstimatedStates, rigid_residual, without_coulomb
+from workbench.detection.uncertainty import U1, ParameterUncertainty, draw_uncertainty
+from workbench.detection.verdicts import Collision, count_excursions, detect, static_thresholds
 
 TS = 1e-3
 KAPPA = 2 * np.pi / (2**15 * 32)  # 15-bit motor encoder behind a 32:1 gear (paper-notes)

@@ -19,8 +19,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from workbench.campaign import build_plant, campaign_from_mapping
-from workbench.executors import (
+from workbench.campaign.executors import (
     DaskExecutor,
     InProcessExecutor,
     attempt_run,
@@ -28,6 +27,7 @@ from workbench.executors import (
     run_campaign,
     ship_plants,
 )
+from workbench.campaign.spec import build_plant, campaign_from_mapping
 
 CAMPAIGN = {
     "study": {

@@ -3,8 +3,8 @@
 Measured in one run on the tx40 rigid plant FMU over 10 s at 1 kHz (each figure the median of
 several repeats after a warm-up; the FMU build is cached and not timed):
 
-- the closed loop of :func:`workbench.closed_loop.simulate_closed_loop` (T1 reference, PID,
-  encoder quantization, recording), in steps per second and µs per step;
+- the closed loop of :func:`workbench.simulation.closed_loop.simulate_closed_loop` (T1
+  reference, PID, encoder quantization, recording), in steps per second and µs per step;
 - the FMU's own ``fmi2DoStep`` cost, called through the cached function pointer;
 - the driver's full step (set, get, doStep, get) without the controller;
 - ``fmpy.simulate_fmu`` open loop on the same FMU, same step and output interval.
@@ -21,9 +21,9 @@ from fmus.build import build_plant_fmu
 from fmus.driver import FMUDriver
 from identification import DynamicModel, load_robot
 from workbench.bench.timing import median_seconds
-from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
-from workbench.controller import gains_from_model
-from workbench.trajectories import SinusoidalTrajectory
+from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
+from workbench.simulation.controller import gains_from_model
+from workbench.simulation.trajectories import SinusoidalTrajectory
 
 
 def _driver_costs(fmu, n_steps: int, repeats: int) -> tuple[float, float]:

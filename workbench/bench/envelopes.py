@@ -15,12 +15,12 @@ from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
 from workbench.bench.timing import median_seconds
-from workbench.envelopes import envelopes, motion_bounds
-from workbench.residuals import rigid_residual
-from workbench.study import run_study
-from workbench.study_config import StudyConfig
-from workbench.study_runs import simulate_trajectory
-from workbench.uncertainty import U1, draw_uncertainty
+from workbench.detection.envelopes import envelopes, motion_bounds
+from workbench.detection.residuals import rigid_residual
+from workbench.detection.uncertainty import U1, draw_uncertainty
+from workbench.study.config import StudyConfig
+from workbench.study.configuration import simulate_trajectory
+from workbench.study.run import run_study
 
 
 def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:

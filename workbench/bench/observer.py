@@ -17,13 +17,13 @@ from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
 from workbench.bench.timing import median_seconds
-from workbench.comparison import observe, observer_bounds
-from workbench.envelopes import envelopes, motion_bounds
-from workbench.momentum import MomentumObserver, momentum_model, observer_residual
-from workbench.residuals import rigid_residual
-from workbench.study_config import StudyConfig
-from workbench.study_runs import simulate_trajectory
-from workbench.uncertainty import U1, draw_uncertainty
+from workbench.detection.envelopes import envelopes, motion_bounds
+from workbench.detection.momentum import MomentumObserver, momentum_model, observer_residual
+from workbench.detection.residuals import rigid_residual
+from workbench.detection.uncertainty import U1, draw_uncertainty
+from workbench.study.comparison import observe, observer_bounds
+from workbench.study.config import StudyConfig
+from workbench.study.configuration import simulate_trajectory
 
 
 def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:

@@ -36,9 +36,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the pipeline, print the table and write the estimate files."""
-    from workbench.identify import IdentifyOptions, identify
-    from workbench.identify_config import load_identify_config
-    from workbench.recording import save_frame
+    from workbench.identify.config import load_identify_config
+    from workbench.identify.pipeline import IdentifyOptions, identify
+    from workbench.simulation.recording import save_frame
 
     options = load_identify_config(args.config) if args.config else IdentifyOptions()
     overrides = {

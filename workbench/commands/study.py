@@ -33,8 +33,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the study and print the verdicts."""
     from dataclasses import replace
 
-    from workbench.study import run_study
-    from workbench.study_config import StudyConfig
+    from workbench.study.config import StudyConfig
+    from workbench.study.run import run_study
 
     config = StudyConfig.from_file(args.config) if args.config else StudyConfig()
     overrides = {key: getattr(args, key) for key in ("robot", "seed") if getattr(args, key)}

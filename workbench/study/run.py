@@ -20,21 +20,13 @@ from threadpoolctl import threadpool_limits
 
 from filters.errors import ConfigError
 from identification import DynamicModel, load_robot
-from workbench.comparison_verdicts import favourable_verdicts, static_verdicts
-from workbench.coverage import coverage_rows
-from workbench.detection import detect, paper_collisions, static_thresholds
-from workbench.findings import qualitative_findings
-from workbench.momentum import MomentumObserver
-from workbench.recording import ClosedLoopResult, save_frame
-from workbench.sensors import ExternalTorque
-from workbench.study_config import StudyConfig
-from workbench.study_observer import (
-    comparison,
-    comparison_sweeps,
-    observer_coverage,
-    observer_runs,
-)
-from workbench.study_runs import (
+from workbench.detection.coverage import coverage_rows
+from workbench.detection.momentum import MomentumObserver
+from workbench.detection.verdicts import detect, paper_collisions, static_thresholds
+from workbench.simulation.recording import ClosedLoopResult, save_frame
+from workbench.simulation.sensors import ExternalTorque
+from workbench.study.config import StudyConfig
+from workbench.study.configuration import (
     BLAS_THREADS,
     ConfigurationRun,
     analyse,
@@ -44,6 +36,14 @@ from workbench.study_runs import (
     summary_rows,
     uncertainties_of,
 )
+from workbench.study.findings import qualitative_findings
+from workbench.study.observer import (
+    comparison,
+    comparison_sweeps,
+    observer_coverage,
+    observer_runs,
+)
+from workbench.study.verdicts import favourable_verdicts, static_verdicts
 
 logger = logging.getLogger(__name__)
 
@@ -191,8 +191,8 @@ def run_study(
 
     Notes
     -----
-    Computed on :data:`workbench.study_runs.BLAS_THREADS` BLAS threads, as campaign runs are, so
-    that the study and a campaign with the same inputs give the same rows to the last bit.
+    Computed on :data:`workbench.study.configuration.BLAS_THREADS` BLAS threads, as campaign runs
+    are, so that the study and a campaign with the same inputs give the same rows to the last bit.
     """
     with threadpool_limits(limits=BLAS_THREADS):
         return _run_study(config or StudyConfig(), progress)
@@ -357,7 +357,7 @@ def collision_rows(
     gain : float, optional
         K_O of an observer: its minimum detectable amplitudes (adaptive and static) are the
         thresholds over the lag's reach by the collision's end, h/(1 − e^{−K_O d})
-        (:meth:`workbench.momentum.MomentumObserver.step_fraction`).
+        (:meth:`workbench.detection.momentum.MomentumObserver.step_fraction`).
     """
     residual, threshold = hit
     static = static_thresholds(free_residual, skip=skip)

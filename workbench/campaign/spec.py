@@ -29,7 +29,7 @@ list axis left out takes the study's value::
 
 Float ranges are ``{start, stop, num, spacing = "linear" | "log"}`` (both ends included), integer
 ranges ``{start, count, step = 1}``. Each run's U-configuration is drawn with
-``derived_seed(seed, name)``, as in :func:`workbench.study.run_study`: a campaign run and the
+``derived_seed(seed, name)``, as in :func:`workbench.study.run.run_study`: a campaign run and the
 study with the same inputs give the same rows.
 """
 
@@ -48,12 +48,17 @@ from threadpoolctl import threadpool_limits
 
 from filters.errors import ConfigError
 from identification import DynamicModel, load_robot
-from workbench.comparison import observer_bounds
-from workbench.config import REQUIRED, Field, load_toml, read_table
-from workbench.coverage import coverage_rows
-from workbench.study_config import TRAJECTORIES, BoundsSource, StudyConfig
-from workbench.study_observer import observer_coverage_of, observer_run
-from workbench.study_runs import (
+from workbench.detection.coverage import coverage_rows
+from workbench.detection.uncertainty import (
+    UConfiguration,
+    derived_seed,
+    draw_uncertainty,
+    uncertainty_from_estimate,
+)
+from workbench.keys import REQUIRED, Field, load_toml, read_table
+from workbench.study.comparison import observer_bounds
+from workbench.study.config import TRAJECTORIES, BoundsSource, StudyConfig
+from workbench.study.configuration import (
     BLAS_THREADS,
     analyse,
     detector_name,
@@ -61,12 +66,7 @@ from workbench.study_runs import (
     simulate_trajectory,
     summary_rows,
 )
-from workbench.uncertainty import (
-    UConfiguration,
-    derived_seed,
-    draw_uncertainty,
-    uncertainty_from_estimate,
-)
+from workbench.study.observer import observer_coverage_of, observer_run
 
 ExecutorName = Literal["local", "processes", "dask"]
 Formulation = Literal["rigid", "fl1", "fl2"]
@@ -130,7 +130,7 @@ class PlantSpec:
 
 @dataclass(frozen=True)
 class RunSettings:
-    """Settings shared by the runs of a campaign (see :class:`workbench.study_config.StudyConfig`;
+    """Settings shared by the runs of a campaign (see :class:`workbench.study.config.StudyConfig`;
     paths absolute)."""
 
     duration: float = 10.0
@@ -418,7 +418,7 @@ def robot_model(robot: str, model: str) -> tuple[Any, DynamicModel]:
 
 def build_plant(plant: PlantSpec):
     """The plant's FMU file and variable map: built once (cached by content), on the machine
-    that plans the campaign (:func:`workbench.study.plant_of`)."""
+    that plans the campaign (:func:`workbench.study.run.plant_of`)."""
     config = StudyConfig(robot=plant.robot, model=plant.model, fmu=plant.fmu, map=plant.map)
     return plant_of(config, *robot_model(plant.robot, plant.model))
 
@@ -446,8 +446,9 @@ def execute_run(run: CampaignRun, plants: dict[PlantSpec, tuple]) -> RunRows:
     Returns
     -------
     RunRows
-        Rows of :func:`workbench.study.summary_rows` (and
-        :func:`workbench.coverage.coverage_rows`), each prefixed with :meth:`CampaignRun.inputs`.
+        Rows of :func:`workbench.study.configuration.summary_rows` (and
+        :func:`workbench.detection.coverage.coverage_rows`), each prefixed with
+        :meth:`CampaignRun.inputs`.
     """
     _, model = robot_model(run.plant.robot, run.plant.model)
     with threadpool_limits(limits=BLAS_THREADS):

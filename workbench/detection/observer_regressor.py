@@ -1,11 +1,11 @@
 """The observer regressor Φ_O in one compiled pass (the fast path of
-:meth:`workbench.momentum.MomentumObserver.filter_regressor`).
+:meth:`workbench.detection.momentum.MomentumObserver.filter_regressor`).
 
 Φ_O = L[g ΔY_p − c0 Y_u,k − c1 Y_u,k−1] takes, per axis i and base column c, the drive
 g_i (Y_p,k − Y_p,k−1) − c0_i Y_u,k − c1_i Y_u,k−1 through the recursion Φ_k = a_i Φ_k−1 + drive_k
-from Φ_0 = 0 (:mod:`workbench.momentum`). In numpy that is a drive array, a copy to put time last
-for ``scipy.signal.lfilter`` and the filter itself: several passes over (N, n, n_b) arrays of
-tens of megabytes. The loop below reads Y_p and Y_u once, in their natural (N, n, n_b) layout,
+from Φ_0 = 0 (:mod:`workbench.detection.momentum`). In numpy that is a drive array, a copy to put
+time last for ``scipy.signal.lfilter`` and the filter itself: several passes over (N, n, n_b) arrays
+of tens of megabytes. The loop below reads Y_p and Y_u once, in their natural (N, n, n_b) layout,
 picks the wanted columns on the way and writes Φ_O once. It evaluates the same expressions in
 the same order as the numpy path (ISO C, no contraction into fused multiply–adds), so the two
 agree to the last bit.
@@ -89,7 +89,7 @@ def filtered_regressor(
         (m,) indices into the last axis of Y_p, Y_u.
     a, g, c0, c1 : numpy.ndarray
         (n,) the observer's coefficients per axis
-        (:class:`workbench.momentum.ObserverCoefficients`).
+        (:class:`workbench.detection.momentum.ObserverCoefficients`).
 
     Raises
     ------

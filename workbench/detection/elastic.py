@@ -21,15 +21,15 @@ from typing import Literal
 import numpy as np
 
 from filters import DiscreteFilter, derivative_bounds, quantization_variance
-from workbench.envelopes import Envelopes, filter_memory, parametric_sigma, reversal_zone
-from workbench.residuals import (
+from workbench.detection.envelopes import Envelopes, filter_memory, parametric_sigma, reversal_zone
+from workbench.detection.residuals import (
     EstimatedStates,
     ResidualAnalysis,
     coulomb_indices,
     estimate_states,
     without_coulomb,
 )
-from workbench.uncertainty import ParameterUncertainty
+from workbench.detection.uncertainty import ParameterUncertainty
 
 Formulation = Literal["fl1", "fl2"]
 

@@ -1,6 +1,6 @@
 """The ``[identify]`` table of a configuration file: a small validated reader.
 
-Keys are those of :class:`workbench.identify.IdentifyOptions`; ``[identify.conditioning]``
+Keys are those of :class:`workbench.identify.pipeline.IdentifyOptions`; ``[identify.conditioning]``
 holds the fields of :class:`identification.conditioning.Conditioning`. Unknown keys and values
 of the wrong type or range are refused with the key's path and the accepted values.
 """
@@ -13,7 +13,7 @@ from pathlib import Path
 
 from filters.errors import ConfigError
 from identification.conditioning import Conditioning
-from workbench.identify import IdentifyOptions
+from workbench.identify.pipeline import IdentifyOptions
 
 _OPTION_TYPES: dict[str, tuple[type, ...] | tuple[str, ...]] = {
     "robot": (str,),

@@ -32,8 +32,8 @@ from filters import (
     impulse_response,
     quantization_variance,
 )
-from workbench.residuals import EstimatedStates, coulomb_indices, without_coulomb
-from workbench.uncertainty import ParameterUncertainty
+from workbench.detection.residuals import EstimatedStates, coulomb_indices, without_coulomb
+from workbench.detection.uncertainty import ParameterUncertainty
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """Executing a campaign: in-process, on local processes, or on a Dask cluster, with incremental
 results, resume, failure reports and progress.
 
-Every executor runs the same pure :func:`workbench.campaign.execute_run` on the same inputs and
+Every executor runs the same pure :func:`workbench.campaign.spec.execute_run` on the same inputs and
 the rows are always assembled from the run files sorted by run key, so the tables are identical
 row for row whatever the executor and the number of workers. Output folder::
 
@@ -37,7 +37,7 @@ from typing import Any
 
 import pandas as pd
 
-from workbench.campaign import (
+from workbench.campaign.spec import (
     Campaign,
     CampaignRun,
     ExecutorName,
@@ -46,7 +46,7 @@ from workbench.campaign import (
     build_plant,
     execute_run,
 )
-from workbench.recording import save_frame
+from workbench.simulation.recording import save_frame
 
 logger = logging.getLogger(__name__)
 
@@ -93,7 +93,7 @@ Progress = Callable[[CampaignProgress], None]
 
 
 def attempt_run(run: CampaignRun, plants: dict[PlantSpec, tuple]) -> RunOutcome:
-    """:func:`workbench.campaign.execute_run`, with any error returned instead of raised.
+    """:func:`workbench.campaign.spec.execute_run`, with any error returned instead of raised.
 
     One run at a time per process (fmpy's ``chdir``).
     """

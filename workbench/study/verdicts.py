@@ -77,7 +77,7 @@ def comparison_verdicts(table: pd.DataFrame) -> tuple[str, ...]:
     """Per axis the detector with the lowest minimum detectable amplitude and the fastest
     detection; per-axis wins by minimum detectable amplitude and by the amplitude flagged within
     the deadline; false-alarm counts. From the numbers of a comparison table
-    (:func:`workbench.comparison.comparison_rows`)."""
+    (:func:`workbench.study.comparison.comparison_rows`)."""
     best = best_per_axis(table, "min_detectable", "false_alarms_free")
     verdicts = [
         _axis_line(axis, group, best[best["axis"] == axis].iloc[0])

@@ -44,9 +44,9 @@ import scipy.signal
 from filters import DiscreteFilter, velocity_from_position
 from filters.errors import ConfigError, DimensionError
 from identification.momentum import MomentumModel
-from workbench import observer_regressor
-from workbench.residuals import without_coulomb
-from workbench.uncertainty import ParameterUncertainty
+from workbench.detection import observer_regressor
+from workbench.detection.residuals import without_coulomb
+from workbench.detection.uncertainty import ParameterUncertainty
 
 ObserverForm = Literal["euler", "trapezoidal", "exact"]
 TorqueHold = Literal["zoh", "linear"]
@@ -217,8 +217,9 @@ class MomentumObserver:
 
         Notes
         -----
-        Computed in one compiled pass (:mod:`workbench.observer_regressor`) when a C compiler
-        is there, else as :meth:`recursion` of :meth:`drive`; the two agree to the last bit.
+        Computed in one compiled pass (:mod:`workbench.detection.observer_regressor`) when a C
+        compiler is there, else as :meth:`recursion` of :meth:`drive`; the two agree to the last
+        bit.
         """
         if columns is None:
             columns = np.arange(momentum_reg.shape[-1])
@@ -416,7 +417,7 @@ def observer_residual(
     record
         ``timepts``, ``q_meas``, ``tau_m`` (and ``theta_meas`` for elastic models); for the error
         terms the plant's ``q``, ``qd`` (``thetad``) and ``tau_ext``
-        (a :class:`workbench.recording.ClosedLoopResult`).
+        (a :class:`workbench.simulation.recording.ClosedLoopResult`).
     uncertainty : ParameterUncertainty
         χ* (and the truth, for δχ).
     scheme : filters.DiscreteFilter

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from filters import DiscreteFilter, acceleration_from_position, velocity_from_position
-from workbench.uncertainty import ParameterUncertainty
+from workbench.detection.uncertainty import ParameterUncertainty
 
 
 def coulomb_indices(names) -> list[int]:
@@ -127,7 +127,7 @@ def rigid_residual(
         The rigid model (true parameters :attr:`base_values`).
     record
         Recorded signals with ``timepts``, ``q_meas``, ``tau_m`` and, for the error terms, the
-        plant's ``q``, ``qd``, ``qdd`` (a :class:`workbench.recording.ClosedLoopResult`).
+        plant's ``q``, ``qd``, ``qdd`` (a :class:`workbench.simulation.recording.ClosedLoopResult`).
     uncertainty : ParameterUncertainty
         χ* (and the truth, for δχ).
     scheme : filters.DiscreteFilter

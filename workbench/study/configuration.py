@@ -1,8 +1,8 @@
 """One configuration of the study: co-simulating a trajectory, the residual and envelopes of one
 [T, U, D] (and formulation), and its rows of the summary table.
 
-:func:`workbench.study.run_study` and the campaigns (:mod:`workbench.campaign`) both build on
-these, so that a campaign run and the study with the same inputs give the same rows.
+:func:`workbench.study.run.run_study` and the campaigns (:mod:`workbench.campaign.spec`) both
+build on these, so that a campaign run and the study with the same inputs give the same rows.
 """
 
 from __future__ import annotations
@@ -17,19 +17,19 @@ import pandas as pd
 from filters.errors import ConfigError
 from fmus.build import build_plant_fmu
 from fmus.variables import read_variable_map
-from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
-from workbench.controller import gains_from_robot
-from workbench.elastic_residuals import elastic_envelopes, elastic_residual
-from workbench.envelopes import Envelopes, envelopes, motion_bounds
-from workbench.residuals import ResidualAnalysis, rigid_residual
-from workbench.sensors import EncoderQuantization
-from workbench.study_config import TRAJECTORIES, StudyConfig
-from workbench.uncertainty import (
+from workbench.detection.elastic import elastic_envelopes, elastic_residual
+from workbench.detection.envelopes import Envelopes, envelopes, motion_bounds
+from workbench.detection.residuals import ResidualAnalysis, rigid_residual
+from workbench.detection.uncertainty import (
     ParameterUncertainty,
     derived_seed,
     draw_uncertainty,
     uncertainty_from_estimate,
 )
+from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
+from workbench.simulation.controller import gains_from_robot
+from workbench.simulation.sensors import EncoderQuantization
+from workbench.study.config import TRAJECTORIES, StudyConfig
 
 logger = logging.getLogger(__name__)
 

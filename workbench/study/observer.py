@@ -4,7 +4,7 @@ comparison with the direct residual (issue "beyond the paper"; De Luca et al. 20
 On the same co-simulated records and the same χ* as the direct residual, for each gain K_O of
 the configuration: the observer's residual and envelopes give summary rows (``detector`` =
 ``observer-K30`` …), the Monte Carlo coverage of its parametric envelope, and, on the collision
-scenario, the comparison table of :func:`workbench.comparison.compare_detectors`.
+scenario, the comparison table of :func:`workbench.study.comparison.compare_detectors`.
 """
 
 from __future__ import annotations
@@ -12,17 +12,17 @@ from __future__ import annotations
 from dataclasses import replace
 
 from filters import DiscreteFilter
-from workbench.comparison import (
+from workbench.detection.momentum import MomentumObserver
+from workbench.detection.uncertainty import ParameterUncertainty
+from workbench.study.comparison import (
     DetectorComparison,
     compare_detectors,
     observe,
     observer_bounds,
     observer_coverage_rows,
 )
-from workbench.comparison_verdicts import setting_verdict
-from workbench.momentum import MomentumObserver
-from workbench.study_runs import ConfigurationRun
-from workbench.uncertainty import ParameterUncertainty
+from workbench.study.configuration import ConfigurationRun
+from workbench.study.verdicts import setting_verdict
 
 
 def observer_runs(model, records, uncertainties, scheme, scheme_name, config, skip):
@@ -65,11 +65,11 @@ def observer_run(
         The velocity filter.
     observer : MomentumObserver
     config
-        A :class:`workbench.study_config.StudyConfig`.
+        A :class:`workbench.study.config.StudyConfig`.
     labels : tuple of str
         (trajectory, uncertainty, differentiation) of the run.
     bounds : dict
-        Motion bounds from :func:`workbench.comparison.observer_bounds`.
+        Motion bounds from :func:`workbench.study.comparison.observer_bounds`.
     """
     analysis, env = observe(model, record, uncertainty, scheme, observer, config, bounds)
     return ConfigurationRun(

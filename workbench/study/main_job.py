@@ -17,8 +17,8 @@ from filters import DEFAULT_OMEGA_C
 from filters.errors import ConfigError
 from reports.study_report import CollisionSeries, EnvelopeSeries, build_study_report
 from workbench import __version__
-from workbench.study import StudyResult, run_study
-from workbench.study_config import StudyConfig
+from workbench.study.config import StudyConfig
+from workbench.study.run import StudyResult, run_study
 
 DEFAULT_CONFIG = """\
 # The main job of the impact-detection workbench: the paper's study (Section IV).

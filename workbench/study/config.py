@@ -28,7 +28,7 @@ the default robot)::
     observer_kappas = [1.5e-6, 2.4e-5]     # further encoder resolutions for the comparison
     observer_speeds = [0.5, 2.0]           # further trajectory speeds for the comparison
     detection_deadline = 0.05              # s: the comparison's amplitude detected within it
-    observer_form = "exact"                # or "euler", "trapezoidal" (workbench.momentum)
+    observer_form = "exact"                # or "euler", "trapezoidal"
     [study.collision]                      # the collision scenario
     trajectory = "T1"
     uncertainty = "U1"
@@ -51,11 +51,11 @@ from typing import Any, Literal
 from filters import DiscreteFilter, filter_by_name, load_filter_config
 from filters.errors import ConfigError
 from identification.estimate import Estimate
-from workbench.config import Field, load_toml, read_table
-from workbench.momentum import MomentumObserver, ObserverForm, ObserverGainError
-from workbench.sensors import DEFAULT_RESOLUTION
-from workbench.trajectories import FilteredTriangularTrajectory, SinusoidalTrajectory
-from workbench.uncertainty import U1, U2, UConfiguration
+from workbench.detection.momentum import MomentumObserver, ObserverForm, ObserverGainError
+from workbench.detection.uncertainty import U1, U2, UConfiguration
+from workbench.keys import Field, load_toml, read_table
+from workbench.simulation.sensors import DEFAULT_RESOLUTION
+from workbench.simulation.trajectories import FilteredTriangularTrajectory, SinusoidalTrajectory
 
 BoundsSource = Literal["estimated", "reference", "motion"]
 TRAJECTORIES = {"T1": SinusoidalTrajectory(), "T2": FilteredTriangularTrajectory()}

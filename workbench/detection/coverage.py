@@ -20,9 +20,9 @@ import math
 
 import numpy as np
 
-from workbench.envelopes import parametric_sigma
-from workbench.residuals import coulomb_indices
-from workbench.uncertainty import derived_seed
+from workbench.detection.envelopes import parametric_sigma
+from workbench.detection.residuals import coulomb_indices
+from workbench.detection.uncertainty import derived_seed
 
 DRAW_CHUNK = 50
 

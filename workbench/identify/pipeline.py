@@ -1,7 +1,7 @@
 """The identification pipeline: exciting trajectory → data → base parameters with covariance.
 
 :func:`identify` chains the building blocks of :mod:`identification` with the co-simulation of
-:mod:`workbench.closed_loop` (the first use of design.md):
+:mod:`workbench.simulation.closed_loop` (the first use of design.md):
 
 1. an exciting Fourier trajectory optimized with IPOPT from a seeded start
    (:func:`identification.excitation.optimize_excitation`, on the rigid model of the robot);
@@ -17,7 +17,7 @@
 4. ordinary or weighted least squares, (5)–(8) (:mod:`identification.least_squares`);
 5. cross-validation: the torques of a second trajectory (seed + 1) predicted by the estimate.
 
-Configuration files hold an ``[identify]`` table (:mod:`workbench.identify_config`).
+Configuration files hold an ``[identify]`` table (:mod:`workbench.identify.config`).
 """
 
 from __future__ import annotations
@@ -45,8 +45,8 @@ from identification.least_squares import (
     cross_validate,
     estimate,
 )
-from workbench.controller import DEFAULT_BANDWIDTH_HZ
-from workbench.sensors import DEFAULT_RESOLUTION
+from workbench.simulation.controller import DEFAULT_BANDWIDTH_HZ
+from workbench.simulation.sensors import DEFAULT_RESOLUTION
 
 logger = logging.getLogger(__name__)
 
@@ -76,7 +76,8 @@ class IdentifyOptions:
         Co-simulated time (s), at ts = 1 ms.
     kappa : float
         Encoder resolution κ (rad), joint and motor side; default 2π/(2¹⁵·32) ≈ 6.0e-6 rad
-        (:data:`workbench.sensors.DEFAULT_RESOLUTION`, the project's default in paper-notes).
+        (:data:`workbench.simulation.sensors.DEFAULT_RESOLUTION`, the project's default in
+        paper-notes).
     torque_noise : float
         Standard deviation (N·m) of the white noise added to the motor torque; 0 for none. The
         default 0.5 N·m makes the residual noise-dominated, so that the covariance is meaningful.
@@ -235,9 +236,9 @@ def _validation(robot, model, options, progress, *, ts) -> ObservationProblem | 
 def _simulated(robot, model, options, seed, progress, prefix):
     """Optimize an exciting trajectory and co-simulate it on the plant FMU."""
     from fmus.build import build_plant_fmu
-    from workbench.closed_loop import ClosedLoopConfig, simulate_closed_loop
-    from workbench.controller import gains_from_model
-    from workbench.sensors import EncoderQuantization, TorqueNoise
+    from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
+    from workbench.simulation.controller import gains_from_model
+    from workbench.simulation.sensors import EncoderQuantization, TorqueNoise
 
     rigid = model if not model.elastic else DynamicModel(robot)
     excitation = optimize_excitation(

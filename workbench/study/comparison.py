@@ -5,10 +5,10 @@ paper's collisions), one parameter estimate χ* with its covariance, the differe
 of the direct residual and the observer gains, and returns a :class:`DetectorComparison`: per
 detector (``direct-D1``, ``direct-D2``, ``observer-K30`` …) and axis, the median adaptive
 threshold on the free run, the minimum detectable amplitude (median threshold over the collision
-window, as :mod:`workbench.detection`), the measured detection delay beside the lag's prediction
-t_d = −ln(1 − h/F)/K_O (h the threshold at the onset), false alarms, and verdicts stated from
-those numbers. :func:`observer_coverage_rows` is the Monte Carlo coverage of the observer's
-parametric envelope, as :mod:`workbench.coverage` does for the direct residual.
+window, as :mod:`workbench.detection.verdicts`), the measured detection delay beside the lag's
+prediction t_d = −ln(1 − h/F)/K_O (h the threshold at the onset), false alarms, and verdicts stated
+from those numbers. :func:`observer_coverage_rows` is the Monte Carlo coverage of the observer's
+parametric envelope, as :mod:`workbench.detection.coverage` does for the direct residual.
 """
 
 from __future__ import annotations
@@ -20,20 +20,20 @@ import numpy as np
 import pandas as pd
 
 from filters import DiscreteFilter
-from workbench.comparison_verdicts import comparison_verdicts
-from workbench.coverage import excursion_rates, nominal_rate
-from workbench.detection import Collision, count_excursions, detect
-from workbench.elastic_residuals import elastic_envelopes, elastic_residual
-from workbench.envelopes import Envelopes, envelopes, motion_bounds, parametric_sigma
-from workbench.momentum import (
+from workbench.detection.coverage import excursion_rates, nominal_rate
+from workbench.detection.elastic import elastic_envelopes, elastic_residual
+from workbench.detection.envelopes import Envelopes, envelopes, motion_bounds, parametric_sigma
+from workbench.detection.momentum import (
     MomentumObserver,
     ObserverAnalysis,
     observer_residual,
     true_velocities,
 )
-from workbench.momentum_envelopes import observer_envelopes, observer_phi
-from workbench.residuals import coulomb_indices, estimate_states, rigid_residual
-from workbench.uncertainty import ParameterUncertainty, derived_seed
+from workbench.detection.momentum_envelopes import observer_envelopes, observer_phi
+from workbench.detection.residuals import coulomb_indices, estimate_states, rigid_residual
+from workbench.detection.uncertainty import ParameterUncertainty, derived_seed
+from workbench.detection.verdicts import Collision, count_excursions, detect
+from workbench.study.verdicts import comparison_verdicts
 
 DEFAULT_GAINS = (10.0, 30.0, 100.0)
 
@@ -82,7 +82,7 @@ def _bounds(record, qd, qdd, skip: int, config, side="joint"):
 
 def observer_bounds(model, record, scheme, config, skip) -> dict:
     """v_max, a_max of the estimated motion (joint, and motor for elastic models), as keyword
-    arguments of :func:`workbench.momentum_envelopes.observer_envelopes`."""
+    arguments of :func:`workbench.detection.momentum_envelopes.observer_envelopes`."""
     joint = estimate_states(record.q_meas, scheme)
     v_max, a_max = _bounds(record, joint.qd, joint.qdd, skip, config)
     bounds = {"v_max": v_max, "a_max": a_max}
@@ -133,14 +133,14 @@ def observe(
     ----------
     model : identification.DynamicModel
     record
-        Co-simulated signals (:class:`workbench.recording.ClosedLoopResult`).
+        Co-simulated signals (:class:`workbench.simulation.recording.ClosedLoopResult`).
     uncertainty : ParameterUncertainty
         χ* and Σ_χ*.
     scheme : filters.DiscreteFilter
         The velocity filter.
     observer : MomentumObserver
     config
-        A :class:`workbench.study_config.StudyConfig` (``kappa`` and ``k`` are used).
+        A :class:`workbench.study.config.StudyConfig` (``kappa`` and ``k`` are used).
     bounds : dict
         The motion bounds, from :func:`observer_bounds`.
     with_truth : bool
@@ -176,7 +176,7 @@ def detector_runs(
 ) -> list[DetectorRun]:
     """Residuals and adaptive thresholds of every detector on both records.
 
-    ``config`` is a :class:`workbench.study_config.StudyConfig` (``ts, kappa, k, settle_time,
+    ``config`` is a :class:`workbench.study.config.StudyConfig` (``ts, kappa, k, settle_time,
     bounds_from`` are used; for elastic models the direct residual runs in each of the config's
     formulations, labelled ``direct-fl1-D1``, ``direct-fl2-D1`` …, and the observer uses the
     total momentum). The observer's v_max, a_max come from the estimated motion of the
@@ -207,7 +207,7 @@ def comparison_rows(
 ) -> list[dict]:
     """The comparison table's rows of one detector, one per collision (= axis).
 
-    With h the median threshold over the collision's window (:mod:`workbench.detection`):
+    With h the median threshold over the collision's window (:mod:`workbench.detection.verdicts`):
 
     - ``min_detectable`` is the smallest step the detector flags before the collision ends: h
       for the direct residual, which follows τ_ext without a lag of its own (its velocity and

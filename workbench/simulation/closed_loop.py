@@ -2,8 +2,9 @@
 
 At each communication step k, on t_k = t0 + k·ts (Section IV of the paper):
 
-1. the encoder reads the plant's position at t_k, quantized (:mod:`workbench.sensors`);
-2. the PID (:mod:`workbench.controller`) computes τ_m,k from q_ref(t_k) and that measurement;
+1. the encoder reads the plant's position at t_k, quantized (:mod:`workbench.simulation.sensors`);
+2. the PID (:mod:`workbench.simulation.controller`) computes τ_m,k from q_ref(t_k) and that
+   measurement;
 3. τ_m,k (+ optional white noise) and the scheduled τ_ext,k are held over [t_k, t_k+1) while the
    FMU steps (:class:`fmus.driver.FMUDriver`).
 
@@ -29,9 +30,9 @@ from fmus.errors import FMUFault
 from fmus.fmu_file import read_checked_description
 from fmus.variables import VariableMap, variable_lookup
 from identification.samples import TrajectorySamples
-from workbench.controller import PIDController, PIDGains
-from workbench.recording import ClosedLoopResult
-from workbench.sensors import (
+from workbench.simulation.controller import PIDController, PIDGains
+from workbench.simulation.recording import ClosedLoopResult
+from workbench.simulation.sensors import (
     EncoderQuantization,
     ExternalTorque,
     TorqueNoise,
@@ -47,7 +48,8 @@ PROGRESS_CALLS = 100
 
 
 class Trajectory(Protocol):
-    """Anything with ``sample(timepts) -> TrajectorySamples`` (:mod:`workbench.trajectories`)."""
+    """Anything with ``sample(timepts) -> TrajectorySamples``
+    (:mod:`workbench.simulation.trajectories`)."""
 
     def sample(self, timepts: np.ndarray) -> TrajectorySamples: ...
 
@@ -61,7 +63,7 @@ class ClosedLoopConfig:
     trajectory : Trajectory
         Reference q_ref(t); the plant starts at rest at q_ref(t0).
     gains : PIDGains
-        Controller gains (see :func:`workbench.controller.gains_from_model`).
+        Controller gains (see :func:`workbench.simulation.controller.gains_from_model`).
     duration : float
         Simulated time (s); N = round(duration/ts) steps.
     ts : float

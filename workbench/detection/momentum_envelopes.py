@@ -1,10 +1,11 @@
 """Envelopes of the momentum observer's errors, bounded like the direct residual's (III-C).
 
 Every error enters the observer through r_k = a r_{k−1} + g Δp_k − c0 u_k − c1 u_{k−1}
-(:mod:`workbench.momentum`), so it is a sum of two first-order filters: F_p = g(1 − z⁻¹)/(1 − az⁻¹)
-on the momentum error δp and F_u = (c0 + c1 z⁻¹)/(1 − az⁻¹) on the input error δu. For a filter
-with impulse response h and |x_k| ≤ X_k, |Σ h_m x_{k−m}| ≤ Σ |h_m| X_{k−m}; the |h| of a first-order
-filter is again first order (:func:`absolute_filter`), so each worst case is one lfilter.
+(:mod:`workbench.detection.momentum`), so it is a sum of two first-order filters:
+F_p = g(1 − z⁻¹)/(1 − az⁻¹) on the momentum error δp and F_u = (c0 + c1 z⁻¹)/(1 − az⁻¹) on the
+input error δu. For a filter with impulse response h and |x_k| ≤ X_k,
+|Σ h_m x_{k−m}| ≤ Σ |h_m| X_{k−m}; the |h| of a first-order filter is again first order
+(:func:`absolute_filter`), so each worst case is one lfilter.
 
 - Parametric: δr^p = Φ_O δχ, δχ ~ N(0, Σ_χ*) (full covariance): ±k σ_p with
   σ_p = sqrt(diag(Φ_O Σ Φ_Oᵀ)), Φ_O at the estimated states, Coulomb columns left out.
@@ -29,10 +30,10 @@ from filters import (
     quantization_variance,
     velocity_from_position,
 )
-from workbench.envelopes import Envelopes, filter_memory, parametric_sigma, reversal_zone
-from workbench.momentum import MomentumObserver, VelocityStates, momentum_model
-from workbench.residuals import coulomb_indices, without_coulomb
-from workbench.uncertainty import ParameterUncertainty
+from workbench.detection.envelopes import Envelopes, filter_memory, parametric_sigma, reversal_zone
+from workbench.detection.momentum import MomentumObserver, VelocityStates, momentum_model
+from workbench.detection.residuals import coulomb_indices, without_coulomb
+from workbench.detection.uncertainty import ParameterUncertainty
 
 
 def absolute_filter(b0: float, b1: float, a: float) -> tuple[list[float], list[float]]:
@@ -63,7 +64,7 @@ def velocity_lag(scheme: DiscreteFilter, *, samples: int = 400) -> float:
 
 
 def observer_phi(model, observer: MomentumObserver, states: VelocityStates, terms=None):
-    """Φ_O (N, n, n_b) along the states (see :mod:`workbench.momentum`)."""
+    """Φ_O (N, n, n_b) along the states (see :mod:`workbench.detection.momentum`)."""
     terms = terms or momentum_model(model).terms(states.q, states.qd, states.thetad)
     return observer.filter_regressor(terms[0], terms[1])
 

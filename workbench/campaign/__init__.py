@@ -1,0 +1,1 @@
+"""Campaigns: many independent study runs, their executors and result store."""

@@ -1,0 +1,1 @@
+"""Detectors and their uncertainty envelopes: residuals, observer, verdicts, coverage."""

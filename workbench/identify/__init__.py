@@ -1,0 +1,1 @@
+"""The identification pipeline and its configuration."""

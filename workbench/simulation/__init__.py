@@ -1,0 +1,1 @@
+"""The closed loop around the plant: trajectories, controller, sensors, recording."""

@@ -1,0 +1,1 @@
+"""The paper's study: its configuration, runs, comparison, findings and main job."""

@@ -37,7 +37,11 @@ def fingerprint() -> dict[str, str]:
     from threadpoolctl import threadpool_info
 
     compiler = subprocess.run(["cc", "--version"], capture_output=True, text=True, check=False)
-    blas = sorted(f"{i['internal_api']} {i.get('architecture')}" for i in threadpool_info())
+    blas = sorted(  # numpy's own BLAS: other libraries loaded in the process may bring theirs
+        f"{i['internal_api']} {i.get('architecture')}"
+        for i in threadpool_info()
+        if "numpy" in i["filepath"]
+    )
     return {
         "python": platform.python_version(),
         "machine": platform.machine(),

@@ -40,9 +40,11 @@ PLOT_POINTS = 1500
 
 @dataclass(frozen=True, eq=False)
 class EnvelopeSeries:
-    """One configuration's actual errors and envelopes along the trajectory, (N, n) each (N·m)."""
+    """One configuration's actual errors and envelopes along the trajectory, (N, n) each (N·m);
+    ``error_symbol`` is how its detector writes its errors (δτ, δr)."""
 
     label: str
+    error_symbol: str
     timepts: np.ndarray
     parametric_error: np.ndarray
     parametric_envelope: np.ndarray
@@ -66,15 +68,10 @@ def _every(timepts: np.ndarray) -> slice:
     return slice(None, None, max(1, len(timepts) // PLOT_POINTS))
 
 
-def _error_symbol(label: str, part: str) -> str:
-    """δτ^p, δτ^d for the direct residual; δr^p, δr^d for the momentum observer's runs."""
-    return f"{'δr' if 'observer' in label else 'δτ'}^{part}"
-
-
 def _error_figure(series: EnvelopeSeries, part: str):
     errors = series.parametric_error if part == "p" else series.differentiation_error
     widths = series.parametric_envelope if part == "p" else series.differentiation_envelope
-    symbol = _error_symbol(series.label, part)
+    symbol = f"{series.error_symbol}^{part}"
     band = "±kσ_p" if part == "p" else f"[{symbol}_min, {symbol}_max]"
     pick = _every(series.timepts)
     panels = [
@@ -142,7 +139,7 @@ def _uncertainty_part(section: Section, folder: Path, summary, series_list) -> N
             saved = save_figure(_error_figure(series, part), folder, name)
             section.figure(
                 saved.png,
-                caption=f"{series.label}, {_error_symbol(series.label, part)} and its envelope "
+                caption=f"{series.label}, {series.error_symbol}^{part} and its envelope "
                 f"(figures/{name}.png)",
             )
 

@@ -8,7 +8,7 @@ import pytest
 
 from filters import filter_by_name
 from fmus.build import build_plant_fmu
-from workbench.detection.momentum import MomentumObserver
+from workbench.detection.observer import MomentumObserver
 from workbench.detection.uncertainty import U1, derived_seed, draw_uncertainty
 from workbench.detection.verdicts import paper_collisions
 from workbench.simulation.sensors import ExternalTorque

@@ -13,14 +13,9 @@ import pytest
 
 from filters import filter_by_name
 from filters.errors import ConfigError, DimensionError
-from workbench.detection.momentum import (
-    MomentumObserver,
-    ObserverGainError,
-    momentum_model,
-    observer_residual,
-    true_velocities,
-)
+from workbench.detection.momentum import momentum_model, observer_residual, true_velocities
 from workbench.detection.momentum_envelopes import observer_envelopes, observer_phi, velocity_lag
+from workbench.detection.observer import MomentumObserver, ObserverGainError
 from workbench.detection.uncertainty import U1, ParameterUncertainty, draw_uncertainty
 from workbench.detection.verdicts import Collision, detect
 

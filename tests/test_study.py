@@ -8,7 +8,7 @@ import pytest
 
 from filters.errors import ConfigError
 from workbench.cli import main
-from workbench.detection.momentum import MomentumObserver
+from workbench.detection.observer import MomentumObserver
 from workbench.study.config import CollisionScenario, StudyConfig
 from workbench.study.run import run_study
 

@@ -1,8 +1,10 @@
-"""Reading configuration tables with a schema: unknown keys and wrong types are refused with the
-key's path and the accepted values.
+"""Configuration keys, each declared once: its type, default, accepted values and meaning.
 
-A schema maps each key to a :class:`Field` (its type, default and accepted values) or to a nested
-schema (a sub-table). :func:`read_table` returns a plain dict with defaults filled in.
+A configuration record is a frozen dataclass whose fields are declared with :func:`setting`
+(a key) or :func:`table` (a sub-table of keys). From those declarations alone come the reader's
+schema (:func:`schema_of`, checked by :func:`read_table`: unknown keys and wrong types are
+refused with the key's path and the accepted values) and the commented default configuration
+(:func:`commented_table`) that ``--print-config`` prints.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -31,15 +33,157 @@ class Field:
         Accepted values (for strings) or, for lists, accepted items.
     minimum : float, optional
         Smallest accepted number (inclusive).
+    doc : str
+        One line on the key's meaning and unit (the comment of the commented default).
     """
 
     kind: type | tuple[type, ...]
     default: Any
     choices: tuple | None = None
     minimum: float | None = None
+    doc: str = ""
 
 
 REQUIRED = object()
+_KEY = "workbench.key"
+_TABLE = "workbench.table"
+
+
+def setting(
+    default: Any, doc: str, *, choices: tuple | None = None, minimum: float | None = None
+) -> Any:
+    """Declare a dataclass field as a configuration key.
+
+    Its TOML type follows from the default (a tuple is a TOML list, a float also accepts
+    integers); the default is read as a list for tuple fields and turned back into a tuple by
+    :func:`record_from_table`.
+
+    Parameters
+    ----------
+    default : object
+        The value when the key is absent (immutable: tuples for lists).
+    doc : str
+        One line on the meaning and unit.
+    choices : tuple, optional
+        Accepted values (for strings) or accepted items (for lists).
+    minimum : float, optional
+        Smallest accepted number (inclusive).
+
+    Returns
+    -------
+    dataclasses.Field
+    """
+    kind = list if isinstance(default, tuple) else type(default)
+    spec = Field(kind, list(default) if kind is list else default, choices, minimum, doc)
+    return field(default=default, metadata={_KEY: spec})
+
+
+def table(record: type, doc: str) -> Any:
+    """Declare a dataclass field as a sub-table of keys, read into the dataclass ``record``.
+
+    Parameters
+    ----------
+    record : type
+        A dataclass whose fields are declared with :func:`setting`.
+    doc : str
+        One line on what the table holds.
+
+    Returns
+    -------
+    dataclasses.Field
+    """
+    return field(default_factory=record, metadata={_TABLE: (record, doc)})
+
+
+def schema_of(record: type) -> dict[str, Any]:
+    """The :func:`read_table` schema of a dataclass declared with :func:`setting` and
+    :func:`table` (fields declared otherwise are not keys).
+
+    Parameters
+    ----------
+    record : type
+        The dataclass.
+
+    Returns
+    -------
+    dict
+        Key → :class:`Field`, or key → nested schema.
+    """
+    schema: dict[str, Any] = {}
+    for item in fields(record):
+        if _KEY in item.metadata:
+            schema[item.name] = item.metadata[_KEY]
+        elif _TABLE in item.metadata:
+            schema[item.name] = schema_of(item.metadata[_TABLE][0])
+    return schema
+
+
+def record_from_table(record: type, values: Mapping[str, Any], **extra: Any) -> Any:
+    """Build the dataclass ``record`` from the checked values of :func:`read_table`.
+
+    Parameters
+    ----------
+    record : type
+        The dataclass (declared with :func:`setting` and :func:`table`).
+    values : mapping
+        Key → value as :func:`read_table` returns them for :func:`schema_of` ``(record)``.
+    **extra
+        Values of fields that are not keys.
+
+    Returns
+    -------
+    object
+        An instance of ``record``: lists of tuple fields as tuples, sub-tables as records.
+    """
+    arguments = dict(extra)
+    for item in fields(record):
+        if item.name not in values:
+            continue
+        value = values[item.name]
+        if _TABLE in item.metadata:
+            value = record_from_table(item.metadata[_TABLE][0], value)
+        elif isinstance(item.default, tuple):
+            value = tuple(value)
+        arguments[item.name] = value
+    return record(**arguments)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, tuple | list):
+        return "[" + ", ".join(_toml_value(item) for item in value) + "]"
+    return repr(value)
+
+
+def commented_table(record: type, path: str) -> str:
+    """The TOML text of a record's defaults, one key a line with its doc as a comment, and its
+    sub-tables after it.
+
+    Parameters
+    ----------
+    record : type
+        The dataclass (declared with :func:`setting` and :func:`table`).
+    path : str
+        The table's dotted path (``"study"``).
+
+    Returns
+    -------
+    str
+    """
+    lines, tables = [f"[{path}]"], []
+    keys = [item for item in fields(record) if _KEY in item.metadata]
+    width = max(len(f"{item.name} = {_toml_value(item.default)}") for item in keys)
+    for item in keys:
+        assignment = f"{item.name} = {_toml_value(item.default)}"
+        lines.append(f"{assignment:<{width}}  # {item.metadata[_KEY].doc}")
+    for item in fields(record):
+        if _TABLE in item.metadata:
+            sub, doc = item.metadata[_TABLE]
+            tables.append(f"\n\n# {doc}\n{commented_table(sub, f'{path}.{item.name}')}")
+    return "\n".join(lines) + "".join(tables)
 
 
 def _describe(kind) -> str:

@@ -19,15 +19,16 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from workbench.campaign.execute import build_plant
 from workbench.campaign.executors import (
     DaskExecutor,
     InProcessExecutor,
     attempt_run,
     attempt_shipped_run,
-    run_campaign,
     ship_plants,
 )
-from workbench.campaign.spec import build_plant, campaign_from_mapping
+from workbench.campaign.run import run_campaign
+from workbench.campaign.spec import campaign_from_mapping
 
 CAMPAIGN = {
     "study": {

@@ -15,11 +15,11 @@ from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
 from workbench.bench.timing import median_seconds
-from workbench.detection.envelopes import envelopes, motion_bounds
+from workbench.detection.envelopes import MotionBounds, envelopes
 from workbench.detection.residuals import rigid_residual
 from workbench.detection.uncertainty import U1, draw_uncertainty
+from workbench.simulation.runs import simulate_trajectory
 from workbench.study.config import StudyConfig
-from workbench.study.configuration import simulate_trajectory
 from workbench.study.run import run_study
 
 
@@ -28,19 +28,11 @@ def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
     config = StudyConfig()
     robot = load_robot(config.robot)
     model = DynamicModel(robot)
-    record = simulate_trajectory(build_plant_fmu(robot), model, config, "T1")
+    record = simulate_trajectory(build_plant_fmu(robot), model, "T1", config.simulation())
     uncertainty = draw_uncertainty(U1, model.base_names, model.base_values, seed=0)
     scheme = filter_by_name("D1", ts=config.ts)
     analysis = rigid_residual(model, record, uncertainty, scheme)
-    states = analysis.states
-    v_max, a_max = motion_bounds(
-        record,
-        states.qd,
-        states.qdd,
-        skip=round(config.settle_time / config.ts),
-        source=config.bounds_from,
-        ts=config.ts,
-    )
+    v_max, a_max = MotionBounds.of(record, analysis.states, None, config.analysis()).joint
 
     def both_envelopes():
         return envelopes(
@@ -66,9 +58,9 @@ def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
         start = time.perf_counter()
         study = run_study(config)
         result["campaign_s"] = time.perf_counter() - start
-        configured = study.runs[:-1]  # the collision run is last
-        result["campaign_configurations"] = sum(r.detector == "direct" for r in configured)
-        result["campaign_observer_runs"] = sum(r.detector != "direct" for r in configured)
+        lags = [run.detector.lag for run in study.runs]
+        result["campaign_configurations"] = sum(lag is None for lag in lags)
+        result["campaign_observer_runs"] = sum(lag is not None for lag in lags)
         result["campaign_target_s"] = 60.0
     return result
 

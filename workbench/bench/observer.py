@@ -17,13 +17,12 @@ from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
 from workbench.bench.timing import median_seconds
-from workbench.detection.envelopes import envelopes, motion_bounds
-from workbench.detection.momentum import MomentumObserver, momentum_model, observer_residual
-from workbench.detection.residuals import rigid_residual
+from workbench.detection.detectors import MomentumResidual, RigidResidual
+from workbench.detection.momentum import momentum_model, observer_residual
+from workbench.detection.observer import MomentumObserver
 from workbench.detection.uncertainty import U1, draw_uncertainty
-from workbench.study.comparison import observe, observer_bounds
+from workbench.simulation.runs import simulate_trajectory
 from workbench.study.config import StudyConfig
-from workbench.study.configuration import simulate_trajectory
 
 
 def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
@@ -39,20 +38,22 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
     config = StudyConfig()
     robot = load_robot(config.robot)
     model = DynamicModel(robot)
-    record = simulate_trajectory(build_plant_fmu(robot), model, config, "T1")
+    record = simulate_trajectory(build_plant_fmu(robot), model, "T1", config.simulation())
     uncertainty = draw_uncertainty(U1, model.base_names, model.base_values, seed=0)
     scheme = filter_by_name("D1", ts=config.ts)
     observer = MomentumObserver(gain, ts=config.ts)
-    skip = round(config.settle_time / config.ts)
+    settings = config.analysis()
+    detectors = {
+        "observer": MomentumResidual(observer, scheme, "D1"),
+        "direct": RigidResidual(scheme, "D1"),
+    }
 
     def residual():
         return observer_residual(model, record, uncertainty, scheme, observer, with_truth=False)
 
-    def residual_and_envelopes():  # the bounds as the study takes them (config.bounds_from)
-        bounds = observer_bounds(model, record, scheme, config, skip)
-        return observe(
-            model, record, uncertainty, scheme, observer, config, bounds, with_truth=False
-        )
+    def residual_and_envelopes(kind):  # the bounds as the study takes them (from the record)
+        detector = detectors[kind]
+        return lambda: detector.run(model, record, uncertainty, settings, with_truth=False)
 
     states = residual().states
     momentum_reg, input_reg, _, _ = momentum_model(model).terms(states.q, states.qd)
@@ -68,39 +69,15 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
         "robot": config.robot,
         "samples": int(record.timepts.size),
         "gain": gain,
-        "observer_ms": 1e3 * median_seconds(residual_and_envelopes, repeats),
+        "observer_ms": 1e3 * median_seconds(residual_and_envelopes("observer"), repeats),
         "residual_ms": 1e3 * median_seconds(residual, repeats),
-        "direct_ms": 1e3 * median_seconds(_direct(model, record, uncertainty, config), repeats),
+        "direct_ms": 1e3 * median_seconds(residual_and_envelopes("direct"), repeats),
         "phi_compiled_ms": 1e3 * median_seconds(compiled_phi, repeats),
         "phi_numpy_ms": 1e3 * median_seconds(numpy_phi, repeats),
         "target_ms": 50.0,
     }
     result["phi_speedup"] = result["phi_numpy_ms"] / result["phi_compiled_ms"]
     return result
-
-
-def _direct(model, record, uncertainty, config):
-    """The direct residual (16) with D1 and its envelopes, as one callable."""
-    scheme = filter_by_name("D1", ts=config.ts)
-    skip = round(config.settle_time / config.ts)
-
-    def residual_and_envelopes():
-        states = rigid_residual(model, record, uncertainty, scheme, with_truth=False).states
-        v_max, a_max = motion_bounds(
-            record, states.qd, states.qdd, skip=skip, source=config.bounds_from, ts=config.ts
-        )
-        return envelopes(
-            model,
-            states,
-            uncertainty,
-            scheme,
-            timepts=record.timepts,
-            v_max=v_max,
-            a_max=a_max,
-            kappa=config.kappa,
-        )
-
-    return residual_and_envelopes
 
 
 def format_observer_benchmark(result: dict) -> str:

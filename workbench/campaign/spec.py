@@ -35,46 +35,29 @@ study with the same inputs give the same rows.
 
 from __future__ import annotations
 
-import functools
-import hashlib
-import json
 import os
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from filters.errors import ConfigError
-from identification import DynamicModel, load_robot
-from workbench.detection.coverage import coverage_rows
-from workbench.detection.uncertainty import (
-    UConfiguration,
-    derived_seed,
-    draw_uncertainty,
-    uncertainty_from_estimate,
-)
+from workbench.campaign.runs import CampaignRun, PlantSpec, RunSettings, absolute
+from workbench.detection.uncertainty import UConfiguration
 from workbench.keys import REQUIRED, Field, load_toml, read_table
-from workbench.study.comparison import observer_bounds
-from workbench.study.config import TRAJECTORIES, BoundsSource, StudyConfig
-from workbench.study.configuration import (
-    BLAS_THREADS,
-    analyse,
-    detector_name,
-    plant_of,
-    simulate_trajectory,
-    summary_rows,
+from workbench.study.config import (
+    TRAJECTORY_NAMES,
+    StudyConfig,
+    check_observer_gains,
 )
-from workbench.study.observer import observer_coverage_of, observer_run
 
 ExecutorName = Literal["local", "processes", "dask"]
-Formulation = Literal["rigid", "fl1", "fl2"]
 AXIS = (list, dict)
 CAMPAIGN_SCHEMA = {
     "robots": Field(list, None),
     "fmu": Field(list, []),
-    "trajectories": Field(list, None, choices=tuple(TRAJECTORIES)),
+    "trajectories": Field(list, None, choices=TRAJECTORY_NAMES),
     "uncertainties": Field(list, None),
     "percents": Field(AXIS, []),
     "differentiations": Field(list, None),
@@ -103,164 +86,6 @@ INT_RANGE = {
 
 
 @dataclass(frozen=True)
-class PlantSpec:
-    """Which plant a run drives: a robot's built-in FMU, or an external FMU with its map.
-
-    Attributes
-    ----------
-    robot : str
-        Catalog name or absolute path of a robot file (its model is the residual's model).
-    model : {"rigid", "elastic"}
-        Dynamic model of the robot.
-    fmu, map : str
-        Absolute paths of an external FMU and of its variable map ("" for the built-in plant).
-    """
-
-    robot: str
-    model: Literal["rigid", "elastic"] = "rigid"
-    fmu: str = ""
-    map: str = ""
-
-    @property
-    def tag(self) -> str:
-        """Short name for labels: the FMU's or robot file's stem, or the catalog name."""
-        name = Path(self.fmu).stem if self.fmu else Path(self.robot).stem
-        return name if self.model == "rigid" or name.endswith("elastic") else f"{name}-elastic"
-
-
-@dataclass(frozen=True)
-class RunSettings:
-    """Settings shared by the runs of a campaign (see :class:`workbench.study.config.StudyConfig`;
-    paths absolute)."""
-
-    duration: float = 10.0
-    speed: float = 1.0
-    ts: float = 1e-3
-    settle_time: float = 0.2
-    bounds_from: BoundsSource = "estimated"
-    monte_carlo_draws: int = 200
-    filters_file: str = ""
-    estimate: str = ""
-    coverage: bool = False
-    observer_gains: tuple[float, ...] = ()
-    observer_form: str = "exact"
-
-
-@dataclass(frozen=True)
-class CampaignRun:
-    """One independent run: a plant, a trajectory, a parameter draw, a filter; the direct
-    residual and, on the same record and χ*, the momentum observer with each of the settings'
-    ``observer_gains`` (velocities from the run's filter).
-
-    Attributes
-    ----------
-    plant : PlantSpec
-    trajectory : str
-        ``"T1"`` or ``"T2"``.
-    uncertainty : UConfiguration or None
-        The U-configuration drawn with ``derived_seed(seed, name)``; None for the estimate.
-    differentiation : str
-        Built-in scheme or a filter of the settings' filters_file.
-    formulation : str
-        ``"rigid"``, or ``"fl1"``/``"fl2"`` for an elastic model.
-    kappa : float
-        Encoder resolution (rad), joint and motor.
-    k : float
-        Coverage factor of the envelopes.
-    seed : int
-        Seed of the run (its draws depend on it and on their label only).
-    settings : RunSettings
-    observe : bool
-        Whether this run also runs the observers (for elastic plants only the first
-        formulation's run does: the total-momentum observer has no formulation).
-    """
-
-    plant: PlantSpec
-    trajectory: str
-    uncertainty: UConfiguration | None
-    differentiation: str
-    formulation: Formulation
-    kappa: float
-    k: float
-    seed: int
-    settings: RunSettings
-    observe: bool = True
-
-    @property
-    def uncertainty_name(self) -> str:
-        """The U-configuration's name, or ``"estimate"``."""
-        return "estimate" if self.uncertainty is None else self.uncertainty.name
-
-    @property
-    def label(self) -> str:
-        """Readable label, e.g. ``"tx40_T1_U1_D1_kappa5.99e-06_k3_seed0"``."""
-        parts = [self.plant.tag, self.trajectory, self.uncertainty_name, self.differentiation]
-        if self.formulation != "rigid":
-            parts.append(self.formulation)
-        parts += [f"kappa{self.kappa:.6g}", f"k{self.k:g}", f"seed{self.seed}"]
-        return "_".join(parts)
-
-    @property
-    def key(self) -> str:
-        """Stable key: the label and a digest of every input (file names of the run's results)."""
-        return f"{self.label}-{self.digest}"
-
-    @property
-    def digest(self) -> str:
-        """First 10 hex digits of the SHA-256 of the run's inputs."""
-        text = json.dumps(asdict(self), sort_keys=True, default=str)
-        return hashlib.sha256(text.encode()).hexdigest()[:10]
-
-    def inputs(self) -> dict[str, Any]:
-        """The run's inputs as flat columns (prefixed to its rows, and of failures.csv)."""
-        return {
-            "run": self.key,
-            "robot": self.plant.robot,
-            "fmu": self.plant.fmu,
-            "kappa": self.kappa,
-            "k": self.k,
-            "seed": self.seed,
-        }
-
-    def study_config(self) -> StudyConfig:
-        """The one-configuration :class:`StudyConfig` equivalent to this run."""
-        s, u = self.settings, self.uncertainty
-        extra = () if u is None or u.name in ("U1", "U2") else (u,)
-        return StudyConfig(
-            robot=self.plant.robot,
-            model=self.plant.model,
-            fmu=self.plant.fmu,
-            map=self.plant.map,
-            formulations=(self.formulation,) if self.plant.model == "elastic" else ("fl1",),
-            trajectories=(self.trajectory,),
-            uncertainties=(self.uncertainty_name,),
-            estimate=s.estimate,
-            differentiations=(self.differentiation,),
-            filters_file=s.filters_file,
-            duration=s.duration,
-            speed=s.speed,
-            ts=s.ts,
-            kappa=self.kappa,
-            k=self.k,
-            seed=self.seed,
-            settle_time=s.settle_time,
-            bounds_from=s.bounds_from,
-            monte_carlo_draws=s.monte_carlo_draws,
-            observer_form=s.observer_form,
-            extra_uncertainties=extra,
-            source=self.key,
-        )
-
-
-@dataclass(frozen=True)
-class RunRows:
-    """What one run produces: its rows of the summary and (optionally) coverage tables."""
-
-    summary: list[dict]
-    coverage: list[dict]
-
-
-@dataclass(frozen=True)
 class Campaign:
     """A campaign read from a file: its runs and how to execute them."""
 
@@ -269,10 +94,6 @@ class Campaign:
     scheduler: str = ""
     workers: int = 0
     source: str = "<mapping>"
-
-
-def _absolute(path: str) -> str:
-    return str(Path(path).resolve()) if path else ""
 
 
 def _robot_reference(name: str) -> str:
@@ -302,7 +123,7 @@ def _plants(table: dict, study: StudyConfig, source: str) -> tuple[PlantSpec, ..
     def plant(robot: str, fmu: str = "", variables: str = "") -> PlantSpec:
         if not isinstance(robot, str):
             raise ConfigError(f"{source}: campaign.robots: {robot!r} must be a string")
-        return PlantSpec(_robot_reference(robot), study.model, _absolute(fmu), _absolute(variables))
+        return PlantSpec(_robot_reference(robot), study.model, absolute(fmu), absolute(variables))
 
     externals = [
         read_table(item, FMU_SCHEMA, path="campaign.fmu", source=source) for item in table["fmu"]
@@ -317,15 +138,6 @@ STUDY_ONLY = frozenset(
     {"observer_gains", "observer_kappas", "observer_speeds", "detection_deadline", "collision"}
 )
 """Keys of the ``[study]`` table that a campaign file refuses: campaign runs do not use them."""
-
-
-def _check_gains(gains, study: StudyConfig, source: str) -> None:
-    """The observer gains as the study checks its own, named as the campaign's key."""
-    try:
-        replace(study, observer_gains=tuple(gains), source=source).check_observer_settings()
-    except ConfigError as error:
-        message = str(error).replace("study.observer_gains", "campaign.observer_gains")
-        raise ConfigError(message) from None
 
 
 def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") -> Campaign:
@@ -358,12 +170,14 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
             ("formulations", study.formulations),
         )
     }
-    checked = replace(study, **{k: v for k, v in lists.items() if k != "trajectories"})
-    checked.check()
-    _check_gains(table["observer_gains"], study, source)
-    known = checked.uncertainty_configurations()
+    study.check_uncertainties(lists["uncertainties"], "campaign.uncertainties")
+    study.check_differentiations(lists["differentiations"], "campaign.differentiations")
+    check_observer_gains(
+        tuple(table["observer_gains"]), ts=study.ts, form=study.observer_form,
+        path="campaign.observer_gains", source=source,
+    )  # fmt: skip
     percents = _numbers(table["percents"], "campaign.percents", source, integer=False)
-    configurations = [known[name] for name in lists["uncertainties"]]
+    configurations = [study.uncertainty_configuration(name) for name in lists["uncertainties"]]
     configurations += [UConfiguration(f"U{p:g}pct", p) for p in percents]
     axes = {
         name: _numbers(
@@ -374,18 +188,10 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
         )
         for name, default in (("kappa", study.kappa), ("k", study.k), ("seeds", study.seed))
     }
-    settings = RunSettings(
-        duration=study.duration,
-        speed=study.speed,
-        ts=study.ts,
-        settle_time=study.settle_time,
-        bounds_from=study.bounds_from,
-        monte_carlo_draws=study.monte_carlo_draws,
-        filters_file=_absolute(study.filters_file),
-        estimate=_absolute(study.estimate),
+    settings = RunSettings.of(
+        study,
         coverage=table["coverage"],
         observer_gains=tuple(float(g) for g in table["observer_gains"]),
-        observer_form=study.observer_form,
     )
     formulations = ("rigid",) if study.model == "rigid" else lists["formulations"]
     runs = tuple(
@@ -405,89 +211,3 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
 def campaign_from_file(path: str | os.PathLike) -> Campaign:
     """Read a campaign file (module docstring)."""
     return campaign_from_mapping(load_toml(path), source=str(path))
-
-
-@functools.lru_cache(maxsize=8)
-def robot_model(robot: str, model: str) -> tuple[Any, DynamicModel]:
-    """The robot and its dynamic model, built once per process (worker state that changes only
-    the speed, never the results) on one BLAS thread (see :data:`BLAS_THREADS`)."""
-    loaded = load_robot(robot)
-    with threadpool_limits(limits=BLAS_THREADS):
-        return loaded, DynamicModel(loaded, elastic=model == "elastic")
-
-
-def build_plant(plant: PlantSpec):
-    """The plant's FMU file and variable map: built once (cached by content), on the machine
-    that plans the campaign (:func:`workbench.study.run.plant_of`)."""
-    config = StudyConfig(robot=plant.robot, model=plant.model, fmu=plant.fmu, map=plant.map)
-    return plant_of(config, *robot_model(plant.robot, plant.model))
-
-
-def _uncertainty(run: CampaignRun, model, config: StudyConfig):
-    if run.uncertainty is None:
-        return uncertainty_from_estimate(config.load_estimate(), label="estimate")
-    return draw_uncertainty(
-        run.uncertainty,
-        model.base_names,
-        model.base_values,
-        seed=derived_seed(run.seed, run.uncertainty.name),
-    )
-
-
-def execute_run(run: CampaignRun, plants: dict[PlantSpec, tuple]) -> RunRows:
-    """Co-simulate and analyse one run: its summary rows (and coverage rows if asked).
-
-    Parameters
-    ----------
-    run : CampaignRun
-    plants : dict
-        :class:`PlantSpec` → ``(fmu_path, variable_map)`` as from :func:`build_plant`.
-
-    Returns
-    -------
-    RunRows
-        Rows of :func:`workbench.study.configuration.summary_rows` (and
-        :func:`workbench.detection.coverage.coverage_rows`), each prefixed with
-        :meth:`CampaignRun.inputs`.
-    """
-    _, model = robot_model(run.plant.robot, run.plant.model)
-    with threadpool_limits(limits=BLAS_THREADS):
-        return _execute(run, model, plants[run.plant])
-
-
-def _execute(run: CampaignRun, model, plant) -> RunRows:
-    fmu, mapping = plant
-    config = run.study_config()
-    skip = round(config.settle_time / config.ts)
-    record = simulate_trajectory(fmu, model, config, run.trajectory, mapping=mapping)
-    labels = (run.trajectory, run.uncertainty_name, run.differentiation)
-    scheme = config.filters()[run.differentiation]
-    uncertainty = _uncertainty(run, model, config)
-    results = [analyse(model, record, uncertainty, scheme, config, labels, run.formulation)]
-    if run.observe and run.settings.observer_gains:
-        bounds = observer_bounds(model, record, scheme, config, skip)
-        results += [
-            observer_run(
-                model, record, uncertainty, scheme, config.observer(gain), config,
-                labels=labels, bounds=bounds,
-            )
-            for gain in run.settings.observer_gains
-        ]  # fmt: skip
-    inputs = run.inputs()
-    summary = [inputs | row for result in results for row in summary_rows(result, skip)]
-    coverage = []
-    if run.settings.coverage:
-        coverage = [
-            inputs | row
-            for result in results
-            for row in _coverage_rows(model, record, result, scheme, config, skip)
-        ]
-    return RunRows(summary, coverage)
-
-
-def _coverage_rows(model, record, result, scheme, config, skip) -> list[dict]:
-    """Coverage rows of one result: the direct residual's or the observer's."""
-    if result.detector == "direct":
-        rows = coverage_rows(model, record, result, config, skip=skip)
-        return [{"detector": detector_name(result)} | row for row in rows]
-    return observer_coverage_of(model, record, result, scheme, config, skip)

@@ -54,7 +54,7 @@ def _duration(seconds: float | None) -> str:
 
 def dry_run(campaign, out) -> int:
     """Print the runs, one per line, with whether ``out`` has them finished."""
-    from workbench.campaign.executors import finished_keys
+    from workbench.campaign.store import finished_keys
 
     finished = finished_keys(out)
     for run in campaign.runs:
@@ -75,7 +75,8 @@ def dry_run(campaign, out) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run (or list) the campaign; exit status 1 when a run failed."""
-    from workbench.campaign.executors import DaskExecutor, executor_from_name, run_campaign
+    from workbench.campaign.executors import DaskExecutor, executor_from_name
+    from workbench.campaign.run import run_campaign
     from workbench.campaign.spec import campaign_from_file
 
     campaign = campaign_from_file(args.config)

@@ -29,10 +29,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the main job and print where the report is and a verdict per axis."""
-    from workbench.study.main_job import DEFAULT_CONFIG, run_main_job, verdict_lines
+    from workbench.study.config import default_config_text
+    from workbench.study.main_job import run_main_job, verdict_lines
 
     if args.print_config:
-        print(DEFAULT_CONFIG, end="")
+        print(default_config_text(), end="")
         return 0
     text = None
     source = "<default>"

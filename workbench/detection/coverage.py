@@ -20,9 +20,14 @@ import math
 
 import numpy as np
 
+from workbench.detection.elastic import formulation_rows
 from workbench.detection.envelopes import parametric_sigma
+from workbench.detection.momentum import true_velocities
+from workbench.detection.momentum_envelopes import observer_phi
+from workbench.detection.observer import MomentumObserver
 from workbench.detection.residuals import coulomb_indices
-from workbench.detection.uncertainty import derived_seed
+from workbench.detection.settings import AnalysisSettings
+from workbench.detection.uncertainty import ParameterUncertainty, derived_seed
 
 DRAW_CHUNK = 50
 
@@ -33,21 +38,56 @@ def nominal_rate(k: float) -> float:
 
 
 def true_regressor(model, record, formulation: str, skip: int) -> np.ndarray:
-    """φ along the true motion: (5) for the rigid model, the rows of (6) of an elastic one."""
+    """φ along the true motion: (5) for the rigid model, the formulation's rows of (6) for an
+    elastic one (:func:`workbench.detection.elastic.formulation_rows`).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        Rigid or elastic model.
+    record : Recording
+        The plant's motion ``q, qd, qdd`` (and ``theta, thetad, thetadd``).
+    formulation : {"rigid", "fl1", "fl2"}
+        Which regressor rows.
+    skip : int
+        Samples left out at the start.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N − skip, n, n_b).
+    """
     window = slice(skip, None)
     if formulation == "rigid":
         return model.regressor(record.q[window], record.qd[window], record.qdd[window])
-    states = [
-        getattr(record, name)[window] for name in ("q", "qd", "qdd", "theta", "thetad", "thetadd")
-    ]
-    phi = model.regressor(*states)
-    n = model.n
-    return phi[:, :n] if formulation == "fl1" else phi[:, :n] + phi[:, n:]
+    names = ("q", "qd", "qdd", "theta", "thetad", "thetadd")
+    return formulation_rows(model, [getattr(record, name)[window] for name in names], formulation)
 
 
 def parametric_excursions(model, record, run, *, draws: int, seed: int, skip: int):
     """Per axis: fraction of samples and of trajectories where |φ δχ| > k σ_p, over ``draws``,
-    for the online envelope (σ_p at the estimated states) and for σ_p at the true states."""
+    for the online envelope (σ_p at the estimated states) and for σ_p at the true states.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The run's model.
+    record : Recording
+        The co-simulated record of the run (the truth).
+    run : DetectorRun
+        A direct residual's run (its formulation, χ*, Σ_χ* and envelopes).
+    draws : int
+        Draws of δχ.
+    seed : int
+        Seed of the draws.
+    skip : int
+        Samples left out at the start.
+
+    Returns
+    -------
+    dict
+        As :func:`excursion_rates`.
+    """
     phi = true_regressor(model, record, run.formulation, skip)
     phi[:, :, coulomb_indices(model.base_names)] = 0.0
     covariance = run.parameters.covariance
@@ -99,15 +139,31 @@ def excursion_rates(
     return {name: value / scale for name, value in counts.items()}
 
 
-def coverage_rows(model, record, run, config, *, skip: int) -> list[dict]:
-    """Rows of the coverage table for one configuration run, one per axis."""
-    label = f"coverage-{run.label}"
+def coverage_rows(model, record, run, settings: AnalysisSettings) -> list[dict]:
+    """Rows of the coverage table for one direct-residual run, one per axis.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The run's model.
+    record : Recording
+        The co-simulated record of the run.
+    run : DetectorRun
+        The direct residual's run; the draws' seed derives from its label.
+    settings : AnalysisSettings
+        Draws, k, seed and settle samples.
+
+    Returns
+    -------
+    list of dict
+    """
+    skip = settings.settle_samples
     rates = parametric_excursions(
         model,
         record,
         run,
-        draws=config.monte_carlo_draws,
-        seed=derived_seed(config.seed, label),
+        draws=settings.monte_carlo_draws,
+        seed=derived_seed(settings.seed, f"coverage-{run.label}"),
         skip=skip,
     )
     outside_d = (
@@ -120,15 +176,86 @@ def coverage_rows(model, record, run, config, *, skip: int) -> list[dict]:
             "differentiation": run.differentiation,
             "formulation": run.formulation,
             "axis": j + 1,
-            "draws": config.monte_carlo_draws,
-            "k": config.k,
-            "nominal_rate": nominal_rate(config.k),
-            "outside_p_rate": rates["online"][0, j],
-            "outside_p_trajectories": rates["online"][1, j],
-            "outside_p_rate_true_states": rates["true"][0, j],
-            "outside_p_trajectories_true_states": rates["true"][1, j],
-            "outside_d_rate": float(outside_d[:, j].mean()),
-            "outside_d_any": bool(outside_d[:, j].any()),
+            **_rates_row(settings.monte_carlo_draws, settings.k, rates, outside_d, j),
         }
         for j in range(model.n)
     ]
+
+
+def observer_coverage_rows(
+    model,
+    record,
+    uncertainty: ParameterUncertainty,
+    observer: MomentumObserver,
+    settings: AnalysisSettings,
+    *,
+    computed: tuple,
+    label: str,
+    draws: int | None = None,
+) -> list[dict]:
+    """Monte Carlo coverage of the observer's envelopes, one row per axis.
+
+    Parametric part: χ = χ* − δχ, δχ ~ N(0, Σ) seeded draws; the fraction of samples (and of
+    trajectories) where |Φ_O(true) δχ| leaves the online ±kσ_p (Φ_O at the estimated states)
+    and the one at the true states. Differentiation part: the fraction of samples where the
+    actual δr^d leaves its envelope, and whether it ever does.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        Rigid or elastic model.
+    record : Recording
+        The co-simulated record (the truth).
+    uncertainty : ParameterUncertainty
+        χ* and Σ_χ*.
+    observer : MomentumObserver
+        Gain and form.
+    settings : AnalysisSettings
+        Draws, k, seed and settle samples.
+    computed : tuple
+        (ObserverAnalysis with the truth, Envelopes) of this record, uncertainty and observer.
+    label : str
+        What the draws' seed is derived from (with ``settings.seed``): the run's label, so that
+        runs draw independently.
+    draws : int, optional
+        Default ``settings.monte_carlo_draws``.
+
+    Returns
+    -------
+    list of dict
+    """
+    draws = draws or settings.monte_carlo_draws
+    skip = settings.settle_samples
+    analysis, env = computed
+    phi = observer_phi(model, observer, true_velocities(record, elastic=model.elastic))
+    phi[:, :, coulomb_indices(model.base_names)] = 0.0
+    phi = phi[skip:]
+    true_env = settings.k * parametric_sigma(phi, uncertainty.covariance)
+    rates = excursion_rates(
+        phi, env.parametric[skip:], true_env, uncertainty.covariance, draws=draws,
+        seed=derived_seed(settings.seed, f"coverage-{label}"),
+    )  # fmt: skip
+    outside_d = np.abs(analysis.differentiation_error[skip:]) > env.differentiation[skip:]
+    return [
+        {
+            "detector": observer.label,
+            "axis": j + 1,
+            **_rates_row(draws, settings.k, rates, outside_d, j),
+        }
+        for j in range(model.n)
+    ]
+
+
+def _rates_row(draws: int, k: float, rates: dict, outside_d: np.ndarray, j: int) -> dict:
+    """The coverage columns of axis ``j`` (0-based)."""
+    return {
+        "draws": draws,
+        "k": k,
+        "nominal_rate": nominal_rate(k),
+        "outside_p_rate": rates["online"][0, j],
+        "outside_p_trajectories": rates["online"][1, j],
+        "outside_p_rate_true_states": rates["true"][0, j],
+        "outside_p_trajectories_true_states": rates["true"][1, j],
+        "outside_d_rate": float(outside_d[:, j].mean()),
+        "outside_d_any": bool(outside_d[:, j].any()),
+    }

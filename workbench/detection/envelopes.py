@@ -32,8 +32,15 @@ from filters import (
     impulse_response,
     quantization_variance,
 )
-from workbench.detection.residuals import EstimatedStates, coulomb_indices, without_coulomb
+from workbench.detection.residuals import (
+    EstimatedStates,
+    coulomb_indices,
+    estimate_states,
+    without_coulomb,
+)
+from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
+from workbench.simulation.recording import frame_from_blocks
 
 
 @dataclass(frozen=True)
@@ -83,19 +90,16 @@ class Envelopes:
         return np.where(self.parametric >= self.differentiation, "parametric", "differentiation")
 
     def to_frame(self) -> pd.DataFrame:
-        """Columns ``t``, ``env_p{j}``, ``env_d{j}``, ``env_c{j}``, ``threshold{j}``."""
-        columns = {"t": self.timepts}
+        """Columns ``t``, ``env_p{j}``, ``env_d{j}``, ``env_c{j}``, ``threshold{j}`` and, for
+        fl1, ``env_q{j}``."""
         blocks = {
             "env_p": self.parametric,
             "env_d": self.differentiation,
             "env_c": self.coulomb,
             "threshold": self.threshold(),
+            "env_q": self.position,
         }
-        if self.position is not None:
-            blocks["env_q"] = self.position
-        for prefix, values in blocks.items():
-            columns.update({f"{prefix}{j + 1}": values[:, j] for j in range(values.shape[1])})
-        return pd.DataFrame(columns)
+        return frame_from_blocks(self.timepts, blocks)
 
 
 def parametric_sigma(regressor: np.ndarray, covariance: np.ndarray) -> np.ndarray:
@@ -150,6 +154,82 @@ def motion_bounds(
     if source == "motion":
         qd, qdd = (record.qd, record.qdd) if side == "joint" else (record.thetad, record.thetadd)
     return np.abs(qd[skip:]).max(axis=0), np.abs(qdd[skip:]).max(axis=0)
+
+
+@dataclass(frozen=True)
+class MotionBounds:
+    """v_max, a_max per axis of the joint motion and, for elastic joints, of the motor's.
+
+    Attributes
+    ----------
+    joint : tuple of numpy.ndarray
+        (v_max, a_max), each (n,), rad/s and rad/s².
+    motor : tuple of numpy.ndarray or None
+        The same for the motor side θ; None for rigid models.
+    """
+
+    joint: tuple[np.ndarray, np.ndarray]
+    motor: tuple[np.ndarray, np.ndarray] | None = None
+
+    @classmethod
+    def of(
+        cls,
+        record,
+        joint: EstimatedStates,
+        motor: EstimatedStates | None,
+        settings: AnalysisSettings,
+    ) -> MotionBounds:
+        """The bounds of ``settings.bounds_from`` (:func:`motion_bounds`) for the estimated
+        joint (and motor) states of ``record``.
+
+        Parameters
+        ----------
+        record : Recording
+            The signals (``q_ref`` and the plant's motion for the other sources).
+        joint : EstimatedStates
+            q̇*, q̈* of the joint encoders.
+        motor : EstimatedStates or None
+            q̇*, q̈* of the motor encoders (elastic joints).
+        settings : AnalysisSettings
+            The source, the sampling time and the settle samples.
+
+        Returns
+        -------
+        MotionBounds
+        """
+
+        def bounds(states: EstimatedStates, side: Literal["joint", "motor"]):
+            return motion_bounds(
+                record, states.qd, states.qdd, skip=settings.settle_samples,
+                source=settings.bounds_from, ts=settings.ts, side=side,
+            )  # fmt: skip
+
+        return cls(bounds(joint, "joint"), None if motor is None else bounds(motor, "motor"))
+
+
+def estimated_bounds(
+    record, scheme: DiscreteFilter, settings: AnalysisSettings, *, motor: bool
+) -> MotionBounds:
+    """:meth:`MotionBounds.of` the estimates of ``scheme`` on ``record``'s encoders.
+
+    Parameters
+    ----------
+    record : Recording
+        The signals (``q_meas``, and ``theta_meas`` with ``motor``).
+    scheme : filters.DiscreteFilter
+        The differentiation filter of the estimates.
+    settings : AnalysisSettings
+        The bounds' source, sampling time and settle samples.
+    motor : bool
+        Also the motor side (elastic joints).
+
+    Returns
+    -------
+    MotionBounds
+    """
+    joint = estimate_states(record.q_meas, scheme)
+    motor_states = estimate_states(record.theta_meas, scheme) if motor else None
+    return MotionBounds.of(record, joint, motor_states, settings)
 
 
 def envelopes(

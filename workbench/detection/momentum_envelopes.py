@@ -31,7 +31,8 @@ from filters import (
     velocity_from_position,
 )
 from workbench.detection.envelopes import Envelopes, filter_memory, parametric_sigma, reversal_zone
-from workbench.detection.momentum import MomentumObserver, VelocityStates, momentum_model
+from workbench.detection.momentum import VelocityStates, momentum_model
+from workbench.detection.observer import MomentumObserver
 from workbench.detection.residuals import coulomb_indices, without_coulomb
 from workbench.detection.uncertainty import ParameterUncertainty
 

@@ -1,5 +1,5 @@
 """The observer regressor Φ_O in one compiled pass (the fast path of
-:meth:`workbench.detection.momentum.MomentumObserver.filter_regressor`).
+:meth:`workbench.detection.observer.MomentumObserver.filter_regressor`).
 
 Φ_O = L[g ΔY_p − c0 Y_u,k − c1 Y_u,k−1] takes, per axis i and base column c, the drive
 g_i (Y_p,k − Y_p,k−1) − c0_i Y_u,k − c1_i Y_u,k−1 through the recursion Φ_k = a_i Φ_k−1 + drive_k

@@ -20,6 +20,7 @@ import pandas as pd
 
 from filters import DiscreteFilter, acceleration_from_position, velocity_from_position
 from workbench.detection.uncertainty import ParameterUncertainty
+from workbench.simulation.recording import frame_from_blocks
 
 
 def coulomb_indices(names) -> list[int]:
@@ -103,11 +104,7 @@ class ResidualAnalysis:
             "eps": self.gap,
             "dtau_c": self.coulomb_error,
         }
-        columns = {"t": self.timepts}
-        for prefix, values in blocks.items():
-            if values is not None:
-                columns.update({f"{prefix}{j + 1}": values[:, j] for j in range(values.shape[1])})
-        return pd.DataFrame(columns)
+        return frame_from_blocks(self.timepts, blocks)
 
 
 def rigid_residual(

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 import pandas as pd
@@ -32,6 +33,57 @@ BLOCK_ORDER = (
     "tau_m",
     "tau_ext",
 )
+
+
+class Recording(Protocol):
+    """The signals a detector reads (a :class:`ClosedLoopResult`, or measured data with the
+    same names): the encoders and the motor torque, and in simulation the truth.
+
+    Attributes
+    ----------
+    timepts : numpy.ndarray
+        (N,) t_k (s).
+    q_meas, theta_meas : numpy.ndarray
+        (N, n) quantized joint (and, elastic, motor) positions (rad).
+    tau_m : numpy.ndarray
+        (N, n) motor torque (N·m).
+    q_ref, q, qd, qdd, theta, thetad, thetadd, tau_ext : numpy.ndarray or None
+        The reference and the plant's motion and external torque (simulation only).
+    """
+
+    timepts: np.ndarray
+    q_meas: np.ndarray
+    theta_meas: np.ndarray | None
+    tau_m: np.ndarray
+    q_ref: np.ndarray | None
+    q: np.ndarray | None
+    qd: np.ndarray | None
+    qdd: np.ndarray | None
+    theta: np.ndarray | None
+    thetad: np.ndarray | None
+    thetadd: np.ndarray | None
+    tau_ext: np.ndarray | None
+
+
+def frame_from_blocks(timepts: np.ndarray, blocks: Mapping[str, np.ndarray | None]) -> pd.DataFrame:
+    """One table of (N, n) signal blocks: column ``t``, then ``{prefix}{j}`` (j = 1…n) per block.
+
+    Parameters
+    ----------
+    timepts : numpy.ndarray
+        (N,) time (s).
+    blocks : mapping
+        Column prefix → (N, n) array, in column order; None blocks are left out.
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    columns = {"t": timepts}
+    for prefix, values in blocks.items():
+        if values is not None:
+            columns.update({f"{prefix}{j + 1}": values[:, j] for j in range(values.shape[1])})
+    return pd.DataFrame(columns)
 
 
 @dataclass(frozen=True)
@@ -81,14 +133,7 @@ class ClosedLoopResult:
 
     def to_frame(self) -> pd.DataFrame:
         """The signals as one DataFrame with the columns of the module docstring."""
-        columns = {"t": self.timepts}
-        for name in BLOCK_ORDER:
-            values = getattr(self, name)
-            if values is None:
-                continue
-            for j in range(self.n):
-                columns[f"{name}{j + 1}"] = values[:, j]
-        return pd.DataFrame(columns)
+        return frame_from_blocks(self.timepts, {name: getattr(self, name) for name in BLOCK_ORDER})
 
     def save(self, path: str | os.PathLike, *, file_format: FileFormat | None = None) -> Path:
         """Write :meth:`to_frame` as Parquet or CSV (from the suffix by default), atomically."""

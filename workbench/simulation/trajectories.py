@@ -117,3 +117,7 @@ class FilteredTriangularTrajectory:
             outputs[:, :, j] = y.T
         offset = _per_axis(self.offset, n, "offset")
         return TrajectorySamples(timepts, offset + outputs[0], outputs[1], outputs[2])
+
+
+PAPER_TRAJECTORIES = {"T1": SinusoidalTrajectory(), "T2": FilteredTriangularTrajectory()}
+"""The paper's reference trajectories by name: T1 sinusoids, T2 filtered triangles."""

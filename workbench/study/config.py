@@ -1,146 +1,117 @@
 """The configuration of the paper's study (Section IV): which [T_i, U_j, D_k] to run, and how.
 
-A TOML file with a ``[study]`` table (every key optional; the defaults are the paper's study on
-the default robot)::
-
-    [study]
-    robot = "tx40"                         # catalog name or robot file
-    model = "rigid"                        # or "elastic" (robot with elastic data)
-    fmu = ""                               # an external plant FMU instead of the built-in one
-    map = ""                               # its variable map (TOML: our name -> its name)
-    formulations = ["fl1", "fl2"]          # elastic residuals: link eq. (2), summed eq. (4)
-    trajectories = ["T1", "T2"]
-    uncertainties = ["U1", "U2"]           # U-configurations, and/or "estimate"
-    estimate = ""                          # an identification estimate.json, for "estimate"
-    differentiations = ["D1", "D2"]        # built-in schemes or filters of filters_file
-    filters_file = ""                      # a TOML file with [filters.NAME] tables
-    duration = 10.0                        # s per co-simulation
-    speed = 1.0                            # trajectory speed: frequencies f0 times this
-    ts = 0.001                             # s
-    kappa = 5.99e-6                        # encoder resolution (rad)
-    k = 3.0                                # coverage factor of the envelopes
-    seed = 0
-    settle_time = 0.2                      # s left out at the start (filters, controller)
-    bounds_from = "estimated"              # v_max, a_max of the bounds A_d, A_dd
-    monte_carlo_draws = 200
-    observer_gains = [10.0, 30.0, 100.0]   # K_O (1/s) of the momentum observer; [] to skip
-                                           # (its velocities: the collision's differentiation)
-    observer_kappas = [1.5e-6, 2.4e-5]     # further encoder resolutions for the comparison
-    observer_speeds = [0.5, 2.0]           # further trajectory speeds for the comparison
-    detection_deadline = 0.05              # s: the comparison's amplitude detected within it
-    observer_form = "exact"                # or "euler", "trapezoidal"
-    [study.collision]                      # the collision scenario
-    trajectory = "T1"
-    uncertainty = "U1"
-    differentiation = "D1"
-    amplitude = 1.0                        # N·m
-    duration = 0.5                         # s, on each axis in turn
-    first = 1.0                            # s, start of the first collision
-    spacing = 1.5                          # s between starts
-    [study.uncertainty.U3]                 # more U-configurations: max %σ
-    max_percent = 10.0
+A TOML file with a ``[study]`` table; every key is optional and declared once below, with its
+default, accepted values and meaning (:func:`workbench.keys.setting`): the reader, its checks
+and the commented default that ``workbench run --print-config`` prints
+(:func:`default_config_text`) all come from these declarations. More U-configurations are
+``[study.uncertainty.NAME]`` tables with ``max_percent``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 from filters import DiscreteFilter, filter_by_name, load_filter_config
 from filters.errors import ConfigError
 from identification.estimate import Estimate
-from workbench.detection.momentum import MomentumObserver, ObserverForm, ObserverGainError
+from workbench.detection.observer import MomentumObserver, ObserverForm, ObserverGainError
+from workbench.detection.settings import AnalysisSettings, BoundsSource, settle_samples
 from workbench.detection.uncertainty import U1, U2, UConfiguration
-from workbench.keys import Field, load_toml, read_table
+from workbench.keys import (
+    Field,
+    commented_table,
+    load_toml,
+    read_table,
+    record_from_table,
+    schema_of,
+    setting,
+    table,
+)
+from workbench.simulation.runs import SimulationSettings
 from workbench.simulation.sensors import DEFAULT_RESOLUTION
-from workbench.simulation.trajectories import FilteredTriangularTrajectory, SinusoidalTrajectory
+from workbench.simulation.trajectories import PAPER_TRAJECTORIES
 
-BoundsSource = Literal["estimated", "reference", "motion"]
-TRAJECTORIES = {"T1": SinusoidalTrajectory(), "T2": FilteredTriangularTrajectory()}
 BUILT_IN_FILTERS = ("D1", "D2", "backward")
-
-COLLISION_SCHEMA = {
-    "trajectory": Field(str, "T1", choices=tuple(TRAJECTORIES)),
-    "uncertainty": Field(str, "U1"),
-    "differentiation": Field(str, "D1"),
-    "amplitude": Field(float, 1.0),
-    "duration": Field(float, 0.5, minimum=0.0),
-    "first": Field(float, 1.0, minimum=0.0),
-    "spacing": Field(float, 1.5, minimum=0.0),
-}
-STUDY_SCHEMA = {
-    "robot": Field(str, "tx40"),
-    "model": Field(str, "rigid", choices=("rigid", "elastic")),
-    "fmu": Field(str, ""),
-    "map": Field(str, ""),
-    "formulations": Field(list, ["fl1", "fl2"], choices=("fl1", "fl2")),
-    "trajectories": Field(list, ["T1", "T2"], choices=tuple(TRAJECTORIES)),
-    "uncertainties": Field(list, ["U1", "U2"]),
-    "estimate": Field(str, ""),
-    "differentiations": Field(list, ["D1", "D2"]),
-    "filters_file": Field(str, ""),
-    "duration": Field(float, 10.0, minimum=0.01),
-    "speed": Field(float, 1.0),
-    "ts": Field(float, 1e-3, minimum=1e-6),
-    "kappa": Field(float, DEFAULT_RESOLUTION, minimum=0.0),
-    "k": Field(float, 3.0, minimum=0.0),
-    "seed": Field(int, 0),
-    "settle_time": Field(float, 0.2, minimum=0.0),
-    "bounds_from": Field(str, "estimated", choices=("estimated", "reference", "motion")),
-    "monte_carlo_draws": Field(int, 200, minimum=1),
-    "observer_gains": Field(list, [10.0, 30.0, 100.0]),
-    "observer_kappas": Field(list, [1.5e-6, 2.4e-5]),
-    "observer_speeds": Field(list, [0.5, 2.0]),
-    "detection_deadline": Field(float, 0.05),
-    "observer_form": Field(str, "exact", choices=("exact", "euler", "trapezoidal")),
-    "collision": COLLISION_SCHEMA,
-}
+TRAJECTORY_NAMES = tuple(PAPER_TRAJECTORIES)
 
 
 @dataclass(frozen=True)
 class CollisionScenario:
     """The paper's collision test: ``amplitude`` N·m for ``duration`` s on each axis in turn."""
 
-    trajectory: str = "T1"
-    uncertainty: str = "U1"
-    differentiation: str = "D1"
-    amplitude: float = 1.0
-    duration: float = 0.5
-    first: float = 1.0
-    spacing: float = 1.5
+    trajectory: str = setting("T1", "trajectory of the collision run", choices=TRAJECTORY_NAMES)
+    uncertainty: str = setting("U1", 'its χ*: a U-configuration or "estimate"')
+    differentiation: str = setting("D1", "its filter (also the observers' velocities)")
+    amplitude: float = setting(1.0, "N·m")
+    duration: float = setting(0.5, "s, on each axis in turn", minimum=0.0)
+    first: float = setting(1.0, "s, start of the first collision", minimum=0.0)
+    spacing: float = setting(1.5, "s between starts", minimum=0.0)
 
 
 @dataclass(frozen=True)
 class StudyConfig:
-    """What the study runs (see the module docstring for the meaning of each field)."""
+    """What the study runs: one field a key of the ``[study]`` table (module docstring)."""
 
-    robot: str = "tx40"
-    model: Literal["rigid", "elastic"] = "rigid"
-    fmu: str = ""
-    map: str = ""
-    formulations: tuple[str, ...] = ("fl1", "fl2")
-    trajectories: tuple[str, ...] = ("T1", "T2")
-    uncertainties: tuple[str, ...] = ("U1", "U2")
-    estimate: str = ""
-    differentiations: tuple[str, ...] = ("D1", "D2")
-    filters_file: str = ""
-    duration: float = 10.0
-    speed: float = 1.0
-    ts: float = 1e-3
-    kappa: float = DEFAULT_RESOLUTION
-    k: float = 3.0
-    seed: int = 0
-    settle_time: float = 0.2
-    bounds_from: BoundsSource = "estimated"
-    monte_carlo_draws: int = 200
-    observer_gains: tuple[float, ...] = (10.0, 30.0, 100.0)
-    observer_kappas: tuple[float, ...] = (1.5e-6, 2.4e-5)
-    observer_speeds: tuple[float, ...] = (0.5, 2.0)
-    detection_deadline: float = 0.05
-    observer_form: ObserverForm = "exact"
-    collision: CollisionScenario = field(default_factory=CollisionScenario)
+    robot: str = setting("tx40", "catalog name (workbench robots) or a robot file (TOML)")
+    model: Literal["rigid", "elastic"] = setting(
+        "rigid", '"elastic" for a robot with elastic data', choices=("rigid", "elastic")
+    )
+    fmu: str = setting("", "an external plant FMU instead of the built-in one ...")
+    map: str = setting("", "... and its variable map (TOML: our name -> its name)")
+    formulations: tuple[str, ...] = setting(
+        ("fl1", "fl2"), "elastic residuals: link equation (2), summed equation (4)",
+        choices=("fl1", "fl2"),
+    )  # fmt: skip
+    trajectories: tuple[str, ...] = setting(
+        ("T1", "T2"), "T1 sinusoids, T2 filtered triangles", choices=TRAJECTORY_NAMES
+    )
+    uncertainties: tuple[str, ...] = setting(
+        ("U1", "U2"), '%sigma drawn up to 5 % / 20 %; "estimate" reads estimate below'
+    )
+    estimate: str = setting("", "an identification estimate.json (workbench identify)")
+    differentiations: tuple[str, ...] = setting(
+        ("D1", "D2"), 'D1 (11), D2 (12), "backward", or filters of filters_file'
+    )
+    filters_file: str = setting("", "a TOML file with [filters.NAME] num = [...], den = [...]")
+    duration: float = setting(10.0, "s per co-simulation, at ts", minimum=0.01)
+    speed: float = setting(1.0, "trajectory speed: the frequencies f0 times this")
+    ts: float = setting(1e-3, "sampling time (s)", minimum=1e-6)
+    kappa: float = setting(
+        DEFAULT_RESOLUTION, "encoder resolution (rad): 15-bit motor encoder behind 32:1 gears",
+        minimum=0.0,
+    )  # fmt: skip
+    k: float = setting(3.0, "coverage factor of the envelopes (99.7 %)", minimum=0.0)
+    seed: int = setting(0, "every random draw derives from it")
+    settle_time: float = setting(
+        0.2, "s left out at the start (filters and controller settle)", minimum=0.0
+    )
+    bounds_from: BoundsSource = setting(
+        "estimated", "v_max, a_max of A_d, A_dd: \"estimated\", \"reference\" or \"motion\"",
+        choices=("estimated", "reference", "motion"),
+    )  # fmt: skip
+    monte_carlo_draws: int = setting(
+        200, "draws of delta chi for the coverage of the envelopes", minimum=1
+    )
+    observer_gains: tuple[float, ...] = setting(
+        (10.0, 30.0, 100.0), "K_O (1/s) of the momentum observers compared; [] skips them"
+    )
+    observer_kappas: tuple[float, ...] = setting(
+        (1.5e-6, 2.4e-5), "the comparison repeated at these encoder resolutions"
+    )
+    observer_speeds: tuple[float, ...] = setting((0.5, 2.0), "... and at these trajectory speeds")
+    detection_deadline: float = setting(
+        0.05, "s: the comparison's smallest collision flagged within it"
+    )
+    observer_form: ObserverForm = setting(
+        "exact", "the observer's discrete form: \"exact\", \"euler\" or \"trapezoidal\"",
+        choices=("exact", "euler", "trapezoidal"),
+    )  # fmt: skip
+    collision: CollisionScenario = table(
+        CollisionScenario, "the collision scenario: an external torque on each axis in turn"
+    )
     extra_uncertainties: tuple[UConfiguration, ...] = ()
     source: str = "<default>"
 
@@ -157,31 +128,20 @@ class StudyConfig:
                 f"{source}: study.uncertainty must hold tables [study.uncertainty.NAME] with "
                 "max_percent"
             )
-        values = read_table(study, STUDY_SCHEMA, path="study", source=source)
+        values = read_table(study, schema_of(cls), path="study", source=source)
         unknown_top = sorted(set(data) - {"study"})
         if unknown_top:
             raise ConfigError(f"{source}: unknown table {unknown_top[0]}; accepted: study")
         extras = []
-        for name, table in extra.items():
+        for name, entry in extra.items():
             path = f"study.uncertainty.{name}"
             schema = {"max_percent": Field(float, 5.0, minimum=0.0)}
-            percent = read_table(table, schema, path=path, source=source)["max_percent"]
+            percent = read_table(entry, schema, path=path, source=source)["max_percent"]
             if not percent < 100.0:
                 raise ConfigError(f"{source}: {path}.max_percent = {percent} must be below 100")
             extras.append(UConfiguration(name, percent))
         extras = tuple(extras)
-        values["collision"] = CollisionScenario(**values["collision"])
-        for key in (
-            "trajectories",
-            "uncertainties",
-            "differentiations",
-            "formulations",
-            "observer_gains",
-            "observer_kappas",
-            "observer_speeds",
-        ):
-            values[key] = tuple(values[key])
-        config = cls(**values, extra_uncertainties=extras, source=source)
+        config = record_from_table(cls, values, extra_uncertainties=extras, source=source)
         config.check()
         return config
 
@@ -190,14 +150,38 @@ class StudyConfig:
         """Read a study configuration file."""
         return cls.from_mapping(load_toml(path), source=str(path))
 
+    def analysis(self) -> AnalysisSettings:
+        """The settings every detector's analysis of this study shares (built once)."""
+        return AnalysisSettings(
+            ts=self.ts,
+            settle_samples=settle_samples(self.settle_time, self.ts),
+            bounds_from=self.bounds_from,
+            kappa=self.kappa,
+            k=self.k,
+            monte_carlo_draws=self.monte_carlo_draws,
+            seed=self.seed,
+        )
+
+    def simulation(self) -> SimulationSettings:
+        """How this study co-simulates its trajectories."""
+        return SimulationSettings(
+            duration=self.duration, ts=self.ts, speed=self.speed, kappa=self.kappa
+        )
+
     def residual_formulations(self) -> tuple[str, ...]:
         """``("rigid",)`` for the rigid model, else the configured elastic formulations."""
         return ("rigid",) if self.model == "rigid" else self.formulations
 
-    def uncertainty_configurations(self) -> dict[str, UConfiguration | None]:
-        """Name → U-configuration (None for ``"estimate"``, which reads :attr:`estimate`)."""
+    def uncertainty_configuration(self, name: str) -> UConfiguration | None:
+        """The U-configuration called ``name`` (None for ``"estimate"``, which reads
+        :attr:`estimate`)."""
         known = {"U1": U1, "U2": U2} | {u.name: u for u in self.extra_uncertainties}
-        return {name: (None if name == "estimate" else known[name]) for name in self.uncertainties}
+        return None if name == "estimate" else known[name]
+
+    def uncertainty_configurations(self) -> dict[str, UConfiguration | None]:
+        """Name → U-configuration of :attr:`uncertainties` (see
+        :meth:`uncertainty_configuration`)."""
+        return {name: self.uncertainty_configuration(name) for name in self.uncertainties}
 
     def load_estimate(self) -> Estimate:
         """The identification estimate named by :attr:`estimate`."""
@@ -224,51 +208,138 @@ class StudyConfig:
                 f"{self.source}: study.detection_deadline = {self.detection_deadline!r} s is "
                 f"shorter than one sample (ts = {self.ts!r} s)"
             )
-        for key in ("observer_gains", "observer_kappas", "observer_speeds"):
-            values = getattr(self, key)
-            for value in values:
-                number = isinstance(value, int | float) and not isinstance(value, bool)
-                if not (number and math.isfinite(value) and value > 0):
-                    raise ConfigError(
-                        f"{self.source}: study.{key}: {value!r} must be a positive finite number"
-                    )
-            if len(set(values)) != len(values):
-                raise ConfigError(f"{self.source}: study.{key}: {list(values)} repeats a value")
-        for gain in self.observer_gains:
-            try:
-                self.observer(gain)
-            except ObserverGainError as error:
-                raise ConfigError(f"{self.source}: study.observer_gains: {error}") from error
+        for key in ("observer_kappas", "observer_speeds"):
+            check_positive_values(getattr(self, key), f"study.{key}", self.source)
+        check_observer_gains(
+            self.observer_gains, ts=self.ts, form=self.observer_form,
+            path="study.observer_gains", source=self.source,
+        )  # fmt: skip
 
     def filter_named(self, name: str) -> DiscreteFilter:
         """One differentiation filter by name (e.g. the collision scenario's)."""
-        user = load_filter_config(self.filters_file, ts=self.ts) if self.filters_file else {}
-        return user[name] if name in user else filter_by_name(name, ts=self.ts)
+        return filter_named(name, ts=self.ts, filters_file=self.filters_file)
 
     def check(self) -> None:
         """Refuse names that do not resolve and values out of range, naming the key and the
         accepted values."""
         self.check_observer_settings()
+        self.check_uncertainties(self.uncertainties, "study.uncertainties")
+        self.check_uncertainties((self.collision.uncertainty,), "study.collision.uncertainty")
+        self.check_differentiations(self.differentiations, "study.differentiations")
+        self.check_differentiations(
+            (self.collision.differentiation,), "study.collision.differentiation"
+        )
+
+    def check_uncertainties(self, names: tuple[str, ...], path: str) -> None:
+        """Refuse uncertainty names this config does not define (``path`` names the key)."""
         known = {"U1", "U2", "estimate"} | {u.name for u in self.extra_uncertainties}
-        for key, names in (
-            ("study.uncertainties", self.uncertainties),
-            ("study.collision.uncertainty", (self.collision.uncertainty,)),
-        ):
-            for name in names:
-                if name not in known:
-                    raise ConfigError(
-                        f"{self.source}: {key}: {name!r} is not one of {', '.join(sorted(known))}"
-                    )
-        if "estimate" in self.uncertainties and not self.estimate:
+        for name in names:
+            if name not in known:
+                raise ConfigError(
+                    f"{self.source}: {path}: {name!r} is not one of {', '.join(sorted(known))}"
+                )
+        if "estimate" in names and not self.estimate:
             raise ConfigError(f"{self.source}: study.estimate: a file is needed for 'estimate'")
+
+    def check_differentiations(self, names: tuple[str, ...], path: str) -> None:
+        """Refuse filter names that are neither built in nor in the filters_file."""
         user = (
             set(load_filter_config(self.filters_file, ts=self.ts)) if self.filters_file else set()
         )
-        named = [("study.differentiations", name) for name in self.differentiations]
-        named.append(("study.collision.differentiation", self.collision.differentiation))
-        for key, name in named:
+        for name in names:
             if name not in user and name not in BUILT_IN_FILTERS:
                 raise ConfigError(
-                    f"{self.source}: {key}: {name!r} is neither a built-in "
+                    f"{self.source}: {path}: {name!r} is neither a built-in "
                     f"scheme ({', '.join(BUILT_IN_FILTERS)}) nor a filter of the filters_file"
                 )
+
+
+def filter_named(name: str, *, ts: float, filters_file: str) -> DiscreteFilter:
+    """A differentiation filter by name: one of ``filters_file``'s, else a built-in scheme.
+
+    Parameters
+    ----------
+    name : str
+        ``"D1"``, ``"D2"``, ``"backward"`` or a ``[filters.NAME]`` of the file.
+    ts : float
+        Sampling time (s).
+    filters_file : str
+        A TOML file of user filters ("" for none).
+
+    Returns
+    -------
+    filters.DiscreteFilter
+    """
+    user = load_filter_config(filters_file, ts=ts) if filters_file else {}
+    return user[name] if name in user else filter_by_name(name, ts=ts)
+
+
+def check_positive_values(values: tuple, path: str, source: str) -> None:
+    """Refuse a list key holding anything but distinct positive finite numbers.
+
+    Parameters
+    ----------
+    values : tuple
+        The key's values.
+    path : str
+        The key's dotted path, for the message.
+    source : str
+        The file, for the message.
+
+    Raises
+    ------
+    ConfigError
+    """
+    for value in values:
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        if not (number and math.isfinite(value) and value > 0):
+            raise ConfigError(f"{source}: {path}: {value!r} must be a positive finite number")
+    if len(set(values)) != len(values):
+        raise ConfigError(f"{source}: {path}: {list(values)} repeats a value")
+
+
+def check_observer_gains(gains: tuple, *, ts: float, form: str, path: str, source: str) -> None:
+    """Refuse observer gains that are not distinct positive numbers or that the discrete form
+    cannot take at ``ts`` (:class:`~workbench.detection.observer.MomentumObserver`).
+
+    Parameters
+    ----------
+    gains : tuple
+        K_O values (1/s).
+    ts : float
+        Sampling time (s).
+    form : {"exact", "euler", "trapezoidal"}
+        The observer's discrete form.
+    path : str
+        The key's dotted path, for the message.
+    source : str
+        The file, for the message.
+
+    Raises
+    ------
+    ConfigError
+    """
+    check_positive_values(gains, path, source)
+    for gain in gains:
+        try:
+            MomentumObserver(float(gain), ts=ts, form=form)
+        except ObserverGainError as error:
+            raise ConfigError(f"{source}: {path}: {error}") from error
+
+
+def default_config_text() -> str:
+    """The embedded default configuration, one key a line with its meaning: what ``workbench
+    run`` runs without a file and ``workbench run --print-config`` prints.
+
+    Returns
+    -------
+    str
+        TOML text (:func:`workbench.keys.commented_table` of :class:`StudyConfig`).
+    """
+    return (
+        "# The main job of the impact-detection workbench: the paper's study (Section IV).\n"
+        "# Every key is optional; these are the defaults. Run: workbench run THIS_FILE --out DIR\n"
+        f"{commented_table(StudyConfig, 'study')}\n"
+        "\n# More U-configurations, by name (then usable in uncertainties):\n"
+        "# [study.uncertainty.U3]\n# max_percent = 10.0\n"
+    )

@@ -1,37 +1,29 @@
-"""One configuration of the study: co-simulating a trajectory, the residual and envelopes of one
-[T, U, D] (and formulation), and its rows of the summary table.
+"""One configuration of the study: the detectors it runs, their χ*, and their summary rows.
 
-:func:`workbench.study.run.run_study` and the campaigns (:mod:`workbench.campaign.spec`) both
-build on these, so that a campaign run and the study with the same inputs give the same rows.
+:func:`workbench.study.run.run_study` and the campaigns (:mod:`workbench.campaign`) both build
+on these, so that a campaign run and the study with the same inputs give the same rows.
 """
 
 from __future__ import annotations
 
-import logging
-from dataclasses import dataclass
-from pathlib import Path
-
 import numpy as np
-import pandas as pd
 
+from filters import DiscreteFilter
 from filters.errors import ConfigError
-from fmus.build import build_plant_fmu
-from fmus.variables import read_variable_map
-from workbench.detection.elastic import elastic_envelopes, elastic_residual
-from workbench.detection.envelopes import Envelopes, envelopes, motion_bounds
-from workbench.detection.residuals import ResidualAnalysis, rigid_residual
+from identification import DynamicModel
+from identification.estimate import Estimate
+from workbench.detection.detector import Detector
+from workbench.detection.detectors import ElasticResidual, MomentumResidual, RigidResidual
+from workbench.detection.observer import MomentumObserver
+from workbench.detection.runs import DetectorRun
 from workbench.detection.uncertainty import (
     ParameterUncertainty,
+    UConfiguration,
     derived_seed,
     draw_uncertainty,
     uncertainty_from_estimate,
 )
-from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
-from workbench.simulation.controller import gains_from_robot
-from workbench.simulation.sensors import EncoderQuantization
-from workbench.study.config import TRAJECTORIES, StudyConfig
-
-logger = logging.getLogger(__name__)
+from workbench.study.config import StudyConfig
 
 BLAS_THREADS = 1
 """Runs and models are computed on one BLAS thread: OpenBLAS splits products differently with
@@ -40,170 +32,162 @@ threads), and a run's rows must not depend on the machine it lands on. Paralleli
 runs."""
 
 
-@dataclass(frozen=True)
-class ConfigurationRun:
-    """One [T, U, D] configuration: its parameters, residual analysis and envelopes."""
+def direct_detector(scheme: DiscreteFilter, name: str, formulation: str) -> Detector:
+    """The direct residual with filter ``scheme`` (named ``name``) in ``formulation``.
 
-    trajectory: str
-    uncertainty: str
-    differentiation: str
-    parameters: ParameterUncertainty
-    analysis: ResidualAnalysis
-    envelopes: Envelopes
-    formulation: str = "rigid"
-    position_error: np.ndarray | None = None
-    detector: str = "direct"
+    Parameters
+    ----------
+    scheme : filters.DiscreteFilter
+        The differentiation filter.
+    name : str
+        Its name in the tables.
+    formulation : {"rigid", "fl1", "fl2"}
+        The rigid residual, or an elastic formulation.
 
-    @property
-    def label(self) -> str:
-        """``"T1_U1_D1"`` (``…_fl1`` for an elastic formulation, ``…_observer-K30`` for the
-        momentum observer)."""
-        label = f"{self.trajectory}_{self.uncertainty}_{self.differentiation}"
-        if self.formulation != "rigid":
-            label = f"{label}_{self.formulation}"
-        return label if self.detector == "direct" else f"{label}_{self.detector}"
-
-    def signals(self) -> pd.DataFrame:
-        """Residual, error terms and envelopes in one table (design.md column names)."""
-        envelope = self.envelopes.to_frame().drop(columns="t")
-        return pd.concat([self.analysis.to_frame(), envelope], axis=1)
+    Returns
+    -------
+    Detector
+    """
+    if formulation == "rigid":
+        return RigidResidual(scheme, name)
+    return ElasticResidual(scheme, name, formulation)
 
 
-def simulate_trajectory(
-    fmu, model, config: StudyConfig, trajectory: str, collisions=(), *, mapping=None
-):
-    """Co-simulate the closed loop on one of the study's trajectories (``"T1"``, ``"T2"``), at
-    the config's speed (a warning is logged where its reference passes a joint's qd_max)."""
-    reference = TRAJECTORIES[trajectory].at_speed(config.speed)
-    _warn_above_velocity_limits(reference, model.robot, trajectory, config)
-    closed_loop = ClosedLoopConfig(  # the elastic plant feeds back the motor encoder
-        trajectory=reference,
-        gains=gains_from_robot(model),
-        duration=config.duration,
-        ts=config.ts,
-        quantization=EncoderQuantization(joint=config.kappa, motor=config.kappa),
-        collisions=tuple(collisions),
-    )
-    return simulate_closed_loop(fmu, closed_loop, mapping=mapping)
+def observer_detectors(
+    observers: list[MomentumObserver], scheme: DiscreteFilter, name: str, *, elastic: bool
+) -> list[MomentumResidual]:
+    """One momentum-observer detector per observer, all with the velocity filter ``scheme``.
+
+    Parameters
+    ----------
+    observers : list of MomentumObserver
+        Gains and forms.
+    scheme : filters.DiscreteFilter
+        The velocity filter.
+    name : str
+        Its name in the tables.
+    elastic : bool
+        Total momentum of elastic joints.
+
+    Returns
+    -------
+    list of MomentumResidual
+    """
+    return [MomentumResidual(observer, scheme, name, elastic) for observer in observers]
 
 
-def _warn_above_velocity_limits(reference, robot, trajectory: str, config: StudyConfig) -> None:
-    timepts = np.arange(0.0, config.duration, config.ts)
-    peak = np.abs(reference.sample(timepts).qd).max(axis=0)
-    over = np.flatnonzero(peak > robot.qd_max)
-    if over.size:
-        axes = ", ".join(f"{j + 1} ({peak[j]:.3g} > {robot.qd_max[j]:.3g} rad/s)" for j in over)
-        logger.warning(
-            "%s at speed ×%g passes the velocity limit of %s on axes %s: results describe a motion "
-            "the robot cannot make",
-            trajectory, config.speed, robot.name, axes,
-        )  # fmt: skip
+def draw_parameters(
+    configuration: UConfiguration, model: DynamicModel, seed: int
+) -> ParameterUncertainty:
+    """χ* drawn from a U-configuration with the seed derived from ``seed`` and its name.
 
+    Parameters
+    ----------
+    configuration : UConfiguration
+        Its name and maximum %σ.
+    model : identification.DynamicModel
+        The true base parameters and their names.
+    seed : int
+        The study's or the run's seed.
 
-def uncertainties_of(config: StudyConfig, model) -> dict[str, ParameterUncertainty]:
-    """χ* and Σ_χ* of each of the config's uncertainties: drawn U-configurations (seeded by
-    the config's seed and the name) or the identification estimate."""
-    result = {}
-    for name, configuration in config.uncertainty_configurations().items():
-        if configuration is None:
-            estimate = config.load_estimate()
-            if estimate.names != model.base_names:
-                raise ConfigError(
-                    f"{config.estimate}: its base parameters ({len(estimate.names)}) are not "
-                    f"those of {model.robot.name!r} ({model.n_b})"
-                )
-            result[name] = uncertainty_from_estimate(estimate, label=name)
-        else:
-            result[name] = draw_uncertainty(
-                configuration,
-                model.base_names,
-                model.base_values,
-                seed=derived_seed(config.seed, name),
-            )
-    return result
-
-
-def plant_of(config: StudyConfig, robot, model):
-    """The plant FMU to drive and its variable map: the external ``fmu`` of the config, or the
-    robot's built-in plant (built once, cached)."""
-    if config.fmu:
-        mapping = read_variable_map(config.map) if config.map else None
-        return Path(config.fmu), mapping
-    return build_plant_fmu(robot, elastic=model.elastic), None
-
-
-def _bounds(config: StudyConfig, record, states, skip: int, side="joint"):
-    return motion_bounds(
-        record,
-        states.qd,
-        states.qdd,
-        skip=skip,
-        source=config.bounds_from,
-        ts=config.ts,
-        side=side,
+    Returns
+    -------
+    ParameterUncertainty
+    """
+    return draw_uncertainty(
+        configuration,
+        model.base_names,
+        model.base_values,
+        seed=derived_seed(seed, configuration.name),
     )
 
 
-def analyse(
-    model, record, uncertainty, scheme, config: StudyConfig, labels, formulation="rigid"
-) -> ConfigurationRun:
-    """Residual and envelopes of one configuration on one co-simulated record."""
-    skip = round(config.settle_time / config.ts)
-    if formulation != "rigid":
-        return _analyse_elastic(model, record, uncertainty, scheme, config, labels, formulation)
-    analysis = rigid_residual(model, record, uncertainty, scheme)
-    v_max, a_max = _bounds(config, record, analysis.states, skip)
-    env = envelopes(
-        model,
-        analysis.states,
-        uncertainty,
-        scheme,
-        timepts=record.timepts,
-        v_max=v_max,
-        a_max=a_max,
-        kappa=config.kappa,
-        k=config.k,
-    )
-    return ConfigurationRun(*labels, parameters=uncertainty, analysis=analysis, envelopes=env)
+def estimate_parameters(path: str, model: DynamicModel, label: str) -> ParameterUncertainty:
+    """χ* and Σ_χ* of an identification estimate, refused when its base parameters are not the
+    model's.
+
+    Parameters
+    ----------
+    path : str
+        The ``estimate.json`` file.
+    model : identification.DynamicModel
+        The study's model.
+    label : str
+        The uncertainty's name in the tables (``"estimate"``).
+
+    Returns
+    -------
+    ParameterUncertainty
+
+    Raises
+    ------
+    ConfigError
+        The estimate's base parameters are not those of the model.
+    """
+    estimate = Estimate.load(path)
+    if estimate.names != model.base_names:
+        raise ConfigError(
+            f"{path}: its base parameters ({len(estimate.names)}) are not those of "
+            f"{model.robot.name!r} ({model.n_b})"
+        )
+    return uncertainty_from_estimate(estimate, label=label)
 
 
-def _analyse_elastic(model, record, uncertainty, scheme, config, labels, formulation):
-    skip = round(config.settle_time / config.ts)
-    analysis, states, position = elastic_residual(model, record, uncertainty, scheme, formulation)
-    env = elastic_envelopes(
-        model,
-        states,
-        uncertainty,
-        scheme,
-        formulation,
-        timepts=record.timepts,
-        joint_bounds=_bounds(config, record, states.joint, skip),
-        motor_bounds=_bounds(config, record, states.motor, skip, side="motor"),
-        kappa_joint=config.kappa,
-        kappa_motor=config.kappa,
-        k=config.k,
-    )
-    return ConfigurationRun(
-        *labels,
-        parameters=uncertainty,
-        analysis=analysis,
-        envelopes=env,
-        formulation=formulation,
-        position_error=position,
-    )
+def uncertainties_of(config: StudyConfig, model: DynamicModel) -> dict[str, ParameterUncertainty]:
+    """χ* and Σ_χ* of each of the config's uncertainties: drawn U-configurations (seeded by the
+    config's seed and the name) or the identification estimate.
+
+    Parameters
+    ----------
+    config : StudyConfig
+        Its ``uncertainties``, ``estimate`` and ``seed``.
+    model : identification.DynamicModel
+        The study's model.
+
+    Returns
+    -------
+    dict
+        Name → ParameterUncertainty.
+    """
+    return {name: uncertainty_named(config, model, name) for name in config.uncertainties}
 
 
-def detector_name(run: ConfigurationRun) -> str:
-    """``direct-D1``, ``direct-fl1-D1`` (elastic) or the observer's label."""
-    if run.detector != "direct":
-        return run.detector
-    if run.formulation == "rigid":
-        return f"direct-{run.differentiation}"
-    return f"direct-{run.formulation}-{run.differentiation}"
+def uncertainty_named(config: StudyConfig, model: DynamicModel, name: str) -> ParameterUncertainty:
+    """χ* and Σ_χ* of one uncertainty of the config (any known name, listed or not).
+
+    Parameters
+    ----------
+    config : StudyConfig
+        Its ``estimate``, extra U-configurations and ``seed``.
+    model : identification.DynamicModel
+        The study's model.
+    name : str
+        ``"U1"``, ``"U2"``, a ``[study.uncertainty.NAME]`` or ``"estimate"``.
+
+    Returns
+    -------
+    ParameterUncertainty
+    """
+    configuration = config.uncertainty_configuration(name)
+    if configuration is None:
+        return estimate_parameters(config.estimate, model, name)
+    return draw_parameters(configuration, model, config.seed)
 
 
-def summary_rows(run: ConfigurationRun, skip: int) -> list[dict]:
-    """The summary table's rows of one configuration, one per axis."""
+def summary_rows(run: DetectorRun, skip: int) -> list[dict]:
+    """The summary table's rows of one detector run, one per axis.
+
+    Parameters
+    ----------
+    run : DetectorRun
+        A run with the truth (its error terms).
+    skip : int
+        Samples of the initial transient left out.
+
+    Returns
+    -------
+    list of dict
+    """
     a, env = run.analysis, run.envelopes
     window = slice(skip, None)
     dtau_p, dtau_d = np.abs(a.parametric_error[window]), np.abs(a.differentiation_error[window])
@@ -225,7 +209,7 @@ def summary_rows(run: ConfigurationRun, skip: int) -> list[dict]:
             "outside_p": int(np.count_nonzero(dtau_p[:, j] > env_p[:, j])),
             "outside_d": int(np.count_nonzero(dtau_d[:, j] > env_d[:, j])),
             "formulation": run.formulation,
-            "detector": detector_name(run),
+            "detector": run.detector.label,
             "env_c_max": env.coulomb[window, j].max(),
             "dtau_c_max": np.abs(a.coulomb_error[window, j]).max(),
             "threshold_max": threshold[:, j].max(),

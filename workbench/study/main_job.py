@@ -2,8 +2,9 @@
 
 With no configuration it runs the embedded default — the paper's Section IV on ``tx40``:
 T1/T2 × U1/U2 × D1/D2, the collision scenario and Table I — builds the plant FMU if needed, and
-writes the report folder. :data:`DEFAULT_CONFIG` is that configuration, commented; ``workbench
-run --print-config`` prints it so that a user can start from it.
+writes the report folder. :func:`workbench.study.config.default_config_text` is that
+configuration, commented; ``workbench run --print-config`` prints it so that a user can start
+from it.
 """
 
 from __future__ import annotations
@@ -17,47 +18,9 @@ from filters import DEFAULT_OMEGA_C
 from filters.errors import ConfigError
 from reports.study_report import CollisionSeries, EnvelopeSeries, build_study_report
 from workbench import __version__
-from workbench.study.config import StudyConfig
+from workbench.detection.runs import DetectorRun
+from workbench.study.config import StudyConfig, default_config_text
 from workbench.study.run import StudyResult, run_study
-
-DEFAULT_CONFIG = """\
-# The main job of the impact-detection workbench: the paper's study (Section IV).
-# Every key is optional; these are the defaults. Run: workbench run THIS_FILE --out DIR
-[study]
-robot = "tx40"                 # catalog name (workbench robots) or a robot file (TOML)
-model = "rigid"                # "elastic" for a robot with elastic data (formulations fl1, fl2)
-formulations = ["fl1", "fl2"]  # elastic residuals: link equation (2), summed equation (4)
-fmu = ""                       # an external plant FMU instead of the built-in one ...
-map = ""                       # ... and its variable map (TOML: our name -> its name)
-trajectories = ["T1", "T2"]    # T1 sinusoids, T2 filtered triangles (E0 0.2 rad, f0 0.7...0.2 Hz)
-uncertainties = ["U1", "U2"]   # %sigma drawn up to 5 % / 20 %; "estimate" reads estimate below
-estimate = ""                  # an identification estimate.json (workbench identify)
-differentiations = ["D1", "D2"]  # D1 (11), D2 (12), "backward", or filters of filters_file
-filters_file = ""              # a TOML file with [filters.NAME] num = [...], den = [...] tables
-duration = 10.0                # s per co-simulation, at ts
-speed = 1.0                    # trajectory speed: the frequencies f0 times this
-ts = 0.001                     # s
-kappa = 5.992112452678286e-06  # encoder resolution (rad): 15-bit motor encoder behind 32:1 gears
-k = 3.0                        # coverage factor of the envelopes (99.7 %)
-seed = 0                       # every draw derives from it
-settle_time = 0.2              # s left out at the start (filters and controller settle)
-bounds_from = "estimated"      # v_max, a_max of A_d, A_dd: "estimated", "reference" or "motion"
-monte_carlo_draws = 200        # draws of delta chi for the coverage of the envelopes
-observer_gains = [10.0, 30.0, 100.0]  # K_O (1/s) of the momentum observer compared; [] skips
-observer_kappas = [1.5e-6, 2.4e-5]    # the comparison repeated at these encoder resolutions
-observer_speeds = [0.5, 2.0]          # ... and at these trajectory speeds
-detection_deadline = 0.05             # s: the comparison's smallest collision flagged within it
-observer_form = "exact"               # its discrete form: "exact", "euler" or "trapezoidal"
-
-[study.collision]              # an external torque on each axis in turn
-trajectory = "T1"
-uncertainty = "U1"
-differentiation = "D1"
-amplitude = 1.0                # N.m
-duration = 0.5                 # s
-first = 1.0                    # s, start of the first collision
-spacing = 1.5                  # s between starts
-"""
 
 Progress = Callable[[str, int, int], None]
 
@@ -82,14 +45,14 @@ def config_from_text(text: str, *, source: str) -> StudyConfig:
 
 def _settled(result: StudyResult) -> slice:
     """The samples after the settle time (the start-up transient would hide everything else)."""
-    return slice(round(result.config.settle_time / result.config.ts), None)
+    return slice(result.config.analysis().settle_samples, None)
 
 
-def _plotted(run, config) -> bool:
+def _plotted(run: DetectorRun, config: StudyConfig) -> bool:
     """Every direct run is plotted; the observer's only on the collision scenario's trajectory
     and uncertainty (one figure pair per gain, not per configuration)."""
     scenario = config.collision
-    if run.detector == "direct":
+    if run.detector.lag is None:
         return True
     return (run.trajectory, run.uncertainty) == (scenario.trajectory, scenario.uncertainty)
 
@@ -100,19 +63,20 @@ def _envelope_series(result: StudyResult) -> list[EnvelopeSeries]:
     return [
         EnvelopeSeries(
             label=run.label,
+            error_symbol=run.detector.error_symbol,
             timepts=run.analysis.timepts[keep],
             parametric_error=run.analysis.parametric_error[keep],
             parametric_envelope=run.envelopes.parametric[keep],
             differentiation_error=run.analysis.differentiation_error[keep],
             differentiation_envelope=run.envelopes.differentiation[keep],
         )
-        for run in result.runs[:-1]
+        for run in result.runs
         if run.differentiation == chosen and _plotted(run, result.config)
     ]
 
 
 def _collision_series(result: StudyResult) -> CollisionSeries:
-    run = result.runs[-1]
+    run = result.collision_run
     scenario = result.config.collision
     keep = _settled(result)
     windows = [
@@ -142,12 +106,13 @@ def run_main_job(
     out_dir: str | Path = "workbench-report",
     progress: Progress | None = None,
 ) -> MainJobResult:
-    """Run the study of ``config_text`` (default :data:`DEFAULT_CONFIG`) and write the report.
+    """Run the study of ``config_text`` (default :func:`workbench.study.config.default_config_text`)
+    and write the report.
 
     The folder gets ``report.html``, ``figures/``, ``tables/`` and the study's CSV and Parquet
     outputs (``summary.csv``, ``collision.csv``, ``coverage.csv``, ``signals/``).
     """
-    text = DEFAULT_CONFIG if config_text is None else config_text
+    text = default_config_text() if config_text is None else config_text
     config = config_from_text(text, source=source)
     study = run_study(config, progress=progress)
     out = study.save(out_dir)

@@ -11,38 +11,30 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 from threadpoolctl import threadpool_limits
 
 from filters.errors import ConfigError
 from identification import DynamicModel, load_robot
-from workbench.detection.coverage import coverage_rows
-from workbench.detection.momentum import MomentumObserver
-from workbench.detection.verdicts import detect, paper_collisions, static_thresholds
+from workbench.detection.runs import DetectorRun, run_detector
+from workbench.detection.verdicts import Collision, paper_collisions
 from workbench.simulation.recording import ClosedLoopResult, save_frame
+from workbench.simulation.runs import plant_for, simulate_trajectory
 from workbench.simulation.sensors import ExternalTorque
+from workbench.study.collision import HeadToHead, Scenario, collision_rows, head_to_head
 from workbench.study.config import StudyConfig
 from workbench.study.configuration import (
     BLAS_THREADS,
-    ConfigurationRun,
-    analyse,
-    detector_name,
-    plant_of,
-    simulate_trajectory,
+    direct_detector,
+    observer_detectors,
     summary_rows,
     uncertainties_of,
+    uncertainty_named,
 )
 from workbench.study.findings import qualitative_findings
-from workbench.study.observer import (
-    comparison,
-    comparison_sweeps,
-    observer_coverage,
-    observer_runs,
-)
 from workbench.study.verdicts import favourable_verdicts, static_verdicts
 
 logger = logging.getLogger(__name__)
@@ -57,47 +49,65 @@ class StudyResult:
     Attributes
     ----------
     summary : pandas.DataFrame
-        Per configuration and axis: maxima of the envelopes and of the actual errors, ε, and the
-        counts of samples where an error left its envelope.
+        Per detector, configuration and axis: maxima of the envelopes and of the actual errors,
+        ε, and the counts of samples where an error left its envelope.
     collision : pandas.DataFrame
         Per detector and collision: threshold, detected, delay, false alarms, minimum detectable
-        amplitude (adaptive and static); the direct residual with the scenario's filter, then
-        each observer gain.
+        amplitude (adaptive and static); the scenario's direct residual, then every other
+        detector compared.
     coverage : pandas.DataFrame
         Monte Carlo coverage of the envelopes against the nominal rate.
     findings : tuple of str
-        The paper's qualitative findings, checked on these results.
-    runs : tuple of ConfigurationRun
-        The campaign's runs: the direct residual's, then the observer's (``detector`` =
-        ``observer-K30`` …), with the collision run last.
+        The paper's qualitative findings, checked on these results, and the comparison's
+        verdicts.
+    runs : tuple of DetectorRun
+        The collision-free runs: the direct residual's, then the observers'.
+    collision_run : DetectorRun
+        The scenario's direct residual on the collision record.
     records : dict
-        Trajectory label → co-simulated signals (collision run under ``"<T>_collision"``).
+        Trajectory label → co-simulated signals (the collision run under ``"<T>_collision"``).
     config : StudyConfig
         What produced it.
-    comparison : pandas.DataFrame or None
-        Direct residual versus momentum observer on the collision scenario, per detector and
-        axis, at the study's κ and speed and each ``observer_kappas`` and ``observer_speeds``
-        (None when no observer gain is configured).
+    head_to_head : HeadToHead or None
+        The detectors compared on the collision scenario (None without observer gains).
     """
 
     summary: pd.DataFrame
     collision: pd.DataFrame
     coverage: pd.DataFrame
     findings: tuple[str, ...]
-    runs: tuple[ConfigurationRun, ...]
+    runs: tuple[DetectorRun, ...]
+    collision_run: DetectorRun
     records: dict[str, ClosedLoopResult]
     config: StudyConfig
-    comparison: pd.DataFrame | None = None
+    head_to_head: HeadToHead | None = None
+
+    @property
+    def comparison(self) -> pd.DataFrame | None:
+        """The head-to-head table (None when no observer gain is configured)."""
+        return None if self.head_to_head is None else self.head_to_head.table
 
     @property
     def scenario_collision(self) -> pd.DataFrame:
         """The collision rows of the scenario's own detector (the direct residual with the
         scenario's filter), one per collision."""
-        return self.collision[self.collision["detector"] == scenario_detector(self.config)]
+        label = self.collision_run.detector.label
+        return self.collision[self.collision["detector"] == label]
 
-    def save(self, out_dir: str | Path) -> Path:
-        """Write ``summary.csv``, ``collision.csv``, ``coverage.csv``, ``findings.txt`` and the
-        signal tables as Parquet (``signals/``), each file atomically."""
+    def save(self, out_dir) -> Path:
+        """Write ``summary.csv``, ``collision.csv``, ``coverage.csv``, ``comparison.csv``,
+        ``findings.csv`` and the signal tables as Parquet (``signals/``), each file atomically.
+
+        Parameters
+        ----------
+        out_dir : str or pathlib.Path
+            The output folder (created).
+
+        Returns
+        -------
+        pathlib.Path
+            The folder.
+        """
         out = Path(out_dir)
         save_frame(self.summary, out / "summary.csv")
         save_frame(self.collision, out / "collision.csv")
@@ -108,13 +118,31 @@ class StudyResult:
         save_frame(findings, out / "findings.csv")
         for label, record in self.records.items():
             record.save(out / "signals" / f"record_{label}.parquet")
-        for run in self.runs:
+        for run in (*self.runs, self.collision_run):
             save_frame(run.signals(), out / "signals" / f"residual_{run.label}.parquet")
         return out
 
 
-def _scenario_collisions(config: StudyConfig, n: int):
-    """The collision scenario's torques, refused when the last one ends after the run."""
+def scenario_collisions(config: StudyConfig, n: int) -> list[Collision]:
+    """The collision scenario's torques on the ``n`` axes, refused when the last one ends after
+    the run.
+
+    Parameters
+    ----------
+    config : StudyConfig
+        Its ``[study.collision]`` table and ``duration``.
+    n : int
+        Number of axes.
+
+    Returns
+    -------
+    list of Collision
+
+    Raises
+    ------
+    ConfigError
+        The last collision ends after ``study.duration``.
+    """
     scenario = config.collision
     collisions = paper_collisions(
         n,
@@ -132,51 +160,6 @@ def _scenario_collisions(config: StudyConfig, n: int):
     return collisions
 
 
-def _head_to_head(plant, model, config, records, collision_run, collisions, filters, scheme):
-    """The detector comparison at the study's κ and speed, then at each ``observer_kappas`` and
-    ``observer_speeds``: the table (with ``kappa`` and ``speed`` columns), the verdicts, and the
-    collision-table rows of each observer gain."""
-    fmu, mapping = plant
-    scenario = config.collision
-    parameters = collision_run.run.parameters
-    main = comparison(
-        model,
-        records[scenario.trajectory],
-        collision_run.record,
-        parameters,
-        config,
-        collisions,
-        filters,
-        scheme,
-    )
-
-    def simulate(swept_config, scheduled):
-        external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in scheduled]
-        return simulate_trajectory(
-            fmu, model, swept_config, scenario.trajectory, external, mapping=mapping
-        )
-
-    swept, sweep_verdicts = comparison_sweeps(
-        simulate, model, config, parameters, collisions, filters, scheme
-    )
-    main_table = main.table.assign(kappa=config.kappa, speed=config.speed, sweep="none")
-    table = pd.concat([main_table, *swept], ignore_index=True)
-    observer_collisions = [
-        collision_rows(
-            run.detector,
-            collision_run.record.timepts,
-            (run.collision_residual, run.collision_threshold),
-            run.free_residual,
-            collisions,
-            skip=round(config.settle_time / config.ts),
-            gain=run.gain,
-        )
-        for run in main.runs
-        if run.detector != scenario_detector(config)
-    ]
-    return table, (*main.verdicts, *sweep_verdicts), observer_collisions
-
-
 def run_study(
     config: StudyConfig | None = None, *, progress: Progress | None = None
 ) -> StudyResult:
@@ -189,187 +172,199 @@ def run_study(
     progress : callable, optional
         ``progress(stage, done, total)`` after each step of the study.
 
+    Returns
+    -------
+    StudyResult
+
     Notes
     -----
-    Computed on :data:`workbench.study.configuration.BLAS_THREADS` BLAS threads, as campaign runs
-    are, so that the study and a campaign with the same inputs give the same rows to the last bit.
+    Computed on :data:`workbench.study.configuration.BLAS_THREADS` BLAS threads, as campaign
+    runs are, so that the study and a campaign with the same inputs give the same rows to the
+    last bit.
     """
     with threadpool_limits(limits=BLAS_THREADS):
-        return _run_study(config or StudyConfig(), progress)
+        return _Study(config or StudyConfig(), progress).run()
 
 
-def _run_study(config: StudyConfig, progress: Progress | None) -> StudyResult:
-    robot = load_robot(config.robot)
-    model = DynamicModel(robot, elastic=config.model == "elastic")
-    filters = config.filters()
-    uncertainties = uncertainties_of(config, model)
-    scenario = config.collision
-    collisions = _scenario_collisions(config, robot.n)
-    skip = round(config.settle_time / config.ts)
-    combos = [
-        (t, u, d, f)
-        for t in config.trajectories
-        for u in uncertainties
-        for d in filters
-        for f in config.residual_formulations()
-    ]
-    total = len(config.trajectories) + len(combos) + 3
-    done = 0
+class _Study:
+    """One run of the study: its model, settings, records and progress counter."""
 
-    def step(stage):
-        nonlocal done
-        done += 1
-        if progress is not None:
-            progress(stage, done, total)
+    def __init__(self, config: StudyConfig, progress: Progress | None):
+        self.config = config
+        self.progress = progress
+        robot = load_robot(config.robot)
+        self.model = DynamicModel(robot, elastic=config.model == "elastic")
+        self.settings = config.analysis()
+        self.simulation = config.simulation()
+        self.filters = config.filters()
+        self.uncertainties = uncertainties_of(config, self.model)
+        self.collisions = scenario_collisions(config, robot.n)
+        self.plant = plant_for(robot, self.model, fmu=config.fmu, variables=config.map)
+        self.records: dict[str, ClosedLoopResult] = {}
+        self.done = 0
+        self.total = 0
 
-    fmu, mapping = plant_of(config, robot, model)
-    records = {}
-    for trajectory in config.trajectories:
-        records[trajectory] = simulate_trajectory(fmu, model, config, trajectory, mapping=mapping)
-        step(f"co-simulation {trajectory}")
-    runs = []
-    for t, u, d, f in combos:
-        runs.append(analyse(model, records[t], uncertainties[u], filters[d], config, (t, u, d), f))
-        step(f"analysis {runs[-1].label}")
-    observing = bool(config.observer_gains)
-    scheme_name = scenario.differentiation
-    scheme = filters.get(scheme_name) or config.filter_named(scheme_name)
-    observed = []
-    if observing:
-        observed = observer_runs(
-            model,
-            {t: records[t] for t in config.trajectories},
-            uncertainties,
-            scheme,
-            scheme_name,
-            config,
-            skip,
+    def step(self, stage: str) -> None:
+        self.done += 1
+        if self.progress is not None:
+            self.progress(stage, self.done, self.total)
+
+    def simulate(self, trajectory: str, collisions=(), simulation=None) -> ClosedLoopResult:
+        """Co-simulate ``trajectory`` with these collisions (at the study's settings)."""
+        fmu, mapping = self.plant
+        external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in collisions]
+        return simulate_trajectory(
+            fmu, self.model, trajectory, simulation or self.simulation, external, mapping=mapping
         )
-    summary = pd.DataFrame([row for run in (*runs, *observed) for row in summary_rows(run, skip)])
-    collision_run, collision_table = _collision_study(
-        (fmu, mapping), model, config, records, uncertainties, filters, collisions, skip
-    )
-    records[f"{scenario.trajectory}_collision"] = collision_run.record
-    head_to_head = None
-    if observing:
-        head_to_head = _head_to_head(
-            (fmu, mapping), model, config, records, collision_run, collisions, filters, scheme
-        )
-        collision_table = pd.concat([collision_table, *head_to_head[2]], ignore_index=True)
-    step("collision scenario")
-    coverage = pd.DataFrame(
-        [
-            {"detector": detector_name(run), **row}
-            for run in runs
-            for row in coverage_rows(model, records[run.trajectory], run, config, skip=skip)
+
+    def run(self) -> StudyResult:
+        config, model, settings = self.config, self.model, self.settings
+        combos = [
+            (t, u, direct_detector(self.filters[d], d, f))
+            for t in config.trajectories
+            for u in self.uncertainties
+            for d in self.filters
+            for f in config.residual_formulations()
         ]
-        + observer_coverage(model, records, observed, scheme, config, skip)
-    )
-    step("Monte Carlo coverage")
-    findings = qualitative_findings(summary[summary["detector"].str.startswith("direct")])
-    if head_to_head is not None:
-        findings = (
-            *findings,
-            *head_to_head[1],
-            *favourable_verdicts(summary),
-            *static_verdicts(collision_table),
+        self.total = len(config.trajectories) + len(combos) + 3
+        for trajectory in config.trajectories:
+            self.records[trajectory] = self.simulate(trajectory)
+            self.step(f"co-simulation {trajectory}")
+        runs = []
+        for t, u, detector in combos:
+            uncertainty = self.uncertainties[u]
+            runs.append(
+                run_detector(detector, model, self.records[t], uncertainty, settings, labels=(t, u))
+            )
+            self.step(f"analysis {runs[-1].label}")
+        observed = self.observer_runs()
+        rows = [row for run in (*runs, *observed) for row in summary_rows(run, self.skip)]
+        summary = pd.DataFrame(rows)
+        collision_run, collision_table = self.collision_study(runs)
+        compared = None
+        if config.observer_gains:
+            compared = self.head_to_head(collision_run)
+            collision_table = pd.concat(
+                [collision_table, *compared.collision_rows], ignore_index=True
+            )
+        self.step("collision scenario")
+        coverage = pd.DataFrame(
+            [
+                row
+                for run in (*runs, *observed)
+                for row in run.detector.coverage(model, self.records[run.trajectory], run, settings)
+            ]
         )
-    step("findings")
-    return StudyResult(
-        summary=summary,
-        collision=collision_table,
-        coverage=coverage,
-        findings=findings,
-        runs=(*runs, *observed, collision_run.run),
-        records=records,
-        config=config,
-        comparison=None if head_to_head is None else head_to_head[0],
-    )
-
-
-@dataclass(frozen=True)
-class _CollisionRun:
-    record: ClosedLoopResult
-    run: ConfigurationRun
-
-
-def _collision_study(plant, model, config, records, uncertainties, filters, collisions, skip):
-    scenario = config.collision
-    fmu, mapping = plant
-    external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in collisions]
-    record = simulate_trajectory(fmu, model, config, scenario.trajectory, external, mapping=mapping)
-    if scenario.trajectory not in records:
-        records[scenario.trajectory] = simulate_trajectory(
-            fmu, model, config, scenario.trajectory, mapping=mapping
+        self.step("Monte Carlo coverage")
+        direct_rows = [row for run in runs for row in summary_rows(run, self.skip)]
+        findings = qualitative_findings(pd.DataFrame(direct_rows))
+        if compared is not None:
+            findings = (
+                *findings,
+                *compared.verdicts,
+                *favourable_verdicts(summary),
+                *static_verdicts(collision_table),
+            )
+        self.step("findings")
+        return StudyResult(
+            summary=summary,
+            collision=collision_table,
+            coverage=coverage,
+            findings=findings,
+            runs=(*runs, *observed),
+            collision_run=collision_run,
+            records=self.records,
+            config=config,
+            head_to_head=compared,
         )
-    uncertainty = (
-        uncertainties.get(scenario.uncertainty)
-        or uncertainties_of(replace(config, uncertainties=(scenario.uncertainty,)), model)[
-            scenario.uncertainty
+
+    @property
+    def skip(self) -> int:
+        return self.settings.settle_samples
+
+    def scheme(self):
+        """The collision scenario's filter: (name, filter); also the observers' velocities."""
+        name = self.config.collision.differentiation
+        return name, self.filters.get(name) or self.config.filter_named(name)
+
+    def observers(self):
+        """The momentum observers of the study's gains (velocities from the scenario's filter)."""
+        name, scheme = self.scheme()
+        observers = [self.config.observer(gain) for gain in self.config.observer_gains]
+        return observer_detectors(observers, scheme, name, elastic=self.model.elastic)
+
+    def observer_runs(self) -> list[DetectorRun]:
+        """Every observer on every trajectory and uncertainty, each trajectory's motion bounds
+        shared by its runs."""
+        runs, observers = [], self.observers()
+        for trajectory in self.config.trajectories if observers else ():
+            record = self.records[trajectory]
+            bounds = observers[0].bounds(self.model, record, self.settings)
+            for name, uncertainty in self.uncertainties.items():
+                for observer in observers:
+                    run = run_detector(
+                        observer, self.model, record, uncertainty, self.settings,
+                        labels=(trajectory, name), bounds=bounds,
+                    )  # fmt: skip
+                    runs.append(run)
+        return runs
+
+    def collision_study(self, runs: list[DetectorRun]) -> tuple[DetectorRun, pd.DataFrame]:
+        """The scenario's direct residual on the collision record, and its collision rows
+        against its own collision-free run (reused from ``runs`` when the study has it)."""
+        scenario = self.config.collision
+        record = self.simulate(scenario.trajectory, self.collisions)
+        if scenario.trajectory not in self.records:
+            self.records[scenario.trajectory] = self.simulate(scenario.trajectory)
+        self.records[f"{scenario.trajectory}_collision"] = record
+        uncertainty = self.scenario_uncertainty()
+        name, scheme = self.scheme()
+        detector = direct_detector(scheme, name, self.config.residual_formulations()[0])
+        labels = (f"{scenario.trajectory}-collision", scenario.uncertainty)
+        run = run_detector(detector, self.model, record, uncertainty, self.settings, labels=labels)
+        free = next(
+            (
+                r.analysis.residual
+                for r in runs
+                if (r.trajectory, r.uncertainty, r.detector.label)
+                == (scenario.trajectory, scenario.uncertainty, detector.label)
+            ),
+            None,
+        )
+        if free is None:
+            free_record = self.records[scenario.trajectory]
+            free = detector.run(self.model, free_record, uncertainty, self.settings)
+            free = free.analysis.residual
+        hit = (run.analysis.residual, run.envelopes.threshold())
+        table = collision_rows(detector, record.timepts, hit, free, self.collisions, skip=self.skip)
+        return run, table
+
+    def scenario_uncertainty(self):
+        """χ* of the collision scenario (drawn anew when the study does not list it)."""
+        name = self.config.collision.uncertainty
+        return self.uncertainties.get(name) or uncertainty_named(self.config, self.model, name)
+
+    def head_to_head(self, collision_run: DetectorRun) -> HeadToHead:
+        """Every direct residual (each filter and formulation) and every observer compared on
+        the collision scenario, at the study's settings and at each swept value."""
+        config = self.config
+        trajectory = config.collision.trajectory
+        direct = [
+            direct_detector(scheme, name, formulation)
+            for formulation in config.residual_formulations()
+            for name, scheme in self.filters.items()
         ]
-    )
-    scheme = filters.get(scenario.differentiation) or config.filter_named(scenario.differentiation)
-    labels = (f"{scenario.trajectory}-collision", scenario.uncertainty, scenario.differentiation)
-    formulation = config.residual_formulations()[0]
-    run = analyse(model, record, uncertainty, scheme, config, labels, formulation)
-    free = analyse(
-        model, records[scenario.trajectory], uncertainty, scheme, config, labels, formulation
-    )
-    table = collision_rows(
-        scenario_detector(config),
-        record.timepts,
-        (run.analysis.residual, run.envelopes.threshold()),
-        free.analysis.residual,
-        collisions,
-        skip=skip,
-    )
-    return _CollisionRun(record, run), table
-
-
-def scenario_detector(config: StudyConfig) -> str:
-    """The label of the collision scenario's direct residual: ``direct-D1`` (rigid) or
-    ``direct-fl1-D1`` (elastic, the config's first formulation), as in the comparison."""
-    scheme = config.collision.differentiation
-    if config.model == "elastic":
-        return f"direct-{config.residual_formulations()[0]}-{scheme}"
-    return f"direct-{scheme}"
-
-
-def collision_rows(
-    detector, timepts, hit, free_residual, collisions, *, skip, gain=None
-) -> pd.DataFrame:
-    """The collision table of one detector: its adaptive verdict and, beside it, the best static
-    threshold (from its collision-free residual) with its own verdict.
-
-    Parameters
-    ----------
-    detector : str
-        The ``detector`` column (``direct-D1``, ``observer-K30`` …).
-    timepts : numpy.ndarray
-        (N,) time of the collision record (s).
-    hit : tuple of numpy.ndarray
-        (residual, adaptive threshold), each (N, n), on the collision record.
-    free_residual : numpy.ndarray
-        (M, n) the same detector's residual on the collision-free record.
-    collisions : sequence of Collision
-    skip : int
-        Samples of the initial transient left out.
-    gain : float, optional
-        K_O of an observer: its minimum detectable amplitudes (adaptive and static) are the
-        thresholds over the lag's reach by the collision's end, h/(1 − e^{−K_O d})
-        (:meth:`workbench.detection.momentum.MomentumObserver.step_fraction`).
-    """
-    residual, threshold = hit
-    static = static_thresholds(free_residual, skip=skip)
-    verdict = detect(timepts, residual, threshold, collisions, static=static, skip=skip)
-    table = verdict.to_frame()
-    table["detector"] = detector
-    if gain is not None:
-        reach = MomentumObserver(gain).step_fraction(np.array([c.duration for c in collisions]))
-        for column in ("min_detectable", "static_min_detectable"):
-            table[column] = table[column] / reach
-    table["static_to_adaptive"] = table["static_min_detectable"] / table["min_detectable"]
-    static_verdict = detect(timepts, residual, static, collisions, skip=skip)
-    table["static_detected"] = static_verdict.table["detected"].to_numpy()
-    table["static_false_alarms"] = static_verdict.table["false_alarms"].to_numpy()
-    return table
+        scenario = Scenario(
+            model=self.model,
+            detectors=(*direct, *self.observers()),
+            scenario_detector=collision_run.detector,
+            records=(self.records[trajectory], self.records[f"{trajectory}_collision"]),
+            uncertainty=collision_run.parameters,
+            collisions=tuple(self.collisions),
+        )
+        return head_to_head(
+            scenario, self.settings, self.simulation,
+            simulate=lambda swept, collisions: self.simulate(trajectory, collisions, swept),
+            sweeps={"kappa": config.observer_kappas, "speed": config.observer_speeds},
+            deadline=config.detection_deadline,
+        )  # fmt: skip

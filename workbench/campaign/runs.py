@@ -1,0 +1,216 @@
+"""A campaign run's inputs: its plant, trajectory, χ* draw, filter, κ, k and seed, and the
+settings all runs share; each run is a pure function of these.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from filters import DiscreteFilter
+from workbench.detection.observer import MomentumObserver
+from workbench.detection.settings import AnalysisSettings, BoundsSource, settle_samples
+from workbench.detection.uncertainty import UConfiguration
+from workbench.simulation.runs import SimulationSettings
+from workbench.study.config import StudyConfig, filter_named
+
+Formulation = Literal["rigid", "fl1", "fl2"]
+
+
+def absolute(path: str) -> str:
+    """``path`` made absolute ("" stays "")."""
+    return str(Path(path).resolve()) if path else ""
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """Which plant a run drives: a robot's built-in FMU, or an external FMU with its map.
+
+    Attributes
+    ----------
+    robot : str
+        Catalog name or absolute path of a robot file (its model is the residual's model).
+    model : {"rigid", "elastic"}
+        Dynamic model of the robot.
+    fmu, map : str
+        Absolute paths of an external FMU and of its variable map ("" for the built-in plant).
+    """
+
+    robot: str
+    model: Literal["rigid", "elastic"] = "rigid"
+    fmu: str = ""
+    map: str = ""
+
+    @property
+    def tag(self) -> str:
+        """Short name for labels: the FMU's or robot file's stem, or the catalog name."""
+        name = Path(self.fmu).stem if self.fmu else Path(self.robot).stem
+        return name if self.model == "rigid" or name.endswith("elastic") else f"{name}-elastic"
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """Settings shared by the runs of a campaign: the ``[study]`` keys of
+    :class:`workbench.study.config.StudyConfig` (where they are declared, with their defaults),
+    paths absolute, and the ``[campaign]`` table's ``coverage`` and ``observer_gains``."""
+
+    duration: float
+    speed: float
+    ts: float
+    settle_time: float
+    bounds_from: BoundsSource
+    monte_carlo_draws: int
+    filters_file: str
+    estimate: str
+    coverage: bool
+    observer_gains: tuple[float, ...]
+    observer_form: str
+
+    @classmethod
+    def of(cls, study: StudyConfig, *, coverage: bool, observer_gains: tuple[float, ...]):
+        """The shared settings of a campaign whose ``[study]`` table is ``study``.
+
+        Parameters
+        ----------
+        study : StudyConfig
+            The campaign file's ``[study]`` table.
+        coverage : bool
+            Whether runs also compute the Monte Carlo coverage rows.
+        observer_gains : tuple of float
+            K_O (1/s) of the observers run on each run's data.
+
+        Returns
+        -------
+        RunSettings
+        """
+        return cls(
+            duration=study.duration,
+            speed=study.speed,
+            ts=study.ts,
+            settle_time=study.settle_time,
+            bounds_from=study.bounds_from,
+            monte_carlo_draws=study.monte_carlo_draws,
+            filters_file=absolute(study.filters_file),
+            estimate=absolute(study.estimate),
+            coverage=coverage,
+            observer_gains=observer_gains,
+            observer_form=study.observer_form,
+        )
+
+
+@dataclass(frozen=True)
+class CampaignRun:
+    """One independent run: a plant, a trajectory, a parameter draw, a filter; the direct
+    residual and, on the same record and χ*, the momentum observer with each of the settings'
+    ``observer_gains`` (velocities from the run's filter).
+
+    Attributes
+    ----------
+    plant : PlantSpec
+    trajectory : str
+        ``"T1"`` or ``"T2"``.
+    uncertainty : UConfiguration or None
+        The U-configuration drawn with ``derived_seed(seed, name)``; None for the estimate.
+    differentiation : str
+        Built-in scheme or a filter of the settings' filters_file.
+    formulation : str
+        ``"rigid"``, or ``"fl1"``/``"fl2"`` for an elastic model.
+    kappa : float
+        Encoder resolution (rad), joint and motor.
+    k : float
+        Coverage factor of the envelopes.
+    seed : int
+        Seed of the run (its draws depend on it and on their label only).
+    settings : RunSettings
+    observe : bool
+        Whether this run also runs the observers (for elastic plants only the first
+        formulation's run does: the total-momentum observer has no formulation).
+    """
+
+    plant: PlantSpec
+    trajectory: str
+    uncertainty: UConfiguration | None
+    differentiation: str
+    formulation: Formulation
+    kappa: float
+    k: float
+    seed: int
+    settings: RunSettings
+    observe: bool = True
+
+    @property
+    def uncertainty_name(self) -> str:
+        """The U-configuration's name, or ``"estimate"``."""
+        return "estimate" if self.uncertainty is None else self.uncertainty.name
+
+    @property
+    def label(self) -> str:
+        """Readable label, e.g. ``"tx40_T1_U1_D1_kappa5.99e-06_k3_seed0"``."""
+        parts = [self.plant.tag, self.trajectory, self.uncertainty_name, self.differentiation]
+        if self.formulation != "rigid":
+            parts.append(self.formulation)
+        parts += [f"kappa{self.kappa:.6g}", f"k{self.k:g}", f"seed{self.seed}"]
+        return "_".join(parts)
+
+    @property
+    def key(self) -> str:
+        """Stable key: the label and a digest of every input (file names of the run's results)."""
+        return f"{self.label}-{self.digest}"
+
+    @property
+    def digest(self) -> str:
+        """First 10 hex digits of the SHA-256 of the run's inputs."""
+        text = json.dumps(asdict(self), sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:10]
+
+    def inputs(self) -> dict[str, Any]:
+        """The run's inputs as flat columns (prefixed to its rows, and of failures.csv)."""
+        return {
+            "run": self.key,
+            "robot": self.plant.robot,
+            "fmu": self.plant.fmu,
+            "kappa": self.kappa,
+            "k": self.k,
+            "seed": self.seed,
+        }
+
+    def analysis(self) -> AnalysisSettings:
+        """The run's analysis settings (its κ, k and seed with the campaign's shared ones)."""
+        s = self.settings
+        return AnalysisSettings(
+            ts=s.ts,
+            settle_samples=settle_samples(s.settle_time, s.ts),
+            bounds_from=s.bounds_from,
+            kappa=self.kappa,
+            k=self.k,
+            monte_carlo_draws=s.monte_carlo_draws,
+            seed=self.seed,
+        )
+
+    def simulation(self) -> SimulationSettings:
+        """How the run co-simulates its trajectory."""
+        s = self.settings
+        return SimulationSettings(duration=s.duration, ts=s.ts, speed=s.speed, kappa=self.kappa)
+
+    def scheme(self) -> DiscreteFilter:
+        """The run's differentiation filter (built in, or of the filters_file)."""
+        s = self.settings
+        return filter_named(self.differentiation, ts=s.ts, filters_file=s.filters_file)
+
+    def observers(self) -> list[MomentumObserver]:
+        """The momentum observers run on this run's data (none unless :attr:`observe`)."""
+        if not self.observe:
+            return []
+        s = self.settings
+        return [MomentumObserver(g, ts=s.ts, form=s.observer_form) for g in s.observer_gains]
+
+
+@dataclass(frozen=True)
+class RunRows:
+    """What one run produces: its rows of the summary and (optionally) coverage tables."""
+
+    summary: list[dict]
+    coverage: list[dict]

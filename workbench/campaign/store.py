@@ -1,0 +1,105 @@
+"""The result store of a campaign: one file per finished run, the failures, the tables.
+
+Output folder::
+
+    DIR/runs/<key>.json               one per finished run (inputs, summary and coverage rows),
+                                      written atomically; a resumed campaign skips these runs
+    DIR/summary.csv, DIR/coverage.csv the campaign's tables, sorted by run key
+    DIR/failures.csv                  failed runs: their inputs and the error (retried on resume)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from workbench.campaign.runs import CampaignRun, RunRows
+
+FAILURE_COLUMNS = ("trajectory", "uncertainty", "differentiation", "formulation", "error")
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """A run's rows, or the error that stopped it."""
+
+    run: CampaignRun
+    rows: RunRows | None
+    error: str = ""
+
+
+RUN_SUFFIX = ".json"
+
+
+def run_file(out: str | os.PathLike, key: str) -> Path:
+    """``out/runs/<key>.json``: a finished run's inputs and rows."""
+    return Path(out) / "runs" / f"{key}{RUN_SUFFIX}"
+
+
+def finished_keys(out: str | os.PathLike) -> set[str]:
+    """Keys of the runs whose results are in ``out/runs``."""
+    return {p.name.removesuffix(RUN_SUFFIX) for p in (Path(out) / "runs").glob(f"*{RUN_SUFFIX}")}
+
+
+def _json_value(value):
+    if hasattr(value, "item"):  # numpy scalars
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON serializable")
+
+
+def write_run(out: str | os.PathLike, outcome: RunOutcome) -> Path:
+    """Write a finished run's rows atomically (temporary file, then rename). Floats are written
+    with ``repr``, so they read back bit for bit."""
+    path = run_file(out, outcome.run.key)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    document = {
+        "key": outcome.run.key,
+        "inputs": outcome.run.inputs(),
+        "summary": outcome.rows.summary,
+        "coverage": outcome.rows.coverage,
+    }
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(handle, "w") as stream:
+            json.dump(document, stream, default=_json_value)
+        os.chmod(temporary, 0o644)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def read_run(out: str | os.PathLike, key: str) -> RunRows:
+    """The rows of a finished run (:func:`write_run`)."""
+    document = json.loads(run_file(out, key).read_text())
+    return RunRows(document["summary"], document["coverage"])
+
+
+def failure_row(outcome: RunOutcome) -> dict:
+    run = outcome.run
+    return run.inputs() | {
+        "trajectory": run.trajectory,
+        "uncertainty": run.uncertainty_name,
+        "differentiation": run.differentiation,
+        "formulation": run.formulation,
+        "error": outcome.error,
+    }
+
+
+def failures_frame(rows: list[dict]) -> pd.DataFrame:
+    columns = ["run", "robot", "fmu", "kappa", "k", "seed", *FAILURE_COLUMNS]
+    return pd.DataFrame(rows, columns=columns).sort_values("run", kind="stable")
+
+
+def tables(out: Path, runs: Sequence[CampaignRun]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    finished = finished_keys(out)
+    rows = [read_run(out, key) for key in sorted(run.key for run in runs if run.key in finished)]
+    summary = [row for run in rows for row in run.summary]
+    coverage = [row for run in rows for row in run.coverage]
+    return pd.DataFrame(summary), pd.DataFrame(coverage)

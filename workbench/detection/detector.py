@@ -1,0 +1,98 @@
+"""The detector strategy: one object per way of turning a record into a residual and a threshold.
+
+Every detector of the workbench is a :class:`Detector`
+(:mod:`workbench.detection.detectors`): on a record and with χ* it gives its analysis (the
+residual and, in simulation, its error terms) and its
+:class:`~workbench.detection.envelopes.Envelopes`; it has its ``label`` (``direct-D1``,
+``direct-fl1-D1``, ``observer-K30``), the coverage rows of its envelopes, and the lag it puts
+between a collision and its residual. A detector added later is one more class, never one more
+dispatch in the study.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+from identification import DynamicModel
+from workbench.detection.envelopes import Envelopes, MotionBounds
+from workbench.detection.momentum import ObserverAnalysis
+from workbench.detection.observer import MomentumObserver
+from workbench.detection.residuals import ResidualAnalysis
+from workbench.detection.settings import AnalysisSettings
+from workbench.detection.uncertainty import ParameterUncertainty
+from workbench.simulation.recording import Recording
+
+if TYPE_CHECKING:
+    from workbench.detection.runs import DetectorRun
+
+
+@dataclass(frozen=True)
+class DetectorOutput:
+    """What a detector computes on one record.
+
+    Attributes
+    ----------
+    analysis : ResidualAnalysis or ObserverAnalysis
+        The residual and, with the truth, its error terms.
+    envelopes : Envelopes
+        The envelopes of those errors; their sum is the adaptive threshold.
+    position_error : numpy.ndarray or None
+        K*(δq − δθ) of the elastic formulations (zero for fl2), with the truth; else None.
+    """
+
+    analysis: ResidualAnalysis | ObserverAnalysis
+    envelopes: Envelopes
+    position_error: np.ndarray | None = None
+
+
+class Detector(Protocol):
+    """A collision detector: a residual and the envelopes of its uncertainty-induced errors.
+
+    Attributes
+    ----------
+    label : str
+        The ``detector`` column of every table (``direct-D1``, ``observer-K30`` …).
+    differentiation : str
+        Name of the filter of its velocity (and acceleration) estimates.
+    formulation : str
+        ``"rigid"``, ``"fl1"``, ``"fl2"`` or ``"total-momentum"``.
+    lag : MomentumObserver or None
+        The first-order lag between τ_ext and the residual (None: the residual follows τ_ext).
+    error_symbol : str
+        How its error terms are written (δτ for the direct residual, δr for the observer).
+    """
+
+    label: str
+    differentiation: str
+    formulation: str
+    lag: MomentumObserver | None
+    error_symbol: str
+
+    def bounds(
+        self, model: DynamicModel, record: Recording, settings: AnalysisSettings
+    ) -> MotionBounds:
+        """v_max, a_max of the motion for the derivative bounds A_d, A_dd."""
+
+    def run(
+        self,
+        model: DynamicModel,
+        record: Recording,
+        uncertainty: ParameterUncertainty,
+        settings: AnalysisSettings,
+        *,
+        bounds: MotionBounds | None = None,
+        with_truth: bool = True,
+    ) -> DetectorOutput:
+        """The residual, its error terms (with the truth) and its envelopes on ``record``."""
+
+    def coverage(
+        self,
+        model: DynamicModel,
+        record: Recording,
+        run: DetectorRun,
+        settings: AnalysisSettings,
+    ) -> list[dict]:
+        """Monte Carlo coverage rows of ``run``'s envelopes, one per axis."""

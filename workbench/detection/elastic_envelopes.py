@@ -1,0 +1,111 @@
+"""Envelopes of the elastic formulations fl1 (22) and fl2 (23) (:mod:`workbench.detection.elastic`).
+
+Parametric: ±kσ_p with σ_p from the formulation's rows of φ_fl (6). Differentiation: the rigid
+worst case on the link side, plus J_mot* δθ̈ + F_vm* δθ̇ on the motor side for fl2. fl1 adds
+the position-quantization term K*(δq − δθ), bounded by K*(κ_q + κ_θ)/2; Coulomb friction is
+bounded on each side that the formulation holds, as for the rigid residual.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from filters import DiscreteFilter, derivative_bounds, quantization_variance
+from workbench.detection.elastic import (
+    ElasticStates,
+    Formulation,
+    formulation_rows,
+    viscous_levels,
+)
+from workbench.detection.envelopes import Envelopes, filter_memory, parametric_sigma, reversal_zone
+from workbench.detection.residuals import coulomb_indices, without_coulomb
+from workbench.detection.uncertainty import ParameterUncertainty
+
+
+def elastic_envelopes(
+    model,
+    states: ElasticStates,
+    uncertainty: ParameterUncertainty,
+    scheme: DiscreteFilter,
+    formulation: Formulation,
+    *,
+    timepts,
+    joint_bounds,
+    motor_bounds,
+    kappa_joint: float,
+    kappa_motor: float,
+    k: float = 3.0,
+) -> Envelopes:
+    """Envelopes of formulation fl1 or fl2 (see the module docstring).
+
+    ``joint_bounds`` and ``motor_bounds`` are (v_max, a_max) of q and θ per axis.
+    """
+    bounds_q = derivative_bounds(
+        scheme,
+        v_max=joint_bounds[0],
+        a_max=joint_bounds[1],
+        noise_variance=quantization_variance(kappa_joint),
+        k=k,
+    )
+    bounds_t = derivative_bounds(
+        scheme,
+        v_max=motor_bounds[0],
+        a_max=motor_bounds[1],
+        noise_variance=quantization_variance(kappa_motor),
+        k=k,
+    )
+    chi_star = uncertainty.estimate
+    names = model.base_names
+    phi = formulation_rows(model, states.model_states(), formulation)
+    phi[:, :, coulomb_indices(names)] = 0.0
+    sigma_p = parametric_sigma(phi, uncertainty.covariance)
+    joint = states.joint
+    nc = without_coulomb(chi_star, names)
+    damping = model.coriolis_matrix(joint.q, joint.qd, nc) + np.diag(
+        viscous_levels(model, chi_star, motor=False)
+    )
+    differentiation = (
+        np.abs(model.mass_matrix(joint.q, nc)) @ bounds_q.total_dd
+        + np.abs(damping) @ bounds_q.total_d
+    )
+    inertia, stiffness = model.drive_constants(chi_star)
+    memory = filter_memory(scheme)
+    coulomb = _coulomb_levels(model, uncertainty, "a", k, joint.qd, bounds_q.total_d, memory)
+    position = None
+    if formulation == "fl1":
+        position = np.broadcast_to(
+            np.abs(stiffness) * 0.5 * (kappa_joint + kappa_motor), differentiation.shape
+        ).copy()
+    else:
+        motor_viscous = viscous_levels(model, chi_star, motor=True)
+        differentiation = (
+            differentiation
+            + np.abs(inertia) * bounds_t.total_dd
+            + np.abs(motor_viscous) * bounds_t.total_d
+        )
+        coulomb = coulomb + _coulomb_levels(
+            model, uncertainty, "m", k, states.motor.qd, bounds_t.total_d, memory
+        )
+    return Envelopes(
+        timepts=np.asarray(timepts),
+        k=k,
+        sigma_p=sigma_p,
+        parametric=k * sigma_p,
+        differentiation=differentiation,
+        coulomb=coulomb,
+        derivative_bounds=bounds_q,
+        position=position,
+    )
+
+
+def _coulomb_levels(model, uncertainty, side, k, velocity, bound_d, memory) -> np.ndarray:
+    """k σ_Fs + 4|F_s*| in the reversal zone, for the joint (``"a"``) or motor (``"m"``) side."""
+    names = model.base_names
+    star = uncertainty.estimate
+    levels, stds = np.zeros(model.n), np.zeros(model.n)
+    for index, name in enumerate(names):
+        if name.startswith(f"Fs{side}"):
+            joint = int(name[3:]) - 1
+            levels[joint] = abs(star[index])
+            stds[joint] = np.sqrt(uncertainty.covariance[index, index])
+    return k * stds + 4.0 * levels * reversal_zone(velocity, bound_d, memory)

@@ -1,0 +1,53 @@
+"""The settings every detector's analysis shares, built once by the study or a campaign run."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+BoundsSource = Literal["estimated", "reference", "motion"]
+
+
+@dataclass(frozen=True)
+class AnalysisSettings:
+    """How a detector's residual and envelopes are evaluated on a record.
+
+    Built once from a study configuration (:meth:`workbench.study.config.StudyConfig.analysis`)
+    or a campaign run, and passed down: no layer below the study reads a whole configuration.
+
+    Attributes
+    ----------
+    ts : float
+        Sampling time T_s (s) of the record, the filters and the observers.
+    settle_samples : int
+        Samples left out at the start (the filters' and the controller's transient).
+    bounds_from : {"estimated", "reference", "motion"}
+        Where v_max, a_max of the bounds A_d, A_dd come from
+        (:func:`workbench.detection.envelopes.motion_bounds`).
+    kappa : float
+        Encoder resolution κ (rad) of the joint and motor encoders; position noise κ²/12 (24).
+    k : float
+        Coverage factor of the envelopes (3 in the paper).
+    monte_carlo_draws : int
+        Draws of δχ ~ N(0, Σ_χ*) for the coverage of the parametric envelope.
+    seed : int
+        Root of every random draw (each derives its own from this and its label).
+    """
+
+    ts: float
+    settle_samples: int
+    bounds_from: BoundsSource
+    kappa: float
+    k: float
+    monte_carlo_draws: int
+    seed: int
+
+    @property
+    def window(self) -> slice:
+        """The samples after the settle time."""
+        return slice(self.settle_samples, None)
+
+
+def settle_samples(settle_time: float, ts: float) -> int:
+    """Samples in ``settle_time`` (s) at the sampling time ``ts`` (s), rounded."""
+    return round(settle_time / ts)

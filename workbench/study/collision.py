@@ -1,0 +1,178 @@
+"""The collision scenario's tables: each detector's verdicts on the collision record, and the
+detectors head to head at the study's settings and at each swept encoder resolution and speed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from identification import DynamicModel
+from workbench.detection.detector import Detector
+from workbench.detection.settings import AnalysisSettings
+from workbench.detection.uncertainty import ParameterUncertainty
+from workbench.detection.verdicts import Collision, detect, static_thresholds
+from workbench.simulation.recording import Recording
+from workbench.simulation.runs import SimulationSettings
+from workbench.study.comparison import Simulate, compare_detectors, comparison_sweeps
+
+
+@dataclass(frozen=True)
+class HeadToHead:
+    """The detectors compared on the collision scenario.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        The comparison rows (:func:`workbench.study.comparison.comparison_rows`) at the study's
+        settings (``sweep = "none"``), then at each swept value, with ``kappa``, ``speed`` and
+        ``sweep`` columns.
+    verdicts : tuple of str
+        The comparison's verdicts, then one per swept value.
+    collision_rows : tuple of pandas.DataFrame
+        The collision-table rows of every compared detector but the scenario's own.
+    """
+
+    table: pd.DataFrame
+    verdicts: tuple[str, ...]
+    collision_rows: tuple[pd.DataFrame, ...]
+
+
+def collision_rows(
+    detector: Detector,
+    timepts: np.ndarray,
+    hit: tuple[np.ndarray, np.ndarray],
+    free_residual: np.ndarray,
+    collisions: Sequence[Collision],
+    *,
+    skip: int,
+) -> pd.DataFrame:
+    """The collision table of one detector: its adaptive verdict and, beside it, the best static
+    threshold (from its collision-free residual) with its own verdict.
+
+    Parameters
+    ----------
+    detector : Detector
+        Its label is the ``detector`` column; with a lag (K_O of an observer) its minimum
+        detectable amplitudes (adaptive and static) are the thresholds over the lag's reach by
+        the collision's end, h/(1 − e^{−K_O d})
+        (:meth:`workbench.detection.observer.MomentumObserver.step_fraction`).
+    timepts : numpy.ndarray
+        (N,) time of the collision record (s).
+    hit : tuple of numpy.ndarray
+        (residual, adaptive threshold), each (N, n), on the collision record.
+    free_residual : numpy.ndarray
+        (M, n) the same detector's residual on the collision-free record.
+    collisions : sequence of Collision
+        The scenario's collisions.
+    skip : int
+        Samples of the initial transient left out.
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    residual, threshold = hit
+    static = static_thresholds(free_residual, skip=skip)
+    verdict = detect(timepts, residual, threshold, collisions, static=static, skip=skip)
+    table = verdict.to_frame()
+    table["detector"] = detector.label
+    if detector.lag is not None:
+        reach = detector.lag.step_fraction(np.array([c.duration for c in collisions]))
+        for column in ("min_detectable", "static_min_detectable"):
+            table[column] = table[column] / reach
+    table["static_to_adaptive"] = table["static_min_detectable"] / table["min_detectable"]
+    static_verdict = detect(timepts, residual, static, collisions, skip=skip)
+    table["static_detected"] = static_verdict.table["detected"].to_numpy()
+    table["static_false_alarms"] = static_verdict.table["false_alarms"].to_numpy()
+    return table
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What the head to head runs on: the model, the detectors, χ* and the collision records.
+
+    Attributes
+    ----------
+    model : identification.DynamicModel
+        The study's model.
+    detectors : tuple of Detector
+        The direct residuals (every filter and formulation), then the observers.
+    scenario_detector : Detector
+        The scenario's own direct residual (its collision rows are the study's already).
+    records : tuple of Recording
+        (collision-free, collision) records of the scenario's trajectory.
+    uncertainty : ParameterUncertainty
+        The scenario's χ* and Σ_χ*.
+    collisions : tuple of Collision
+        The scheduled collisions.
+    """
+
+    model: DynamicModel
+    detectors: tuple[Detector, ...]
+    scenario_detector: Detector
+    records: tuple[Recording, Recording]
+    uncertainty: ParameterUncertainty
+    collisions: tuple[Collision, ...]
+
+
+def head_to_head(
+    scenario: Scenario,
+    settings: AnalysisSettings,
+    simulation: SimulationSettings,
+    *,
+    simulate: Simulate,
+    sweeps: dict[str, Sequence[float]],
+    deadline: float,
+) -> HeadToHead:
+    """The detector comparison at the study's κ and speed, then at each swept value.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Model, detectors, χ*, records and collisions.
+    settings : AnalysisSettings
+        The study's analysis settings.
+    simulation : SimulationSettings
+        The study's simulation settings (the sweeps change κ or the speed).
+    simulate : callable
+        ``simulate(simulation, collisions)``: the scenario's trajectory co-simulated.
+    sweeps : dict
+        ``"kappa"``, ``"speed"`` → the swept values.
+    deadline : float
+        The detection deadline (s).
+
+    Returns
+    -------
+    HeadToHead
+    """
+
+    def compare(records, swept_settings):
+        return compare_detectors(
+            scenario.detectors, scenario.model, records, scenario.uncertainty, swept_settings,
+            scenario.collisions, deadline=deadline,
+        )  # fmt: skip
+
+    main = compare(scenario.records, settings)
+    swept, sweep_verdicts = comparison_sweeps(
+        simulate, sweeps, compare, simulation, settings, scenario.collisions
+    )
+    main_table = main.table.assign(kappa=simulation.kappa, speed=simulation.speed, sweep="none")
+    timepts = scenario.records[1].timepts
+    rows = tuple(
+        collision_rows(
+            run.detector,
+            timepts,
+            (run.collision_residual, run.collision_threshold),
+            run.free_residual,
+            scenario.collisions,
+            skip=settings.settle_samples,
+        )
+        for run in main.runs
+        if run.detector.label != scenario.scenario_detector.label
+    )
+    table = pd.concat([main_table, *swept], ignore_index=True)
+    return HeadToHead(table, (*main.verdicts, *sweep_verdicts), rows)

@@ -10,17 +10,15 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 
-from threadpoolctl import threadpool_limits
-
 from fmus import VariableMap
 from identification import DynamicModel, Robot, load_robot
 from identification.estimate import Estimate
+from workbench.blas import fixed_blas_threads
 from workbench.campaign.runs import CampaignRun, PlantSpec, RunRows
 from workbench.detection.runs import run_detector
 from workbench.detection.uncertainty import ParameterUncertainty, uncertainty_from_estimate
 from workbench.simulation.runs import plant_for, simulate_trajectory
 from workbench.study.configuration import (
-    BLAS_THREADS,
     direct_detector,
     draw_parameters,
     observer_detectors,
@@ -32,7 +30,7 @@ from workbench.study.configuration import (
 def robot_model(robot: str, model: str) -> tuple[Robot, DynamicModel]:
     """The robot and its dynamic model, built once per process (worker state that changes only
     the speed, never the results) on one BLAS thread (see
-    :data:`workbench.study.configuration.BLAS_THREADS`).
+    :data:`workbench.blas.BLAS_THREADS`).
 
     Parameters
     ----------
@@ -47,7 +45,7 @@ def robot_model(robot: str, model: str) -> tuple[Robot, DynamicModel]:
         (Robot, DynamicModel).
     """
     loaded = load_robot(robot)
-    with threadpool_limits(limits=BLAS_THREADS):
+    with fixed_blas_threads():
         return loaded, DynamicModel(loaded, elastic=model == "elastic")
 
 
@@ -92,7 +90,7 @@ def execute_run(run: CampaignRun, plants: dict[PlantSpec, tuple]) -> RunRows:
         coverage), each prefixed with :meth:`CampaignRun.inputs`.
     """
     _, model = robot_model(run.plant.robot, run.plant.model)
-    with threadpool_limits(limits=BLAS_THREADS):
+    with fixed_blas_threads():
         return _execute(run, model, plants[run.plant])
 
 

@@ -45,6 +45,7 @@ from identification.least_squares import (
     cross_validate,
     estimate,
 )
+from workbench.blas import fixed_blas_threads
 from workbench.simulation.controller import DEFAULT_BANDWIDTH_HZ
 from workbench.simulation.sensors import DEFAULT_RESOLUTION
 
@@ -185,8 +186,18 @@ def identify(
         A robot without elastic data for ``elastic``; an unreadable data file.
     IdentificationError
         Missing columns in a data file (all listed); data that cannot identify the parameters.
+
+    Notes
+    -----
+    Computed on :data:`workbench.blas.BLAS_THREADS` BLAS threads, like the study: the
+    excitation optimization amplifies the last bits that OpenBLAS changes with its thread count,
+    and the estimate must not depend on the machine's cores.
     """
-    options = options or IdentifyOptions()
+    with fixed_blas_threads():
+        return _identify(options or IdentifyOptions(), progress)
+
+
+def _identify(options: IdentifyOptions, progress: Progress | None) -> IdentificationRun:
     robot = load_robot(options.robot)
     if options.elastic and not robot.is_elastic:
         raise ConfigError(f"robot {robot.name!r} has no elastic data: choose e.g. tx40-elastic")

@@ -25,12 +25,6 @@ from workbench.detection.uncertainty import (
 )
 from workbench.study.config import StudyConfig
 
-BLAS_THREADS = 1
-"""Runs and models are computed on one BLAS thread: OpenBLAS splits products differently with
-more threads, which changes last bits (measured: env_d_max differs by 1 ulp between 1 and 2
-threads), and a run's rows must not depend on the machine it lands on. Parallelism is across
-runs."""
-
 
 def direct_detector(scheme: DiscreteFilter, name: str, formulation: str) -> Detector:
     """The direct residual with filter ``scheme`` (named ``name``) in ``formulation``.

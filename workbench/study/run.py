@@ -15,10 +15,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
-from threadpoolctl import threadpool_limits
 
 from filters.errors import ConfigError
 from identification import DynamicModel, load_robot
+from workbench.blas import fixed_blas_threads
 from workbench.detection.runs import DetectorRun, run_detector
 from workbench.detection.verdicts import Collision, paper_collisions
 from workbench.simulation.recording import ClosedLoopResult, save_frame
@@ -27,7 +27,6 @@ from workbench.simulation.sensors import ExternalTorque
 from workbench.study.collision import HeadToHead, Scenario, collision_rows, head_to_head
 from workbench.study.config import StudyConfig
 from workbench.study.configuration import (
-    BLAS_THREADS,
     direct_detector,
     observer_detectors,
     summary_rows,
@@ -178,11 +177,11 @@ def run_study(
 
     Notes
     -----
-    Computed on :data:`workbench.study.configuration.BLAS_THREADS` BLAS threads, as campaign
+    Computed on :data:`workbench.blas.BLAS_THREADS` BLAS threads, as campaign
     runs are, so that the study and a campaign with the same inputs give the same rows to the
     last bit.
     """
-    with threadpool_limits(limits=BLAS_THREADS):
+    with fixed_blas_threads():
         return _Study(config or StudyConfig(), progress).run()
 
 

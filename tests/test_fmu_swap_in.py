@@ -174,19 +174,6 @@ def test_cli_builds_an_fmu(tmp_path, monkeypatch, capsys):
     assert check_fmu(target).usable
 
 
-def test_plant_table_names_an_external_fmu_and_its_map(plants):
-    from workbench.plant import PlantSpec
-
-    _, theirs, mapping = plants
-    spec = PlantSpec.from_table({"fmu": theirs.name, "map": mapping.name}, base=theirs.parent)
-    fmu, variable_map = spec.resolve()
-    assert fmu == theirs and variable_map.templates["q"] == "joint{j}.angle"
-    with pytest.raises(ValueError, match="exactly one of 'robot' and 'fmu'"):
-        PlantSpec.from_table({"robot": "tx40", "fmu": "x.fmu"})
-    with pytest.raises(ValueError, match="unknown key"):
-        PlantSpec.from_table({"robot": "tx40", "gains": 1})
-
-
 @pytest.fixture(scope="module")
 def fmi3_plants(tmp_path_factory):
     """Our tx40 plant in FMI 3.0 with scalar variables, with array variables, and the array

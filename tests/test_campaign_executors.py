@@ -10,13 +10,8 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from workbench.campaign.executors import (
-    DaskExecutor,
-    InProcessExecutor,
-    ProcessExecutor,
-    run_campaign,
-)
-from workbench.campaign.spec import campaign_from_file
+from workbench.campaign import campaign_from_file, run_campaign
+from workbench.campaign.executors import DaskExecutor, InProcessExecutor, ProcessExecutor
 from workbench.study.config import CollisionScenario
 
 SMALL = """

@@ -10,8 +10,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from workbench.campaign.executors import finished_keys, run_campaign, run_file
-from workbench.campaign.spec import campaign_from_mapping
+from workbench.campaign import campaign_from_mapping, finished_keys, run_campaign, run_file
 
 STUDY = {"duration": 1.0, "trajectories": ["T1"], "differentiations": ["D1"]}
 FOUR_RUNS = {"study": STUDY, "campaign": {"uncertainties": ["U1", "U2"], "seeds": [0, 1]}}

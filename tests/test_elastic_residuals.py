@@ -9,7 +9,8 @@ from filters import filter_by_name
 from filters.errors import ConfigError, ModelKindError
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
-from workbench.detection.elastic import elastic_envelopes, elastic_residual
+from workbench.detection.elastic import elastic_residual
+from workbench.detection.elastic_envelopes import elastic_envelopes
 from workbench.detection.uncertainty import U1, ParameterUncertainty, draw_uncertainty
 from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
 from workbench.simulation.controller import gains_from_robot

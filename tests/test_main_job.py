@@ -12,8 +12,8 @@ import pytest
 from filters.errors import ConfigError
 from reports.tables import format_number
 from workbench.cli import main
-from workbench.study.config import StudyConfig
-from workbench.study.main_job import DEFAULT_CONFIG, config_from_text
+from workbench.study.config import StudyConfig, default_config_text
+from workbench.study.main_job import config_from_text
 
 SMALL = """
 [study]
@@ -32,7 +32,7 @@ duration = 0.3
 def test_printed_default_config_is_the_default(capsys):
     assert main(["run", "--print-config"]) == 0
     printed = capsys.readouterr().out
-    assert printed == DEFAULT_CONFIG
+    assert printed == default_config_text()
     parsed = config_from_text(printed, source="printed")
     assert dataclasses.replace(parsed, source="<default>") == StudyConfig()
 

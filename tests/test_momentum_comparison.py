@@ -2,19 +2,21 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 import pytest
 
 from filters import filter_by_name
 from fmus.build import build_plant_fmu
-from workbench.detection.observer import MomentumObserver
+from workbench.detection import MomentumObserver, MomentumResidual, RigidResidual
+from workbench.detection.coverage import observer_coverage_rows
 from workbench.detection.uncertainty import U1, derived_seed, draw_uncertainty
 from workbench.detection.verdicts import paper_collisions
-from workbench.simulation.sensors import ExternalTorque
-from workbench.study.comparison import compare_detectors, observer_coverage_rows
+from workbench.simulation import ExternalTorque, simulate_trajectory
+from workbench.study.comparison import compare_detectors
 from workbench.study.config import StudyConfig
-from workbench.study.configuration import simulate_trajectory
 from workbench.study.verdicts import comparison_verdicts, static_verdicts
 
 
@@ -24,8 +26,8 @@ def cosim(tx40_model):
     fmu = build_plant_fmu(tx40_model.robot)
     collisions = paper_collisions(6, first=0.5, spacing=0.55, duration=0.3)
     external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in collisions]
-    free = simulate_trajectory(fmu, tx40_model, config, "T1")
-    hit = simulate_trajectory(fmu, tx40_model, config, "T1", external)
+    free = simulate_trajectory(fmu, tx40_model, "T1", config.simulation())
+    hit = simulate_trajectory(fmu, tx40_model, "T1", config.simulation(), external)
     u = draw_uncertainty(
         U1, tx40_model.base_names, tx40_model.base_values, seed=derived_seed(0, "U1")
     )
@@ -37,11 +39,15 @@ def test_comparison_table_has_every_detector_and_axis(tx40_model, cosim):
     """One row per detector and axis, positive thresholds, a verdict per axis; the observer's
     predicted delays −ln(1 − h/F)/K_O are positive where finite (h < F)."""
     config, collisions, free, hit, u = cosim
+    detectors = [RigidResidual(scheme, name) for name, scheme in config.filters().items()]
+    detectors += [
+        MomentumResidual(MomentumObserver(gain), filter_by_name("D1"), "D1") for gain in (10, 30)
+    ]
     result = compare_detectors(
-        tx40_model, free, hit, u, config, collisions,
-        schemes=config.filters(), observer_scheme=filter_by_name("D1"), gains=(10.0, 30.0),
+        detectors, tx40_model, (free, hit), u, config.analysis(), collisions,
+        deadline=config.detection_deadline,
     )  # fmt: skip
-    table = result.to_frame()
+    table = result.table
     assert set(table["detector"]) == {"direct-D1", "direct-D2", "observer-K10", "observer-K30"}
     assert len(table) == 4 * 6
     assert np.all(table["threshold_median"] > 0)
@@ -60,9 +66,12 @@ def test_observer_parametric_coverage_at_true_states_is_near_nominal(tx40_model,
     strongly correlated in time, so the spread is about that of 1200 independent draws); each
     axis below 2 % (an envelope 0.7× too narrow would give 3.6 %)."""
     config, _, free, _, u = cosim
+    detector = MomentumResidual(MomentumObserver(30.0), filter_by_name("D1"), "D1")
+    settings = replace(config.analysis(), settle_samples=200)
+    output = detector.run(tx40_model, free, u, settings)
     rows = observer_coverage_rows(
-        tx40_model, free, u, filter_by_name("D1"), MomentumObserver(30.0), config, skip=200,
-        draws=200,
+        tx40_model, free, u, detector.observer, settings,
+        computed=(output.analysis, output.envelopes), label=detector.label, draws=200,
     )  # fmt: skip
     rates = np.array([row["outside_p_rate_true_states"] for row in rows])
     assert len(rows) == 6 and np.all(rates < 0.02)

@@ -241,9 +241,11 @@ def test_a_trajectory_faster_than_the_joints_allow_is_flagged(tx40_model, caplog
     """T1 at 8× the paper's speed asks axis 1 for 0.2·2π·0.7·8 ≈ 7.0 rad/s, above tx40's
     5.0 rad/s: a warning names the axis (the run still completes)."""
     from fmus.build import build_plant_fmu
-    from workbench.study.configuration import simulate_trajectory
+    from workbench.simulation import simulate_trajectory
 
     config = StudyConfig(speed=8.0, duration=0.2)
     with caplog.at_level("WARNING", logger="workbench.study.configuration"):
-        simulate_trajectory(build_plant_fmu(tx40_model.robot), tx40_model, config, "T1")
+        simulate_trajectory(
+            build_plant_fmu(tx40_model.robot), tx40_model, "T1", config.simulation()
+        )
     assert "passes the velocity limit of tx40 on axes 1 (7.04 > 5.01 rad/s)" in caplog.text

@@ -135,7 +135,7 @@ def approximation_error_gains(
 class DerivativeBounds:
     """Per-axis bounds on the velocity and acceleration estimation errors (Section III-C-b).
 
-    Attributes
+    Parameters
     ----------
     name : str
         The filter's name.
@@ -173,7 +173,13 @@ class DerivativeBounds:
     total_dd: np.ndarray
 
     def to_frame(self) -> pd.DataFrame:
-        """Return one row per axis (index ``axis`` = 1..n), one column per per-axis array."""
+        """Return the per-axis arrays as a table.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per axis (index ``axis`` = 1..n), one column per per-axis array.
+        """
         scalar = {"name", "ts", "response", "k"}
         columns = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in scalar}
         frame = pd.DataFrame(columns, index=pd.RangeIndex(1, self.v_max.size + 1, name="axis"))
@@ -208,6 +214,7 @@ def derivative_bounds(
     Returns
     -------
     DerivativeBounds
+        The equivalent sinusoids, A_d, A_dd, σ_d, σ_dd and the totals, per axis.
 
     Raises
     ------

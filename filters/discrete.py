@@ -197,6 +197,16 @@ class DiscreteFilter:
 def check_passes(passes: int) -> int:
     """Return ``passes`` after checking it is an integer ≥ 1.
 
+    Parameters
+    ----------
+    passes : int
+        Number of applications of a filter in cascade.
+
+    Returns
+    -------
+    int
+        ``passes`` as a Python int.
+
     Raises
     ------
     ConfigError
@@ -221,10 +231,13 @@ def state_space(filt: DiscreteFilter) -> tuple[np.ndarray, np.ndarray, np.ndarra
     Returns
     -------
     A : ndarray, shape (m, m)
+        State matrix, with m = max(len(b), len(a)) − 1 (m = 0 for a pure gain).
     B : ndarray, shape (m,)
+        Input vector.
     C : ndarray, shape (m,)
+        Output vector.
     D : float
-        With m = max(len(b), len(a)) − 1 (m = 0 for a pure gain).
+        Direct feedthrough b_0.
     """
     m = max(len(filt.numerator), len(filt.denominator)) - 1
     b = np.zeros(m + 1)
@@ -265,6 +278,18 @@ def steady_state(filt: DiscreteFilter, first: np.ndarray) -> np.ndarray:
 def check_signal(x: npt.ArrayLike, *, what: str) -> np.ndarray:
     """Return samples as a float array after checking shape (N,) or (N, n), N ≥ 1, and finiteness.
 
+    Parameters
+    ----------
+    x : array_like
+        Samples along axis 0.
+    what : str
+        Name of the signal in error messages.
+
+    Returns
+    -------
+    ndarray
+        ``x`` as a float array of the same shape.
+
     Raises
     ------
     DimensionError
@@ -288,6 +313,11 @@ def check_signal(x: npt.ArrayLike, *, what: str) -> np.ndarray:
 
 def check_initial(initial: str) -> None:
     """Check ``initial`` is ``"hold"`` or ``"zero"``.
+
+    Parameters
+    ----------
+    initial : str
+        How a filter is started (see :data:`InitialState`).
 
     Raises
     ------
@@ -353,9 +383,26 @@ def apply_filter(
 def velocity_from_position(
     filt: DiscreteFilter, q: npt.ArrayLike, *, initial: InitialState = "hold"
 ) -> np.ndarray:
-    """Velocity estimate q̇* = G q* of (14) from sampled positions, shape (N,) or (N, n).
+    """Velocity estimate q̇* = G q* of (14) from sampled positions.
 
-    See :func:`apply_filter` for the parameters and errors.
+    Parameters
+    ----------
+    filt : DiscreteFilter
+        The differentiation filter G(z); its ``ts`` must be the sampling time of ``q``.
+    q : array_like, shape (N,) or (N, n)
+        Sampled positions (rad or m) along axis 0, one column per axis.
+    initial : {"hold", "zero"}, optional
+        How the filter is started (see :func:`apply_filter`).
+
+    Returns
+    -------
+    ndarray
+        Velocity estimates (rad/s or m/s), same shape as ``q``.
+
+    Raises
+    ------
+    DimensionError, NumericalError, ConfigError
+        As :func:`apply_filter`.
     """
     return apply_filter(filt, q, passes=1, initial=initial)
 
@@ -365,6 +412,23 @@ def acceleration_from_position(
 ) -> np.ndarray:
     """Acceleration estimate q̈* = G² q* of (15): the filter applied twice.
 
-    See :func:`apply_filter` for the parameters and errors.
+    Parameters
+    ----------
+    filt : DiscreteFilter
+        The differentiation filter G(z); its ``ts`` must be the sampling time of ``q``.
+    q : array_like, shape (N,) or (N, n)
+        Sampled positions (rad or m) along axis 0, one column per axis.
+    initial : {"hold", "zero"}, optional
+        How each pass is started (see :func:`apply_filter`).
+
+    Returns
+    -------
+    ndarray
+        Acceleration estimates (rad/s² or m/s²), same shape as ``q``.
+
+    Raises
+    ------
+    DimensionError, NumericalError, ConfigError
+        As :func:`apply_filter`.
     """
     return apply_filter(filt, q, passes=2, initial=initial)

@@ -17,7 +17,7 @@ from filters.errors import ConfigError, DimensionError
 class FrequencyResponse:
     """Complex frequency responses of a differentiation filter beside the exact derivative.
 
-    Attributes
+    Parameters
     ----------
     name : str
         The filter's name.
@@ -43,7 +43,10 @@ class FrequencyResponse:
     def to_frame(self) -> pd.DataFrame:
         """Return magnitudes (plain ratio, 1/s) and unwrapped phases (degrees) per pulsation.
 
-        Columns: ``omega``, then ``{s,H,G}_magnitude`` and ``{s,H,G}_phase_deg``.
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``omega``, then ``{s,H,G}_magnitude`` and ``{s,H,G}_phase_deg``.
         """
         columns: dict[str, np.ndarray] = {"omega": self.omega}
         for label, response in (("s", self.exact), ("H", self.continuous), ("G", self.discrete)):
@@ -54,6 +57,18 @@ class FrequencyResponse:
 
 def default_pulsations(ts: float, *, n_points: int = 400) -> np.ndarray:
     """Return ``n_points`` log-spaced pulsations from 1 rad/s to just below π/T_s (Nyquist).
+
+    Parameters
+    ----------
+    ts : float
+        Sampling time T_s in seconds.
+    n_points : int, optional
+        Number of pulsations, ≥ 2.
+
+    Returns
+    -------
+    ndarray, shape (n_points,)
+        Pulsations in rad/s, increasing.
 
     Raises
     ------
@@ -85,6 +100,7 @@ def frequency_response(
     Returns
     -------
     FrequencyResponse
+        jω, H(jω) and G(e^{jωT_s}) at the pulsations.
 
     Raises
     ------

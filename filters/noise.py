@@ -74,7 +74,7 @@ def impulse_response_energy(filt: DiscreteFilter, *, passes: int = 1) -> float:
 class ClosedFormGains:
     """Closed-form noise-variance gains of a filter with a known structure.
 
-    Attributes
+    Parameters
     ----------
     velocity_gain : float
         σ_d²/σ_ξ² in 1/s².
@@ -131,7 +131,7 @@ def closed_form_gains(filt: DiscreteFilter) -> ClosedFormGains | None:
 class NoiseGains:
     """Noise-variance gains of one filter for white input noise (Table I).
 
-    Attributes
+    Parameters
     ----------
     name : str
         The filter's name.
@@ -160,6 +160,18 @@ class NoiseGains:
     ) -> tuple[np.ndarray | float, np.ndarray | float]:
         """Return (σ_d², σ_dd²) for input noise of variance σ_ξ² (scalar or per axis).
 
+        Parameters
+        ----------
+        noise_variance : array_like
+            σ_ξ² of the white position noise (squared unit of position), scalar or per axis, ≥ 0.
+
+        Returns
+        -------
+        sigma_d2 : ndarray or float
+            Variance σ_d² of the velocity estimate (squared unit of position / s²).
+        sigma_dd2 : ndarray or float
+            Variance σ_dd² of the acceleration estimate (squared unit of position / s⁴).
+
         Raises
         ------
         ConfigError
@@ -169,13 +181,29 @@ class NoiseGains:
         return sigma2 * self.velocity_gain, sigma2 * self.acceleration_gain
 
     def to_frame(self) -> pd.DataFrame:
-        """Return one row indexed by the filter's name, one column per attribute."""
+        """Return the gains as a table.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row indexed by the filter's name, one column per attribute.
+        """
         row = asdict(self)
         return pd.DataFrame([row]).set_index("name")
 
 
 def check_noise_variance(noise_variance: npt.ArrayLike) -> np.ndarray | float:
     """Return σ_ξ² as a float or float array after checking it is finite and ≥ 0.
+
+    Parameters
+    ----------
+    noise_variance : array_like
+        Variance σ_ξ² of the white position noise, scalar or per axis.
+
+    Returns
+    -------
+    float or ndarray
+        A float for a scalar input, else a float array of the same shape.
 
     Raises
     ------
@@ -217,7 +245,18 @@ def noise_gains(filt: DiscreteFilter) -> NoiseGains:
 
 
 def noise_gain_table(filters: Iterable[DiscreteFilter]) -> pd.DataFrame:
-    """Return Table I for several filters: one row per filter (see :class:`NoiseGains`)."""
+    """Return Table I for several filters.
+
+    Parameters
+    ----------
+    filters : iterable of DiscreteFilter
+        The filters, e.g. D1 (11) and D2 (12).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per filter indexed by its name, the fields of :class:`NoiseGains` as columns.
+    """
     rows = [asdict(noise_gains(filt)) for filt in filters]
     columns = list(NoiseGains.__dataclass_fields__)
     return pd.DataFrame(rows, columns=columns).set_index("name")

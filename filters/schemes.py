@@ -65,7 +65,7 @@ def check_cutoff(omega_c: float, *, ts: float) -> float:
 class FilteredDerivativeCoefficients:
     """Coefficients of the first-order filtered derivative D2 (12).
 
-    Attributes
+    Parameters
     ----------
     d : float
         d = 2/(ω_c T_s), dimensionless.

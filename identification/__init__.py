@@ -1,12 +1,15 @@
 """The robot and its dynamic model in regressor form, (1)–(6) of the paper.
 
 Robot descriptions (built-in catalog and user TOML files), the CasADi symbolic inverse dynamics
-(rigid and elastic-joint), M, C, G, friction, standard and base regressors, base parameters.
+(rigid and elastic-joint), M, C, G, friction, standard and base regressors, base parameters;
+exciting trajectories (:mod:`identification.fourier`, :mod:`identification.excitation`) and
+least-squares estimation with covariance (:mod:`identification.least_squares`).
 """
 
 from identification.base_parameters import BaseParameters
 from identification.catalog import DEFAULT_ROBOT, catalog_names, catalog_path, load_robot
 from identification.dynamics import DynamicModel
+from identification.fourier import FourierTrajectory, JointLimits
 from identification.robot import Joint, Robot
 from identification.robot_file import RobotFileError, read_robot_file
 
@@ -14,7 +17,9 @@ __all__ = [
     "DEFAULT_ROBOT",
     "BaseParameters",
     "DynamicModel",
+    "FourierTrajectory",
     "Joint",
+    "JointLimits",
     "Robot",
     "RobotFileError",
     "catalog_names",

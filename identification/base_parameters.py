@@ -31,7 +31,7 @@ COEFFICIENT_ROUNDING = 1e-10
 class BaseParameters:
     """The base parameters of a model: which standard parameters are kept, and how others regroup.
 
-    Attributes
+    Parameters
     ----------
     standard_names : tuple of str
         Names of the standard parameters (columns of the standard regressor).
@@ -60,17 +60,46 @@ class BaseParameters:
         return len(self.kept)
 
     def from_standard(self, standard: np.ndarray) -> np.ndarray:
-        """Base parameter values χ_b = K X of a standard parameter vector X."""
+        """Base parameter values χ_b = K X of a standard parameter vector X.
+
+        Parameters
+        ----------
+        standard : numpy.ndarray
+            (n_s,) standard parameters X.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n_b,) base parameters χ_b.
+        """
         return self.regrouping @ np.asarray(standard, dtype=float)
 
     def standard_equivalent(self, base: np.ndarray) -> np.ndarray:
-        """A standard vector with the same dynamics as base values χ_b: χ_b on kept, 0 elsewhere."""
+        """A standard vector with the same dynamics as base values χ_b: χ_b on kept, 0 elsewhere.
+
+        Parameters
+        ----------
+        base : numpy.ndarray
+            (n_b,) base parameters χ_b.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n_s,) standard parameters.
+        """
         standard = np.zeros(len(self.standard_names))
         standard[self.kept] = base
         return standard
 
     def to_frame(self) -> pd.DataFrame:
-        """The regrouping as a table: one row per base parameter, with its combination."""
+        """The regrouping as a table.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per base parameter: its ``name`` and its ``combination`` of standard
+            parameters (e.g. ``+1·ZZ1 +1·YY2``).
+        """
         combinations = []
         for row in self.regrouping:
             terms = [
@@ -83,7 +112,22 @@ class BaseParameters:
 
 
 def rank_of(matrix: np.ndarray, *, tolerance: float = RANK_TOLERANCE) -> tuple[int, float]:
-    """Numerical rank of ``matrix`` by pivoted QR, with the gap |R_rr| / |R_r+1,r+1|."""
+    """Numerical rank of ``matrix`` by pivoted QR, with the gap |R_rr| / |R_r+1,r+1|.
+
+    Parameters
+    ----------
+    matrix : numpy.ndarray
+        (m, p) matrix.
+    tolerance : float, optional
+        Relative tolerance on |R_ii| / |R_11| (see :data:`RANK_TOLERANCE`).
+
+    Returns
+    -------
+    rank : int
+        Number of |R_ii| above ``tolerance`` · |R_11|.
+    gap : float
+        |R_rr| / |R_r+1,r+1| (inf at full rank or for a zero matrix).
+    """
     diagonal = np.abs(np.diag(scipy.linalg.qr(matrix, mode="r", pivoting=True)[0]))
     if diagonal.size == 0 or diagonal[0] == 0.0:
         return 0, np.inf

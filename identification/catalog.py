@@ -12,13 +12,29 @@ DEFAULT_ROBOT = "tx40"
 
 
 def catalog_names() -> tuple[str, ...]:
-    """Names of the robots of the built-in catalog, sorted."""
+    """Names of the robots of the built-in catalog.
+
+    Returns
+    -------
+    tuple of str
+        The names, sorted.
+    """
     folder = resources.files("identification.robots")
     return tuple(sorted(item.name[:-5] for item in folder.iterdir() if item.name.endswith(".toml")))
 
 
 def catalog_path(name: str) -> Path:
     """Path of the description file of catalog robot ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A catalog name (see :func:`catalog_names`).
+
+    Returns
+    -------
+    pathlib.Path
+        The TOML file.
 
     Raises
     ------
@@ -40,6 +56,11 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT) -> Robot:
     name_or_path : str or pathlib.Path
         A catalog name (``"tx40"``, ``"tx40-elastic"``, ``"puma560"`` …) or the path of a TOML
         robot file. A string that names an existing file is read as a file.
+
+    Returns
+    -------
+    Robot
+        The robot.
 
     Raises
     ------

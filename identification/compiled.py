@@ -59,7 +59,14 @@ CASADI_SYMBOL_EXPORT int {name}_batch(casadi_int n_samples, const casadi_real** 
 
 
 def cache_directory() -> Path:
-    """Folder of compiled libraries: ``$IMPACT_WORKBENCH_CACHE`` or the user cache folder."""
+    """Folder of compiled libraries: ``$IMPACT_WORKBENCH_CACHE`` or the user cache folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``$IMPACT_WORKBENCH_CACHE`` when set, else ``impact-workbench`` under
+        ``$XDG_CACHE_HOME`` or ``~/.cache``.
+    """
     configured = os.environ.get("IMPACT_WORKBENCH_CACHE")
     if configured:
         return Path(configured)
@@ -68,7 +75,13 @@ def cache_directory() -> Path:
 
 
 def c_compiler() -> str | None:
-    """The system C compiler (``$CC`` or ``cc``/``gcc``), or None when there is none."""
+    """The system C compiler (``$CC`` or ``cc``/``gcc``), or None when there is none.
+
+    Returns
+    -------
+    str or None
+        The first of ``$CC``, ``cc``, ``gcc`` found on the ``PATH``.
+    """
     for candidate in (os.environ.get("CC"), "cc", "gcc"):
         if candidate and shutil.which(candidate):
             return candidate
@@ -77,8 +90,20 @@ def c_compiler() -> str | None:
 
 @functools.cache
 def compiler_identity(compiler: str) -> str:
-    """The compiler's command and the first line of its ``--version`` (part of cache keys, so
-    that a compiler upgrade rebuilds); the command alone when it does not answer."""
+    """The compiler's command and the first line of its ``--version``.
+
+    Part of the cache keys, so that a compiler upgrade rebuilds.
+
+    Parameters
+    ----------
+    compiler : str
+        The compiler command.
+
+    Returns
+    -------
+    str
+        ``"COMMAND VERSION-LINE"``; the command alone when it is not found or does not answer.
+    """
     path = shutil.which(compiler)
     if path is None:
         return compiler
@@ -99,8 +124,25 @@ def library_path(
     compiler: str | None = None,
     flags: Sequence[str] = COMPILE_FLAGS,
 ) -> Path:
-    """Where the shared library of a C ``source`` is (or will be) cached: the folder of
-    :func:`cache_directory`, under the SHA-256 of the source, the compiler and the flags."""
+    """Where the shared library of a C ``source`` is (or will be) cached.
+
+    Parameters
+    ----------
+    source : str
+        The C source.
+    label : str
+        A readable prefix of the file name.
+    compiler : str, optional
+        The compiler command; default :func:`c_compiler` (or ``cc``).
+    flags : sequence of str, optional
+        The compile flags.
+
+    Returns
+    -------
+    pathlib.Path
+        ``LABEL-DIGEST.so`` in :func:`cache_directory`, DIGEST from the SHA-256 of the source,
+        the compiler's identity and the flags.
+    """
     compiler = compiler or c_compiler() or "cc"
     digest = hashlib.sha256(
         "\0".join([source, compiler_identity(compiler), *flags]).encode()
@@ -119,6 +161,22 @@ def build_library(
 
     The library is written in a scratch folder beside its cache place and moved there in one
     step, so concurrent builds and interrupted ones never leave a partial file.
+
+    Parameters
+    ----------
+    source : str
+        The C source.
+    label : str
+        A readable prefix of the file name.
+    compiler : str, optional
+        The compiler command; default :func:`c_compiler`.
+    flags : sequence of str, optional
+        The compile flags.
+
+    Returns
+    -------
+    pathlib.Path
+        The cached library (see :func:`library_path`).
 
     Raises
     ------
@@ -147,8 +205,27 @@ def build_library(
 def compile_shared(
     source: str, target: Path, *, compiler: str, flags: Sequence[str], what: str
 ) -> Path:
-    """Compile C ``source`` into the shared library ``target`` (its folder also gets the
-    ``.c``), linking libm.
+    """Compile C ``source`` into the shared library ``target``, linking libm.
+
+    The folder of ``target`` also gets the source, as ``target`` with the suffix ``.c``.
+
+    Parameters
+    ----------
+    source : str
+        The C source.
+    target : pathlib.Path
+        The shared library to write.
+    compiler : str
+        The compiler command.
+    flags : sequence of str
+        The compile flags.
+    what : str
+        What is compiled, named in the error message.
+
+    Returns
+    -------
+    pathlib.Path
+        ``target``.
 
     Raises
     ------
@@ -195,7 +272,28 @@ class MappedFunctions:
         self._functions = {function.name(): function for function in functions}
 
     def evaluate(self, name: str, inputs: Sequence[np.ndarray], n_samples: int) -> list[np.ndarray]:
-        """Evaluate function ``name`` on ``n_samples`` samples (see the module docstring)."""
+        """Evaluate function ``name`` on ``n_samples`` samples (see the module docstring).
+
+        Parameters
+        ----------
+        name : str
+            Name of one of the functions.
+        inputs : sequence of numpy.ndarray
+            One array per function input, ``(n_samples, size)`` or ``(size,)`` (shared).
+        n_samples : int
+            Number of samples N.
+
+        Returns
+        -------
+        list of numpy.ndarray
+            One ``(n_samples, size)`` array per function output, in CasADi's column-major order
+            of the output matrix.
+
+        Raises
+        ------
+        DimensionError
+            When an input has another shape.
+        """
         function = self._functions[name]
         arrays = _check_inputs(function, inputs, n_samples)
         mapped = function.map(n_samples, "serial")
@@ -256,11 +354,28 @@ class CompiledLibrary:
         return "".join(parts)
 
     def library_path(self) -> Path:
-        """Where the compiled library is (or will be) cached."""
+        """Where the compiled library is (or will be) cached.
+
+        Returns
+        -------
+        pathlib.Path
+            See :func:`library_path`.
+        """
         return library_path(self.source, label=self._label, compiler=self._compiler)
 
     def build(self) -> Path:
-        """Compile the library unless the cache has it; return its path."""
+        """Compile the library unless the cache has it; return its path.
+
+        Returns
+        -------
+        pathlib.Path
+            The cached library.
+
+        Raises
+        ------
+        ToolchainError
+            When no C compiler is found or compilation fails.
+        """
         return build_library(self.source, label=self._label, compiler=self._compiler)
 
     def _entry_point(self, name: str):
@@ -280,7 +395,32 @@ class CompiledLibrary:
         return self._entry_points[name]
 
     def evaluate(self, name: str, inputs: Sequence[np.ndarray], n_samples: int) -> list[np.ndarray]:
-        """Evaluate function ``name`` on ``n_samples`` samples (see the module docstring)."""
+        """Evaluate function ``name`` on ``n_samples`` samples (see the module docstring).
+
+        The library is built (or loaded from the cache) on the first call.
+
+        Parameters
+        ----------
+        name : str
+            Name of one of the functions.
+        inputs : sequence of numpy.ndarray
+            One array per function input, ``(n_samples, size)`` or ``(size,)`` (shared).
+        n_samples : int
+            Number of samples N.
+
+        Returns
+        -------
+        list of numpy.ndarray
+            One ``(n_samples, size)`` array per function output, in CasADi's column-major order
+            of the output matrix.
+
+        Raises
+        ------
+        DimensionError
+            When an input has another shape.
+        ToolchainError
+            When no C compiler is found, compilation fails, or the function fails at a sample.
+        """
         function = self._functions[name]
         arrays = _check_inputs(function, inputs, n_samples)
         outputs = [

@@ -42,24 +42,24 @@ DerivativeScheme = Literal["central", "D1", "D2", "backward"]
 class Conditioning:
     """How recorded signals become an observation problem (see the module docstring).
 
-    Attributes
+    Parameters
     ----------
-    position_cutoff : float or None
+    position_cutoff : float or None, optional
         Cut-off (Hz) of the zero-phase Butterworth low-pass on positions; None: no filtering.
-    filter_order : int
+    filter_order : int, optional
         Order of that Butterworth filter (applied forward and backward: twice the attenuation).
-    derivative : {"central", "D1", "D2", "backward"} or DiscreteFilter
+    derivative : {"central", "D1", "D2", "backward"} or DiscreteFilter, optional
         Differentiation scheme for q̇ and q̈ (the filter applied twice for q̈, as (15)).
-    decimation : int
+    decimation : int, optional
         Keep one sample in ``decimation`` after the parallel low-pass; 1 keeps all.
-    settle_time : float
+    settle_time : float, optional
         Time (s) dropped at each end of the record, where the filters have not settled.
-    filter_torques : bool
+    filter_torques : bool, optional
         Low-pass the torques by the position filter too (see the module docstring).
-    min_speed : float
+    min_speed : float, optional
         Rows of equation j are left out where axis j moves slower than this (rad/s) within the
         filters' reach (``stiction_reach`` samples, plus the decimation filter's); 0 keeps all.
-    stiction_reach : int
+    stiction_reach : int, optional
         Samples around a slow sample whose rows are left out too.
     """
 
@@ -73,7 +73,19 @@ class Conditioning:
     stiction_reach: int = 20
 
     def check(self, ts: float) -> None:
-        """Refuse settings that cannot work at sampling time ``ts``."""
+        """Refuse settings that cannot work at sampling time ``ts``.
+
+        Parameters
+        ----------
+        ts : float
+            Sampling time of the record (s).
+
+        Raises
+        ------
+        IdentificationError
+            When the position cut-off is not below the Nyquist frequency, the decimation is not
+            an integer ≥ 1, or the settle time or minimum speed is negative.
+        """
         nyquist = 0.5 / ts
         if self.position_cutoff is not None and not 0 < self.position_cutoff < nyquist:
             raise IdentificationError(
@@ -89,6 +101,18 @@ class Conditioning:
 
 def sampling_time_of(timepts: np.ndarray, *, ts: float | None = None) -> float:
     """The uniform sampling time of a time column, checked against ``ts`` when given.
+
+    Parameters
+    ----------
+    timepts : numpy.ndarray
+        (N,) sample times (s), N ≥ 2.
+    ts : float, optional
+        Expected sampling time (s).
+
+    Returns
+    -------
+    float
+        The median step (s).
 
     Raises
     ------
@@ -130,7 +154,26 @@ def _group_delay(filt: DiscreteFilter) -> int | None:
 def differentiate(
     x: np.ndarray, ts: float, scheme: DerivativeScheme | DiscreteFilter
 ) -> tuple[np.ndarray, np.ndarray]:
-    """First and second derivatives of sampled signals ``x`` (N, n) by ``scheme``."""
+    """First and second derivatives of sampled signals ``x`` by ``scheme``.
+
+    A linear-phase FIR scheme is realigned by its group delay (the last value repeated at the
+    end); an IIR one is not.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        (N, n) samples (rad).
+    ts : float
+        Sampling time (s).
+    scheme : {"central", "D1", "D2", "backward"} or DiscreteFilter
+        ``"central"``: zero-phase central differences (:func:`numpy.gradient`); otherwise the
+        filter G applied once and twice, as (14), (15).
+
+    Returns
+    -------
+    first, second : numpy.ndarray
+        (N, n) first (rad/s) and second (rad/s²) derivatives.
+    """
     if isinstance(scheme, str) and scheme == "central":
         first = np.gradient(x, ts, axis=0)
         return first, np.gradient(first, ts, axis=0)
@@ -200,6 +243,12 @@ def conditioned_problem(
         Expected sampling time; checked against ``timepts``.
     metadata : dict, optional
         Provenance kept with the estimate.
+
+    Returns
+    -------
+    ObservationProblem
+        The decimated rows of W and y, the true base parameters of ``model`` and the
+        conditioning settings in its metadata.
 
     Raises
     ------

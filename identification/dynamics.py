@@ -3,7 +3,9 @@
 :class:`DynamicModel` exposes the paper's rigid model (1), (5) and elastic-joint model (2)–(4),
 (6): inverse dynamics, M, C, G, friction, forward dynamics, the standard and the base regressor,
 each vectorized over N samples and evaluable with another parameter vector (an estimate χ*, as
-(17) needs). All of it derives from one symbolic model (:mod:`identification.symbolic`).
+(17) needs). All of it derives from one symbolic model (:mod:`identification.symbolic`), whose
+base parameters and CasADi functions :mod:`identification.model_functions` builds; the methods of
+the elastic-joint equations (2)–(4) come from :mod:`identification.elastic_dynamics`.
 """
 
 from __future__ import annotations
@@ -13,12 +15,12 @@ import re
 from functools import cached_property
 from typing import Literal
 
-import casadi as ca
 import numpy as np
 
 from filters.errors import ConfigError, DimensionError, ModelKindError
-from identification.base_parameters import BaseParameters, base_parameters_from_observations
 from identification.compiled import CompiledLibrary, MappedFunctions, c_compiler
+from identification.elastic_dynamics import ElasticJointDynamics
+from identification.model_functions import find_base_parameters, model_functions
 from identification.robot import Robot
 from identification.symbolic import SymbolicModel, build_symbolic_model
 
@@ -26,11 +28,8 @@ logger = logging.getLogger(__name__)
 
 Evaluation = Literal["auto", "compiled", "mapped"]
 
-BASE_SAMPLES = 120
-"""Random states stacked to find the base parameters (n·120 rows for at most 16·n columns)."""
 
-
-class DynamicModel:
+class DynamicModel(ElasticJointDynamics):
     """Rigid (1) or elastic-joint (2)–(4) dynamic model of a robot, in regressor form (5), (6).
 
     Every evaluation method takes states of shape ``(N, n)`` (N samples) or ``(n,)`` (one sample,
@@ -52,8 +51,20 @@ class DynamicModel:
 
     Raises
     ------
-    ValueError
-        When ``elastic`` is asked of a robot without elastic data.
+    ConfigError
+        From the constructor, when ``elastic`` is asked of a robot without elastic data.
+    DimensionError
+        From the evaluation methods, when a state array is not ``(N, n)`` or ``(n,)``, the states
+        differ in sample count, ``params`` is not ``(n_b,)``, the regressors get the wrong
+        number of state arrays, or the ``seed`` of :meth:`regressor_vjp` is not (N, n, n_b).
+    ModelKindError
+        From a method of one model kind asked of the other: :meth:`inverse_dynamics`,
+        :meth:`forward_dynamics` and :meth:`regressor_vjp` need the rigid model;
+        :meth:`motor_friction`, :meth:`forward_dynamics_elastic`, :meth:`link_torque` and
+        :meth:`motor_torque` the elastic one.
+    ToolchainError
+        With ``evaluation="compiled"``, on the first evaluation of a function (or in
+        :meth:`compile`) when the C compiler is missing or fails.
     """
 
     def __init__(
@@ -70,9 +81,9 @@ class DynamicModel:
         self.elastic = elastic
         self.symbolic: SymbolicModel = build_symbolic_model(robot, elastic=elastic)
         self.standard_values = robot.standard_parameters(elastic=elastic)
-        self.base = self._find_base_parameters(seed)
+        self.base = find_base_parameters(self.symbolic, robot, seed=seed)
         self.base_values = self.base.from_standard(self.standard_values)
-        self.functions = self._make_functions()
+        self.functions = model_functions(self.symbolic, self.base)
         if evaluation == "auto":
             evaluation = "compiled" if c_compiler() else "mapped"
             if evaluation == "mapped":
@@ -100,76 +111,6 @@ class DynamicModel:
         """Standard parameter names, joint by joint."""
         return self.base.standard_names
 
-    def _state_symbols(self) -> tuple[ca.SX, ...]:
-        s = self.symbolic
-        if self.elastic:
-            return (s.q, s.qd, s.qdd, s.theta, s.thetad, s.thetadd)
-        return (s.q, s.qd, s.qdd)
-
-    def _find_base_parameters(self, seed: int) -> BaseParameters:
-        states = self._state_symbols()
-        function = ca.Function(
-            "standard_regressor", list(states), [ca.densify(self.symbolic.standard_regressor().T)]
-        )
-        rng = np.random.default_rng(seed)
-        limits = self.robot.q_limits
-        positions = rng.uniform(limits[:, 0], limits[:, 1], size=(BASE_SAMPLES, self.n))
-        samples = [positions] + [
-            rng.uniform(-2.0, 2.0, size=(BASE_SAMPLES, self.n)) for _ in states[1:]
-        ]
-        if self.elastic:
-            samples[3] = positions + rng.uniform(-0.05, 0.05, size=positions.shape)
-        (flat,) = MappedFunctions([function]).evaluate("standard_regressor", samples, BASE_SAMPLES)
-        rows = flat.reshape(BASE_SAMPLES, -1, len(self.standard_values))
-        observations = rows.reshape(-1, rows.shape[2])
-        names = self.robot.standard_parameter_names(elastic=self.elastic)
-        return base_parameters_from_observations(observations, names)
-
-    def _make_functions(self) -> dict[str, ca.Function]:
-        s = self.symbolic
-        n = self.n
-        chi = ca.SX.sym("chi", self.n_b)
-        as_base = ca.SX(np.eye(len(self.standard_values))[:, self.base.kept]) @ chi
-
-        def with_chi(expression: ca.SX) -> ca.SX:
-            return ca.densify(ca.substitute(expression, s.standard, as_base).T)
-
-        regressor = ca.jacobian(s.torque, s.standard)[:, self.base.kept.tolist()]
-        states = self._state_symbols()
-        functions = [
-            ca.Function("standard_regressor", list(states), [ca.densify(s.standard_regressor().T)]),
-            ca.Function("regressor", list(states), [ca.densify(regressor.T)]),
-            ca.Function("mass_matrix", [s.q, chi], [with_chi(s.mass_matrix)]),
-            ca.Function("coriolis_matrix", [s.q, s.qd, chi], [with_chi(s.coriolis_matrix)]),
-            ca.Function("gravity", [s.q, chi], [with_chi(s.gravity)]),
-            ca.Function("friction", [s.qd, chi], [with_chi(s.friction)]),
-            ca.Function("drive", [chi], [with_chi(s.motor_inertia), with_chi(s.stiffness)]),
-        ]
-        if self.elastic:
-            functions += [
-                ca.Function(
-                    "link_torque", [s.q, s.qd, s.qdd, s.theta, chi], [with_chi(s.torque[:n])]
-                ),
-                ca.Function(
-                    "motor_torque",
-                    [s.q, s.theta, s.thetad, s.thetadd, chi],
-                    [with_chi(s.torque[n:])],
-                ),
-                ca.Function("motor_friction", [s.thetad, chi], [with_chi(s.motor_friction)]),
-            ]
-        else:
-            seed = ca.SX.sym("seed", regressor.shape[1], regressor.shape[0])
-            pairing = ca.dot(seed, regressor.T)
-            functions += [
-                ca.Function("inverse_dynamics", [s.q, s.qd, s.qdd, chi], [with_chi(s.torque)]),
-                ca.Function(
-                    "regressor_vjp",
-                    [s.q, s.qd, s.qdd, seed],
-                    [ca.densify(ca.gradient(pairing, ca.vertcat(s.q, s.qd, s.qdd)))],
-                ),
-            ]
-        return {function.name(): function for function in functions}
-
     @cached_property
     def _label(self) -> str:
         kind = "elastic" if self.elastic else "rigid"
@@ -186,7 +127,13 @@ class DynamicModel:
         return self._evaluators[name]
 
     def compile(self) -> None:
-        """Build (or load from the cache) every compiled function now rather than on first use."""
+        """Build (or load from the cache) every compiled function now rather than on first use.
+
+        Raises
+        ------
+        ToolchainError
+            When the C compiler is missing or fails.
+        """
         if self.evaluation == "compiled":
             for name in self.functions:
                 self._evaluator(name).build()
@@ -256,41 +203,107 @@ class DynamicModel:
     def mass_matrix(self, q, params=None) -> np.ndarray:
         """Inertia matrix: M_rig = M + J_mot of (1) (rigid) or the link inertia M of (2) (elastic).
 
-        Returns an (N, n, n) or (n, n) array (kg·m²).
+        Parameters
+        ----------
+        q : array_like
+            (N, n) or (n,) joint positions (rad).
+        params : array_like, optional
+            (n_b,) base parameters χ* to use instead of the robot's :attr:`base_values`.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n, n) or (n, n) inertia matrices (kg·m²).
         """
         return self._call("mass_matrix", ("q",), (q,), params=params, shape=(self.n, self.n))
 
     def coriolis_matrix(self, q, qd, params=None) -> np.ndarray:
         """Coriolis and centrifugal matrix C(q, q̇) of (1) (Christoffel symbols; Ṁ − 2C skew).
 
-        Returns an (N, n, n) or (n, n) array (N·m·s/rad).
+        Parameters
+        ----------
+        q, qd : array_like
+            (N, n) or (n,) joint positions (rad) and velocities (rad/s).
+        params : array_like, optional
+            (n_b,) base parameters χ* to use instead of the robot's :attr:`base_values`.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n, n) or (n, n) matrices (N·m·s/rad).
         """
         return self._call(
             "coriolis_matrix", ("q", "qd"), (q, qd), params=params, shape=(self.n, self.n)
         )
 
     def gravity(self, q, params=None) -> np.ndarray:
-        """Gravity torques G(q) of (1), (N, n) or (n,) (N·m)."""
+        """Gravity torques G(q) of (1) and (2).
+
+        Parameters
+        ----------
+        q : array_like
+            (N, n) or (n,) joint positions (rad).
+        params : array_like, optional
+            (n_b,) base parameters χ* to use instead of the robot's :attr:`base_values`.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n) or (n,) torques (N·m).
+        """
         return self._call("gravity", ("q",), (q,), params=params, shape=(self.n,))
 
     def friction(self, qd, params=None) -> np.ndarray:
-        """Friction τ_f(q̇) = F_v q̇ + F_s sign(q̇) of (1), or joint-side τ_fa(q̇) of (2) (elastic)."""
+        """Friction τ_f(q̇) = F_v q̇ + F_s sign(q̇) of (1), or joint-side τ_fa(q̇) of (2) (elastic).
+
+        Parameters
+        ----------
+        qd : array_like
+            (N, n) or (n,) joint velocities (rad/s).
+        params : array_like, optional
+            (n_b,) base parameters χ* to use instead of the robot's :attr:`base_values`.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n) or (n,) torques (N·m).
+        """
         return self._call("friction", ("qd",), (qd,), params=params, shape=(self.n,))
 
-    def motor_friction(self, thetad, params=None) -> np.ndarray:
-        """Motor-side friction τ_fm(θ̇) = F_vm θ̇ + F_sm sign(θ̇) of (3) (elastic model)."""
-        self._require(elastic=True, what="motor_friction")
-        return self._call("motor_friction", ("thetad",), (thetad,), params=params, shape=(self.n,))
-
     def drive_constants(self, params=None) -> tuple[np.ndarray, np.ndarray]:
-        """Diagonals of J_mot and K (K is zero in the rigid model) for the given parameters."""
+        """Return the diagonals of J_mot and K of (1)–(3) for the given parameters.
+
+        Parameters
+        ----------
+        params : array_like, optional
+            (n_b,) base parameters χ* to use instead of the robot's :attr:`base_values`.
+
+        Returns
+        -------
+        motor_inertia : numpy.ndarray
+            (n,) J_mot (kg·m²).
+        stiffness : numpy.ndarray
+            (n,) K (N·m/rad), zero in the rigid model.
+        """
         inertia, stiffness = self._evaluator("drive").evaluate("drive", [self._params(params)], 1)
         return inertia[0], stiffness[0]
 
     def forward_dynamics(self, q, qd, tau, params=None) -> np.ndarray:
         """Joint accelerations q̈ = M_rig⁻¹ (τ − C q̇ − G − τ_f) of the rigid model (1).
 
-        ``tau`` is the global motion torque τ = τ_m + τ_ext, (N, n) or (n,).
+        Parameters
+        ----------
+        q, qd : array_like
+            (N, n) or (n,) joint positions (rad) and velocities (rad/s).
+        tau : array_like
+            (N, n) or (n,) global motion torque τ = τ_m + τ_ext (N·m).
+        params : array_like, optional
+            (n_b,) base parameters χ* to use instead of the robot's :attr:`base_values`.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n) or (n,) joint accelerations (rad/s²).
         """
         self._require(elastic=False, what="forward_dynamics")
         zeros = np.zeros_like(np.asarray(qd, dtype=float))
@@ -299,62 +312,38 @@ class DynamicModel:
         rhs = np.asarray(tau, dtype=float) - bias
         return np.linalg.solve(mass, rhs[..., None])[..., 0]
 
-    def forward_dynamics_elastic(self, q, qd, theta, thetad, tau_m, tau_ext=None, params=None):
-        """Link and motor accelerations (q̈, θ̈) of the elastic model (2)–(3).
-
-        q̈ = M⁻¹ (τ_ext − C q̇ − G − τ_fa − K (q − θ)), θ̈ = J_mot⁻¹ (τ_m − τ_fm + K (q − θ)).
-        """
-        self._require(elastic=True, what="forward_dynamics_elastic")
-        zeros = np.zeros_like(np.asarray(qd, dtype=float))
-        tau_ext = zeros if tau_ext is None else np.asarray(tau_ext, dtype=float)
-        link_bias = self.link_torque(q, qd, zeros, theta, params)
-        motor_bias = self.motor_torque(q, theta, thetad, zeros, params)
-        inertia, _ = self.drive_constants(params)
-        qdd = np.linalg.solve(self.mass_matrix(q, params), (tau_ext - link_bias)[..., None])[..., 0]
-        return qdd, (np.asarray(tau_m, dtype=float) - motor_bias) / inertia
-
-    def link_torque(self, q, qd, qdd, theta, params=None) -> np.ndarray:
-        """Left-hand side of the link equation (2): M q̈ + C q̇ + G + τ_fa + K (q − θ) (= τ_ext)."""
-        self._require(elastic=True, what="link_torque")
-        return self._call(
-            "link_torque",
-            ("q", "qd", "qdd", "theta"),
-            (q, qd, qdd, theta),
-            params=params,
-            shape=(self.n,),
-        )
-
-    def motor_torque(self, q, theta, thetad, thetadd, params=None) -> np.ndarray:
-        """Left-hand side of the motor equation (3): J_mot θ̈ + τ_fm − K (q − θ) (= τ_m)."""
-        self._require(elastic=True, what="motor_torque")
-        return self._call(
-            "motor_torque",
-            ("q", "theta", "thetad", "thetadd"),
-            (q, theta, thetad, thetadd),
-            params=params,
-            shape=(self.n,),
-        )
-
-    def total_torque(self, q, qd, qdd, theta, thetad, thetadd, params=None) -> np.ndarray:
-        """Left-hand side of the summed equation (4) (= τ_m + τ_ext): (2) plus (3)."""
-        return self.link_torque(q, qd, qdd, theta, params) + self.motor_torque(
-            q, theta, thetad, thetadd, params
-        )
-
     def standard_regressor(self, *states) -> np.ndarray:
-        """The standard regressor ∂τ/∂X: (N, n, n_s) rigid, (N, 2n, n_s) elastic.
+        """The standard regressor ∂τ/∂X in the standard parameters X.
 
-        States are ``(q, qd, qdd)`` for the rigid model and ``(q, qd, qdd, theta, thetad,
-        thetadd)`` for the elastic one.
+        Parameters
+        ----------
+        *states : array_like
+            ``q, qd, qdd`` (rigid) or ``q, qd, qdd, theta, thetad, thetadd`` (elastic), each
+            (N, n) or (n,), in rad, rad/s, rad/s².
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n, n_s) rigid, (N, 2n, n_s) elastic: rows of τ of (1), or of (2) then (3).
         """
         return self._regressor("standard_regressor", states, len(self.standard_values))
 
     def regressor(self, *states) -> np.ndarray:
-        """The base regressor φ_rig of (5), (N, n, n_b), or φ_fl of (6), (N, 2n, n_b).
+        """The base regressor φ_rig of (5) or φ_fl of (6).
 
         Rigid: ``regressor(q, qd, qdd)``, with φ_rig χ = τ_m + τ_ext. Elastic:
         ``regressor(q, qd, qdd, theta, thetad, thetadd)``, whose first n rows times χ_fl give the
         link equation (2) (zero without external torque) and last n rows the motor torque (3).
+
+        Parameters
+        ----------
+        *states : array_like
+            The states, each (N, n) or (n,), in rad, rad/s, rad/s².
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n, n_b) rigid or (N, 2n, n_b) elastic.
         """
         return self._regressor("regressor", states, self.n_b)
 

@@ -18,7 +18,7 @@ from filters.errors import ConfigError
 class Estimate:
     """Identified base parameters with their covariance (paper (7)–(8)).
 
-    Attributes
+    Parameters
     ----------
     names : tuple of str
         Base parameter names.
@@ -38,9 +38,9 @@ class Estimate:
         The robot's name.
     n_rows : int
         Rows of the observation matrix.
-    true_values : numpy.ndarray or None
+    true_values : numpy.ndarray or None, optional
         (n_b,) true base parameters when the data are simulated.
-    metadata : dict
+    metadata : dict, optional
         Free-form provenance (trajectory, seed, conditioning) kept with the record.
     """
 
@@ -73,7 +73,14 @@ class Estimate:
         return None if self.true_values is None else self.values - self.true_values
 
     def to_frame(self) -> pd.DataFrame:
-        """One row per base parameter: value, σ, %σ and, when known, the true value and error."""
+        """Return the record as a table of the base parameters.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per base parameter (index ``parameter``): value, σ, %σ (8) and, when known,
+            the true value, the error δχ (7) and the error in σ.
+        """
         frame = pd.DataFrame(
             {"value": self.values, "std": self.std, "percent_std": self.percent_std},
             index=pd.Index(self.names, name="parameter"),
@@ -85,7 +92,13 @@ class Estimate:
         return frame
 
     def to_dict(self) -> dict:
-        """A JSON-serializable dictionary of the record."""
+        """Return a JSON-serializable dictionary of the record.
+
+        Returns
+        -------
+        dict
+            One key per field, arrays as (nested) lists.
+        """
         return {
             "names": list(self.names),
             "values": self.values.tolist(),
@@ -101,7 +114,18 @@ class Estimate:
         }
 
     def save(self, path: str | Path) -> Path:
-        """Write the record as JSON, atomically (a temporary file renamed into place)."""
+        """Write the record as JSON, atomically (a temporary file renamed into place).
+
+        Parameters
+        ----------
+        path : str or Path
+            The JSON file; its folder is created if needed.
+
+        Returns
+        -------
+        Path
+            ``path`` as a :class:`~pathlib.Path`.
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         descriptor, temporary = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
@@ -117,6 +141,16 @@ class Estimate:
     @classmethod
     def load(cls, path: str | Path) -> Estimate:
         """Read a record written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or Path
+            The JSON file.
+
+        Returns
+        -------
+        Estimate
+            The record.
 
         Raises
         ------

@@ -1,197 +1,30 @@
-"""Exciting trajectories for identification: Fourier series (Swevers et al. 1997), fitted to the
-joint limits and optimized with CasADi/IPOPT for the conditioning of the observation matrix.
+"""Exciting trajectories for identification, optimized with CasADi/IPOPT for the conditioning of
+the observation matrix.
 
-Each joint follows q_j(t) = q0_j + Σ_l [a_jl sin(l ω_f t) − b_jl cos(l ω_f t)]/(l ω_f), so that
-q̇_j = Σ_l a_jl cos(l ω_f t) + b_jl sin(l ω_f t): periodic, smooth, and linear in the
-coefficients c = (q0, a, b), which makes position, velocity and acceleration limits at sample
-times linear constraints. The criterion is nonlinear in c through the base regressor.
+The trajectories are Fourier series (:mod:`identification.fourier`, Swevers et al. 1997), linear
+in their coefficients c = (q0, a, b), so that position, velocity and acceleration limits at
+sample times are linear constraints. The criterion is nonlinear in c through the base
+regressor (5).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Literal
 
 import casadi as ca
 import numpy as np
 
 from filters.errors import ConfigError
-from identification.samples import TrajectorySamples
+from identification.fourier import (
+    FourierTrajectory,
+    JointLimits,
+    random_fourier_trajectory,
+    shrink_to_limits,
+)
 
 Criterion = Literal["condition", "d-optimality"]
-
-DEFAULT_ACCELERATION_LIMIT = 10.0
-"""rad/s², per joint, when no acceleration limits are given (robot files carry none)."""
-
-
-@dataclass(frozen=True)
-class FourierTrajectory:
-    """A periodic Fourier-series joint trajectory.
-
-    Attributes
-    ----------
-    base_frequency : float
-        ω_f / 2π (Hz); the period is 1/base_frequency.
-    offsets : numpy.ndarray
-        (n,) q0 (rad).
-    sine, cosine : numpy.ndarray
-        (n, L) coefficients a_jl, b_jl (rad/s).
-    """
-
-    base_frequency: float
-    offsets: np.ndarray
-    sine: np.ndarray
-    cosine: np.ndarray
-
-    @property
-    def harmonics(self) -> int:
-        """Number of harmonics L."""
-        return self.sine.shape[1]
-
-    @property
-    def period(self) -> float:
-        """Period 1/f (s)."""
-        return 1.0 / self.base_frequency
-
-    def basis(self, timepts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per-harmonic basis (K, L) of q, q̇, q̈ for the sine and the cosine coefficients.
-
-        Returns ``(position, velocity, acceleration)``, each of shape (2, K, L): index 0 the
-        weights of a_jl, index 1 those of b_jl.
-        """
-        omega = 2.0 * np.pi * self.base_frequency * np.arange(1, self.harmonics + 1)
-        phase = np.outer(np.asarray(timepts, dtype=float), omega)
-        sin, cos = np.sin(phase), np.cos(phase)
-        position = np.stack([sin / omega, -cos / omega])
-        velocity = np.stack([cos, sin])
-        acceleration = np.stack([-sin * omega, cos * omega])
-        return position, velocity, acceleration
-
-    def evaluate(self, timepts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q, q̇, q̈) at the times ``timepts`` (s), each (K, n)."""
-        position, velocity, acceleration = self.basis(timepts)
-
-        def combine(basis):
-            return basis[0] @ self.sine.T + basis[1] @ self.cosine.T
-
-        return self.offsets + combine(position), combine(velocity), combine(acceleration)
-
-    def sample(self, timepts: np.ndarray) -> TrajectorySamples:
-        """The trajectory on ``timepts`` as a record (the closed loop's trajectory interface)."""
-        timepts = np.asarray(timepts, dtype=float)
-        return TrajectorySamples(timepts, *self.evaluate(timepts))
-
-    def coefficients(self) -> np.ndarray:
-        """The flat vector c = (q0, a, b)."""
-        return np.concatenate([self.offsets, self.sine.ravel(), self.cosine.ravel()])
-
-    def with_coefficients(self, vector: np.ndarray) -> FourierTrajectory:
-        """The same trajectory shape with coefficients c = (q0, a, b)."""
-        n, count = self.offsets.size, self.sine.size
-        return replace(
-            self,
-            offsets=vector[:n].copy(),
-            sine=vector[n : n + count].reshape(self.sine.shape).copy(),
-            cosine=vector[n + count :].reshape(self.cosine.shape).copy(),
-        )
-
-
-@dataclass(frozen=True)
-class JointLimits:
-    """Limits an exciting trajectory must respect, per joint (rad, rad/s, rad/s²)."""
-
-    q_min: np.ndarray
-    q_max: np.ndarray
-    qd_max: np.ndarray
-    qdd_max: np.ndarray
-
-    @classmethod
-    def from_robot(cls, robot, *, qdd_max=DEFAULT_ACCELERATION_LIMIT, margin: float = 0.9):
-        """The robot's position and velocity limits shrunk by ``margin``; an infinite velocity
-        limit becomes 2 rad/s (a documented default for files without one)."""
-        qd_max = np.where(np.isfinite(robot.qd_max), robot.qd_max, 2.0)
-        centre = robot.q_limits.mean(axis=1)
-        half = 0.5 * np.diff(robot.q_limits, axis=1)[:, 0] * margin
-        return cls(
-            q_min=centre - half,
-            q_max=centre + half,
-            qd_max=margin * qd_max,
-            qdd_max=margin * np.broadcast_to(np.asarray(qdd_max, dtype=float), centre.shape),
-        )
-
-
-def random_fourier_trajectory(
-    n: int, *, harmonics: int = 5, base_frequency: float = 0.1, limits: JointLimits, seed: int
-) -> FourierTrajectory:
-    """A seeded random Fourier trajectory, centred in the position ranges and fitted to limits."""
-    rng = np.random.default_rng(seed)
-    trajectory = FourierTrajectory(
-        base_frequency=base_frequency,
-        offsets=0.5 * (limits.q_min + limits.q_max),
-        sine=rng.uniform(-1.0, 1.0, size=(n, harmonics)),
-        cosine=rng.uniform(-1.0, 1.0, size=(n, harmonics)),
-    )
-    return fit_to_limits(trajectory, limits)
-
-
-def _sample_times(trajectory: FourierTrajectory, count: int) -> np.ndarray:
-    return np.arange(count) * trajectory.period / count
-
-
-def fit_to_limits(
-    trajectory: FourierTrajectory, limits: JointLimits, *, samples: int = 400
-) -> FourierTrajectory:
-    """Shift each joint to the centre of its range and scale its coefficients so that position,
-    velocity and acceleration stay within the limits (checked on ``samples`` points a period)."""
-    q, qd, qdd = trajectory.evaluate(_sample_times(trajectory, samples))
-    centre = 0.5 * (limits.q_min + limits.q_max)
-    swing = np.max(np.abs(q - trajectory.offsets), axis=0)
-    ratios = np.stack(
-        [
-            swing / (0.5 * (limits.q_max - limits.q_min)),
-            np.max(np.abs(qd), axis=0) / limits.qd_max,
-            np.max(np.abs(qdd), axis=0) / limits.qdd_max,
-        ]
-    )
-    scale = 1.0 / np.maximum(np.max(ratios, axis=0), 1e-12)
-    return replace(
-        trajectory,
-        offsets=centre,
-        sine=trajectory.sine * scale[:, None],
-        cosine=trajectory.cosine * scale[:, None],
-    )
-
-
-def shrink_to_limits(
-    trajectory: FourierTrajectory, limits: JointLimits, *, samples: int = 4000
-) -> FourierTrajectory:
-    """Scale each joint's coefficients about its offset, by the largest factor ≤ 1 that keeps
-    position, velocity and acceleration within the limits on ``samples`` points of a period.
-
-    The optimization enforces the limits at its sample points only; this closes the gaps between
-    them. Scaling keeps q̇(0) = q̈(0) = 0.
-    """
-    q, qd, qdd = trajectory.evaluate(_sample_times(trajectory, samples))
-    swing = q - trajectory.offsets
-    with np.errstate(divide="ignore", invalid="ignore"):
-        room = np.where(
-            swing > 0, limits.q_max - trajectory.offsets, limits.q_min - trajectory.offsets
-        )
-        ratios = np.where(swing != 0, room / swing, np.inf)
-    scale = np.minimum.reduce(
-        [
-            np.ones(q.shape[1]),
-            np.min(ratios, axis=0),
-            limits.qd_max / np.max(np.abs(qd), axis=0),
-            limits.qdd_max / np.max(np.abs(qdd), axis=0),
-        ]
-    )
-    return replace(
-        trajectory,
-        sine=trajectory.sine * scale[:, None],
-        cosine=trajectory.cosine * scale[:, None],
-    )
 
 
 def _criterion_and_gradient(matrix: np.ndarray, criterion: Criterion):
@@ -269,7 +102,7 @@ class _Gradient(ca.Callback):
 class ExcitationResult:
     """An optimized exciting trajectory and the criterion before and after.
 
-    Attributes
+    Parameters
     ----------
     trajectory, start : FourierTrajectory
         The optimized trajectory and the seeded start.
@@ -293,8 +126,23 @@ class ExcitationResult:
 
 
 def scaled_condition_number(model, trajectory: FourierTrajectory, *, samples: int = 100) -> float:
-    """cond of the base observation matrix (columns scaled to unit norm) along one period."""
-    q, qd, qdd = trajectory.evaluate(_sample_times(trajectory, samples))
+    """Return the condition number of the column-normalized base observation matrix.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        A rigid model; W stacks its base regressor (5).
+    trajectory : FourierTrajectory
+        The trajectory, sampled on one period.
+    samples : int, optional
+        Points of the period stacked into W.
+
+    Returns
+    -------
+    float
+        cond(W_s), W_s = W with its columns scaled to unit norm.
+    """
+    q, qd, qdd = trajectory.evaluate(trajectory.sample_times(samples))
     matrix = model.regressor(q, qd, qdd).reshape(-1, model.n_b)
     return float(np.linalg.cond(matrix / np.linalg.norm(matrix, axis=0)))
 
@@ -335,6 +183,17 @@ def optimize_excitation(
         Seed of the random start.
     progress : callable, optional
         Called as ``progress(evaluations, max_iterations)`` after each gradient evaluation.
+
+    Returns
+    -------
+    ExcitationResult
+        The optimized trajectory (or the start, when the optimization ended worse), with the
+        criterion before and after.
+
+    Raises
+    ------
+    ConfigError
+        If ``samples`` points give fewer rows than base parameters.
     """
     if samples * model.n <= model.n_b:
         raise ConfigError(f"samples = {samples}: need more than {model.n_b / model.n:.0f}")
@@ -342,7 +201,7 @@ def optimize_excitation(
     start = random_fourier_trajectory(
         model.n, harmonics=harmonics, base_frequency=base_frequency, limits=limits, seed=seed
     )
-    timepts = _sample_times(start, samples)
+    timepts = start.sample_times(samples)
     position, velocity, acceleration = start.basis(timepts)
     maps = _state_maps(model.n, harmonics, position, velocity, acceleration)
     evaluations = [0]

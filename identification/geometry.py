@@ -14,19 +14,52 @@ from identification.robot import DHRow
 
 
 def rotation_about_x(angle: float) -> np.ndarray:
-    """(3, 3) rotation by ``angle`` (rad) about the x axis."""
+    """Rotation by ``angle`` about the x axis.
+
+    Parameters
+    ----------
+    angle : float
+        Rotation angle (rad).
+
+    Returns
+    -------
+    numpy.ndarray
+        (3, 3) rotation matrix.
+    """
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def rotation_about_z(angle: float) -> np.ndarray:
-    """(3, 3) rotation by ``angle`` (rad) about the z axis."""
+    """Rotation by ``angle`` about the z axis.
+
+    Parameters
+    ----------
+    angle : float
+        Rotation angle (rad).
+
+    Returns
+    -------
+    numpy.ndarray
+        (3, 3) rotation matrix.
+    """
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def rotation_from_rpy(rpy: Sequence[float]) -> np.ndarray:
-    """(3, 3) rotation Rz(yaw) Ry(pitch) Rx(roll) from ``(roll, pitch, yaw)`` (rad)."""
+    """Rotation Rz(yaw) Ry(pitch) Rx(roll) from roll, pitch and yaw angles.
+
+    Parameters
+    ----------
+    rpy : sequence of float
+        ``(roll, pitch, yaw)`` (rad).
+
+    Returns
+    -------
+    numpy.ndarray
+        (3, 3) rotation matrix.
+    """
     roll, pitch, yaw = rpy
     cp, sp = np.cos(pitch), np.sin(pitch)
     about_y = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
@@ -38,6 +71,11 @@ def placement_from_modified_dh(row: DHRow) -> tuple[np.ndarray, np.ndarray]:
 
     Frame j is reached by Rot(x, α_j) Trans(x, d_j) Rot(z, θ_j) Trans(z, r_j); the joint then
     rotates about the z axis of frame j, so frame j is the link's body frame itself.
+
+    Parameters
+    ----------
+    row : DHRow
+        The table row of joint j.
 
     Returns
     -------
@@ -58,6 +96,18 @@ def link_frame_in_body_frame(row: DHRow) -> tuple[np.ndarray, np.ndarray]:
     In standard DH the joint j rotates about z_{j−1}; the body frame of joint j is frame j−1
     turned by q_j, and link frame j follows it by Rot(z, θ_j) Trans(z, d_j) Trans(x, a_j)
     Rot(x, α_j).
+
+    Parameters
+    ----------
+    row : DHRow
+        The table row of joint j.
+
+    Returns
+    -------
+    rotation : numpy.ndarray
+        (3, 3) rotation of link frame j in the body frame of joint j.
+    translation : numpy.ndarray
+        (3,) origin of link frame j in the body frame of joint j (m).
     """
     rot_z = rotation_about_z(row.theta)
     rotation = rot_z @ rotation_about_x(row.alpha)
@@ -72,6 +122,17 @@ def placements_from_standard_dh(
 
     The body frame of joint 1 is frame 0; the body frame of joint j > 1 sits in the body frame
     of joint j−1 where link frame j−1 does (:func:`link_frame_in_body_frame` of row j−1).
+
+    Parameters
+    ----------
+    rows : sequence of DHRow
+        The standard-DH table, joint 1 first.
+
+    Returns
+    -------
+    list of tuple of numpy.ndarray
+        Per joint, the (3, 3) rotation and the (3,) translation (m) of its body frame in the
+        previous one.
     """
     placements = [(np.eye(3), np.zeros(3))]
     placements += [link_frame_in_body_frame(row) for row in rows[:-1]]
@@ -103,12 +164,34 @@ def inertial_from_com(mass: float, com: Sequence[float], inertia_com: np.ndarray
 
 
 def tensor_entries(tensor: np.ndarray) -> np.ndarray:
-    """The six entries ``XX XY XZ YY YZ ZZ`` of a symmetric (3, 3) tensor."""
+    """The six entries ``XX XY XZ YY YZ ZZ`` of a symmetric (3, 3) tensor.
+
+    Parameters
+    ----------
+    tensor : numpy.ndarray
+        (3, 3) symmetric tensor (kg·m² for an inertia).
+
+    Returns
+    -------
+    numpy.ndarray
+        (6,) entries.
+    """
     return tensor[[0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2]]
 
 
 def tensor_from_entries(entries: Sequence[float]) -> np.ndarray:
-    """Symmetric (3, 3) tensor from its six entries ``XX XY XZ YY YZ ZZ``."""
+    """Symmetric (3, 3) tensor from its six entries ``XX XY XZ YY YZ ZZ``.
+
+    Parameters
+    ----------
+    entries : sequence of float
+        (6,) entries.
+
+    Returns
+    -------
+    numpy.ndarray
+        (3, 3) symmetric tensor.
+    """
     xx, xy, xz, yy, yz, zz = entries
     return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
 
@@ -120,6 +203,20 @@ def transform_inertial(
 
     With h the first moment in F, J_F the inertia about F's origin: h_B = m p + R h and
     J_B = R J_F Rᵀ + m (|p|² 1 − p pᵀ) + 2 (p·R h) 1 − p (R h)ᵀ − (R h) pᵀ. Valid for m = 0.
+
+    Parameters
+    ----------
+    inertial : numpy.ndarray
+        (10,) ``XX … M`` about the origin of F, in F's axes.
+    rotation : numpy.ndarray
+        (3, 3) rotation R of F in B.
+    translation : numpy.ndarray
+        (3,) origin p of F in B (m).
+
+    Returns
+    -------
+    numpy.ndarray
+        (10,) ``XX … M`` about the origin of B, in B's axes.
     """
     mass = inertial[9]
     first_moment = rotation @ inertial[6:9]
@@ -138,6 +235,16 @@ def inertia_about_com(inertial: np.ndarray) -> np.ndarray:
     """(3, 3) inertia about the centre of mass from standard parameters (inverse parallel axis).
 
     For a massless link the inertia about the origin is returned.
+
+    Parameters
+    ----------
+    inertial : numpy.ndarray
+        (10,) ``XX … M`` about a frame's origin.
+
+    Returns
+    -------
+    numpy.ndarray
+        (3, 3) inertia tensor about the centre of mass, in the frame's axes (kg·m²).
     """
     mass = inertial[9]
     inertia_origin = tensor_from_entries(inertial[:6])
@@ -152,7 +259,19 @@ def physical_inconsistency(inertial: np.ndarray, *, tolerance: float = 1e-12) ->
 
     Checks: a non-negative mass; a zero first moment when the mass is zero; an inertia about the
     centre of mass that is positive semi-definite and whose principal moments satisfy the
-    triangle inequality I_a + I_b ≥ I_c. ``tolerance`` is relative to the largest moment.
+    triangle inequality I_a + I_b ≥ I_c.
+
+    Parameters
+    ----------
+    inertial : numpy.ndarray
+        (10,) ``XX … M`` about a frame's origin.
+    tolerance : float, optional
+        Slack of the moment checks, relative to the largest principal moment (at least 1).
+
+    Returns
+    -------
+    str or None
+        The first check that fails, with its values; None for consistent parameters.
     """
     mass = inertial[9]
     if mass < 0.0:

@@ -33,7 +33,7 @@ class IdentificationError(WorkbenchError, ValueError):
 class ObservationProblem:
     """A stacked linear identification problem y = W χ + ρ.
 
-    Attributes
+    Parameters
     ----------
     matrix : numpy.ndarray
         (m, n_b) observation matrix W.
@@ -43,13 +43,13 @@ class ObservationProblem:
         (m,) index of the equation of each row (0 … rows_per_sample − 1).
     names : tuple of str
         Base parameter names.
-    model : str
+    model : str, optional
         ``"rigid"`` or ``"elastic"``.
-    robot : str
+    robot : str, optional
         Robot name.
-    true_values : numpy.ndarray or None
+    true_values : numpy.ndarray or None, optional
         The true base parameters when the data are simulated.
-    metadata : dict
+    metadata : dict, optional
         Provenance carried into the estimate.
     """
 
@@ -82,6 +82,11 @@ def observation_problem(model, states, torque, *, metadata=None) -> ObservationP
         (N, n) motor torques τ_m.
     metadata : dict, optional
         Provenance kept with the estimate.
+
+    Returns
+    -------
+    ObservationProblem
+        W and y stacked sample by sample, with the true base parameters of ``model``.
     """
     regressor = model.regressor(*states)
     count, rows, _ = regressor.shape
@@ -102,6 +107,13 @@ def observation_problem(model, states, torque, *, metadata=None) -> ObservationP
 
 def check_problem(problem: ObservationProblem, *, rows_per_sample: int | None = None) -> None:
     """Refuse problems that cannot identify every base parameter.
+
+    Parameters
+    ----------
+    problem : ObservationProblem
+        The problem.
+    rows_per_sample : int, optional
+        Equations per sample; by default the largest equation index plus one.
 
     Raises
     ------
@@ -157,6 +169,25 @@ def solve_least_squares(matrix: np.ndarray, target: np.ndarray) -> tuple[np.ndar
 
     The columns are scaled to unit norm before forming the normal equations, which CasADi's QR
     linear solver then solves; the inverse is formed the same way.
+
+    Parameters
+    ----------
+    matrix : numpy.ndarray
+        (m, p) observation matrix W.
+    target : numpy.ndarray
+        (m,) observed left-hand sides.
+
+    Returns
+    -------
+    values : numpy.ndarray
+        (p,) least-squares solution χ.
+    inverse : numpy.ndarray
+        (p, p) (WᵀW)⁻¹, symmetrized.
+
+    Raises
+    ------
+    NumericalError
+        When the solution is not finite (a singular W).
     """
     scale = np.linalg.norm(matrix, axis=0)
     scale[scale == 0.0] = 1.0
@@ -177,7 +208,19 @@ def solve_least_squares(matrix: np.ndarray, target: np.ndarray) -> tuple[np.ndar
 class Estimator(Protocol):
     """A least-squares strategy: ``estimate(problem) -> Estimate``."""
 
-    def estimate(self, problem: ObservationProblem) -> Estimate: ...
+    def estimate(self, problem: ObservationProblem) -> Estimate:
+        """Estimate the base parameters and their covariance.
+
+        Parameters
+        ----------
+        problem : ObservationProblem
+            The stacked problem.
+
+        Returns
+        -------
+        Estimate
+            χ*, its covariance and quality figures.
+        """
 
 
 def _record(problem, values, covariance, residual, method, extra=None) -> Estimate:
@@ -205,7 +248,25 @@ class OrdinaryLeastSquares:
     """Ordinary least squares with covariance σ² (WᵀW)⁻¹, σ² = ‖ρ‖²/(m − n_b) (paper §II-B)."""
 
     def estimate(self, problem: ObservationProblem) -> Estimate:
-        """Estimate χ* and its covariance (see the module docstring)."""
+        """Estimate χ* and its covariance σ² (WᵀW)⁻¹ (see the module docstring).
+
+        Parameters
+        ----------
+        problem : ObservationProblem
+            The stacked problem.
+
+        Returns
+        -------
+        Estimate
+            Method ``"ols"``.
+
+        Raises
+        ------
+        IdentificationError
+            When the problem cannot identify every base parameter (:func:`check_problem`).
+        NumericalError
+            When the solution is not finite.
+        """
         check_problem(problem)
         values, inverse = solve_least_squares(problem.matrix, problem.torque)
         residual = problem.torque - problem.matrix @ values
@@ -226,7 +287,18 @@ class WeightedLeastSquares:
     """
 
     def equation_std(self, problem: ObservationProblem) -> np.ndarray:
-        """σ_j of every equation (see the class docstring)."""
+        """Return σ_j of every equation (see the class docstring).
+
+        Parameters
+        ----------
+        problem : ObservationProblem
+            The stacked problem.
+
+        Returns
+        -------
+        numpy.ndarray
+            (rows_per_sample,) standard deviations (N·m), floored at 1e-12 times the largest.
+        """
         overall = None
         stds = []
         for j in range(int(problem.equation.max()) + 1):
@@ -249,7 +321,25 @@ class WeightedLeastSquares:
         return np.maximum(stds, floor)
 
     def estimate(self, problem: ObservationProblem) -> Estimate:
-        """Estimate χ* and its covariance on the weighted system."""
+        """Estimate χ* and its covariance on the weighted system.
+
+        Parameters
+        ----------
+        problem : ObservationProblem
+            The stacked problem.
+
+        Returns
+        -------
+        Estimate
+            Method ``"wls"``, with the σ_j in its metadata (``equation_std``).
+
+        Raises
+        ------
+        IdentificationError
+            When the problem cannot identify every base parameter (:func:`check_problem`).
+        NumericalError
+            When a solution is not finite.
+        """
         check_problem(problem)
         stds = self.equation_std(problem)
         weights = 1.0 / stds[problem.equation]
@@ -272,6 +362,18 @@ def estimate(problem: ObservationProblem, *, method: Estimator | None = None) ->
         From :func:`observation_problem`.
     method : Estimator, optional
         :class:`WeightedLeastSquares` (default) or :class:`OrdinaryLeastSquares`.
+
+    Returns
+    -------
+    Estimate
+        χ*, its covariance (%σ (8)) and, for simulated data, the errors δχ (7).
+
+    Raises
+    ------
+    IdentificationError
+        When the problem cannot identify every base parameter (:func:`check_problem`).
+    NumericalError
+        When the solution is not finite.
     """
     return (method or WeightedLeastSquares()).estimate(problem)
 
@@ -280,7 +382,7 @@ def estimate(problem: ObservationProblem, *, method: Estimator | None = None) ->
 class CrossValidation:
     """Torque prediction error of an estimate on another trajectory, per equation.
 
-    Attributes
+    Parameters
     ----------
     rms : numpy.ndarray
         (rows_per_sample,) RMS prediction error (N·m).
@@ -293,7 +395,20 @@ class CrossValidation:
 
 
 def cross_validate(estimate_: Estimate, problem: ObservationProblem) -> CrossValidation:
-    """Predict the torques of ``problem`` with ``estimate_`` and measure the error per equation."""
+    """Predict the torques of ``problem`` with ``estimate_`` and measure the error per equation.
+
+    Parameters
+    ----------
+    estimate_ : Estimate
+        The estimate to validate.
+    problem : ObservationProblem
+        Observations of another trajectory.
+
+    Returns
+    -------
+    CrossValidation
+        RMS and relative prediction errors per equation.
+    """
     residual = problem.torque - problem.matrix @ estimate_.values
     equations = range(int(problem.equation.max()) + 1)
     rms = np.array([np.sqrt(np.mean(residual[problem.equation == j] ** 2)) for j in equations])

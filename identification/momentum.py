@@ -61,8 +61,11 @@ class MomentumModel:
 
     @property
     def functions(self) -> dict[str, ca.Function]:
-        """The CasADi functions ``momentum_values(q, v, χ) -> (p, β)`` and
-        ``momentum_terms(q, v, χ) -> (Y_p, Y_u, ∂p/∂v, ∂p/∂q)``."""
+        """The CasADi functions of the momentum and its regressors, by name.
+
+        ``momentum_values(q, v, χ) -> (p, β)`` and
+        ``momentum_terms(q, v, χ) -> (Y_p, Y_u, ∂p/∂v, ∂p/∂q)``.
+        """
         return self._symbolic[0]
 
     @property
@@ -125,12 +128,28 @@ class MomentumModel:
     def values(self, q, qd, thetad=None, params=None) -> tuple[np.ndarray, np.ndarray]:
         """The momentum p and the momentum input β (``u = τ_m + β``), each (N, n).
 
+        Parameters
+        ----------
+        q, qd : array_like
+            (N, n) or (n,) joint positions (rad) and velocities (rad/s).
+        thetad : array_like, optional
+            (N, n) or (n,) motor velocities after the reduction (rad/s); required for an
+            elastic model, ignored for a rigid one.
+        params : array_like, optional
+            (n_b,) base parameters χ*; the model's :attr:`DynamicModel.base_values` by default.
+
         Returns
         -------
         p : numpy.ndarray
             M_rig q̇ (rigid) or M q̇ + J_mot θ̇ (elastic), N·m·s.
         beta : numpy.ndarray
             Cᵀ q̇ − G − τ_f (rigid) or Cᵀ q̇ − G − τ_fa − τ_fm (elastic), N·m.
+
+        Raises
+        ------
+        DimensionError
+            When a state or ``params`` has the wrong shape, or an elastic model gets no
+            ``thetad``.
         """
         inputs, count, single = self._inputs(q, qd, thetad, params)
         p, beta = self._evaluate("momentum_values", inputs, count)
@@ -138,6 +157,16 @@ class MomentumModel:
 
     def terms(self, q, qd, thetad=None, params=None) -> tuple[np.ndarray, ...]:
         """Regressors and velocity Jacobians along the samples, in one evaluation.
+
+        Parameters
+        ----------
+        q, qd : array_like
+            (N, n) or (n,) joint positions (rad) and velocities (rad/s).
+        thetad : array_like, optional
+            (N, n) or (n,) motor velocities after the reduction (rad/s); required for an
+            elastic model, ignored for a rigid one.
+        params : array_like, optional
+            (n_b,) base parameters χ*; the model's :attr:`DynamicModel.base_values` by default.
 
         Returns
         -------
@@ -151,6 +180,12 @@ class MomentumModel:
             (N, n, n) J = ∂p/∂q, with ``params``. Since (Cᵀq̇)_i = ½ q̇ᵀ (∂M/∂q_i) q̇, the velocity
             sensitivity of the momentum input is ∂β/∂q̇ = Jᵀ − F_v (− F_va elastic; and
             ∂β/∂θ̇ = −F_vm), Coulomb friction aside: far cheaper than differentiating β.
+
+        Raises
+        ------
+        DimensionError
+            When a state or ``params`` has the wrong shape, or an elastic model gets no
+            ``thetad``.
         """
         inputs, count, single = self._inputs(q, qd, thetad, params)
         outputs = self._evaluate("momentum_terms", inputs, count)
@@ -159,7 +194,27 @@ class MomentumModel:
         return tuple(s[0] for s in shaped) if single else tuple(shaped)
 
     def regressors(self, q, qd, thetad=None) -> tuple[np.ndarray, np.ndarray]:
-        """(Y_p, Y_u), each (N, n, n_b): p = Y_p χ and β = Y_u χ exactly."""
+        """Return the regressors (Y_p, Y_u), with p = Y_p χ and β = Y_u χ exactly.
+
+        Parameters
+        ----------
+        q, qd : array_like
+            (N, n) or (n,) joint positions (rad) and velocities (rad/s).
+        thetad : array_like, optional
+            (N, n) or (n,) motor velocities after the reduction (rad/s); required for an
+            elastic model, ignored for a rigid one.
+
+        Returns
+        -------
+        momentum_regressor, input_regressor : numpy.ndarray
+            (N, n, n_b) each.
+
+        Raises
+        ------
+        DimensionError
+            When a state or ``params`` has the wrong shape, or an elastic model gets no
+            ``thetad``.
+        """
         momentum_regressor, input_regressor, _, _ = self.terms(q, qd, thetad)
         return momentum_regressor, input_regressor
 

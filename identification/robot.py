@@ -28,7 +28,7 @@ Convention = Literal["modified", "standard"]
 class DHRow:
     """One row of a Denavit–Hartenberg table, as written in the robot file.
 
-    Attributes
+    Parameters
     ----------
     convention : {"modified", "standard"}
         ``"modified"``: Khalil–Kleinfinger, frame j from frame j−1 by Rot(x, alpha) Trans(x, d)
@@ -55,7 +55,7 @@ class DHRow:
 class ElasticData:
     """Elastic-joint data of one joint (model (2)–(3) of the paper).
 
-    Attributes
+    Parameters
     ----------
     K : float
         Joint stiffness (N·m/rad).
@@ -76,7 +76,7 @@ class ElasticData:
 class Joint:
     """One revolute joint and the link it moves.
 
-    Attributes
+    Parameters
     ----------
     name : str
         Joint name (``"1"`` … by default).
@@ -96,7 +96,7 @@ class Joint:
         Torque saturation (N·m); ``inf`` when none.
     dh : DHRow
         The table row it was made from, kept for reference implementations and reports.
-    elastic : ElasticData or None
+    elastic : ElasticData or None, optional
         Elastic data when the robot file has them.
     """
 
@@ -118,7 +118,7 @@ class Joint:
 class Robot:
     """A serial robot with revolute joints, as the dynamic model needs it.
 
-    Attributes
+    Parameters
     ----------
     name : str
         Catalog name or the robot file's ``name``.
@@ -128,9 +128,9 @@ class Robot:
         (3,) gravity acceleration in the world frame (m/s²), e.g. ``[0, 0, -9.81]``.
     base_rotation, base_translation : numpy.ndarray
         Placement of the base frame 0 in the world frame.
-    source : pathlib.Path or None
+    source : pathlib.Path or None, optional
         The file the robot was read from.
-    pid_gains : dict
+    pid_gains : dict, optional
         Per-axis PID gains of the position controller when the file gives them (``kp``, ``ki``,
         ``kd`` arrays), else empty.
     """
@@ -163,9 +163,19 @@ class Robot:
 
         Parameters
         ----------
-        elastic : bool
+        elastic : bool, optional
             Rigid order per joint: ``XX … M, Ia, Fv, Fs`` (13). Elastic order per joint:
             ``XX … M, Ia, Fva, Fsa, K, Fvm, Fsm`` (16).
+
+        Returns
+        -------
+        numpy.ndarray
+            (13 n,) or (16 n,) standard parameters X in SI units.
+
+        Raises
+        ------
+        ConfigError
+            When ``elastic`` is asked and a joint has no elastic data.
         """
         rows = []
         for joint in self.joints:
@@ -182,7 +192,18 @@ class Robot:
         return np.concatenate(rows)
 
     def standard_parameter_names(self, *, elastic: bool = False) -> tuple[str, ...]:
-        """Names of :meth:`standard_parameters`, e.g. ``("XX1", …, "Fs6")``."""
+        """Return the names of :meth:`standard_parameters`.
+
+        Parameters
+        ----------
+        elastic : bool, optional
+            Names of the elastic order rather than the rigid one.
+
+        Returns
+        -------
+        tuple of str
+            The standard name suffixed by the joint number, e.g. ``("XX1", …, "Fs6")``.
+        """
         drive = ELASTIC_DRIVE_NAMES if elastic else RIGID_DRIVE_NAMES
         return tuple(
             f"{name}{j}" for j in range(1, self.n + 1) for name in (*INERTIAL_NAMES, *drive)

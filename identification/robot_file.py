@@ -69,6 +69,19 @@ CONTROLLER_KEYS = ("kp", "ki", "kd")
 class RobotFileError(ConfigError):
     """A robot description file is malformed or describes an impossible robot.
 
+    The message is prefixed by where the problem is: ``PATH, joint J, field 'F': MESSAGE``.
+
+    Parameters
+    ----------
+    path : str
+        The file (or ``"<mapping>"`` for in-memory descriptions).
+    message : str
+        What is wrong and what is accepted.
+    joint : str, optional
+        The joint concerned, when there is one.
+    field : str, optional
+        The offending key.
+
     Attributes
     ----------
     path : str
@@ -97,6 +110,11 @@ def read_robot_file(path: str | Path) -> Robot:
     path : str or pathlib.Path
         A TOML file in the format of this module.
 
+    Returns
+    -------
+    Robot
+        The robot, with ``source`` set to ``path``.
+
     Raises
     ------
     RobotFileError
@@ -115,7 +133,27 @@ def read_robot_file(path: str | Path) -> Robot:
 
 
 def robot_from_mapping(data: Mapping[str, Any], *, source: Path | None = None) -> Robot:
-    """Build a robot from the parsed content of a description file (see :func:`read_robot_file`)."""
+    """Build a robot from the parsed content of a description file (see :func:`read_robot_file`).
+
+    Parameters
+    ----------
+    data : mapping
+        The parsed TOML document.
+    source : pathlib.Path, optional
+        The file it was read from, named in error messages and kept as ``Robot.source``.
+
+    Returns
+    -------
+    Robot
+        The robot, its DH rows converted to placements and, for standard DH, its inertial
+        parameters moved to the body frames.
+
+    Raises
+    ------
+    RobotFileError
+        On unknown or missing keys, wrong lengths, non-finite numbers or physically impossible
+        inertias; the message names the joint and the field.
+    """
     reader = _Reader(str(source) if source is not None else "<mapping>")
     reader.check_keys(data, allowed=ROBOT_KEYS, required=("name", "gravity", "joint"))
     convention = data.get("convention", "modified")

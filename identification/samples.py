@@ -11,7 +11,7 @@ import numpy as np
 class TrajectorySamples:
     """A trajectory sampled on a time grid.
 
-    Attributes
+    Parameters
     ----------
     timepts : numpy.ndarray
         (N,) times (s).

@@ -23,7 +23,7 @@ ELASTIC_PER_JOINT = 16
 class SymbolicModel:
     """CasADi symbols and expressions of the dynamic model in the standard parameters X.
 
-    Attributes
+    Parameters
     ----------
     q, qd, qdd : casadi.SX
         (n,) joint positions, velocities, accelerations.
@@ -69,7 +69,13 @@ class SymbolicModel:
     elastic: bool
 
     def standard_regressor(self) -> ca.SX:
-        """The standard regressor ∂τ/∂X: exact, since τ is linear in X."""
+        """The standard regressor ∂τ/∂X: exact, since τ is linear in X.
+
+        Returns
+        -------
+        casadi.SX
+            (n, n_s) rigid or (2n, n_s) elastic.
+        """
         return ca.jacobian(self.torque, self.standard)
 
 
@@ -78,6 +84,18 @@ def christoffel_coriolis(mass_matrix: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
 
     Equivalent to C_ij = Σ_k ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k, for which
     Ṁ − 2C is skew-symmetric.
+
+    Parameters
+    ----------
+    mass_matrix : casadi.SX
+        (n, n) M(q).
+    q, qd : casadi.SX
+        (n,) joint position and velocity symbols.
+
+    Returns
+    -------
+    casadi.SX
+        (n, n) C(q, q̇) of (1).
     """
     n = q.numel()
     mass_dot = ca.reshape(ca.jacobian(ca.vec(mass_matrix), q) @ qd, n, n)
@@ -92,8 +110,13 @@ def build_symbolic_model(robot: Robot, *, elastic: bool = False) -> SymbolicMode
     ----------
     robot : Robot
         The robot (placements and gravity are fixed numbers in the expressions).
-    elastic : bool
+    elastic : bool, optional
         Build the elastic-joint model; the robot must then carry elastic data.
+
+    Returns
+    -------
+    SymbolicModel
+        The symbols and expressions in the standard parameters X.
     """
     n = robot.n
     q, qd, qdd = (ca.SX.sym(name, n) for name in ("q", "qd", "qdd"))

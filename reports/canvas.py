@@ -33,6 +33,13 @@ def new_figure(
         Width and height in inches.
     sharex : bool, optional
         Share the x axis between all axes.
+
+    Returns
+    -------
+    figure : matplotlib.figure.Figure
+        The figure, attached to an Agg canvas (not registered with pyplot).
+    axes : numpy.ndarray of matplotlib.axes.Axes, shape (nrows, ncols)
+        Its axes.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -47,7 +54,7 @@ def new_figure(
 class SavedFigure:
     """Files of a saved figure and its PNG bytes (for embedding in the HTML page).
 
-    Attributes
+    Parameters
     ----------
     name : str
         The file stem.
@@ -66,7 +73,22 @@ class SavedFigure:
 
 
 def figure_bytes(figure: Figure, *, fmt: Literal["png", "svg"] = "png", dpi: int = 150) -> bytes:
-    """Return the figure encoded as PNG or SVG, without a creation date (reproducible files)."""
+    """Return the figure encoded as PNG or SVG, without a creation date (reproducible files).
+
+    Parameters
+    ----------
+    figure : matplotlib.figure.Figure
+        The figure.
+    fmt : {"png", "svg"}, optional
+        The encoding.
+    dpi : int, optional
+        Resolution of a PNG, dots per inch.
+
+    Returns
+    -------
+    bytes
+        The encoded image.
+    """
     from matplotlib import rc_context
 
     buffer = io.BytesIO()

@@ -82,7 +82,20 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
 
 
 def write_text_atomic(path: str | Path, text: str) -> Path:
-    """Write ``text`` as UTF-8 to ``path`` atomically (see :func:`write_bytes_atomic`)."""
+    """Write ``text`` as UTF-8 to ``path`` atomically (see :func:`write_bytes_atomic`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The target file; replaced if it exists.
+    text : str
+        The whole content.
+
+    Returns
+    -------
+    Path
+        ``path`` as a :class:`~pathlib.Path`.
+    """
     return write_bytes_atomic(path, text.encode("utf-8"))
 
 

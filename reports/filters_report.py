@@ -198,7 +198,19 @@ def build_filters_report(
 def add_bode_section(
     document: HtmlDocument, png: bytes, filters: Sequence[DiscreteFilter], *, omega_c: float
 ) -> None:
-    """Append Fig. 1 (the Bode figure ``png``) with its explanation."""
+    """Append Fig. 1 (the Bode figure ``png``) with its explanation.
+
+    Parameters
+    ----------
+    document : HtmlDocument
+        The page to append to.
+    png : bytes
+        The PNG of :func:`~reports.figures.bode_figure`.
+    filters : sequence of DiscreteFilter
+        The filters drawn, named in the caption.
+    omega_c : float
+        The cut-off pulsation of D2 marked on the figure, rad/s.
+    """
     names = ", ".join(filt.name for filt in filters)
     section = document.section("Frequency responses (Fig. 1)")
     section.paragraph(
@@ -216,7 +228,15 @@ def add_bode_section(
 
 
 def add_gains_section(document: HtmlDocument, gains: pd.DataFrame) -> None:
-    """Append Table I (``noise_gains_frame``) beside the closed forms and the paper's values."""
+    """Append Table I beside the closed forms (24), (25) and the paper's printed values.
+
+    Parameters
+    ----------
+    document : HtmlDocument
+        The page to append to.
+    gains : pandas.DataFrame
+        The table of :func:`~reports.filters_tables.noise_gains_frame`.
+    """
     section = document.section("Noise-variance gains (Table I)")
     section.paragraph(
         "White position noise ξ of variance σξ² filtered by G has variance σd² = σξ²·Σ g[k]² "
@@ -239,7 +259,21 @@ def add_bounds_section(
     k: float,
     response: ResponseKind,
 ) -> None:
-    """Append the derivative-approximation bounds of ``bounds_frame`` per filter."""
+    """Append the derivative-approximation bounds A_d, A_dd and their totals per filter.
+
+    Parameters
+    ----------
+    document : HtmlDocument
+        The page to append to.
+    bounds : pandas.DataFrame
+        The table of :func:`~reports.filters_tables.bounds_frame`, indexed by (filter, axis).
+    trajectory : TrajectoryBounds
+        The trajectory the bounds are for, described in the text.
+    k : float
+        Coverage factor of the noise terms.
+    response : {"discrete", "bilinear"}
+        The response the bounds used (see :mod:`filters.bounds`).
+    """
     section = document.section("Derivative-approximation bounds")
     kind = (
         "the exact discrete response G(e^{jω_eq Ts}) (a true bound for sampled sinusoids)"

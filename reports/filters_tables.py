@@ -41,7 +41,7 @@ DEFAULT_KAPPA = 2.0 * math.pi / (2**15 * 32)
 class TrajectoryBounds:
     """Velocity and acceleration bounds of a trajectory, per axis.
 
-    Attributes
+    Parameters
     ----------
     name : str
         The trajectory's name (e.g. ``"T1"``).
@@ -62,7 +62,22 @@ class TrajectoryBounds:
     def sinusoids(
         cls, amplitude: npt.ArrayLike, frequencies: npt.ArrayLike, *, name: str
     ) -> TrajectoryBounds:
-        """Return the bounds of E0·sin(2πf0·t) per axis: v_max = E0·2πf0, a_max = E0·(2πf0)²."""
+        """Return the bounds of E0·sin(2πf0·t) per axis: v_max = E0·2πf0, a_max = E0·(2πf0)².
+
+        Parameters
+        ----------
+        amplitude : array_like
+            Amplitudes E0, rad, scalar or per axis.
+        frequencies : array_like
+            Frequencies f0 per axis, Hz.
+        name : str
+            The trajectory's name.
+
+        Returns
+        -------
+        TrajectoryBounds
+            The bounds, described as sinusoids.
+        """
         omega = 2.0 * np.pi * np.asarray(frequencies, dtype=float)
         amplitude = np.broadcast_to(np.asarray(amplitude, dtype=float), omega.shape)
         shown = ", ".join(f"{f:g}" for f in np.asarray(frequencies, dtype=float))
@@ -71,7 +86,13 @@ class TrajectoryBounds:
 
 
 def paper_t1() -> TrajectoryBounds:
-    """Return the bounds of the paper's trajectory T1 (E0 = 0.2 rad, f0 = 0.7 … 0.2 Hz)."""
+    """Return the bounds of the paper's trajectory T1 (E0 = 0.2 rad, f0 = 0.7 … 0.2 Hz).
+
+    Returns
+    -------
+    TrajectoryBounds
+        Named ``"T1"``.
+    """
     return TrajectoryBounds.sinusoids(T1_AMPLITUDE, T1_FREQUENCIES, name="T1")
 
 
@@ -79,6 +100,16 @@ def check_filter_list(
     filters: Iterable[DiscreteFilter] | Mapping[str, DiscreteFilter],
 ) -> list[DiscreteFilter]:
     """Return the filters as a list after checking there is at least one, each named apart.
+
+    Parameters
+    ----------
+    filters : iterable or mapping of DiscreteFilter
+        The filters; the values of a mapping.
+
+    Returns
+    -------
+    list of DiscreteFilter
+        The filters in order.
 
     Raises
     ------
@@ -97,6 +128,16 @@ def paper_values(filt: DiscreteFilter) -> tuple[float, float] | None:
 
     The printed values hold for the paper's settings only, so the filter must equal (to relative
     1e-12, rounding of the constructors) the built-in scheme at T_s = 1 ms, ω_c = 2π·110 rad/s.
+
+    Parameters
+    ----------
+    filt : DiscreteFilter
+        The filter.
+
+    Returns
+    -------
+    tuple of float or None
+        (σ_d²/σ_ξ², σ_dd²/σ_ξ²) as printed, or None.
     """
     if filt.name not in PAPER_TABLE_ONE:
         return None
@@ -112,7 +153,19 @@ def paper_values(filt: DiscreteFilter) -> tuple[float, float] | None:
 
 
 def noise_gains_frame(filters: Sequence[DiscreteFilter]) -> pd.DataFrame:
-    """Return :func:`filters.noise_gain_table` with the paper's printed values (NaN elsewhere)."""
+    """Return :func:`filters.noise_gain_table` with the paper's printed values (NaN elsewhere).
+
+    Parameters
+    ----------
+    filters : sequence of DiscreteFilter
+        The filters.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Table I, one row per filter, with columns ``paper_velocity_gain`` and
+        ``paper_acceleration_gain`` added.
+    """
     frame = noise_gain_table(filters)
     printed = [paper_values(filt) or (math.nan, math.nan) for filt in filters]
     frame["paper_velocity_gain"] = [p[0] for p in printed]
@@ -128,7 +181,26 @@ def bounds_frame(
     k: float = 3.0,
     response: ResponseKind = "discrete",
 ) -> pd.DataFrame:
-    """Return :func:`filters.derivative_bounds` for each filter, stacked: index (filter, axis)."""
+    """Return :func:`filters.derivative_bounds` for each filter, stacked: index (filter, axis).
+
+    Parameters
+    ----------
+    filters : sequence of DiscreteFilter
+        The filters.
+    trajectory : TrajectoryBounds
+        Velocity and acceleration bounds per axis.
+    kappa : float
+        Position resolution κ, rad; the noise variance is κ²/12.
+    k : float, optional
+        Coverage factor of the noise terms.
+    response : {"discrete", "bilinear"}, optional
+        The response used for A_d, A_dd.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The columns of :meth:`filters.DerivativeBounds.to_frame`, one row per filter and axis.
+    """
     variance = quantization_variance(kappa)
     frames = {
         filt.name: derivative_bounds(
@@ -145,15 +217,36 @@ def bounds_frame(
 
 
 def responses_frame(responses: Sequence[FrequencyResponse]) -> pd.DataFrame:
-    """Return the curves of Fig. 1 (magnitudes, unwrapped phases in degrees) in long form."""
+    """Return the curves of Fig. 1 (magnitudes, unwrapped phases in degrees) in long form.
+
+    Parameters
+    ----------
+    responses : sequence of FrequencyResponse
+        The responses, one per filter.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A ``filter`` column, then the columns of :meth:`filters.FrequencyResponse.to_frame`.
+    """
     frames = [r.to_frame().assign(filter=r.name) for r in responses]
     frame = pd.concat(frames, ignore_index=True)
     return frame[["filter", *[c for c in frame if c != "filter"]]]
 
 
 def filters_frame(filters: Sequence[DiscreteFilter]) -> pd.DataFrame:
-    """Return each G(z)'s sampling time and coefficients (as text), indexed by filter name."""
-    """Return the sampling time and coefficients of each G(z), indexed by filter name."""
+    """Return each G(z)'s sampling time and coefficients (as text), indexed by filter name.
+
+    Parameters
+    ----------
+    filters : sequence of DiscreteFilter
+        The filters.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``Ts (s)`` and the numerator and denominator coefficients.
+    """
 
     def coefficients(values: Sequence[float]) -> str:
         return ", ".join(f"{v:.6g}" for v in values)

@@ -52,9 +52,19 @@ _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 def image_data_uri(image: bytes) -> str:
     """Return a ``data:`` URI of a PNG or SVG image (recognized by its first bytes).
 
+    Parameters
+    ----------
+    image : bytes
+        An encoded PNG or SVG image.
+
+    Returns
+    -------
+    str
+        ``data:image/png;base64,…`` or ``data:image/svg+xml;base64,…``.
+
     Raises
     ------
-    ValueError
+    ConfigError
         If the bytes are neither a PNG nor an SVG document.
     """
     head = image[:512].lstrip()
@@ -71,34 +81,67 @@ def image_data_uri(image: bytes) -> str:
 class Section:
     """A titled part of an :class:`HtmlDocument`; its methods append blocks and return ``self``.
 
-    Attributes
+    Parameters
     ----------
     title : str
         The heading's text.
-    level : int
+    level : int, optional
         Heading level, 2 for a section, 3 for a sub-section, ….
-    anchor : str
-        The ``id`` of the heading, for links within the page.
+    anchor : str, optional
+        The ``id`` of the heading, for links within the page; the title's slug when empty.
     """
 
     title: str
     level: int = 2
     anchor: str = ""
-    _blocks: list[str | Section] = field(default_factory=list, repr=False)
+    _blocks: list[str | Section] = field(default_factory=list, init=False, repr=False)
 
     def paragraph(self, text: str) -> Section:
-        """Append a paragraph of plain text."""
+        """Append a paragraph of plain text.
+
+        Parameters
+        ----------
+        text : str
+            The paragraph, escaped.
+
+        Returns
+        -------
+        Section
+            ``self``, for chaining.
+        """
         self._blocks.append(f"<p>{html.escape(text)}</p>")
         return self
 
     def items(self, texts: Sequence[str]) -> Section:
-        """Append a bulleted list of plain-text items."""
+        """Append a bulleted list of plain-text items.
+
+        Parameters
+        ----------
+        texts : sequence of str
+            The items, escaped.
+
+        Returns
+        -------
+        Section
+            ``self``, for chaining.
+        """
         entries = "".join(f"<li>{html.escape(text)}</li>" for text in texts)
         self._blocks.append(f"<ul>{entries}</ul>")
         return self
 
     def preformatted(self, text: str) -> Section:
-        """Append text kept as written (a configuration file, a log)."""
+        """Append text kept as written (a configuration file, a log).
+
+        Parameters
+        ----------
+        text : str
+            The text, escaped, in a ``<pre>`` block.
+
+        Returns
+        -------
+        Section
+            ``self``, for chaining.
+        """
         self._blocks.append(f"<pre>{html.escape(text)}</pre>")
         return self
 
@@ -110,7 +153,24 @@ class Section:
         formatter: Callable[[object], str] = format_number,
         index: bool | None = None,
     ) -> Section:
-        """Append a table of ``frame`` (see :func:`table_html`)."""
+        """Append a table of ``frame`` (see :func:`~reports.tables.table_html`).
+
+        Parameters
+        ----------
+        frame : pandas.DataFrame
+            The table.
+        caption : str, optional
+            The table's caption.
+        formatter : callable, optional
+            Formats each cell; :func:`~reports.tables.format_number` by default.
+        index : bool, optional
+            Whether to write the index; by default when it is named.
+
+        Returns
+        -------
+        Section
+            ``self``, for chaining.
+        """
         self._blocks.append(table_html(frame, caption=caption, formatter=formatter, index=index))
         return self
 
@@ -125,6 +185,16 @@ class Section:
             The figure's caption.
         alt : str, optional
             Alternative text; the caption by default.
+
+        Returns
+        -------
+        Section
+            ``self``, for chaining.
+
+        Raises
+        ------
+        ConfigError
+            If ``image`` is neither a PNG nor an SVG document.
         """
         source = image_data_uri(image)
         text = html.escape(caption if alt is None else alt, quote=True)
@@ -135,13 +205,30 @@ class Section:
         return self
 
     def section(self, title: str) -> Section:
-        """Append and return a sub-section one heading level down."""
+        """Append and return a sub-section one heading level down.
+
+        Parameters
+        ----------
+        title : str
+            The sub-section's heading.
+
+        Returns
+        -------
+        Section
+            The new sub-section (not ``self``).
+        """
         child = Section(title, level=min(self.level + 1, 6), anchor=f"{self.anchor}-{title}")
         self._blocks.append(child)
         return child
 
     def render(self) -> str:
-        """Return the section's HTML."""
+        """Return the section's HTML.
+
+        Returns
+        -------
+        str
+            A ``<section>`` element with its heading and blocks, sub-sections included.
+        """
         anchor = html.escape(_slug(self.anchor or self.title), quote=True)
         heading = f'<h{self.level} id="{anchor}">{html.escape(self.title)}</h{self.level}>'
         body = "\n".join(b.render() if isinstance(b, Section) else b for b in self._blocks)
@@ -157,7 +244,7 @@ def _slug(text: str) -> str:
 class HtmlDocument:
     """A self-contained HTML page: a title, an optional lead paragraph and sections.
 
-    Attributes
+    Parameters
     ----------
     title : str
         The page's title and first heading.
@@ -167,16 +254,33 @@ class HtmlDocument:
 
     title: str
     lead: str | None = None
-    _sections: list[Section] = field(default_factory=list, repr=False)
+    _sections: list[Section] = field(default_factory=list, init=False, repr=False)
 
     def section(self, title: str) -> Section:
-        """Append and return a new top-level section."""
+        """Append and return a new top-level section.
+
+        Parameters
+        ----------
+        title : str
+            The section's heading (and its anchor).
+
+        Returns
+        -------
+        Section
+            The new section.
+        """
         child = Section(title, level=2, anchor=title)
         self._sections.append(child)
         return child
 
     def render(self) -> str:
-        """Return the whole page as one HTML5 string."""
+        """Return the whole page as one HTML5 string.
+
+        Returns
+        -------
+        str
+            The page, with a table of contents when it has more than one section.
+        """
         title = html.escape(self.title)
         lead = f"<p>{html.escape(self.lead)}</p>\n" if self.lead else ""
         contents = "".join(
@@ -195,5 +299,18 @@ class HtmlDocument:
 
 
 def write_html(document: HtmlDocument, path: str | Path) -> Path:
-    """Render ``document`` and write it to ``path`` atomically (UTF-8); return the path."""
+    """Render ``document`` and write it to ``path`` atomically (UTF-8).
+
+    Parameters
+    ----------
+    document : HtmlDocument
+        The page.
+    path : str or Path
+        The HTML file; replaced if it exists.
+
+    Returns
+    -------
+    Path
+        ``path`` as a :class:`~pathlib.Path`.
+    """
     return write_text_atomic(path, document.render())

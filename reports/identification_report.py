@@ -19,7 +19,19 @@ ACCEPTABLE_PERCENT = 10.0
 
 
 def percent_std_figure(table: pd.DataFrame):
-    """Bar chart of %σ per base parameter (log scale), with the 10 % acceptability line."""
+    """Bar chart of %σ (8) per base parameter (log scale), with the 10 % acceptability line.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        One row per base parameter, indexed by name, with a ``percent_std`` column (as
+        ``Estimate.to_frame()`` gives).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The chart, on an Agg canvas.
+    """
     figure, axes = new_figure(size=(10.0, 3.8))
     ax = axes[0, 0]
     values = np.clip(table["percent_std"].to_numpy(dtype=float), 1e-3, 1e4)
@@ -36,7 +48,26 @@ def percent_std_figure(table: pd.DataFrame):
 def add_identification_section(
     document: HtmlDocument, folder: Path, table: pd.DataFrame, summary: Mapping[str, object]
 ) -> Section:
-    """Append the identification section: summary figures, %σ chart and parameter table."""
+    """Append the identification section: summary figures, %σ chart and parameter table.
+
+    Writes ``folder/figures/percent_std.png`` (and ``.svg``) and ``folder/tables/estimate.csv``.
+
+    Parameters
+    ----------
+    document : HtmlDocument
+        The page to append to.
+    folder : Path
+        The report folder.
+    table : pandas.DataFrame
+        The estimate's parameter table (``Estimate.to_frame()``), indexed by base parameter.
+    summary : mapping of str to object
+        Quantity → value of the estimate (robot, method, cond(W) …), shown as a table.
+
+    Returns
+    -------
+    Section
+        The new section.
+    """
     section = document.section("Identification")
     section.paragraph(
         "Base parameters χ* identified by least squares on the base regressor (5)/(6), with "
@@ -65,7 +96,28 @@ def build_identification_report(
     seed: int | None = None,
     versions: Mapping[str, str] | None = None,
 ) -> Path:
-    """Write ``out_dir/report.html`` for one estimate (``Estimate.to_frame()``)."""
+    """Write the identification report of one estimate, paper (5)–(8).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The estimate's parameter table (``Estimate.to_frame()``).
+    out_dir : str or Path
+        The report folder, created if needed.
+    summary : mapping of str to object
+        Quantity → value of the estimate, shown as a table.
+    config_text : str, optional
+        What produced the estimate, shown verbatim (escaped).
+    seed : int, optional
+        The seed of the data, None when nothing random was drawn.
+    versions : mapping, optional
+        Package versions for the provenance block; installed versions by default.
+
+    Returns
+    -------
+    Path
+        ``out_dir/report.html``.
+    """
     folder = Path(out_dir)
     document = HtmlDocument(
         "Identification report",

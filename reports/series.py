@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 class Band:
     """A shaded band between two curves, e.g. an envelope [−3σ_p, 3σ_p] along the trajectory.
 
-    Attributes
+    Parameters
     ----------
     lower, upper : array_like
         The band's edges, one value per time point (or scalars).
@@ -51,7 +51,22 @@ class Band:
 
     @classmethod
     def symmetric(cls, half_width: npt.ArrayLike, *, label: str, color: str | None = None) -> Band:
-        """Return the band ±``half_width`` around zero."""
+        """Return the band ±``half_width`` around zero.
+
+        Parameters
+        ----------
+        half_width : array_like
+            Half widths (their absolute values), one per time point or a scalar.
+        label : str
+            The legend's text.
+        color : str, optional
+            A matplotlib colour; the next cycle colour by default.
+
+        Returns
+        -------
+        Band
+            The band [−|half_width|, |half_width|].
+        """
         width = np.abs(np.asarray(half_width, dtype=float))
         return cls(-width, width, label, color)
 
@@ -60,7 +75,7 @@ class Band:
 class Span:
     """A marked time interval, e.g. when a collision torque acts.
 
-    Attributes
+    Parameters
     ----------
     start, stop : float
         The interval's ends in seconds.
@@ -77,7 +92,7 @@ class Span:
 class Panel:
     """One axes of signals along a time grid, with bands and spans.
 
-    Attributes
+    Parameters
     ----------
     series : mapping of str to array_like
         Legend label → values, one per time point.
@@ -198,6 +213,33 @@ def time_series_figure(
 
     Example: ``time_series_figure(t, {"δτ^p": dtau}, ylabel="torque (N·m)",
     bands=[Band.symmetric(3 * sigma_p, label="±3σ_p")])``.
+
+    Parameters
+    ----------
+    timepts : array_like, shape (m,)
+        The time grid in seconds.
+    series : mapping of str to array_like
+        Legend label → values, one per time point.
+    title : str, optional
+        The figure's title.
+    ylabel : str
+        The y axis' label with its unit.
+    bands : sequence of Band, optional
+        Shaded bands, drawn under the series.
+    spans : sequence of Span, optional
+        Marked time intervals.
+    xlabel : str, optional
+        The time axis' label.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure, on an Agg canvas.
+
+    Raises
+    ------
+    DimensionError
+        If a series or band does not have one value per time point.
     """
     panel = Panel(series=series, ylabel=ylabel, bands=bands, spans=spans)
     return panels_figure(timepts, [panel], title=title, xlabel=xlabel, panel_height=3.5)

@@ -40,7 +40,24 @@ PLOT_POINTS = 1500
 
 @dataclass(frozen=True, eq=False)
 class EnvelopeSeries:
-    """One configuration's actual errors and envelopes along the trajectory, (N, n) each (N·m)."""
+    """One configuration's actual errors and envelopes along the trajectory (Figs. 3 and 4).
+
+    Parameters
+    ----------
+    label : str
+        The configuration's label, e.g. ``"T1_U1_D1"``; an ``observer`` label marks the momentum
+        observer's errors δr.
+    timepts : numpy.ndarray, shape (N,)
+        The time grid, s.
+    parametric_error : numpy.ndarray, shape (N, n)
+        The actual parametric error δτ^p = φ δχ of (21), N·m.
+    parametric_envelope : numpy.ndarray, shape (N, n)
+        Half width kσ_p of its envelope, N·m.
+    differentiation_error : numpy.ndarray, shape (N, n)
+        The actual differentiation error δτ^d of (21), N·m.
+    differentiation_envelope : numpy.ndarray, shape (N, n)
+        Half width of its worst-case bound, N·m.
+    """
 
     label: str
     timepts: np.ndarray
@@ -52,7 +69,23 @@ class EnvelopeSeries:
 
 @dataclass(frozen=True, eq=False)
 class CollisionSeries:
-    """The residual of the collision run with its thresholds and the collision windows."""
+    """The residual of the collision run with its thresholds and the collision windows (Fig. 5).
+
+    Parameters
+    ----------
+    label : str
+        The run's label.
+    timepts : numpy.ndarray, shape (N,)
+        The time grid, s.
+    residual : numpy.ndarray, shape (N, n)
+        The residual r = τ* − τ_m (16), N·m.
+    threshold : numpy.ndarray, shape (N, n)
+        The adaptive threshold (the sum of the envelopes), N·m.
+    static_threshold : numpy.ndarray, shape (n,)
+        The best constant threshold per axis without false alarm, N·m.
+    collisions : sequence of tuple of (int, float, float)
+        (axis 1..n, start s, stop s) of each collision torque.
+    """
 
     label: str
     timepts: np.ndarray
@@ -251,7 +284,46 @@ def build_study_report(
     settings: Mapping[str, object] | None = None,
     versions: Mapping[str, str] | None = None,
 ) -> Path:
-    """Write ``out_dir/report.html`` with its figures and tables; return the page's path."""
+    """Write the study report ``out_dir/report.html`` with its figures and tables.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The report folder, created if needed.
+    summary : pandas.DataFrame
+        Errors and envelopes per configuration and axis (``tables/summary.csv``).
+    collision : pandas.DataFrame
+        Verdicts per collision (``tables/collision.csv``).
+    coverage : pandas.DataFrame
+        Monte Carlo coverage of the envelopes (``tables/coverage.csv``).
+    findings : sequence of str
+        One sentence per finding, listed first.
+    envelope_series : sequence of EnvelopeSeries
+        The configurations whose errors are drawn (Figs. 3 and 4).
+    collision_series : CollisionSeries or None
+        The collision run drawn as Fig. 5; None for no figure.
+    filters : sequence of DiscreteFilter
+        The differentiation filters of the study (Fig. 1, Table I).
+    omega_c : float
+        The cut-off pulsation of D2 marked on Fig. 1, rad/s.
+    estimate : pandas.DataFrame, optional
+        The parameter table of the estimate used, when one was.
+    comparison : pandas.DataFrame, optional
+        Direct residual versus momentum observer per axis and detector.
+    config_text : str, optional
+        The configuration, shown verbatim (escaped).
+    seed : int, optional
+        The study's random seed.
+    settings : mapping, optional
+        Further named settings for the provenance block.
+    versions : mapping, optional
+        Package versions for the provenance block; installed versions by default.
+
+    Returns
+    -------
+    Path
+        ``out_dir/report.html``.
+    """
     folder = Path(out_dir)
     for name, frame in (
         ("summary", summary),

@@ -14,10 +14,10 @@ from identification.conditioning import (
 from identification.excitation import (
     JointLimits,
     _criterion_and_gradient,
-    fit_to_limits,
     optimize_excitation,
     random_fourier_trajectory,
 )
+from identification.fourier import fit_to_limits
 from identification.least_squares import IdentificationError, estimate
 
 

@@ -5,7 +5,9 @@
   plant;
 - :class:`FMUDriver` steps any FMI 2.0 or 3.0 co-simulation FMU on t_k = t0 + k·ts, fast,
   checking every status;
-- :func:`check_fmu` and :func:`read_variable_map` swap in external plant FMUs.
+- :func:`check_fmu` and :func:`read_variable_map` swap in external plant FMUs;
+- :func:`simulate_open_loop` runs an FMU open loop with fmpy's own master (a peer to time the
+  driver against).
 
 Nothing is built or loaded at import time.
 """
@@ -14,6 +16,7 @@ from fmus.build import build_plant_fmu
 from fmus.check import FMUCheck, check_fmu
 from fmus.driver import FMUDriver
 from fmus.errors import FMUError, FMUFault, FMUFileError, FMUNonFiniteError, FMUStatusError
+from fmus.open_loop import simulate_open_loop
 from fmus.variables import VariableMap, read_variable_map
 
 __all__ = [
@@ -28,4 +31,5 @@ __all__ = [
     "build_plant_fmu",
     "check_fmu",
     "read_variable_map",
+    "simulate_open_loop",
 ]

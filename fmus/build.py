@@ -42,7 +42,7 @@ DEFAULT_STEP_SIZE = 1e-3
 class PlantSources:
     """Everything an FMU is made of, before compilation.
 
-    Attributes
+    Parameters
     ----------
     model_identifier : str
         Name of the shared library and of the model.
@@ -82,6 +82,34 @@ def plant_sources(
 
     The GUID is derived from the hash of the sources written with a placeholder GUID, so that the
     same inputs always give the same FMU.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot (catalog or file, see :func:`identification.load_robot`).
+    elastic : bool
+        Generate the elastic-joint plant (2)–(3) instead of the rigid one (1).
+    substeps : int, optional
+        RK4 steps per communication step, at least 1; default :data:`DEFAULT_SUBSTEPS`.
+    fault_injection : bool
+        Add the test parameters ``fault_time``, ``fault_status``, ``nan_time``.
+    compiler : str
+        C compiler command; its identity is part of the digest.
+    fmi_version : {"2.0", "3.0"}
+        FMI version of the wrapper and model description.
+    array_variables : bool
+        FMI 3.0 only: each block as one array variable of dimension n.
+
+    Returns
+    -------
+    PlantSources
+        The C source, model description and digest.
+
+    Raises
+    ------
+    ConfigError
+        When ``fmi_version`` is neither "2.0" nor "3.0", ``array_variables`` is asked with FMI
+        2.0, or ``substeps`` < 1.
     """
     if fmi_version not in ("2.0", "3.0"):
         raise ConfigError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
@@ -136,6 +164,16 @@ def plant_sources(
 def platform_folder(fmi_version: FMIVersion = "2.0") -> str:
     """The binaries folder of this platform: ``linux64`` (FMI 2.0, section 2.3) or
     ``x86_64-linux`` (FMI 3.0, section 2.5.1.1).
+
+    Parameters
+    ----------
+    fmi_version : {"2.0", "3.0"}
+        FMI version of the FMU.
+
+    Returns
+    -------
+    str
+        The folder's name under ``binaries/``.
 
     Raises
     ------
@@ -247,7 +285,20 @@ def build_plant_fmu(
 
 
 def copy_atomically(source: Path, target: Path) -> Path:
-    """Copy ``source`` to ``target`` through a temporary file in the target's folder."""
+    """Copy ``source`` to ``target`` through a temporary file in the target's folder.
+
+    Parameters
+    ----------
+    source : pathlib.Path
+        The file to copy.
+    target : pathlib.Path
+        Where to write it (replaced atomically; its folder is created).
+
+    Returns
+    -------
+    pathlib.Path
+        ``target``.
+    """
     target.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
     os.close(handle)

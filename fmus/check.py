@@ -31,7 +31,7 @@ hints at a plant whose outputs change more coarsely than the master steps it."""
 class FMUCheck:
     """What an FMU provides of the plant interface.
 
-    Attributes
+    Parameters
     ----------
     path : pathlib.Path
         The FMU.

@@ -2,9 +2,11 @@
 
 :class:`FMUDriver` loads the FMU with fmpy, initializes it, then bypasses fmpy's per-call
 wrappers: it calls ``fmi2SetReal``, ``fmi2GetReal`` and ``fmi2DoStep`` (FMI 3.0:
-``fmi3SetFloat64``, ``fmi3GetFloat64``, ``fmi3DoStep``, see :mod:`fmus.fmi3_slave`) through
-function pointers cached once, on preallocated buffers whose rows are the recorded signals (no
-copies, no list↔ctypes conversion). Time is t_k = t0 + k·ts, never accumulated.
+``fmi3SetFloat64``, ``fmi3GetFloat64``, ``fmi3DoStep``) through function pointers cached once,
+on preallocated buffers whose rows are the recorded signals (no copies, no list↔ctypes
+conversion). What differs between the two standards is the FMU's call set
+(:mod:`fmus.fmi_calls`), chosen once when the FMU is loaded. Time is t_k = t0 + k·ts, never
+accumulated.
 """
 
 from __future__ import annotations
@@ -18,55 +20,20 @@ from pathlib import Path
 import numpy as np
 from fmpy import extract
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
 
-from fmus.errors import FMUFault, FMUFileError, FMUNonFiniteError, FMUStatusError, status_name
-from fmus.fmi3_slave import SETTERS3, addresses3, bind_calls3, close_fmu3, instantiate_fmu3
+from fmus.errors import FMUFault, FMUNonFiniteError, FMUStatusError, status_name
+from fmus.fmi_calls import fmi_calls
 from fmus.fmu_file import read_checked_description
-from fmus.native_step import (
-    CALL_NAMES,
-    CALL_NAMES3,
-    TERMINATE_SIMULATION,
-    Stepper,
-    stepper3_function,
-    stepper_function,
-)
+from fmus.native_step import TERMINATE_SIMULATION, Stepper
 from fmus.plant_interface import PlantInterface, plant_interface
-from fmus.variables import BLOCKS, VariableMap, variable_lookup
+from fmus.start_values import start_references
+from fmus.variables import VariableMap
 
 logger = logging.getLogger(__name__)
 
 CHECK_EVERY = 64
 """Outputs are scanned for NaN/Inf every this many steps (and after any failed call); the
 error names the first non-finite sample, so checking in blocks changes no result."""
-
-_SET_GET = ctypes.CFUNCTYPE(
-    ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p
-)
-_DO_STEP = ctypes.CFUNCTYPE(
-    ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int
-)
-
-
-def _function(dll: ctypes.CDLL, name: str, prototype):
-    return prototype(ctypes.cast(getattr(dll, name), ctypes.c_void_p).value)
-
-
-_SETTERS2 = {"Real": float, "Integer": int, "Boolean": int}
-
-
-def _whole(path: Path, variable, elements: dict[int, object]) -> list:
-    """All values of an FMI 3.0 array variable (row-major): the given ``elements`` (index →
-    value), the others from its declared start values."""
-    declared = str(variable.start or "").split()
-    size = int(np.prod(variable.shape))
-    missing = [e for e in range(size) if e not in elements]
-    if missing and len(declared) != size:
-        raise FMUFileError(
-            f"FMU {path}: array variable {variable.name!r} has no start values for its "
-            f"elements {[e + 1 for e in missing]}: give all of them"
-        )
-    return [elements[e] if e in elements else declared[e] for e in range(size)]
 
 
 class FMUDriver:
@@ -113,8 +80,8 @@ class FMUDriver:
     ):
         self.path = Path(path).absolute()
         self.description = read_checked_description(self.path)
-        self.fmi_major = 3 if str(self.description.fmiVersion).startswith("3") else 2
-        self._names = CALL_NAMES3 if self.fmi_major == 3 else CALL_NAMES
+        self._calls = fmi_calls(self.description)
+        self.fmi_major = self._calls.major
         self.interface = plant_interface(self.description, mapping or VariableMap(), path=self.path)
         self.ts, self.t0, self.n_steps = float(ts), float(t0), int(n_steps)
         self.n = self.interface.n
@@ -152,7 +119,18 @@ class FMUDriver:
         return tuple(f"{b}[{j}]" for b in self.interface.outputs for j in range(1, self.n + 1))
 
     def columns(self, block: str) -> slice | None:
-        """Columns of ``outputs`` that hold block ``block`` (``"qd"``), or None if absent."""
+        """Columns of ``outputs`` that hold block ``block``, or None if absent.
+
+        Parameters
+        ----------
+        block : str
+            One of our output blocks, ``"q"``, ``"qd"``, ``"qdd"``, ``"theta"`` ….
+
+        Returns
+        -------
+        slice or None
+            Its n columns in :attr:`outputs`.
+        """
         if block not in self.interface.outputs:
             return None
         start = self.interface.outputs.index(block) * self.n
@@ -160,112 +138,42 @@ class FMUDriver:
 
     def _instantiate(self, start_values: dict, mapping: VariableMap) -> None:
         extract(str(self.path), unzipdir=str(self._unzip))
-        d = self.description
-        if self.fmi_major == 3:
-            starts = self._start_references(start_values, mapping)
-            self._fmu = instantiate_fmu3(d, str(self._unzip), t0=self.t0, start_values=starts)
-            self._bind_fast_path()
-            return
-        self._fmu = FMU2Slave(
-            guid=d.guid,
-            modelIdentifier=d.coSimulation.modelIdentifier,
+        starts = start_references(
+            self.description, start_values, mapping, types=self._calls.start_types, path=self.path
+        )
+        self._fmu = self._calls.slave(
+            guid=self.description.guid,
+            modelIdentifier=self.description.coSimulation.modelIdentifier,
             unzipDirectory=str(self._unzip),
             instanceName="plant",
         )
-        self._fmu.instantiate()
-        self._fmu.setupExperiment(startTime=self.t0)
-        self._fmu.enterInitializationMode()
-        setters = {
-            "Real": self._fmu.setReal,
-            "Integer": self._fmu.setInteger,
-            "Boolean": self._fmu.setBoolean,
-        }
-        for kind, (refs, values) in self._start_references(start_values, mapping).items():
-            setters[kind](refs, values)
-        self._fmu.exitInitializationMode()
+        self._calls.initialize(self._fmu, t0=self.t0, start_values=starts)
         self._bind_fast_path()
-
-    def _start_references(self, start_values: dict, mapping: VariableMap) -> dict:
-        """Start values grouped by FMI type: ``{"Real": (refs, values), …}``.
-
-        An FMI 3.0 array variable is set whole (nValues counts all its elements): named by its
-        own name, it takes a sequence of all its values; named by its elements (``q0[2]``), the
-        elements not given keep the array's declared start values.
-        """
-        lookup = variable_lookup(self.description)
-        settable = SETTERS3 if self.fmi_major == 3 else _SETTERS2
-        grouped: dict[str, tuple[list, list]] = {}
-        arrays: dict[int, tuple[object, dict[int, object]]] = {}
-        for name, value in start_values.items():
-            ours = "[" in name and name.split("[")[0] in BLOCKS
-            theirs = mapping.their_name(name) if ours else name
-            element, variable = lookup.get(theirs, (None, None))
-            if variable is None or variable.type not in settable:
-                raise FMUFileError(
-                    f"FMU {self.path}: no {', '.join(settable)} variable {theirs!r} to start "
-                    f"at {value}"
-                )
-            if getattr(variable, "shape", None) and element is None:
-                values = np.atleast_1d(np.asarray(value, dtype=object)).ravel()
-                if values.size != int(np.prod(variable.shape)):
-                    raise FMUFileError(
-                        f"FMU {self.path}: array variable {theirs!r} of shape {variable.shape} "
-                        f"started with {values.size} value(s): give all of them"
-                    )
-                arrays.setdefault(variable.valueReference, (variable, {}))[1].update(
-                    enumerate(values)
-                )
-                continue
-            if element is not None:
-                arrays.setdefault(variable.valueReference, (variable, {}))[1][element] = value
-                continue
-            refs, values = grouped.setdefault(variable.type, ([], []))
-            refs.append(variable.valueReference)
-            values.append(settable[variable.type](value))
-        for reference, (variable, elements) in arrays.items():
-            refs, values = grouped.setdefault(variable.type, ([], []))
-            refs.append(reference)
-            values.extend(map(settable[variable.type], _whole(self.path, variable, elements)))
-        return grouped
 
     def _bind_fast_path(self) -> None:
         dll = self._fmu.dll
         # Values behind the references: n per block, also where one FMI 3 array holds a block.
         self._n_in_values = self.n * (2 if self.interface.has_tau_ext else 1)
         self._n_out_values = self.outputs.shape[1]
-        if self.fmi_major == 3:
-            self._set, self._get, self._do_step = bind_calls3(
-                dll, input_values=self._n_in_values, output_values=self._n_out_values
-            )
-        else:
-            self._set = _function(dll, "fmi2SetReal", _SET_GET)
-            self._get = _function(dll, "fmi2GetReal", _SET_GET)
-            self._do_step = _function(dll, "fmi2DoStep", _DO_STEP)
+        self._set, self._get, self._do_step = self._calls.bind(
+            dll, input_values=self._n_in_values, output_values=self._n_out_values
+        )
         self._component = ctypes.c_void_p(self._fmu.component)
         self._in_refs = self.interface.input_refs.ctypes.data
         self._out_refs = self.interface.output_refs.ctypes.data
         self._n_in, self._n_out = len(self.interface.input_refs), len(self.output_refs)
         self._in_base, self._in_stride = self.inputs.ctypes.data, self.inputs.strides[0]
         self._out_base, self._out_stride = self.outputs.ctypes.data, self.outputs.strides[0]
-        self._native = stepper3_function() if self.fmi_major == 3 else stepper_function()
+        self._native = self._calls.native_stepper()
         if self._native is not None:
             self._stepper = self._make_stepper(dll)
             self._stepper_address = ctypes.addressof(self._stepper)
         self.read_outputs(0)
 
     def _make_stepper(self, dll: ctypes.CDLL) -> Stepper:
-        def address(name: str) -> int:
-            return ctypes.cast(getattr(dll, name), ctypes.c_void_p).value
-
-        if self.fmi_major == 3:
-            pointers = addresses3(dll)
-        else:
-            names = ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
-            keys = ("set_real", "get_real", "do_step")
-            pointers = dict(zip(keys, map(address, names), strict=True))
         return Stepper(
             component=self._fmu.component,
-            **pointers,
+            **self._calls.addresses(dll),
             input_refs=self._in_refs,
             n_inputs=self._n_in,
             n_input_values=self._n_in_values,
@@ -283,16 +191,32 @@ class FMUDriver:
         )
 
     def read_outputs(self, k: int) -> None:
-        """Read the FMU's outputs into ``outputs[k]`` (fmi2GetReal or fmi3GetFloat64)."""
+        """Read the FMU's outputs into ``outputs[k]`` (fmi2GetReal or fmi3GetFloat64).
+
+        Parameters
+        ----------
+        k : int
+            Row of :attr:`outputs`, the time index of t_k.
+
+        Raises
+        ------
+        FMUStatusError
+            The call returned Discard, Error or Fatal.
+        """
         status = self._get(
             self._component, self._out_refs, self._n_out, self._out_base + k * self._out_stride
         )
         if status:
-            self._status(status, self._names[2], k)
+            self._status(status, self._calls.call_names[2], k)
 
     def step(self, k: int) -> None:
         """Send ``inputs[k]``, read ``outputs[k]`` (direct feedthrough), step to t_k+1, read
         ``outputs[k + 1]``.
+
+        Parameters
+        ----------
+        k : int
+            Communication step, from t_k to t_k+1; 0 ≤ k < ``n_steps``.
 
         Raises
         ------
@@ -306,7 +230,7 @@ class FMUDriver:
         if self._native is not None:
             code = self._native(self._stepper_address, k)
             if code:
-                self._status(code & 7, self._names[code >> 3], k)
+                self._status(code & 7, self._calls.call_names[code >> 3], k)
         else:
             self._step_through_ctypes(k)
         if k + 1 - self._checked >= CHECK_EVERY:
@@ -321,15 +245,28 @@ class FMUDriver:
             address = self._scratch.ctypes.data
         status = self._set(c, self._in_refs, self._n_in, address)
         if status:
-            self._status(status, self._names[1], k)
+            self._status(status, self._calls.call_names[1], k)
         self.read_outputs(k)
         status = self._do_step(c, self.t0 + k * self.ts, self.ts, 1)
         if status:
-            self._status(status, self._names[3], k)
+            self._status(status, self._calls.call_names[3], k)
         self.read_outputs(k + 1)
 
     def check_finite(self, k: int) -> None:
-        """Raise :class:`FMUNonFiniteError` if ``outputs[:k + 1]`` holds NaN or Inf."""
+        """Raise :class:`FMUNonFiniteError` if ``outputs[:k + 1]`` holds NaN or Inf.
+
+        Rows already checked are not scanned again.
+
+        Parameters
+        ----------
+        k : int
+            Last row of :attr:`outputs` to check.
+
+        Raises
+        ------
+        FMUNonFiniteError
+            Naming the first non-finite output and its time.
+        """
         block = self.outputs[self._checked : k + 1]
         bad = ~np.isfinite(block)
         if bad.any():
@@ -340,7 +277,7 @@ class FMUDriver:
             raise FMUNonFiniteError(
                 f"FMU {self.path.name}: output {self.output_names[column]} is {kind} at "
                 f"t = {self.time(index):.6g} s (step {index})",
-                call=self._names[2],
+                call=self._calls.call_names[2],
                 status=kind,
                 time=self.time(index),
                 step=index,
@@ -348,7 +285,18 @@ class FMUDriver:
         self._checked = k
 
     def time(self, k: int) -> float:
-        """t_k = t0 + k·ts."""
+        """t_k = t0 + k·ts.
+
+        Parameters
+        ----------
+        k : int
+            Time index.
+
+        Returns
+        -------
+        float
+            t_k (s), computed from k, never accumulated.
+        """
         return self.t0 + k * self.ts
 
     def _status(self, status: int, call: str, k: int) -> None:
@@ -372,37 +320,32 @@ class FMUDriver:
     def get_state(self):
         """The FMU's state (fmi2GetFMUstate, fmi3GetFMUState); restore it with
         :meth:`set_state`."""
-        return self._fmu.getFMUState() if self.fmi_major == 3 else self._fmu.getFMUstate()
+        return self._calls.get_state(self._fmu)
 
     def set_state(self, state) -> None:
-        """Restore a state from :meth:`get_state` (fmi2SetFMUstate, fmi3SetFMUState)."""
-        if self.fmi_major == 3:
-            self._fmu.setFMUState(state)
-        else:
-            self._fmu.setFMUstate(state)
+        """Restore a state from :meth:`get_state` (fmi2SetFMUstate, fmi3SetFMUState).
+
+        Parameters
+        ----------
+        state : ctypes.c_void_p
+            A state from :meth:`get_state`, not yet freed.
+        """
+        self._calls.set_state(self._fmu, state)
 
     def free_state(self, state) -> None:
-        """Free a state from :meth:`get_state`."""
-        if self.fmi_major == 3:
-            self._fmu.freeFMUState(state)
-        else:
-            self._fmu.freeFMUstate(state)
+        """Free a state from :meth:`get_state`.
+
+        Parameters
+        ----------
+        state : ctypes.c_void_p
+            A state from :meth:`get_state`; not to be used afterwards.
+        """
+        self._calls.free_state(self._fmu, state)
 
     def close(self) -> None:
         """Terminate and free the instance and delete the extracted files."""
-        if self._fmu is not None and self.fmi_major == 3:
-            close_fmu3(self._fmu, self._worst_status)
-            self._fmu = None
         if self._fmu is not None:
-            try:
-                # FMI 2.0, 2.1.6: after Error only fmi2FreeInstance; after Fatal nothing.
-                if self._fmu.component is not None and self._worst_status < 4:
-                    if self._worst_status < 3:
-                        self._fmu.terminate()
-                    self._fmu.freeInstance()
-            except Exception as error:  # fmpy raises FMICallException for Error/Fatal
-                logger.warning("FMU %s: terminating failed: %s", self.path.name, error)
-            self._fmu.freeLibrary()
+            self._calls.close(self._fmu, self._worst_status, name=self.path.name)
             self._fmu = None
         shutil.rmtree(self._unzip, ignore_errors=True)
 

@@ -15,7 +15,18 @@ STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 
 def status_name(status: int) -> str:
-    """The FMI name of a status code (``"Discard"`` for 2), or ``"status 7"`` when unknown."""
+    """The FMI name of a status code (``"Discard"`` for 2), or ``"status 7"`` when unknown.
+
+    Parameters
+    ----------
+    status : int
+        An ``fmi2Status`` or ``fmi3Status`` code.
+
+    Returns
+    -------
+    str
+        Its name in :data:`STATUS_NAMES`.
+    """
     return STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"status {status}"
 
 
@@ -31,8 +42,10 @@ class FMUFileError(FMUError, ConfigError):
 class FMUFault(FMUError):
     """A run stopped by the FMU: a call returned Discard, Error or Fatal, or outputs not finite.
 
-    Attributes
+    Parameters
     ----------
+    message : str
+        What happened, naming the FMU, the call and the time.
     call : str
         The FMI function (``"fmi2DoStep"``) or ``"outputs"`` for non-finite outputs.
     status : str
@@ -41,6 +54,11 @@ class FMUFault(FMUError):
         Simulation time of the failing call (s).
     step : int
         Index k of the communication step, t = t0 + k·ts.
+
+    Attributes
+    ----------
+    call, status, time, step
+        The parameters of the same names.
     signals : Any
         What was recorded before the fault (a DataFrame once the application attached it;
         ``None`` until then).
@@ -56,8 +74,24 @@ class FMUFault(FMUError):
 
 
 class FMUStatusError(FMUFault, RuntimeError):
-    """An FMI call returned Discard, Error or Fatal."""
+    """An FMI call returned Discard, Error or Fatal.
+
+    Parameters
+    ----------
+    message : str
+        What happened, naming the FMU, the call and the time.
+    call, status, time, step
+        As for :class:`FMUFault`.
+    """
 
 
 class FMUNonFiniteError(FMUFault, NumericalError):
-    """The plant's outputs hold NaN or Inf."""
+    """The plant's outputs hold NaN or Inf.
+
+    Parameters
+    ----------
+    message : str
+        What happened, naming the FMU, the output and the time.
+    call, status, time, step
+        As for :class:`FMUFault` (``status`` is ``"NaN"`` or ``"Inf"``).
+    """

@@ -1,12 +1,13 @@
 """FMI 3.0 co-simulation FMUs through fmpy: instantiation, the per-step calls, shutdown.
 
-:class:`fmus.driver.FMUDriver` drives FMI 2.0 and 3.0 FMUs alike; this module holds what differs
-for FMI 3.0 (standard of the Modelica Association, 2022): ``fmi3InstantiateCoSimulation`` without
-Event Mode and early return (section 4.3.1), start values in Initialization Mode, whose entry
-carries the start time (2.3.3), ctypes prototypes of ``fmi3SetFloat64``/``fmi3GetFloat64``
-(2.2.6.2, with their ``nValues`` argument) and ``fmi3DoStep`` (4.2.1, with its out-arguments),
-and the shutdown order (``fmi3Terminate`` unless after Error, ``fmi3FreeInstance`` unless after
-Fatal, then the library is unloaded once). The FMU's log messages go to :mod:`logging`.
+:class:`fmus.driver.FMUDriver` drives FMI 2.0 and 3.0 FMUs alike, through the call set of
+:class:`fmus.fmi_calls.Fmi3Calls`; this module holds what differs for FMI 3.0 (standard of the
+Modelica Association, 2022): ``fmi3InstantiateCoSimulation`` without Event Mode and early return
+(section 4.3.1), start values in Initialization Mode, whose entry carries the start time (2.3.3),
+ctypes prototypes of ``fmi3SetFloat64``/``fmi3GetFloat64`` (2.2.6.2, with their ``nValues``
+argument) and ``fmi3DoStep`` (4.2.1, with its out-arguments), and the shutdown order
+(``fmi3Terminate`` unless after Error, ``fmi3FreeInstance`` unless after Fatal, then the library
+is unloaded once). The FMU's log messages go to :mod:`logging`.
 """
 
 from __future__ import annotations
@@ -64,48 +65,45 @@ def _log_message(environment, status: int, category: bytes, message: bytes) -> N
     logger.log(level, "FMU [%s] %s", (category or b"").decode("utf-8", "replace"), text)
 
 
-def instantiate_fmu3(
-    description, unzip_directory: str, *, t0: float, start_values: dict[str, tuple[list, list]]
-) -> FMU3Slave:
-    """Load, instantiate and initialize an FMI 3.0 co-simulation FMU.
+def initialize_fmu3(
+    fmu: FMU3Slave, *, t0: float, start_values: dict[str, tuple[list, list]]
+) -> None:
+    """Instantiate and initialize a loaded FMI 3.0 co-simulation FMU, leaving it in Step Mode.
 
     Parameters
     ----------
-    description : fmpy.model_description.ModelDescription
-        Its model description.
-    unzip_directory : str
-        Absolute folder the FMU was extracted to.
+    fmu : FMU3Slave
+        The loaded, not yet instantiated FMU.
     t0 : float
         Start time (s), given to ``fmi3EnterInitializationMode``.
     start_values : dict
         FMI 3.0 type name → (value references, values), set in Initialization Mode.
-
-    Returns
-    -------
-    FMU3Slave
-        The instance, in Step Mode.
 
     Raises
     ------
     fmpy.fmi1.FMICallException
         A call returned Error or Fatal (the caller turns it into a typed error).
     """
-    fmu = FMU3Slave(
-        guid=description.guid,
-        modelIdentifier=description.coSimulation.modelIdentifier,
-        unzipDirectory=unzip_directory,
-        instanceName="plant",
-    )
     fmu.instantiate(logMessage=_log_message)
     fmu.enterInitializationMode(startTime=t0)
     for kind, (refs, values) in start_values.items():
         getattr(fmu, f"set{kind}")(refs, [SETTERS3[kind](v) for v in values])
     fmu.exitInitializationMode()
-    return fmu
 
 
 def addresses3(dll: ctypes.CDLL) -> dict[str, int]:
-    """Addresses of ``fmi3SetFloat64``, ``fmi3GetFloat64``, ``fmi3DoStep`` (for the stepper)."""
+    """Addresses of ``fmi3SetFloat64``, ``fmi3GetFloat64``, ``fmi3DoStep`` (for the stepper).
+
+    Parameters
+    ----------
+    dll : ctypes.CDLL
+        The FMU's loaded library.
+
+    Returns
+    -------
+    dict of str to int
+        ``set_real``, ``get_real`` and ``do_step`` → function address.
+    """
     names = {"set_real": "fmi3SetFloat64", "get_real": "fmi3GetFloat64", "do_step": "fmi3DoStep"}
     return {key: ctypes.cast(getattr(dll, f), ctypes.c_void_p).value for key, f in names.items()}
 
@@ -120,6 +118,20 @@ def bind_calls3(
     :data:`fmus.native_step.TERMINATE_SIMULATION` when the FMU asked to terminate. ``n`` is the
     number of value references; the calls pass ``input_values`` (set) and ``output_values``
     (get) as ``nValues``, which differ from it where array variables carry whole blocks.
+
+    Parameters
+    ----------
+    dll : ctypes.CDLL
+        The FMU's loaded library.
+    input_values : int
+        Values behind the input references, the ``nValues`` of ``fmi3SetFloat64``.
+    output_values : int
+        Values behind the output references, the ``nValues`` of ``fmi3GetFloat64``.
+
+    Returns
+    -------
+    tuple of callable
+        ``set``, ``get`` and ``do_step``, each returning the ``fmi3Status``.
     """
     pointers = addresses3(dll)
     set3 = _SET_GET3(pointers["set_real"])
@@ -147,7 +159,16 @@ def bind_calls3(
 
 
 def close_fmu3(fmu: FMU3Slave, worst_status: int) -> None:
-    """Terminate and free the instance as the FMI 3.0 state machine allows, unload the library."""
+    """Terminate and free the instance as the FMI 3.0 state machine allows, unload the library.
+
+    Parameters
+    ----------
+    fmu : FMU3Slave
+        The instance (or the loaded FMU, when instantiation failed).
+    worst_status : int
+        The worst ``fmi3Status`` any call returned: ``fmi3Terminate`` only below Error,
+        ``fmi3FreeInstance`` only below Fatal.
+    """
     try:
         if fmu.component is not None and worst_status < 4:
             if worst_status < 3:
@@ -159,4 +180,4 @@ def close_fmu3(fmu: FMU3Slave, worst_status: int) -> None:
     fmu.freeLibrary()
 
 
-__all__ = ["SETTERS3", "addresses3", "bind_calls3", "close_fmu3", "instantiate_fmu3"]
+__all__ = ["SETTERS3", "addresses3", "bind_calls3", "close_fmu3", "initialize_fmu3"]

@@ -16,12 +16,34 @@ from fmus.errors import FMUFileError
 
 
 def binary_folder(fmi_major: int) -> str:
-    """The ``binaries/`` folder of this platform for an FMI major version."""
+    """The ``binaries/`` folder of this platform for an FMI major version.
+
+    Parameters
+    ----------
+    fmi_major : int
+        2 or 3.
+
+    Returns
+    -------
+    str
+        fmpy's platform name (FMI 2.0, ``linux64``) or platform tuple (FMI 3.0,
+        ``x86_64-linux``).
+    """
     return fmpy.platform if fmi_major == 2 else fmpy.platform_tuple
 
 
 def read_checked_description(path: str | Path) -> ModelDescription:
     """Read the model description of ``path`` after checking that the master can drive it.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The FMU file.
+
+    Returns
+    -------
+    fmpy.model_description.ModelDescription
+        Its model description.
 
     Raises
     ------

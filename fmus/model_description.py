@@ -38,7 +38,25 @@ DIRECT_FEEDTHROUGH = ("qdd", "thetadd")
 
 @dataclass(frozen=True)
 class Variable:
-    """One scalar variable of the model description."""
+    """One scalar variable of the model description.
+
+    Parameters
+    ----------
+    name : str
+        Its name, ``"tau_m[1]"``.
+    value_reference : int
+        Its value reference.
+    causality : {"input", "output", "parameter"}
+        Its causality.
+    kind : {"Real", "Integer"}
+        Its FMI 2.0 type.
+    description : str
+        Its description.
+    unit : str, optional
+        Its unit (a name of :data:`UNITS`).
+    start : str, optional
+        Its start value as written in the XML (``"{substeps}"`` is filled in later).
+    """
 
     name: str
     value_reference: int
@@ -66,7 +84,22 @@ class Variable:
 
 
 def plant_variables(n: int, *, elastic: bool, fault_injection: bool = False) -> list[Variable]:
-    """The plant's variables in the order of the model description (index = position + 1)."""
+    """The plant's variables in the order of the model description (index = position + 1).
+
+    Parameters
+    ----------
+    n : int
+        Number of axes.
+    elastic : bool
+        Add the motor-side outputs ``theta``, ``thetad``, ``thetadd``.
+    fault_injection : bool
+        Add the test parameters ``fault_time``, ``nan_time``, ``fault_status``.
+
+    Returns
+    -------
+    list of Variable
+        The Real blocks, ``q0``, ``substeps`` and the fault-injection parameters.
+    """
     variables = []
     blocks = [b for b in REAL_BLOCKS if elastic or b[0] not in ELASTIC_ONLY]
     layout = [(block, index) for index, block in enumerate(REAL_BLOCKS) if block in blocks]
@@ -167,7 +200,32 @@ def model_description_xml(
     step_size: float,
     fault_injection: bool = False,
 ) -> str:
-    """The model description of a plant FMU, as text (FMI 2.0, co-simulation only)."""
+    """The model description of a plant FMU, as text (FMI 2.0, co-simulation only).
+
+    Parameters
+    ----------
+    model_identifier : str
+        Model name and name of the shared library.
+    description : str
+        The model's description.
+    guid : str
+        The FMU's GUID.
+    n : int
+        Number of axes.
+    elastic : bool
+        Elastic-joint plant (with ``theta`` outputs).
+    substeps : int
+        Start value of the ``substeps`` parameter.
+    step_size : float
+        Step of the default experiment (s).
+    fault_injection : bool
+        Declare the fault-injection parameters.
+
+    Returns
+    -------
+    str
+        ``modelDescription.xml``.
+    """
     variables = plant_variables(n, elastic=elastic, fault_injection=fault_injection)
     units = "\n".join(
         f'    <Unit name="{name}"><BaseUnit {base}/></Unit>' for name, base in UNITS.items()

@@ -22,7 +22,23 @@ _TYPES3 = {"Real": "Float64", "Integer": "Int32"}
 
 
 def plant_variables3(n: int, *, elastic: bool, fault_injection: bool = False) -> list[Variable]:
-    """The FMI 3.0 plant variables: the FMI 2.0 ones with FMI 3.0 value references."""
+    """The FMI 3.0 plant variables: the FMI 2.0 ones with FMI 3.0 value references.
+
+    Parameters
+    ----------
+    n : int
+        Number of axes.
+    elastic : bool
+        Add the motor-side outputs ``theta``, ``thetad``, ``thetadd``.
+    fault_injection : bool
+        Add the test parameters ``fault_time``, ``nan_time``, ``fault_status``.
+
+    Returns
+    -------
+    list of Variable
+        As :func:`fmus.model_description.plant_variables`, the Integer parameters moved after
+        the Float64 ones (:data:`fmus.fmi3_source.VR3_OFFSETS`).
+    """
     q0_block = 8 if elastic else 5
     first_extra = (q0_block + 1) * n
     variables = []
@@ -36,7 +52,22 @@ def plant_variables3(n: int, *, elastic: bool, fault_injection: bool = False) ->
 def as_arrays(variables: list[Variable], n: int) -> tuple[list[Variable], set[str]]:
     """The blocks ``x[1]`` … ``x[n]`` as one array variable ``x`` each (FMI 3.0, 2.4.7.4): the
     first element's value reference, the elements' start values joined, the description without
-    its axis; other variables as they are. Returns the variables and the arrays' names."""
+    its axis; other variables as they are.
+
+    Parameters
+    ----------
+    variables : list of Variable
+        Scalar variables, from :func:`plant_variables3`.
+    n : int
+        Number of axes, the length of a block.
+
+    Returns
+    -------
+    variables : list of Variable
+        The variables, each block merged into one.
+    arrays : set of str
+        Names of the array variables.
+    """
     grouped: dict[str, list[Variable]] = {}
     for v in variables:
         grouped.setdefault(v.name.split("[")[0] if "[" in v.name else v.name, []).append(v)
@@ -105,8 +136,34 @@ def model_description3_xml(
     fault_injection: bool = False,
     array_variables: bool = False,
 ) -> str:
-    """The FMI 3.0 model description of a plant FMU, as text (co-simulation only); with
-    ``array_variables`` each block is one array variable of dimension n (:func:`as_arrays`)."""
+    """The FMI 3.0 model description of a plant FMU, as text (co-simulation only).
+
+    Parameters
+    ----------
+    model_identifier : str
+        Model name and name of the shared library.
+    description : str
+        The model's description.
+    guid : str
+        The FMU's instantiation token.
+    n : int
+        Number of axes.
+    elastic : bool
+        Elastic-joint plant (with ``theta`` outputs).
+    substeps : int
+        Start value of the ``substeps`` parameter.
+    step_size : float
+        Step of the default experiment (s).
+    fault_injection : bool
+        Declare the fault-injection parameters.
+    array_variables : bool
+        Declare each block as one array variable of dimension n (:func:`as_arrays`).
+
+    Returns
+    -------
+    str
+        ``modelDescription.xml``.
+    """
     variables = plant_variables3(n, elastic=elastic, fault_injection=fault_injection)
     arrays: set[str] = set()
     if array_variables:

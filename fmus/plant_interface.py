@@ -32,7 +32,7 @@ OUTPUT_ORDER = ("q", "qd", "qdd", "theta", "thetad", "thetadd")
 class PlantInterface:
     """How an FMU provides the plant: axes, blocks and value references in our order.
 
-    Attributes
+    Parameters
     ----------
     n : int
         Number of axes.
@@ -54,7 +54,29 @@ class PlantInterface:
 
 
 def plant_interface(description, mapping: VariableMap, *, path: Path) -> PlantInterface:
-    """Resolve our variables in ``description``; raise :class:`FMUFileError` if unusable."""
+    """Resolve our variables in ``description``; raise :class:`FMUFileError` if unusable.
+
+    Parameters
+    ----------
+    description : fmpy.model_description.ModelDescription
+        The FMU's model description (FMI 2.0 or 3.0).
+    mapping : VariableMap
+        Our names → the FMU's names.
+    path : pathlib.Path
+        The FMU file, for messages.
+
+    Returns
+    -------
+    PlantInterface
+        Its axes, blocks and value references.
+
+    Raises
+    ------
+    FMUFileError
+        When it has no ``q[1]`` output, lacks a required block, has a variable of the wrong
+        causality, type or unit, maps a block to part of an array, or has only one of
+        ``theta`` and ``thetad``.
+    """
     n = count_axes(description, mapping)
     if n == 0:
         raise FMUFileError(f"FMU {path}: no q[1] output (map our names to its names with a map)")

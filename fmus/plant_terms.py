@@ -29,7 +29,7 @@ FUNCTION_NAME = "plant_terms"
 class PlantTerms:
     """The generated terms of one plant and the constants the C integrator needs.
 
-    Attributes
+    Parameters
     ----------
     function : casadi.Function
         ``plant_terms`` (see the module docstring); M is returned dense, column-major.

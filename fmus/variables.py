@@ -48,7 +48,7 @@ ELASTIC_BLOCKS = ("theta", "thetad")
 class VariableMap:
     """Our variable names → the FMU's names.
 
-    Attributes
+    Parameters
     ----------
     names : mapping of str to str
         Explicit entries, ``"q[1]" -> "joint1.angle"``.
@@ -63,7 +63,18 @@ class VariableMap:
     source: Path | None = None
 
     def their_name(self, ours: str) -> str:
-        """The FMU name of our variable ``ours`` (itself when not mapped)."""
+        """The FMU name of our variable ``ours`` (itself when not mapped).
+
+        Parameters
+        ----------
+        ours : str
+            Our indexed name, ``"q[1]"``.
+
+        Returns
+        -------
+        str
+            Its explicit entry, else its block's template filled in, else ``ours``.
+        """
         if ours in self.names:
             return self.names[ours]
         block, j = split_name(ours)
@@ -73,7 +84,25 @@ class VariableMap:
 
 
 def split_name(name: str) -> tuple[str, int]:
-    """``"tau_m[3]"`` → ``("tau_m", 3)``."""
+    """``"tau_m[3]"`` → ``("tau_m", 3)``.
+
+    Parameters
+    ----------
+    name : str
+        An indexed name.
+
+    Returns
+    -------
+    block : str
+        The name before the brackets.
+    index : int
+        The index in the brackets.
+
+    Raises
+    ------
+    ConfigError
+        When ``name`` is not an identifier followed by ``[digits]``.
+    """
     match = re.fullmatch(r"([A-Za-z_]\w*)\[(\d+)\]", name)
     if match is None:
         raise ConfigError(f"not an indexed variable name: {name!r} (expected like 'tau_m[3]')")
@@ -82,6 +111,16 @@ def split_name(name: str) -> tuple[str, int]:
 
 def read_variable_map(path: str | Path) -> VariableMap:
     """Read a mapping file (module docstring).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML mapping file.
+
+    Returns
+    -------
+    VariableMap
+        Its explicit entries and block templates.
 
     Raises
     ------
@@ -112,7 +151,25 @@ def read_variable_map(path: str | Path) -> VariableMap:
 
 @dataclass(frozen=True)
 class ResolvedVariable:
-    """One of our variables found in the FMU."""
+    """One of our variables found in the FMU.
+
+    Parameters
+    ----------
+    ours : str
+        Our name, ``"q[1]"``.
+    theirs : str
+        The FMU's name for it.
+    value_reference : int
+        The value reference of its variable (of the whole array for an array element).
+    causality : str
+        The causality declared by the FMU.
+    unit : str or None
+        The unit declared by the FMU.
+    element : int, optional
+        0-based index into an FMI 3.0 array variable (None for a scalar).
+    array_size : int, optional
+        Number of elements of that array variable (None for a scalar).
+    """
 
     ours: str
     theirs: str
@@ -120,14 +177,24 @@ class ResolvedVariable:
     causality: str
     unit: str | None
     element: int | None = None
-    """0-based index into an FMI 3.0 array variable (None for a scalar)."""
     array_size: int | None = None
-    """Number of elements of that array variable (None for a scalar)."""
 
 
 def variable_lookup(model_description) -> dict[str, tuple[int | None, object]]:
     """Name → (array element or None, variable), with FMI 3.0 arrays expanded to ``name[j]``
-    (1-based)."""
+    (1-based).
+
+    Parameters
+    ----------
+    model_description : fmpy.model_description.ModelDescription
+        The FMU's model description.
+
+    Returns
+    -------
+    dict
+        Every variable under its name, and each element of a one-dimensional array under
+        ``name[j]`` with its 0-based element index.
+    """
     found = {}
     for variable in model_description.modelVariables:
         found[variable.name] = (None, variable)
@@ -139,7 +206,20 @@ def variable_lookup(model_description) -> dict[str, tuple[int | None, object]]:
 
 
 def count_axes(model_description, mapping: VariableMap) -> int:
-    """Number of axes: how many of ``q[1]``, ``q[2]``, … the FMU provides."""
+    """Number of axes: how many of ``q[1]``, ``q[2]``, … the FMU provides.
+
+    Parameters
+    ----------
+    model_description : fmpy.model_description.ModelDescription
+        The FMU's model description.
+    mapping : VariableMap
+        Our names → the FMU's names.
+
+    Returns
+    -------
+    int
+        The largest n such that ``q[1]`` … ``q[n]`` are all found (0 when ``q[1]`` is not).
+    """
     lookup = variable_lookup(model_description)
     n = 0
     while mapping.their_name(f"q[{n + 1}]") in lookup:
@@ -151,6 +231,15 @@ def resolve_variables(
     model_description, mapping: VariableMap, n: int
 ) -> tuple[dict[str, list[ResolvedVariable]], list[str], list[str]]:
     """Find each of our blocks in the FMU.
+
+    Parameters
+    ----------
+    model_description : fmpy.model_description.ModelDescription
+        The FMU's model description.
+    mapping : VariableMap
+        Our names → the FMU's names.
+    n : int
+        Number of axes (:func:`count_axes`).
 
     Returns
     -------
@@ -194,7 +283,18 @@ def resolve_variables(
 
 def block_references(variables: list[ResolvedVariable]) -> list[int]:
     """The value references that carry one of our blocks, in the order of its n values: one per
-    scalar, or the one array variable that holds the whole block (see :func:`array_problem`)."""
+    scalar, or the one array variable that holds the whole block (see :func:`array_problem`).
+
+    Parameters
+    ----------
+    variables : list of ResolvedVariable
+        The block's n resolved variables.
+
+    Returns
+    -------
+    list of int
+        Their value references.
+    """
     if variables[0].element is None:
         return [v.value_reference for v in variables]
     return [variables[0].value_reference]
@@ -206,6 +306,16 @@ def array_problem(found: dict[str, list[ResolvedVariable]]) -> str | None:
     A block is driven from an array when our ``x[1]`` … ``x[n]`` are the elements 1 … n of one
     array variable of n elements, in order: then one value reference carries the block's n
     values. Scalar variables are always driven.
+
+    Parameters
+    ----------
+    found : dict
+        Block name → its resolved variables (:func:`resolve_variables`).
+
+    Returns
+    -------
+    str or None
+        The first block that cannot be driven, explained; None when all can.
     """
     for block, variables in found.items():
         elements = [v.element for v in variables]

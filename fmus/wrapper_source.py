@@ -261,6 +261,39 @@ def wrapper_source(
     FMI 3.0 wrapper (:mod:`fmus.fmi3_source`) adds ``time`` and moves the integer parameters
     after the Float64 ones (FMI 3.0 value references are unique across types) and, with
     ``array_variables``, takes each block's reference as the whole block of n values.
+
+    Parameters
+    ----------
+    n : int
+        Number of axes.
+    elastic : bool
+        Elastic-joint plant (2)–(3) (state q, q̇, θ, θ̇) instead of the rigid one (1).
+    guid : str
+        The FMU's GUID (FMI 3.0: instantiation token), checked at instantiation.
+    substeps : int
+        Default RK4 steps per communication step.
+    work_sizes : dict of str to int
+        Sizes of CasADi's work arrays (:attr:`fmus.plant_terms.PlantTerms.work_sizes`).
+    motor_inertia : array_like
+        (n,) diagonal of J_mot (zeros for the rigid plant).
+    stiffness : array_like
+        (n,) diagonal of K (zeros for the rigid plant).
+    fault_injection : bool
+        Compile in the fault-injection parameters.
+    fmi_version : {"2.0", "3.0"}
+        FMI version of the wrapper.
+    array_variables : bool
+        FMI 3.0 only: each block's value reference stands for its n values.
+
+    Returns
+    -------
+    str
+        The C source, to follow the generated terms (with the FMI 3.0 stubs for "3.0").
+
+    Raises
+    ------
+    ConfigError
+        When ``fmi_version`` is neither "2.0" nor "3.0".
     """
     if fmi_version == "3.0":
         template = (

@@ -98,7 +98,7 @@ def test_fmi3_open_loop_equals_the_fmi2_open_loop(plants):
 def test_fmi3_ctypes_path_steps_exactly_like_the_compiled_stepper(plants, monkeypatch):
     tau = torque_sequence(100, 6)
     native = run_open_loop(plants["3.0"], tau)
-    monkeypatch.setattr("fmus.driver.stepper3_function", lambda: None)
+    monkeypatch.setattr("fmus.fmi_calls.stepper3_function", lambda: None)
     assert_array_equal(run_open_loop(plants["3.0"], tau), native)
 
 

@@ -13,6 +13,7 @@ import pytest
 from fmpy.validation import validate_fmu
 from numpy.testing import assert_allclose, assert_array_equal
 
+from fmus import simulate_open_loop
 from fmus.build import build_plant_fmu, plant_sources
 from fmus.driver import FMUDriver
 from identification import DynamicModel, load_robot
@@ -258,10 +259,29 @@ def test_ctypes_path_steps_exactly_like_the_compiled_stepper(plant_fmus, monkeyp
     one-call stepper: the same FMU calls in the same order, so bit-identical outputs."""
     tau = torque_sequence(100, 6)
     native, _ = run_fmu(plant_fmus["rigid"], tau)
-    monkeypatch.setattr("fmus.driver.stepper_function", lambda: None)
+    monkeypatch.setattr("fmus.fmi_calls.stepper_function", lambda: None)
     through_ctypes, driver = run_fmu(plant_fmus["rigid"], tau)
     assert driver._native is None
     assert_array_equal(through_ctypes, native)
+
+
+def test_open_loop_peer_agrees_with_the_driver(plant_fmus):
+    """fmpy's own master (:func:`fmus.simulate_open_loop`) against the driver, zero torque from
+    rest at q = 0; reference: the driver's run. fmpy steps by t_k+1 − t_k, which differs from
+    ts by rounding, so the two agree to rounding only: measured 7e-18 rad over 0.2 s, tolerance
+    1e-12 rad."""
+    n_steps = 200
+    records = simulate_open_loop(
+        plant_fmus["rigid"], stop_time=n_steps * TS, ts=TS, output_interval=TS
+    )
+    with FMUDriver(plant_fmus["rigid"], n_steps=n_steps, ts=TS) as driver:
+        for k in range(n_steps):
+            driver.step(k)
+        q = driver.outputs[:, driver.columns("q")]
+    assert_allclose(records["time"], np.arange(n_steps + 1) * TS, rtol=0, atol=1e-15)
+    peer = np.column_stack([records[f"q[{j}]"] for j in range(1, 7)])
+    assert np.abs(q).max() > 1e-3  # the arm falls under gravity: the comparison is not trivial
+    assert_allclose(peer, q, rtol=0, atol=1e-12)
 
 
 def test_serialized_state_replays_exactly(plant_fmus):

@@ -235,7 +235,7 @@ def test_fmi3_array_variables_are_driven(fmi3_plants, monkeypatch, native, which
     expected = simulate_closed_loop(scalars, config).to_frame()
     assert expected["q1"].iloc[0] == 0.1
     if not native:
-        monkeypatch.setattr("fmus.driver.stepper3_function", lambda: None)
+        monkeypatch.setattr("fmus.fmi_calls.stepper3_function", lambda: None)
     assert_frame_equal(simulate_closed_loop(plant, config).to_frame(), expected, check_exact=True)
 
 

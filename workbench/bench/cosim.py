@@ -15,8 +15,7 @@ faster than ``fmpy.simulate_fmu``.
 
 from __future__ import annotations
 
-import fmpy
-
+from fmus import simulate_open_loop
 from fmus.build import build_plant_fmu
 from fmus.driver import FMUDriver
 from identification import DynamicModel, load_robot
@@ -83,9 +82,7 @@ def benchmark_cosim(
     closed = median_seconds(lambda: simulate_closed_loop(fmu, config), repeats)
     do_step, driver_step = _driver_costs(fmu, n_steps, repeats)
     simulate = median_seconds(
-        lambda: fmpy.simulate_fmu(
-            str(fmu), stop_time=duration, step_size=ts, output_interval=ts, start_values={}
-        ),
+        lambda: simulate_open_loop(fmu, stop_time=duration, ts=ts, output_interval=ts),
         repeats,
     )
     closed_us = 1e6 * closed / n_steps

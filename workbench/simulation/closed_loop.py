@@ -48,17 +48,32 @@ PROGRESS_CALLS = 100
 
 
 class Trajectory(Protocol):
-    """Anything with ``sample(timepts) -> TrajectorySamples``
-    (:mod:`workbench.simulation.trajectories`)."""
+    """A reference trajectory: anything with ``sample(timepts) -> TrajectorySamples``.
 
-    def sample(self, timepts: np.ndarray) -> TrajectorySamples: ...
+    The paper's T1 and T2 are in :mod:`workbench.simulation.trajectories`.
+    """
+
+    def sample(self, timepts: np.ndarray) -> TrajectorySamples:
+        """Positions, velocities and accelerations of the reference on a time grid.
+
+        Parameters
+        ----------
+        timepts : numpy.ndarray
+            (N,) times t_k (s).
+
+        Returns
+        -------
+        TrajectorySamples
+            q_ref (rad), its velocity (rad/s) and acceleration (rad/s²) at ``timepts``.
+        """
+        ...
 
 
 @dataclass(frozen=True)
 class ClosedLoopConfig:
     """One closed-loop simulation.
 
-    Attributes
+    Parameters
     ----------
     trajectory : Trajectory
         Reference q_ref(t); the plant starts at rest at q_ref(t0).
@@ -96,7 +111,13 @@ class ClosedLoopConfig:
         return round(self.duration / self.ts)
 
     def timepts(self) -> np.ndarray:
-        """The grid t_k = t0 + k·ts, k = 0…N−1."""
+        """The grid t_k = t0 + k·ts, k = 0…N−1.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N,) times (s).
+        """
         return self.t0 + np.arange(self.n_steps) * self.ts
 
 
@@ -165,6 +186,18 @@ def held_output_fraction(q: np.ndarray, qd: np.ndarray) -> float:
 
     A plant that integrates on its own coarser grid holds its outputs between internal steps; a
     plant stepped at the communication step changes them at every moving step.
+
+    Parameters
+    ----------
+    q : numpy.ndarray
+        (N, n) plant positions (rad).
+    qd : numpy.ndarray
+        (N, n) plant velocities (rad/s).
+
+    Returns
+    -------
+    float
+        The held fraction in [0, 1]; 0 when the plant never moves.
     """
     moving = np.any(np.abs(qd[1:]) > 0.0, axis=1)
     if not moving.any():
@@ -173,9 +206,23 @@ def held_output_fraction(q: np.ndarray, qd: np.ndarray) -> float:
     return float(np.mean(held[moving]))
 
 
-def warn_if_coarse(result: ClosedLoopResult, fmu) -> float:
-    """Log a warning when the plant's outputs change more coarsely than the communication step
-    (see :func:`held_output_fraction`); return the held fraction."""
+def warn_if_coarse(result: ClosedLoopResult, fmu: str | Path) -> float:
+    """Log a warning when the plant's outputs change more coarsely than the communication step.
+
+    The warning is given above :data:`COARSE_FRACTION` (see :func:`held_output_fraction`).
+
+    Parameters
+    ----------
+    result : ClosedLoopResult
+        The recorded run.
+    fmu : str or path
+        The plant FMU, named in the warning.
+
+    Returns
+    -------
+    float
+        The held fraction of :func:`held_output_fraction`.
+    """
     fraction = held_output_fraction(result.q, result.qd)
     if fraction > COARSE_FRACTION:
         logger.warning(

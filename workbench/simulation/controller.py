@@ -31,10 +31,14 @@ start-up, the wrist axes being limited by their Coulomb friction against small i
 class PIDGains:
     """Per-axis PID gains and limits.
 
-    Attributes
+    Parameters
     ----------
-    kp, ki, kd : numpy.ndarray
-        (n,) proportional (N·m/rad), integral (N·m/(rad·s)), derivative (N·m·s/rad) gains.
+    kp : numpy.ndarray
+        (n,) proportional gains (N·m/rad).
+    ki : numpy.ndarray
+        (n,) integral gains (N·m/(rad·s)).
+    kd : numpy.ndarray
+        (n,) derivative gains (N·m·s/rad).
     tau_max : numpy.ndarray
         (n,) torque saturation (N·m); ``inf`` for none.
     derivative_time : float
@@ -80,6 +84,11 @@ def gains_from_model(
         Configuration at which M is taken (default zeros).
     derivative_time : float
         T_f of the derivative filter (s).
+
+    Returns
+    -------
+    PIDGains
+        Gains, saturation and anti-windup times for every axis.
     """
     q = np.zeros(model.n) if q is None else np.asarray(q, dtype=float)
     inertia = np.diag(model.mass_matrix(q)).copy()
@@ -93,7 +102,21 @@ def gains_from_model(
 
 
 def gains_from_robot(model: DynamicModel, **options) -> PIDGains:
-    """The robot file's ``[controller]`` gains when it has them, else :func:`gains_from_model`."""
+    """The robot file's ``[controller]`` gains when it has them, else :func:`gains_from_model`.
+
+    Parameters
+    ----------
+    model : DynamicModel
+        The robot's model; ``model.robot.pid_gains`` holds the file's ``kp``, ``ki``, ``kd``.
+    **options
+        Keyword arguments of :func:`gains_from_model`, which also gives the saturation and the
+        derivative time when the file has gains.
+
+    Returns
+    -------
+    PIDGains
+        The gains.
+    """
     table = model.robot.pid_gains
     if not table:
         return gains_from_model(model, **options)
@@ -140,14 +163,30 @@ class PIDController:
         return self._x[: self.gains.n]
 
     def reset(self, *, integral: np.ndarray | None = None) -> None:
-        """Clear the state; optionally preload the integrator (N·m)."""
+        """Clear the state; optionally preload the integrator.
+
+        Parameters
+        ----------
+        integral : numpy.ndarray, optional
+            (n,) initial I_0 per axis (N·m); zeros by default.
+        """
         self._x[:] = 0.0
         if integral is not None:
             self.integral[:] = integral
         self._started = False
 
     def update(self, reference: np.ndarray, measured: np.ndarray, out: np.ndarray) -> None:
-        """Write τ_k into ``out`` from q_ref,k and q_meas,k (rad); advance the state."""
+        """Write τ_k into ``out`` from q_ref,k and q_meas,k; advance the state.
+
+        Parameters
+        ----------
+        reference : numpy.ndarray
+            (n,) q_ref,k (rad).
+        measured : numpy.ndarray
+            (n,) q_meas,k (rad).
+        out : numpy.ndarray
+            (n,) row that receives the saturated torque τ_k (N·m).
+        """
         np.subtract(reference, measured, out=self._error)
         if not self._started:
             self._x[2 * self.gains.n : 3 * self.gains.n] = self._error

@@ -36,8 +36,9 @@ BLOCK_ORDER = (
 
 
 class Recording(Protocol):
-    """The signals a detector reads (a :class:`ClosedLoopResult`, or measured data with the
-    same names): the encoders and the motor torque, and in simulation the truth.
+    """The signals a detector reads: the encoders, the motor torque and, in simulation, the truth.
+
+    A :class:`ClosedLoopResult`, or measured data with the same names.
 
     Attributes
     ----------
@@ -90,21 +91,34 @@ def frame_from_blocks(timepts: np.ndarray, blocks: Mapping[str, np.ndarray | Non
 class ClosedLoopResult:
     """Recorded signals on the grid t_k = t0 + k·ts.
 
-    Attributes
+    Parameters
     ----------
     timepts : numpy.ndarray
         (N,) t_k (s).
-    q_ref, q, qd, qdd, q_meas : numpy.ndarray
-        (N, n) reference, plant position, velocity, acceleration (under τ_k), quantized position.
-    tau_m, tau_ext : numpy.ndarray
-        (N, n) motor torque sent to the plant (with noise, if any) and external torque (N·m).
-    theta, theta_meas : numpy.ndarray or None
-        (N, n) motor position and its quantized reading (elastic plants).
+    q_ref : numpy.ndarray
+        (N, n) reference position (rad).
+    q : numpy.ndarray
+        (N, n) plant position (rad).
+    qd : numpy.ndarray
+        (N, n) plant velocity (rad/s).
+    qdd : numpy.ndarray
+        (N, n) plant acceleration under τ_k (rad/s²).
+    q_meas : numpy.ndarray
+        (N, n) quantized joint position (rad).
+    tau_m : numpy.ndarray
+        (N, n) motor torque sent to the plant, with noise if any (N·m).
+    tau_ext : numpy.ndarray
+        (N, n) external torque (N·m).
+    theta : numpy.ndarray or None
+        (N, n) motor position (rad), elastic plants.
+    theta_meas : numpy.ndarray or None
+        (N, n) quantized motor position (rad), elastic plants.
     ts : float
         Sampling time (s).
-    thetad, thetadd : numpy.ndarray or None
-        (N, n) motor velocity and acceleration (elastic plants), columns ``thetad{j}``,
-        ``thetadd{j}``.
+    thetad : numpy.ndarray or None
+        (N, n) motor velocity (rad/s), elastic plants; columns ``thetad{j}``.
+    thetadd : numpy.ndarray or None
+        (N, n) motor acceleration (rad/s²), elastic plants; columns ``thetadd{j}``.
     """
 
     timepts: np.ndarray
@@ -127,23 +141,73 @@ class ClosedLoopResult:
         return self.q.shape[1]
 
     def tracking_error(self, *, after: float = 0.0) -> np.ndarray:
-        """(n,) max |q_ref − q| per axis over t ≥ after (rad)."""
+        """Largest tracking error |q_ref − q| per axis over t ≥ ``after``.
+
+        Parameters
+        ----------
+        after : float
+            Start of the window (s), to leave out the start-up.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) max error per axis (rad).
+        """
         keep = self.timepts >= after
         return np.abs(self.q_ref[keep] - self.q[keep]).max(axis=0)
 
     def to_frame(self) -> pd.DataFrame:
-        """The signals as one DataFrame with the columns of the module docstring."""
+        """The signals as one DataFrame with the columns of the module docstring.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Column ``t``, then ``{signal}{j}`` per signal and axis; absent signals left out.
+        """
         return frame_from_blocks(self.timepts, {name: getattr(self, name) for name in BLOCK_ORDER})
 
     def save(self, path: str | os.PathLike, *, file_format: FileFormat | None = None) -> Path:
-        """Write :meth:`to_frame` as Parquet or CSV (from the suffix by default), atomically."""
+        """Write :meth:`to_frame` as Parquet or CSV, atomically (see :func:`save_frame`).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            Target file.
+        file_format : {"parquet", "csv"}, optional
+            Format; by default from the suffix of ``path``.
+
+        Returns
+        -------
+        pathlib.Path
+            The written file.
+        """
         return save_frame(self.to_frame(), path, file_format=file_format)
 
 
 def save_frame(
     frame: pd.DataFrame, path: str | os.PathLike, *, file_format: FileFormat | None = None
 ) -> Path:
-    """Write ``frame`` to a temporary file in the target folder, then rename it into place."""
+    """Write ``frame`` to a temporary file in the target folder, then rename it into place.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The table, written without its index (CSV with 17 significant digits).
+    path : str or os.PathLike
+        Target file; its folder is created.
+    file_format : {"parquet", "csv"}, optional
+        Format; by default from the suffix of ``path``.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+
+    Raises
+    ------
+    ConfigError
+        When the format is neither given nor implied by a ``.parquet``/``.csv`` suffix.
+    """
     path = Path(path)
     file_format = file_format or {".parquet": "parquet", ".csv": "csv"}.get(path.suffix)
     if file_format not in ("parquet", "csv"):

@@ -30,7 +30,7 @@ logger = logging.getLogger(__name__)
 class SimulationSettings:
     """How a trajectory is co-simulated.
 
-    Attributes
+    Parameters
     ----------
     duration : float
         Length of the run (s).

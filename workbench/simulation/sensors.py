@@ -27,10 +27,12 @@ the parametric envelope of U1)."""
 class EncoderQuantization:
     """Encoders of resolution κ on the joint side (q) and the motor side (θ, after the reduction).
 
-    Attributes
+    Parameters
     ----------
-    joint, motor : float
-        κ (rad); 0 for an ideal sensor.
+    joint : float
+        κ of the joint encoder (rad); 0 for an ideal sensor.
+    motor : float
+        κ of the motor encoder (rad); 0 for an ideal sensor.
     """
 
     joint: float = DEFAULT_RESOLUTION
@@ -43,7 +45,22 @@ class EncoderQuantization:
 
 
 def quantize(values: np.ndarray, resolution: float, out: np.ndarray | None = None) -> np.ndarray:
-    """κ·round(x/κ) (round half to even), or a copy of x when κ = 0."""
+    """Quantize positions: κ·round(x/κ) (round half to even), or a copy of x when κ = 0.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        Positions x (rad).
+    resolution : float
+        κ (rad).
+    out : numpy.ndarray, optional
+        Array of the shape of ``values`` that receives the result.
+
+    Returns
+    -------
+    numpy.ndarray
+        The quantized positions (``out`` when given).
+    """
     if out is None:
         out = np.empty_like(values, dtype=float)
     if resolution == 0:
@@ -59,7 +76,7 @@ def quantize(values: np.ndarray, resolution: float, out: np.ndarray | None = Non
 class TorqueNoise:
     """White Gaussian noise added to the motor torque sent to the plant.
 
-    Attributes
+    Parameters
     ----------
     std : float or sequence of float
         Standard deviation per axis (N·m).
@@ -71,7 +88,20 @@ class TorqueNoise:
     seed: int = 0
 
     def draw(self, n_steps: int, n: int) -> np.ndarray:
-        """(n_steps, n) noise samples, the same for the same seed."""
+        """Draw the noise samples, the same for the same seed.
+
+        Parameters
+        ----------
+        n_steps : int
+            Number of steps N.
+        n : int
+            Number of axes.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n_steps, n) torques (N·m).
+        """
         std = np.broadcast_to(np.asarray(self.std, dtype=float), (n,))
         return np.random.default_rng(self.seed).normal(0.0, 1.0, (n_steps, n)) * std
 
@@ -81,6 +111,17 @@ class ExternalTorque:
     """A collision: ``amplitude`` N·m on axis ``axis`` (1-based) from ``start`` for ``duration`` s.
 
     The torque acts on the samples t_k with start ≤ t_k < start + duration.
+
+    Parameters
+    ----------
+    axis : int
+        Axis j, 1-based.
+    amplitude : float
+        Joint torque (N·m).
+    start : float
+        Start time (s).
+    duration : float
+        Length of the window (s), ≥ 0.
     """
 
     axis: int
@@ -89,7 +130,18 @@ class ExternalTorque:
     duration: float
 
     def check(self, n: int) -> None:
-        """Raise :class:`ConfigError` unless 1 ≤ axis ≤ n and duration ≥ 0."""
+        """Raise :class:`ConfigError` unless 1 ≤ axis ≤ n and duration ≥ 0.
+
+        Parameters
+        ----------
+        n : int
+            Number of axes of the plant.
+
+        Raises
+        ------
+        ConfigError
+            When the axis or the duration is out of range.
+        """
         if not 1 <= self.axis <= n:
             raise ConfigError(f"external torque axis {self.axis}: the plant has axes 1…{n}")
         if not self.duration >= 0:
@@ -103,6 +155,25 @@ def external_torque_schedule(
 
     Times are compared with a tolerance of 1e-9 of the step so that a start on the grid, e.g.
     2.0 s with ts = 1 ms, selects exactly the sample t_k = 2.0 s.
+
+    Parameters
+    ----------
+    torques : sequence of ExternalTorque
+        The collisions; they add where they overlap.
+    timepts : numpy.ndarray
+        (N,) uniform time grid (s).
+    n : int
+        Number of axes.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n) external torque (N·m).
+
+    Raises
+    ------
+    ConfigError
+        When a torque's axis or duration is out of range (:meth:`ExternalTorque.check`).
     """
     schedule = np.zeros((len(timepts), n))
     ts = timepts[1] - timepts[0] if len(timepts) > 1 else 1.0

@@ -53,12 +53,35 @@ class SinusoidalTrajectory:
     offset: object = 0.0
 
     def at_speed(self, speed: float) -> SinusoidalTrajectory:
-        """The same path run ``speed`` times faster, q_s(t) = q(speed·t): velocities times
-        ``speed``, accelerations times ``speed``²."""
+        """The same path run ``speed`` times faster, q_s(t) = q(speed·t).
+
+        Velocities scale by ``speed``, accelerations by ``speed``².
+
+        Parameters
+        ----------
+        speed : float
+            Speed factor (> 0).
+
+        Returns
+        -------
+        SinusoidalTrajectory
+            The trajectory with every f0 times ``speed``.
+        """
         return replace(self, frequency=speed * np.asarray(self.frequency, dtype=float))
 
     def sample(self, timepts: np.ndarray) -> TrajectorySamples:
-        """Positions, velocities and accelerations at ``timepts`` (analytic)."""
+        """Positions, velocities and accelerations at ``timepts`` (analytic).
+
+        Parameters
+        ----------
+        timepts : numpy.ndarray
+            (N,) times (s).
+
+        Returns
+        -------
+        TrajectorySamples
+            q (rad), q̇ (rad/s), q̈ (rad/s²), each (N, n).
+        """
         n = np.size(self.frequency)
         e0 = _per_axis(self.amplitude, n, "amplitude")
         omega = 2 * np.pi * _per_axis(self.frequency, n, "frequency")
@@ -88,8 +111,21 @@ class FilteredTriangularTrajectory:
     filter_frequency: float = 5.0
 
     def at_speed(self, speed: float) -> FilteredTriangularTrajectory:
-        """The same path run ``speed`` times faster, q_s(t) = q(speed·t): the wave's and the
-        filter's frequencies both times ``speed`` (exact for the continuous filter)."""
+        """The same path run ``speed`` times faster, q_s(t) = q(speed·t).
+
+        The wave's and the filter's frequencies are both multiplied by ``speed`` (exact for the
+        continuous filter).
+
+        Parameters
+        ----------
+        speed : float
+            Speed factor (> 0).
+
+        Returns
+        -------
+        FilteredTriangularTrajectory
+            The faster trajectory.
+        """
         return replace(
             self,
             frequency=speed * np.asarray(self.frequency, dtype=float),
@@ -97,7 +133,18 @@ class FilteredTriangularTrajectory:
         )
 
     def sample(self, timepts: np.ndarray) -> TrajectorySamples:
-        """Filter the triangle wave on the grid ``timepts`` (uniform, as the filter assumes)."""
+        """Filter the triangle wave on the grid ``timepts`` (uniform, as the filter assumes).
+
+        Parameters
+        ----------
+        timepts : numpy.ndarray
+            (N,) uniform times (s).
+
+        Returns
+        -------
+        TrajectorySamples
+            q (rad), q̇ (rad/s), q̈ (rad/s²) of the filter's output, each (N, n).
+        """
         timepts = np.asarray(timepts, dtype=float)
         n = np.size(self.frequency)
         e0 = _per_axis(self.amplitude, n, "amplitude")

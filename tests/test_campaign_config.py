@@ -84,7 +84,7 @@ def test_study_keys_campaigns_do_not_use_are_refused(key):
 
 def test_the_study_speed_reaches_every_run():
     runs = campaign({}, study=STUDY | {"speed": 2.0}).runs
-    assert all(run.study_config().speed == 2.0 for run in runs)
+    assert all(run.simulation().speed == 2.0 for run in runs)
     assert runs[0].key != campaign({}).runs[0].key  # the speed is part of the run's key
 
 
@@ -117,7 +117,7 @@ def test_an_external_fmu_swaps_in_for_the_built_in_plant(tmp_path):
     file must give the same rows. Tolerance: none (exact, same FMU, same inputs)."""
     from fmus.build import build_plant_fmu
     from identification import load_robot
-    from workbench.campaign.executors import run_campaign
+    from workbench.campaign import run_campaign
 
     fmu = build_plant_fmu(load_robot("tx40"), output=tmp_path / "arm.fmu")
     table = {"uncertainties": ["U1"], "robots": ["tx40"], "fmu": [{"path": str(fmu)}]}

@@ -9,6 +9,7 @@ refused with the key's path and the accepted values) and the commented default c
 
 from __future__ import annotations
 
+import inspect
 import math
 import tomllib
 from collections.abc import Mapping
@@ -146,6 +147,40 @@ def record_from_table(record: type, values: Mapping[str, Any], **extra: Any) -> 
             value = tuple(value)
         arguments[item.name] = value
     return record(**arguments)
+
+
+def with_key_docs(record: type) -> type:
+    """Class decorator: append a numpydoc Parameters section to ``record``'s docstring, one
+    entry per field, from the :func:`setting` and :func:`table` declarations (fields declared
+    otherwise keep the entries the docstring already gives them after a ``Parameters`` heading).
+
+    Parameters
+    ----------
+    record : type
+        A dataclass declared with :func:`setting` and :func:`table`.
+
+    Returns
+    -------
+    type
+        ``record``, with its ``__doc__`` completed.
+    """
+    entries = []
+    for item in fields(record):
+        if _KEY in item.metadata:
+            spec = item.metadata[_KEY]
+            kinds = spec.kind if isinstance(spec.kind, tuple) else (spec.kind,)
+            kind = " or ".join(k.__name__ for k in kinds)
+            entries.append(f"{item.name} : {kind}\n    {spec.doc}")
+        elif _TABLE in item.metadata:
+            sub, doc = item.metadata[_TABLE]
+            entries.append(f"{item.name} : {sub.__name__}\n    {doc}")
+    text = inspect.cleandoc(record.__doc__ or "")
+    head, marker, tail = text.partition("Parameters\n----------\n")
+    listed = "\n".join(entries)
+    record.__doc__ = f"{head}Parameters\n----------\n{listed}\n{tail}" if marker else (
+        f"{text}\n\nParameters\n----------\n{listed}\n"
+    )
+    return record
 
 
 def _toml_value(value: Any) -> str:

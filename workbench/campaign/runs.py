@@ -15,7 +15,8 @@ from workbench.detection.observer import MomentumObserver
 from workbench.detection.settings import AnalysisSettings, BoundsSource, settle_samples
 from workbench.detection.uncertainty import UConfiguration
 from workbench.simulation.runs import SimulationSettings
-from workbench.study.config import StudyConfig, filter_named
+from workbench.study.config import StudyConfig
+from workbench.study.validation import filter_named
 
 Formulation = Literal["rigid", "fl1", "fl2"]
 

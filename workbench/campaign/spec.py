@@ -46,11 +46,8 @@ from filters.errors import ConfigError
 from workbench.campaign.runs import CampaignRun, PlantSpec, RunSettings, absolute
 from workbench.detection.uncertainty import UConfiguration
 from workbench.keys import REQUIRED, Field, load_toml, read_table
-from workbench.study.config import (
-    TRAJECTORY_NAMES,
-    StudyConfig,
-    check_observer_gains,
-)
+from workbench.study.config import TRAJECTORY_NAMES, StudyConfig
+from workbench.study.validation import check_observer_gains
 
 ExecutorName = Literal["local", "processes", "dask"]
 AXIS = (list, dict)

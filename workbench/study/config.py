@@ -14,14 +14,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from filters import DiscreteFilter, filter_by_name, load_filter_config
+from filters import DiscreteFilter, load_filter_config
 from filters.errors import ConfigError
-from identification.estimate import Estimate
-from workbench.detection.observer import MomentumObserver, ObserverForm, ObserverGainError
+from workbench.detection.observer import MomentumObserver, ObserverForm
 from workbench.detection.settings import AnalysisSettings, BoundsSource, settle_samples
 from workbench.detection.uncertainty import U1, U2, UConfiguration
 from workbench.keys import (
-    Field,
     commented_table,
     load_toml,
     read_table,
@@ -29,15 +27,23 @@ from workbench.keys import (
     schema_of,
     setting,
     table,
+    with_key_docs,
 )
 from workbench.simulation.runs import SimulationSettings
 from workbench.simulation.sensors import DEFAULT_RESOLUTION
 from workbench.simulation.trajectories import PAPER_TRAJECTORIES
+from workbench.study.validation import (
+    check_observer_gains,
+    check_positive_values,
+    filter_named,
+    read_extra_uncertainties,
+)
 
 BUILT_IN_FILTERS = ("D1", "D2", "backward")
 TRAJECTORY_NAMES = tuple(PAPER_TRAJECTORIES)
 
 
+@with_key_docs
 @dataclass(frozen=True)
 class CollisionScenario:
     """The paper's collision test: ``amplitude`` N·m for ``duration`` s on each axis in turn."""
@@ -51,9 +57,18 @@ class CollisionScenario:
     spacing: float = setting(1.5, "s between starts", minimum=0.0)
 
 
+@with_key_docs
 @dataclass(frozen=True)
 class StudyConfig:
-    """What the study runs: one field a key of the ``[study]`` table (module docstring)."""
+    """What the study runs: one field a key of the ``[study]`` table (module docstring).
+
+    Parameters
+    ----------
+    extra_uncertainties : tuple of UConfiguration
+        The ``[study.uncertainty.NAME]`` tables (more U-configurations by name).
+    source : str
+        Where it was read from, for messages.
+    """
 
     robot: str = setting("tx40", "catalog name (workbench robots) or a robot file (TOML)")
     model: Literal["rigid", "elastic"] = setting(
@@ -117,41 +132,60 @@ class StudyConfig:
 
     @classmethod
     def from_mapping(cls, data: dict[str, Any], *, source: str = "<mapping>") -> StudyConfig:
-        """Build from a parsed TOML document with a ``[study]`` table (checked, see module)."""
+        """Build from a parsed TOML document with a ``[study]`` table, checking every key.
+
+        Parameters
+        ----------
+        data : dict
+            The parsed document.
+        source : str
+            Its file name, for messages.
+
+        Returns
+        -------
+        StudyConfig
+
+        Raises
+        ------
+        ConfigError
+            An unknown key or table, a value of the wrong type or range, a name that does not
+            resolve: the message names the file, the key and the accepted values.
+        """
         study = data.get("study", {})
         if not isinstance(study, dict):
             raise ConfigError(f"{source}: study must be a table")
         study = dict(study)
-        extra = study.pop("uncertainty", {})
-        if not isinstance(extra, dict) or not all(isinstance(t, dict) for t in extra.values()):
-            raise ConfigError(
-                f"{source}: study.uncertainty must hold tables [study.uncertainty.NAME] with "
-                "max_percent"
-            )
+        extras = read_extra_uncertainties(study.pop("uncertainty", {}), source)
         values = read_table(study, schema_of(cls), path="study", source=source)
         unknown_top = sorted(set(data) - {"study"})
         if unknown_top:
             raise ConfigError(f"{source}: unknown table {unknown_top[0]}; accepted: study")
-        extras = []
-        for name, entry in extra.items():
-            path = f"study.uncertainty.{name}"
-            schema = {"max_percent": Field(float, 5.0, minimum=0.0)}
-            percent = read_table(entry, schema, path=path, source=source)["max_percent"]
-            if not percent < 100.0:
-                raise ConfigError(f"{source}: {path}.max_percent = {percent} must be below 100")
-            extras.append(UConfiguration(name, percent))
-        extras = tuple(extras)
         config = record_from_table(cls, values, extra_uncertainties=extras, source=source)
         config.check()
         return config
 
     @classmethod
     def from_file(cls, path: str | Path) -> StudyConfig:
-        """Read a study configuration file."""
+        """Read a study configuration file (:meth:`from_mapping`).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The TOML file.
+
+        Returns
+        -------
+        StudyConfig
+        """
         return cls.from_mapping(load_toml(path), source=str(path))
 
     def analysis(self) -> AnalysisSettings:
-        """The settings every detector's analysis of this study shares (built once)."""
+        """The settings every detector's analysis of this study shares (built once).
+
+        Returns
+        -------
+        AnalysisSettings
+        """
         return AnalysisSettings(
             ts=self.ts,
             settle_samples=settle_samples(self.settle_time, self.ts),
@@ -163,42 +197,84 @@ class StudyConfig:
         )
 
     def simulation(self) -> SimulationSettings:
-        """How this study co-simulates its trajectories."""
+        """How this study co-simulates its trajectories.
+
+        Returns
+        -------
+        SimulationSettings
+        """
         return SimulationSettings(
             duration=self.duration, ts=self.ts, speed=self.speed, kappa=self.kappa
         )
 
     def residual_formulations(self) -> tuple[str, ...]:
-        """``("rigid",)`` for the rigid model, else the configured elastic formulations."""
+        """The residual formulations the study runs.
+
+        Returns
+        -------
+        tuple of str
+            ``("rigid",)`` for the rigid model, else the configured elastic formulations.
+        """
         return ("rigid",) if self.model == "rigid" else self.formulations
 
     def uncertainty_configuration(self, name: str) -> UConfiguration | None:
-        """The U-configuration called ``name`` (None for ``"estimate"``, which reads
-        :attr:`estimate`)."""
+        """The U-configuration called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            ``"U1"``, ``"U2"``, a ``[study.uncertainty.NAME]`` or ``"estimate"``.
+
+        Returns
+        -------
+        UConfiguration or None
+            None for ``"estimate"``, which reads :attr:`estimate`.
+        """
         known = {"U1": U1, "U2": U2} | {u.name: u for u in self.extra_uncertainties}
         return None if name == "estimate" else known[name]
 
     def uncertainty_configurations(self) -> dict[str, UConfiguration | None]:
-        """Name → U-configuration of :attr:`uncertainties` (see
-        :meth:`uncertainty_configuration`)."""
+        """The U-configurations of :attr:`uncertainties`.
+
+        Returns
+        -------
+        dict
+            Name → :meth:`uncertainty_configuration`.
+        """
         return {name: self.uncertainty_configuration(name) for name in self.uncertainties}
 
-    def load_estimate(self) -> Estimate:
-        """The identification estimate named by :attr:`estimate`."""
-        return Estimate.load(self.estimate)
-
     def filters(self) -> dict[str, DiscreteFilter]:
-        """Name → differentiation filter of :attr:`differentiations`, built-in or from
-        :attr:`filters_file`."""
+        """The differentiation filters of :attr:`differentiations`.
+
+        Returns
+        -------
+        dict
+            Name → filter, built in or from :attr:`filters_file`.
+        """
         return {name: self.filter_named(name) for name in self.differentiations}
 
     def observer(self, gain: float) -> MomentumObserver:
-        """The momentum observer of gain K_O (1/s) at the study's ts and in its form."""
+        """The momentum observer of gain K_O at the study's ts and in its form.
+
+        Parameters
+        ----------
+        gain : float
+            K_O (1/s).
+
+        Returns
+        -------
+        MomentumObserver
+        """
         return MomentumObserver(float(gain), ts=self.ts, form=self.observer_form)
 
     def check_observer_settings(self) -> None:
-        """Refuse observer gains, sweep values, speed and deadline out of range (ConfigError
-        naming the key)."""
+        """Refuse observer gains, sweep values, speed and deadline out of range.
+
+        Raises
+        ------
+        ConfigError
+            Naming the key and the value.
+        """
         for key in ("speed", "detection_deadline"):
             value = getattr(self, key)
             if not (math.isfinite(value) and value > 0):
@@ -216,12 +292,27 @@ class StudyConfig:
         )  # fmt: skip
 
     def filter_named(self, name: str) -> DiscreteFilter:
-        """One differentiation filter by name (e.g. the collision scenario's)."""
+        """One differentiation filter by name (e.g. the collision scenario's).
+
+        Parameters
+        ----------
+        name : str
+            A built-in scheme or a filter of :attr:`filters_file`.
+
+        Returns
+        -------
+        filters.DiscreteFilter
+        """
         return filter_named(name, ts=self.ts, filters_file=self.filters_file)
 
     def check(self) -> None:
-        """Refuse names that do not resolve and values out of range, naming the key and the
-        accepted values."""
+        """Refuse names that do not resolve and values out of range.
+
+        Raises
+        ------
+        ConfigError
+            Naming the key and the accepted values.
+        """
         self.check_observer_settings()
         self.check_uncertainties(self.uncertainties, "study.uncertainties")
         self.check_uncertainties((self.collision.uncertainty,), "study.collision.uncertainty")
@@ -231,7 +322,20 @@ class StudyConfig:
         )
 
     def check_uncertainties(self, names: tuple[str, ...], path: str) -> None:
-        """Refuse uncertainty names this config does not define (``path`` names the key)."""
+        """Refuse uncertainty names this config does not define.
+
+        Parameters
+        ----------
+        names : tuple of str
+            The names to check.
+        path : str
+            The key they come from, for the message.
+
+        Raises
+        ------
+        ConfigError
+            An unknown name, or ``"estimate"`` without an :attr:`estimate` file.
+        """
         known = {"U1", "U2", "estimate"} | {u.name for u in self.extra_uncertainties}
         for name in names:
             if name not in known:
@@ -242,7 +346,20 @@ class StudyConfig:
             raise ConfigError(f"{self.source}: study.estimate: a file is needed for 'estimate'")
 
     def check_differentiations(self, names: tuple[str, ...], path: str) -> None:
-        """Refuse filter names that are neither built in nor in the filters_file."""
+        """Refuse filter names that are neither built in nor in the filters_file.
+
+        Parameters
+        ----------
+        names : tuple of str
+            The names to check.
+        path : str
+            The key they come from, for the message.
+
+        Raises
+        ------
+        ConfigError
+            Naming the key and the built-in schemes.
+        """
         user = (
             set(load_filter_config(self.filters_file, ts=self.ts)) if self.filters_file else set()
         )
@@ -254,82 +371,10 @@ class StudyConfig:
                 )
 
 
-def filter_named(name: str, *, ts: float, filters_file: str) -> DiscreteFilter:
-    """A differentiation filter by name: one of ``filters_file``'s, else a built-in scheme.
-
-    Parameters
-    ----------
-    name : str
-        ``"D1"``, ``"D2"``, ``"backward"`` or a ``[filters.NAME]`` of the file.
-    ts : float
-        Sampling time (s).
-    filters_file : str
-        A TOML file of user filters ("" for none).
-
-    Returns
-    -------
-    filters.DiscreteFilter
-    """
-    user = load_filter_config(filters_file, ts=ts) if filters_file else {}
-    return user[name] if name in user else filter_by_name(name, ts=ts)
-
-
-def check_positive_values(values: tuple, path: str, source: str) -> None:
-    """Refuse a list key holding anything but distinct positive finite numbers.
-
-    Parameters
-    ----------
-    values : tuple
-        The key's values.
-    path : str
-        The key's dotted path, for the message.
-    source : str
-        The file, for the message.
-
-    Raises
-    ------
-    ConfigError
-    """
-    for value in values:
-        number = isinstance(value, int | float) and not isinstance(value, bool)
-        if not (number and math.isfinite(value) and value > 0):
-            raise ConfigError(f"{source}: {path}: {value!r} must be a positive finite number")
-    if len(set(values)) != len(values):
-        raise ConfigError(f"{source}: {path}: {list(values)} repeats a value")
-
-
-def check_observer_gains(gains: tuple, *, ts: float, form: str, path: str, source: str) -> None:
-    """Refuse observer gains that are not distinct positive numbers or that the discrete form
-    cannot take at ``ts`` (:class:`~workbench.detection.observer.MomentumObserver`).
-
-    Parameters
-    ----------
-    gains : tuple
-        K_O values (1/s).
-    ts : float
-        Sampling time (s).
-    form : {"exact", "euler", "trapezoidal"}
-        The observer's discrete form.
-    path : str
-        The key's dotted path, for the message.
-    source : str
-        The file, for the message.
-
-    Raises
-    ------
-    ConfigError
-    """
-    check_positive_values(gains, path, source)
-    for gain in gains:
-        try:
-            MomentumObserver(float(gain), ts=ts, form=form)
-        except ObserverGainError as error:
-            raise ConfigError(f"{source}: {path}: {error}") from error
-
-
 def default_config_text() -> str:
-    """The embedded default configuration, one key a line with its meaning: what ``workbench
-    run`` runs without a file and ``workbench run --print-config`` prints.
+    """The embedded default configuration, one key a line with its meaning.
+
+    What ``workbench run`` runs without a file and ``workbench run --print-config`` prints.
 
     Returns
     -------

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from filters import DEFAULT_OMEGA_C
 from filters.errors import ConfigError
+from identification.estimate import Estimate
 from reports.study_report import CollisionSeries, EnvelopeSeries, build_study_report
 from workbench import __version__
 from workbench.detection.runs import DetectorRun
@@ -116,7 +117,9 @@ def run_main_job(
     config = config_from_text(text, source=source)
     study = run_study(config, progress=progress)
     out = study.save(out_dir)
-    estimate = config.load_estimate().to_frame() if "estimate" in config.uncertainties else None
+    estimate = None
+    if "estimate" in config.uncertainties:
+        estimate = Estimate.load(config.estimate).to_frame()
     filters = list(config.filters().values())
     report = build_study_report(
         out,

@@ -24,7 +24,7 @@ from workbench.study.comparison import Simulate, compare_detectors, comparison_s
 class HeadToHead:
     """The detectors compared on the collision scenario.
 
-    Attributes
+    Parameters
     ----------
     table : pandas.DataFrame
         The comparison rows (:func:`workbench.study.comparison.comparison_rows`) at the study's
@@ -50,8 +50,9 @@ def collision_rows(
     *,
     skip: int,
 ) -> pd.DataFrame:
-    """The collision table of one detector: its adaptive verdict and, beside it, the best static
-    threshold (from its collision-free residual) with its own verdict.
+    """The collision table of one detector: its adaptive and its best static verdict.
+
+    The best static threshold comes from the detector's collision-free residual.
 
     Parameters
     ----------
@@ -95,7 +96,7 @@ def collision_rows(
 class Scenario:
     """What the head to head runs on: the model, the detectors, χ* and the collision records.
 
-    Attributes
+    Parameters
     ----------
     model : identification.DynamicModel
         The study's model.

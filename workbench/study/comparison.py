@@ -31,8 +31,17 @@ from workbench.study.verdicts import comparison_verdicts, setting_verdict
 
 @dataclass(frozen=True)
 class PairedRun:
-    """One detector on the collision-free and the collision record: residuals and adaptive
-    thresholds, (N, n) each (N·m)."""
+    """One detector on the collision-free and the collision record.
+
+    Parameters
+    ----------
+    detector : Detector
+        The detector.
+    free_residual, free_threshold : numpy.ndarray
+        (N, n) residual and adaptive threshold on the collision-free record (N·m).
+    collision_residual, collision_threshold : numpy.ndarray
+        The same on the collision record.
+    """
 
     detector: Detector
     free_residual: np.ndarray
@@ -45,7 +54,7 @@ class PairedRun:
 class DetectorComparison:
     """The comparison table, its verdicts and the runs behind them.
 
-    Attributes
+    Parameters
     ----------
     table : pandas.DataFrame
         One row per detector and axis (:func:`comparison_rows`).
@@ -235,8 +244,9 @@ def comparison_sweeps(
     settings: AnalysisSettings,
     collisions: Sequence[Collision],
 ) -> tuple[list[pd.DataFrame], tuple[str, ...]]:
-    """The comparison repeated at each swept value, one setting changed at a time (a value
-    equal to the study's own is skipped).
+    """The comparison repeated at each swept value, one setting changed at a time.
+
+    A value equal to the study's own is skipped.
 
     Parameters
     ----------

@@ -97,8 +97,7 @@ def draw_parameters(
 
 
 def estimate_parameters(path: str, model: DynamicModel, label: str) -> ParameterUncertainty:
-    """χ* and Σ_χ* of an identification estimate, refused when its base parameters are not the
-    model's.
+    """χ* and Σ_χ* of an identification estimate, refused when not the model's.
 
     Parameters
     ----------
@@ -128,8 +127,10 @@ def estimate_parameters(path: str, model: DynamicModel, label: str) -> Parameter
 
 
 def uncertainties_of(config: StudyConfig, model: DynamicModel) -> dict[str, ParameterUncertainty]:
-    """χ* and Σ_χ* of each of the config's uncertainties: drawn U-configurations (seeded by the
-    config's seed and the name) or the identification estimate.
+    """χ* and Σ_χ* of each of the config's uncertainties.
+
+    Drawn U-configurations (seeded by the config's seed and the name) or the identification
+    estimate.
 
     Parameters
     ----------

@@ -7,7 +7,19 @@ import pandas as pd
 
 
 def qualitative_findings(summary: pd.DataFrame) -> tuple[str, ...]:
-    """The paper's findings (paper-notes), stated as they come out of ``summary``."""
+    """The paper's findings (paper-notes), stated as they come out of ``summary``.
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        The direct residual's summary rows.
+
+    Returns
+    -------
+    tuple of str
+        The parametric-to-differentiation ratio per U-configuration, T2 against T1, and fl1
+        against fl2 where the study has them.
+    """
     findings = []
     ratio = summary.assign(ratio=summary["env_p_max"] / summary["env_d_max"])
     for u, group in ratio.groupby("uncertainty"):

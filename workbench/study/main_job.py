@@ -28,7 +28,17 @@ Progress = Callable[[str, int, int], None]
 
 @dataclass(frozen=True)
 class MainJobResult:
-    """What the main job produced."""
+    """What the main job produced.
+
+    Parameters
+    ----------
+    study : StudyResult
+        The study's tables and runs.
+    report : pathlib.Path
+        ``report.html``.
+    out_dir : pathlib.Path
+        The folder of the report, its figures, tables and signals.
+    """
 
     study: StudyResult
     report: Path
@@ -36,7 +46,24 @@ class MainJobResult:
 
 
 def config_from_text(text: str, *, source: str) -> StudyConfig:
-    """Parse a study configuration from TOML text."""
+    """Parse a study configuration from TOML text.
+
+    Parameters
+    ----------
+    text : str
+        The TOML document.
+    source : str
+        Where it comes from, for messages.
+
+    Returns
+    -------
+    StudyConfig
+
+    Raises
+    ------
+    ConfigError
+        Invalid TOML, or a key refused by :meth:`StudyConfig.from_mapping`.
+    """
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -107,11 +134,25 @@ def run_main_job(
     out_dir: str | Path = "workbench-report",
     progress: Progress | None = None,
 ) -> MainJobResult:
-    """Run the study of ``config_text`` (default :func:`workbench.study.config.default_config_text`)
-    and write the report.
+    """Run the study of a configuration and write the report.
 
     The folder gets ``report.html``, ``figures/``, ``tables/`` and the study's CSV and Parquet
     outputs (``summary.csv``, ``collision.csv``, ``coverage.csv``, ``signals/``).
+
+    Parameters
+    ----------
+    config_text : str, optional
+        A TOML configuration; default :func:`workbench.study.config.default_config_text`.
+    source : str
+        Where the text comes from, for messages.
+    out_dir : str or pathlib.Path
+        The report folder.
+    progress : callable, optional
+        ``progress(stage, done, total)`` after each step of the study, and for the report.
+
+    Returns
+    -------
+    MainJobResult
     """
     text = default_config_text() if config_text is None else config_text
     config = config_from_text(text, source=source)
@@ -149,8 +190,20 @@ def run_main_job(
 
 
 def verdict_lines(result: MainJobResult) -> list[str]:
-    """One short verdict per axis of the collision scenario (the direct residual with the
-    scenario's filter; the observer's rows are in the collision and comparison tables)."""
+    """One short verdict per axis of the collision scenario.
+
+    The verdicts are the scenario's direct residual's (with the scenario's filter); the other
+    detectors' rows are in the collision and comparison tables.
+
+    Parameters
+    ----------
+    result : MainJobResult
+        The main job's result.
+
+    Returns
+    -------
+    list of str
+    """
     lines = []
     window = result.study.config.collision.duration
     for row in result.study.scenario_collision.itertuples():

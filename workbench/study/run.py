@@ -45,7 +45,7 @@ Progress = Callable[[str, int, int], None]
 class StudyResult:
     """Tables of the study (see :func:`run_study`).
 
-    Attributes
+    Parameters
     ----------
     summary : pandas.DataFrame
         Per detector, configuration and axis: maxima of the envelopes and of the actual errors,
@@ -88,14 +88,18 @@ class StudyResult:
 
     @property
     def scenario_collision(self) -> pd.DataFrame:
-        """The collision rows of the scenario's own detector (the direct residual with the
-        scenario's filter), one per collision."""
+        """The collision rows of the scenario's own detector, one per collision.
+
+        That detector is the direct residual with the scenario's filter.
+        """
         label = self.collision_run.detector.label
         return self.collision[self.collision["detector"] == label]
 
     def save(self, out_dir) -> Path:
-        """Write ``summary.csv``, ``collision.csv``, ``coverage.csv``, ``comparison.csv``,
-        ``findings.csv`` and the signal tables as Parquet (``signals/``), each file atomically.
+        """Write the tables as CSV and the signals as Parquet, each file atomically.
+
+        ``summary.csv``, ``collision.csv``, ``coverage.csv``, ``comparison.csv``,
+        ``findings.csv``, and ``signals/``.
 
         Parameters
         ----------
@@ -123,8 +127,7 @@ class StudyResult:
 
 
 def scenario_collisions(config: StudyConfig, n: int) -> list[Collision]:
-    """The collision scenario's torques on the ``n`` axes, refused when the last one ends after
-    the run.
+    """The collision scenario's torques on the ``n`` axes.
 
     Parameters
     ----------

@@ -12,8 +12,25 @@ import pandas as pd
 
 
 def best_per_axis(table: pd.DataFrame, column: str, alarms: str) -> pd.DataFrame:
-    """Per axis the row with the lowest ``column`` among the detectors whose ``alarms`` column
-    is zero on that axis (among all where none is), with a boolean column ``clean``."""
+    """Per axis, the row with the lowest ``column`` among the detectors without alarms there.
+
+    Where every detector has alarms on an axis, all of them are ranked.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Rows per detector and axis.
+    column : str
+        The figure to minimize (``"min_detectable"`` …).
+    alarms : str
+        The count that must be zero (``"false_alarms_free"`` …).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per axis, with a boolean column ``clean`` (False where every detector had
+        alarms).
+    """
     rows = []
     for _, group in table.groupby("axis"):
         clean = group[group[alarms] == 0]
@@ -25,14 +42,38 @@ def best_per_axis(table: pd.DataFrame, column: str, alarms: str) -> pd.DataFrame
 
 
 def ranking(best: pd.DataFrame) -> str:
-    """``"observer-K10 on 4, direct-D1 on 2 of 6 axes"`` from :func:`best_per_axis`."""
+    """How many axes each detector wins.
+
+    Parameters
+    ----------
+    best : pandas.DataFrame
+        :func:`best_per_axis`'s rows.
+
+    Returns
+    -------
+    str
+        E.g. ``"observer-K10 on 4, direct-D1 on 2 of 6 axes"``.
+    """
     counts = best["detector"].value_counts()
     text = ", ".join(f"{name} on {count}" for name, count in counts.items())
     return f"{text} of {len(best)} axes"
 
 
 def left_out(table: pd.DataFrame, alarms: str) -> str:
-    """``" (left out for false alarms: direct-D1 on axes 2, 6)"``, or ``""``."""
+    """The detectors left out of a ranking for their alarms, and on which axes.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Rows per detector and axis.
+    alarms : str
+        The count that leaves a detector out where it is positive.
+
+    Returns
+    -------
+    str
+        E.g. ``" (left out for false alarms: direct-D1 on axes 2, 6)"``, or ``""``.
+    """
     flagged = table[table[alarms] > 0]
     if flagged.empty:
         return ""
@@ -74,10 +115,21 @@ def _axis_line(axis, group: pd.DataFrame, best) -> str:
 
 
 def comparison_verdicts(table: pd.DataFrame) -> tuple[str, ...]:
-    """Per axis the detector with the lowest minimum detectable amplitude and the fastest
+    """The head-to-head verdicts, stated from the numbers of a comparison table.
+
+    Per axis the detector with the lowest minimum detectable amplitude and the fastest
     detection; per-axis wins by minimum detectable amplitude and by the amplitude flagged within
-    the deadline; false-alarm counts. From the numbers of a comparison table
-    (:func:`workbench.study.comparison.comparison_rows`)."""
+    the deadline; false-alarm counts.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Rows of :func:`workbench.study.comparison.comparison_rows`.
+
+    Returns
+    -------
+    tuple of str
+    """
     best = best_per_axis(table, "min_detectable", "false_alarms_free")
     verdicts = [
         _axis_line(axis, group, best[best["axis"] == axis].iloc[0])
@@ -102,16 +154,39 @@ def comparison_verdicts(table: pd.DataFrame) -> tuple[str, ...]:
 
 
 def setting_verdict(setting: str, table: pd.DataFrame) -> str:
-    """One line for a swept setting (``"encoder resolution κ = 1.5e-06 rad"`` …)."""
+    """One verdict line for a swept setting: who wins on how many axes.
+
+    Parameters
+    ----------
+    setting : str
+        How the setting is named (``"encoder resolution κ = 1.5e-06 rad"`` …).
+    table : pandas.DataFrame
+        The comparison table at that setting.
+
+    Returns
+    -------
+    str
+    """
     best = best_per_axis(table, "min_detectable", "false_alarms_free")
     excluded = left_out(table, "false_alarms_free")
     return f"{setting}: lowest minimum detectable amplitude — {ranking(best)}{excluded}"
 
 
 def favourable_verdicts(summary: pd.DataFrame) -> tuple[str, ...]:
-    """Where each detector is favourable, by trajectory and parameter accuracy, from the study's
-    summary: per (trajectory, uncertainty), the detector with the lowest median threshold on each
-    axis among those without samples beyond it on the collision-free run."""
+    """Where each detector is favourable, by trajectory and parameter accuracy.
+
+    Per (trajectory, uncertainty), the detector with the lowest median threshold on each axis
+    among those without samples beyond it on the collision-free run.
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        The study's summary table.
+
+    Returns
+    -------
+    tuple of str
+    """
     verdicts = []
     for (trajectory, uncertainty), group in summary.groupby(["trajectory", "uncertainty"]):
         best = best_per_axis(group, "threshold_median", "false_alarm_samples")
@@ -123,10 +198,21 @@ def favourable_verdicts(summary: pd.DataFrame) -> tuple[str, ...]:
 
 
 def static_verdicts(collision: pd.DataFrame) -> tuple[str, ...]:
-    """Per detector, the axes where the best static threshold (the largest |r| of the
-    collision-free run) is below the adaptive one: there the envelopes are looser than the
-    residual's actual spread on this trajectory (a static threshold holds only for the motion it
-    was taken on)."""
+    """Per detector, the axes where the best static threshold is below the adaptive one.
+
+    The best static threshold is the largest |r| of the collision-free run; where it is lower,
+    the envelopes are looser than the residual's actual spread on this trajectory (a static
+    threshold holds only for the motion it was taken on).
+
+    Parameters
+    ----------
+    collision : pandas.DataFrame
+        The collision table (``static_to_adaptive`` per detector and axis).
+
+    Returns
+    -------
+    tuple of str
+    """
     verdicts = []
     for detector, rows in collision.groupby("detector", sort=False):
         below = rows[rows["static_to_adaptive"] < 1.0]

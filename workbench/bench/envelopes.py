@@ -15,7 +15,8 @@ from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
 from workbench.bench.timing import median_seconds
-from workbench.detection.envelopes import MotionBounds, envelopes
+from workbench.detection.bounds import MotionBounds
+from workbench.detection.envelopes import envelopes
 from workbench.detection.residuals import rigid_residual
 from workbench.detection.uncertainty import U1, draw_uncertainty
 from workbench.simulation.runs import simulate_trajectory

@@ -7,9 +7,10 @@ The public face: a :class:`Detector` (:class:`RigidResidual`, :class:`ElasticRes
 :func:`detect` gives the verdicts on scheduled :class:`Collision` s.
 """
 
+from workbench.detection.bounds import MotionBounds
 from workbench.detection.detector import Detector, DetectorOutput
 from workbench.detection.detectors import ElasticResidual, MomentumResidual, RigidResidual
-from workbench.detection.envelopes import Envelopes, MotionBounds
+from workbench.detection.envelopes import Envelopes
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.runs import DetectorRun, run_detector
 from workbench.detection.settings import AnalysisSettings

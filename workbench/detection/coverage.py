@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from identification import DynamicModel
 from workbench.detection.elastic import formulation_rows
 from workbench.detection.envelopes import parametric_sigma
 from workbench.detection.momentum import true_velocities
@@ -28,18 +29,33 @@ from workbench.detection.observer import MomentumObserver
 from workbench.detection.residuals import coulomb_indices
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty, derived_seed
+from workbench.simulation.recording import Recording
 
 DRAW_CHUNK = 50
 
 
 def nominal_rate(k: float) -> float:
-    """P(|Z| > k) for a standard normal Z (0.27 % for k = 3)."""
+    """P(|Z| > k) for a standard normal Z (0.27 % for k = 3).
+
+    Parameters
+    ----------
+    k : float
+        Coverage factor.
+
+    Returns
+    -------
+    float
+        The two-sided tail probability erfc(k/√2).
+    """
     return math.erfc(k / math.sqrt(2.0))
 
 
-def true_regressor(model, record, formulation: str, skip: int) -> np.ndarray:
-    """φ along the true motion: (5) for the rigid model, the formulation's rows of (6) for an
-    elastic one (:func:`workbench.detection.elastic.formulation_rows`).
+def true_regressor(
+    model: DynamicModel, record: Recording, formulation: str, skip: int
+) -> np.ndarray:
+    """φ along the true motion: (5) for the rigid model, the formulation's rows of (6) if elastic.
+
+    The elastic rows are those of :func:`workbench.detection.elastic.formulation_rows`.
 
     Parameters
     ----------
@@ -64,9 +80,12 @@ def true_regressor(model, record, formulation: str, skip: int) -> np.ndarray:
     return formulation_rows(model, [getattr(record, name)[window] for name in names], formulation)
 
 
-def parametric_excursions(model, record, run, *, draws: int, seed: int, skip: int):
-    """Per axis: fraction of samples and of trajectories where |φ δχ| > k σ_p, over ``draws``,
-    for the online envelope (σ_p at the estimated states) and for σ_p at the true states.
+def parametric_excursions(
+    model: DynamicModel, record: Recording, run, *, draws: int, seed: int, skip: int
+) -> dict[str, np.ndarray]:
+    """Per axis: fraction of samples and of trajectories where |φ δχ| > k σ_p, over ``draws``.
+
+    Both for the online envelope (σ_p at the estimated states) and for σ_p at the true states.
 
     Parameters
     ----------
@@ -112,9 +131,13 @@ def excursion_rates(
     phi : numpy.ndarray
         (N, n, n_b) regressor of the error along the true motion (δτ^p = φ δχ).
     online, true_states : numpy.ndarray
-        (N, n) envelope half-widths to test (online, and at the true states).
+        (N, n) envelope half-widths to test (online, and at the true states), N·m.
     covariance : numpy.ndarray
         (n_b, n_b) Σ (positive semi-definite).
+    draws : int
+        Number of draws of δχ.
+    seed : int
+        Seed of ``numpy.random.default_rng`` for the draws.
 
     Returns
     -------
@@ -139,7 +162,9 @@ def excursion_rates(
     return {name: value / scale for name, value in counts.items()}
 
 
-def coverage_rows(model, record, run, settings: AnalysisSettings) -> list[dict]:
+def coverage_rows(
+    model: DynamicModel, record: Recording, run, settings: AnalysisSettings
+) -> list[dict]:
     """Rows of the coverage table for one direct-residual run, one per axis.
 
     Parameters
@@ -156,6 +181,7 @@ def coverage_rows(model, record, run, settings: AnalysisSettings) -> list[dict]:
     Returns
     -------
     list of dict
+        One row per axis: the run's labels, the nominal rate and the measured rates.
     """
     skip = settings.settle_samples
     rates = parametric_excursions(
@@ -183,8 +209,8 @@ def coverage_rows(model, record, run, settings: AnalysisSettings) -> list[dict]:
 
 
 def observer_coverage_rows(
-    model,
-    record,
+    model: DynamicModel,
+    record: Recording,
     uncertainty: ParameterUncertainty,
     observer: MomentumObserver,
     settings: AnalysisSettings,
@@ -223,6 +249,7 @@ def observer_coverage_rows(
     Returns
     -------
     list of dict
+        One row per axis: the observer's label, the nominal rate and the measured rates.
     """
     draws = draws or settings.monte_carlo_draws
     skip = settings.settle_samples

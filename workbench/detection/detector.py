@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from identification import DynamicModel
-from workbench.detection.envelopes import Envelopes, MotionBounds
+from workbench.detection.bounds import MotionBounds
+from workbench.detection.envelopes import Envelopes
 from workbench.detection.momentum import ObserverAnalysis
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.residuals import ResidualAnalysis
@@ -33,7 +34,7 @@ if TYPE_CHECKING:
 class DetectorOutput:
     """What a detector computes on one record.
 
-    Attributes
+    Parameters
     ----------
     analysis : ResidualAnalysis or ObserverAnalysis
         The residual and, with the truth, its error terms.
@@ -74,7 +75,22 @@ class Detector(Protocol):
     def bounds(
         self, model: DynamicModel, record: Recording, settings: AnalysisSettings
     ) -> MotionBounds:
-        """v_max, a_max of the motion for the derivative bounds A_d, A_dd."""
+        """v_max, a_max of the motion for the derivative bounds A_d, A_dd (Section III-C-b).
+
+        Parameters
+        ----------
+        model : identification.DynamicModel
+            The detector's model.
+        record : Recording
+            The signals the bounds are taken from.
+        settings : AnalysisSettings
+            The bounds' source, sampling time and settle samples.
+
+        Returns
+        -------
+        MotionBounds
+            v_max (rad/s), a_max (rad/s²) per axis, joint side and, elastic, motor side.
+        """
 
     def run(
         self,
@@ -86,7 +102,28 @@ class Detector(Protocol):
         bounds: MotionBounds | None = None,
         with_truth: bool = True,
     ) -> DetectorOutput:
-        """The residual, its error terms (with the truth) and its envelopes on ``record``."""
+        """The residual, its error terms (with the truth) and its envelopes on ``record``.
+
+        Parameters
+        ----------
+        model : identification.DynamicModel
+            The detector's model (true parameters ``base_values``).
+        record : Recording
+            Co-simulated or measured signals.
+        uncertainty : ParameterUncertainty
+            χ* and Σ_χ*.
+        settings : AnalysisSettings
+            κ, k, the bounds' source and the settle samples.
+        bounds : MotionBounds, optional
+            Default: from this record (:meth:`bounds`).
+        with_truth : bool
+            Also the error terms (simulation only).
+
+        Returns
+        -------
+        DetectorOutput
+            The analysis and its envelopes.
+        """
 
     def coverage(
         self,
@@ -95,4 +132,21 @@ class Detector(Protocol):
         run: DetectorRun,
         settings: AnalysisSettings,
     ) -> list[dict]:
-        """Monte Carlo coverage rows of ``run``'s envelopes, one per axis."""
+        """Monte Carlo coverage rows of ``run``'s envelopes, one per axis.
+
+        Parameters
+        ----------
+        model : identification.DynamicModel
+            The run's model.
+        record : Recording
+            The co-simulated record of the run (the truth).
+        run : DetectorRun
+            This detector's run on ``record``.
+        settings : AnalysisSettings
+            Draws, k, seed and settle samples.
+
+        Returns
+        -------
+        list of dict
+            One row per axis, headed by the detector's labels.
+        """

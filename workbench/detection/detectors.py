@@ -13,11 +13,12 @@ from typing import TYPE_CHECKING
 
 from filters import DiscreteFilter
 from identification import DynamicModel
+from workbench.detection.bounds import MotionBounds, estimated_bounds
 from workbench.detection.coverage import coverage_rows, observer_coverage_rows
 from workbench.detection.detector import DetectorOutput
 from workbench.detection.elastic import elastic_residual
 from workbench.detection.elastic_envelopes import elastic_envelopes
-from workbench.detection.envelopes import MotionBounds, envelopes, estimated_bounds
+from workbench.detection.envelopes import envelopes
 from workbench.detection.momentum import observer_residual
 from workbench.detection.momentum_envelopes import observer_envelopes
 from workbench.detection.observer import MomentumObserver
@@ -54,8 +55,9 @@ class DirectResidual:
         run: DetectorRun,
         settings: AnalysisSettings,
     ) -> list[dict]:
-        """Coverage rows of the direct residual's envelopes
-        (:func:`workbench.detection.coverage.coverage_rows`), headed by the label.
+        """Coverage rows of the direct residual's envelopes, headed by the label.
+
+        See :func:`workbench.detection.coverage.coverage_rows`.
 
         Parameters
         ----------
@@ -71,6 +73,7 @@ class DirectResidual:
         Returns
         -------
         list of dict
+            One row per axis.
         """
         rows = coverage_rows(model, record, run, settings)
         return [{"detector": self.label} | row for row in rows]
@@ -98,7 +101,22 @@ class RigidResidual(DirectResidual):
     def bounds(
         self, model: DynamicModel, record: Recording, settings: AnalysisSettings
     ) -> MotionBounds:
-        """v_max, a_max from the source of ``settings.bounds_from`` (joint side)."""
+        """v_max, a_max from the source of ``settings.bounds_from`` (joint side).
+
+        Parameters
+        ----------
+        model : identification.DynamicModel
+            The rigid model (unused: the bounds come from the record).
+        record : Recording
+            The signals (``q_meas``, and ``q_ref`` or the plant's motion for those sources).
+        settings : AnalysisSettings
+            The bounds' source, sampling time and settle samples.
+
+        Returns
+        -------
+        MotionBounds
+            The joint side's v_max (rad/s) and a_max (rad/s²).
+        """
         return estimated_bounds(record, self.scheme, settings, motor=False)
 
     def run(
@@ -131,6 +149,7 @@ class RigidResidual(DirectResidual):
         Returns
         -------
         DetectorOutput
+            The analysis and its envelopes.
         """
         analysis = rigid_residual(model, record, uncertainty, self.scheme, with_truth=with_truth)
         states = analysis.states
@@ -166,7 +185,23 @@ class ElasticResidual(DirectResidual):
     def bounds(
         self, model: DynamicModel, record: Recording, settings: AnalysisSettings
     ) -> MotionBounds:
-        """v_max, a_max of the joint and of the motor side."""
+        """v_max, a_max of the joint and of the motor side.
+
+        Parameters
+        ----------
+        model : identification.DynamicModel
+            The elastic model (unused: the bounds come from the record).
+        record : Recording
+            The signals (``q_meas``, ``theta_meas``; ``q_ref`` or the plant's motion for those
+            sources).
+        settings : AnalysisSettings
+            The bounds' source, sampling time and settle samples.
+
+        Returns
+        -------
+        MotionBounds
+            v_max (rad/s) and a_max (rad/s²) of both sides.
+        """
         return estimated_bounds(record, self.scheme, settings, motor=True)
 
     def run(
@@ -199,6 +234,7 @@ class ElasticResidual(DirectResidual):
         Returns
         -------
         DetectorOutput
+            The analysis and its envelopes.
         """
         analysis, states, position = elastic_residual(
             model, record, uncertainty, self.scheme, self.formulation, with_truth=with_truth
@@ -252,7 +288,22 @@ class MomentumResidual:
     def bounds(
         self, model: DynamicModel, record: Recording, settings: AnalysisSettings
     ) -> MotionBounds:
-        """v_max, a_max of the estimated motion (and of the motor for elastic joints)."""
+        """v_max, a_max of the estimated motion (and of the motor for elastic joints).
+
+        Parameters
+        ----------
+        model : identification.DynamicModel
+            Rigid or elastic model (``model.elastic`` selects the motor side).
+        record : Recording
+            The signals (``q_meas``, and ``theta_meas`` for elastic joints).
+        settings : AnalysisSettings
+            The bounds' source, sampling time and settle samples.
+
+        Returns
+        -------
+        MotionBounds
+            v_max (rad/s) and a_max (rad/s²) per side.
+        """
         return estimated_bounds(record, self.scheme, settings, motor=model.elastic)
 
     def run(
@@ -286,6 +337,7 @@ class MomentumResidual:
         Returns
         -------
         DetectorOutput
+            The analysis and its envelopes.
         """
         bounds = bounds or self.bounds(model, record, settings)
         analysis = observer_residual(
@@ -308,9 +360,10 @@ class MomentumResidual:
         run: DetectorRun,
         settings: AnalysisSettings,
     ) -> list[dict]:
-        """Coverage rows of the observer's envelopes
-        (:func:`workbench.detection.coverage.observer_coverage_rows`), headed by the run's
-        labels; the draws' seed derives from the run's label.
+        """Coverage rows of the observer's envelopes, headed by the run's labels.
+
+        See :func:`workbench.detection.coverage.observer_coverage_rows`; the draws' seed derives
+        from the run's label.
 
         Parameters
         ----------
@@ -326,6 +379,7 @@ class MomentumResidual:
         Returns
         -------
         list of dict
+            One row per axis.
         """
         head = {
             "trajectory": run.trajectory,

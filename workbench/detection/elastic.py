@@ -15,12 +15,14 @@ Coulomb friction is left out of δτ (as the paper does) and reported apart, lik
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
 from filters import DiscreteFilter
+from identification import DynamicModel
 from workbench.detection.residuals import (
     EstimatedStates,
     ResidualAnalysis,
@@ -28,19 +30,34 @@ from workbench.detection.residuals import (
     without_coulomb,
 )
 from workbench.detection.uncertainty import ParameterUncertainty
+from workbench.simulation.recording import Recording
 
 Formulation = Literal["fl1", "fl2"]
 
 
 @dataclass(frozen=True)
 class ElasticStates:
-    """Estimated joint-side and motor-side states."""
+    """Estimated joint-side and motor-side states.
+
+    Parameters
+    ----------
+    joint : EstimatedStates
+        q*, q̇*, q̈* of the joint encoders.
+    motor : EstimatedStates
+        θ*, θ̇*, θ̈* of the motor encoders.
+    """
 
     joint: EstimatedStates
     motor: EstimatedStates
 
     def model_states(self) -> tuple[np.ndarray, ...]:
-        """(q, q̇, q̈, θ, θ̇, θ̈) in the order of the elastic regressor (6)."""
+        """The states in the order of the elastic regressor (6).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            (q, q̇, q̈, θ, θ̇, θ̈), each (N, n).
+        """
         j, m = self.joint, self.motor
         return (j.q, j.qd, j.qdd, m.q, m.qd, m.qdd)
 
@@ -53,14 +70,47 @@ def _torque(model, states, params, formulation: Formulation) -> np.ndarray:
     return link + model.motor_torque(q, theta, thetad, thetadd, params)
 
 
-def formulation_rows(model, states, formulation: Formulation) -> np.ndarray:
-    """The formulation's rows of φ_fl (6): link rows, or link + motor rows."""
+def formulation_rows(
+    model: DynamicModel, states: Sequence[np.ndarray], formulation: Formulation
+) -> np.ndarray:
+    """The formulation's rows of φ_fl (6): link rows for fl1 (22), link + motor rows for fl2 (23).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The elastic model.
+    states : sequence of numpy.ndarray
+        (q, q̇, q̈, θ, θ̇, θ̈), each (N, n), in rad, rad/s, rad/s².
+    formulation : {"fl1", "fl2"}
+        Which rows.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n, n_b) regressor rows.
+    """
     phi = model.regressor(*states)
     n = model.n
     return phi[:, :n] if formulation == "fl1" else phi[:, :n] + phi[:, n:]
 
 
-def viscous_levels(model, params, motor: bool) -> np.ndarray:
+def viscous_levels(model: DynamicModel, params: np.ndarray, motor: bool) -> np.ndarray:
+    """Viscous friction coefficients per axis of a parameter vector, Coulomb left out.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The elastic model.
+    params : numpy.ndarray
+        (n_b,) base parameters.
+    motor : bool
+        F_vm of the motor side instead of F_va of the joint side.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) viscous coefficients (N·m·s/rad).
+    """
     names = model.base_names
     eye = np.eye(model.n)
     friction = model.motor_friction if motor else model.friction
@@ -68,8 +118,8 @@ def viscous_levels(model, params, motor: bool) -> np.ndarray:
 
 
 def elastic_residual(
-    model,
-    record,
+    model: DynamicModel,
+    record: Recording,
     uncertainty: ParameterUncertainty,
     scheme: DiscreteFilter,
     formulation: Formulation,
@@ -77,6 +127,22 @@ def elastic_residual(
     with_truth: bool = True,
 ) -> tuple[ResidualAnalysis, ElasticStates, np.ndarray | None]:
     """Residual and error terms of formulation fl1 (22) or fl2 (23).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The elastic model (true parameters ``base_values``).
+    record : Recording
+        Signals with both encoders (``q_meas``, ``theta_meas``) and ``tau_m``; for the error
+        terms the plant's ``q, qd, qdd, theta, thetad, thetadd``.
+    uncertainty : ParameterUncertainty
+        χ*.
+    scheme : filters.DiscreteFilter
+        The differentiation filter G of both encoders.
+    formulation : {"fl1", "fl2"}
+        Link equation (2) or summed equation (4).
+    with_truth : bool
+        Compute the error terms (simulation only).
 
     Returns
     -------

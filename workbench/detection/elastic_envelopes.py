@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from filters import DiscreteFilter, derivative_bounds, quantization_variance
+from identification import DynamicModel
 from workbench.detection.elastic import (
     ElasticStates,
     Formulation,
@@ -23,7 +24,7 @@ from workbench.detection.uncertainty import ParameterUncertainty
 
 
 def elastic_envelopes(
-    model,
+    model: DynamicModel,
     states: ElasticStates,
     uncertainty: ParameterUncertainty,
     scheme: DiscreteFilter,
@@ -36,9 +37,37 @@ def elastic_envelopes(
     kappa_motor: float,
     k: float = 3.0,
 ) -> Envelopes:
-    """Envelopes of formulation fl1 or fl2 (see the module docstring).
+    """Envelopes of formulation fl1 (22) or fl2 (23) (see the module docstring).
 
-    ``joint_bounds`` and ``motor_bounds`` are (v_max, a_max) of q and θ per axis.
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The elastic model.
+    states : ElasticStates
+        Estimated joint and motor states, where φ_fl, M* and C* are evaluated.
+    uncertainty : ParameterUncertainty
+        χ* and Σ_χ*.
+    scheme : filters.DiscreteFilter
+        The differentiation filter of both encoders.
+    formulation : {"fl1", "fl2"}
+        Which equation the residual is written on.
+    timepts : numpy.ndarray
+        (N,) time (s).
+    joint_bounds : tuple of numpy.ndarray
+        (v_max, a_max) of q per axis (rad/s, rad/s²).
+    motor_bounds : tuple of numpy.ndarray
+        (v_max, a_max) of θ per axis (rad/s, rad/s²).
+    kappa_joint : float
+        Joint encoder resolution κ_q (rad).
+    kappa_motor : float
+        Motor encoder resolution κ_θ (rad).
+    k : float
+        Coverage factor (3 in the paper).
+
+    Returns
+    -------
+    Envelopes
+        Parametric, differentiation and Coulomb envelopes, and for fl1 the position term.
     """
     bounds_q = derivative_bounds(
         scheme,

@@ -20,7 +20,6 @@ The threshold of the detector is the sum of the envelopes.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import pandas as pd
@@ -32,13 +31,9 @@ from filters import (
     impulse_response,
     quantization_variance,
 )
-from workbench.detection.residuals import (
-    EstimatedStates,
-    coulomb_indices,
-    estimate_states,
-    without_coulomb,
-)
-from workbench.detection.settings import AnalysisSettings
+from identification import DynamicModel
+from workbench.detection.bounds import trajectory_bounds  # noqa: F401 (its former home)
+from workbench.detection.residuals import EstimatedStates, coulomb_indices, without_coulomb
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.recording import frame_from_blocks
 
@@ -47,7 +42,7 @@ from workbench.simulation.recording import frame_from_blocks
 class Envelopes:
     """The envelopes of the residual's error terms along a trajectory (all (N, n), N·m).
 
-    Attributes
+    Parameters
     ----------
     timepts : numpy.ndarray
         (N,) time (s).
@@ -79,19 +74,42 @@ class Envelopes:
     position: np.ndarray | None = None
 
     def threshold(self, *, include_coulomb: bool = True) -> np.ndarray:
-        """The adaptive detection threshold: the sum of the envelopes."""
+        """The adaptive detection threshold: the sum of the envelopes.
+
+        Parameters
+        ----------
+        include_coulomb : bool
+            Add the Coulomb envelope.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n) threshold (N·m).
+        """
         total = self.parametric + self.differentiation
         if self.position is not None:
             total = total + self.position
         return total + self.coulomb if include_coulomb else total
 
     def dominant(self) -> np.ndarray:
-        """(N, n) label per sample of the larger of the parametric and differentiation parts."""
+        """Which of the parametric and differentiation envelopes is the larger, sample by sample.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n) strings ``"parametric"`` or ``"differentiation"``.
+        """
         return np.where(self.parametric >= self.differentiation, "parametric", "differentiation")
 
     def to_frame(self) -> pd.DataFrame:
-        """Columns ``t``, ``env_p{j}``, ``env_d{j}``, ``env_c{j}``, ``threshold{j}`` and, for
-        fl1, ``env_q{j}``."""
+        """The envelopes and the threshold as one table.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``t``, ``env_p{j}``, ``env_d{j}``, ``env_c{j}``, ``threshold{j}`` and, for
+            fl1, ``env_q{j}``.
+        """
         blocks = {
             "env_p": self.parametric,
             "env_d": self.differentiation,
@@ -103,7 +121,20 @@ class Envelopes:
 
 
 def parametric_sigma(regressor: np.ndarray, covariance: np.ndarray) -> np.ndarray:
-    """σ_p = sqrt(diag(φ Σ φᵀ)) sample by sample, φ (N, n, n_b), Σ (n_b, n_b) full."""
+    """σ_p = sqrt(diag(φ Σ φᵀ)) sample by sample (Section III-C-a), with the full covariance.
+
+    Parameters
+    ----------
+    regressor : numpy.ndarray
+        (N, n, n_b) φ.
+    covariance : numpy.ndarray
+        (n_b, n_b) Σ_χ*.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n) σ_p (N·m).
+    """
     flat = regressor.reshape(-1, regressor.shape[2])
     diagonal = np.diag(covariance)
     if np.array_equal(covariance, np.diag(diagonal)):  # U-configurations: O(N n n_b)
@@ -114,9 +145,32 @@ def parametric_sigma(regressor: np.ndarray, covariance: np.ndarray) -> np.ndarra
 
 
 def differentiation_halfwidth(
-    model, states: EstimatedStates, params: np.ndarray, bound_d: np.ndarray, bound_dd: np.ndarray
+    model: DynamicModel,
+    states: EstimatedStates,
+    params: np.ndarray,
+    bound_d: np.ndarray,
+    bound_dd: np.ndarray,
 ) -> np.ndarray:
-    """Σ_j |M*_ij| b_dd,j + |C*_ij + F_v*,ij| b_d,j along the estimated states (paper-notes)."""
+    """Worst case of δτ^d (21): Σ_j |M*_ij| b_dd,j + |C*_ij + F_v*,ij| b_d,j along the states.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid model.
+    states : EstimatedStates
+        q*, q̇* where M* and C* are evaluated.
+    params : numpy.ndarray
+        (n_b,) χ* (its Coulomb part is left out).
+    bound_d : numpy.ndarray
+        (n,) b_d = A_d + kσ_d (rad/s).
+    bound_dd : numpy.ndarray
+        (n,) b_dd = A_dd + kσ_dd (rad/s²).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n) half-width (N·m).
+    """
     mass = model.mass_matrix(states.q, params)
     damping = model.coriolis_matrix(states.q, states.qd, params)
     viscous = model.friction(np.eye(model.n), without_coulomb(params, model.base_names))
@@ -124,116 +178,8 @@ def differentiation_halfwidth(
     return np.abs(mass) @ bound_dd + np.abs(damping) @ bound_d
 
 
-def trajectory_bounds(q_ref: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """v_max, a_max per axis of a reference trajectory (central differences of q_ref)."""
-    velocity = np.gradient(q_ref, ts, axis=0)
-    acceleration = np.gradient(velocity, ts, axis=0)
-    return np.max(np.abs(velocity), axis=0), np.max(np.abs(acceleration), axis=0)
-
-
-def motion_bounds(
-    record,
-    qd: np.ndarray,
-    qdd: np.ndarray,
-    *,
-    skip: int,
-    source: str,
-    ts: float,
-    side: Literal["joint", "motor"] = "joint",
-) -> tuple[np.ndarray, np.ndarray]:
-    """v_max, a_max per axis for the bounds A_d, A_dd.
-
-    ``source``: ``"reference"`` (the reference trajectory ``record.q_ref``, which both sides of
-    an elastic joint follow), ``"motion"`` (the plant's true velocity and acceleration of the
-    joint, or of the motor with ``side="motor"``) or ``"estimated"`` (the estimates ``qd``,
-    ``qdd``: the closed loop's motion has accelerations the reference lacks), after ``skip``
-    samples.
-    """
-    if source == "reference":
-        return trajectory_bounds(record.q_ref, ts)
-    if source == "motion":
-        qd, qdd = (record.qd, record.qdd) if side == "joint" else (record.thetad, record.thetadd)
-    return np.abs(qd[skip:]).max(axis=0), np.abs(qdd[skip:]).max(axis=0)
-
-
-@dataclass(frozen=True)
-class MotionBounds:
-    """v_max, a_max per axis of the joint motion and, for elastic joints, of the motor's.
-
-    Attributes
-    ----------
-    joint : tuple of numpy.ndarray
-        (v_max, a_max), each (n,), rad/s and rad/s².
-    motor : tuple of numpy.ndarray or None
-        The same for the motor side θ; None for rigid models.
-    """
-
-    joint: tuple[np.ndarray, np.ndarray]
-    motor: tuple[np.ndarray, np.ndarray] | None = None
-
-    @classmethod
-    def of(
-        cls,
-        record,
-        joint: EstimatedStates,
-        motor: EstimatedStates | None,
-        settings: AnalysisSettings,
-    ) -> MotionBounds:
-        """The bounds of ``settings.bounds_from`` (:func:`motion_bounds`) for the estimated
-        joint (and motor) states of ``record``.
-
-        Parameters
-        ----------
-        record : Recording
-            The signals (``q_ref`` and the plant's motion for the other sources).
-        joint : EstimatedStates
-            q̇*, q̈* of the joint encoders.
-        motor : EstimatedStates or None
-            q̇*, q̈* of the motor encoders (elastic joints).
-        settings : AnalysisSettings
-            The source, the sampling time and the settle samples.
-
-        Returns
-        -------
-        MotionBounds
-        """
-
-        def bounds(states: EstimatedStates, side: Literal["joint", "motor"]):
-            return motion_bounds(
-                record, states.qd, states.qdd, skip=settings.settle_samples,
-                source=settings.bounds_from, ts=settings.ts, side=side,
-            )  # fmt: skip
-
-        return cls(bounds(joint, "joint"), None if motor is None else bounds(motor, "motor"))
-
-
-def estimated_bounds(
-    record, scheme: DiscreteFilter, settings: AnalysisSettings, *, motor: bool
-) -> MotionBounds:
-    """:meth:`MotionBounds.of` the estimates of ``scheme`` on ``record``'s encoders.
-
-    Parameters
-    ----------
-    record : Recording
-        The signals (``q_meas``, and ``theta_meas`` with ``motor``).
-    scheme : filters.DiscreteFilter
-        The differentiation filter of the estimates.
-    settings : AnalysisSettings
-        The bounds' source, sampling time and settle samples.
-    motor : bool
-        Also the motor side (elastic joints).
-
-    Returns
-    -------
-    MotionBounds
-    """
-    joint = estimate_states(record.q_meas, scheme)
-    motor_states = estimate_states(record.theta_meas, scheme) if motor else None
-    return MotionBounds.of(record, joint, motor_states, settings)
-
-
 def envelopes(
-    model,
+    model: DynamicModel,
     states: EstimatedStates,
     uncertainty: ParameterUncertainty,
     scheme: DiscreteFilter,
@@ -260,13 +206,19 @@ def envelopes(
     timepts : numpy.ndarray
         (N,) time (s).
     v_max, a_max : numpy.ndarray
-        (n,) velocity and acceleration bounds of the trajectory (see :func:`trajectory_bounds`).
+        (n,) velocity (rad/s) and acceleration (rad/s²) bounds of the trajectory
+        (:mod:`workbench.detection.bounds`).
     kappa : float or numpy.ndarray
         Encoder resolution κ (rad); position noise variance κ²/12.
     k : float
         Coverage factor (3 in the paper).
     parametric_states : tuple, optional
         States where φ is evaluated for σ_p; default the estimated states (what runs online).
+
+    Returns
+    -------
+    Envelopes
+        ±kσ_p, the half-width of [δτ^d_min, δτ^d_max] and the Coulomb bound.
     """
     bounds = derivative_bounds(
         scheme, v_max=v_max, a_max=a_max, noise_variance=quantization_variance(kappa), k=k
@@ -294,7 +246,22 @@ def envelopes(
 
 
 def reversal_zone(qd_estimate: np.ndarray, bound_d: np.ndarray, memory: int) -> np.ndarray:
-    """(N, n) mask of the samples within ``memory`` samples after |q̇*| ≤ b_d (see module doc)."""
+    """Mask of the samples within ``memory`` samples after |q̇*| ≤ b_d (see the module docstring).
+
+    Parameters
+    ----------
+    qd_estimate : numpy.ndarray
+        (N, n) velocity estimates q̇* (rad/s).
+    bound_d : numpy.ndarray
+        (n,) b_d (rad/s): where |q̇*| ≤ b_d the sign of q̇ may be wrong.
+    memory : int
+        Samples the zone is widened by (:func:`filter_memory`).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n) boolean mask.
+    """
     near_zero = np.abs(qd_estimate) <= bound_d
     zone = near_zero.copy()
     for shift in range(1, memory + 1):
@@ -303,7 +270,20 @@ def reversal_zone(qd_estimate: np.ndarray, bound_d: np.ndarray, memory: int) -> 
 
 
 def filter_memory(scheme: DiscreteFilter, *, fraction: float = 1e-3) -> int:
-    """Samples of G²'s impulse response until its tail holds less than ``fraction`` of Σ|g|."""
+    """Samples of G²'s impulse response until its tail holds less than ``fraction`` of Σ|g|.
+
+    Parameters
+    ----------
+    scheme : filters.DiscreteFilter
+        The differentiation filter G.
+    fraction : float
+        Share of the impulse response's absolute sum left in the tail.
+
+    Returns
+    -------
+    int
+        The filter's memory (samples), within the first 200.
+    """
     response = np.abs(impulse_response(scheme, 200, passes=2))
     tail = np.cumsum(response[::-1])[::-1]
     return int(np.argmax(tail < fraction * tail[0]))

@@ -27,22 +27,46 @@ import pandas as pd
 
 from filters import DiscreteFilter, velocity_from_position
 from filters.errors import ConfigError, DimensionError
+from identification import DynamicModel
 from identification.momentum import MomentumModel
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.residuals import without_coulomb
 from workbench.detection.uncertainty import ParameterUncertainty
-from workbench.simulation.recording import frame_from_blocks
+from workbench.simulation.recording import Recording, frame_from_blocks
 
 
 @functools.lru_cache(maxsize=8)
-def momentum_model(model) -> MomentumModel:
-    """The (cached) :class:`identification.momentum.MomentumModel` of a dynamic model."""
+def momentum_model(model: DynamicModel) -> MomentumModel:
+    """The (cached) :class:`identification.momentum.MomentumModel` of a dynamic model.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        Rigid or elastic model (the cache keys on the object).
+
+    Returns
+    -------
+    identification.momentum.MomentumModel
+        Its momentum p and input β terms, linear in the base parameters.
+    """
     return MomentumModel(model)
 
 
 @dataclass(frozen=True)
 class VelocityStates:
-    """Positions and velocity estimates q*, q̇* (and θ̇* of elastic joints) from a scheme."""
+    """Positions and velocity estimates q*, q̇* (and θ̇* of elastic joints) from a scheme.
+
+    Parameters
+    ----------
+    q : numpy.ndarray
+        (N, n) positions q* (rad).
+    qd : numpy.ndarray
+        (N, n) velocities q̇* (rad/s).
+    thetad : numpy.ndarray or None
+        (N, n) motor velocities θ̇* (rad/s) of elastic joints, else None.
+    scheme : str
+        Name of the velocity filter (``"true"`` for the plant's own states).
+    """
 
     q: np.ndarray
     qd: np.ndarray
@@ -50,15 +74,45 @@ class VelocityStates:
     scheme: str
 
 
-def estimate_velocities(record, scheme: DiscreteFilter, *, elastic: bool) -> VelocityStates:
-    """q* = q_meas, q̇* = G q* and, for elastic joints, θ̇* = G θ*_meas (filters at rest)."""
+def estimate_velocities(
+    record: Recording, scheme: DiscreteFilter, *, elastic: bool
+) -> VelocityStates:
+    """q* = q_meas, q̇* = G q* and, for elastic joints, θ̇* = G θ*_meas (filters at rest).
+
+    Parameters
+    ----------
+    record : Recording
+        The encoders ``q_meas`` (and ``theta_meas``).
+    scheme : filters.DiscreteFilter
+        The velocity filter G.
+    elastic : bool
+        Also θ̇* of the motor encoders.
+
+    Returns
+    -------
+    VelocityStates
+        The estimated states.
+    """
     thetad = velocity_from_position(scheme, record.theta_meas) if elastic else None
     q = np.asarray(record.q_meas, dtype=float)
     return VelocityStates(q, velocity_from_position(scheme, q), thetad, scheme.name)
 
 
-def true_velocities(record, *, elastic: bool) -> VelocityStates:
-    """The plant's q, q̇ (and θ̇) as states."""
+def true_velocities(record: Recording, *, elastic: bool) -> VelocityStates:
+    """The plant's q, q̇ (and θ̇) as states.
+
+    Parameters
+    ----------
+    record : Recording
+        Co-simulated signals with the plant's ``q``, ``qd`` (and ``thetad``).
+    elastic : bool
+        Also θ̇.
+
+    Returns
+    -------
+    VelocityStates
+        The true states, scheme ``"true"``.
+    """
     return VelocityStates(record.q, record.qd, record.thetad if elastic else None, "true")
 
 
@@ -68,7 +122,7 @@ class ObserverAnalysis:
 
     With the truth, r = L[τ_ext] + δr + δr_Coulomb + δr_T exactly, where δr = δr^p + δr^d.
 
-    Attributes
+    Parameters
     ----------
     timepts : numpy.ndarray
         (N,) time (s).
@@ -78,15 +132,20 @@ class ObserverAnalysis:
         p̂ = M̂(q*) q̇* (+ Ĵ_mot θ̇*), N·m·s.
     lagged_external : numpy.ndarray or None
         L[τ_ext]: the external torque through the lag (what r is ideally).
-    exact_error, parametric_error, differentiation_error : numpy.ndarray or None
-        δr (Coulomb left out, as (20)); δr^p = Φ_O(true states) δχ; δr^d = the change of r from
-        the true velocities to the estimates, with χ*.
+    exact_error : numpy.ndarray or None
+        δr, Coulomb left out as in (20).
+    parametric_error : numpy.ndarray or None
+        δr^p = Φ_O(true states) δχ.
+    differentiation_error : numpy.ndarray or None
+        δr^d: the change of r from the true velocities to the estimates, with χ*.
     discretization_error : numpy.ndarray or None
         δr_T = r(true states, χ) − L[τ_ext]: the discrete form's error on the plant's motion.
     coulomb_error : numpy.ndarray or None
         The Coulomb part of r(χ*, estimates) − r(χ, truth).
     states : VelocityStates
+        q*, q̇* (θ̇*) the observer ran on.
     observer : MomentumObserver
+        Gain and discrete form.
     """
 
     timepts: np.ndarray
@@ -112,8 +171,14 @@ class ObserverAnalysis:
         return self.discretization_error
 
     def to_frame(self) -> pd.DataFrame:
-        """Columns ``t``, ``r{j}``, ``p{j}`` and when known ``r_ext{j}``, ``dtau{j}``,
-        ``dtau_p{j}``, ``dtau_d{j}``, ``eps{j}`` (δr_T), ``dtau_c{j}``."""
+        """The residual, the momentum and the error terms as one table.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``t``, ``r{j}``, ``p{j}`` and when known ``r_ext{j}``, ``dtau{j}``,
+            ``dtau_p{j}``, ``dtau_d{j}``, ``eps{j}`` (δr_T), ``dtau_c{j}``.
+        """
         blocks = {
             "r": self.residual,
             "p": self.momentum,
@@ -133,8 +198,8 @@ def _model_part(momentum: MomentumModel, observer, states: VelocityStates, param
 
 
 def check_observer_inputs(
-    model,
-    record,
+    model: DynamicModel,
+    record: Recording,
     scheme: DiscreteFilter,
     observer: MomentumObserver,
     *,
@@ -142,6 +207,21 @@ def check_observer_inputs(
     states: VelocityStates | None = None,
 ) -> None:
     """Refuse a record the observer cannot run on, before any work.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        Rigid or elastic model.
+    record : Recording
+        The signals to check.
+    scheme : filters.DiscreteFilter
+        The velocity filter, whose ``ts`` must be the observer's.
+    observer : MomentumObserver
+        Gain, sampling time and form.
+    with_truth : bool
+        Also require the plant's signals for the error terms.
+    states : VelocityStates, optional
+        Given states: then the encoders are not needed.
 
     Raises
     ------
@@ -174,8 +254,8 @@ def check_observer_inputs(
 
 
 def observer_residual(
-    model,
-    record,
+    model: DynamicModel,
+    record: Recording,
     uncertainty: ParameterUncertainty,
     scheme: DiscreteFilter,
     observer: MomentumObserver,
@@ -189,7 +269,7 @@ def observer_residual(
     ----------
     model : identification.DynamicModel
         Rigid or elastic model (true parameters :attr:`base_values`).
-    record
+    record : Recording
         ``timepts``, ``q_meas``, ``tau_m`` (and ``theta_meas`` for elastic models); for the error
         terms the plant's ``q``, ``qd`` (``thetad``) and ``tau_ext``
         (a :class:`workbench.simulation.recording.ClosedLoopResult`).
@@ -203,6 +283,16 @@ def observer_residual(
         Compute the error terms.
     states : VelocityStates, optional
         Instead of estimating from ``record`` with ``scheme``.
+
+    Returns
+    -------
+    ObserverAnalysis
+        The residual, the momentum and, with the truth, the error terms.
+
+    Raises
+    ------
+    DimensionError, ConfigError
+        As :func:`check_observer_inputs`.
     """
     check_observer_inputs(model, record, scheme, observer, with_truth=with_truth, states=states)
     momentum = momentum_model(model)

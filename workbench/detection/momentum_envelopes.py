@@ -30,6 +30,7 @@ from filters import (
     quantization_variance,
     velocity_from_position,
 )
+from identification import DynamicModel
 from workbench.detection.envelopes import Envelopes, filter_memory, parametric_sigma, reversal_zone
 from workbench.detection.momentum import VelocityStates, momentum_model
 from workbench.detection.observer import MomentumObserver
@@ -42,6 +43,18 @@ def absolute_filter(b0: float, b1: float, a: float) -> tuple[list[float], list[f
 
     h_0 = b0 and h_m = a^{m−1}(a b0 + b1) for m ≥ 1, so |h| is the response of
     (|b0| + (|a b0 + b1| − |a||b0|) z⁻¹)/(1 − |a| z⁻¹).
+
+    Parameters
+    ----------
+    b0, b1 : float
+        Numerator coefficients of h.
+    a : float
+        Pole of h.
+
+    Returns
+    -------
+    tuple of list of float
+        (b, a) for ``scipy.signal.lfilter``.
     """
     return [abs(b0), abs(a * b0 + b1) - abs(a) * abs(b0)], [1.0, -abs(a)]
 
@@ -58,14 +71,46 @@ def _worst_case(observer: MomentumObserver, part: str, bound: np.ndarray) -> np.
 
 
 def velocity_lag(scheme: DiscreteFilter, *, samples: int = 400) -> float:
-    """τ_g (s): the steady velocity error of the scheme on a unit velocity ramp (q = t²/2)."""
+    """τ_g: the steady velocity error of the scheme on a unit velocity ramp (q = t²/2).
+
+    Parameters
+    ----------
+    scheme : filters.DiscreteFilter
+        The velocity filter.
+    samples : int
+        Length of the ramp (samples), long enough for the filter to settle.
+
+    Returns
+    -------
+    float
+        τ_g (s).
+    """
     t = np.arange(samples) * scheme.ts
     estimate = velocity_from_position(scheme, 0.5 * t**2)
     return float(t[-1] - estimate[-1])
 
 
-def observer_phi(model, observer: MomentumObserver, states: VelocityStates, terms=None):
-    """Φ_O (N, n, n_b) along the states (see :mod:`workbench.detection.momentum`)."""
+def observer_phi(
+    model: DynamicModel, observer: MomentumObserver, states: VelocityStates, terms=None
+) -> np.ndarray:
+    """The observer regressor Φ_O along the states (see :mod:`workbench.detection.momentum`).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        Rigid or elastic model.
+    observer : MomentumObserver
+        Gain and discrete form.
+    states : VelocityStates
+        q, q̇ (θ̇) where Y_p and Y_u are evaluated.
+    terms : tuple, optional
+        ``momentum_model(model).terms(...)`` of these states, when already computed.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n, n_b) Φ_O, with δr^p = Φ_O δχ.
+    """
     terms = terms or momentum_model(model).terms(states.q, states.qd, states.thetad)
     return observer.filter_regressor(terms[0], terms[1])
 
@@ -113,7 +158,7 @@ def _coulomb_std(model, uncertainty) -> np.ndarray:
 
 
 def observer_envelopes(
-    model,
+    model: DynamicModel,
     states: VelocityStates,
     uncertainty: ParameterUncertainty,
     scheme: DiscreteFilter,
@@ -153,6 +198,11 @@ def observer_envelopes(
         (v_max, a_max) of the motor side (elastic models; default the joint bounds).
     kappa_motor : float or numpy.ndarray, optional
         Motor encoder resolution (elastic; default ``kappa``).
+
+    Returns
+    -------
+    Envelopes
+        ±kσ_p, the differentiation worst case and the Coulomb bound of δr (N·m).
     """
     bounds = derivative_bounds(
         scheme, v_max=v_max, a_max=a_max, noise_variance=quantization_variance(kappa), k=k

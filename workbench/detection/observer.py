@@ -47,7 +47,19 @@ class ObserverGainError(ConfigError):
 
 @dataclass(frozen=True)
 class ObserverCoefficients:
-    """Per-axis coefficients (n,) of r_k = a r_{k−1} + g Δp_k − c0 u_k − c1 u_{k−1}."""
+    """Per-axis coefficients (n,) of r_k = a r_{k−1} + g Δp_k − c0 u_k − c1 u_{k−1}.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        (n,) pole.
+    g : numpy.ndarray
+        (n,) gain on the momentum increment (s⁻¹).
+    c0 : numpy.ndarray
+        (n,) weight of u_k.
+    c1 : numpy.ndarray
+        (n,) weight of u_{k−1}.
+    """
 
     a: np.ndarray
     g: np.ndarray
@@ -133,14 +145,41 @@ class MomentumObserver:
         return "observer-K" + "-".join(f"{g:g}" for g in gains)
 
     def gains(self, n: int) -> np.ndarray:
-        """(n,) K_O per axis."""
+        """K_O per axis.
+
+        Parameters
+        ----------
+        n : int
+            Number of axes.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) gains (s⁻¹).
+
+        Raises
+        ------
+        ConfigError
+            When the observer has neither one gain nor ``n``.
+        """
         gains = np.atleast_1d(np.asarray(self.gain, dtype=float))
         if gains.size not in (1, n):
             raise ConfigError(f"observer has {gains.size} gains for {n} axes")
         return np.broadcast_to(gains, (n,)).copy()
 
     def coefficients(self, n: int) -> ObserverCoefficients:
-        """The recursion's coefficients per axis (module docstring)."""
+        """The recursion's coefficients per axis, for the observer's form (module docstring).
+
+        Parameters
+        ----------
+        n : int
+            Number of axes.
+
+        Returns
+        -------
+        ObserverCoefficients
+            a, g, c0, c1 per axis.
+        """
         kt = self.gains(n) * self.ts
         if self.form == "euler":
             return ObserverCoefficients(1.0 - kt, kt / self.ts, kt, np.zeros(n))
@@ -153,7 +192,18 @@ class MomentumObserver:
         )
 
     def recursion(self, drive: np.ndarray) -> np.ndarray:
-        """r_k = a r_{k−1} + drive_k along axis 0, per axis (drive (N, n) or (N, n, m))."""
+        """r_k = a r_{k−1} + drive_k along axis 0, per axis, from r_0 = drive_0.
+
+        Parameters
+        ----------
+        drive : numpy.ndarray
+            (N, n) or (N, n, m) input of the recursion (:meth:`drive`).
+
+        Returns
+        -------
+        numpy.ndarray
+            The recursion's output, shaped as ``drive``.
+        """
         coeffs = self.coefficients(drive.shape[1])
         # lfilter runs fastest along a contiguous last axis: time last, per axis j.
         series = np.ascontiguousarray(np.moveaxis(drive, 0, -1))
@@ -162,7 +212,22 @@ class MomentumObserver:
         return np.moveaxis(series, -1, 0)
 
     def drive(self, p: np.ndarray, beta: np.ndarray, tau_m: np.ndarray | None) -> np.ndarray:
-        """g Δp_k − c0 u_k − c1 u_{k−1} (zero at k = 0), with u = τ_m + β; p, β (N, n[, m])."""
+        """The drive g Δp_k − c0 u_k − c1 u_{k−1} (zero at k = 0), with u = τ_m + β.
+
+        Parameters
+        ----------
+        p : numpy.ndarray
+            (N, n) momentum p̂ (N·m·s), or (N, n, m) its regressor Y_p.
+        beta : numpy.ndarray
+            β̂ (N·m) or its regressor Y_u, shaped as ``p``.
+        tau_m : numpy.ndarray or None
+            (N, n) motor torque (N·m), held as ``torque_hold`` says; None to leave it out.
+
+        Returns
+        -------
+        numpy.ndarray
+            The drive, shaped as ``p``.
+        """
         c = self.coefficients(p.shape[1])
         shape = (1, -1) + (1,) * (p.ndim - 2)
         g, c0, c1 = (v.reshape(shape) for v in (c.g, c.c0, c.c1))
@@ -183,7 +248,22 @@ class MomentumObserver:
         return out
 
     def residual(self, p: np.ndarray, beta: np.ndarray, tau_m: np.ndarray | None) -> np.ndarray:
-        """The observer output r (N, n) from p̂, β̂ and τ_m (None: the χ-part only)."""
+        """The observer output r from p̂, β̂ and τ_m.
+
+        Parameters
+        ----------
+        p : numpy.ndarray
+            (N, n) momentum p̂ (N·m·s).
+        beta : numpy.ndarray
+            (N, n) β̂ = Ĉᵀq̇* − Ĝ − τ̂_f (N·m).
+        tau_m : numpy.ndarray or None
+            (N, n) motor torque (N·m); None for the χ-part only.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n) residual r (N·m).
+        """
         return self.recursion(self.drive(p, beta, tau_m))
 
     def filter_regressor(
@@ -197,6 +277,11 @@ class MomentumObserver:
             Y_p and Y_u, (N, n, n_b).
         columns : array_like of int, optional
             The m base columns to filter (default all n_b).
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n, m) Φ_O.
 
         Notes
         -----
@@ -215,7 +300,18 @@ class MomentumObserver:
         )
 
     def lag(self, signal: np.ndarray) -> np.ndarray:
-        """A signal entering as τ_ext does (ṗ = u + τ_ext, held like τ_m) through the lag."""
+        """A signal entering as τ_ext does (ṗ = u + τ_ext, held like τ_m) through the lag.
+
+        Parameters
+        ----------
+        signal : numpy.ndarray
+            (N, n) torque, e.g. τ_ext (N·m).
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n) L[signal], what the residual ideally is (N·m).
+        """
         c = self.coefficients(signal.shape[1])
         held = np.zeros_like(signal)
         if self.torque_hold == "zoh":
@@ -225,16 +321,41 @@ class MomentumObserver:
         return self.recursion(held)
 
     def step_fraction(self, duration: float) -> np.ndarray:
-        """1 − e^{−K_O t}: the part of a step of τ_ext the lag has reached after ``duration``
-        seconds, per gain; a step of amplitude F crosses a threshold h within it when
-        F ≥ h/(1 − e^{−K_O t})."""
+        """1 − e^{−K_O t}: the part of a step of τ_ext the lag has reached after ``duration``.
+
+        A step of amplitude F crosses a threshold h within it when F ≥ h/(1 − e^{−K_O t}).
+
+        Parameters
+        ----------
+        duration : float
+            Time since the step (s).
+
+        Returns
+        -------
+        numpy.ndarray
+            The fraction per gain.
+        """
         gains = np.atleast_1d(np.asarray(self.gain, dtype=float))
         return -np.expm1(-gains * duration)
 
     def step_delay(self, amplitude, threshold) -> np.ndarray:
-        """t_d = −ln(1 − |h|/|F|)/K_O: when the lag's step response F(1 − e^{−K_O t}) reaches the
-        threshold ±h (inf where |h| ≥ |F|, also for F = 0); broadcast over the axes' gains and
-        the thresholds."""
+        """t_d = −ln(1 − |h|/|F|)/K_O: when the lag's step response reaches the threshold ±h.
+
+        The step response is F(1 − e^{−K_O t}); the delay is inf where |h| ≥ |F|, also for
+        F = 0. Broadcast over the axes' gains and the thresholds.
+
+        Parameters
+        ----------
+        amplitude : float or array_like
+            Step amplitude F (N·m).
+        threshold : float or array_like
+            Threshold h (N·m).
+
+        Returns
+        -------
+        numpy.ndarray
+            t_d (s).
+        """
         gains = np.atleast_1d(np.asarray(self.gain, dtype=float))
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.abs(np.asarray(threshold, dtype=float)) / np.abs(

@@ -56,7 +56,13 @@ int observer_filtered_regressor(long long n_samples, long long n_axes, long long
 
 
 def available() -> bool:
-    """Whether a C compiler is there to build the kernel."""
+    """Whether a C compiler is there to build the kernel.
+
+    Returns
+    -------
+    bool
+        True when :func:`identification.compiled.c_compiler` finds one.
+    """
     return c_compiler() is not None
 
 
@@ -89,7 +95,12 @@ def filtered_regressor(
         (m,) indices into the last axis of Y_p, Y_u.
     a, g, c0, c1 : numpy.ndarray
         (n,) the observer's coefficients per axis
-        (:class:`workbench.detection.momentum.ObserverCoefficients`).
+        (:class:`workbench.detection.observer.ObserverCoefficients`).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n, m) Φ_O.
 
     Raises
     ------

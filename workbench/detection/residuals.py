@@ -13,23 +13,49 @@ q̈* = G² q* of a :mod:`filters` scheme, and the estimated base parameters χ*:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 from filters import DiscreteFilter, acceleration_from_position, velocity_from_position
+from identification import DynamicModel
 from workbench.detection.uncertainty import ParameterUncertainty
-from workbench.simulation.recording import frame_from_blocks
+from workbench.simulation.recording import Recording, frame_from_blocks
 
 
-def coulomb_indices(names) -> list[int]:
-    """Indices of the Coulomb-friction base parameters (``Fs…``, ``Fsa…``, ``Fsm…``)."""
+def coulomb_indices(names: Sequence[str]) -> list[int]:
+    """Indices of the Coulomb-friction base parameters (``Fs…``, ``Fsa…``, ``Fsm…``).
+
+    Parameters
+    ----------
+    names : sequence of str
+        Base parameter names.
+
+    Returns
+    -------
+    list of int
+        Positions of the names starting with ``Fs``.
+    """
     return [i for i, name in enumerate(names) if name.startswith("Fs")]
 
 
-def without_coulomb(params: np.ndarray, names) -> np.ndarray:
-    """A copy of ``params`` with the Coulomb-friction parameters set to zero."""
+def without_coulomb(params: np.ndarray, names: Sequence[str]) -> np.ndarray:
+    """A copy of ``params`` with the Coulomb-friction parameters set to zero.
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        (n_b,) base parameters.
+    names : sequence of str
+        Their names.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n_b,) copy, Coulomb entries zero.
+    """
     params = np.array(params, dtype=float)
     params[coulomb_indices(names)] = 0.0
     return params
@@ -39,10 +65,14 @@ def without_coulomb(params: np.ndarray, names) -> np.ndarray:
 class EstimatedStates:
     """What a detector computes online from the measured positions.
 
-    Attributes
+    Parameters
     ----------
-    q, qd, qdd : numpy.ndarray
-        (N, n) q* (measured), q̇* = G q*, q̈* = G² q* (14)–(15).
+    q : numpy.ndarray
+        (N, n) measured positions q* (rad).
+    qd : numpy.ndarray
+        (N, n) q̇* = G q* (rad/s), (14).
+    qdd : numpy.ndarray
+        (N, n) q̈* = G² q* (rad/s²), (15).
     scheme : str
         Name of the differentiation filter.
     """
@@ -54,8 +84,22 @@ class EstimatedStates:
 
 
 def estimate_states(q_meas: np.ndarray, scheme: DiscreteFilter) -> EstimatedStates:
-    """Causal velocity and acceleration estimates from measured positions (filters at rest at
-    the first sample: the arm is taken as standing still before t0)."""
+    """Causal velocity and acceleration estimates from measured positions, (14)–(15).
+
+    The filters start at rest at the first sample: the arm is taken as standing still before t0.
+
+    Parameters
+    ----------
+    q_meas : numpy.ndarray
+        (N, n) measured positions q* (rad).
+    scheme : filters.DiscreteFilter
+        The differentiation filter G.
+
+    Returns
+    -------
+    EstimatedStates
+        q*, q̇* = G q*, q̈* = G² q*.
+    """
     return EstimatedStates(
         q=np.asarray(q_meas, dtype=float),
         qd=velocity_from_position(scheme, q_meas),
@@ -68,7 +112,7 @@ def estimate_states(q_meas: np.ndarray, scheme: DiscreteFilter) -> EstimatedStat
 class ResidualAnalysis:
     """The residual and, in simulation, its error terms, sample by sample (all (N, n), N·m).
 
-    Attributes
+    Parameters
     ----------
     timepts : numpy.ndarray
         (N,) time (s).
@@ -76,9 +120,16 @@ class ResidualAnalysis:
         r = τ* − τ_m (16).
     estimated_torque : numpy.ndarray
         τ* (17).
-    exact_error, parametric_error, differentiation_error, gap, coulomb_error : numpy.ndarray or None
-        δτ (20), δτ^p and δτ^d (21), ε = |δτ − δτ^p − δτ^d|, F_s* sign(q̇*) − F_s sign(q̇); None
-        without the truth.
+    exact_error : numpy.ndarray or None
+        δτ (20); None without the truth (so are the next four).
+    parametric_error : numpy.ndarray or None
+        δτ^p (21).
+    differentiation_error : numpy.ndarray or None
+        δτ^d (21).
+    gap : numpy.ndarray or None
+        ε = |δτ − δτ^p − δτ^d|.
+    coulomb_error : numpy.ndarray or None
+        F_s* sign(q̇*) − F_s sign(q̇).
     states : EstimatedStates
         q*, q̇*, q̈* used.
     """
@@ -94,8 +145,14 @@ class ResidualAnalysis:
     states: EstimatedStates
 
     def to_frame(self) -> pd.DataFrame:
-        """Columns ``t``, ``r{j}``, and when known ``dtau{j}``, ``dtau_p{j}``, ``dtau_d{j}``,
-        ``eps{j}``, ``dtau_c{j}``."""
+        """The residual and its error terms as one table.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``t``, ``r{j}``, and when known ``dtau{j}``, ``dtau_p{j}``, ``dtau_d{j}``,
+            ``eps{j}``, ``dtau_c{j}``.
+        """
         blocks = {
             "r": self.residual,
             "dtau": self.exact_error,
@@ -108,8 +165,8 @@ class ResidualAnalysis:
 
 
 def rigid_residual(
-    model,
-    record,
+    model: DynamicModel,
+    record: Recording,
     uncertainty: ParameterUncertainty,
     scheme: DiscreteFilter,
     *,
@@ -122,7 +179,7 @@ def rigid_residual(
     ----------
     model : identification.DynamicModel
         The rigid model (true parameters :attr:`base_values`).
-    record
+    record : Recording
         Recorded signals with ``timepts``, ``q_meas``, ``tau_m`` and, for the error terms, the
         plant's ``q``, ``qd``, ``qdd`` (a :class:`workbench.simulation.recording.ClosedLoopResult`).
     uncertainty : ParameterUncertainty
@@ -133,6 +190,11 @@ def rigid_residual(
         Compute the error terms (needs the true states and parameters).
     states : EstimatedStates, optional
         Estimated states to use instead of filtering ``record.q_meas`` with ``scheme``.
+
+    Returns
+    -------
+    ResidualAnalysis
+        The residual, τ* and, with the truth, the error terms.
     """
     names = model.base_names
     chi_star = uncertainty.estimate

@@ -8,8 +8,9 @@ import numpy as np
 import pandas as pd
 
 from identification import DynamicModel
+from workbench.detection.bounds import MotionBounds
 from workbench.detection.detector import Detector, DetectorOutput
-from workbench.detection.envelopes import Envelopes, MotionBounds
+from workbench.detection.envelopes import Envelopes
 from workbench.detection.momentum import ObserverAnalysis
 from workbench.detection.residuals import ResidualAnalysis
 from workbench.detection.settings import AnalysisSettings
@@ -21,16 +22,18 @@ from workbench.simulation.recording import Recording
 class DetectorRun:
     """One detector on one record of a trajectory with one χ*: what the tables are made of.
 
-    Attributes
+    Parameters
     ----------
     trajectory : str
         The record's trajectory label (``"T1"``, ``"T1-collision"``).
     uncertainty : str
         The χ* label (``"U1"``, ``"estimate"``).
     detector : Detector
+        The detector that ran.
     parameters : ParameterUncertainty
         χ* and Σ_χ*.
     output : DetectorOutput
+        Its analysis and envelopes.
     """
 
     trajectory: str
@@ -66,15 +69,20 @@ class DetectorRun:
 
     @property
     def label(self) -> str:
-        """``"T1_U1_D1"`` (``…_fl1`` for an elastic formulation, ``…_observer-K30`` for the
-        momentum observer)."""
+        """The run's label: ``"T1_U1_D1"``, ``…_fl1`` (elastic), ``…_observer-K30`` (observer)."""
         label = f"{self.trajectory}_{self.uncertainty}_{self.differentiation}"
         if self.formulation != "rigid":
             label = f"{label}_{self.formulation}"
         return label if self.detector.lag is None else f"{label}_{self.detector.label}"
 
     def signals(self) -> pd.DataFrame:
-        """Residual, error terms and envelopes in one table (design.md column names)."""
+        """Residual, error terms and envelopes in one table (design.md column names).
+
+        Returns
+        -------
+        pandas.DataFrame
+            The analysis's columns, then the envelopes' (one ``t`` column).
+        """
         envelope = self.envelopes.to_frame().drop(columns="t")
         return pd.concat([self.analysis.to_frame(), envelope], axis=1)
 
@@ -94,12 +102,15 @@ def run_detector(
     Parameters
     ----------
     detector : Detector
+        The detector to run.
     model : identification.DynamicModel
+        The model (true parameters ``base_values``).
     record : Recording
         Co-simulated signals (the truth is needed).
     uncertainty : ParameterUncertainty
         χ* and Σ_χ*.
     settings : AnalysisSettings
+        κ, k, the bounds' source and the settle samples.
     labels : tuple of str
         (trajectory, uncertainty) of the run.
     bounds : MotionBounds, optional
@@ -108,6 +119,7 @@ def run_detector(
     Returns
     -------
     DetectorRun
+        The output with its labels.
     """
     output = detector.run(model, record, uncertainty, settings, bounds=bounds)
     return DetectorRun(*labels, detector=detector, parameters=uncertainty, output=output)

@@ -15,7 +15,7 @@ class AnalysisSettings:
     Built once from a study configuration (:meth:`workbench.study.config.StudyConfig.analysis`)
     or a campaign run, and passed down: no layer below the study reads a whole configuration.
 
-    Attributes
+    Parameters
     ----------
     ts : float
         Sampling time T_s (s) of the record, the filters and the observers.
@@ -23,7 +23,7 @@ class AnalysisSettings:
         Samples left out at the start (the filters' and the controller's transient).
     bounds_from : {"estimated", "reference", "motion"}
         Where v_max, a_max of the bounds A_d, A_dd come from
-        (:func:`workbench.detection.envelopes.motion_bounds`).
+        (:func:`workbench.detection.bounds.motion_bounds`).
     kappa : float
         Encoder resolution κ (rad) of the joint and motor encoders; position noise κ²/12 (24).
     k : float
@@ -49,5 +49,18 @@ class AnalysisSettings:
 
 
 def settle_samples(settle_time: float, ts: float) -> int:
-    """Samples in ``settle_time`` (s) at the sampling time ``ts`` (s), rounded."""
+    """Samples in ``settle_time`` at the sampling time ``ts``, rounded.
+
+    Parameters
+    ----------
+    settle_time : float
+        Time left out at the start (s).
+    ts : float
+        Sampling time (s).
+
+    Returns
+    -------
+    int
+        round(settle_time/ts).
+    """
     return round(settle_time / ts)

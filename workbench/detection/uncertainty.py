@@ -19,9 +19,9 @@ from identification.estimate import Estimate
 
 @dataclass(frozen=True)
 class UConfiguration:
-    """A U-configuration of the paper: the bound on every parameter's %σ.
+    """A U-configuration of the paper: the bound on every parameter's %σ (8).
 
-    Attributes
+    Parameters
     ----------
     name : str
         Label (``"U1"``, ``"U2"``, …).
@@ -40,8 +40,22 @@ class UConfiguration:
 
 
 def derived_seed(seed: int, label: str) -> int:
-    """A seed for one named draw, derived from a study's seed and the label only (never from
-    the order of the runs or the state of a worker)."""
+    """A seed for one named draw, derived from a study's seed and the label only.
+
+    Never from the order of the runs or the state of a worker, so results do not depend on them.
+
+    Parameters
+    ----------
+    seed : int
+        The study's seed.
+    label : str
+        Name of the draw (``"coverage-T1_U1_D1"``).
+
+    Returns
+    -------
+    int
+        A 32-bit seed.
+    """
     return int(np.random.SeedSequence([seed, zlib.crc32(label.encode())]).generate_state(1)[0])
 
 
@@ -53,7 +67,7 @@ U2 = UConfiguration("U2", 20.0)
 class ParameterUncertainty:
     """The estimated parameters χ* with their covariance Σ_χ*, and the truth when known.
 
-    Attributes
+    Parameters
     ----------
     label : str
         Where it comes from (``"U1"``, ``"estimate.json"`` …).
@@ -86,7 +100,14 @@ class ParameterUncertainty:
         return self.estimate - self.true_values
 
     def to_frame(self) -> pd.DataFrame:
-        """One row per parameter: χ*, σ, %σ and, when known, χ and δχ."""
+        """One row per parameter: χ*, σ, %σ (8) and, when known, χ and δχ (7).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Index ``parameter``; columns ``estimate``, ``std``, ``percent_std`` and, when the
+            truth is known, ``true_value``, ``error``.
+        """
         frame = pd.DataFrame(
             {"estimate": self.estimate, "std": self.std},
             index=pd.Index(self.names, name="parameter"),
@@ -114,6 +135,11 @@ def draw_uncertainty(
         (n_b,) true base parameters χ.
     seed : int
         Seed of the draw (the same seed gives the same χ*).
+
+    Returns
+    -------
+    ParameterUncertainty
+        χ* = χ + δχ (7), Σ_χ* = diag σ², labelled by the configuration.
     """
     true_values = np.asarray(true_values, dtype=float)
     rng = np.random.default_rng(seed)
@@ -132,7 +158,20 @@ def draw_uncertainty(
 def uncertainty_from_estimate(
     estimate: Estimate, *, label: str = "estimate"
 ) -> ParameterUncertainty:
-    """χ* and Σ from an identification record (its true values, if simulated, are kept)."""
+    """χ* and Σ from an identification record (its true values, if simulated, are kept).
+
+    Parameters
+    ----------
+    estimate : identification.estimate.Estimate
+        Base parameters with their covariance.
+    label : str
+        The χ* label in the tables.
+
+    Returns
+    -------
+    ParameterUncertainty
+        The estimate as χ*.
+    """
     return ParameterUncertainty(
         label=label,
         names=estimate.names,

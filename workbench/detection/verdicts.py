@@ -23,7 +23,19 @@ import pandas as pd
 
 @dataclass(frozen=True)
 class Collision:
-    """An external torque: ``amplitude`` N·m on ``axis`` (1-based) for ``duration`` s."""
+    """An external torque: ``amplitude`` N·m on ``axis`` (1-based) for ``duration`` s.
+
+    Parameters
+    ----------
+    axis : int
+        Axis j, 1-based.
+    amplitude : float
+        Joint torque (N·m).
+    start : float
+        Start time (s).
+    duration : float
+        Length of the window (s).
+    """
 
     axis: int
     amplitude: float
@@ -31,7 +43,18 @@ class Collision:
     duration: float
 
     def window(self, timepts: np.ndarray) -> np.ndarray:
-        """Boolean mask of the samples start ≤ t_k < start + duration (1e-9 step tolerance)."""
+        """Boolean mask of the samples start ≤ t_k < start + duration (1e-9 step tolerance).
+
+        Parameters
+        ----------
+        timepts : numpy.ndarray
+            (N,) uniform sample times (s), N ≥ 2.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N,) mask.
+        """
         ts = timepts[1] - timepts[0]
         return (timepts >= self.start - 1e-9 * ts) & (
             timepts < self.start + self.duration - 1e-9 * ts
@@ -46,7 +69,26 @@ def paper_collisions(
     first: float = 1.0,
     spacing: float = 1.5,
 ) -> tuple[Collision, ...]:
-    """The paper's scenario: ``amplitude`` N·m for ``duration`` s on each axis in turn."""
+    """The paper's scenario: ``amplitude`` N·m for ``duration`` s on each axis in turn.
+
+    Parameters
+    ----------
+    n : int
+        Number of axes.
+    amplitude : float
+        Torque (N·m), 1 in the paper.
+    duration : float
+        Length of each collision (s), 0.5 in the paper.
+    first : float
+        Start of the collision on axis 1 (s).
+    spacing : float
+        Time between the starts of consecutive axes (s).
+
+    Returns
+    -------
+    tuple of Collision
+        One collision per axis.
+    """
     return tuple(
         Collision(axis=j + 1, amplitude=amplitude, start=first + j * spacing, duration=duration)
         for j in range(n)
@@ -57,7 +99,7 @@ def paper_collisions(
 class DetectionVerdict:
     """Per-collision verdicts and per-axis false alarms.
 
-    Attributes
+    Parameters
     ----------
     table : pandas.DataFrame
         One row per collision: ``axis, amplitude, threshold_at_collision`` (at its first sample),
@@ -71,18 +113,48 @@ class DetectionVerdict:
     table: pd.DataFrame
 
     def to_frame(self) -> pd.DataFrame:
-        """The verdict table."""
+        """The verdict table.
+
+        Returns
+        -------
+        pandas.DataFrame
+            A copy of :attr:`table`.
+        """
         return self.table.copy()
 
 
 def count_excursions(mask: np.ndarray) -> int:
-    """Number of runs of consecutive True samples in a boolean array."""
+    """Number of runs of consecutive True samples in a boolean array.
+
+    Parameters
+    ----------
+    mask : numpy.ndarray
+        (N,) boolean samples.
+
+    Returns
+    -------
+    int
+        The number of excursions.
+    """
     mask = np.asarray(mask, dtype=bool)
     return int(np.count_nonzero(mask[1:] & ~mask[:-1]) + (1 if mask.size and mask[0] else 0))
 
 
 def static_thresholds(free_residual: np.ndarray, *, skip: int = 0) -> np.ndarray:
-    """(n,) best constant thresholds: max |r_j| of a collision-free run (after ``skip`` samples)."""
+    """Best constant thresholds: max |r_j| of a collision-free run.
+
+    Parameters
+    ----------
+    free_residual : numpy.ndarray
+        (N, n) residual of the collision-free run (N·m).
+    skip : int
+        Samples left out at the start.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) thresholds (N·m).
+    """
     return np.max(np.abs(free_residual[skip:]), axis=0)
 
 
@@ -111,6 +183,11 @@ def detect(
         (n,) static thresholds of the collision-free run, reported beside.
     skip : int
         Samples at the start left out of the false-alarm count (filters settling).
+
+    Returns
+    -------
+    DetectionVerdict
+        One row per collision (see :class:`DetectionVerdict`).
     """
     threshold = np.broadcast_to(threshold, residual.shape)
     alarm = np.abs(residual) > threshold

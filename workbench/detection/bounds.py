@@ -1,0 +1,163 @@
+"""Motion bounds v_max, a_max per axis, behind the derivative bounds A_d, A_dd (Section III-C-b).
+
+The paper approximates a trajectory of velocities bounded by v_max and accelerations bounded by
+a_max by a sinusoid of amplitude E_eq = v_max²/a_max and pulsation ω_eq = a_max/v_max; the
+bounds here give v_max, a_max from the reference, the plant's motion or the estimates
+(:func:`motion_bounds`), for the joint and, on elastic joints, the motor side
+(:class:`MotionBounds`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from filters import DiscreteFilter
+from workbench.detection.residuals import EstimatedStates, estimate_states
+from workbench.detection.settings import AnalysisSettings
+from workbench.simulation.recording import Recording
+
+
+def trajectory_bounds(q_ref: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """v_max, a_max per axis of a reference trajectory (central differences of q_ref).
+
+    Parameters
+    ----------
+    q_ref : numpy.ndarray
+        (N, n) reference positions (rad).
+    ts : float
+        Sampling time (s).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (v_max, a_max), each (n,), in rad/s and rad/s².
+    """
+    velocity = np.gradient(q_ref, ts, axis=0)
+    acceleration = np.gradient(velocity, ts, axis=0)
+    return np.max(np.abs(velocity), axis=0), np.max(np.abs(acceleration), axis=0)
+
+
+def motion_bounds(
+    record: Recording,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    *,
+    skip: int,
+    source: str,
+    ts: float,
+    side: Literal["joint", "motor"] = "joint",
+) -> tuple[np.ndarray, np.ndarray]:
+    """v_max, a_max per axis for the bounds A_d, A_dd.
+
+    Parameters
+    ----------
+    record : Recording
+        The signals: ``q_ref`` for ``"reference"``, the plant's motion for ``"motion"``.
+    qd : numpy.ndarray
+        (N, n) velocity estimates (rad/s), for ``"estimated"``.
+    qdd : numpy.ndarray
+        (N, n) acceleration estimates (rad/s²), for ``"estimated"``.
+    skip : int
+        Samples left out at the start (``"motion"``, ``"estimated"``).
+    source : {"estimated", "reference", "motion"}
+        ``"reference"``: the reference trajectory ``record.q_ref``, which both sides of an
+        elastic joint follow; ``"motion"``: the plant's true velocity and acceleration of the
+        joint, or of the motor with ``side="motor"``; ``"estimated"``: ``qd``, ``qdd`` (the
+        closed loop's motion has accelerations the reference lacks).
+    ts : float
+        Sampling time (s), for ``"reference"``.
+    side : {"joint", "motor"}
+        Which side's true motion ``"motion"`` reads.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (v_max, a_max), each (n,), in rad/s and rad/s².
+    """
+    if source == "reference":
+        return trajectory_bounds(record.q_ref, ts)
+    if source == "motion":
+        qd, qdd = (record.qd, record.qdd) if side == "joint" else (record.thetad, record.thetadd)
+    return np.abs(qd[skip:]).max(axis=0), np.abs(qdd[skip:]).max(axis=0)
+
+
+@dataclass(frozen=True)
+class MotionBounds:
+    """v_max, a_max per axis of the joint motion and, for elastic joints, of the motor's.
+
+    Parameters
+    ----------
+    joint : tuple of numpy.ndarray
+        (v_max, a_max), each (n,), rad/s and rad/s².
+    motor : tuple of numpy.ndarray or None
+        The same for the motor side θ; None for rigid models.
+    """
+
+    joint: tuple[np.ndarray, np.ndarray]
+    motor: tuple[np.ndarray, np.ndarray] | None = None
+
+    @classmethod
+    def of(
+        cls,
+        record: Recording,
+        joint: EstimatedStates,
+        motor: EstimatedStates | None,
+        settings: AnalysisSettings,
+    ) -> MotionBounds:
+        """The bounds of ``settings.bounds_from`` for the estimated joint (and motor) states.
+
+        See :func:`motion_bounds`.
+
+        Parameters
+        ----------
+        record : Recording
+            The signals (``q_ref`` and the plant's motion for the other sources).
+        joint : EstimatedStates
+            q̇*, q̈* of the joint encoders.
+        motor : EstimatedStates or None
+            q̇*, q̈* of the motor encoders (elastic joints).
+        settings : AnalysisSettings
+            The source, the sampling time and the settle samples.
+
+        Returns
+        -------
+        MotionBounds
+            The joint bounds and, with ``motor``, the motor's.
+        """
+
+        def bounds(states: EstimatedStates, side: Literal["joint", "motor"]):
+            return motion_bounds(
+                record, states.qd, states.qdd, skip=settings.settle_samples,
+                source=settings.bounds_from, ts=settings.ts, side=side,
+            )  # fmt: skip
+
+        return cls(bounds(joint, "joint"), None if motor is None else bounds(motor, "motor"))
+
+
+def estimated_bounds(
+    record: Recording, scheme: DiscreteFilter, settings: AnalysisSettings, *, motor: bool
+) -> MotionBounds:
+    """:meth:`MotionBounds.of` the estimates of ``scheme`` on ``record``'s encoders.
+
+    Parameters
+    ----------
+    record : Recording
+        The signals (``q_meas``, and ``theta_meas`` with ``motor``).
+    scheme : filters.DiscreteFilter
+        The differentiation filter of the estimates.
+    settings : AnalysisSettings
+        The bounds' source, sampling time and settle samples.
+    motor : bool
+        Also the motor side (elastic joints).
+
+    Returns
+    -------
+    MotionBounds
+        The joint bounds and, with ``motor``, the motor's.
+    """
+    joint = estimate_states(record.q_meas, scheme)
+    motor_states = estimate_states(record.theta_meas, scheme) if motor else None
+    return MotionBounds.of(record, joint, motor_states, settings)

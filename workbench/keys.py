@@ -24,7 +24,7 @@ from filters.errors import ConfigError
 class Field:
     """One configuration key.
 
-    Attributes
+    Parameters
     ----------
     kind : type or tuple of types
         Accepted Python type(s) of the TOML value (``float`` also accepts integers).
@@ -97,8 +97,9 @@ def table(record: type, doc: str) -> Any:
 
 
 def schema_of(record: type) -> dict[str, Any]:
-    """The :func:`read_table` schema of a dataclass declared with :func:`setting` and
-    :func:`table` (fields declared otherwise are not keys).
+    """The :func:`read_table` schema of a dataclass declared with :func:`setting` and :func:`table`.
+
+    Fields declared otherwise are not keys.
 
     Parameters
     ----------
@@ -150,8 +151,9 @@ def record_from_table(record: type, values: Mapping[str, Any], **extra: Any) -> 
 
 
 def with_key_docs(record: type) -> type:
-    """Class decorator: append a numpydoc Parameters section to ``record``'s docstring, one
-    entry per field, from the :func:`setting` and :func:`table` declarations (fields declared
+    """Class decorator: append a numpydoc Parameters section to ``record``'s docstring.
+
+    One entry per field, from the :func:`setting` and :func:`table` declarations (fields declared
     otherwise keep the entries the docstring already gives them after a ``Parameters`` heading).
 
     Parameters
@@ -177,8 +179,10 @@ def with_key_docs(record: type) -> type:
     text = inspect.cleandoc(record.__doc__ or "")
     head, marker, tail = text.partition("Parameters\n----------\n")
     listed = "\n".join(entries)
-    record.__doc__ = f"{head}Parameters\n----------\n{listed}\n{tail}" if marker else (
-        f"{text}\n\nParameters\n----------\n{listed}\n"
+    record.__doc__ = (
+        f"{head}Parameters\n----------\n{listed}\n{tail}"
+        if marker
+        else (f"{text}\n\nParameters\n----------\n{listed}\n")
     )
     return record
 
@@ -194,8 +198,9 @@ def _toml_value(value: Any) -> str:
 
 
 def commented_table(record: type, path: str) -> str:
-    """The TOML text of a record's defaults, one key a line with its doc as a comment, and its
-    sub-tables after it.
+    """The TOML text of a record's defaults, one key a line with its doc as a comment.
+
+    Its sub-tables follow, each headed by its doc as a comment.
 
     Parameters
     ----------
@@ -207,6 +212,7 @@ def commented_table(record: type, path: str) -> str:
     Returns
     -------
     str
+        The commented TOML, without a final newline.
     """
     lines, tables = [f"[{path}]"], []
     keys = [item for item in fields(record) if _KEY in item.metadata]
@@ -273,6 +279,12 @@ def read_table(
     source : str
         The file name (or ``"<default>"``), for messages.
 
+    Returns
+    -------
+    dict
+        Key → checked value (integers as floats for float keys, defaults filled in), or key →
+        dict for a sub-table.
+
     Raises
     ------
     ConfigError
@@ -300,7 +312,23 @@ def read_table(
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
-    """Parse a TOML file, with a :class:`ConfigError` naming the file on failure."""
+    """Parse a TOML file, with a :class:`ConfigError` naming the file on failure.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+
+    Returns
+    -------
+    dict
+        The parsed document.
+
+    Raises
+    ------
+    ConfigError
+        When the file cannot be read or is not valid TOML.
+    """
     path = Path(path)
     try:
         with path.open("rb") as stream:

@@ -19,8 +19,20 @@ BLAS_THREADS = 1
 
 
 class CasadiOpenBLASController(OpenBLASController):
-    """threadpoolctl's OpenBLAS controller for the copy that CasADi ships
-    (``libcasadi-tp-openblas``), which IPOPT's linear solver calls."""
+    """threadpoolctl's OpenBLAS controller for the copy of OpenBLAS that CasADi ships.
+
+    That copy, ``libcasadi-tp-openblas``, is the one IPOPT's linear solver calls. threadpoolctl
+    builds the controller when it finds the library loaded.
+
+    Parameters
+    ----------
+    filepath : str, optional
+        Path of the loaded library.
+    prefix : str, optional
+        The filename prefix it matched.
+    parent : threadpoolctl.ThreadpoolController, optional
+        The controller that found it.
+    """
 
     filename_prefixes = ("libcasadi-tp-openblas",)
 
@@ -42,6 +54,7 @@ def fixed_blas_threads() -> threadpool_limits:
     Returns
     -------
     threadpoolctl.threadpool_limits
+        The limits, restored on leaving the context.
     """
     _load_every_blas()
     return threadpool_limits(limits=BLAS_THREADS)

@@ -29,7 +29,13 @@ COMMAND_MODULES = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """Return the argument parser with every sub-command registered."""
+    """Return the argument parser with every sub-command registered.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``workbench`` parser; each sub-command sets ``args.handler``.
+    """
     parser = argparse.ArgumentParser(
         prog="workbench",
         description="Quantify the uncertainty-induced errors of robot collision detection.",
@@ -47,6 +53,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Errors of the workbench (bad files, bad values) are printed as one line on stderr with exit
     status 2; anything else is a bug and keeps its traceback.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status: the command's, 0 without a command, 2 on a :class:`WorkbenchError`.
     """
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -28,9 +28,10 @@ from workbench.study.configuration import (
 
 @functools.lru_cache(maxsize=8)
 def robot_model(robot: str, model: str) -> tuple[Robot, DynamicModel]:
-    """The robot and its dynamic model, built once per process (worker state that changes only
-    the speed, never the results) on one BLAS thread (see
-    :data:`workbench.blas.BLAS_THREADS`).
+    """The robot and its dynamic model, built once per process on one BLAS thread.
+
+    The cache is worker state that changes only the speed, never the results; the model is
+    built on :data:`workbench.blas.BLAS_THREADS` threads.
 
     Parameters
     ----------
@@ -50,8 +51,9 @@ def robot_model(robot: str, model: str) -> tuple[Robot, DynamicModel]:
 
 
 def build_plant(plant: PlantSpec) -> tuple[Path, VariableMap | None]:
-    """The plant's FMU file and variable map: built once (cached by content), on the machine
-    that plans the campaign (:func:`workbench.simulation.runs.plant_for`).
+    """The plant's FMU file and variable map, built once (cached by content).
+
+    Called on the machine that plans the campaign (:func:`workbench.simulation.runs.plant_for`).
 
     Parameters
     ----------

@@ -41,6 +41,18 @@ def attempt_run(run: CampaignRun, plants: dict[PlantSpec, tuple]) -> RunOutcome:
     """:func:`workbench.campaign.execute.execute_run`, with any error returned instead of raised.
 
     One run at a time per process (fmpy's ``chdir``).
+
+    Parameters
+    ----------
+    run : CampaignRun
+        The run's inputs.
+    plants : dict
+        :class:`PlantSpec` → ``(fmu_path, variable_map)``.
+
+    Returns
+    -------
+    RunOutcome
+        The run's rows, or its error as ``"Type: message"``.
     """
     with RUN_LOCK:
         try:
@@ -52,7 +64,19 @@ def attempt_run(run: CampaignRun, plants: dict[PlantSpec, tuple]) -> RunOutcome:
 
 @dataclass(frozen=True)
 class PlantFile:
-    """A plant FMU's contents, to ship to machines without the file."""
+    """A plant FMU's contents, to ship to machines without the file.
+
+    Parameters
+    ----------
+    name : str
+        The FMU's file name.
+    data : bytes
+        Its contents.
+    mapping : fmus.VariableMap or None
+        Its variable map.
+    digest : str
+        Start of the SHA-256 of ``data``, naming the worker's local copy.
+    """
 
     name: str
     data: bytes
@@ -78,7 +102,20 @@ def _local_file(plant: PlantFile) -> Path:
 
 
 def attempt_shipped_run(run: CampaignRun, shipped: dict[PlantSpec, PlantFile]) -> RunOutcome:
-    """:func:`attempt_run` on a worker that received the plants as :class:`PlantFile`."""
+    """:func:`attempt_run` on a worker that received the plants as :class:`PlantFile`.
+
+    Parameters
+    ----------
+    run : CampaignRun
+        The run's inputs.
+    shipped : dict
+        :class:`PlantSpec` → :class:`PlantFile`, written once per process to a local folder.
+
+    Returns
+    -------
+    RunOutcome
+        As :func:`attempt_run`.
+    """
     plant = shipped[run.plant]
     return attempt_run(run, {run.plant: (_local_file(plant), plant.mapping)})
 
@@ -88,7 +125,20 @@ class InProcessExecutor:
     """Run one run after the other in this process."""
 
     def outcomes(self, runs: Sequence[CampaignRun], plants: dict) -> Iterator[RunOutcome]:
-        """Yield each run's outcome as it finishes."""
+        """Yield each run's outcome as it finishes.
+
+        Parameters
+        ----------
+        runs : sequence of CampaignRun
+            The runs to execute.
+        plants : dict
+            :class:`PlantSpec` → ``(fmu_path, variable_map)``.
+
+        Yields
+        ------
+        RunOutcome
+            One per run, in the order of ``runs``.
+        """
         for run in runs:
             yield attempt_run(run, plants)
 
@@ -97,7 +147,7 @@ class InProcessExecutor:
 class ProcessExecutor:
     """Run on local worker processes (``concurrent.futures``, spawned, one run at a time each).
 
-    Attributes
+    Parameters
     ----------
     workers : int
         Number of processes (0: the number of cores).
@@ -106,7 +156,20 @@ class ProcessExecutor:
     workers: int = 0
 
     def outcomes(self, runs: Sequence[CampaignRun], plants: dict) -> Iterator[RunOutcome]:
-        """Yield each run's outcome as it finishes (in completion order)."""
+        """Yield each run's outcome as it finishes (in completion order).
+
+        Parameters
+        ----------
+        runs : sequence of CampaignRun
+            The runs to execute.
+        plants : dict
+            :class:`PlantSpec` → ``(fmu_path, variable_map)``.
+
+        Yields
+        ------
+        RunOutcome
+            One per run; a run whose worker died carries the error.
+        """
         if not runs:
             return
         workers = min(self.workers or os.cpu_count() or 1, len(runs))
@@ -125,10 +188,12 @@ class ProcessExecutor:
 
 @dataclass(frozen=True)
 class DaskExecutor:
-    """Run on a Dask distributed cluster: a scheduler address, a given client, or a
-    ``LocalCluster`` of ``workers`` processes with one thread each (started and closed here).
+    """Run on a Dask distributed cluster.
 
-    Attributes
+    The cluster is a scheduler address, a given client, or a ``LocalCluster`` of ``workers``
+    processes with one thread each (started and closed here).
+
+    Parameters
     ----------
     scheduler : str
         Address of a running scheduler (``"tcp://host:8786"``); "" for a LocalCluster.
@@ -160,7 +225,20 @@ class DaskExecutor:
         return client, [client, cluster]
 
     def outcomes(self, runs: Sequence[CampaignRun], plants: dict) -> Iterator[RunOutcome]:
-        """Yield each run's outcome as it finishes (in completion order)."""
+        """Yield each run's outcome as it finishes (in completion order).
+
+        Parameters
+        ----------
+        runs : sequence of CampaignRun
+            The runs to execute.
+        plants : dict
+            :class:`PlantSpec` → ``(fmu_path, variable_map)``.
+
+        Yields
+        ------
+        RunOutcome
+            One per run; a run whose worker died carries the error.
+        """
         if not runs:
             return
         from dask.distributed import as_completed as dask_as_completed
@@ -196,7 +274,20 @@ Executor = InProcessExecutor | ProcessExecutor | DaskExecutor
 
 
 def ship_plants(plants: dict, needed) -> dict[PlantSpec, PlantFile]:
-    """The FMU files of ``needed`` plants as :class:`PlantFile` contents."""
+    """The FMU files of ``needed`` plants as :class:`PlantFile` contents.
+
+    Parameters
+    ----------
+    plants : dict
+        :class:`PlantSpec` → ``(fmu_path, variable_map)``.
+    needed : iterable of PlantSpec
+        The plants the runs use.
+
+    Returns
+    -------
+    dict
+        :class:`PlantSpec` → :class:`PlantFile`.
+    """
     shipped = {}
     for spec in needed:
         path, mapping = plants[spec]
@@ -207,7 +298,22 @@ def ship_plants(plants: dict, needed) -> dict[PlantSpec, PlantFile]:
 
 
 def executor_from_name(name: ExecutorName, *, scheduler: str = "", workers: int = 0) -> Executor:
-    """``"local"`` → in-process, ``"processes"``, ``"dask"`` (a scheduler, or a LocalCluster)."""
+    """The executor of a name: ``"local"`` in-process, ``"processes"``, ``"dask"``.
+
+    Parameters
+    ----------
+    name : {"local", "processes", "dask"}
+        Which executor.
+    scheduler : str
+        Dask scheduler address; "" for a LocalCluster (``"dask"`` only).
+    workers : int
+        Number of processes or LocalCluster workers, 0 for the number of cores.
+
+    Returns
+    -------
+    InProcessExecutor or ProcessExecutor or DaskExecutor
+        The executor.
+    """
     if name == "processes":
         return ProcessExecutor(workers)
     if name == "dask":

@@ -38,10 +38,12 @@ logger = logging.getLogger(__name__)
 class CampaignProgress:
     """Where a campaign stands, for a progress callback.
 
-    Attributes
+    Parameters
     ----------
-    done, total : int
-        Runs finished (computed, failed or found finished on disk) and planned.
+    done : int
+        Runs finished: computed, failed or found finished on disk.
+    total : int
+        Runs planned.
     failed : int
         Runs that failed so far.
     elapsed : float
@@ -67,15 +69,20 @@ Progress = Callable[[CampaignProgress], None]
 class CampaignResult:
     """A campaign's tables and what this invocation did.
 
-    Attributes
+    Parameters
     ----------
-    summary, coverage : pandas.DataFrame
-        Rows of every finished run, sorted by run key (coverage empty unless asked).
+    summary : pandas.DataFrame
+        Summary rows of every finished run, sorted by run key.
+    coverage : pandas.DataFrame
+        Coverage rows of every finished run, sorted by run key (empty unless asked).
     failures : pandas.DataFrame
         One row per failed run: its inputs and error.
-    computed, skipped : tuple of str
-        Keys of the runs computed now, and of those found finished in ``out``.
+    computed : tuple of str
+        Keys of the runs computed now.
+    skipped : tuple of str
+        Keys of the runs found finished in ``out``.
     out : pathlib.Path
+        The output folder.
     """
 
     summary: pd.DataFrame
@@ -120,6 +127,8 @@ def run_campaign(
     Returns
     -------
     CampaignResult
+        The tables, also written to ``out`` (``summary.csv``, ``coverage.csv``,
+        ``failures.csv``).
     """
     runs = tuple(dict.fromkeys(campaign.runs if isinstance(campaign, Campaign) else campaign))
     out = Path(out)

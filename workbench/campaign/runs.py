@@ -1,5 +1,6 @@
-"""A campaign run's inputs: its plant, trajectory, χ* draw, filter, κ, k and seed, and the
-settings all runs share; each run is a pure function of these.
+"""A campaign run's inputs: its plant, trajectory, χ* draw, filter, κ, k and seed.
+
+With the settings all runs share, each run is a pure function of these.
 """
 
 from __future__ import annotations
@@ -22,7 +23,18 @@ Formulation = Literal["rigid", "fl1", "fl2"]
 
 
 def absolute(path: str) -> str:
-    """``path`` made absolute ("" stays "")."""
+    """``path`` made absolute ("" stays "").
+
+    Parameters
+    ----------
+    path : str
+        A file path, relative to the working directory, or "".
+
+    Returns
+    -------
+    str
+        The resolved path, or "".
+    """
     return str(Path(path).resolve()) if path else ""
 
 
@@ -30,14 +42,16 @@ def absolute(path: str) -> str:
 class PlantSpec:
     """Which plant a run drives: a robot's built-in FMU, or an external FMU with its map.
 
-    Attributes
+    Parameters
     ----------
     robot : str
         Catalog name or absolute path of a robot file (its model is the residual's model).
     model : {"rigid", "elastic"}
         Dynamic model of the robot.
-    fmu, map : str
-        Absolute paths of an external FMU and of its variable map ("" for the built-in plant).
+    fmu : str
+        Absolute path of an external FMU ("" for the built-in plant).
+    map : str
+        Absolute path of the external FMU's variable map ("" for our names).
     """
 
     robot: str
@@ -54,9 +68,37 @@ class PlantSpec:
 
 @dataclass(frozen=True)
 class RunSettings:
-    """Settings shared by the runs of a campaign: the ``[study]`` keys of
-    :class:`workbench.study.config.StudyConfig` (where they are declared, with their defaults),
-    paths absolute, and the ``[campaign]`` table's ``coverage`` and ``observer_gains``."""
+    """Settings shared by the runs of a campaign.
+
+    The ``[study]`` keys of :class:`workbench.study.config.StudyConfig` (where they are declared,
+    with their defaults), paths absolute, and the ``[campaign]`` table's ``coverage`` and
+    ``observer_gains``.
+
+    Parameters
+    ----------
+    duration : float
+        Length of each co-simulation (s).
+    speed : float
+        Speed factor of the trajectories.
+    ts : float
+        Sampling time (s).
+    settle_time : float
+        Time left out at the start of every analysis (s).
+    bounds_from : {"estimated", "reference", "motion"}
+        Source of v_max, a_max for the derivative bounds A_d, A_dd.
+    monte_carlo_draws : int
+        Draws of δχ for the coverage rows.
+    filters_file : str
+        Absolute path of a file of user filters, or "".
+    estimate : str
+        Absolute path of an identification estimate (χ* of the ``"estimate"`` runs), or "".
+    coverage : bool
+        Whether runs also compute the Monte Carlo coverage rows.
+    observer_gains : tuple of float
+        K_O (1/s) of the momentum observers run on each run's data.
+    observer_form : str
+        Discrete form of the observers (``"exact"``, ``"euler"``, ``"trapezoidal"``).
+    """
 
     duration: float
     speed: float
@@ -86,6 +128,7 @@ class RunSettings:
         Returns
         -------
         RunSettings
+            The shared settings.
         """
         return cls(
             duration=study.duration,
@@ -104,20 +147,22 @@ class RunSettings:
 
 @dataclass(frozen=True)
 class CampaignRun:
-    """One independent run: a plant, a trajectory, a parameter draw, a filter; the direct
-    residual and, on the same record and χ*, the momentum observer with each of the settings'
-    ``observer_gains`` (velocities from the run's filter).
+    """One independent run: a plant, a trajectory, a parameter draw, a filter.
 
-    Attributes
+    It runs the direct residual and, on the same record and χ*, the momentum observer with each
+    of the settings' ``observer_gains`` (velocities from the run's filter).
+
+    Parameters
     ----------
     plant : PlantSpec
+        The plant it drives.
     trajectory : str
         ``"T1"`` or ``"T2"``.
     uncertainty : UConfiguration or None
         The U-configuration drawn with ``derived_seed(seed, name)``; None for the estimate.
     differentiation : str
         Built-in scheme or a filter of the settings' filters_file.
-    formulation : str
+    formulation : {"rigid", "fl1", "fl2"}
         ``"rigid"``, or ``"fl1"``/``"fl2"`` for an elastic model.
     kappa : float
         Encoder resolution (rad), joint and motor.
@@ -126,6 +171,7 @@ class CampaignRun:
     seed : int
         Seed of the run (its draws depend on it and on their label only).
     settings : RunSettings
+        The settings all runs of the campaign share.
     observe : bool
         Whether this run also runs the observers (for elastic plants only the first
         formulation's run does: the total-momentum observer has no formulation).
@@ -168,7 +214,13 @@ class CampaignRun:
         return hashlib.sha256(text.encode()).hexdigest()[:10]
 
     def inputs(self) -> dict[str, Any]:
-        """The run's inputs as flat columns (prefixed to its rows, and of failures.csv)."""
+        """The run's inputs as flat columns (prefixed to its rows, and of failures.csv).
+
+        Returns
+        -------
+        dict
+            ``run`` (the key), ``robot``, ``fmu``, ``kappa``, ``k``, ``seed``.
+        """
         return {
             "run": self.key,
             "robot": self.plant.robot,
@@ -179,7 +231,13 @@ class CampaignRun:
         }
 
     def analysis(self) -> AnalysisSettings:
-        """The run's analysis settings (its κ, k and seed with the campaign's shared ones)."""
+        """The run's analysis settings (its κ, k and seed with the campaign's shared ones).
+
+        Returns
+        -------
+        AnalysisSettings
+            What its detectors are evaluated with.
+        """
         s = self.settings
         return AnalysisSettings(
             ts=s.ts,
@@ -192,17 +250,35 @@ class CampaignRun:
         )
 
     def simulation(self) -> SimulationSettings:
-        """How the run co-simulates its trajectory."""
+        """How the run co-simulates its trajectory.
+
+        Returns
+        -------
+        SimulationSettings
+            Duration, ts and speed of the campaign, the run's κ.
+        """
         s = self.settings
         return SimulationSettings(duration=s.duration, ts=s.ts, speed=s.speed, kappa=self.kappa)
 
     def scheme(self) -> DiscreteFilter:
-        """The run's differentiation filter (built in, or of the filters_file)."""
+        """The run's differentiation filter (built in, or of the filters_file).
+
+        Returns
+        -------
+        filters.DiscreteFilter
+            The filter named by :attr:`differentiation` at the campaign's ts.
+        """
         s = self.settings
         return filter_named(self.differentiation, ts=s.ts, filters_file=s.filters_file)
 
     def observers(self) -> list[MomentumObserver]:
-        """The momentum observers run on this run's data (none unless :attr:`observe`)."""
+        """The momentum observers run on this run's data (none unless :attr:`observe`).
+
+        Returns
+        -------
+        list of MomentumObserver
+            One per gain of the settings' ``observer_gains``.
+        """
         if not self.observe:
             return []
         s = self.settings
@@ -211,7 +287,15 @@ class CampaignRun:
 
 @dataclass(frozen=True)
 class RunRows:
-    """What one run produces: its rows of the summary and (optionally) coverage tables."""
+    """What one run produces: its rows of the summary and (optionally) coverage tables.
+
+    Parameters
+    ----------
+    summary : list of dict
+        Rows of the summary table.
+    coverage : list of dict
+        Rows of the coverage table (empty unless asked).
+    """
 
     summary: list[dict]
     coverage: list[dict]

@@ -84,7 +84,21 @@ INT_RANGE = {
 
 @dataclass(frozen=True)
 class Campaign:
-    """A campaign read from a file: its runs and how to execute them."""
+    """A campaign read from a file: its runs and how to execute them.
+
+    Parameters
+    ----------
+    runs : tuple of CampaignRun
+        The runs, the crossed axes of the ``[campaign]`` table.
+    executor : {"local", "processes", "dask"}
+        Executor name (:func:`workbench.campaign.executors.executor_from_name`).
+    scheduler : str
+        Dask scheduler address, "" for a LocalCluster.
+    workers : int
+        Processes or LocalCluster workers, 0 for the number of cores.
+    source : str
+        Where it was read from, for messages.
+    """
 
     runs: tuple[CampaignRun, ...]
     executor: ExecutorName = "local"
@@ -138,8 +152,19 @@ STUDY_ONLY = frozenset(
 
 
 def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") -> Campaign:
-    """Build a campaign from a parsed TOML document (``[study]`` and ``[campaign]``, module
-    docstring), checking every key.
+    """Build a campaign from a parsed TOML document, checking every key.
+
+    Parameters
+    ----------
+    data : dict
+        The document: ``[study]`` and ``[campaign]`` tables (module docstring).
+    source : str
+        The file name, for messages.
+
+    Returns
+    -------
+    Campaign
+        The crossed runs and the executor settings.
 
     Raises
     ------
@@ -206,5 +231,21 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
 
 
 def campaign_from_file(path: str | os.PathLike) -> Campaign:
-    """Read a campaign file (module docstring)."""
+    """Read a campaign file (module docstring).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The TOML file.
+
+    Returns
+    -------
+    Campaign
+        Its runs and executor settings.
+
+    Raises
+    ------
+    ConfigError
+        When the file cannot be read or a key is wrong.
+    """
     return campaign_from_mapping(load_toml(path), source=str(path))

@@ -26,7 +26,17 @@ FAILURE_COLUMNS = ("trajectory", "uncertainty", "differentiation", "formulation"
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """A run's rows, or the error that stopped it."""
+    """A run's rows, or the error that stopped it.
+
+    Parameters
+    ----------
+    run : CampaignRun
+        The run.
+    rows : RunRows or None
+        Its rows; None when it failed.
+    error : str
+        ``"Type: message"`` of the failure, "" on success.
+    """
 
     run: CampaignRun
     rows: RunRows | None
@@ -37,12 +47,36 @@ RUN_SUFFIX = ".json"
 
 
 def run_file(out: str | os.PathLike, key: str) -> Path:
-    """``out/runs/<key>.json``: a finished run's inputs and rows."""
+    """``out/runs/<key>.json``: a finished run's inputs and rows.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The campaign's output folder.
+    key : str
+        The run's key.
+
+    Returns
+    -------
+    pathlib.Path
+        The run file (it may not exist yet).
+    """
     return Path(out) / "runs" / f"{key}{RUN_SUFFIX}"
 
 
 def finished_keys(out: str | os.PathLike) -> set[str]:
-    """Keys of the runs whose results are in ``out/runs``."""
+    """Keys of the runs whose results are in ``out/runs``.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The campaign's output folder.
+
+    Returns
+    -------
+    set of str
+        The finished runs' keys (empty for a new folder).
+    """
     return {p.name.removesuffix(RUN_SUFFIX) for p in (Path(out) / "runs").glob(f"*{RUN_SUFFIX}")}
 
 
@@ -53,8 +87,22 @@ def _json_value(value):
 
 
 def write_run(out: str | os.PathLike, outcome: RunOutcome) -> Path:
-    """Write a finished run's rows atomically (temporary file, then rename). Floats are written
-    with ``repr``, so they read back bit for bit."""
+    """Write a finished run's rows atomically (temporary file, then rename).
+
+    Floats are written with ``repr``, so they read back bit for bit.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The campaign's output folder.
+    outcome : RunOutcome
+        A successful run's outcome.
+
+    Returns
+    -------
+    pathlib.Path
+        The run file (:func:`run_file`).
+    """
     path = run_file(out, outcome.run.key)
     path.parent.mkdir(parents=True, exist_ok=True)
     document = {
@@ -76,12 +124,37 @@ def write_run(out: str | os.PathLike, outcome: RunOutcome) -> Path:
 
 
 def read_run(out: str | os.PathLike, key: str) -> RunRows:
-    """The rows of a finished run (:func:`write_run`)."""
+    """The rows of a finished run (:func:`write_run`).
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The campaign's output folder.
+    key : str
+        The run's key.
+
+    Returns
+    -------
+    RunRows
+        Its summary and coverage rows.
+    """
     document = json.loads(run_file(out, key).read_text())
     return RunRows(document["summary"], document["coverage"])
 
 
 def failure_row(outcome: RunOutcome) -> dict:
+    """The row of a failed run in ``failures.csv``.
+
+    Parameters
+    ----------
+    outcome : RunOutcome
+        The failed run's outcome.
+
+    Returns
+    -------
+    dict
+        The run's inputs, its labels and the error.
+    """
     run = outcome.run
     return run.inputs() | {
         "trajectory": run.trajectory,
@@ -93,11 +166,37 @@ def failure_row(outcome: RunOutcome) -> dict:
 
 
 def failures_frame(rows: list[dict]) -> pd.DataFrame:
+    """The failures table, sorted by run key.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`failure_row`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The rows with the columns of ``failures.csv`` (empty rows give the header only).
+    """
     columns = ["run", "robot", "fmu", "kappa", "k", "seed", *FAILURE_COLUMNS]
     return pd.DataFrame(rows, columns=columns).sort_values("run", kind="stable")
 
 
 def tables(out: Path, runs: Sequence[CampaignRun]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The summary and coverage tables of the finished ``runs``, sorted by run key.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The campaign's output folder.
+    runs : sequence of CampaignRun
+        The campaign's runs; those without a run file are left out.
+
+    Returns
+    -------
+    tuple of pandas.DataFrame
+        (summary, coverage).
+    """
     finished = finished_keys(out)
     rows = [read_run(out, key) for key in sorted(run.key for run in runs if run.key in finished)]
     summary = [row for run in rows for row in run.summary]

@@ -49,6 +49,16 @@ def load_identify_config(path: str | Path) -> IdentifyOptions:
     (``position_cutoff = false`` for no position filter). Relative data paths are taken from the
     file's folder.
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML file.
+
+    Returns
+    -------
+    IdentifyOptions
+        The options, defaults for the keys not given.
+
     Raises
     ------
     ConfigError
@@ -68,9 +78,32 @@ def load_identify_config(path: str | Path) -> IdentifyOptions:
     return options_from_table(document.get("identify", {}), source=str(path), folder=path.parent)
 
 
-def options_from_table(table: dict, *, source: str = "configuration", folder: Path | None = None):
-    """:class:`IdentifyOptions` from a parsed ``[identify]`` table (see
-    :func:`load_identify_config`)."""
+def options_from_table(
+    table: dict, *, source: str = "configuration", folder: Path | None = None
+) -> IdentifyOptions:
+    """:class:`IdentifyOptions` from a parsed ``[identify]`` table.
+
+    The keys and their checks are those of :func:`load_identify_config`.
+
+    Parameters
+    ----------
+    table : dict
+        The table, with an optional ``conditioning`` sub-table.
+    source : str
+        The file name, for messages.
+    folder : pathlib.Path, optional
+        Folder relative data paths are taken from; None leaves them as given.
+
+    Returns
+    -------
+    IdentifyOptions
+        The checked options.
+
+    Raises
+    ------
+    ConfigError
+        On an unknown key or a value of the wrong type or range, named by its path.
+    """
     values = dict(table)
     conditioning = values.pop("conditioning", {})
     if not isinstance(conditioning, dict):
@@ -124,7 +157,18 @@ def _value(value, accepted: tuple, key: str, where: str):
 
 
 def options_as_dict(options: IdentifyOptions) -> dict:
-    """The options as plain JSON-friendly values (paths as strings)."""
+    """The options as plain JSON-friendly values (paths as strings).
+
+    Parameters
+    ----------
+    options : IdentifyOptions
+        The options.
+
+    Returns
+    -------
+    dict
+        Field → value, ``conditioning`` as a nested dict.
+    """
     data = asdict(options)
     for key in ("data", "validation_data"):
         data[key] = None if data[key] is None else str(data[key])

@@ -28,7 +28,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
-import numpy as np
 import pandas as pd
 
 from filters.errors import ConfigError
@@ -38,7 +37,6 @@ from identification.estimate import Estimate
 from identification.excitation import ExcitationResult, FourierTrajectory, optimize_excitation
 from identification.least_squares import (
     CrossValidation,
-    IdentificationError,
     ObservationProblem,
     OrdinaryLeastSquares,
     WeightedLeastSquares,
@@ -46,6 +44,7 @@ from identification.least_squares import (
     estimate,
 )
 from workbench.blas import fixed_blas_threads
+from workbench.identify.data import Recording, read_recording
 from workbench.simulation.controller import DEFAULT_BANDWIDTH_HZ
 from workbench.simulation.sensors import DEFAULT_RESOLUTION
 
@@ -65,14 +64,16 @@ ELASTIC_BANDWIDTH = 5.0
 class IdentifyOptions:
     """Options of :func:`identify` (the keys of the ``[identify]`` table).
 
-    Attributes
+    Parameters
     ----------
     robot : str
         Catalog name or robot file.
     elastic : bool
         Identify the elastic-joint model (6) from an elastic plant (uses ``theta_meas``).
-    harmonics, base_frequency : int, float
-        Fourier series of the exciting trajectory (L, Hz).
+    harmonics : int
+        Number of harmonics L of the exciting Fourier trajectory.
+    base_frequency : float
+        Its base frequency (Hz).
     duration : float
         Co-simulated time (s), at ts = 1 ms.
     kappa : float
@@ -98,8 +99,11 @@ class IdentifyOptions:
         (also with 32 RK4 substeps, so it is the loop, not the integration).
     conditioning : Conditioning
         Data conditioning.
-    data, validation_data : Path or None
-        Recorded data (CSV/Parquet) instead of the co-simulation, and optional validation data.
+    data : Path or None
+        Recorded data (CSV/Parquet) instead of the co-simulation.
+    validation_data : Path or None
+        Recorded validation data; without it, and without ``data``, a second trajectory
+        (``seed + 1``) is co-simulated.
     """
 
     robot: str = "tx40"
@@ -121,22 +125,10 @@ class IdentifyOptions:
 
 
 @dataclass(frozen=True)
-class Recording:
-    """Signals the identification needs, from a co-simulation or a file (N samples, n axes)."""
-
-    timepts: np.ndarray
-    q: np.ndarray
-    tau_m: np.ndarray
-    theta: np.ndarray | None
-    frame: pd.DataFrame
-    source: str
-
-
-@dataclass(frozen=True)
 class IdentificationRun:
     """Result of :func:`identify`.
 
-    Attributes
+    Parameters
     ----------
     estimate : Estimate
         χ*, covariance, %σ (7)–(8), and the true values when the data are simulated.
@@ -160,7 +152,13 @@ class IdentificationRun:
     options: IdentifyOptions
 
     def to_frame(self) -> pd.DataFrame:
-        """The parameter table of the estimate (see :meth:`Estimate.to_frame`)."""
+        """The parameter table of the estimate (see :meth:`Estimate.to_frame`).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per base parameter: χ*, σ, %σ (8) and, when simulated, the truth.
+        """
         return self.estimate.to_frame()
 
 
@@ -179,6 +177,7 @@ def identify(
     Returns
     -------
     IdentificationRun
+        The estimate, the excitation, the cross-validation and the data.
 
     Raises
     ------
@@ -338,66 +337,3 @@ def _trajectory_dict(trajectory: FourierTrajectory) -> dict:
         "sine": trajectory.sine.tolist(),
         "cosine": trajectory.cosine.tolist(),
     }
-
-
-def read_recording(path: str | Path, *, n: int, elastic: bool = False) -> Recording:
-    """Read recorded signals from a CSV or Parquet file with design.md's column names.
-
-    Needs ``t``, per axis j = 1…n ``q_meas{j}`` (or ``q{j}``) and ``tau_m{j}``, and for the
-    elastic model ``theta_meas{j}`` (or ``theta{j}``).
-
-    Raises
-    ------
-    ConfigError
-        When the file cannot be read or its suffix is neither .csv nor .parquet.
-    IdentificationError
-        When columns are missing; the message names the file and lists every missing column.
-    """
-    path = Path(path)
-    frame = _read_frame(path)
-    missing = [] if "t" in frame.columns else ["t"]
-    blocks = [("q_meas", "q"), ("tau_m", None)] + ([("theta_meas", "theta")] if elastic else [])
-    arrays = {}
-    for preferred, fallback in blocks:
-        names = []
-        for j in range(1, n + 1):
-            for name in (preferred, fallback):
-                if name is not None and f"{name}{j}" in frame.columns:
-                    names.append(f"{name}{j}")
-                    break
-            else:
-                missing.append(f"{preferred}{j}" + (f" (or {fallback}{j})" if fallback else ""))
-        arrays[preferred] = names
-    if missing:
-        raise IdentificationError(f"{path}: missing columns {', '.join(missing)}")
-    used = ["t"] + [name for names in arrays.values() for name in names]
-    values = frame[used].to_numpy(dtype=float)
-    bad = ~np.isfinite(values)
-    if bad.any():
-        rows, columns = np.nonzero(bad)
-        where = ", ".join(
-            f"row {r} column {used[c]}" for r, c in zip(rows[:5], columns[:5], strict=True)
-        )
-        raise IdentificationError(
-            f"{path}: {len(np.unique(rows))} rows hold NaN or Inf ({where}"
-            f"{' …' if rows.size > 5 else ''})"
-        )
-    return Recording(
-        timepts=frame["t"].to_numpy(dtype=float),
-        q=frame[arrays["q_meas"]].to_numpy(dtype=float),
-        tau_m=frame[arrays["tau_m"]].to_numpy(dtype=float),
-        theta=frame[arrays["theta_meas"]].to_numpy(dtype=float) if elastic else None,
-        frame=frame,
-        source=str(path),
-    )
-
-
-def _read_frame(path: Path) -> pd.DataFrame:
-    try:
-        if path.suffix == ".parquet":
-            return pd.read_parquet(path)
-        if path.suffix == ".csv":
-            return pd.read_csv(path)
-    except (OSError, ValueError) as error:
-        raise ConfigError(f"{path}: cannot read the data file ({error})") from error
-    raise ConfigError(f"{path}: data files must be .csv or .parquet")

@@ -71,8 +71,22 @@ def _burn(count: int) -> int:
 
 
 def machine_parallel_speedup(workers: int, *, count: int = 5_000_000) -> float:
-    """Speed-up of ``workers`` spawned processes on a pure-Python CPU loop over one process:
-    what this machine offers now (other load on it lowers it), the campaign's ceiling."""
+    """Speed-up of ``workers`` spawned processes on a pure-Python CPU loop over one process.
+
+    It is what this machine offers now (other load on it lowers it): the campaign's ceiling.
+
+    Parameters
+    ----------
+    workers : int
+        Number of processes.
+    count : int
+        Iterations of the loop per process.
+
+    Returns
+    -------
+    float
+        Serial time of ``workers`` loops over their parallel time.
+    """
     serial, _ = _timed(lambda: [_burn(count) for _ in range(workers)])
     context = multiprocessing.get_context("spawn")
     barrier = context.Barrier(workers)
@@ -96,6 +110,12 @@ def benchmark_campaign(*, workers: int = 2, seeds: int = 8) -> dict:
         LocalCluster workers (one thread each).
     seeds : int
         Seeds per [T, U] (8 → 32 runs).
+
+    Returns
+    -------
+    dict
+        Wall times (s), speed-up and its target, cluster start and warm-up (s), per-run
+        overhead (ms), the machine's parallel speed-up, failures and whether the rows agree.
     """
     from dask.distributed import Client, LocalCluster
 
@@ -152,7 +172,18 @@ def benchmark_campaign(*, workers: int = 2, seeds: int = 8) -> dict:
 
 
 def format_campaign_benchmark(result: dict) -> str:
-    """A plain-text summary of :func:`benchmark_campaign`'s result."""
+    """A plain-text summary of :func:`benchmark_campaign`'s result.
+
+    Parameters
+    ----------
+    result : dict
+        What :func:`benchmark_campaign` returns.
+
+    Returns
+    -------
+    str
+        The summary lines.
+    """
     mark = {True: "met", False: "MISSED"}
     return "\n".join(
         [

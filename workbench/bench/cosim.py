@@ -65,6 +65,17 @@ def benchmark_cosim(
 ) -> dict:
     """Measure the closed loop, the FMU's doStep and ``fmpy.simulate_fmu`` (module docstring).
 
+    Parameters
+    ----------
+    robot_name : str
+        A catalog robot (its rigid plant FMU).
+    duration : float
+        Simulated time (s).
+    ts : float
+        Communication step (s).
+    repeats : int
+        Timed repeats; the median is reported.
+
     Returns
     -------
     dict
@@ -109,7 +120,18 @@ def benchmark_cosim(
 
 
 def format_cosim_benchmark(result: dict) -> str:
-    """A plain-text summary of :func:`benchmark_cosim`'s result."""
+    """A plain-text summary of :func:`benchmark_cosim`'s result.
+
+    Parameters
+    ----------
+    result : dict
+        What :func:`benchmark_cosim` returns.
+
+    Returns
+    -------
+    str
+        The summary lines.
+    """
     targets = result["targets"]
     mark = {True: "met", False: "MISSED"}
     return "\n".join(

@@ -99,7 +99,18 @@ def benchmark_dynamics(
 
 
 def format_dynamics_benchmark(result: dict) -> str:
-    """A plain-text table of :func:`benchmark_dynamics`'s result."""
+    """A plain-text table of :func:`benchmark_dynamics`'s result.
+
+    Parameters
+    ----------
+    result : dict
+        What :func:`benchmark_dynamics` returns.
+
+    Returns
+    -------
+    str
+        The table, one quantity a line.
+    """
     lines = [
         f"dynamics of {result['robot']}: µs per sample, N = {result['n_samples']}, "
         f"median of {result['repeats']}",

@@ -25,7 +25,22 @@ from workbench.study.run import run_study
 
 
 def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
-    """Measure the envelopes on 10 s at 1 kHz and (optionally) the default campaign."""
+    """Measure the envelopes on 10 s at 1 kHz and (optionally) the default campaign.
+
+    Parameters
+    ----------
+    repeats : int
+        Timed repeats of the envelopes and of the residual analysis; the median is reported.
+    campaign : bool
+        Also time the whole default study, once.
+
+    Returns
+    -------
+    dict
+        ``robot, samples, envelopes_ms, residual_analysis_ms, envelopes_target_ms`` and, with
+        ``campaign``, ``campaign_s``, the numbers of configurations and observer runs, and
+        ``campaign_target_s``.
+    """
     config = StudyConfig()
     robot = load_robot(config.robot)
     model = DynamicModel(robot)
@@ -67,7 +82,18 @@ def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
 
 
 def format_envelopes_benchmark(result: dict) -> str:
-    """Plain-text lines of :func:`benchmark_envelopes`'s result."""
+    """Plain-text lines of :func:`benchmark_envelopes`'s result.
+
+    Parameters
+    ----------
+    result : dict
+        What :func:`benchmark_envelopes` returns.
+
+    Returns
+    -------
+    str
+        The summary lines.
+    """
     lines = [
         f"envelopes of {result['robot']} on {result['samples']} samples: "
         f"{result['envelopes_ms']:.1f} ms (target ≤ {result['envelopes_target_ms']:.0f} ms); "

@@ -43,6 +43,23 @@ def benchmark_identification(
 ) -> dict:
     """Measure OLS, WLS and the excitation optimization (module docstring).
 
+    Parameters
+    ----------
+    robot_name : str
+        A catalog robot (its rigid model).
+    duration : float
+        Length of the data (s).
+    ts : float
+        Sampling time of the data (s).
+    repeats : int
+        Timed repeats of each estimation; the median is reported.
+    harmonics : int
+        Harmonics of the optimized Fourier trajectory.
+    max_iterations : int
+        IPOPT iterations of the optimization.
+    seed : int
+        Seed of the trajectory, the noise and the optimization's start.
+
     Returns
     -------
     dict
@@ -83,7 +100,18 @@ def benchmark_identification(
 
 
 def format_identification_benchmark(result: dict) -> str:
-    """A plain-text summary of :func:`benchmark_identification`'s result."""
+    """A plain-text summary of :func:`benchmark_identification`'s result.
+
+    Parameters
+    ----------
+    result : dict
+        What :func:`benchmark_identification` returns.
+
+    Returns
+    -------
+    str
+        The summary lines.
+    """
     met = "met" if result["targets"]["estimation_under_1_s"] else "MISSED"
     return "\n".join(
         [

@@ -28,6 +28,13 @@ from workbench.study.config import StudyConfig
 def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
     """Measure the observer residual and both envelopes on 10 s at 1 kHz (tx40, T1, U1, D1).
 
+    Parameters
+    ----------
+    repeats : int
+        Timed repeats; the median is reported.
+    gain : float
+        Observer gain K_O (s⁻¹).
+
     Returns
     -------
     dict
@@ -81,7 +88,18 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
 
 
 def format_observer_benchmark(result: dict) -> str:
-    """Plain-text line of :func:`benchmark_observer`'s result."""
+    """Plain-text lines of :func:`benchmark_observer`'s result.
+
+    Parameters
+    ----------
+    result : dict
+        What :func:`benchmark_observer` returns.
+
+    Returns
+    -------
+    str
+        The summary, two lines.
+    """
     return (
         f"momentum observer (K_O = {result['gain']:g} s⁻¹) of {result['robot']} on "
         f"{result['samples']} samples: residual and envelopes {result['observer_ms']:.1f} ms "

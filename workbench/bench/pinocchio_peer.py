@@ -103,24 +103,89 @@ class PinocchioPeer:
         )
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
-        """τ of (1) for one sample: Pinocchio's RNEA plus rotor inertia and friction."""
+        """τ of (1) for one sample: Pinocchio's RNEA plus rotor inertia and friction.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            (n,) joint positions (rad).
+        qd : numpy.ndarray
+            (n,) joint velocities (rad/s).
+        qdd : numpy.ndarray
+            (n,) joint accelerations (rad/s²).
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) torque (N·m).
+        """
         tau = self.pin.rnea(self.model, self.data, q, qd, qdd)
         return tau + self.rotor_inertia * qdd + self.viscous * qd + self.coulomb * np.sign(qd)
 
     def mass_matrix(self, q) -> np.ndarray:
-        """M_rig = M + J_mot for one sample (Pinocchio's CRBA, symmetrized)."""
+        """M_rig = M + J_mot for one sample (Pinocchio's CRBA, symmetrized).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            (n,) joint positions (rad).
+
+        Returns
+        -------
+        numpy.ndarray
+            (n, n) inertia matrix (kg·m²).
+        """
         mass = self.pin.crba(self.model, self.data, q)
         mass = np.triu(mass) + np.triu(mass, 1).T
         return mass + np.diag(self.rotor_inertia)
 
     def gravity(self, q) -> np.ndarray:
-        """G(q) for one sample."""
+        """G(q) for one sample.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            (n,) joint positions (rad).
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) gravity torque (N·m).
+        """
         return self.pin.computeGeneralizedGravity(self.model, self.data, q)
 
     def coriolis_matrix(self, q, qd) -> np.ndarray:
-        """Pinocchio's C(q, q̇) for one sample (also with Ṁ − 2C skew-symmetric)."""
+        """Pinocchio's C(q, q̇) for one sample (also with Ṁ − 2C skew-symmetric).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            (n,) joint positions (rad).
+        qd : numpy.ndarray
+            (n,) joint velocities (rad/s).
+
+        Returns
+        -------
+        numpy.ndarray
+            (n, n) C, with C q̇ the Coriolis and centrifugal torque (N·m).
+        """
         return self.pin.computeCoriolisMatrix(self.model, self.data, q, qd)
 
     def torque_regressor(self, q, qd, qdd) -> np.ndarray:
-        """Pinocchio's (n, 10 n) link regressor (its order per link: m, m·c, I about the origin)."""
+        """Pinocchio's link regressor (its order per link: m, m·c, I about the origin).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            (n,) joint positions (rad).
+        qd : numpy.ndarray
+            (n,) joint velocities (rad/s).
+        qdd : numpy.ndarray
+            (n,) joint accelerations (rad/s²).
+
+        Returns
+        -------
+        numpy.ndarray
+            (n, 10 n) regressor, without rotor inertia and friction columns.
+        """
         return self.pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd)

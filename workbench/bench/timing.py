@@ -8,7 +8,20 @@ from collections.abc import Callable
 
 
 def median_seconds(work: Callable[[], object], repeats: int) -> float:
-    """Run ``work`` once to warm up, then ``repeats`` times; return the median duration (s)."""
+    """Run ``work`` once to warm up, then ``repeats`` times; return the median duration.
+
+    Parameters
+    ----------
+    work : callable
+        The work to time, without arguments.
+    repeats : int
+        Timed runs (≥ 1).
+
+    Returns
+    -------
+    float
+        Median duration (s).
+    """
     work()
     durations = []
     for _ in range(repeats):

@@ -7,7 +7,13 @@ import json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the ``bench`` sub-command and its benchmarks."""
+    """Add the ``bench`` sub-command and its benchmarks.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``workbench`` parser.
+    """
     parser = subparsers.add_parser("bench", help="run a benchmark and print its figures")
     parser.add_argument("--json", action="store_true", help="print JSON (with no BENCHMARK)")
     parser.set_defaults(handler=run_all)
@@ -78,7 +84,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_dynamics(args: argparse.Namespace) -> int:
-    """Run ``bench dynamics``."""
+    """Run ``bench dynamics`` and print its figures (JSON with ``--json``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     from workbench.bench.dynamics import benchmark_dynamics, format_dynamics_benchmark
 
     result = benchmark_dynamics(args.robot, n_samples=args.samples, repeats=args.repeats)
@@ -87,7 +104,18 @@ def run_dynamics(args: argparse.Namespace) -> int:
 
 
 def run_cosim(args: argparse.Namespace) -> int:
-    """Run ``bench cosim``."""
+    """Run ``bench cosim`` and print its figures (JSON with ``--json``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     from workbench.bench.cosim import benchmark_cosim, format_cosim_benchmark
 
     result = benchmark_cosim(args.robot, duration=args.duration, repeats=args.repeats)
@@ -96,7 +124,18 @@ def run_cosim(args: argparse.Namespace) -> int:
 
 
 def run_envelopes(args: argparse.Namespace) -> int:
-    """Run ``bench envelopes``."""
+    """Run ``bench envelopes`` and print its figures (JSON with ``--json``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     from workbench.bench.envelopes import benchmark_envelopes, format_envelopes_benchmark
 
     result = benchmark_envelopes(repeats=args.repeats, campaign=not args.no_campaign)
@@ -105,7 +144,18 @@ def run_envelopes(args: argparse.Namespace) -> int:
 
 
 def run_campaign(args: argparse.Namespace) -> int:
-    """Run ``bench campaign``."""
+    """Run ``bench campaign`` and print its figures (JSON with ``--json``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     from workbench.bench.campaign import benchmark_campaign, format_campaign_benchmark
     from workbench.commands.campaign import quiet_dask_logs
 
@@ -116,7 +166,18 @@ def run_campaign(args: argparse.Namespace) -> int:
 
 
 def run_identification(args: argparse.Namespace) -> int:
-    """Run ``bench identification``."""
+    """Run ``bench identification`` and print its figures (JSON with ``--json``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     from workbench.bench.identification import (
         benchmark_identification,
         format_identification_benchmark,
@@ -128,7 +189,18 @@ def run_identification(args: argparse.Namespace) -> int:
 
 
 def run_observer(args: argparse.Namespace) -> int:
-    """Run ``bench observer``."""
+    """Run ``bench observer`` and print its figures (JSON with ``--json``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     from workbench.bench.observer import benchmark_observer, format_observer_benchmark
 
     result = benchmark_observer(repeats=args.repeats)
@@ -141,7 +213,18 @@ ALL_BENCHMARKS = ("dynamics", "cosim", "identification", "envelopes", "observer"
 
 
 def run_all(args: argparse.Namespace) -> int:
-    """Run every benchmark with its defaults and print them in one object (``--json``)."""
+    """Run every benchmark with its defaults and print them in one object (``--json``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     from workbench.bench.campaign import benchmark_campaign
     from workbench.bench.cosim import benchmark_cosim
     from workbench.bench.dynamics import benchmark_dynamics

@@ -10,7 +10,13 @@ from workbench.progress import ProgressBar
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the ``campaign`` sub-command."""
+    """Add the ``campaign`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``workbench`` parser.
+    """
     parser = subparsers.add_parser(
         "campaign",
         help="run a campaign of independent study runs (in-process, processes or Dask)",
@@ -36,8 +42,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def quiet_dask_logs(*, verbose: bool) -> None:
-    """Keep Dask's INFO chatter (cluster start, cancelled keys, closed comms) off the terminal
-    unless ``-v``; its warnings still show. Dask sets its loggers' levels when imported."""
+    """Keep Dask's INFO chatter (cluster start, cancelled keys, closed comms) off the terminal.
+
+    Its warnings still show. Dask sets its loggers' levels when imported, hence the import.
+
+    Parameters
+    ----------
+    verbose : bool
+        ``-v`` was given: leave Dask's levels as they are.
+    """
     import distributed  # noqa: F401
 
     if not verbose:
@@ -53,7 +66,20 @@ def _duration(seconds: float | None) -> str:
 
 
 def dry_run(campaign, out) -> int:
-    """Print the runs, one per line, with whether ``out`` has them finished."""
+    """Print the runs, one per line, with whether ``out`` has them finished.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign read from its file.
+    out : str or os.PathLike
+        The output folder.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     from workbench.campaign.store import finished_keys
 
     finished = finished_keys(out)
@@ -74,7 +100,18 @@ def dry_run(campaign, out) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run (or list) the campaign; exit status 1 when a run failed."""
+    """Run (or list) the campaign; exit status 1 when a run failed.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status: 0, or 1 when a run failed.
+    """
     from workbench.campaign.executors import DaskExecutor, executor_from_name
     from workbench.campaign.run import run_campaign
     from workbench.campaign.spec import campaign_from_file

@@ -25,7 +25,13 @@ from filters.schemes import (
 
 
 def add_filter_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--ts``, ``--wc`` and ``--config`` (the filters of a command) to ``parser``."""
+    """Add ``--ts``, ``--wc`` and ``--config`` (the filters of a command) to ``parser``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    """
     parser.add_argument(
         "--ts", type=float, default=DEFAULT_TS, help="sampling time in s (default: %(default)s)"
     )
@@ -79,6 +85,20 @@ def selected_filters(
 ) -> dict[str, DiscreteFilter]:
     """Return D1, D2 and the filters of ``config`` (if any), keyed by name.
 
+    Parameters
+    ----------
+    ts : float
+        Sampling time (s).
+    omega_c : float
+        Cut-off pulsation of D2 (rad/s), (12).
+    config : pathlib.Path, optional
+        TOML file of ``[filters.NAME]`` tables.
+
+    Returns
+    -------
+    dict
+        Name → :class:`filters.discrete.DiscreteFilter`, D1 (11) and D2 (12) first.
+
     Raises
     ------
     ConfigError
@@ -103,7 +123,20 @@ def _json_number(value: float | None) -> float | None:
 
 
 def gains_to_json(gains: NoiseGains, filt: DiscreteFilter) -> dict[str, Any]:
-    """Return the JSON-ready record of one filter's gains and coefficients."""
+    """Return the JSON-ready record of one filter's gains and coefficients.
+
+    Parameters
+    ----------
+    gains : NoiseGains
+        The filter's noise-variance gains, (24)–(25).
+    filt : DiscreteFilter
+        The filter.
+
+    Returns
+    -------
+    dict
+        Gains (1/s², 1/s⁴), closed forms (None when there are none), ts and coefficients.
+    """
     return {
         "velocity_gain": gains.velocity_gain,
         "acceleration_gain": gains.acceleration_gain,
@@ -117,7 +150,22 @@ def gains_to_json(gains: NoiseGains, filt: DiscreteFilter) -> dict[str, Any]:
 
 
 def format_table(rows: list[NoiseGains], *, ts: float, omega_c: float) -> str:
-    """Return the noise-variance table as aligned plain text (ASCII only)."""
+    """Return the noise-variance table as aligned plain text (ASCII only).
+
+    Parameters
+    ----------
+    rows : list of NoiseGains
+        One row per filter.
+    ts : float
+        Sampling time (s), in the heading.
+    omega_c : float
+        Cut-off pulsation of D2 (rad/s), in the heading.
+
+    Returns
+    -------
+    str
+        The table with its heading and units line.
+    """
     width = max([8, *(len(row.name) for row in rows)])
     lines = [
         f"Noise-variance gains for white position noise, ts = {ts:g} s, "
@@ -141,6 +189,16 @@ def format_table(rows: list[NoiseGains], *, ts: float, omega_c: float) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Print the noise-variance table (or JSON) for the parsed arguments; return 0.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
 
     Raises
     ------

@@ -7,7 +7,13 @@ import json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the ``fmu`` sub-command and its actions."""
+    """Add the ``fmu`` sub-command and its actions.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``workbench`` parser.
+    """
     parser = subparsers.add_parser("fmu", help="build the plant FMU or check an external FMU")
     actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
     build = actions.add_parser(
@@ -45,7 +51,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_build(args: argparse.Namespace) -> int:
-    """Build the FMU and print its path."""
+    """Build the FMU and print its path.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     from fmus.build import build_plant_fmu
     from identification import load_robot
 
@@ -62,7 +79,18 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def run_check(args: argparse.Namespace) -> int:
-    """Print the check report; exit status 1 when the FMU cannot be the plant."""
+    """Print the check report; exit status 1 when the FMU cannot be the plant.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status: 0 when the FMU can be the plant, else 1.
+    """
     from fmus.check import check_fmu
     from fmus.variables import read_variable_map
 

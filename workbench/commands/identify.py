@@ -14,7 +14,13 @@ BAR_WIDTH = 30
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the ``identify`` sub-command."""
+    """Add the ``identify`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``workbench`` parser.
+    """
     parser = subparsers.add_parser(
         "identify",
         help="identify the base parameters with their covariance (exciting trajectory, "
@@ -35,7 +41,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the pipeline, print the table and write the estimate files."""
+    """Run the pipeline, print the table and write the estimate files.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+
+    Raises
+    ------
+    ConfigError, IdentificationError
+        As :func:`workbench.identify.identify` and
+        :func:`workbench.identify.load_identify_config`.
+    """
     from workbench.identify.config import load_identify_config
     from workbench.identify.pipeline import IdentifyOptions, identify
     from workbench.simulation.recording import save_frame
@@ -64,7 +87,18 @@ def run(args: argparse.Namespace) -> int:
 
 
 def parameter_table(frame: pd.DataFrame) -> pd.DataFrame:
-    """Value, %σ and, when known, the true value and the error of every base parameter."""
+    """Value, %σ and, when known, the true value and the error of every base parameter.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The estimate's table (:meth:`identification.estimate.Estimate.to_frame`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``value``, ``std``, ``percent_std`` and, when known, ``true_value``, ``error``.
+    """
     columns = ["value", "std", "percent_std"] + [
         c for c in ("true_value", "error") if c in frame.columns
     ]
@@ -72,7 +106,18 @@ def parameter_table(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def format_summary(result) -> str:
-    """A few lines on the run: source, rows, cond(W), residuals, cross-validation."""
+    """A few lines on the run: source, rows, cond(W), residuals, cross-validation.
+
+    Parameters
+    ----------
+    result : IdentificationRun
+        What :func:`workbench.identify.identify` returned.
+
+    Returns
+    -------
+    str
+        The lines, joined.
+    """
     estimate = result.estimate
     lines = [
         f"{estimate.robot} ({estimate.model}), {estimate.method.upper()} on {estimate.n_rows} rows "
@@ -95,7 +140,13 @@ def format_summary(result) -> str:
 
 
 class ProgressBar:
-    """A text bar on stderr, one line per stage: ``progress(stage, done, total)``."""
+    """A text bar on stderr, one line per stage: ``progress(stage, done, total)``.
+
+    Parameters
+    ----------
+    stream : file, optional
+        Default ``sys.stderr``.
+    """
 
     def __init__(self, stream=None):
         self.stream = stream or sys.stderr

@@ -48,14 +48,36 @@ def register(
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the chosen part (``args.report``) and return its exit status."""
+    """Run the chosen part (``args.report``) and return its exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The part's exit status.
+    """
     return PARTS[args.report](args)
 
 
 def register_filters(
     parts: argparse._SubParsersAction[argparse.ArgumentParser],
 ) -> argparse.ArgumentParser:
-    """Add ``report filters`` to the sub-commands of ``report`` and return its parser."""
+    """Add ``report filters`` to the sub-commands of ``report`` and return its parser.
+
+    Parameters
+    ----------
+    parts : argparse._SubParsersAction
+        The sub-commands of ``report``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``report filters`` parser.
+    """
     parser = parts.add_parser(
         "filters",
         help="Bode plots (Fig. 1), noise-variance gains (Table I) and bounds A_d, A_dd",
@@ -99,6 +121,16 @@ def _config_text(args: argparse.Namespace, *, kappa: float) -> str:
 def run_filters(args: argparse.Namespace) -> int:
     """Write the Bode/noise-variance report and print where it is; return 0.
 
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+
     Raises
     ------
     ConfigError
@@ -129,7 +161,18 @@ def run_filters(args: argparse.Namespace) -> int:
 def register_identification(
     parts: argparse._SubParsersAction[argparse.ArgumentParser],
 ) -> argparse.ArgumentParser:
-    """Add ``report identification ESTIMATE.json`` to the sub-commands of ``report``."""
+    """Add ``report identification ESTIMATE.json`` to the sub-commands of ``report``.
+
+    Parameters
+    ----------
+    parts : argparse._SubParsersAction
+        The sub-commands of ``report``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``report identification`` parser.
+    """
     parser = parts.add_parser(
         "identification",
         help="the identification part: an estimate's parameters, σ and %%σ (8)",
@@ -148,7 +191,18 @@ def register_identification(
 
 
 def run_identification(args: argparse.Namespace) -> int:
-    """Write the identification report of ``args.estimate`` and print where it is."""
+    """Write the identification report of ``args.estimate`` and print where it is.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     from identification.estimate import Estimate
     from reports.identification_report import build_identification_report
 

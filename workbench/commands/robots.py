@@ -9,7 +9,13 @@ from identification import DynamicModel, catalog_names, load_robot
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the ``robots`` sub-command."""
+    """Add the ``robots`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``workbench`` parser.
+    """
     parser = subparsers.add_parser(
         "robots",
         help="list the robot catalog or describe one robot",
@@ -23,7 +29,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """List the catalog, or print one robot's joints and base parameters."""
+    """List the catalog, or print one robot's joints and base parameters.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     if args.robot is None:
         rows = []
         for name in catalog_names():

@@ -9,7 +9,13 @@ from workbench.progress import ProgressBar
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the ``run`` sub-command."""
+    """Add the ``run`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``workbench`` parser.
+    """
     parser = subparsers.add_parser(
         "run",
         help="run the paper's study (default: tx40, T1/T2 × U1/U2 × D1/D2) and write the report",
@@ -28,7 +34,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the main job and print where the report is and a verdict per axis."""
+    """Run the main job and print where the report is and a verdict per axis.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+
+    Raises
+    ------
+    ConfigError
+        When the configuration cannot be read or is invalid.
+    """
     from workbench.study.config import default_config_text
     from workbench.study.main_job import run_main_job, verdict_lines
 

@@ -10,7 +10,13 @@ from workbench.progress import ProgressBar
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the ``study`` sub-command."""
+    """Add the ``study`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``workbench`` parser.
+    """
     parser = subparsers.add_parser(
         "study",
         help="run the paper's study: [T, U, D] campaign, collision scenario, Monte Carlo",
@@ -30,7 +36,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the study and print the verdicts."""
+    """Run the study and print the verdicts.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     from dataclasses import replace
 
     from workbench.study.config import StudyConfig

@@ -43,7 +43,7 @@ from types import ModuleType
 import pytest
 from numpydoc.validate import validate
 
-PACKAGES = ("filters", "identification", "reports")
+PACKAGES = ("filters", "identification", "reports", "workbench")
 """Packages whose public API is validated; extend with ``"fmus"`` and ``"workbench"``."""
 
 CHECKED_CODES = frozenset({"GL08", "PR01", "PR02", "PR03", "RT01", "YD01", "SS01", "SS03", "SS06"})

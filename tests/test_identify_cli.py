@@ -105,7 +105,7 @@ def test_non_finite_values_in_a_data_file_are_refused_naming_file_row_and_column
     import pytest
 
     from identification.least_squares import IdentificationError
-    from workbench.identify.pipeline import read_recording
+    from workbench.identify.data import read_recording
 
     t = np.arange(200) * 1e-3
     columns = {"t": t} | {f"q_meas{j}": np.sin(t) for j in range(1, 7)}

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from identification.least_squares import IdentificationError
-from workbench.identify.pipeline import IdentifyOptions, identify, read_recording
+from workbench.identify.data import read_recording
+from workbench.identify.pipeline import IdentifyOptions, identify
 
 SMALL = {"harmonics": 3, "duration": 10.0, "max_iterations": 20}
 """Small but real: 3 harmonics at 0.1 Hz, 10 s of co-simulation, 20 IPOPT iterations."""

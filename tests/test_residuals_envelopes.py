@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from filters import filter_by_name
-from workbench.detection.envelopes import envelopes, trajectory_bounds
+from workbench.detection.bounds import trajectory_bounds
+from workbench.detection.envelopes import envelopes
 from workbench.detection.residuals import EstimatedStates, rigid_residual, without_coulomb
 from workbench.detection.uncertainty import U1, ParameterUncertainty, draw_uncertainty
 from workbench.detection.verdicts import Collision, count_excursions, detect, static_thresholds

@@ -32,7 +32,6 @@ from filters import (
     quantization_variance,
 )
 from identification import DynamicModel
-from workbench.detection.bounds import trajectory_bounds  # noqa: F401 (its former home)
 from workbench.detection.residuals import EstimatedStates, coulomb_indices, without_coulomb
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.recording import frame_from_blocks

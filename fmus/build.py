@@ -162,8 +162,9 @@ def plant_sources(
 
 
 def platform_folder(fmi_version: FMIVersion = "2.0") -> str:
-    """The binaries folder of this platform: ``linux64`` (FMI 2.0, section 2.3) or
-    ``x86_64-linux`` (FMI 3.0, section 2.5.1.1).
+    """The binaries folder of this platform for an FMU of the given FMI version.
+
+    ``linux64`` for FMI 2.0 (section 2.3), ``x86_64-linux`` for FMI 3.0 (section 2.5.1.1).
 
     Parameters
     ----------

@@ -70,14 +70,26 @@ class FMUCheck:
         return not self.problems
 
     def to_frame(self) -> pd.DataFrame:
-        """The provided variables, one row each: ``ours``, ``theirs``, ``value_reference``,
-        ``unit``."""
+        """The provided variables as a table, one row each.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``ours``, ``theirs``, ``value_reference`` and ``unit``.
+        """
         return pd.DataFrame(
             list(self.provided), columns=["ours", "theirs", "value_reference", "unit"]
         )
 
     def format(self) -> str:
-        """A plain-text report."""
+        """A plain-text report.
+
+        Returns
+        -------
+        str
+            One line for the FMU, one per variable block, then the missing names, notes,
+            problems and the verdict.
+        """
         kind = "elastic" if self.elastic else "rigid"
         lines = [
             f"{self.path.name}: FMI {self.fmi_version} co-simulation, model "
@@ -148,6 +160,12 @@ def check_fmu(
         Our names → its names (see :func:`fmus.variables.read_variable_map`).
     ts : float
         The communication step it will be driven at (s).
+
+    Returns
+    -------
+    FMUCheck
+        What the FMU provides and lacks; :attr:`FMUCheck.usable` tells whether it can be the
+        plant.
 
     Raises
     ------

@@ -37,8 +37,7 @@ error names the first non-finite sample, so checking in blocks changes no result
 
 
 class FMUDriver:
-    """One FMI 2.0 or 3.0 co-simulation FMU instance, stepped on t_k = t0 + k·ts with recorded
-    rows.
+    """One FMI 2.0 or 3.0 co-simulation FMU instance, stepped on t_k = t0 + k·ts.
 
     ``inputs[k]`` holds our inputs ``tau_m[1..n], tau_ext[1..n]`` applied over [t_k, t_k+1);
     ``outputs[k]`` the FMU's outputs at t_k in the order :attr:`output_names`. When the FMU has
@@ -210,8 +209,10 @@ class FMUDriver:
             self._status(status, self._calls.call_names[2], k)
 
     def step(self, k: int) -> None:
-        """Send ``inputs[k]``, read ``outputs[k]`` (direct feedthrough), step to t_k+1, read
-        ``outputs[k + 1]``.
+        """Advance the FMU by one communication step, from t_k to t_k+1.
+
+        Sends ``inputs[k]``, reads ``outputs[k]`` (direct feedthrough), steps to t_k+1 and
+        reads ``outputs[k + 1]``.
 
         Parameters
         ----------
@@ -318,8 +319,13 @@ class FMUDriver:
         )
 
     def get_state(self):
-        """The FMU's state (fmi2GetFMUstate, fmi3GetFMUState); restore it with
-        :meth:`set_state`."""
+        """The FMU's state (fmi2GetFMUstate, fmi3GetFMUState).
+
+        Returns
+        -------
+        ctypes.c_void_p
+            The state, to restore with :meth:`set_state` and release with :meth:`free_state`.
+        """
         return self._calls.get_state(self._fmu)
 
     def set_state(self, state) -> None:

@@ -35,8 +35,11 @@ class FMUError(WorkbenchError):
 
 
 class FMUFileError(FMUError, ConfigError):
-    """An FMU the workbench cannot use: not a zip, not FMI 2/3, not co-simulation, no binary for
-    this platform, or missing a variable the plant needs (the message says which)."""
+    """An FMU the workbench cannot use.
+
+    Not a zip, not FMI 2/3, not co-simulation, no binary for this platform, or missing a
+    variable the plant needs (the message says which).
+    """
 
 
 class FMUFault(FMUError):

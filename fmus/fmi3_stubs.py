@@ -156,13 +156,25 @@ def _typed_accessors() -> list[tuple[str, str]]:
 
 
 def stub_names() -> tuple[str, ...]:
-    """Names of every stubbed function (for tests and documentation)."""
+    """Names of every stubbed function (for tests and documentation).
+
+    Returns
+    -------
+    tuple of str
+        The FMI 3.0 function names that :func:`fmi3_stubs` defines.
+    """
     names = [name for name, _ in (*_STATUS_STUBS, *_NO_VARIABLE_STUBS, *_typed_accessors())]
     return (*names, "fmi3InstantiateModelExchange", "fmi3InstantiateScheduledExecution")
 
 
 def fmi3_stubs() -> str:
-    """The C definitions of the stubs (plain C, not a ``str.format`` template)."""
+    """The C definitions of the stubs (plain C, not a ``str.format`` template).
+
+    Returns
+    -------
+    str
+        C source defining each function of :func:`stub_names`; each returns an error status.
+    """
     parts = ["\n/* ---- FMI 3.0 functions not provided: stubs (fmus.fmi3_stubs) ---- */"]
     for name, parameters in _STATUS_STUBS:
         parts.append(

@@ -67,7 +67,13 @@ class Variable:
     start: str | None = None
 
     def xml(self) -> str:
-        """The ``<ScalarVariable>`` element."""
+        """The ``<ScalarVariable>`` element.
+
+        Returns
+        -------
+        str
+            The element's XML text, indented for ``<ModelVariables>``.
+        """
         attributes = {
             "input": 'variability="continuous"',
             "output": 'variability="continuous" initial="calculated"',

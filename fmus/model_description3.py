@@ -50,9 +50,10 @@ def plant_variables3(n: int, *, elastic: bool, fault_injection: bool = False) ->
 
 
 def as_arrays(variables: list[Variable], n: int) -> tuple[list[Variable], set[str]]:
-    """The blocks ``x[1]`` … ``x[n]`` as one array variable ``x`` each (FMI 3.0, 2.4.7.4): the
-    first element's value reference, the elements' start values joined, the description without
-    its axis; other variables as they are.
+    """Merge each block ``x[1]`` … ``x[n]`` into one array variable ``x`` (FMI 3.0, 2.4.7.4).
+
+    The array takes the first element's value reference, the elements' start values joined and
+    the description without its axis; other variables are kept as they are.
 
     Parameters
     ----------

@@ -133,14 +133,26 @@ _LIBRARY: ctypes.CDLL | None = None
 
 
 def stepper_function():
-    """``stepper_step(const Stepper*, long) -> int`` from the cached library, or None when no
-    C compiler is available (compiled on the first call, never at import)."""
+    """The native FMI 2.0 stepping loop ``stepper_step(const Stepper*, long) -> int``.
+
+    The library is compiled on the first call, never at import, and cached.
+
+    Returns
+    -------
+    ctypes._CFuncPtr or None
+        The function from the cached library, or None when no C compiler is available.
+    """
     return _library_function("stepper_step")
 
 
 def stepper3_function():
-    """``stepper_step3(const Stepper*, long) -> int``, the FMI 3.0 variant, or None when no C
-    compiler is available."""
+    """The native FMI 3.0 stepping loop ``stepper_step3(const Stepper*, long) -> int``.
+
+    Returns
+    -------
+    ctypes._CFuncPtr or None
+        The function from the cached library, or None when no C compiler is available.
+    """
     return _library_function("stepper_step3")
 
 

@@ -48,7 +48,13 @@ class PlantTerms:
     stiffness: np.ndarray
 
     def c_source(self) -> str:
-        """CasADi's generated C for :attr:`function` (not exported from the shared library)."""
+        """CasADi's generated C for :attr:`function` (not exported from the shared library).
+
+        Returns
+        -------
+        str
+            The C source, without a header.
+        """
         generator = ca.CodeGenerator("plant_terms.c", {"with_header": False, "with_export": False})
         generator.add(self.function)
         return generator.dump()
@@ -73,6 +79,11 @@ def plant_terms_from_robot(robot: Robot, *, elastic: bool = False) -> PlantTerms
         The robot; its standard parameters are substituted as numbers.
     elastic : bool
         Build the elastic-joint plant; the robot must carry elastic data.
+
+    Returns
+    -------
+    PlantTerms
+        The CasADi function of the terms, with the motor inertias and stiffnesses.
 
     Raises
     ------

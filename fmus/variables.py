@@ -181,8 +181,9 @@ class ResolvedVariable:
 
 
 def variable_lookup(model_description) -> dict[str, tuple[int | None, object]]:
-    """Name → (array element or None, variable), with FMI 3.0 arrays expanded to ``name[j]``
-    (1-based).
+    """Name → (array element or None, variable), with FMI 3.0 arrays expanded to ``name[j]``.
+
+    The element names are 1-based; the element indices they map to are 0-based.
 
     Parameters
     ----------
@@ -282,8 +283,10 @@ def resolve_variables(
 
 
 def block_references(variables: list[ResolvedVariable]) -> list[int]:
-    """The value references that carry one of our blocks, in the order of its n values: one per
-    scalar, or the one array variable that holds the whole block (see :func:`array_problem`).
+    """The value references that carry one of our blocks, in the order of its n values.
+
+    One per scalar, or the one array variable that holds the whole block (see
+    :func:`array_problem`).
 
     Parameters
     ----------

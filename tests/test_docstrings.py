@@ -26,8 +26,8 @@ small helper would be noise), ``SS05`` (its "infinitive verb" heuristic misfires
 such as "Gains of …" or "Regressors and …"), and the formatting codes ``GL01``–``GL03``,
 ``PR04``–``PR10``, ``RT02``–``RT05`` (layout and punctuation that Sphinx renders anyway).
 
-:data:`PACKAGES` is the one list of packages checked; ``fmus`` and ``workbench`` join it once their
-docstrings pass.
+:data:`PACKAGES` is the one list of packages checked; ``workbench`` joins it once its docstrings
+pass.
 """
 
 from __future__ import annotations
@@ -43,8 +43,8 @@ from types import ModuleType
 import pytest
 from numpydoc.validate import validate
 
-PACKAGES = ("filters", "identification", "reports")
-"""Packages whose public API is validated; extend with ``"fmus"`` and ``"workbench"``."""
+PACKAGES = ("filters", "identification", "reports", "fmus")
+"""Packages whose public API is validated; extend with ``"workbench"``."""
 
 CHECKED_CODES = frozenset({"GL08", "PR01", "PR02", "PR03", "RT01", "YD01", "SS01", "SS03", "SS06"})
 """Numpydoc error codes that fail the test (see the module docstring for the choice)."""

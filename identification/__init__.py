@@ -1,9 +1,12 @@
 """The robot and its dynamic model in regressor form, (1)–(6) of the paper.
 
 Robot descriptions (built-in catalog and user TOML files), the CasADi symbolic inverse dynamics
-(rigid and elastic-joint), M, C, G, friction, standard and base regressors, base parameters;
-exciting trajectories (:mod:`identification.fourier`, :mod:`identification.excitation`) and
-least-squares estimation with covariance (:mod:`identification.least_squares`).
+(rigid and elastic-joint), M, C, G, friction, standard and base regressors, base parameters,
+evaluated over many samples by compiled C (:mod:`identification.compiled`, built by
+:mod:`identification.toolchain`); exciting trajectories (:mod:`identification.fourier`,
+:mod:`identification.excitation`), the stacked observation problem
+(:mod:`identification.observation`) and least-squares estimation with covariance
+(:mod:`identification.least_squares`).
 """
 
 from identification.base_parameters import BaseParameters

@@ -4,8 +4,9 @@ Two evaluators share one interface, ``evaluate(name, inputs, n_samples) -> outpu
 
 - :class:`CompiledLibrary` generates C for a set of CasADi functions, adds a small batch loop per
   function, compiles it with the system C compiler into a shared library cached on disk by the
-  hash of its source, and calls it through ctypes on numpy buffers (preallocated outputs). This is
-  the fast path: CasADi's Python boundary, not the arithmetic, dominates vectorized evaluation.
+  hash of its source (:mod:`identification.toolchain`), and calls it through ctypes on numpy
+  buffers (preallocated outputs). This is the fast path: CasADi's Python boundary, not the
+  arithmetic, dominates vectorized evaluation.
 - :class:`MappedFunctions` evaluates with CasADi's ``Function.map`` (no compiler needed).
 
 Every input is either batched, shape ``(N, size)``, or shared by all samples, shape ``(size,)``.
@@ -15,13 +16,6 @@ Every output comes back as ``(N, size)`` in CasADi's column-major order of the o
 from __future__ import annotations
 
 import ctypes
-import functools
-import hashlib
-import logging
-import os
-import shutil
-import subprocess
-import tempfile
 from collections.abc import Sequence
 from functools import cached_property
 from pathlib import Path
@@ -30,10 +24,29 @@ import casadi as ca
 import numpy as np
 
 from filters.errors import DimensionError, ToolchainError
+from identification.toolchain import (
+    COMPILE_FLAGS,
+    build_library,
+    c_compiler,
+    cache_directory,
+    compile_shared,
+    compiler_identity,
+    library_path,
+)
 
-logger = logging.getLogger(__name__)
-
-COMPILE_FLAGS = ("-O2", "-shared", "-fPIC", "-std=c99")
+# The compiler and cache helpers live in identification.toolchain; they stay importable from here,
+# where fmus and workbench import them.
+__all__ = [
+    "COMPILE_FLAGS",
+    "CompiledLibrary",
+    "MappedFunctions",
+    "build_library",
+    "c_compiler",
+    "cache_directory",
+    "compile_shared",
+    "compiler_identity",
+    "library_path",
+]
 
 _BATCH_TEMPLATE = """
 CASADI_SYMBOL_EXPORT int {name}_batch(casadi_int n_samples, const casadi_real** inputs,
@@ -56,193 +69,6 @@ CASADI_SYMBOL_EXPORT int {name}_batch(casadi_int n_samples, const casadi_real** 
   return status;
 }}
 """
-
-
-def cache_directory() -> Path:
-    """Folder of compiled libraries: ``$IMPACT_WORKBENCH_CACHE`` or the user cache folder.
-
-    Returns
-    -------
-    pathlib.Path
-        ``$IMPACT_WORKBENCH_CACHE`` when set, else ``impact-workbench`` under
-        ``$XDG_CACHE_HOME`` or ``~/.cache``.
-    """
-    configured = os.environ.get("IMPACT_WORKBENCH_CACHE")
-    if configured:
-        return Path(configured)
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "impact-workbench"
-
-
-def c_compiler() -> str | None:
-    """The system C compiler (``$CC`` or ``cc``/``gcc``), or None when there is none.
-
-    Returns
-    -------
-    str or None
-        The first of ``$CC``, ``cc``, ``gcc`` found on the ``PATH``.
-    """
-    for candidate in (os.environ.get("CC"), "cc", "gcc"):
-        if candidate and shutil.which(candidate):
-            return candidate
-    return None
-
-
-@functools.cache
-def compiler_identity(compiler: str) -> str:
-    """The compiler's command and the first line of its ``--version``.
-
-    Part of the cache keys, so that a compiler upgrade rebuilds.
-
-    Parameters
-    ----------
-    compiler : str
-        The compiler command.
-
-    Returns
-    -------
-    str
-        ``"COMMAND VERSION-LINE"``; the command alone when it is not found or does not answer.
-    """
-    path = shutil.which(compiler)
-    if path is None:
-        return compiler
-    try:
-        done = subprocess.run(
-            [path, "--version"], capture_output=True, text=True, timeout=10, check=False
-        )
-    except (OSError, subprocess.TimeoutExpired):
-        return compiler
-    first = done.stdout.splitlines()[0] if done.stdout else ""
-    return f"{compiler} {first}".strip()
-
-
-def library_path(
-    source: str,
-    *,
-    label: str,
-    compiler: str | None = None,
-    flags: Sequence[str] = COMPILE_FLAGS,
-) -> Path:
-    """Where the shared library of a C ``source`` is (or will be) cached.
-
-    Parameters
-    ----------
-    source : str
-        The C source.
-    label : str
-        A readable prefix of the file name.
-    compiler : str, optional
-        The compiler command; default :func:`c_compiler` (or ``cc``).
-    flags : sequence of str, optional
-        The compile flags.
-
-    Returns
-    -------
-    pathlib.Path
-        ``LABEL-DIGEST.so`` in :func:`cache_directory`, DIGEST from the SHA-256 of the source,
-        the compiler's identity and the flags.
-    """
-    compiler = compiler or c_compiler() or "cc"
-    digest = hashlib.sha256(
-        "\0".join([source, compiler_identity(compiler), *flags]).encode()
-    ).hexdigest()[:20]
-    return cache_directory() / f"{label}-{digest}.so"
-
-
-def build_library(
-    source: str,
-    *,
-    label: str,
-    compiler: str | None = None,
-    flags: Sequence[str] = COMPILE_FLAGS,
-) -> Path:
-    """Compile C ``source`` to a shared library unless the cache has it; return its path.
-
-    The library is written in a scratch folder beside its cache place and moved there in one
-    step, so concurrent builds and interrupted ones never leave a partial file.
-
-    Parameters
-    ----------
-    source : str
-        The C source.
-    label : str
-        A readable prefix of the file name.
-    compiler : str, optional
-        The compiler command; default :func:`c_compiler`.
-    flags : sequence of str, optional
-        The compile flags.
-
-    Returns
-    -------
-    pathlib.Path
-        The cached library (see :func:`library_path`).
-
-    Raises
-    ------
-    ToolchainError
-        When no C compiler is found or compilation fails (the message holds the command and
-        the compiler's last output).
-    """
-    compiler = compiler or c_compiler()
-    if compiler is None or shutil.which(compiler) is None:
-        looked_for = compiler or "$CC, cc, gcc"
-        raise ToolchainError(
-            f"no C compiler found (looked for {looked_for}): install one, e.g. "
-            "'apt-get install gcc', or set CC"
-        )
-    path = library_path(source, label=label, compiler=compiler, flags=flags)
-    if path.exists():
-        return path
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=path.parent) as scratch:
-        target = Path(scratch) / path.name
-        compile_shared(source, target, compiler=compiler, flags=flags, what=label)
-        os.replace(target, path)
-    return path
-
-
-def compile_shared(
-    source: str, target: Path, *, compiler: str, flags: Sequence[str], what: str
-) -> Path:
-    """Compile C ``source`` into the shared library ``target``, linking libm.
-
-    The folder of ``target`` also gets the source, as ``target`` with the suffix ``.c``.
-
-    Parameters
-    ----------
-    source : str
-        The C source.
-    target : pathlib.Path
-        The shared library to write.
-    compiler : str
-        The compiler command.
-    flags : sequence of str
-        The compile flags.
-    what : str
-        What is compiled, named in the error message.
-
-    Returns
-    -------
-    pathlib.Path
-        ``target``.
-
-    Raises
-    ------
-    ToolchainError
-        When the compiler fails: the message holds ``what``, the command and the compiler's last
-        output.
-    """
-    source_file = target.with_suffix(".c")
-    source_file.write_text(source)
-    command = [compiler, *flags, str(source_file), "-o", str(target), "-lm"]
-    logger.info("compiling %s", target.name)
-    done = subprocess.run(command, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise ToolchainError(
-            f"compiling {what} failed ({' '.join(command)}):\n{done.stderr[-2000:]}"
-        )
-    return target
 
 
 def _check_inputs(function: ca.Function, inputs: Sequence[np.ndarray], n_samples: int):
@@ -323,7 +149,7 @@ class CompiledLibrary:
     label : str
         A readable prefix for the cached file names.
     compiler : str, optional
-        C compiler command; default :func:`c_compiler`.
+        C compiler command; default :func:`identification.toolchain.c_compiler`.
 
     Raises
     ------
@@ -359,7 +185,7 @@ class CompiledLibrary:
         Returns
         -------
         pathlib.Path
-            See :func:`library_path`.
+            See :func:`identification.toolchain.library_path`.
         """
         return library_path(self.source, label=self._label, compiler=self._compiler)
 

@@ -33,7 +33,7 @@ import scipy.ndimage
 import scipy.signal
 
 from filters import DiscreteFilter, apply_filter, filter_by_name
-from identification.least_squares import IdentificationError, ObservationProblem
+from identification.observation import IdentificationError, ObservationProblem
 
 DerivativeScheme = Literal["central", "D1", "D2", "backward"]
 

@@ -18,11 +18,12 @@ from typing import Literal
 import numpy as np
 
 from filters.errors import ConfigError, DimensionError, ModelKindError
-from identification.compiled import CompiledLibrary, MappedFunctions, c_compiler
+from identification.compiled import CompiledLibrary, MappedFunctions
 from identification.elastic_dynamics import ElasticJointDynamics
 from identification.model_functions import find_base_parameters, model_functions
 from identification.robot import Robot
 from identification.symbolic import SymbolicModel, build_symbolic_model
+from identification.toolchain import c_compiler
 
 logger = logging.getLogger(__name__)
 

@@ -1,8 +1,7 @@
 """Least-squares estimation of the base parameters with covariance (paper (5)–(8)).
 
-The observation problem stacks the base regressor over the samples of a trajectory, y = W χ + ρ,
-rows ordered sample by sample and, within a sample, equation by equation (the n joint equations of
-(5), or the n link then n motor equations of (6)). Two strategies, one method each:
+The estimators solve an :class:`~identification.observation.ObservationProblem`, y = W χ + ρ, the
+base regressor stacked over the samples of a trajectory. Two strategies, one method each:
 
 - :class:`OrdinaryLeastSquares`: χ* = argmin ‖y − W χ‖², Σ = σ² (WᵀW)⁻¹, σ² = ‖ρ‖²/(m − n_b).
 - :class:`WeightedLeastSquares`: Gautier & Poignet's per-equation weighting: each equation's rows
@@ -14,95 +13,32 @@ Both solve the column-scaled normal equations with CasADi's QR linear solver.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol
 
 import casadi as ca
 import numpy as np
 
-from filters.errors import NumericalError, WorkbenchError
+from filters.errors import NumericalError
 from identification.base_parameters import rank_of
 from identification.estimate import Estimate
+from identification.observation import IdentificationError, ObservationProblem, observation_problem
 
-
-class IdentificationError(WorkbenchError, ValueError):
-    """The data cannot identify the base parameters (too few rows, rank deficiency, bad values)."""
-
-
-@dataclass(frozen=True)
-class ObservationProblem:
-    """A stacked linear identification problem y = W χ + ρ.
-
-    Parameters
-    ----------
-    matrix : numpy.ndarray
-        (m, n_b) observation matrix W.
-    torque : numpy.ndarray
-        (m,) observed left-hand sides y (motor torques; zeros for the link rows of (6)).
-    equation : numpy.ndarray
-        (m,) index of the equation of each row (0 … rows_per_sample − 1).
-    names : tuple of str
-        Base parameter names.
-    model : str, optional
-        ``"rigid"`` or ``"elastic"``.
-    robot : str, optional
-        Robot name.
-    true_values : numpy.ndarray or None, optional
-        The true base parameters when the data are simulated.
-    metadata : dict, optional
-        Provenance carried into the estimate.
-    """
-
-    matrix: np.ndarray
-    torque: np.ndarray
-    equation: np.ndarray
-    names: tuple[str, ...]
-    model: str = "rigid"
-    robot: str = ""
-    true_values: np.ndarray | None = None
-    metadata: dict = field(default_factory=dict)
-
-    @property
-    def n_rows(self) -> int:
-        """Number of rows m."""
-        return self.matrix.shape[0]
-
-
-def observation_problem(model, states, torque, *, metadata=None) -> ObservationProblem:
-    """Stack the base regressor of ``model`` over samples into an :class:`ObservationProblem`.
-
-    Parameters
-    ----------
-    model : identification.DynamicModel
-        The rigid or elastic model whose base regressor (5) or (6) is used.
-    states : sequence of numpy.ndarray
-        ``(q, qd, qdd)`` (rigid) or ``(q, qd, qdd, theta, thetad, thetadd)`` (elastic), each
-        (N, n).
-    torque : numpy.ndarray
-        (N, n) motor torques τ_m.
-    metadata : dict, optional
-        Provenance kept with the estimate.
-
-    Returns
-    -------
-    ObservationProblem
-        W and y stacked sample by sample, with the true base parameters of ``model``.
-    """
-    regressor = model.regressor(*states)
-    count, rows, _ = regressor.shape
-    torque = np.asarray(torque, dtype=float)
-    if model.elastic:
-        torque = np.hstack([np.zeros_like(torque), torque])
-    return ObservationProblem(
-        matrix=regressor.reshape(count * rows, -1),
-        torque=torque.reshape(-1),
-        equation=np.tile(np.arange(rows), count),
-        names=model.base_names,
-        model="elastic" if model.elastic else "rigid",
-        robot=model.robot.name,
-        true_values=model.base_values.copy(),
-        metadata=dict(metadata or {}),
-    )
+# The problem and its error live in identification.observation; they stay importable from here,
+# where workbench imports them.
+__all__ = [
+    "CrossValidation",
+    "Estimator",
+    "IdentificationError",
+    "ObservationProblem",
+    "OrdinaryLeastSquares",
+    "WeightedLeastSquares",
+    "check_problem",
+    "cross_validate",
+    "estimate",
+    "observation_problem",
+    "solve_least_squares",
+]
 
 
 def check_problem(problem: ObservationProblem, *, rows_per_sample: int | None = None) -> None:
@@ -359,7 +295,7 @@ def estimate(problem: ObservationProblem, *, method: Estimator | None = None) ->
     Parameters
     ----------
     problem : ObservationProblem
-        From :func:`observation_problem`.
+        From :func:`identification.observation.observation_problem`.
     method : Estimator, optional
         :class:`WeightedLeastSquares` (default) or :class:`OrdinaryLeastSquares`.
 

@@ -121,9 +121,21 @@ def test_elastic_only_methods_refuse_the_rigid_model(tx40_model, elastic_model):
 def test_the_compiler_version_is_part_of_the_cache_key():
     """Two compilers of the same command name but other versions must not share a library:
     the key holds the first line of ``--version`` (here of the system compiler)."""
-    from identification.compiled import c_compiler, compiler_identity
+    from identification.toolchain import c_compiler, compiler_identity
 
     compiler = c_compiler()
     identity = compiler_identity(compiler)
     assert identity.startswith(compiler) and len(identity) > len(compiler)
     assert compiler_identity("no-such-cc") == "no-such-cc"
+
+
+def test_toolchain_names_stay_importable_from_compiled():
+    """fmus and workbench import the compiler and cache helpers from identification.compiled:
+    they are the very objects of identification.toolchain."""
+    import identification.compiled as compiled
+    import identification.toolchain as toolchain
+
+    names = ("COMPILE_FLAGS", "build_library", "c_compiler", "cache_directory")
+    names += ("compile_shared", "compiler_identity", "library_path")
+    for name in names:
+        assert getattr(compiled, name) is getattr(toolchain, name), name

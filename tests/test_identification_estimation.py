@@ -7,13 +7,12 @@ import pytest
 
 from identification.estimate import Estimate
 from identification.least_squares import (
-    IdentificationError,
     OrdinaryLeastSquares,
     WeightedLeastSquares,
     cross_validate,
     estimate,
-    observation_problem,
 )
+from identification.observation import IdentificationError, observation_problem
 from tests.helpers import random_states
 
 NOISE_STD = np.array([1.0, 1.0, 0.5, 0.2, 0.2, 0.1])  # N·m per joint: heteroscedastic
@@ -156,3 +155,13 @@ def test_elastic_model_identifies_the_stiffness(elastic_model):
     result = estimate(observation_problem(model, states, tau_m), method=OrdinaryLeastSquares())
     index = [model.base_names.index(f"K{j}") for j in range(1, 7)]
     np.testing.assert_allclose(result.values[index], stiffness, rtol=1e-6)
+
+
+def test_observation_names_stay_importable_from_least_squares():
+    """workbench imports the problem and its error from identification.least_squares: they are
+    the very objects of identification.observation."""
+    import identification.least_squares as least_squares
+    import identification.observation as observation
+
+    for name in ("IdentificationError", "ObservationProblem", "observation_problem"):
+        assert getattr(least_squares, name) is getattr(observation, name), name

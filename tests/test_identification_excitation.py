@@ -18,7 +18,8 @@ from identification.excitation import (
     random_fourier_trajectory,
 )
 from identification.fourier import fit_to_limits
-from identification.least_squares import IdentificationError, estimate
+from identification.least_squares import estimate
+from identification.observation import IdentificationError
 
 
 @pytest.fixture(scope="module")

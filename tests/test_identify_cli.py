@@ -104,7 +104,7 @@ def test_non_finite_values_in_a_data_file_are_refused_naming_file_row_and_column
     import pandas as pd
     import pytest
 
-    from identification.least_squares import IdentificationError
+    from identification.observation import IdentificationError
     from workbench.identify.pipeline import read_recording
 
     t = np.arange(200) * 1e-3
@@ -126,7 +126,7 @@ def test_validation_data_with_another_sampling_time_are_refused(tmp_path):
     import pandas as pd
     import pytest
 
-    from identification.least_squares import IdentificationError
+    from identification.observation import IdentificationError
     from workbench.identify.pipeline import IdentifyOptions, identify
 
     def write(path, ts):

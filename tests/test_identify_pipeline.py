@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from identification.least_squares import IdentificationError
+from identification.observation import IdentificationError
 from workbench.identify.pipeline import IdentifyOptions, identify, read_recording
 
 SMALL = {"harmonics": 3, "duration": 10.0, "max_iterations": 20}

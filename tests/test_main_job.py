@@ -148,7 +148,8 @@ def test_report_with_an_identification_estimate_has_the_identification_part(tmp_
     import numpy as np
 
     from identification import DynamicModel, load_robot
-    from identification.least_squares import estimate, observation_problem
+    from identification.least_squares import estimate
+    from identification.observation import observation_problem
     from tests.helpers import random_states
 
     model = DynamicModel(load_robot("tx40"))

@@ -6,7 +6,8 @@ import numpy as np
 import pandas as pd
 
 from identification import DynamicModel, load_robot
-from identification.least_squares import estimate, observation_problem
+from identification.least_squares import estimate
+from identification.observation import observation_problem
 from tests.helpers import random_states
 from workbench.cli import main
 

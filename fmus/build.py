@@ -23,13 +23,13 @@ from fmus.model_description import model_description_xml
 from fmus.model_description3 import model_description3_xml
 from fmus.plant_terms import plant_terms_from_robot
 from fmus.wrapper_source import FMIVersion, wrapper_source
-from identification.compiled import (
+from identification.robot import Robot
+from identification.toolchain import (
     c_compiler,
     cache_directory,
     compile_shared,
     compiler_identity,
 )
-from identification.robot import Robot
 
 FMU_COMPILE_FLAGS = ("-O2", "-shared", "-fPIC", "-std=c99", "-fvisibility=hidden")
 DEFAULT_SUBSTEPS = {False: 1, True: 8}
@@ -162,8 +162,9 @@ def plant_sources(
 
 
 def platform_folder(fmi_version: FMIVersion = "2.0") -> str:
-    """The binaries folder of this platform: ``linux64`` (FMI 2.0, section 2.3) or
-    ``x86_64-linux`` (FMI 3.0, section 2.5.1.1).
+    """The binaries folder of this platform for an FMU of the given FMI version.
+
+    ``linux64`` for FMI 2.0 (section 2.3), ``x86_64-linux`` for FMI 3.0 (section 2.5.1.1).
 
     Parameters
     ----------

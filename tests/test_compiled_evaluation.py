@@ -121,7 +121,7 @@ def test_elastic_only_methods_refuse_the_rigid_model(tx40_model, elastic_model):
 def test_the_compiler_version_is_part_of_the_cache_key():
     """Two compilers of the same command name but other versions must not share a library:
     the key holds the first line of ``--version`` (here of the system compiler)."""
-    from identification.compiled import c_compiler, compiler_identity
+    from identification.toolchain import c_compiler, compiler_identity
 
     compiler = c_compiler()
     identity = compiler_identity(compiler)

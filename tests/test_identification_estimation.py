@@ -7,13 +7,12 @@ import pytest
 
 from identification.estimate import Estimate
 from identification.least_squares import (
-    IdentificationError,
     OrdinaryLeastSquares,
     WeightedLeastSquares,
     cross_validate,
     estimate,
-    observation_problem,
 )
+from identification.observation import IdentificationError, observation_problem
 from tests.helpers import random_states
 
 NOISE_STD = np.array([1.0, 1.0, 0.5, 0.2, 0.2, 0.1])  # N·m per joint: heteroscedastic

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from identification.least_squares import IdentificationError
+from identification.observation import IdentificationError
 from workbench.identify.data import read_recording
 from workbench.identify.pipeline import IdentifyOptions, identify
 

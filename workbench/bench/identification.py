@@ -22,12 +22,8 @@ import numpy as np
 
 from identification import DynamicModel, load_robot
 from identification.excitation import JointLimits, optimize_excitation, random_fourier_trajectory
-from identification.least_squares import (
-    OrdinaryLeastSquares,
-    WeightedLeastSquares,
-    estimate,
-    observation_problem,
-)
+from identification.least_squares import OrdinaryLeastSquares, WeightedLeastSquares, estimate
+from identification.observation import observation_problem
 from workbench.bench.timing import median_seconds
 
 

@@ -19,7 +19,7 @@ import functools
 import numpy as np
 
 from filters.errors import DimensionError
-from identification.compiled import build_library, c_compiler
+from identification.toolchain import build_library, c_compiler
 
 SOURCE = r"""
 /* Observer regressor: phi[k,i,c] = a[i] phi[k-1,i,c] + g[i] (yp[k,i,col] - yp[k-1,i,col])

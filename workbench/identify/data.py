@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from filters.errors import ConfigError
-from identification.least_squares import IdentificationError
+from identification.observation import IdentificationError
 
 
 @dataclass(frozen=True)

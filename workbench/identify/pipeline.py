@@ -37,12 +37,12 @@ from identification.estimate import Estimate
 from identification.excitation import ExcitationResult, FourierTrajectory, optimize_excitation
 from identification.least_squares import (
     CrossValidation,
-    ObservationProblem,
     OrdinaryLeastSquares,
     WeightedLeastSquares,
     cross_validate,
     estimate,
 )
+from identification.observation import ObservationProblem
 from workbench.blas import fixed_blas_threads
 from workbench.identify.data import Recording, read_recording
 from workbench.simulation.controller import DEFAULT_BANDWIDTH_HZ

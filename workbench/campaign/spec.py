@@ -101,10 +101,10 @@ class Campaign:
     """
 
     runs: tuple[CampaignRun, ...]
-    executor: ExecutorName = "local"
-    scheduler: str = ""
-    workers: int = 0
-    source: str = "<mapping>"
+    executor: ExecutorName
+    scheduler: str
+    workers: int
+    source: str
 
 
 def _robot_reference(name: str) -> str:

@@ -95,7 +95,7 @@ def test_verdicts_leave_out_detectors_with_false_alarms():
             "false_alarms": [0, 0, 0, 0],
         }
     )
-    verdicts = comparison_verdicts(table)
+    verdicts = comparison_verdicts(table, ("direct-D1",))
     assert verdicts[0].startswith("axis 1: lowest minimum detectable amplitude 0.8 N·m with obs")
     assert "fastest detection 30 ms with observer-K30" in verdicts[0]
     assert verdicts[1].startswith("axis 2: lowest minimum detectable amplitude 0.3 N·m with dir")

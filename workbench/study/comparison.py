@@ -224,7 +224,9 @@ def compare_detectors(
             for row in comparison_rows(run, timepts, collisions, skip, deadline=deadline)
         ]
     )
-    return DetectorComparison(table=table, verdicts=comparison_verdicts(table), runs=tuple(runs))
+    direct = tuple(d.label for d in detectors if d.lag is None)
+    verdicts = comparison_verdicts(table, direct)
+    return DetectorComparison(table=table, verdicts=verdicts, runs=tuple(runs))
 
 
 SWEEPS = {

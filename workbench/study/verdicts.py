@@ -92,14 +92,14 @@ def _relation(ratio: float, reference: str) -> str:
     return f"{ratio:.2g}× below {reference}"
 
 
-def _axis_line(axis, group: pd.DataFrame, best) -> str:
+def _axis_line(axis, group: pd.DataFrame, best, direct: tuple[str, ...]) -> str:
     line = (
         f"axis {axis}: lowest minimum detectable amplitude {best['min_detectable']:.3g} N·m "
         f"with {best['detector']}"
     )
     if not best["clean"]:
         line += " (every detector has false alarms on this axis)"
-    direct = group[group["detector"].str.startswith("direct") & (group["false_alarms_free"] == 0)]
+    direct = group[group["detector"].isin(direct) & (group["false_alarms_free"] == 0)]
     if len(direct):
         ref = direct.loc[direct["min_detectable"].idxmin()]
         if ref["detector"] != best["detector"]:
@@ -114,7 +114,7 @@ def _axis_line(axis, group: pd.DataFrame, best) -> str:
     return line
 
 
-def comparison_verdicts(table: pd.DataFrame) -> tuple[str, ...]:
+def comparison_verdicts(table: pd.DataFrame, direct: tuple[str, ...]) -> tuple[str, ...]:
     """The head-to-head verdicts, stated from the numbers of a comparison table.
 
     Per axis the detector with the lowest minimum detectable amplitude and the fastest
@@ -125,6 +125,9 @@ def comparison_verdicts(table: pd.DataFrame) -> tuple[str, ...]:
     ----------
     table : pandas.DataFrame
         Rows of :func:`workbench.study.comparison.comparison_rows`.
+    direct : tuple of str
+        Labels of the detectors without a lag (the direct residuals): the best of them is the
+        reference an axis's winner is compared with.
 
     Returns
     -------
@@ -132,7 +135,7 @@ def comparison_verdicts(table: pd.DataFrame) -> tuple[str, ...]:
     """
     best = best_per_axis(table, "min_detectable", "false_alarms_free")
     verdicts = [
-        _axis_line(axis, group, best[best["axis"] == axis].iloc[0])
+        _axis_line(axis, group, best[best["axis"] == axis].iloc[0], direct)
         for axis, group in table.groupby("axis")
     ]
     excluded = left_out(table, "false_alarms_free")

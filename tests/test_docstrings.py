@@ -6,7 +6,10 @@ name *defined* in it (not re-exported from elsewhere) is validated with
 public classes. Names starting with ``_`` are skipped, and so are the methods a dataclass generates
 (all of them dunders). A dataclass's fields are its constructor's parameters, so its docstring
 documents them under ``Parameters``; a :class:`typing.Protocol` cannot be instantiated, so its
-placeholder signature ``(*args, **kwargs)`` is not held against its docstring.
+placeholder signature ``(*args, **kwargs)`` is not held against its docstring. A method without
+a docstring of its own that implements a documented method of a base class, with the same
+signature, is documented there (the detectors document their methods once, on the protocol);
+with another signature it is checked like any other.
 
 Codes that fail the test (:data:`CHECKED_CODES`):
 
@@ -84,11 +87,24 @@ def _is_member(value: object) -> bool:
     return inspect.isfunction(value) or isinstance(value, (property, functools.cached_property))
 
 
+def _documented_above(cls: type, name: str, value: object) -> bool:
+    """Whether an undocumented method implements a base class's documented one with the same
+    signature (a strategy documents its methods once, on the protocol it derives from)."""
+    if getattr(value, "__doc__", None) or not inspect.isfunction(value):
+        return False
+    for base in cls.__mro__[1:]:
+        above = vars(base).get(name)
+        if inspect.isfunction(above) and above.__doc__:
+            return inspect.signature(above) == inspect.signature(value)
+    return False
+
+
 def _class_members(cls: type) -> Iterator[str]:
     # Dataclass-generated methods are all dunders, hence never public.
     fields = {f.name for f in dataclasses.fields(cls)} if dataclasses.is_dataclass(cls) else set()
     for name, value in vars(cls).items():
-        if _is_public(name) and name not in fields and _is_member(value):
+        public = _is_public(name) and name not in fields and _is_member(value)
+        if public and not _documented_above(cls, name, value):
             yield name
 
 

@@ -74,9 +74,9 @@ def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
         start = time.perf_counter()
         study = run_study(config)
         result["campaign_s"] = time.perf_counter() - start
-        lags = [run.detector.lag for run in study.runs]
-        result["campaign_configurations"] = sum(lag is None for lag in lags)
-        result["campaign_observer_runs"] = sum(lag is not None for lag in lags)
+        families = [run.detector.family for run in study.runs]
+        result["campaign_configurations"] = families.count("direct")
+        result["campaign_observer_runs"] = families.count("observer")
         result["campaign_target_s"] = 60.0
     return result
 

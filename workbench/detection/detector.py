@@ -52,25 +52,52 @@ class DetectorOutput:
 class Detector(Protocol):
     """A collision detector: a residual and the envelopes of its uncertainty-induced errors.
 
+    The implementations (:mod:`workbench.detection.detectors`) derive from this class, so that
+    its methods' documentation is theirs.
+
     Attributes
     ----------
     label : str
         The ``detector`` column of every table (``direct-D1``, ``observer-K30`` …).
+    family : str
+        What kind of detector it is, for people (``"direct"``, ``"observer"``): the report's
+        figures and the benchmarks' counts are grouped by it.
     differentiation : str
         Name of the filter of its velocity (and acceleration) estimates.
     formulation : str
         ``"rigid"``, ``"fl1"``, ``"fl2"`` or ``"total-momentum"``.
     lag : MomentumObserver or None
         The first-order lag between τ_ext and the residual (None: the residual follows τ_ext).
+    bounds_from_free_run : bool
+        Whether its thresholds on a collision record take the motion bounds of the
+        collision-free record (the observer's, in the study's comparison), or the record's own.
     error_symbol : str
         How its error terms are written (δτ for the direct residual, δr for the observer).
     """
 
     label: str
+    family: str
     differentiation: str
     formulation: str
     lag: MomentumObserver | None
+    bounds_from_free_run: bool
     error_symbol: str
+
+    def run_label(self, trajectory: str, uncertainty: str) -> str:
+        """The label of this detector's run on a trajectory with a χ* (file names, coverage seeds).
+
+        Parameters
+        ----------
+        trajectory : str
+            The record's trajectory label (``"T1"``).
+        uncertainty : str
+            The χ* label (``"U1"``).
+
+        Returns
+        -------
+        str
+            E.g. ``"T1_U1_D1"``, ``"T1_U1_D1_fl1"``, ``"T1_U1_D1_observer-K30"``.
+        """
 
     def bounds(
         self, model: DynamicModel, record: Recording, settings: AnalysisSettings

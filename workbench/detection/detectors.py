@@ -1,21 +1,21 @@
 """The workbench's detectors, each a :class:`~workbench.detection.detector.Detector`.
 
-The direct residual of a rigid model
-(:class:`RigidResidual`, (16)–(21)), of an elastic one in formulation fl1 or fl2
-(:class:`ElasticResidual`, (22)–(23)), and the generalized-momentum observer
-(:class:`MomentumResidual`).
+The direct residual of a rigid model (:class:`RigidResidual`, (16)–(21)), of an elastic one in
+formulation fl1 or fl2 (:class:`ElasticResidual`, (22)–(23)), and the generalized-momentum
+observer (:class:`MomentumResidual`). Their methods are documented once, on the protocol.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 from filters import DiscreteFilter
+from filters.errors import ModelKindError
 from identification import DynamicModel
 from workbench.detection.bounds import MotionBounds, estimated_bounds
 from workbench.detection.coverage import coverage_rows, observer_coverage_rows
-from workbench.detection.detector import DetectorOutput
+from workbench.detection.detector import Detector, DetectorOutput
 from workbench.detection.elastic import elastic_residual
 from workbench.detection.elastic_envelopes import elastic_envelopes
 from workbench.detection.envelopes import envelopes
@@ -32,8 +32,11 @@ if TYPE_CHECKING:
 
 
 @dataclass(frozen=True)
-class DirectResidual:
+class DirectResidual(Detector):
     """What the direct residuals share: r = τ* − τ_m follows τ_ext without a lag of its own.
+
+    Its coverage rows are :func:`workbench.detection.coverage.coverage_rows`, headed by the
+    label; each record's thresholds take that record's own motion bounds.
 
     Parameters
     ----------
@@ -45,36 +48,18 @@ class DirectResidual:
 
     scheme: DiscreteFilter
     differentiation: str
+    family = "direct"
     lag = None
+    bounds_from_free_run = False
     error_symbol = "δτ"
 
+    def run_label(self, trajectory: str, uncertainty: str) -> str:
+        label = f"{trajectory}_{uncertainty}_{self.differentiation}"
+        return label if self.formulation == "rigid" else f"{label}_{self.formulation}"
+
     def coverage(
-        self,
-        model: DynamicModel,
-        record: Recording,
-        run: DetectorRun,
-        settings: AnalysisSettings,
+        self, model: DynamicModel, record: Recording, run: DetectorRun, settings: AnalysisSettings
     ) -> list[dict]:
-        """Coverage rows of the direct residual's envelopes, headed by the label.
-
-        See :func:`workbench.detection.coverage.coverage_rows`.
-
-        Parameters
-        ----------
-        model : identification.DynamicModel
-            The run's model.
-        record : Recording
-            The co-simulated record of the run.
-        run : DetectorRun
-            This detector's run on ``record``.
-        settings : AnalysisSettings
-            Draws, k, seed and settle samples.
-
-        Returns
-        -------
-        list of dict
-            One row per axis.
-        """
         rows = coverage_rows(model, record, run, settings)
         return [{"detector": self.label} | row for row in rows]
 
@@ -82,6 +67,9 @@ class DirectResidual:
 @dataclass(frozen=True)
 class RigidResidual(DirectResidual):
     """The direct residual r = τ* − τ_m of a rigid model (16)–(17), bounded by (21).
+
+    Its run gives the residual, the error terms (20)–(21) with the truth, and the parametric,
+    differentiation and Coulomb envelopes; its bounds are the joint side's.
 
     Parameters
     ----------
@@ -101,22 +89,6 @@ class RigidResidual(DirectResidual):
     def bounds(
         self, model: DynamicModel, record: Recording, settings: AnalysisSettings
     ) -> MotionBounds:
-        """v_max, a_max from the source of ``settings.bounds_from`` (joint side).
-
-        Parameters
-        ----------
-        model : identification.DynamicModel
-            The rigid model (unused: the bounds come from the record).
-        record : Recording
-            The signals (``q_meas``, and ``q_ref`` or the plant's motion for those sources).
-        settings : AnalysisSettings
-            The bounds' source, sampling time and settle samples.
-
-        Returns
-        -------
-        MotionBounds
-            The joint side's v_max (rad/s) and a_max (rad/s²).
-        """
         return estimated_bounds(record, self.scheme, settings, motor=False)
 
     def run(
@@ -129,28 +101,6 @@ class RigidResidual(DirectResidual):
         bounds: MotionBounds | None = None,
         with_truth: bool = True,
     ) -> DetectorOutput:
-        """Residual (16), error terms (20)–(21) and envelopes of the rigid model.
-
-        Parameters
-        ----------
-        model : identification.DynamicModel
-            The rigid model (true parameters ``base_values``).
-        record : Recording
-            Co-simulated or measured signals.
-        uncertainty : ParameterUncertainty
-            χ* and Σ_χ*.
-        settings : AnalysisSettings
-            κ, k, the bounds' source and the settle samples.
-        bounds : MotionBounds, optional
-            Default: from this record's own estimates.
-        with_truth : bool
-            Also the error terms (simulation only).
-
-        Returns
-        -------
-        DetectorOutput
-            The analysis and its envelopes.
-        """
         analysis = rigid_residual(model, record, uncertainty, self.scheme, with_truth=with_truth)
         states = analysis.states
         bounds = bounds or MotionBounds.of(record, states, None, settings)
@@ -165,6 +115,10 @@ class RigidResidual(DirectResidual):
 class ElasticResidual(DirectResidual):
     """The direct residual of an elastic-joint model: link equation fl1 (22) or summed fl2 (23).
 
+    Its run gives the residual, the error terms with the truth (and K*(δq − δθ) for fl1) and
+    the envelopes (:mod:`workbench.detection.elastic_envelopes`); its bounds are the joint
+    side's and the motor side's, and κ is both encoders' resolution.
+
     Parameters
     ----------
     scheme : filters.DiscreteFilter
@@ -175,7 +129,7 @@ class ElasticResidual(DirectResidual):
         Which equation the residual is written on.
     """
 
-    formulation: str = "fl1"
+    formulation: Literal["fl1", "fl2"] = "fl1"
 
     @property
     def label(self) -> str:
@@ -185,23 +139,6 @@ class ElasticResidual(DirectResidual):
     def bounds(
         self, model: DynamicModel, record: Recording, settings: AnalysisSettings
     ) -> MotionBounds:
-        """v_max, a_max of the joint and of the motor side.
-
-        Parameters
-        ----------
-        model : identification.DynamicModel
-            The elastic model (unused: the bounds come from the record).
-        record : Recording
-            The signals (``q_meas``, ``theta_meas``; ``q_ref`` or the plant's motion for those
-            sources).
-        settings : AnalysisSettings
-            The bounds' source, sampling time and settle samples.
-
-        Returns
-        -------
-        MotionBounds
-            v_max (rad/s) and a_max (rad/s²) of both sides.
-        """
         return estimated_bounds(record, self.scheme, settings, motor=True)
 
     def run(
@@ -214,28 +151,6 @@ class ElasticResidual(DirectResidual):
         bounds: MotionBounds | None = None,
         with_truth: bool = True,
     ) -> DetectorOutput:
-        """Residual, error terms (22)–(23) and envelopes of the elastic formulation.
-
-        Parameters
-        ----------
-        model : identification.DynamicModel
-            The elastic model.
-        record : Recording
-            Signals with both encoders (``q_meas``, ``theta_meas``).
-        uncertainty : ParameterUncertainty
-            χ* and Σ_χ*.
-        settings : AnalysisSettings
-            κ (both encoders), k, the bounds' source and the settle samples.
-        bounds : MotionBounds, optional
-            Default: from this record's own estimates.
-        with_truth : bool
-            Also the error terms and K*(δq − δθ).
-
-        Returns
-        -------
-        DetectorOutput
-            The analysis and its envelopes.
-        """
         analysis, states, position = elastic_residual(
             model, record, uncertainty, self.scheme, self.formulation, with_truth=with_truth
         )
@@ -249,8 +164,15 @@ class ElasticResidual(DirectResidual):
 
 
 @dataclass(frozen=True)
-class MomentumResidual:
+class MomentumResidual(Detector):
     """The generalized-momentum observer's residual (:mod:`workbench.detection.momentum`).
+
+    Its run gives the observer's residual, its error terms with the truth and its envelopes
+    (:mod:`workbench.detection.momentum_envelopes`); its bounds are those of the estimated
+    motion (and of the motor for elastic joints); on a collision record its thresholds take
+    the collision-free record's bounds. Its coverage rows are
+    :func:`workbench.detection.coverage.observer_coverage_rows`, headed by the run's labels,
+    the draws' seed derived from the run's label.
 
     Parameters
     ----------
@@ -261,13 +183,15 @@ class MomentumResidual:
     differentiation : str
         The filter's name in the tables.
     elastic : bool
-        Total link and motor momentum (elastic joints).
+        Total link and motor momentum (elastic joints); the model it runs on must agree.
     """
 
     observer: MomentumObserver
     scheme: DiscreteFilter
     differentiation: str
     elastic: bool = False
+    family = "observer"
+    bounds_from_free_run = True
     error_symbol = "δr"
 
     @property
@@ -285,25 +209,15 @@ class MomentumResidual:
         """The observer itself: r follows τ_ext through its first-order lag."""
         return self.observer
 
+    def run_label(self, trajectory: str, uncertainty: str) -> str:
+        label = f"{trajectory}_{uncertainty}_{self.differentiation}"
+        if self.elastic:
+            label = f"{label}_{self.formulation}"
+        return f"{label}_{self.label}"
+
     def bounds(
         self, model: DynamicModel, record: Recording, settings: AnalysisSettings
     ) -> MotionBounds:
-        """v_max, a_max of the estimated motion (and of the motor for elastic joints).
-
-        Parameters
-        ----------
-        model : identification.DynamicModel
-            Rigid or elastic model (``model.elastic`` selects the motor side).
-        record : Recording
-            The signals (``q_meas``, and ``theta_meas`` for elastic joints).
-        settings : AnalysisSettings
-            The bounds' source, sampling time and settle samples.
-
-        Returns
-        -------
-        MotionBounds
-            v_max (rad/s) and a_max (rad/s²) per side.
-        """
         return estimated_bounds(record, self.scheme, settings, motor=model.elastic)
 
     def run(
@@ -316,29 +230,11 @@ class MomentumResidual:
         bounds: MotionBounds | None = None,
         with_truth: bool = True,
     ) -> DetectorOutput:
-        """The observer's residual, its error terms and its envelopes.
-
-        Parameters
-        ----------
-        model : identification.DynamicModel
-            Rigid or elastic model.
-        record : Recording
-            Co-simulated or measured signals.
-        uncertainty : ParameterUncertainty
-            χ* and Σ_χ*.
-        settings : AnalysisSettings
-            κ, k and the bounds' source.
-        bounds : MotionBounds, optional
-            Default: from this record (the study passes the collision-free record's to every
-            gain and to the collision record).
-        with_truth : bool
-            Also the error terms (simulation only).
-
-        Returns
-        -------
-        DetectorOutput
-            The analysis and its envelopes.
-        """
+        if model.elastic != self.elastic:
+            raise ModelKindError(
+                f"{self.label}: its formulation is {self.formulation!r}, but the model of "
+                f"{model.robot.name!r} is {'elastic' if model.elastic else 'rigid'}"
+            )
         bounds = bounds or self.bounds(model, record, settings)
         analysis = observer_residual(
             model, record, uncertainty, self.scheme, self.observer, with_truth=with_truth
@@ -354,33 +250,8 @@ class MomentumResidual:
         return DetectorOutput(analysis, env)
 
     def coverage(
-        self,
-        model: DynamicModel,
-        record: Recording,
-        run: DetectorRun,
-        settings: AnalysisSettings,
+        self, model: DynamicModel, record: Recording, run: DetectorRun, settings: AnalysisSettings
     ) -> list[dict]:
-        """Coverage rows of the observer's envelopes, headed by the run's labels.
-
-        See :func:`workbench.detection.coverage.observer_coverage_rows`; the draws' seed derives
-        from the run's label.
-
-        Parameters
-        ----------
-        model : identification.DynamicModel
-            The run's model.
-        record : Recording
-            The co-simulated record of the run.
-        run : DetectorRun
-            This detector's run on ``record`` (its analysis and envelopes are reused).
-        settings : AnalysisSettings
-            Draws, k, seed and settle samples.
-
-        Returns
-        -------
-        list of dict
-            One row per axis.
-        """
         head = {
             "trajectory": run.trajectory,
             "uncertainty": run.uncertainty,

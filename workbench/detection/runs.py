@@ -69,11 +69,8 @@ class DetectorRun:
 
     @property
     def label(self) -> str:
-        """The run's label: ``"T1_U1_D1"``, ``…_fl1`` (elastic), ``…_observer-K30`` (observer)."""
-        label = f"{self.trajectory}_{self.uncertainty}_{self.differentiation}"
-        if self.formulation != "rigid":
-            label = f"{label}_{self.formulation}"
-        return label if self.detector.lag is None else f"{label}_{self.detector.label}"
+        """The run's label (:meth:`Detector.run_label`), e.g. ``"T1_U1_D1_observer-K30"``."""
+        return self.detector.run_label(self.trajectory, self.uncertainty)
 
     def signals(self) -> pd.DataFrame:
         """Residual, error terms and envelopes in one table (design.md column names).

@@ -77,8 +77,9 @@ def paired_runs(
 ) -> list[PairedRun]:
     """Residuals and adaptive thresholds of every detector on both records.
 
-    A detector with a lag (the observer) bounds the motion of both records by the
-    collision-free record's estimated motion; the direct residual bounds each record by its own.
+    A detector whose ``bounds_from_free_run`` is set (the observer) bounds the motion of both
+    records by the collision-free record's estimated motion; the direct residual bounds each
+    record by its own.
 
     Parameters
     ----------
@@ -101,7 +102,7 @@ def paired_runs(
     runs = []
     for detector in detectors:
         bounds = None
-        if detector.lag is not None:
+        if detector.bounds_from_free_run:
             bounds = detector.bounds(model, free_record, settings)
         outputs = [
             detector.run(model, record, uncertainty, settings, bounds=bounds, with_truth=False)
@@ -224,7 +225,7 @@ def compare_detectors(
             for row in comparison_rows(run, timepts, collisions, skip, deadline=deadline)
         ]
     )
-    direct = tuple(d.label for d in detectors if d.lag is None)
+    direct = tuple(d.label for d in detectors if d.family == "direct")
     verdicts = comparison_verdicts(table, direct)
     return DetectorComparison(table=table, verdicts=verdicts, runs=tuple(runs))
 

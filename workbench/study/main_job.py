@@ -80,7 +80,7 @@ def _plotted(run: DetectorRun, config: StudyConfig) -> bool:
     """Every direct run is plotted; the observer's only on the collision scenario's trajectory
     and uncertainty (one figure pair per gain, not per configuration)."""
     scenario = config.collision
-    if run.detector.lag is None:
+    if run.detector.family == "direct":
         return True
     return (run.trajectory, run.uncertainty) == (scenario.trajectory, scenario.uncertainty)
 

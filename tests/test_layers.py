@@ -49,7 +49,9 @@ def _imports(path: Path) -> list[tuple[int, str]]:
     for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
         if isinstance(node, ast.Import):
             found += [(node.lineno, alias.name) for alias in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+        elif isinstance(node, ast.ImportFrom) and node.level > 0:
+            found.append((node.lineno, "." * node.level + (node.module or "")))
+        elif isinstance(node, ast.ImportFrom) and node.module:
             found.append((node.lineno, node.module))
             found += [(node.lineno, f"{node.module}.{alias.name}") for alias in node.names]
     return found
@@ -79,6 +81,8 @@ def test_packages_import_only_the_layers_below(package):
     for path in _files(package):
         for line, name in _imports(path):
             top = name.split(".")[0]
+            if name.startswith("."):
+                wrong.append(f"{path.relative_to(ROOT)}:{line} relative import (absolute only)")
             if top in PACKAGES and top != package and top not in PACKAGES[package]:
                 wrong.append(f"{path.relative_to(ROOT)}:{line} imports {name}")
             if top == "fmpy" and package != "fmus":
@@ -105,7 +109,10 @@ def test_workbench_stages_import_downward():
 def test_the_check_sees_a_wrong_import(tmp_path):
     """The reader finds an upward import (the test above cannot pass vacuously)."""
     module = tmp_path / "bad.py"
-    module.write_text("def f():\n    from workbench.study.run import run_study\n")
+    module.write_text(
+        "def f():\n    from workbench.study.run import run_study\nfrom ..study import run\n"
+    )
     assert (2, "workbench.study.run.run_study") in _imports(module)
+    assert (3, "..study") in _imports(module)
     assert _stage("workbench.study.run.run_study") == "workbench.study"
     assert STAGES[_stage("workbench.study.run")] > STAGES[_stage("workbench.detection.settings")]

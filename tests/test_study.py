@@ -178,6 +178,8 @@ def test_study_command_writes_the_tables(tmp_path, small_config, capsys):
         ("[study]\nspeed = -0.5\n", r"study\.speed = -0\.5 must be positive"),
         ("[study]\nobserver_gains = [inf]\n", r"study\.observer_gains: inf must be a positive"),
         ("[study]\nobserver_gains = [10.0, 10.0]\n", r"\[10\.0, 10\.0\] repeats a value"),
+        ('[study]\ntrajectories = ["T1", "T1"]\n', r"study\.trajectories: \['T1', 'T1'\] repeats"),
+        ('[study]\nuncertainties = ["U1", "U1"]\n', r"study\.uncertainties: .* repeats a value"),
         ("[study]\ndetection_deadline = 1e-9\n", r"shorter than one sample \(ts = 0\.001 s\)"),
         ('[study]\nobserver_form = "euler"\nobserver_gains = [1500.0]\n', r"pole at -0\.5"),
         ('[study]\nobserver_form = "rk4"\n', r"study\.observer_form = 'rk4': 'rk4' is not one of"),

@@ -252,6 +252,8 @@ def _check_value(value, spec: Field, path: str, source: str):
         raise ConfigError(f"{source}: {path} = {value!r} must be finite")
     if spec.minimum is not None and isinstance(accepted, int | float) and accepted < spec.minimum:
         raise ConfigError(f"{source}: {path} = {value!r} must be ≥ {spec.minimum}")
+    if isinstance(accepted, list) and _repeats(accepted):
+        raise ConfigError(f"{source}: {path}: {accepted!r} repeats a value")
     if spec.choices is not None:
         items = accepted if isinstance(accepted, list) else [accepted]
         for item in items:
@@ -261,6 +263,12 @@ def _check_value(value, spec: Field, path: str, source: str):
                     f"{', '.join(map(repr, spec.choices))}"
                 )
     return accepted
+
+
+def _repeats(items: list) -> bool:
+    """Whether a list of plain values holds one twice (a repeated run or row, never meant)."""
+    plain = [item for item in items if isinstance(item, str | int | float)]
+    return len(set(plain)) != len(plain)
 
 
 def read_table(

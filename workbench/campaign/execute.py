@@ -12,15 +12,15 @@ from pathlib import Path
 
 from fmus import VariableMap
 from identification import DynamicModel, Robot, load_robot
-from identification.estimate import Estimate
 from workbench.blas import fixed_blas_threads
 from workbench.campaign.runs import CampaignRun, PlantSpec, RunRows
 from workbench.detection.runs import run_detector
-from workbench.detection.uncertainty import ParameterUncertainty, uncertainty_from_estimate
+from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.runs import plant_for, simulate_trajectory
 from workbench.study.configuration import (
     direct_detector,
     draw_parameters,
+    estimate_parameters,
     observer_detectors,
     summary_rows,
 )
@@ -71,7 +71,7 @@ def build_plant(plant: PlantSpec) -> tuple[Path, VariableMap | None]:
 
 def _parameters(run: CampaignRun, model: DynamicModel) -> ParameterUncertainty:
     if run.uncertainty is None:
-        return uncertainty_from_estimate(Estimate.load(run.settings.estimate), label="estimate")
+        return estimate_parameters(run.settings.estimate, model, "estimate")
     return draw_parameters(run.uncertainty, model, run.seed)
 
 

@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from workbench.study.run import run_study
 
     config = StudyConfig.from_file(args.config) if args.config else StudyConfig()
-    overrides = {key: getattr(args, key) for key in ("robot", "seed") if getattr(args, key)}
+    overrides = {k: getattr(args, k) for k in ("robot", "seed") if getattr(args, k) is not None}
     config = replace(config, **overrides)
     bar = ProgressBar(quiet=args.quiet)
     try:

@@ -8,7 +8,6 @@ of the wrong type or range are refused with the key's path and the accepted valu
 from __future__ import annotations
 
 import tomllib
-from dataclasses import asdict
 from pathlib import Path
 
 from filters.errors import ConfigError
@@ -154,23 +153,3 @@ def _value(value, accepted: tuple, key: str, where: str):
         bound = "> 0" if key in _POSITIVE else "≥ 0"
         raise ConfigError(f"{where} = {value!r}: must be {bound}")
     return value
-
-
-def options_as_dict(options: IdentifyOptions) -> dict:
-    """The options as plain JSON-friendly values (paths as strings).
-
-    Parameters
-    ----------
-    options : IdentifyOptions
-        The options.
-
-    Returns
-    -------
-    dict
-        Field → value, ``conditioning`` as a nested dict.
-    """
-    data = asdict(options)
-    for key in ("data", "validation_data"):
-        data[key] = None if data[key] is None else str(data[key])
-    data["conditioning"]["derivative"] = str(data["conditioning"]["derivative"])
-    return data

@@ -233,16 +233,6 @@ class StudyConfig:
         known = {"U1": U1, "U2": U2} | {u.name: u for u in self.extra_uncertainties}
         return None if name == "estimate" else known[name]
 
-    def uncertainty_configurations(self) -> dict[str, UConfiguration | None]:
-        """The U-configurations of :attr:`uncertainties`.
-
-        Returns
-        -------
-        dict
-            Name → :meth:`uncertainty_configuration`.
-        """
-        return {name: self.uncertainty_configuration(name) for name in self.uncertainties}
-
     def filters(self) -> dict[str, DiscreteFilter]:
         """The differentiation filters of :attr:`differentiations`.
 

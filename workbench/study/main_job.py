@@ -73,7 +73,7 @@ def config_from_text(text: str, *, source: str) -> StudyConfig:
 
 def _settled(result: StudyResult) -> slice:
     """The samples after the settle time (the start-up transient would hide everything else)."""
-    return slice(result.config.analysis().settle_samples, None)
+    return result.config.analysis().window
 
 
 def _plotted(run: DetectorRun, config: StudyConfig) -> bool:

@@ -132,6 +132,7 @@ def plant_sources(
             work_sizes=terms.work_sizes,
             motor_inertia=terms.motor_inertia,
             stiffness=terms.stiffness,
+            coulomb=terms.coulomb,
             fault_injection=fault_injection,
             fmi_version=fmi_version,
             array_variables=array_variables,
@@ -221,7 +222,8 @@ def build_plant_fmu(
     """Build (or take from the cache) the FMI 2.0 (or 3.0) co-simulation FMU of a robot's plant.
 
     The plant integrates the rigid model (1) or the elastic-joint model (2)–(3), with viscous
-    and Coulomb friction, by classical RK4 with ``substeps`` steps per communication step.
+    and stick–slip Coulomb friction (:mod:`fmus.wrapper_source`), by classical RK4 with
+    ``substeps`` steps per communication step, the stops of the axes located inside the step.
 
     Parameters
     ----------

@@ -13,11 +13,16 @@ import numpy as np
 
 
 def simulate_open_loop(
-    path: str | Path, *, stop_time: float, ts: float, output_interval: float
+    path: str | Path,
+    *,
+    stop_time: float,
+    ts: float,
+    output_interval: float,
+    start_values: dict[str, float] | None = None,
 ) -> np.ndarray:
     """Simulate an FMU open loop with :func:`fmpy.simulate_fmu`, from its start values.
 
-    The inputs keep their start values, nothing is set (``start_values={}``); fmpy validates
+    The inputs keep their start values (the FMU's, or ``start_values``); fmpy validates
     the FMU, instantiates, initializes and steps it, recording every output. Like every fmpy
     load, it changes the process's working directory while it runs (not thread-safe).
 
@@ -31,6 +36,8 @@ def simulate_open_loop(
         Communication step (s), fmpy's ``step_size``.
     output_interval : float
         Interval between recorded samples (s).
+    start_values : dict of str to float, optional
+        Start values by variable name (inputs are then held at them); none by default.
 
     Returns
     -------
@@ -42,7 +49,7 @@ def simulate_open_loop(
         stop_time=stop_time,
         step_size=ts,
         output_interval=output_interval,
-        start_values={},
+        start_values=dict(start_values or {}),
     )
 
 

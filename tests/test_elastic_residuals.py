@@ -35,15 +35,20 @@ def elastic_run(elastic_model):
 
 @pytest.mark.parametrize("formulation", ["fl1", "fl2"])
 def test_residual_is_external_torque_plus_error_terms(elastic_model, elastic_run, formulation):
-    """r = τ_ext + δτ + δτ_Coulomb exactly (the plant is the model; 1e-9 N·m), and with exact
-    parameters the parametric part vanishes (1e-12)."""
+    """r = τ_ext + δτ + δτ_Coulomb exactly (the plant is the model; 1e-9 N·m) on the rows where
+    every joint and motor slides, and with exact parameters the parametric part vanishes
+    (1e-12). The plant's Coulomb friction sticks (:mod:`fmus.wrapper_source`): on a row with
+    an axis at rest it is the holding torque within ±F_s, not the model's F_s sign(0) = 0, so
+    those rows (a few percent here) are left out of the identity."""
     uncertainty = draw_uncertainty(U1, elastic_model.base_names, elastic_model.base_values, seed=2)
     analysis, _, _ = elastic_residual(
         elastic_model, elastic_run, uncertainty, filter_by_name("D1"), formulation
     )
+    sliding = np.all(elastic_run.qd != 0.0, axis=1) & np.all(elastic_run.thetad != 0.0, axis=1)
+    assert sliding.mean() > 0.5
     np.testing.assert_allclose(
-        analysis.residual,
-        elastic_run.tau_ext + analysis.exact_error + analysis.coulomb_error,
+        analysis.residual[sliding],
+        (elastic_run.tau_ext + analysis.exact_error + analysis.coulomb_error)[sliding],
         rtol=0,
         atol=1e-9,
     )

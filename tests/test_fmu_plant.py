@@ -41,6 +41,21 @@ def torque_sequence(n_steps: int, n: int) -> np.ndarray:
     )
 
 
+SLIDING_OFFSET = np.array([25.0, 60.0, 25.0, 25.0, 25.0, 25.0])
+"""N·m added to the torques of the equivalence tests: beyond every axis's F_s + |G| + noise and
+the reaction of the other axes (axis 2 of the rigid tx40 stays stuck under 25 N·m while axis 3
+accelerates), so that each axis breaks away in step 0 and keeps sliding one way. The plant
+sticks and stops (stick-slip Coulomb friction, :mod:`fmus.wrapper_source`); the model's
+F_s sign(q̇) is the plant only while every axis slides, so the equivalence is checked from a
+row where all slide."""
+
+
+def assert_all_sliding(velocities):
+    """Precondition of an equivalence window: no velocity is zero or changes sign in it."""
+    signs = np.sign(velocities)
+    assert np.all(signs != 0) and np.all(signs == signs[0])
+
+
 def rk4(f, x, h):
     """One classical Runge–Kutta step of x' = f(x)."""
     k1 = f(x)
@@ -72,31 +87,39 @@ def test_fmu_passes_fmpy_validation(plant_fmus, kind):
 
 def test_rigid_open_loop_equals_forward_dynamics_with_rk4(plant_fmus):
     """Reference: DynamicModel.forward_dynamics (numpy LU solve) integrated by the same RK4 in
-    Python, inputs held over each step. Tolerance 1e-9 relative over 150 steps: rounding only
-    (Cholesky vs LU, X- vs χ-substituted expressions differ by ~1e-15 per evaluation)."""
+    Python, inputs held over each step. Tolerance 1e-9 relative over 149 steps: rounding only
+    (Cholesky vs LU, X- vs χ-substituted expressions differ by ~1e-15 per evaluation).
+    Since the plant sticks, the torques carry SLIDING_OFFSET and the comparison starts at row 1,
+    from the plant's state there (in step 0 the plant breaks away with friction +F_s from the
+    first stage, the model's sign(0) = 0 gives none)."""
     model = DynamicModel(load_robot("tx40"), evaluation="mapped")
-    tau = torque_sequence(150, 6)
+    tau = torque_sequence(150, 6) + SLIDING_OFFSET
     outputs, _ = run_fmu(plant_fmus["rigid"], tau)
-    x = np.concatenate([Q0, np.zeros(6)])
+    assert_all_sliding(outputs[1:, 6:12])
+    x = outputs[1, :12].copy()
     expected = [x]
-    for u in tau:
+    for u in tau[1:]:
         x = rk4(
             lambda s, u=u: np.concatenate([s[6:], model.forward_dynamics(s[:6], s[6:], u)]), x, TS
         )
         expected.append(x)
     expected = np.array(expected)
-    assert_allclose(outputs[:, :12], expected, rtol=1e-9, atol=1e-12)
+    assert_allclose(outputs[1:, :12], expected, rtol=1e-9, atol=1e-12)
     assert np.ptp(expected[:, :6], axis=0).min() > 1e-4  # every axis moves
 
 
 def test_elastic_open_loop_equals_forward_dynamics_with_rk4(plant_fmus):
     """Reference: the elastic model (2)–(3) of DynamicModel (link_torque, motor_torque, M),
-    RK4 with the FMU's 8 substeps, from the FMU's static equilibrium θ0 = q0 + K⁻¹G(q0).
-    Tolerance 1e-8 relative over 100 steps: rounding only."""
+    RK4 with the FMU's 8 substeps. Tolerance 1e-8 relative over 50 steps: rounding only.
+    Since the plant sticks (axis 2 goes through stick-slip until row ~45), the motor torques
+    carry SLIDING_OFFSET and the comparison starts at row 50 from the plant's state there, where
+    every joint and motor slides one way; the static equilibrium θ0 = q0 + K⁻¹G(q0) is checked
+    on row 0."""
     model = DynamicModel(load_robot("tx40-elastic"), elastic=True, evaluation="mapped")
-    tau_m = torque_sequence(100, 6)
+    tau_m = torque_sequence(100, 6) + SLIDING_OFFSET
     tau_ext = 0.5 * torque_sequence(100, 6)[::-1]
     outputs, driver = run_fmu(plant_fmus["elastic"], tau_m, tau_ext=tau_ext, elastic=True)
+    start = 50
     stiffness = np.array([1e5, 1e5, 5e4, 1.5e4, 1.5e4, 6e3])
     theta0 = Q0 + model.link_torque(Q0, np.zeros(6), np.zeros(6), Q0) / stiffness
 
@@ -113,26 +136,32 @@ def test_elastic_open_loop_equals_forward_dynamics_with_rk4(plant_fmus):
         thdd = (tm - model.motor_torque(q, th, thd, zeros)) / inertia
         return np.concatenate([qd, qdd, thd, thdd])
 
-    x = np.concatenate([Q0, np.zeros(6), theta0, np.zeros(6)])
+    q, qd, th, thd = (driver.columns(b) for b in ("q", "qd", "theta", "thetad"))
+    got = np.hstack([outputs[:, q], outputs[:, qd], outputs[:, th], outputs[:, thd]])
+    assert_allclose(got[0, 12:18], theta0, rtol=1e-12)
+    assert_all_sliding(np.hstack([got[start:, 6:12], got[start:, 18:]]))
+    x = got[start].copy()
     expected = [x]
-    for tm, te in zip(tau_m, tau_ext, strict=True):
+    for tm, te in zip(tau_m[start:], tau_ext[start:], strict=True):
         for _ in range(8):
             x = rk4(lambda s, tm=tm, te=te: f(s, tm, te), x, TS / 8)
         expected.append(x)
     expected = np.array(expected)
-    q, qd, th, thd = (driver.columns(b) for b in ("q", "qd", "theta", "thetad"))
-    got = np.hstack([outputs[:, q], outputs[:, qd], outputs[:, th], outputs[:, thd]])
-    assert_allclose(got, expected, rtol=1e-8, atol=1e-11)
+    assert_allclose(got[start:], expected, rtol=1e-8, atol=1e-11)
 
 
 def test_qdd_output_is_the_acceleration_of_the_applied_torque(plant_fmus):
     """Direct feedthrough: qdd[k] = q̈(q_k, q̇_k, τ_k), checked against inverse dynamics
-    τ = M q̈ + C q̇ + G + τ_f of (1) to 1e-9 N·m (rounding of a 6×6 solve)."""
+    τ = M q̈ + C q̇ + G + τ_f of (1) to 1e-9 N·m (rounding of a 6×6 solve), on the rows where
+    every axis slides (torques with SLIDING_OFFSET, rows 1…49; on row 0 the plant is at rest and
+    breaks away, where τ_f = F_s sign(0) = 0 of the model is not the plant's friction)."""
     model = DynamicModel(load_robot("tx40"), evaluation="mapped")
-    tau = torque_sequence(50, 6)
+    tau = torque_sequence(50, 6) + SLIDING_OFFSET
     outputs, _ = run_fmu(plant_fmus["rigid"], tau)
-    torque = model.inverse_dynamics(outputs[:50, :6], outputs[:50, 6:12], outputs[:50, 12:18])
-    assert_allclose(torque, tau, atol=1e-9)
+    rows = slice(1, 50)
+    assert_all_sliding(outputs[rows, 6:12])
+    torque = model.inverse_dynamics(outputs[rows, :6], outputs[rows, 6:12], outputs[rows, 12:18])
+    assert_allclose(torque, tau[rows], atol=1e-9)
 
 
 def test_state_get_and_set_replays_a_trajectory_exactly(plant_fmus):
@@ -266,21 +295,27 @@ def test_ctypes_path_steps_exactly_like_the_compiled_stepper(plant_fmus, monkeyp
 
 
 def test_open_loop_peer_agrees_with_the_driver(plant_fmus):
-    """fmpy's own master (:func:`fmus.simulate_open_loop`) against the driver, zero torque from
-    rest at q = 0; reference: the driver's run. fmpy steps by t_k+1 − t_k, which differs from
-    ts by rounding, so the two agree to rounding only: measured 7e-18 rad over 0.2 s, tolerance
-    1e-12 rad."""
+    """fmpy's own master (:func:`fmus.simulate_open_loop`) against the driver, a constant torque
+    beyond friction from rest at q = 0 (zero torque would leave the sticking plant at rest);
+    reference: the driver's run. fmpy steps by t_k+1 − t_k, which differs from ts by rounding,
+    so the two agree to rounding only: tolerance 1e-12 rad over 0.2 s."""
     n_steps = 200
+    torque = np.array([9.0, -9.0, 8.0, 3.0, -4.0, 2.5])  # N·m, beyond each F_s + |G(0)|
     records = simulate_open_loop(
-        plant_fmus["rigid"], stop_time=n_steps * TS, ts=TS, output_interval=TS
+        plant_fmus["rigid"],
+        stop_time=n_steps * TS,
+        ts=TS,
+        output_interval=TS,
+        start_values={f"tau_m[{j + 1}]": value for j, value in enumerate(torque)},
     )
     with FMUDriver(plant_fmus["rigid"], n_steps=n_steps, ts=TS) as driver:
+        driver.inputs[:, :6] = torque
         for k in range(n_steps):
             driver.step(k)
         q = driver.outputs[:, driver.columns("q")]
     assert_allclose(records["time"], np.arange(n_steps + 1) * TS, rtol=0, atol=1e-15)
     peer = np.column_stack([records[f"q[{j}]"] for j in range(1, 7)])
-    assert np.abs(q).max() > 1e-3  # the arm falls under gravity: the comparison is not trivial
+    assert np.abs(q[-1]).min() > 1e-3  # every axis moves: the comparison is not trivial
     assert_allclose(peer, q, rtol=0, atol=1e-12)
 
 

@@ -105,13 +105,16 @@ def test_collisions_well_below_the_threshold_go_unseen_well_above_are_detected(s
     """1 N·m for 0.3 s on each axis in turn. Where the threshold at the collision is ≤ 0.6 N·m
     the collision is detected; where it is ≥ 1.8 N·m it is not (at the onset the residual
     overshoots to about twice the step while the filtered acceleration lags, so "well above"
-    means more than twice the amplitude)."""
+    means more than twice the amplitude). "Well above" is judged on the minimum detectable
+    amplitude as well: since the plant sticks, an axis may be at rest when its collision starts,
+    and the observer's adaptive threshold, high at that instant (measured 1.87 N·m on axis 5),
+    falls once the axis moves, so the 1 N·m is then seen (min_detectable 0.29 N·m)."""
     table = small_study.collision
     assert list(table.columns[:2]) == ["axis", "amplitude"]
     assert set(table["detector"]) == {"direct-D1", "observer-K30"} and len(table) == 2 * 6
     assert set(COLLISION_COLUMNS) <= set(table.columns)
     low = table["threshold_at_collision"] <= 0.6
-    high = table["threshold_at_collision"] >= 1.8
+    high = (table["threshold_at_collision"] >= 1.8) & (table["min_detectable"] >= 1.8)
     assert low.any() and high.any()  # the scenario has both kinds on tx40
     assert table.loc[low, "detected"].all()
     assert not table.loc[high, "detected"].any()

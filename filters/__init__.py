@@ -2,7 +2,8 @@
 
 A leaf of the project's layers: imports no other package of the project.
 
-- :mod:`filters.discrete`: the filter record G(z) and its causal batch application.
+- :mod:`filters.discrete`: the filter record G(z), its powers and state space;
+  :mod:`filters.application`: its causal batch application.
 - :mod:`filters.streaming`: the same application sample by sample, with kept state.
 - :mod:`filters.schemes`: D1 (11), D2 (12), the backward difference, user filters, configs.
 - :mod:`filters.continuous`: bilinear equivalents H(s) and frequency responses.
@@ -12,6 +13,12 @@ A leaf of the project's layers: imports no other package of the project.
 - :mod:`filters.config`: user filters from a TOML file.
 """
 
+from filters.application import (
+    InitialState,
+    acceleration_from_position,
+    apply_filter,
+    velocity_from_position,
+)
 from filters.bounds import (
     DerivativeBounds,
     ResponseKind,
@@ -27,14 +34,7 @@ from filters.continuous import (
     transfer_function_response,
     warped_pulsation,
 )
-from filters.discrete import (
-    DiscreteFilter,
-    InitialState,
-    acceleration_from_position,
-    apply_filter,
-    state_space,
-    velocity_from_position,
-)
+from filters.discrete import DiscreteFilter, state_space
 from filters.frequency import FrequencyResponse, frequency_response
 from filters.noise import (
     ClosedFormGains,

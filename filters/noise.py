@@ -17,7 +17,8 @@ import numpy.typing as npt
 import pandas as pd
 from scipy import linalg
 
-from filters.discrete import DiscreteFilter, apply_filter, check_passes, state_space
+from filters.application import apply_filter
+from filters.discrete import DiscreteFilter, check_passes, state_space
 from filters.errors import ConfigError
 
 

@@ -5,14 +5,8 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from filters.discrete import (
-    DiscreteFilter,
-    InitialState,
-    check_initial,
-    check_passes,
-    state_space,
-    steady_state,
-)
+from filters.application import InitialState, check_initial
+from filters.discrete import DiscreteFilter, check_passes, state_space, steady_state
 from filters.errors import DimensionError, NumericalError
 
 
@@ -20,7 +14,7 @@ class FilterStepper:
     """Sample-by-sample application of G(z)^passes with kept state.
 
     Feeding x[0], x[1], … one at a time to :meth:`step` gives the same outputs as
-    :func:`~filters.discrete.apply_filter` on the whole array with the same ``passes`` and
+    :func:`~filters.application.apply_filter` on the whole array with the same ``passes`` and
     ``initial`` (to rounding: both run the transposed direct form II recursion of
     :func:`~filters.discrete.state_space`).
 
@@ -31,7 +25,8 @@ class FilterStepper:
     passes : int, optional
         1 for velocity, 2 for acceleration estimates.
     initial : {"hold", "zero"}, optional
-        How the state is started at the first sample, as in :func:`~filters.discrete.apply_filter`.
+        How the state is started at the first sample, as in
+        :func:`~filters.application.apply_filter`.
     """
 
     def __init__(

@@ -172,7 +172,7 @@ def with_key_docs(record: type) -> type:
             spec = item.metadata[_KEY]
             kinds = spec.kind if isinstance(spec.kind, tuple) else (spec.kind,)
             kind = " or ".join(k.__name__ for k in kinds)
-            entries.append(f"{item.name} : {kind}\n    {spec.doc}")
+            entries.append(f"{item.name} : {kind}\n    {_doc_with_choices(spec)}")
         elif _TABLE in item.metadata:
             sub, doc = item.metadata[_TABLE]
             entries.append(f"{item.name} : {sub.__name__}\n    {doc}")
@@ -185,6 +185,13 @@ def with_key_docs(record: type) -> type:
         else (f"{text}\n\nParameters\n----------\n{listed}\n")
     )
     return record
+
+
+def _doc_with_choices(spec: Field) -> str:
+    """A key's doc, with its accepted values when it has a short list of them."""
+    if spec.choices is None or len(spec.choices) > 4:
+        return spec.doc
+    return f"{spec.doc}: {' | '.join(_toml_value(c) for c in spec.choices)}"
 
 
 def _toml_value(value: Any) -> str:
@@ -219,7 +226,7 @@ def commented_table(record: type, path: str) -> str:
     width = max(len(f"{item.name} = {_toml_value(item.default)}") for item in keys)
     for item in keys:
         assignment = f"{item.name} = {_toml_value(item.default)}"
-        lines.append(f"{assignment:<{width}}  # {item.metadata[_KEY].doc}")
+        lines.append(f"{assignment:<{width}}  # {_doc_with_choices(item.metadata[_KEY])}")
     for item in fields(record):
         if _TABLE in item.metadata:
             sub, doc = item.metadata[_TABLE]

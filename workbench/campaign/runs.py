@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from filters import DiscreteFilter
-from workbench.detection.observer import MomentumObserver
+from workbench.detection.observer import MomentumObserver, ObserverForm
 from workbench.detection.settings import AnalysisSettings, BoundsSource, settle_samples
 from workbench.detection.uncertainty import UConfiguration
 from workbench.simulation.runs import SimulationSettings
@@ -110,7 +110,7 @@ class RunSettings:
     estimate: str
     coverage: bool
     observer_gains: tuple[float, ...]
-    observer_form: str
+    observer_form: ObserverForm
 
     @classmethod
     def of(cls, study: StudyConfig, *, coverage: bool, observer_gains: tuple[float, ...]):

@@ -17,6 +17,7 @@ A bound that does not hold is a finding to show: the rates are reported as measu
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,6 +31,9 @@ from workbench.detection.residuals import coulomb_indices
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty, derived_seed
 from workbench.simulation.recording import Recording
+
+if TYPE_CHECKING:
+    from workbench.detection.runs import DetectorRun
 
 DRAW_CHUNK = 50
 
@@ -81,7 +85,7 @@ def true_regressor(
 
 
 def parametric_excursions(
-    model: DynamicModel, record: Recording, run, *, draws: int, seed: int, skip: int
+    model: DynamicModel, record: Recording, run: DetectorRun, *, draws: int, seed: int, skip: int
 ) -> dict[str, np.ndarray]:
     """Per axis: fraction of samples and of trajectories where |φ δχ| > k σ_p, over ``draws``.
 
@@ -163,7 +167,7 @@ def excursion_rates(
 
 
 def coverage_rows(
-    model: DynamicModel, record: Recording, run, settings: AnalysisSettings
+    model: DynamicModel, record: Recording, run: DetectorRun, settings: AnalysisSettings
 ) -> list[dict]:
     """Rows of the coverage table for one direct-residual run, one per axis.
 

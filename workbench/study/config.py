@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 from filters import DiscreteFilter, load_filter_config
 from filters.errors import ConfigError
@@ -39,6 +39,7 @@ from workbench.study.validation import (
     read_extra_uncertainties,
 )
 
+ModelKind = Literal["rigid", "elastic"]
 BUILT_IN_FILTERS = ("D1", "D2", "backward")
 TRAJECTORY_NAMES = tuple(PAPER_TRAJECTORIES)
 
@@ -71,13 +72,14 @@ class StudyConfig:
     """
 
     robot: str = setting("tx40", "catalog name (workbench robots) or a robot file (TOML)")
-    model: Literal["rigid", "elastic"] = setting(
-        "rigid", '"elastic" for a robot with elastic data', choices=("rigid", "elastic")
-    )
+    model: ModelKind = setting(
+        "rigid", "dynamic model (elastic: a robot with elastic data)",
+        choices=get_args(ModelKind),
+    )  # fmt: skip
     fmu: str = setting("", "an external plant FMU instead of the built-in one ...")
     map: str = setting("", "... and its variable map (TOML: our name -> its name)")
     formulations: tuple[str, ...] = setting(
-        ("fl1", "fl2"), "elastic residuals: link equation (2), summed equation (4)",
+        ("fl1", "fl2"), "elastic residuals, link (2) or summed (4) equation",
         choices=("fl1", "fl2"),
     )  # fmt: skip
     trajectories: tuple[str, ...] = setting(
@@ -104,9 +106,8 @@ class StudyConfig:
         0.2, "s left out at the start (filters and controller settle)", minimum=0.0
     )
     bounds_from: BoundsSource = setting(
-        "estimated", "v_max, a_max of A_d, A_dd: \"estimated\", \"reference\" or \"motion\"",
-        choices=("estimated", "reference", "motion"),
-    )  # fmt: skip
+        "estimated", "where v_max, a_max of A_d, A_dd come from", choices=get_args(BoundsSource)
+    )
     monte_carlo_draws: int = setting(
         200, "draws of delta chi for the coverage of the envelopes", minimum=1
     )
@@ -121,9 +122,8 @@ class StudyConfig:
         0.05, "s: the comparison's smallest collision flagged within it"
     )
     observer_form: ObserverForm = setting(
-        "exact", "the observer's discrete form: \"exact\", \"euler\" or \"trapezoidal\"",
-        choices=("exact", "euler", "trapezoidal"),
-    )  # fmt: skip
+        "exact", "the observer's discrete form", choices=get_args(ObserverForm)
+    )
     collision: CollisionScenario = table(
         CollisionScenario, "the collision scenario: an external torque on each axis in turn"
     )

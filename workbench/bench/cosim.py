@@ -5,8 +5,10 @@ several repeats after a warm-up; the FMU build is cached and not timed):
 
 - the closed loop of :func:`workbench.simulation.closed_loop.simulate_closed_loop` (T1
   reference, PID, encoder quantization, recording), in steps per second and µs per step;
-- the FMU's own ``fmi2DoStep`` cost, called through the cached function pointer;
-- the driver's full step (set, get, doStep, get) without the controller;
+- the FMU's own ``fmi2DoStep`` cost, called through the cached function pointer, open loop
+  under a constant torque of twice each axis's Coulomb level F_s (every axis slides: a torque
+  below F_s would leave the plant stuck, which costs less and measures nothing);
+- the driver's full step (set, get, doStep, get) without the controller, under that torque;
 - ``fmpy.simulate_fmu`` open loop on the same FMU, same step and output interval.
 
 Targets (issue 4): ≥ 50 000 closed-loop steps per second, at most 3× the FMU's doStep cost, and
@@ -14,6 +16,8 @@ faster than ``fmpy.simulate_fmu``.
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 from fmus import simulate_open_loop
 from fmus.build import build_plant_fmu
@@ -25,10 +29,10 @@ from workbench.simulation.controller import gains_from_model
 from workbench.simulation.trajectories import SinusoidalTrajectory
 
 
-def _driver_costs(fmu, n_steps: int, repeats: int) -> tuple[float, float]:
+def _driver_costs(fmu, torque: np.ndarray, n_steps: int, repeats: int) -> tuple[float, float]:
     """Seconds per raw fmi2DoStep and per driver step, open loop with a constant torque."""
     with FMUDriver(fmu, n_steps=n_steps) as driver:
-        driver.inputs[:, :6] = 1.0
+        driver.inputs[:, : torque.size] = torque
         driver.step(0)
         do_step, component, ts = driver._do_step, driver._component, driver.ts
 
@@ -91,7 +95,8 @@ def benchmark_cosim(
     )
     n_steps = config.n_steps
     closed = median_seconds(lambda: simulate_closed_loop(fmu, config), repeats)
-    do_step, driver_step = _driver_costs(fmu, n_steps, repeats)
+    sliding = 2.0 * np.array([joint.Fs for joint in robot.joints])
+    do_step, driver_step = _driver_costs(fmu, sliding, n_steps, repeats)
     simulate = median_seconds(
         lambda: simulate_open_loop(fmu, stop_time=duration, ts=ts, output_interval=ts),
         repeats,

@@ -7,8 +7,8 @@
   per row i, ± Σ_j (|M*_ij| b_dd,j + |C*_ij + F_v*,ij| b_d,j) (paper-notes).
 - Coulomb friction, which the paper drops: F_s* sign(q̇*) − F_s sign(q̇) = δF_s sign(q̇) +
   F_s*(sign(q̇*) − sign(q̇)). Its first part is bounded by k σ_Fs, its second by 2|F_s*| in the
-  reversal zone and 0 elsewhere. The friction's flip at a reversal (and sticking, where the
-  plant's friction chatters) also makes q̈ jump by up to 2F_s/M, which no smooth-trajectory
+  reversal zone and 0 elsewhere. The friction's flip at a reversal (and a stop or breakaway,
+  where the plant sticks) also makes q̈ jump by up to 2F_s/M, which no smooth-trajectory
   bound A_dd covers: the filter's acceleration error then reaches about M⁻¹·2F_s and δτ^d about
   2|F_s*|, so the zone's bound is k σ_Fs + 4|F_s*|. The reversal zone: the samples where
   |q̇*| ≤ b_d (the sign may be wrong), widened by the length of G²'s impulse response (the

@@ -4,25 +4,19 @@ inputs and seed.
 A campaign file is a study file (its ``[study]`` table gives the shared settings: duration,
 speed, ts, settle_time, bounds_from, monte_carlo_draws, filters_file, estimate, model, extra
 U-configurations; the keys of the collision scenario and the comparison, :data:`STUDY_ONLY`, are
-refused) with a ``[campaign]`` table whose axes are crossed into runs. Every key is optional; a
-list axis left out takes the study's value::
+refused) with a ``[campaign]`` table whose axes are crossed into runs. Every key is optional;
+each is declared once in :data:`CAMPAIGN_SCHEMA` with its default and meaning; a list axis left
+out takes the study's value::
 
-    [campaign]
-    robots = ["tx40"]                          # catalog names or robot files
+    [campaign]                                 # an example; every key of CAMPAIGN_SCHEMA
+    robots = ["tx40", "puma560"]
     trajectories = ["T1", "T2"]
-    uncertainties = ["U1", "U2"]               # study names (U1, U2, [study.uncertainty.*])
-    percents = {start = 5, stop = 20, num = 4} # more U-configurations "U<p>pct": max %σ
-    differentiations = ["D1", "D2"]
-    formulations = ["fl1", "fl2"]              # elastic model only
-    kappa = [5.99e-6, 1e-5]                    # encoder resolutions (rad), list or range
-    k = [3.0]                                  # coverage factors, list or range
-    seeds = {start = 0, count = 8}             # list or range
-    coverage = false                           # also the Monte Carlo coverage rows
-    observer_gains = []                        # K_O (1/s): momentum observers on each run's data
-    executor = "local"                         # or "processes", "dask"
-    scheduler = ""                             # a Dask scheduler address ("" = LocalCluster)
-    workers = 0                                # processes / LocalCluster workers (0 = cores)
-    [[campaign.fmu]]                           # external plant FMUs, each with its model
+    percents = {start = 5, stop = 20, num = 4}
+    kappa = [5.99e-6, 1e-5]
+    seeds = {start = 0, count = 8}
+    observer_gains = [30.0]
+    executor = "dask"
+    [[campaign.fmu]]
     path = "arm.fmu"
     map = "arm-map.toml"
     robot = "tx40"
@@ -38,7 +32,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -52,22 +46,24 @@ from workbench.study.validation import check_observer_gains
 ExecutorName = Literal["local", "processes", "dask"]
 AXIS = (list, dict)
 CAMPAIGN_SCHEMA = {
-    "robots": Field(list, None),
-    "fmu": Field(list, []),
-    "trajectories": Field(list, None, choices=TRAJECTORY_NAMES),
-    "uncertainties": Field(list, None),
-    "percents": Field(AXIS, []),
-    "differentiations": Field(list, None),
-    "formulations": Field(list, None, choices=("fl1", "fl2")),
-    "kappa": Field(AXIS, None),
-    "k": Field(AXIS, None),
-    "seeds": Field(AXIS, None),
-    "coverage": Field(bool, False),
-    "observer_gains": Field(list, []),
-    "executor": Field(str, "local", choices=("local", "processes", "dask")),
-    "scheduler": Field(str, ""),
-    "workers": Field(int, 0, minimum=0),
+    "robots": Field(list, None, doc="catalog names or robot files (default: the study's robot)"),
+    "fmu": Field(list, [], doc="[[campaign.fmu]] external plant FMUs: path, map, robot"),
+    "trajectories": Field(list, None, choices=TRAJECTORY_NAMES, doc="default: the study's"),
+    "uncertainties": Field(list, None, doc="U1, U2, [study.uncertainty.*], estimate"),
+    "percents": Field(AXIS, [], doc='more U-configurations "U<p>pct" of max %σ p: list or range'),
+    "differentiations": Field(list, None, doc="built-in schemes or filters_file filters"),
+    "formulations": Field(list, None, choices=("fl1", "fl2"), doc="elastic model only"),
+    "kappa": Field(AXIS, None, doc="encoder resolutions (rad): list or range"),
+    "k": Field(AXIS, None, doc="coverage factors: list or range"),
+    "seeds": Field(AXIS, None, doc="seeds: list or integer range"),
+    "coverage": Field(bool, False, doc="also the Monte Carlo coverage rows"),
+    "observer_gains": Field(list, [], doc="K_O (1/s): momentum observers on each run's data"),
+    "executor": Field(str, "local", choices=get_args(ExecutorName), doc="where runs execute"),
+    "scheduler": Field(str, "", doc='a Dask scheduler address ("" = a LocalCluster)'),
+    "workers": Field(int, 0, minimum=0, doc="processes or LocalCluster workers (0 = cores)"),
 }
+"""The ``[campaign]`` keys: type, default, accepted values and meaning of each."""
+
 FMU_SCHEMA = {"path": Field(str, REQUIRED), "map": Field(str, ""), "robot": Field(str, None)}
 FLOAT_RANGE = {
     "start": Field(float, REQUIRED),

@@ -52,18 +52,18 @@ def test_identify_writes_the_estimate_files_and_prints_the_table(tmp_path, capsy
 def test_unknown_key_is_refused_with_its_path(tmp_path):
     config = tmp_path / "bad.toml"
     config.write_text("[identify]\nharmonics = 3\n[identify.conditioning]\ncutoff = 20\n")
-    with pytest.raises(ConfigError, match=r"bad\.toml: identify\.conditioning\.cutoff: unknown"):
+    with pytest.raises(ConfigError, match=r"bad\.toml: unknown key identify\.conditioning\.cutoff; accepted keys are position"):
         load_identify_config(config)
 
 
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("harmonics = 2.5", r"identify\.harmonics = 2\.5: must be an integer"),
-        ("method = 'lsq'", r"identify\.method = 'lsq': must be one of 'ols', 'wls'"),
-        ("duration = -1", r"identify\.duration = -1\.0: must be > 0"),
-        ("elastic = 1", r"identify\.elastic = 1: must be true or false"),
-        ("robots = 'tx40'", r"identify\.robots: unknown key \(accepted: robot, elastic"),
+        ("harmonics = 2.5", r"identify\.harmonics = 2\.5 must be an integer"),
+        ("method = 'lsq'", r"identify\.method = 'lsq': 'lsq' is not one of 'ols', 'wls'"),
+        ("duration = -1", r"identify\.duration = -1 must be > 0"),
+        ("elastic = 1", r"identify\.elastic = 1 must be a boolean"),
+        ("robots = 'tx40'", r"unknown key identify\.robots; accepted keys are robot, elastic"),
     ],
 )
 def test_wrong_values_are_refused_with_the_accepted_ones(tmp_path, text, message):

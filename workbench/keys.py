@@ -36,6 +36,8 @@ class Field:
         Smallest accepted number (inclusive).
     doc : str
         One line on the key's meaning and unit (the comment of the commented default).
+    positive : bool
+        Numbers must be > 0 (not only ≥ ``minimum``).
     """
 
     kind: type | tuple[type, ...]
@@ -43,6 +45,7 @@ class Field:
     choices: tuple | None = None
     minimum: float | None = None
     doc: str = ""
+    positive: bool = False
 
 
 REQUIRED = object()
@@ -51,7 +54,13 @@ _TABLE = "workbench.table"
 
 
 def setting(
-    default: Any, doc: str, *, choices: tuple | None = None, minimum: float | None = None
+    default: Any,
+    doc: str,
+    *,
+    choices: tuple | None = None,
+    minimum: float | None = None,
+    positive: bool = False,
+    kind: type | None = None,
 ) -> Any:
     """Declare a dataclass field as a configuration key.
 
@@ -69,13 +78,21 @@ def setting(
         Accepted values (for strings) or accepted items (for lists).
     minimum : float, optional
         Smallest accepted number (inclusive).
+    positive : bool
+        Numbers must be > 0.
+    kind : type, optional
+        The TOML type when the default does not tell it (a default of None: the key is optional
+        and absent means None).
 
     Returns
     -------
     dataclasses.Field
     """
-    kind = list if isinstance(default, tuple) else type(default)
-    spec = Field(kind, list(default) if kind is list else default, choices, minimum, doc)
+    kind = kind or (list if isinstance(default, tuple) else type(default))
+    spec = Field(
+        kind, list(default) if isinstance(default, tuple) else default, choices, minimum, doc,
+        positive,
+    )  # fmt: skip
     return field(default=default, metadata={_KEY: spec})
 
 
@@ -259,6 +276,8 @@ def _check_value(value, spec: Field, path: str, source: str):
         raise ConfigError(f"{source}: {path} = {value!r} must be finite")
     if spec.minimum is not None and isinstance(accepted, int | float) and accepted < spec.minimum:
         raise ConfigError(f"{source}: {path} = {value!r} must be ≥ {spec.minimum}")
+    if spec.positive and isinstance(accepted, int | float) and not accepted > 0:
+        raise ConfigError(f"{source}: {path} = {value!r} must be > 0")
     if isinstance(accepted, list) and _repeats(accepted):
         raise ConfigError(f"{source}: {path}: {accepted!r} repeats a value")
     if spec.choices is not None:

@@ -1,44 +1,41 @@
 """The ``[identify]`` table of a configuration file: a small validated reader.
 
-Keys are those of :class:`workbench.identify.pipeline.IdentifyOptions`; ``[identify.conditioning]``
-holds the fields of :class:`identification.conditioning.Conditioning`. Unknown keys and values
-of the wrong type or range are refused with the key's path and the accepted values.
+The keys are declared once: those of :class:`workbench.identify.pipeline.IdentifyOptions` with
+:func:`workbench.keys.setting`, those of ``[identify.conditioning]`` in :data:`CONDITIONING_KEYS`
+(the fields of :class:`identification.conditioning.Conditioning`, which holds their defaults).
+Unknown keys and values of the wrong type or range are refused with the key's path and the
+accepted values (:func:`workbench.keys.read_table`).
 """
 
 from __future__ import annotations
 
 import tomllib
+from dataclasses import fields
 from pathlib import Path
+from typing import get_args
 
 from filters.errors import ConfigError
-from identification.conditioning import Conditioning
+from identification.conditioning import Conditioning, DerivativeScheme
 from workbench.identify.pipeline import IdentifyOptions
+from workbench.keys import Field, read_table, schema_of
 
-_OPTION_TYPES: dict[str, tuple[type, ...] | tuple[str, ...]] = {
-    "robot": (str,),
-    "elastic": (bool,),
-    "harmonics": (int,),
-    "base_frequency": (float,),
-    "duration": (float,),
-    "kappa": (float,),
-    "torque_noise": (float,),
-    "method": ("ols", "wls"),
-    "criterion": ("condition", "d-optimality"),
-    "max_iterations": (int,),
-    "seed": (int,),
-    "min_speed": (float,),
-    "bandwidth": (float,),
-    "data": (Path,),
-    "validation_data": (Path,),
+CONDITIONING_KEYS = {
+    "position_cutoff": {"kind": (float, bool), "doc": "Hz of the position low-pass; false: none"},
+    "filter_order": {"positive": True, "doc": "order of that Butterworth filter"},
+    "derivative": {"choices": get_args(DerivativeScheme), "doc": "derivative scheme"},
+    "decimation": {"positive": True, "doc": "keep one sample in this many"},
+    "settle_time": {"minimum": 0.0, "doc": "s dropped at each end"},
 }
-_CONDITIONING_TYPES: dict[str, tuple[type, ...] | tuple[str, ...]] = {
-    "position_cutoff": (float, bool),
-    "filter_order": (int,),
-    "derivative": ("central", "D1", "D2", "backward"),
-    "decimation": (int,),
-    "settle_time": (float,),
-}
-_POSITIVE = {"bandwidth", "harmonics", "base_frequency", "duration", "filter_order", "decimation"}
+"""The ``[identify.conditioning]`` keys: fields of :class:`Conditioning` (which holds their
+defaults), with their checks."""
+
+
+def _conditioning_schema() -> dict[str, Field]:
+    defaults = {f.name: f.default for f in fields(Conditioning)}
+    return {
+        key: Field(spec.pop("kind", type(defaults[key])), defaults[key], **spec)
+        for key, spec in ((key, dict(spec)) for key, spec in CONDITIONING_KEYS.items())
+    }
 
 
 def load_identify_config(path: str | Path) -> IdentifyOptions:
@@ -107,49 +104,17 @@ def options_from_table(
     conditioning = values.pop("conditioning", {})
     if not isinstance(conditioning, dict):
         raise ConfigError(f"{source}: identify.conditioning must be a table")
-    options = _checked(values, _OPTION_TYPES, "identify", source)
+    options = read_table(values, schema_of(IdentifyOptions), path="identify", source=source)
     for key in ("data", "validation_data"):
-        if key in options and folder is not None:
-            options[key] = folder / options[key]
-    settings = _checked(conditioning, _CONDITIONING_TYPES, "identify.conditioning", source)
-    if settings.get("position_cutoff") is True:
+        if options[key] is not None:
+            options[key] = Path(options[key]) if folder is None else folder / options[key]
+    settings = read_table(
+        conditioning, _conditioning_schema(), path="identify.conditioning", source=source
+    )
+    if settings["position_cutoff"] is True:
         raise ConfigError(
             f"{source}: identify.conditioning.position_cutoff = true: give Hz or false"
         )
-    if settings.get("position_cutoff") is False:
+    if settings["position_cutoff"] is False:
         settings["position_cutoff"] = None
     return IdentifyOptions(**options, conditioning=Conditioning(**settings))
-
-
-def _checked(table: dict, types: dict, prefix: str, source: str) -> dict:
-    result = {}
-    for key, value in table.items():
-        where = f"{source}: {prefix}.{key}"
-        if key not in types:
-            raise ConfigError(f"{where}: unknown key (accepted: {', '.join(types)})")
-        result[key] = _value(value, types[key], key, where)
-    return result
-
-
-def _value(value, accepted: tuple, key: str, where: str):
-    if isinstance(accepted[0], str):
-        if value not in accepted:
-            choices = ", ".join(repr(a) for a in accepted)
-            raise ConfigError(f"{where} = {value!r}: must be one of {choices}")
-        return value
-    kind = accepted[0]
-    if kind is Path and isinstance(value, str):
-        return Path(value)
-    if isinstance(value, bool) and bool in accepted:
-        return value
-    if kind is float and isinstance(value, int | float) and not isinstance(value, bool):
-        value = float(value)
-    elif kind in (str, bool, int) and type(value) is kind:
-        pass
-    else:
-        names = {float: "a number", int: "an integer", str: "a string", bool: "true or false"}
-        raise ConfigError(f"{where} = {value!r}: must be {names.get(kind, 'a file path')}")
-    if kind in (int, float) and (value <= 0 if key in _POSITIVE else value < 0):
-        bound = "> 0" if key in _POSITIVE else "≥ 0"
-        raise ConfigError(f"{where} = {value!r}: must be {bound}")
-    return value

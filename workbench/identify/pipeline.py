@@ -26,7 +26,7 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 import pandas as pd
 
@@ -45,6 +45,7 @@ from identification.least_squares import (
 from identification.observation import ObservationProblem
 from workbench.blas import fixed_blas_threads
 from workbench.identify.data import Recording, read_recording
+from workbench.keys import setting, with_key_docs
 from workbench.simulation.controller import DEFAULT_BANDWIDTH_HZ
 from workbench.simulation.sensors import DEFAULT_RESOLUTION
 
@@ -60,68 +61,57 @@ ELASTIC_BANDWIDTH = 5.0
 """PID bandwidth (Hz) for elastic plants (see :class:`IdentifyOptions`)."""
 
 
+@with_key_docs
 @dataclass(frozen=True)
 class IdentifyOptions:
-    """Options of :func:`identify` (the keys of the ``[identify]`` table).
+    """Options of :func:`identify`: one field a key of the ``[identify]`` table.
+
+    The defaults: κ is 2π/(2¹⁵·32) ≈ 6.0e-6 rad
+    (:data:`workbench.simulation.sensors.DEFAULT_RESOLUTION`, the project's default in
+    paper-notes); 0.5 N·m of torque noise makes the residual noise-dominated, so that the
+    covariance is meaningful; the PID's bandwidth is 10 Hz for rigid plants and 5 Hz for elastic
+    ones, because with 10 Hz on motor encoders the elastic tx40 goes unstable on the exciting
+    trajectories (also with 32 RK4 substeps, so it is the loop, not the integration). Without
+    ``validation_data`` (and without ``data``) a second trajectory, ``seed + 1``, is
+    co-simulated for the cross-validation.
 
     Parameters
     ----------
-    robot : str
-        Catalog name or robot file.
-    elastic : bool
-        Identify the elastic-joint model (6) from an elastic plant (uses ``theta_meas``).
-    harmonics : int
-        Number of harmonics L of the exciting Fourier trajectory.
-    base_frequency : float
-        Its base frequency (Hz).
-    duration : float
-        Co-simulated time (s), at ts = 1 ms.
-    kappa : float
-        Encoder resolution κ (rad), joint and motor side; default 2π/(2¹⁵·32) ≈ 6.0e-6 rad
-        (:data:`workbench.simulation.sensors.DEFAULT_RESOLUTION`, the project's default in
-        paper-notes).
-    torque_noise : float
-        Standard deviation (N·m) of the white noise added to the motor torque; 0 for none. The
-        default 0.5 N·m makes the residual noise-dominated, so that the covariance is meaningful.
-    method : {"ols", "wls"}
-        Ordinary or per-joint weighted least squares.
-    criterion : {"condition", "d-optimality"}
-        Excitation criterion.
-    max_iterations : int
-        IPOPT iterations of the excitation optimization.
-    seed : int
-        Seed of the excitation start; the torque noise uses ``seed``, the validation ``seed + 1``.
-    min_speed : float
-        Speed (rad/s) under which rows are dropped as stiction (module docstring); 0 keeps all.
-    bandwidth : float or None
-        Closed-loop bandwidth (Hz) of the PID gains; default 10 Hz rigid, 5 Hz elastic: with
-        10 Hz on motor encoders the elastic tx40 goes unstable on the exciting trajectories
-        (also with 32 RK4 substeps, so it is the loop, not the integration).
     conditioning : Conditioning
-        Data conditioning.
-    data : Path or None
-        Recorded data (CSV/Parquet) instead of the co-simulation.
-    validation_data : Path or None
-        Recorded validation data; without it, and without ``data``, a second trajectory
-        (``seed + 1``) is co-simulated.
+        Data conditioning (the ``[identify.conditioning]`` table).
     """
 
-    robot: str = "tx40"
-    elastic: bool = False
-    harmonics: int = 5
-    base_frequency: float = 0.1
-    duration: float = 20.0
-    kappa: float = DEFAULT_RESOLUTION
-    torque_noise: float = 0.5
-    method: Method = "wls"
-    criterion: Criterion = "condition"
-    max_iterations: int = 30
-    seed: int = 0
-    min_speed: float = 0.05
-    bandwidth: float | None = None
+    robot: str = setting("tx40", "catalog name or robot file")
+    elastic: bool = setting(False, "identify the elastic-joint model (6) (uses theta_meas)")
+    harmonics: int = setting(5, "harmonics L of the exciting Fourier trajectory", positive=True)
+    base_frequency: float = setting(0.1, "its base frequency (Hz)", positive=True)
+    duration: float = setting(20.0, "co-simulated time (s), at ts = 1 ms", positive=True)
+    kappa: float = setting(
+        DEFAULT_RESOLUTION, "encoder resolution κ (rad), joint and motor side", minimum=0.0
+    )
+    torque_noise: float = setting(
+        0.5, "std (N·m) of the white noise added to the motor torque; 0 for none", minimum=0.0
+    )
+    method: Method = setting(
+        "wls", "ordinary or per-joint weighted least squares", choices=get_args(Method)
+    )
+    criterion: Criterion = setting("condition", "excitation criterion", choices=get_args(Criterion))
+    max_iterations: int = setting(30, "IPOPT iterations of the excitation optimization", minimum=0)
+    seed: int = setting(
+        0, "seed of the excitation start and the torque noise (validation: seed + 1)", minimum=0
+    )
+    min_speed: float = setting(
+        0.05, "speed (rad/s) under which rows are dropped as stiction; 0 keeps all", minimum=0.0
+    )
+    bandwidth: float | None = setting(
+        None, "closed-loop bandwidth (Hz) of the PID gains (default: 10 rigid, 5 elastic)",
+        kind=float, positive=True,
+    )  # fmt: skip
+    data: Path | None = setting(
+        None, "recorded data (CSV/Parquet) instead of the co-simulation", kind=str
+    )
+    validation_data: Path | None = setting(None, "recorded validation data", kind=str)
     conditioning: Conditioning = field(default_factory=Conditioning)
-    data: Path | None = None
-    validation_data: Path | None = None
 
 
 @dataclass(frozen=True)

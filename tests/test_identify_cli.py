@@ -52,7 +52,8 @@ def test_identify_writes_the_estimate_files_and_prints_the_table(tmp_path, capsy
 def test_unknown_key_is_refused_with_its_path(tmp_path):
     config = tmp_path / "bad.toml"
     config.write_text("[identify]\nharmonics = 3\n[identify.conditioning]\ncutoff = 20\n")
-    with pytest.raises(ConfigError, match=r"bad\.toml: unknown key identify\.conditioning\.cutoff; accepted keys are position"):
+    message = r"bad\.toml: unknown key identify\.conditioning\.cutoff; accepted keys are position"
+    with pytest.raises(ConfigError, match=message):
         load_identify_config(config)
 
 

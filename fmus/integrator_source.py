@@ -31,7 +31,7 @@ MAX_STOPS_PER_AXIS = 2
 """Stops located inside one RK4 step, per friction axis, before the rest of the step is taken
 whole (any velocity that crossed zero then set to zero): a guard against Zeno chains."""
 
-MODEL_SOURCE = r"""/* ---- model: M x = b by Cholesky (M = L L^T, column-major, leading dim. n) ---- */
+MODEL_SOURCE = r"""/* ---- model: M x = b by Cholesky (M = L L^T, column-major, lead. dim. n) */
 static int cholesky_solve(double* m, double* b, int n) {{
   int i, j, k;
   for (j = 0; j < n; ++j) {{

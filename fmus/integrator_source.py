@@ -15,7 +15,12 @@ a time until all the others hold (|f_S| ≤ F_s). The step is then taken with th
 RK4 integrates a smooth field and keeps its order; a sliding axis whose velocity reaches zero
 within the step ends it there (the stop time found by the Illinois regula falsi on the RK4 step
 of that length, to 1e-10 of the step), its velocity is set to zero and the rest of the step is
-taken from the modes found anew (stuck, or sliding back). A stuck axis integrates q̈ = 0 from
+taken from the modes found anew (stuck, or sliding back). Breakaways are located the same way:
+while an axis is stuck, its holding torque f_S is evaluated at the step's end (modes held; the
+derivative there is the next step's first stage, so a step without an event costs nothing
+more), and where F_s − |f_S| has changed sign within the step (gravity changing as another axis
+moves, Coriolis, the elastic plant's spring K(q − θ)) the step ends at that time and the axis
+breaks away from there. A stuck axis integrates q̈ = 0 from
 q̇ = 0, so its position does not change by a single bit, and the ``qdd`` output — the first
 stage of the step the plant takes from the current state and inputs — is exactly zero there.
 Why this and not a Karnopp velocity band |q̇| < ε or LuGre: a band lets the velocity creep inside
@@ -24,12 +29,15 @@ it (q not constant) and asks for an ε tied to the step; LuGre's bristle dynamic
 step: a step without a stop costs the same four model evaluations as before, plus up to n
 breakaway solves of a ≤ n×n system at its start (only when an axis is at rest); a stop costs
 about 3 model evaluations per root-finding iteration (typically 5–10 iterations) and one more
-step. A guard of :data:`MAX_STOPS_PER_AXIS` located stops per axis and step ends Zeno chains.
+step. Zeno chains end at a guard of :data:`MAX_STOPS_PER_AXIS` times the number of friction
+axes located events per RK4 step, a total over the axes (not a count per axis).
 """
 
 MAX_STOPS_PER_AXIS = 2
-"""Stops located inside one RK4 step, per friction axis, before the rest of the step is taken
-whole (any velocity that crossed zero then set to zero): a guard against Zeno chains."""
+"""Scales the guard against Zeno chains: at most ``MAX_STOPS_PER_AXIS`` × (friction axes) events
+(stops and breakaways, a total over all axes, not a count per axis) are located inside one RK4
+step; past it, the rest of the step is taken whole with the modes held, any velocity that
+crossed zero then set to zero and any breakaway left to the next step's start."""
 
 MODEL_SOURCE = r"""/* ---- model: M x = b by Cholesky (M = L L^T, column-major, lead. dim. n) */
 static int cholesky_solve(double* m, double* b, int n) {{
@@ -79,34 +87,42 @@ static int solve_free(const double* a_matrix, const double* r, const int* mode, 
   return 0;
 }}
 
-/* Accelerations of one friction side, A a = b - F_s mode. With resolve, the modes are first
-   set from the velocities (sign, 0 at exactly zero velocity) and the stuck axis whose holding
-   torque f_S = b_S - A_SF a_F exceeds F_s the most is released in the direction of f_S, one at
-   a time, until every stuck axis holds (at most N_AXES releases). */
+/* The holding torques f_S = b_S - A_S a of the stuck axes (0 on the sliding ones). */
+static void holding_torques(const double* a_matrix, const double* b, const int* mode,
+                            const double* a, double* f) {{
+  int i, k;
+  for (i = 0; i < N_AXES; ++i) {{
+    f[i] = 0.0;
+    if (mode[i]) continue;
+    f[i] = b[i];
+    for (k = 0; k < N_AXES; ++k) f[i] -= a_matrix[i + k * N_AXES] * a[k];
+  }}
+}}
+
+/* Accelerations of one friction side, A a = b - F_s mode, and the stuck axes' holding torques
+   (into f). With resolve, the modes are first set from the velocities (sign, 0 at exactly zero
+   velocity) and the stuck axis whose holding torque exceeds F_s the most is released in the
+   direction of f_S, one at a time, until every stuck axis holds (at most N_AXES releases). */
 static int side_accelerations(const double* a_matrix, const double* b, const double* coulomb,
-                              const double* v, int* mode, int resolve, double* a) {{
+                              const double* v, int* mode, int resolve, double* a, double* f) {{
   double r[N_AXES];
-  int i, k, round;
+  int i, round;
   if (resolve)
     for (i = 0; i < N_AXES; ++i) mode[i] = v[i] > 0.0 ? 1 : (v[i] < 0.0 ? -1 : 0);
   for (round = 0; round <= N_AXES; ++round) {{
     int worst = -1;
-    double excess = 0.0, holding = 0.0;
+    double excess = 0.0;
     for (i = 0; i < N_AXES; ++i) r[i] = b[i] - coulomb[i] * mode[i];
     if (solve_free(a_matrix, r, mode, a)) return -1;
+    holding_torques(a_matrix, b, mode, a, f);
     if (!resolve) return 0;
-    for (i = 0; i < N_AXES; ++i) {{
-      double f = b[i];
-      if (mode[i]) continue;
-      for (k = 0; k < N_AXES; ++k) f -= a_matrix[i + k * N_AXES] * a[k];
-      if (fabs(f) - coulomb[i] > excess) {{
-        excess = fabs(f) - coulomb[i];
+    for (i = 0; i < N_AXES; ++i)
+      if (!mode[i] && fabs(f[i]) - coulomb[i] > excess) {{
+        excess = fabs(f[i]) - coulomb[i];
         worst = i;
-        holding = f;
       }}
-    }}
     if (worst < 0) return 0;
-    mode[worst] = holding > 0.0 ? 1 : -1;
+    mode[worst] = f[worst] > 0.0 ? 1 : -1;
   }}
   return 0;
 }}
@@ -135,7 +151,8 @@ static int derivatives(Plant* p, const double* x, double* xdot, int resolve) {{
     b[j] = p->s.tau_m[j] + p->s.tau_ext[j] - p->h1[j];
 #endif
   }}
-  if (side_accelerations(p->mass, b, COULOMB, qd, p->s.friction_mode, resolve, xdot + N_AXES))
+  if (side_accelerations(p->mass, b, COULOMB, qd, p->s.friction_mode, resolve, xdot + N_AXES,
+                         p->holding))
     return -1;
 #if ELASTIC
   {{
@@ -146,7 +163,8 @@ static int derivatives(Plant* p, const double* x, double* xdot, int resolve) {{
       b[j] = p->s.tau_m[j] - p->h2[j];
     }}
     if (side_accelerations(motor_mass, b, COULOMB + N_AXES, x + 3 * N_AXES,
-                           p->s.friction_mode + N_AXES, resolve, xdot + 3 * N_AXES))
+                           p->s.friction_mode + N_AXES, resolve, xdot + 3 * N_AXES,
+                           p->holding + N_AXES))
       return -1;
   }}
 #endif
@@ -178,30 +196,39 @@ static int rk4_stages(Plant* p, const double* x0, const double* k1, double h, do
   return 0;
 }}
 
-/* min of mode * velocity over the marked sliding axes: < 0 once one of them has reversed. */
-static double crossing_margin(const Plant* p, const double* x, const int* marked) {{
-  double g = INFINITY;
+/* The step's event function at x, modes held: the least of mode * velocity over the marked
+   sliding axes and of F_s - |f_S| over the watched stuck axes (one model evaluation when any is
+   watched). It turns negative once a sliding axis has reversed or a stuck one has broken away. */
+static int event_margin(Plant* p, const double* x, const int* marked, const int* watched,
+                        int any_watched, double* g) {{
+  double scratch[N_STATE];
   int i;
-  for (i = 0; i < N_VEL; ++i)
-    if (marked[i] && p->s.friction_mode[i] * x[velocity_index(i)] < g)
-      g = p->s.friction_mode[i] * x[velocity_index(i)];
-  return g;
+  *g = INFINITY;
+  if (any_watched && derivatives(p, x, scratch, 0)) return -1;
+  for (i = 0; i < N_VEL; ++i) {{
+    if (marked[i] && p->s.friction_mode[i] * x[velocity_index(i)] < *g)
+      *g = p->s.friction_mode[i] * x[velocity_index(i)];
+    if (watched[i] && COULOMB[i] - fabs(p->holding[i]) < *g) *g = COULOMB[i] - fabs(p->holding[i]);
+  }}
+  return 0;
 }}
 
-/* The first time in (0, h] at which a marked axis's velocity reaches zero, by the Illinois
-   variant of regula falsi (Dowell and Jarratt 1971) on the RK4 step of that length; xb gets
-   the state there (its marked velocity at or just past zero). */
-static int locate_stop(Plant* p, const double* x0, const double* k1, double h, const int* marked,
-                       double* xb, double* stop) {{
-  double a = 0.0, b = h, ga = crossing_margin(p, x0, marked), gb = crossing_margin(p, xb, marked);
-  double xc[N_STATE];
+/* The first time in (0, h] at which a marked axis's velocity reaches zero or a watched stuck
+   axis's holding torque reaches F_s, by the Illinois variant of regula falsi (Dowell and
+   Jarratt 1971) on the RK4 step of that length; xb gets the state there (just past the event). */
+static int locate_event(Plant* p, const double* x0, const double* k1, double h, const int* marked,
+                        const int* watched, int any_watched, double* xb, double* stop) {{
+  double a = 0.0, b = h, ga, gb, xc[N_STATE];
   int side = 0, iteration;
+  if (event_margin(p, x0, marked, watched, any_watched, &ga) ||
+      event_margin(p, xb, marked, watched, any_watched, &gb))
+    return -1;
   for (iteration = 0; iteration < ROOT_ITERATIONS && gb < 0.0 && b - a > ROOT_TOLERANCE * h;
        ++iteration) {{
     double c = ga > 0.0 ? b - gb * (b - a) / (gb - ga) : 0.5 * (a + b), gc;
     if (!(c > a && c < b)) c = 0.5 * (a + b);
-    if (rk4_stages(p, x0, k1, c, xc)) return -1;
-    gc = crossing_margin(p, xc, marked);
+    if (rk4_stages(p, x0, k1, c, xc) || event_margin(p, xc, marked, watched, any_watched, &gc))
+      return -1;
     if (gc > 0.0) {{
       a = c;
       ga = gc;
@@ -227,30 +254,50 @@ static void stop_axes(Plant* p, const int* marked) {{
       p->s.x[velocity_index(i)] = 0.0;
 }}
 
-/* One RK4 step of size h with the friction modes held; a sliding axis whose velocity reaches
-   zero inside the step ends the step there (located by locate_stop), is stopped, and the rest
-   of h is taken from the new modes (stuck, or sliding back). */
+/* Mark the sliding axes whose velocity has reached or crossed zero at x1 and, from the holding
+   torques at x1 (p->holding), the stuck axes that no longer hold; the number marked. */
+static int mark_events(const Plant* p, const double* x1, int* marked, int* watched,
+                       int* any_watched) {{
+  int i, count = 0;
+  *any_watched = 0;
+  for (i = 0; i < N_VEL; ++i) {{
+    int mode = p->s.friction_mode[i];
+    marked[i] = mode != 0 && mode * x1[velocity_index(i)] <= 0.0;
+    watched[i] = mode == 0 && fabs(p->holding[i]) > COULOMB[i];
+    *any_watched |= watched[i];
+    count += marked[i] + watched[i];
+  }}
+  return count;
+}}
+
+/* One RK4 step of size h with the friction modes held. A sliding axis whose velocity reaches
+   zero inside the step, or a stuck axis whose holding torque reaches F_s there, ends the step
+   at that time (located by locate_event); a stopping axis is stopped, and the rest of h is
+   taken from the modes found anew (stuck, sliding back, or broken away). With a stuck axis, the
+   derivative at the step's end (modes held) gives the holding torques there; without an event,
+   it is the next step's first stage (the modes found there would be the same). At most
+   MAX_STOPS events are located per step (a total over the axes); past it, the rest of the step
+   is taken whole, its crossed velocities set to zero and its breakaways left to the next. */
 static int rk4_step(Plant* p, double h) {{
-  double x0[N_STATE], k1[N_STATE], x1[N_STATE], remaining = h;
-  int marked[N_VEL], events;
+  double x0[N_STATE], k1[N_STATE], x1[N_STATE], k_end[N_STATE], remaining = h;
+  int marked[N_VEL], watched[N_VEL], events;
   for (events = 0; remaining > 0.0; ++events) {{
-    int i, any = 0;
-    double stop;
+    int i, any, any_watched = 0, stuck = 0;
+    double stop = remaining;
     if (current_derivatives(p)) return -1;
     memcpy(x0, p->s.x, sizeof x0);
     memcpy(k1, p->s.xdot, sizeof k1);
     if (rk4_stages(p, x0, k1, remaining, x1)) return -1;
-    for (i = 0; i < N_VEL; ++i) {{
-      int mode = p->s.friction_mode[i];
-      marked[i] = mode != 0 && mode * x1[velocity_index(i)] <= 0.0;
-      any |= marked[i];
-    }}
-    stop = remaining;
-    if (any && events < MAX_STOPS && locate_stop(p, x0, k1, remaining, marked, x1, &stop))
+    for (i = 0; i < N_VEL; ++i) stuck |= p->s.friction_mode[i] == 0;
+    if (stuck && derivatives(p, x1, k_end, 0)) return -1;
+    any = mark_events(p, x1, marked, watched, &any_watched);
+    if (any && events < MAX_STOPS &&
+        locate_event(p, x0, k1, remaining, marked, watched, any_watched, x1, &stop))
       return -1;
     memcpy(p->s.x, x1, sizeof x1);
     if (any) stop_axes(p, marked);
-    p->s.xdot_valid = 0;
+    p->s.xdot_valid = stuck && !any;
+    if (p->s.xdot_valid) memcpy(p->s.xdot, k_end, sizeof k_end);
     remaining = stop < remaining ? remaining - stop : 0.0;
   }}
   return 0;

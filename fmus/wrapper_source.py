@@ -122,6 +122,7 @@ _WORKSPACE = r"""  char name[128];
   casadi_int iw[SZ_IW + 1];
   casadi_real w[SZ_W + 1];
   double mass[N_AXES * N_AXES], h1[N_AXES], h2[N_AXES];
+  double holding[N_VEL];  /* stuck axes' holding torques f_S at the last evaluation */
 }} Plant;
 
 """

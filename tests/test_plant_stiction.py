@@ -198,6 +198,45 @@ def test_differencing_qd_and_integrating_qdd_agree(build):
     assert_array_equal(out["qdd"][:, :5], 0.0)
 
 
+def position_errors(fmu, q0, tau, substeps, reference: int) -> list[float]:
+    """max |q − q_ref| (and |θ − θ_ref|) per substep count, against ``reference`` substeps."""
+    runs = [run(fmu, len(tau), q0, tau_m=tau, parameters={"substeps": s}) for s in substeps]
+    fine = run(fmu, len(tau), q0, tau_m=tau, parameters={"substeps": reference})
+    blocks = [b for b in ("q", "theta") if b in fine]
+    return [max(np.abs(r[b] - fine[b]).max() for b in blocks) for r in runs]
+
+
+def test_breakaway_under_changing_gravity_converges_at_fourth_order(build):
+    """The rigid tx40 at q0 = (0, .3, 1.2, 0, 0, 0): axis 3 driven by G + 3 F_s, axis 2 by
+    G + 0.9 F_s, which holds until axis 3's motion changes its gravity torque and it breaks
+    away (row 137), inside a step. Reference: the 1024-substep run, and RK4's order: the error
+    in q divides by 2⁴ = 16 per halving of the step once the breakaway is located inside it
+    (measured 2.3e-11, 1.4e-12, 1.1e-13 rad at 1, 2, 4 substeps; the 8-substep error is at the
+    rounding floor, 4e-14). Tolerance: a ratio ≥ 8 (half the order's 16) on the two halvings
+    above the floor; a breakaway left to the next step's start measured 1.0 and 4.6."""
+    q0, fs = np.array([0.0, 0.3, 1.2, 0.0, 0.0, 0.0]), coulomb_levels("tx40")
+    tau = gravity("tx40", q0) + fs * (3.0 * np.eye(6)[2] + 0.9 * np.eye(6)[1])
+    tau = np.tile(tau, (300, 1))
+    fmu = build("tx40")
+    out = run(fmu, 300, q0, tau_m=tau)
+    assert np.flatnonzero(out["qd"][:, 1] != 0.0)[0] == 137  # the case breaks away late
+    errors = position_errors(fmu, q0, tau, (1, 2, 4), reference=1024)
+    assert errors[0] / errors[1] >= 8.0 and errors[1] / errors[2] >= 8.0, errors
+
+
+def test_elastic_breakaway_through_the_spring_converges_at_fourth_order(build):
+    """The elastic tx40 from its equilibrium at q0 = 0, motor 1 driven by G + 1.5 F_sm: the
+    motor slides from the first step, the spring winds up and the joint side breaks away
+    inside a step (row 3). Reference: the 256-substep run and RK4's order (error ratio 16 per
+    halving; measured 15.7, 16.5, 16.3 from 1 to 8 substeps, 4.2e-9 rad at 4). Tolerance:
+    ratio ≥ 8 on each halving from 2 to 8 substeps; left to the next step's start, the
+    breakaway gave 1.18, 364 (a lucky cancellation) and 1.34."""
+    q0, fsm = REST["tx40-elastic"], coulomb_levels("tx40-elastic", "motor")
+    tau = np.tile(gravity("tx40-elastic", q0) + 1.5 * fsm * np.eye(6)[0], (300, 1))
+    errors = position_errors(build("tx40-elastic", elastic=True), q0, tau, (2, 4, 8), 256)
+    assert errors[0] / errors[1] >= 8.0 and errors[1] / errors[2] >= 8.0, errors
+
+
 def test_kinetic_energy_decays_monotonically_to_zero_and_stays(build):
     """Axis 1 of the rigid tx40 spun up by 20 N·m for 0.2 s, then zero torque (others hold
     G(0); they stay stuck, so the potential energy is constant). Reference: friction is passive,

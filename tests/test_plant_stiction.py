@@ -19,6 +19,7 @@ from fmus.driver import FMUDriver
 from identification import DynamicModel, load_robot
 from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
 from workbench.simulation.controller import gains_from_model
+from workbench.simulation.sensors import EncoderQuantization
 from workbench.simulation.trajectories import SinusoidalTrajectory
 from workbench.study.config import StudyConfig
 from workbench.study.run import run_study
@@ -256,20 +257,32 @@ def test_kinetic_energy_decays_monotonically_to_zero_and_stays(build):
     assert_array_equal(after[stopped[0] :], 0.0)
 
 
-def test_closed_loop_trajectories_converge_in_the_substeps(build):
-    """The closed loop (T1, PID, encoders) for 3 s on the plant with 1 and 16 RK4 substeps.
-    Reference: the 16-substep run. Tolerance: 1e-7 rad on q (measured 3.1e-9, axis 3) — the
-    stops are located inside the step, the rest is RK4's error, far below the encoder's
-    5.99e-6 rad, so that the measured positions, the controller and the inputs coincide."""
-    robot = load_robot("tx40")
+@pytest.mark.parametrize(
+    ("name", "substeps", "reference"), [("tx40", (1, 2, 4), 16), ("tx40-elastic", (4, 8, 16), 64)]
+)
+def test_closed_loop_trajectories_converge_in_the_substeps(build, name, substeps, reference):
+    """The closed loop (T1, PID) over its full 10 s, ideal encoders (κ = 0: with quantization,
+    one encoder count flipping between two runs moves the loop by far more than RK4's error,
+    2e-6 rad by 3.6 s), at the given RK4 substeps. Reference: the ``reference``-substep run and
+    RK4's order — with every stop and breakaway located inside the step, the error in q divides
+    by 16 per halving (measured rigid 1.2e-10, 7.6e-12, 4.7e-13 rad: ratios 16.4, 16.3;
+    elastic 6.1e-6, 2.5e-7, 1.5e-8 rad: 24, 17). Tolerance: a ratio ≥ 8 (half the order's 16)
+    per halving; with breakaways left to the step's start the elastic run gave 3.8, 9.4 (vs 128)."""
+    elastic = name.endswith("elastic")
+    robot = load_robot(name)
     config = ClosedLoopConfig(
         trajectory=SinusoidalTrajectory(),
-        gains=gains_from_model(DynamicModel(robot, evaluation="mapped")),
-        duration=3.0,
+        gains=gains_from_model(DynamicModel(robot, elastic=elastic, evaluation="mapped")),
+        quantization=EncoderQuantization(joint=0.0, motor=0.0),
     )
-    coarse = simulate_closed_loop(build("tx40", substeps=1), config)
-    fine = simulate_closed_loop(build("tx40", substeps=16), config)
-    assert_allclose(coarse.q, fine.q, rtol=0, atol=1e-7)
+    fine = simulate_closed_loop(build(name, elastic=elastic, substeps=reference), config)
+    errors = [
+        np.abs(
+            simulate_closed_loop(build(name, elastic=elastic, substeps=s), config).q - fine.q
+        ).max()
+        for s in substeps
+    ]
+    assert errors[0] / errors[1] >= 8.0 and errors[1] / errors[2] >= 8.0, errors
 
 
 STUDY = """

@@ -23,6 +23,10 @@ moves, Coriolis, the elastic plant's spring K(q − θ)) the step ends at that t
 breaks away from there. A stuck axis integrates q̈ = 0 from
 q̇ = 0, so its position does not change by a single bit, and the ``qdd`` output — the first
 stage of the step the plant takes from the current state and inputs — is exactly zero there.
+``qdd`` is the acceleration at the communication point (what the study pairs with q, q̇ and τ
+of the same row, so that the dynamics hold exactly on every row); on a row whose step holds a
+stop or a breakaway it is the acceleration before the event, and the trapezoid of ``qdd``
+misses that row's change of q̇ by about |q̈|·ts/2 (first order, on event rows only).
 Why this and not a Karnopp velocity band |q̇| < ε or LuGre: a band lets the velocity creep inside
 it (q not constant) and asks for an ε tied to the step; LuGre's bristle dynamics are stiff
 (σ0 ~ 1e5 N·m/rad) for an explicit RK4 at 1 ms and creep by design (pre-sliding). Cost per RK4

@@ -163,16 +163,26 @@ def reversing_run(fmu, *, substeps: int | None = None) -> dict:
 def test_torque_reversing_slowly_stops_the_axis_and_restarts_it_the_other_way(build):
     """Reference: Coulomb's law. The axis slides forward, stops once the torque has fallen
     inside ±F_s (q̇ = q̈ = 0 exactly on a run of rows, the position held), and slides back
-    once the torque passes −F_s; while stopped, it stays so to the row."""
+    once the torque passes −F_s. The release is exact to the row: the torque is held over each
+    step and the others are stuck, so the holding torque is G + 2 F_s cos(π k ts / 2) of the
+    sample k, the last stuck row the first k with 2 cos(π k ts / 2) < −1 (1334). The stop row
+    (760, checked against 16 substeps in the next test) is an event row: q̈ there is the
+    acceleration at its start, q̇ reaches exactly 0 at the next row, and the stop time
+    −q̇/q̈ lies inside the step."""
     out = reversing_run(build("tx40"))
     qd, qdd, q = out["qd"][:, 0], out["qdd"][:, 0], out["q"][:, 0]
     stuck = np.flatnonzero(qd[1:] == 0.0) + 1
-    assert stuck.size > 100  # stopped for at least 0.1 s
     first, last = stuck[0], stuck[-1]
+    k = np.arange(qd.size)
+    assert last == np.flatnonzero(2.0 * np.cos(np.pi * k * TS / 2.0) < -1.0)[0]
+    assert first == 761
     assert_array_equal(stuck, np.arange(first, last + 1))  # one stop, no chatter
     assert np.all(qd[1:first] > 0.0) and np.all(qd[last + 1 :] < 0.0)
     assert_array_equal(qdd[first:last], 0.0)
+    assert qdd[last] < 0.0  # released at the sample: the first stage slides back
     assert_array_equal(q[first : last + 1], q[first])
+    stop_time = -qd[first - 1] / qdd[first - 1]
+    assert 0.0 < stop_time < TS
 
 
 def test_stop_position_converges_in_the_substeps(build):
@@ -182,6 +192,8 @@ def test_stop_position_converges_in_the_substeps(build):
     fmu = build("tx40")
     coarse, fine = reversing_run(fmu, substeps=1), reversing_run(fmu, substeps=16)
     assert_allclose(coarse["q"], fine["q"], rtol=0, atol=1e-9)
+    stop_rows = [np.flatnonzero(r["qd"][1:, 0] == 0.0)[0] + 1 for r in (coarse, fine)]
+    assert stop_rows == [761, 761]
 
 
 def test_differencing_qd_and_integrating_qdd_agree(build):

@@ -33,8 +33,13 @@ it (q not constant) and asks for an ε tied to the step; LuGre's bristle dynamic
 step: a step without a stop costs the same four model evaluations as before, plus up to n
 breakaway solves of a ≤ n×n system at its start (only when an axis is at rest); a stop costs
 about 3 model evaluations per root-finding iteration (typically 5–10 iterations) and one more
-step. Zeno chains end at a guard of :data:`MAX_STOPS_PER_AXIS` times the number of friction
-axes located events per RK4 step, a total over the axes (not a count per axis).
+step, a located breakaway one evaluation more per iteration. Measured on this 2-core machine
+(best of 3 runs of 20 000 communication steps of 1 ms through :class:`fmus.driver.FMUDriver`,
+τ = G + c·F_s·sin 2πt on all axes from q0 = 0): rigid tx40, 1 substep, at rest 2.0 µs per step,
+c = 2 2.7 µs, c = 20 3.1 µs, ±50 F_s switched every 10 ms 9.8 µs; elastic tx40, 8 substeps,
+11.2, 17.3, 24.1 and 38.0 µs (F_sm for F_s). Zeno chains end at a guard of
+:data:`MAX_STOPS_PER_AXIS` times the number of friction axes located events per RK4 step, a
+total over the axes (not a count per axis).
 """
 
 MAX_STOPS_PER_AXIS = 2

@@ -19,6 +19,7 @@ from fmus.driver import FMUDriver
 from identification import DynamicModel, load_robot
 from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
 from workbench.simulation.controller import gains_from_model
+from workbench.simulation.sensors import EncoderQuantization
 from workbench.simulation.trajectories import SinusoidalTrajectory
 from workbench.study.config import StudyConfig
 from workbench.study.run import run_study
@@ -162,16 +163,26 @@ def reversing_run(fmu, *, substeps: int | None = None) -> dict:
 def test_torque_reversing_slowly_stops_the_axis_and_restarts_it_the_other_way(build):
     """Reference: Coulomb's law. The axis slides forward, stops once the torque has fallen
     inside ±F_s (q̇ = q̈ = 0 exactly on a run of rows, the position held), and slides back
-    once the torque passes −F_s; while stopped, it stays so to the row."""
+    once the torque passes −F_s. The release is exact to the row: the torque is held over each
+    step and the others are stuck, so the holding torque is G + 2 F_s cos(π k ts / 2) of the
+    sample k, the last stuck row the first k with 2 cos(π k ts / 2) < −1 (1334). The stop row
+    (760, checked against 16 substeps in the next test) is an event row: q̈ there is the
+    acceleration at its start, q̇ reaches exactly 0 at the next row, and the stop time
+    −q̇/q̈ lies inside the step."""
     out = reversing_run(build("tx40"))
     qd, qdd, q = out["qd"][:, 0], out["qdd"][:, 0], out["q"][:, 0]
     stuck = np.flatnonzero(qd[1:] == 0.0) + 1
-    assert stuck.size > 100  # stopped for at least 0.1 s
     first, last = stuck[0], stuck[-1]
+    k = np.arange(qd.size)
+    assert last == np.flatnonzero(2.0 * np.cos(np.pi * k * TS / 2.0) < -1.0)[0]
+    assert first == 761
     assert_array_equal(stuck, np.arange(first, last + 1))  # one stop, no chatter
     assert np.all(qd[1:first] > 0.0) and np.all(qd[last + 1 :] < 0.0)
     assert_array_equal(qdd[first:last], 0.0)
+    assert qdd[last] < 0.0  # released at the sample: the first stage slides back
     assert_array_equal(q[first : last + 1], q[first])
+    stop_time = -qd[first - 1] / qdd[first - 1]
+    assert 0.0 < stop_time < TS
 
 
 def test_stop_position_converges_in_the_substeps(build):
@@ -181,6 +192,8 @@ def test_stop_position_converges_in_the_substeps(build):
     fmu = build("tx40")
     coarse, fine = reversing_run(fmu, substeps=1), reversing_run(fmu, substeps=16)
     assert_allclose(coarse["q"], fine["q"], rtol=0, atol=1e-9)
+    stop_rows = [np.flatnonzero(r["qd"][1:, 0] == 0.0)[0] + 1 for r in (coarse, fine)]
+    assert stop_rows == [761, 761]
 
 
 def test_differencing_qd_and_integrating_qdd_agree(build):
@@ -196,6 +209,45 @@ def test_differencing_qd_and_integrating_qdd_agree(build):
     bound = 2 * TS**3 / 12 * np.abs(np.diff(qdd[:-1], 2)).max() / TS**2
     assert_allclose(np.diff(qd[:-1]), TS * (qdd[:-2] + qdd[1:-1]) / 2, rtol=0, atol=bound)
     assert_array_equal(out["qdd"][:, :5], 0.0)
+
+
+def position_errors(fmu, q0, tau, substeps, reference: int) -> list[float]:
+    """max |q − q_ref| (and |θ − θ_ref|) per substep count, against ``reference`` substeps."""
+    runs = [run(fmu, len(tau), q0, tau_m=tau, parameters={"substeps": s}) for s in substeps]
+    fine = run(fmu, len(tau), q0, tau_m=tau, parameters={"substeps": reference})
+    blocks = [b for b in ("q", "theta") if b in fine]
+    return [max(np.abs(r[b] - fine[b]).max() for b in blocks) for r in runs]
+
+
+def test_breakaway_under_changing_gravity_converges_at_fourth_order(build):
+    """The rigid tx40 at q0 = (0, .3, 1.2, 0, 0, 0): axis 3 driven by G + 3 F_s, axis 2 by
+    G + 0.9 F_s, which holds until axis 3's motion changes its gravity torque and it breaks
+    away (row 137), inside a step. Reference: the 1024-substep run, and RK4's order: the error
+    in q divides by 2⁴ = 16 per halving of the step once the breakaway is located inside it
+    (measured 2.3e-11, 1.4e-12, 1.1e-13 rad at 1, 2, 4 substeps; the 8-substep error is at the
+    rounding floor, 4e-14). Tolerance: a ratio ≥ 8 (half the order's 16) on the two halvings
+    above the floor; a breakaway left to the next step's start measured 1.0 and 4.6."""
+    q0, fs = np.array([0.0, 0.3, 1.2, 0.0, 0.0, 0.0]), coulomb_levels("tx40")
+    tau = gravity("tx40", q0) + fs * (3.0 * np.eye(6)[2] + 0.9 * np.eye(6)[1])
+    tau = np.tile(tau, (300, 1))
+    fmu = build("tx40")
+    out = run(fmu, 300, q0, tau_m=tau)
+    assert np.flatnonzero(out["qd"][:, 1] != 0.0)[0] == 137  # the case breaks away late
+    errors = position_errors(fmu, q0, tau, (1, 2, 4), reference=1024)
+    assert errors[0] / errors[1] >= 8.0 and errors[1] / errors[2] >= 8.0, errors
+
+
+def test_elastic_breakaway_through_the_spring_converges_at_fourth_order(build):
+    """The elastic tx40 from its equilibrium at q0 = 0, motor 1 driven by G + 1.5 F_sm: the
+    motor slides from the first step, the spring winds up and the joint side breaks away
+    inside a step (row 3). Reference: the 256-substep run and RK4's order (error ratio 16 per
+    halving; measured 15.7, 16.5, 16.3 from 1 to 8 substeps, 4.2e-9 rad at 4). Tolerance:
+    ratio ≥ 8 on each halving from 2 to 8 substeps; left to the next step's start, the
+    breakaway gave 1.18, 364 (a lucky cancellation) and 1.34."""
+    q0, fsm = REST["tx40-elastic"], coulomb_levels("tx40-elastic", "motor")
+    tau = np.tile(gravity("tx40-elastic", q0) + 1.5 * fsm * np.eye(6)[0], (300, 1))
+    errors = position_errors(build("tx40-elastic", elastic=True), q0, tau, (2, 4, 8), 256)
+    assert errors[0] / errors[1] >= 8.0 and errors[1] / errors[2] >= 8.0, errors
 
 
 def test_kinetic_energy_decays_monotonically_to_zero_and_stays(build):
@@ -217,20 +269,32 @@ def test_kinetic_energy_decays_monotonically_to_zero_and_stays(build):
     assert_array_equal(after[stopped[0] :], 0.0)
 
 
-def test_closed_loop_trajectories_converge_in_the_substeps(build):
-    """The closed loop (T1, PID, encoders) for 3 s on the plant with 1 and 16 RK4 substeps.
-    Reference: the 16-substep run. Tolerance: 1e-7 rad on q (measured 3.1e-9, axis 3) — the
-    stops are located inside the step, the rest is RK4's error, far below the encoder's
-    5.99e-6 rad, so that the measured positions, the controller and the inputs coincide."""
-    robot = load_robot("tx40")
+@pytest.mark.parametrize(
+    ("name", "substeps", "reference"), [("tx40", (1, 2, 4), 16), ("tx40-elastic", (4, 8, 16), 64)]
+)
+def test_closed_loop_trajectories_converge_in_the_substeps(build, name, substeps, reference):
+    """The closed loop (T1, PID) over its full 10 s, ideal encoders (κ = 0: with quantization,
+    one encoder count flipping between two runs moves the loop by far more than RK4's error,
+    2e-6 rad by 3.6 s), at the given RK4 substeps. Reference: the ``reference``-substep run and
+    RK4's order — with every stop and breakaway located inside the step, the error in q divides
+    by 16 per halving (measured rigid 1.2e-10, 7.6e-12, 4.7e-13 rad: ratios 16.4, 16.3;
+    elastic 6.1e-6, 2.5e-7, 1.5e-8 rad: 24, 17). Tolerance: a ratio ≥ 8 (half the order's 16)
+    per halving; with breakaways left to the step's start the elastic run gave 3.8, 9.4 (vs 128)."""
+    elastic = name.endswith("elastic")
+    robot = load_robot(name)
     config = ClosedLoopConfig(
         trajectory=SinusoidalTrajectory(),
-        gains=gains_from_model(DynamicModel(robot, evaluation="mapped")),
-        duration=3.0,
+        gains=gains_from_model(DynamicModel(robot, elastic=elastic, evaluation="mapped")),
+        quantization=EncoderQuantization(joint=0.0, motor=0.0),
     )
-    coarse = simulate_closed_loop(build("tx40", substeps=1), config)
-    fine = simulate_closed_loop(build("tx40", substeps=16), config)
-    assert_allclose(coarse.q, fine.q, rtol=0, atol=1e-7)
+    fine = simulate_closed_loop(build(name, elastic=elastic, substeps=reference), config)
+    errors = [
+        np.abs(
+            simulate_closed_loop(build(name, elastic=elastic, substeps=s), config).q - fine.q
+        ).max()
+        for s in substeps
+    ]
+    assert errors[0] / errors[1] >= 8.0 and errors[1] / errors[2] >= 8.0, errors
 
 
 STUDY = """

@@ -49,7 +49,7 @@ class CampaignProgress:
     elapsed : float
         Seconds since the campaign started.
     remaining : float or None
-        Estimated seconds left (from this session's rate; None before the first run ends).
+        Estimated seconds left (from this campaign run's rate; None before the first run ends).
     last : str
         Key of the last finished run.
     """

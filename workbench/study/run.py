@@ -202,6 +202,13 @@ class _Study:
         self.uncertainties = uncertainties_of(config, self.model)
         self.collisions = scenario_collisions(config, robot.n)
         self.plant = plant_for(robot, self.model, fmu=config.fmu, variables=config.map)
+        # The collision scenario's filter (name, filter) gives the observers their velocities.
+        name = config.collision.differentiation
+        self.scheme = (name, self.filters.get(name) or config.filter_named(name))
+        observers = [config.observer(gain) for gain in config.observer_gains]
+        self.observers = observer_detectors(
+            observers, self.scheme[1], name, elastic=self.model.elastic
+        )
         self.records: dict[str, ClosedLoopResult] = {}
         self.done = 0
         self.total = 0
@@ -240,7 +247,8 @@ class _Study:
             )
             self.step(f"analysis {runs[-1].label}")
         observed = self.observer_runs()
-        rows = [row for run in (*runs, *observed) for row in summary_rows(run, self.skip)]
+        direct_rows = [row for run in runs for row in summary_rows(run, self.skip)]
+        rows = direct_rows + [row for run in observed for row in summary_rows(run, self.skip)]
         summary = pd.DataFrame(rows)
         collision_run, collision_table = self.collision_study(runs)
         compared = None
@@ -258,7 +266,6 @@ class _Study:
             ]
         )
         self.step("Monte Carlo coverage")
-        direct_rows = [row for run in runs for row in summary_rows(run, self.skip)]
         findings = qualitative_findings(pd.DataFrame(direct_rows))
         if compared is not None:
             findings = (
@@ -284,21 +291,10 @@ class _Study:
     def skip(self) -> int:
         return self.settings.settle_samples
 
-    def scheme(self):
-        """The collision scenario's filter: (name, filter); also the observers' velocities."""
-        name = self.config.collision.differentiation
-        return name, self.filters.get(name) or self.config.filter_named(name)
-
-    def observers(self):
-        """The momentum observers of the study's gains (velocities from the scenario's filter)."""
-        name, scheme = self.scheme()
-        observers = [self.config.observer(gain) for gain in self.config.observer_gains]
-        return observer_detectors(observers, scheme, name, elastic=self.model.elastic)
-
     def observer_runs(self) -> list[DetectorRun]:
         """Every observer on every trajectory and uncertainty, each trajectory's motion bounds
         shared by its runs."""
-        runs, observers = [], self.observers()
+        runs, observers = [], self.observers
         for trajectory in self.config.trajectories if observers else ():
             record = self.records[trajectory]
             bounds = observers[0].bounds(self.model, record, self.settings)
@@ -320,7 +316,7 @@ class _Study:
             self.records[scenario.trajectory] = self.simulate(scenario.trajectory)
         self.records[f"{scenario.trajectory}_collision"] = record
         uncertainty = self.scenario_uncertainty()
-        name, scheme = self.scheme()
+        name, scheme = self.scheme
         detector = direct_detector(scheme, name, self.config.residual_formulations()[0])
         labels = (f"{scenario.trajectory}-collision", scenario.uncertainty)
         run = run_detector(detector, self.model, record, uncertainty, self.settings, labels=labels)
@@ -358,7 +354,7 @@ class _Study:
         ]
         scenario = Scenario(
             model=self.model,
-            detectors=(*direct, *self.observers()),
+            detectors=(*direct, *self.observers),
             scenario_detector=collision_run.detector,
             records=(self.records[trajectory], self.records[f"{trajectory}_collision"]),
             uncertainty=collision_run.parameters,

@@ -30,3 +30,7 @@ class NumericalError(WorkbenchError, ArithmeticError):
 
 class ToolchainError(WorkbenchError, RuntimeError):
     """An external tool the workbench needs (a C compiler, an FMU binary) is missing or failed."""
+
+
+class OutputError(WorkbenchError, OSError):
+    """An output location cannot be used: a file, a user's folder, no permission, a full disk."""

@@ -129,6 +129,9 @@ def read_robot_file(path: str | Path) -> Robot:
         raise RobotFileError(str(path), f"cannot be read ({error.strerror})") from error
     except tomllib.TOMLDecodeError as error:
         raise RobotFileError(str(path), f"is not valid TOML ({error})") from error
+    except UnicodeDecodeError as error:
+        why = f"byte {error.start} (0x{error.object[error.start]:02x}) is not UTF-8; save as UTF-8"
+        raise RobotFileError(str(path), why) from None
     return robot_from_mapping(data, source=path)
 
 

@@ -13,7 +13,6 @@ from filters.errors import ConfigError
 from reports.tables import format_number
 from workbench.cli import main
 from workbench.study.config import StudyConfig, default_config_text
-from workbench.study.main_job import config_from_text
 
 SMALL = """
 [study]
@@ -33,7 +32,7 @@ def test_printed_default_config_is_the_default(capsys):
     assert main(["run", "--print-config"]) == 0
     printed = capsys.readouterr().out
     assert printed == default_config_text()
-    parsed = config_from_text(printed, source="printed")
+    parsed = StudyConfig.from_text(printed, source="printed")
     assert dataclasses.replace(parsed, source="<default>") == StudyConfig()
 
 
@@ -43,7 +42,7 @@ def test_unknown_key_is_refused_with_its_path(tmp_path, capsys):
     assert main(["run", str(path), "--quiet"]) == 2
     assert "unknown key study.robots" in capsys.readouterr().err
     with pytest.raises(ConfigError, match=r"study\.k = -1\.0 must be ≥ 0"):
-        config_from_text("[study]\nk = -1.0\n", source="text")
+        StudyConfig.from_text("[study]\nk = -1.0\n", source="text")
 
 
 @pytest.fixture(scope="module")

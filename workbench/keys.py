@@ -38,6 +38,8 @@ class Field:
         One line on the key's meaning and unit (the comment of the commented default).
     positive : bool
         Numbers must be > 0 (not only ≥ ``minimum``).
+    nonempty : bool
+        A list must hold at least one value.
     """
 
     kind: type | tuple[type, ...]
@@ -46,6 +48,7 @@ class Field:
     minimum: float | None = None
     doc: str = ""
     positive: bool = False
+    nonempty: bool = False
 
 
 REQUIRED = object()
@@ -60,6 +63,7 @@ def setting(
     choices: tuple | None = None,
     minimum: float | None = None,
     positive: bool = False,
+    nonempty: bool = False,
     kind: type | None = None,
 ) -> Any:
     """Declare a dataclass field as a configuration key.
@@ -80,6 +84,8 @@ def setting(
         Smallest accepted number (inclusive).
     positive : bool
         Numbers must be > 0.
+    nonempty : bool
+        A list key must hold at least one value.
     kind : type, optional
         The TOML type when the default does not tell it (a default of None: the key is optional
         and absent means None).
@@ -91,7 +97,7 @@ def setting(
     kind = kind or (list if isinstance(default, tuple) else type(default))
     spec = Field(
         kind, list(default) if isinstance(default, tuple) else default, choices, minimum, doc,
-        positive,
+        positive, nonempty,
     )  # fmt: skip
     return field(default=default, metadata={_KEY: spec})
 
@@ -278,6 +284,8 @@ def _check_value(value, spec: Field, path: str, source: str):
         raise ConfigError(f"{source}: {path} = {value!r} must be ≥ {spec.minimum}")
     if spec.positive and isinstance(accepted, int | float) and not accepted > 0:
         raise ConfigError(f"{source}: {path} = {value!r} must be > 0")
+    if spec.nonempty and isinstance(accepted, list) and not accepted:
+        raise ConfigError(f"{source}: {path} = []: give at least one value")
     if isinstance(accepted, list) and _repeats(accepted):
         raise ConfigError(f"{source}: {path}: {accepted!r} repeats a value")
     if spec.choices is not None:
@@ -363,11 +371,42 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     ConfigError
         When the file cannot be read or is not valid TOML.
     """
-    path = Path(path)
+    text = read_text_file(path)
     try:
-        with path.open("rb") as stream:
-            return tomllib.load(stream)
-    except OSError as error:
-        raise ConfigError(f"{path}: cannot be read ({error.strerror})") from error
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{path}: is not valid TOML ({error})") from error
+
+
+def read_text_file(path: str | Path) -> str:
+    """The text of a UTF-8 file, with a :class:`ConfigError` naming the file on failure.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+
+    Returns
+    -------
+    str
+        Its text.
+
+    Raises
+    ------
+    ConfigError
+        When the file cannot be read (naming the reason) or is not UTF-8 (naming the first
+        bad byte and its line).
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot be read ({error.strerror})") from error
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        line = data[: error.start].count(b"\n") + 1
+        raise ConfigError(
+            f"{path}: line {line}: byte 0x{data[error.start]:02x} is not UTF-8; save the file "
+            "as UTF-8"
+        ) from None

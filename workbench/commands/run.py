@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from workbench.progress import ProgressBar
 
@@ -51,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
     ConfigError
         When the configuration cannot be read or is invalid.
     """
+    from workbench.keys import read_text_file
     from workbench.study.config import default_config_text
     from workbench.study.main_job import run_main_job, verdict_lines
 
@@ -60,14 +60,8 @@ def run(args: argparse.Namespace) -> int:
     text = None
     source = "<default>"
     if args.config:
-        path = Path(args.config)
-        try:
-            text = path.read_text()
-        except OSError as error:
-            from filters.errors import ConfigError
-
-            raise ConfigError(f"{path}: cannot be read ({error.strerror})") from error
-        source = str(path)
+        text = read_text_file(args.config)
+        source = str(args.config)
     bar = ProgressBar(quiet=args.quiet)
     try:
         result = run_main_job(text, source=source, out_dir=args.out, progress=bar)

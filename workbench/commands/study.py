@@ -48,20 +48,25 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status 0.
     """
-    from dataclasses import replace
-
+    from reports.folders import staged_output_folder
+    from workbench.keys import read_text_file
     from workbench.study.config import StudyConfig
     from workbench.study.run import run_study
 
-    config = StudyConfig.from_file(args.config) if args.config else StudyConfig()
+    text = read_text_file(args.config) if args.config else ""
+    config = StudyConfig.from_text(text, source=args.config) if args.config else StudyConfig()
     overrides = {k: getattr(args, k) for k in ("robot", "seed") if getattr(args, k) is not None}
-    config = replace(config, **overrides)
+    if overrides:
+        config = config.with_overrides(overrides, source="the command line")
+        text += f"\n# command line: {overrides}\n"
     bar = ProgressBar(quiet=args.quiet)
-    try:
-        result = run_study(config, progress=bar)
-    finally:
-        bar.close()
-    out = result.save(args.out)
+    with staged_output_folder(args.out, kind="study", config_text=text) as staging:
+        try:
+            result = run_study(config, progress=bar)
+        finally:
+            bar.close()
+        result.save(staging)
+    out = args.out
     with pd.option_context("display.width", 120, "display.precision", 3):
         columns = [
             "detector",

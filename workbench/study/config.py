@@ -10,7 +10,8 @@ and the commented default that ``workbench run --print-config`` prints
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import tomllib
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal, get_args
 
@@ -42,6 +43,8 @@ from workbench.study.validation import (
 ModelKind = Literal["rigid", "elastic"]
 BUILT_IN_FILTERS = ("D1", "D2", "backward")
 TRAJECTORY_NAMES = tuple(PAPER_TRAJECTORIES)
+MIN_ANALYSED_SAMPLES = 10
+"""Fewest samples left after ``settle_time`` for the analyses (maxima, coverage) to mean much."""
 
 
 @with_key_docs
@@ -53,7 +56,7 @@ class CollisionScenario:
     uncertainty: str = setting("U1", 'its χ*: a U-configuration or "estimate"')
     differentiation: str = setting("D1", "its filter (also the observers' velocities)")
     amplitude: float = setting(1.0, "N·m")
-    duration: float = setting(0.5, "s, on each axis in turn", minimum=0.0)
+    duration: float = setting(0.5, "s, on each axis in turn", positive=True)
     first: float = setting(1.0, "s, start of the first collision", minimum=0.0)
     spacing: float = setting(1.5, "s between starts", minimum=0.0)
 
@@ -80,28 +83,31 @@ class StudyConfig:
     map: str = setting("", "... and its variable map (TOML: our name -> its name)")
     formulations: tuple[str, ...] = setting(
         ("fl1", "fl2"), "elastic residuals, link (2) or summed (4) equation",
-        choices=("fl1", "fl2"),
+        choices=("fl1", "fl2"), nonempty=True,
     )  # fmt: skip
     trajectories: tuple[str, ...] = setting(
-        ("T1", "T2"), "T1 sinusoids, T2 filtered triangles", choices=TRAJECTORY_NAMES
-    )
+        ("T1", "T2"), "T1 sinusoids, T2 filtered triangles", choices=TRAJECTORY_NAMES,
+        nonempty=True,
+    )  # fmt: skip
     uncertainties: tuple[str, ...] = setting(
-        ("U1", "U2"), '%sigma drawn up to 5 % / 20 %; "estimate" reads estimate below'
-    )
+        ("U1", "U2"), '%sigma drawn up to 5 % / 20 %; "estimate" reads estimate below',
+        nonempty=True,
+    )  # fmt: skip
     estimate: str = setting("", "an identification estimate.json (workbench identify)")
     differentiations: tuple[str, ...] = setting(
-        ("D1", "D2"), 'D1 (11), D2 (12), "backward", or filters of filters_file'
-    )
+        ("D1", "D2"), 'D1 (11), D2 (12), "backward", or filters of filters_file',
+        nonempty=True,
+    )  # fmt: skip
     filters_file: str = setting("", "a TOML file with [filters.NAME] num = [...], den = [...]")
     duration: float = setting(10.0, "s per co-simulation, at ts", minimum=0.01)
     speed: float = setting(1.0, "trajectory speed: the frequencies f0 times this")
     ts: float = setting(1e-3, "sampling time (s)", minimum=1e-6)
     kappa: float = setting(
         DEFAULT_RESOLUTION, "encoder resolution (rad): 15-bit motor encoder behind 32:1 gears",
-        minimum=0.0,
+        positive=True,
     )  # fmt: skip
     k: float = setting(3.0, "coverage factor of the envelopes (99.7 %)", minimum=0.0)
-    seed: int = setting(0, "every random draw derives from it")
+    seed: int = setting(0, "every random draw derives from it", minimum=0)
     settle_time: float = setting(
         0.2, "s left out at the start (filters and controller settle)", minimum=0.0
     )
@@ -165,19 +171,72 @@ class StudyConfig:
         return config
 
     @classmethod
+    def from_text(cls, text: str, *, source: str) -> StudyConfig:
+        """Parse a study configuration from TOML text (:meth:`from_mapping`).
+
+        Parameters
+        ----------
+        text : str
+            The TOML document.
+        source : str
+            Where it comes from, for messages.
+
+        Returns
+        -------
+        StudyConfig
+
+        Raises
+        ------
+        ConfigError
+            Invalid TOML, or a key refused by :meth:`from_mapping`.
+        """
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as error:
+            raise ConfigError(f"{source}: is not valid TOML ({error})") from error
+        return cls.from_mapping(data, source=source)
+
+    @classmethod
     def from_file(cls, path: str | Path) -> StudyConfig:
         """Read a study configuration file (:meth:`from_mapping`).
 
         Parameters
         ----------
         path : str or pathlib.Path
-            The TOML file.
+            The TOML file (UTF-8).
 
         Returns
         -------
         StudyConfig
         """
         return cls.from_mapping(load_toml(path), source=str(path))
+
+    def with_overrides(self, values: dict[str, Any], *, source: str) -> StudyConfig:
+        """This configuration with some keys replaced, checked as if read from a file.
+
+        Parameters
+        ----------
+        values : dict
+            Key of ``[study]`` → value (e.g. the command line's ``--seed``).
+        source : str
+            Where the values come from, for messages (``"--seed"``).
+
+        Returns
+        -------
+        StudyConfig
+
+        Raises
+        ------
+        ConfigError
+            A value the key refuses.
+        """
+        schema = schema_of(type(self))
+        checked = read_table(
+            values, {key: schema[key] for key in values}, path="study", source=source
+        )
+        config = replace(self, **checked)
+        config.check()
+        return config
 
     def analysis(self) -> AnalysisSettings:
         """The settings every detector's analysis of this study shares (built once).
@@ -303,6 +362,7 @@ class StudyConfig:
         ConfigError
             Naming the key and the accepted values.
         """
+        self.check_durations()
         self.check_observer_settings()
         self.check_uncertainties(self.uncertainties, "study.uncertainties")
         self.check_uncertainties((self.collision.uncertainty,), "study.collision.uncertainty")
@@ -310,6 +370,27 @@ class StudyConfig:
         self.check_differentiations(
             (self.collision.differentiation,), "study.collision.differentiation"
         )
+
+    def check_durations(self) -> None:
+        """Refuse a settle time that leaves too few samples, and a collision shorter than ts.
+
+        Raises
+        ------
+        ConfigError
+            Naming both keys and both values.
+        """
+        analysed = (self.duration - self.settle_time) / self.ts
+        if analysed < MIN_ANALYSED_SAMPLES:
+            raise ConfigError(
+                f"{self.source}: study.settle_time = {self.settle_time!r} s leaves "
+                f"{max(analysed, 0):.0f} samples of study.duration = {self.duration!r} s at "
+                f"ts = {self.ts!r} s; at least {MIN_ANALYSED_SAMPLES} are analysed"
+            )
+        if self.collision.duration < self.ts:
+            raise ConfigError(
+                f"{self.source}: study.collision.duration = {self.collision.duration!r} s is "
+                f"shorter than one sample (study.ts = {self.ts!r} s)"
+            )
 
     def check_uncertainties(self, names: tuple[str, ...], path: str) -> None:
         """Refuse uncertainty names this config does not define.

@@ -9,14 +9,13 @@ from it.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from filters import DEFAULT_OMEGA_C
-from filters.errors import ConfigError
 from identification.estimate import Estimate
+from reports.folders import staged_output_folder
 from reports.study_report import CollisionSeries, EnvelopeSeries, build_study_report
 from workbench import __version__
 from workbench.detection.runs import DetectorRun
@@ -43,32 +42,6 @@ class MainJobResult:
     study: StudyResult
     report: Path
     out_dir: Path
-
-
-def config_from_text(text: str, *, source: str) -> StudyConfig:
-    """Parse a study configuration from TOML text.
-
-    Parameters
-    ----------
-    text : str
-        The TOML document.
-    source : str
-        Where it comes from, for messages.
-
-    Returns
-    -------
-    StudyConfig
-
-    Raises
-    ------
-    ConfigError
-        Invalid TOML, or a key refused by :meth:`StudyConfig.from_mapping`.
-    """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{source}: is not valid TOML ({error})") from error
-    return StudyConfig.from_mapping(data, source=source)
 
 
 def _settled(result: StudyResult) -> slice:
@@ -137,7 +110,10 @@ def run_main_job(
     """Run the study of a configuration and write the report.
 
     The folder gets ``report.html``, ``figures/``, ``tables/`` and the study's CSV and Parquet
-    outputs (``summary.csv``, ``collision.csv``, ``coverage.csv``, ``signals/``).
+    outputs (``summary.csv``, ``collision.csv``, ``coverage.csv``, ``signals/``) and
+    ``manifest.json``. It is written in a staging folder and moved into place when complete
+    (:func:`reports.folders.staged_output_folder`): a failed run leaves ``OUT.failed/``, never a
+    folder that mixes two runs.
 
     Parameters
     ----------
@@ -153,28 +129,43 @@ def run_main_job(
     Returns
     -------
     MainJobResult
+
+    Raises
+    ------
+    OutputError
+        ``out_dir`` is a file or a folder of the user's, or cannot be written.
     """
     text = default_config_text() if config_text is None else config_text
-    config = config_from_text(text, source=source)
-    study = run_study(config, progress=progress)
-    out = study.save(out_dir)
+    config = StudyConfig.from_text(text, source=source)
+    with staged_output_folder(out_dir, kind="study report", config_text=text) as staging:
+        study = run_study(config, progress=progress)
+        study.save(staging)
+        _write_report(study, staging, config_text=text)
+        if progress is not None:
+            progress("report", 1, 1)
+    out = Path(out_dir)
+    return MainJobResult(study=study, report=out / "report.html", out_dir=out)
+
+
+def _write_report(study: StudyResult, folder: Path, *, config_text: str) -> Path:
+    """Write ``report.html`` of a study, its figures and tables into ``folder``."""
+    config = study.config
     estimate = None
     if "estimate" in config.uncertainties:
         estimate = Estimate.load(config.estimate).to_frame()
-    filters = list(config.filters().values())
-    report = build_study_report(
-        out,
+    return build_study_report(
+        folder,
         summary=study.summary,
         collision=study.collision,
         coverage=study.coverage,
         findings=study.findings,
         envelope_series=_envelope_series(study),
         collision_series=_collision_series(study),
-        filters=filters,
+        filters=list(config.filters().values()),
         omega_c=DEFAULT_OMEGA_C,
         estimate=estimate,
         comparison=study.comparison,
-        config_text=text,
+        config_text=config_text,
         seed=config.seed,
         settings={
             "project version": __version__,
@@ -184,9 +175,6 @@ def run_main_job(
             "k": config.k,
         },
     )
-    if progress is not None:
-        progress("report", 1, 1)
-    return MainJobResult(study=study, report=report, out_dir=out)
 
 
 def verdict_lines(result: MainJobResult) -> list[str]:

@@ -34,6 +34,7 @@ from workbench.study.configuration import (
     uncertainty_named,
 )
 from workbench.study.findings import qualitative_findings
+from workbench.study.sizing import check_study_size
 from workbench.study.verdicts import favourable_verdicts, static_verdicts
 
 logger = logging.getLogger(__name__)
@@ -196,6 +197,7 @@ class _Study:
         self.progress = progress
         robot = load_robot(config.robot)
         self.model = DynamicModel(robot, elastic=config.model == "elastic")
+        check_study_size(config, n=robot.n, n_b=self.model.n_b)
         self.settings = config.analysis()
         self.simulation = config.simulation()
         self.filters = config.filters()

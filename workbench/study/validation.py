@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from filters import DiscreteFilter, filter_by_name, load_filter_config
 from filters.errors import ConfigError
 from workbench.detection.observer import MomentumObserver, ObserverGainError
@@ -29,9 +31,67 @@ def filter_named(name: str, *, ts: float, filters_file: str) -> DiscreteFilter:
     Returns
     -------
     filters.DiscreteFilter
+
+    Raises
+    ------
+    ConfigError
+        A filter of the file that is not a differentiator at the study's ``ts``
+        (:func:`check_differentiator`).
     """
     user = load_filter_config(filters_file, ts=ts) if filters_file else {}
-    return user[name] if name in user else filter_by_name(name, ts=ts)
+    if name not in user:
+        return filter_by_name(name, ts=ts)
+    check_differentiator(user[name], ts=ts, where=f"{filters_file}: [filters.{name}]")
+    return user[name]
+
+
+DIFFERENTIATOR_SLOPE_TOLERANCE = 0.01
+"""Largest relative error of a differentiator's low-frequency slope: |G(e^{jωT})/(jω) − 1| as
+ω → 0. One per cent of the velocity is already a large error; coefficients typed to four
+digits stay well inside it."""
+
+
+def check_differentiator(filt: DiscreteFilter, *, ts: float, where: str) -> None:
+    """Refuse a filter used as a differentiation scheme that is not one at the study's ``ts``.
+
+    A filter G(z) = B(z⁻¹)/A(z⁻¹) estimates velocities, as (11) and (12) do, when it is sampled
+    at the study's ``ts`` (its coefficients carry 1/T_s), removes constants, B(1) = 0, and
+    has unit slope at low frequency: with B(1) = 0, G(e^{jωT}) → −jωT·Σ k b_k / Σ a_k, so
+    −T Σ k b_k / Σ a_k = 1.
+
+    Parameters
+    ----------
+    filt : filters.DiscreteFilter
+        The filter.
+    ts : float
+        The study's sampling time (s).
+    where : str
+        The file and table it comes from, for the message.
+
+    Raises
+    ------
+    ConfigError
+        Naming the filter, the value found and the value needed.
+    """
+    if not math.isclose(filt.ts, ts, rel_tol=1e-9):
+        raise ConfigError(
+            f"{where}: ts = {filt.ts!r} s differs from the study's ts = {ts!r} s (study.ts); "
+            "a filter's coefficients hold at one sampling time: drop its ts or make them agree"
+        )
+    b, a = filt.b, filt.a
+    dc_gain = float(b.sum() / a.sum())
+    if abs(b.sum()) > 1e-9 * np.abs(b).sum():
+        raise ConfigError(
+            f"{where}: G(1) = sum(num)/sum(den) = {dc_gain:.6g}, not 0: the filter does not "
+            "remove constants, so it is not a differentiator of positions"
+        )
+    slope = float(-ts * (np.arange(b.size) * b).sum() / a.sum())
+    if abs(slope - 1.0) > DIFFERENTIATOR_SLOPE_TOLERANCE:
+        raise ConfigError(
+            f"{where}: low-frequency gain G(e^(jwT))/(jw) = {slope:.6g}, not 1 "
+            f"(within {DIFFERENTIATOR_SLOPE_TOLERANCE:.0%}): not a differentiator of positions "
+            f"at ts = {ts!r} s (its num must carry the 1/ts)"
+        )
 
 
 def check_positive_values(values: tuple, path: str, source: str) -> None:

@@ -96,6 +96,8 @@ def load_filter_config(
         raise ConfigError(f"{file}: cannot read the filter file ({error.strerror})") from None
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{file}: not valid TOML ({error})") from None
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{file}: byte {error.start} is not UTF-8; save it as UTF-8") from None
     table = document.get("filters")
     if not isinstance(table, Mapping) or not table:
         raise ConfigError(f"{file}: no [filters.NAME] table; define one per filter")

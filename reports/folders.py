@@ -138,7 +138,8 @@ def staged_output_folder(target: str | Path, *, kind: str, config_text: str) -> 
     ------
     OutputError
         The target is refused (:func:`check_output_folder`), or the disk is full or not
-        writable while writing: the message names the target; nothing of it was changed.
+        writable while writing: the message names the target; nothing of it was changed and
+        the staging folder is removed. Any other error leaves ``NAME.failed/``.
     """
     folder = check_output_folder(target)
     _remove_stale_staging(folder)
@@ -153,10 +154,14 @@ def staged_output_folder(target: str | Path, *, kind: str, config_text: str) -> 
     try:
         yield staging
         _finish(staging, folder, identity)
+    except OSError as error:
+        # A full or read-only disk: keeping a part would only fill it more.
+        shutil.rmtree(staging, ignore_errors=True)
+        if isinstance(error, OutputError):
+            raise
+        raise _output_error(target, error) from error
     except BaseException as error:
         _keep_failed(staging, folder, identity, error)
-        if isinstance(error, OSError) and not isinstance(error, OutputError):
-            raise _output_error(target, error) from error
         raise
 
 

@@ -10,7 +10,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 from filters.errors import WorkbenchError
@@ -52,7 +54,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line and return the process exit status.
 
     Errors of the workbench (bad files, bad values) are printed as one line on stderr with exit
-    status 2; anything else is a bug and keeps its traceback.
+    status 2; an interruption (Ctrl-C, SIGTERM) as one line with status 130 or 143, after the
+    command has kept what it wrote (:mod:`reports.folders`); anything else is a bug and keeps
+    its traceback.
 
     Parameters
     ----------
@@ -62,7 +66,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        The exit status: the command's, 0 without a command, 2 on a :class:`WorkbenchError`.
+        The exit status: the command's, 0 without a command, 2 on a :class:`WorkbenchError`,
+        130 on Ctrl-C, 143 on SIGTERM.
     """
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -73,8 +78,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if in_main_thread else None
     try:
         return int(args.handler(args) or 0)
     except WorkbenchError as error:
         print(f"workbench {args.command}: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"workbench {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Terminated:
+        print(f"workbench {args.command}: terminated (SIGTERM)", file=sys.stderr)
+        return 143
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(BaseException):
+    """SIGTERM arrived: unwinds the command like Ctrl-C, so that it keeps what it wrote."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    """The SIGTERM handler of :func:`main`."""
+    raise Terminated

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from workbench import __version__
 from workbench.commands.filters import add_filter_arguments, selected_filters
+from workbench.keys import read_text_file
 
 DEFAULT_OUT = Path("workbench-report")
 """Default report folder, relative to the working directory."""
@@ -114,7 +115,7 @@ def _config_text(args: argparse.Namespace, *, kappa: float) -> str:
         f"kappa = {kappa!r}{note}",
     ]
     if args.config is not None:
-        lines += ["", f"# filters from {args.config.name}:", args.config.read_text("utf-8")]
+        lines += ["", f"# filters from {args.config.name}:", read_text_file(args.config)]
     return "\n".join(lines)
 
 
@@ -137,6 +138,7 @@ def run_filters(args: argparse.Namespace) -> int:
         On a bad ``--ts``, ``--wc``, ``--kappa`` or ``--config``; the CLI prints it on one line.
     """
     from reports.filters_report import DEFAULT_KAPPA, build_filters_report
+    from reports.folders import staged_output_folder
     from reports.provenance import package_versions
 
     chosen = selected_filters(ts=args.ts, omega_c=args.wc, config=args.config)
@@ -144,15 +146,18 @@ def run_filters(args: argparse.Namespace) -> int:
     if versions.get(PROJECT_DISTRIBUTION) == "not installed":
         versions[PROJECT_DISTRIBUTION] = f"{__version__} (source tree)"
     kappa = DEFAULT_KAPPA if args.kappa is None else args.kappa
-    page = build_filters_report(
-        chosen,
-        out_dir=args.out,
-        ts=args.ts,
-        omega_c=args.wc,
-        config_text=_config_text(args, kappa=kappa),
-        kappa=kappa,
-        versions=versions,
-    )
+    text = _config_text(args, kappa=kappa)
+    with staged_output_folder(args.out, kind="filters report", config_text=text) as staging:
+        build_filters_report(
+            chosen,
+            out_dir=staging,
+            ts=args.ts,
+            omega_c=args.wc,
+            config_text=text,
+            kappa=kappa,
+            versions=versions,
+        )
+    page = Path(args.out) / "report.html"
     print(f"report written to {page}")
     print(f"figures in {page.parent / 'figures'}, tables in {page.parent / 'tables'}")
     return 0
@@ -204,6 +209,7 @@ def run_identification(args: argparse.Namespace) -> int:
         Exit status 0.
     """
     from identification.estimate import Estimate
+    from reports.folders import staged_output_folder
     from reports.identification_report import build_identification_report
 
     estimate = Estimate.load(args.estimate)
@@ -215,13 +221,16 @@ def run_identification(args: argparse.Namespace) -> int:
         "cond(W)": estimate.condition_number,
         "residual σ per equation (N·m)": ", ".join(f"{v:.3g}" for v in estimate.residual_std),
     }
-    page = build_identification_report(
-        estimate.to_frame(),
-        out_dir=args.out,
-        summary=summary,
-        config_text=f"# estimate {args.estimate.name}",
-        seed=estimate.metadata.get("seed"),
-    )
+    text = f"# estimate {args.estimate.name}"
+    with staged_output_folder(args.out, kind="identification report", config_text=text) as staging:
+        build_identification_report(
+            estimate.to_frame(),
+            out_dir=staging,
+            summary=summary,
+            config_text=text,
+            seed=estimate.metadata.get("seed"),
+        )
+    page = Path(args.out) / "report.html"
     print(f"report written to {page}")
     return 0
 

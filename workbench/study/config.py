@@ -431,9 +431,12 @@ class StudyConfig:
         ConfigError
             Naming the key and the built-in schemes.
         """
-        user = (
-            set(load_filter_config(self.filters_file, ts=self.ts)) if self.filters_file else set()
-        )
+        user = set()
+        if self.filters_file:
+            try:
+                user = set(load_filter_config(self.filters_file, ts=self.ts))
+            except ConfigError as error:
+                raise ConfigError(f"{self.source}: study.filters_file: {error}") from error
         for name in names:
             if name not in user and name not in BUILT_IN_FILTERS:
                 raise ConfigError(

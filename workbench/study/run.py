@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from filters.errors import ConfigError
-from identification import DynamicModel, load_robot
+from filters.errors import ConfigError, ModelKindError
+from identification import DynamicModel, Robot, load_robot
 from workbench.blas import fixed_blas_threads
 from workbench.detection.runs import DetectorRun, run_detector
 from workbench.detection.verdicts import Collision, paper_collisions
@@ -163,6 +163,54 @@ def scenario_collisions(config: StudyConfig, n: int) -> list[Collision]:
     return collisions
 
 
+def robot_of(config: StudyConfig) -> Robot:
+    """The study's robot, a load error naming the configuration and its ``robot`` key.
+
+    Parameters
+    ----------
+    config : StudyConfig
+        Its ``robot`` and ``source``.
+
+    Returns
+    -------
+    identification.Robot
+
+    Raises
+    ------
+    ConfigError
+        The robot file or name is refused.
+    """
+    try:
+        return load_robot(config.robot)
+    except ConfigError as error:
+        raise ConfigError(f"{config.source}: study.robot = {config.robot!r}: {error}") from error
+
+
+def model_of(config: StudyConfig, robot: Robot) -> DynamicModel:
+    """The study's dynamic model of ``robot``, rigid or elastic as ``study.model`` says.
+
+    Parameters
+    ----------
+    config : StudyConfig
+        Its ``model`` and ``source``.
+    robot : identification.Robot
+        The robot.
+
+    Returns
+    -------
+    identification.DynamicModel
+
+    Raises
+    ------
+    ConfigError
+        An elastic model of a robot without elastic data.
+    """
+    try:
+        return DynamicModel(robot, elastic=config.model == "elastic")
+    except (ConfigError, ModelKindError) as error:
+        raise ConfigError(f"{config.source}: study.model = {config.model!r}: {error}") from error
+
+
 def run_study(
     config: StudyConfig | None = None, *, progress: Progress | None = None
 ) -> StudyResult:
@@ -195,8 +243,8 @@ class _Study:
     def __init__(self, config: StudyConfig, progress: Progress | None):
         self.config = config
         self.progress = progress
-        robot = load_robot(config.robot)
-        self.model = DynamicModel(robot, elastic=config.model == "elastic")
+        robot = robot_of(config)
+        self.model = model_of(config, robot)
         check_study_size(config, n=robot.n, n_b=self.model.n_b)
         self.settings = config.analysis()
         self.simulation = config.simulation()

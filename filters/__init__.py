@@ -13,53 +13,56 @@ A leaf of the project's layers: imports no other package of the project.
 - :mod:`filters.config`: user filters from a TOML file.
 """
 
-from filters.application import (
-    InitialState,
-    acceleration_from_position,
-    apply_filter,
-    velocity_from_position,
-)
-from filters.bounds import (
-    DerivativeBounds,
-    ResponseKind,
-    approximation_error_gains,
-    derivative_bounds,
-    equivalent_sinusoid,
-)
-from filters.config import load_filter_config
-from filters.continuous import (
-    continuous_from_discrete,
-    continuous_response,
-    discrete_response,
-    transfer_function_response,
-    warped_pulsation,
-)
-from filters.discrete import DiscreteFilter, state_space
-from filters.frequency import FrequencyResponse, frequency_response
-from filters.noise import (
-    ClosedFormGains,
-    NoiseGains,
-    closed_form_gains,
-    impulse_response,
-    impulse_response_energy,
-    noise_gain_table,
-    noise_gains,
-    quantization_variance,
-)
-from filters.schemes import (
-    DEFAULT_OMEGA_C,
-    DEFAULT_TS,
-    FilteredDerivativeCoefficients,
-    SchemeName,
-    backward_difference,
-    filter_by_name,
-    filter_from_config,
-    filtered_derivative,
-    filtered_derivative_coefficients,
-    fourth_order_backward_difference,
-    user_filter,
-)
-from filters.streaming import FilterStepper
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "ClosedFormGains": "filters.noise",
+    "DEFAULT_OMEGA_C": "filters.schemes",
+    "DEFAULT_TS": "filters.schemes",
+    "DerivativeBounds": "filters.bounds",
+    "DiscreteFilter": "filters.discrete",
+    "FilterStepper": "filters.streaming",
+    "FilteredDerivativeCoefficients": "filters.schemes",
+    "FrequencyResponse": "filters.frequency",
+    "InitialState": "filters.application",
+    "NoiseGains": "filters.noise",
+    "ResponseKind": "filters.bounds",
+    "SchemeName": "filters.schemes",
+    "acceleration_from_position": "filters.application",
+    "apply_filter": "filters.application",
+    "approximation_error_gains": "filters.bounds",
+    "backward_difference": "filters.schemes",
+    "closed_form_gains": "filters.noise",
+    "continuous_from_discrete": "filters.continuous",
+    "continuous_response": "filters.continuous",
+    "derivative_bounds": "filters.bounds",
+    "discrete_response": "filters.continuous",
+    "equivalent_sinusoid": "filters.bounds",
+    "filter_by_name": "filters.schemes",
+    "filter_from_config": "filters.schemes",
+    "filtered_derivative": "filters.schemes",
+    "filtered_derivative_coefficients": "filters.schemes",
+    "fourth_order_backward_difference": "filters.schemes",
+    "frequency_response": "filters.frequency",
+    "impulse_response": "filters.noise",
+    "impulse_response_energy": "filters.noise",
+    "load_filter_config": "filters.config",
+    "noise_gain_table": "filters.noise",
+    "noise_gains": "filters.noise",
+    "quantization_variance": "filters.noise",
+    "state_space": "filters.discrete",
+    "transfer_function_response": "filters.continuous",
+    "user_filter": "filters.schemes",
+    "velocity_from_position": "filters.application",
+    "warped_pulsation": "filters.continuous",
+}
+"""Public name → the module that defines it, imported on first use (PEP 562): importing
+``filters`` (or ``filters.errors``) stays cheap, python-control and scipy.signal load only
+when a filter is analysed."""
+
 
 __all__ = [
     "DEFAULT_OMEGA_C",
@@ -102,3 +105,38 @@ __all__ = [
     "velocity_from_position",
     "warped_pulsation",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name's module on first use (PEP 562).
+
+    Parameters
+    ----------
+    name : str
+        A name of :data:`__all__`.
+
+    Returns
+    -------
+    object
+        The name's value.
+
+    Raises
+    ------
+    AttributeError
+        For a name the package does not export.
+    """
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'filters' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """The public names, for ``dir(filters)`` and completion.
+
+    Returns
+    -------
+    list of str
+    """
+    return sorted(__all__)

@@ -9,6 +9,7 @@ from typing import Any, Literal, get_args
 
 import numpy.typing as npt
 
+from filters.defaults import DEFAULT_OMEGA_C, DEFAULT_TS
 from filters.discrete import DiscreteFilter, check_sampling_time
 from filters.errors import ConfigError
 
@@ -16,12 +17,6 @@ SchemeName = Literal["D1", "D2", "backward"]
 """Built-in schemes: D1 (11), D2 (12) and the first-order backward difference."""
 
 SCHEME_NAMES: tuple[str, ...] = get_args(SchemeName)
-
-DEFAULT_TS = 1e-3
-"""The paper's sampling time, 1 ms."""
-
-DEFAULT_OMEGA_C = 2.0 * math.pi * 110.0
-"""The paper's cut-off pulsation of D2, ω_c = 2π·110 rad/s (Table I)."""
 
 CONFIG_KEYS = ("num", "den", "ts", "scheme", "wc", "name")
 

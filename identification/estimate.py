@@ -132,6 +132,10 @@ class Estimate:
         try:
             with os.fdopen(descriptor, "w") as stream:
                 json.dump(self.to_dict(), stream, indent=2)
+                stream.flush()
+                os.fsync(stream.fileno())
+            # mkstemp creates the file private (0600); an estimate is meant to be shared.
+            os.chmod(temporary, 0o644)
             os.replace(temporary, path)
         except BaseException:
             Path(temporary).unlink(missing_ok=True)

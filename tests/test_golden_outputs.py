@@ -8,6 +8,14 @@ Tolerance: none (byte-for-byte; floats are written with 17 significant digits, s
 equal bits) in the environment the tables were recorded in (``fingerprint.json``: library
 versions, compiler, BLAS kernel). In another environment the last bits may move: floats are then
 compared to 1e-6 relative (an algorithmic change moves them by far more) and counts to ±1.
+
+The identification is the exception: its excitation optimization (IPOPT) follows another path
+from the first differing bit (measured: an AMD EPYC machine with OpenBLAS's Haswell kernel
+against the recorded SkylakeX one gave a trajectory whose σ differ up to 2.2× and estimates up to
+2σ apart), so in another environment it is another experiment. There the test checks what does
+not depend on the path: the same base parameters with the same true values (to 1e-9 relative),
+and an estimate consistent with its own covariance, Σ (δχ_i/σ_i)² inside the two-sided 99.9 %
+band of χ²(n_b).
 """
 
 from __future__ import annotations
@@ -53,6 +61,25 @@ def _assert_frames_close(actual: pd.DataFrame, expected: pd.DataFrame) -> None:
             assert list(a) == list(e), column
 
 
+def _assert_estimates_consistent(actual_path: Path, expected_path: Path) -> None:
+    """Same parameters and truths; δχ/σ of the new estimate inside χ²(n_b)'s 99.9 % band."""
+    from scipy import stats
+
+    if actual_path.suffix == ".json":
+        actual, expected = (json.loads(p.read_text()) for p in (actual_path, expected_path))
+        assert actual["names"] == expected["names"]
+        np.testing.assert_allclose(
+            actual["true_values"], expected["true_values"], rtol=1e-9, atol=1e-12
+        )
+        return
+    actual, expected = pd.read_csv(actual_path), pd.read_csv(expected_path)
+    assert list(actual["parameter"]) == list(expected["parameter"])
+    np.testing.assert_allclose(actual["true_value"], expected["true_value"], rtol=1e-9, atol=1e-12)
+    statistic = float(((actual["error"] / actual["std"]) ** 2).sum())
+    low, high = stats.chi2.ppf([0.0005, 0.9995], len(actual))
+    assert low < statistic < high, (statistic, low, high)
+
+
 @pytest.mark.parametrize("name", list(regenerate.COMMANDS))
 def test_tables_are_those_recorded(produced, name):
     expected_files = regenerate.tables(GOLDEN / "expected" / name)
@@ -65,6 +92,8 @@ def test_tables_are_those_recorded(produced, name):
         )
         if SAME_ENVIRONMENT:
             assert actual_path.read_bytes() == expected_path.read_bytes(), f"{name}/{relative}"
+        elif name == "identify":
+            _assert_estimates_consistent(actual_path, expected_path)
         elif relative.suffix == ".csv":
             _assert_frames_close(pd.read_csv(actual_path), pd.read_csv(expected_path))
         else:

@@ -10,18 +10,14 @@ import argparse
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from filters.config import load_filter_config
-from filters.discrete import DiscreteFilter
+from filters.defaults import DEFAULT_OMEGA_C, DEFAULT_TS
 from filters.errors import ConfigError
-from filters.noise import NoiseGains, noise_gains
-from filters.schemes import (
-    DEFAULT_OMEGA_C,
-    DEFAULT_TS,
-    filtered_derivative,
-    fourth_order_backward_difference,
-)
+
+if TYPE_CHECKING:
+    from filters.discrete import DiscreteFilter
+    from filters.noise import NoiseGains
 
 
 def add_filter_arguments(parser: argparse.ArgumentParser) -> None:
@@ -104,6 +100,9 @@ def selected_filters(
     ConfigError
         On a bad ``ts`` or ``omega_c``, a bad file, or a user filter named like a built-in.
     """
+    from filters.config import load_filter_config
+    from filters.schemes import filtered_derivative, fourth_order_backward_difference
+
     result = {
         "D1": fourth_order_backward_difference(ts),
         "D2": filtered_derivative(ts, omega_c=omega_c),
@@ -205,6 +204,8 @@ def run(args: argparse.Namespace) -> int:
     ConfigError
         On a bad ``--ts``, ``--wc`` or ``--config``; the CLI prints it on one line (status 2).
     """
+    from filters.noise import noise_gains
+
     chosen = selected_filters(ts=args.ts, omega_c=args.wc, config=args.config)
     gains = {name: noise_gains(filt) for name, filt in chosen.items()}
     if args.json:

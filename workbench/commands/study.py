@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-import pandas as pd
-
 from workbench.progress import ProgressBar
 
 
@@ -48,6 +46,8 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status 0.
     """
+    import pandas as pd
+
     from reports.folders import staged_output_folder
     from workbench.keys import read_text_file
     from workbench.study.config import StudyConfig

@@ -39,7 +39,12 @@ caption { caption-side: top; text-align: left; font-weight: 600; padding-bottom:
 th, td { border: 1px solid #ccc; padding: .25rem .6rem; }
 th { background: #f0f0f0; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; font-family: ui-monospace,
-         "DejaVu Sans Mono", monospace; }
+         "DejaVu Sans Mono", monospace; white-space: nowrap; }
+.table-wrap { max-width: 100%; overflow-x: auto; }
+.table-wrap tr > :first-child { position: sticky; left: 0; background: #fff; z-index: 1; }
+.table-wrap thead tr > :first-child, .table-wrap tbody th { background: #f0f0f0; }
+th.group { text-align: center; }
+p.note { background: #fff4d6; border-left: 4px solid #e0a800; padding: .4rem .6rem; }
 figure { margin: 1.2rem 0; }
 figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
 figcaption { font-size: .92rem; color: #333; margin-top: .3rem; }
@@ -96,20 +101,23 @@ class Section:
     anchor: str = ""
     _blocks: list[str | Section] = field(default_factory=list, init=False, repr=False)
 
-    def paragraph(self, text: str) -> Section:
+    def paragraph(self, text: str, *, note: bool = False) -> Section:
         """Append a paragraph of plain text.
 
         Parameters
         ----------
         text : str
             The paragraph, escaped.
+        note : bool
+            Set it off as a note the reader must not miss.
 
         Returns
         -------
         Section
             ``self``, for chaining.
         """
-        self._blocks.append(f"<p>{html.escape(text)}</p>")
+        css = ' class="note"' if note else ""
+        self._blocks.append(f"<p{css}>{html.escape(text)}</p>")
         return self
 
     def items(self, texts: Sequence[str]) -> Section:

@@ -280,8 +280,14 @@ def build_study_report(
     seed: int | None = None,
     settings: Mapping[str, object] | None = None,
     versions: Mapping[str, str] | None = None,
+    verdicts: pd.DataFrame | None = None,
+    verdict_context: str = "",
+    verdict_note: str | None = None,
+    verdict_legend: str = "",
 ) -> Path:
     """Write the study report ``out_dir/report.html`` with its figures and tables.
+
+    The verdict table, when given, opens the report: the answer before the analysis.
 
     Parameters
     ----------
@@ -315,6 +321,14 @@ def build_study_report(
         Further named settings for the provenance block.
     versions : mapping, optional
         Package versions for the provenance block; installed versions by default.
+    verdicts : pandas.DataFrame, optional
+        One row per axis, a column group per detector (two-level columns), as text.
+    verdict_context : str
+        The sentence naming what the verdict rows describe.
+    verdict_note : str, optional
+        A warning shown beside the verdicts.
+    verdict_legend : str
+        The verdict table's headings spelled out.
 
     Returns
     -------
@@ -335,6 +349,12 @@ def build_study_report(
         "differentiation errors (21) bounded along the trajectory, and the collisions it can "
         "detect without false alarms.",
     )
+    if verdicts is not None:
+        part = document.section("Verdicts")
+        if verdict_note:
+            part.paragraph(verdict_note, note=True)
+        part.table(verdicts, caption="Per axis, each detector on the collision scenario")
+        part.paragraph(verdict_context).paragraph(verdict_legend)
     document.section("Findings").items(list(findings))
     _differentiation_part(document, folder, list(filters), omega_c)
     if estimate is not None:

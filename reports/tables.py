@@ -82,18 +82,39 @@ def table_html(
     str
     """
     show_index = frame.index.name is not None if index is None else index
-    labels = ([str(frame.index.name or "")] if show_index else []) + [str(c) for c in frame]
-    head = "".join(f"<th>{html.escape(label)}</th>" for label in labels)
+    head = _header_rows(frame, show_index)
     rows = []
     for key, row in zip(frame.index, frame.itertuples(index=False), strict=True):
         cells = [f'<th scope="row">{html.escape(str(key))}</th>'] if show_index else []
         cells += [_cell(_plain(value), formatter) for value in row]
         rows.append(f"<tr>{''.join(cells)}</tr>")
-    parts = ["<table>"]
+    parts = ['<div class="table-wrap"><table>']
     if caption:
         parts.append(f"<caption>{html.escape(caption)}</caption>")
-    parts += [f"<thead><tr>{head}</tr></thead>", f"<tbody>{''.join(rows)}</tbody>", "</table>"]
+    parts += [f"<thead>{head}</thead>", f"<tbody>{''.join(rows)}</tbody>", "</table></div>"]
     return "".join(parts)
+
+
+def _header_rows(frame: pd.DataFrame, show_index: bool) -> str:
+    """The ``<thead>`` rows: one for flat columns; a group row above for two-level columns."""
+    corner = [str(frame.index.name or "")] if show_index else []
+    if not isinstance(frame.columns, pd.MultiIndex):
+        labels = corner + [str(c) for c in frame]
+        return "<tr>" + "".join(f"<th>{html.escape(label)}</th>" for label in labels) + "</tr>"
+    groups, spans = [], []
+    for top, _ in frame.columns:
+        if groups and groups[-1] == top:
+            spans[-1] += 1
+        else:
+            groups.append(top)
+            spans.append(1)
+    first = "".join(f'<th rowspan="2">{html.escape(label)}</th>' for label in corner)
+    first += "".join(
+        f'<th colspan="{span}" class="group">{html.escape(str(top))}</th>'
+        for top, span in zip(groups, spans, strict=True)
+    )
+    second = "".join(f"<th>{html.escape(str(sub))}</th>" for _, sub in frame.columns)
+    return f"<tr>{first}</tr><tr>{second}</tr>"
 
 
 def _plain(value: object) -> object:

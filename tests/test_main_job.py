@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import json
+import re
 import shutil
 import subprocess
 
@@ -106,39 +108,90 @@ def test_report_tables_equal_the_study_outputs(report_dir):
         assert format_number(value) in html  # the verdicts table shows the computed values
 
 
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+"""Headless Chromium on a machine with no network (the flags keep it from calling out)."""
+
+LAYOUT_PROBE = """<script>
+window.addEventListener("load", () => {
+  const verdicts = document.querySelector("table");
+  const wraps = [...document.querySelectorAll(".table-wrap")];
+  document.body.setAttribute("data-layout", JSON.stringify({
+    viewport: [window.innerWidth, window.innerHeight],
+    page_width: document.documentElement.scrollWidth,
+    first_table_caption: verdicts.caption ? verdicts.caption.textContent : "",
+    first_table_bottom: verdicts.getBoundingClientRect().bottom,
+    first_table_overflow: verdicts.scrollWidth - verdicts.parentElement.clientWidth,
+    wraps_beyond_page: wraps.filter(
+      w => w.getBoundingClientRect().right > window.innerWidth + 1).length,
+  }));
+});
+</script>"""
+"""Measures, in the browser, where the first table is and whether a table is wider than the page."""
+
+
 @pytest.mark.skipif(shutil.which("chromium") is None, reason="needs Debian's chromium")
 def test_report_renders_in_a_headless_browser(report_dir, tmp_path):
-    """A screenshot of report.html by headless Chromium: a real browser loads the page."""
+    """A real browser loads report.html: a screenshot, and the layout measured by the page."""
     shot = tmp_path / "report.png"
+    browse = ["chromium", *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'profile'}"]
+    page = (report_dir / "report.html").as_uri()
     subprocess.run(
-        [
-            "chromium",
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            f"--user-data-dir={tmp_path / 'profile'}",
-            f"--screenshot={shot}",
-            "--window-size=1200,2400",
-            (report_dir / "report.html").as_uri(),
-        ],
-        check=True,
-        capture_output=True,
-        timeout=120,
-    )
+        [*browse, f"--screenshot={shot}", "--window-size=1280,1000", page],
+        check=True, capture_output=True, timeout=120,
+    )  # fmt: skip
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and shot.stat().st_size > 20_000
+    probed = tmp_path / "probed.html"
+    html = (report_dir / "report.html").read_text(encoding="utf-8")
+    probed.write_text(html.replace("</body>", LAYOUT_PROBE + "</body>"), encoding="utf-8")
+    dumped = subprocess.run(
+        [*browse, "--window-size=1280,1000", "--virtual-time-budget=5000", "--dump-dom",
+         probed.as_uri()],
+        check=True, capture_output=True, text=True, timeout=120,
+    ).stdout  # fmt: skip
+    found = re.search(r'data-layout="([^"]*)"', dumped)
+    assert found, "the page's layout probe did not run"
+    layout = json.loads(found.group(1).replace("&quot;", '"'))
+    width, height = layout["viewport"]
+    assert "collision scenario" in layout["first_table_caption"]  # the verdicts come first
+    assert layout["first_table_bottom"] <= height, layout  # ... within the first screen
+    assert layout["first_table_overflow"] <= 0, layout  # ... and not wider than the page
+    assert layout["page_width"] <= width, layout  # no table pushes the page sideways
+    assert layout["wraps_beyond_page"] == 0, layout
 
 
-def test_run_prints_a_verdict_per_axis(tmp_path, capsys):
+def test_run_prints_the_verdict_table_of_the_report(tmp_path, capsys):
+    """The console ends with the report's opening table: the same sentence, detectors, rows."""
     config = tmp_path / "run.toml"
     config.write_text(SMALL)
     assert main(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"]) == 0
     out = capsys.readouterr().out
-    assert "report:" in out and out.count("axis ") == 6
+    assert "report:" in out
+    context = next(line for line in out.splitlines() if line.startswith("Collision scenario"))
+    assert "tx40" in context and "[T1, U1, D1]" in context
+    html = (tmp_path / "out" / "report.html").read_text()
+    assert html.index(">Verdicts</h2>") < html.index(">Findings</h2>")
+    assert context.replace("·", "&middot;") in html or context in html
+    collision = pd.read_csv(tmp_path / "out" / "collision.csv")
+    rows = [line.split() for line in out.splitlines() if re.match(r"^[1-6] ", line)]
+    assert [int(row[0]) for row in rows] == [1, 2, 3, 4, 5, 6]
+    for detector in collision["detector"].unique():
+        assert detector in out and f">{detector}</th>" in html
+    for row, (_, expected) in zip(rows, collision.groupby("axis"), strict=True):
+        # the first group is the scenario's direct residual: its thr and min, three digits
+        first = expected.iloc[0]
+        assert row[1:3] == [
+            f"{first.threshold_at_collision:.3g}",
+            f"{first.min_detectable:.3g}",
+        ]
 
 
 def test_report_with_an_identification_estimate_has_the_identification_part(tmp_path):

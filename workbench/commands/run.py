@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from workbench.keys import read_text_file
     from workbench.study.config import default_config_text
-    from workbench.study.main_job import run_main_job, verdict_lines
+    from workbench.study.main_job import run_main_job
 
     if args.print_config:
         print(default_config_text(), end="")
@@ -67,7 +67,6 @@ def run(args: argparse.Namespace) -> int:
         result = run_main_job(text, source=source, out_dir=args.out, progress=bar)
     finally:
         bar.close()
+    print(result.study.headline().text())
     print(f"report: {result.report}")
-    for line in verdict_lines(result):
-        print(f"  {line}")
     return 0

@@ -46,8 +46,6 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status 0.
     """
-    import pandas as pd
-
     from reports.folders import staged_output_folder
     from workbench.keys import read_text_file
     from workbench.study.config import StudyConfig
@@ -67,18 +65,7 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
         result.save(staging)
     out = args.out
-    with pd.option_context("display.width", 120, "display.precision", 3):
-        columns = [
-            "detector",
-            "axis",
-            "threshold_at_collision",
-            "min_detectable",
-            "detected",
-            "delay_s",
-            "false_alarms",
-            "static_min_detectable",
-        ]
-        print(result.collision[columns].to_string(index=False))
+    print(result.headline().text())
     for finding in result.findings:
         print(f"- {finding}")
     written = "summary.csv, collision.csv, coverage.csv, comparison.csv, findings.csv, signals/"

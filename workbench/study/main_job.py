@@ -20,6 +20,7 @@ from reports.study_report import CollisionSeries, EnvelopeSeries, build_study_re
 from workbench import __version__
 from workbench.detection.runs import DetectorRun
 from workbench.study.config import StudyConfig, default_config_text
+from workbench.study.headline import LEGEND
 from workbench.study.run import StudyResult, run_study
 
 Progress = Callable[[str, int, int], None]
@@ -150,6 +151,7 @@ def run_main_job(
 def _write_report(study: StudyResult, folder: Path, *, config_text: str) -> Path:
     """Write ``report.html`` of a study, its figures and tables into ``folder``."""
     config = study.config
+    verdicts = study.headline()
     estimate = None
     if "estimate" in config.uncertainties:
         estimate = Estimate.load(config.estimate).to_frame()
@@ -174,45 +176,8 @@ def _write_report(study: StudyResult, folder: Path, *, config_text: str) -> Path
             "kappa (rad)": config.kappa,
             "k": config.k,
         },
+        verdicts=verdicts.table,
+        verdict_context=verdicts.context,
+        verdict_note=verdicts.note,
+        verdict_legend=LEGEND,
     )
-
-
-def verdict_lines(result: MainJobResult) -> list[str]:
-    """One short verdict per axis of the collision scenario.
-
-    The verdicts are the scenario's direct residual's (with the scenario's filter); the other
-    detectors' rows are in the collision and comparison tables.
-
-    Parameters
-    ----------
-    result : MainJobResult
-        The main job's result.
-
-    Returns
-    -------
-    list of str
-    """
-    lines = []
-    window = result.study.config.collision.duration
-    for row in result.study.scenario_collision.itertuples():
-        if row.detected:
-            seen = (
-                f"crosses the threshold after {row.delay_s * 1e3:.0f} ms, on "
-                f"{row.samples_beyond} samples of its {window:g} s"
-            )
-        else:
-            seen = "stays below the threshold"
-        if row.amplitude > row.min_detectable:
-            guarantee = "a collision that large is always flagged"
-        else:
-            guarantee = "larger than the collision: detection is not guaranteed"
-        plural = "" if row.false_alarms == 1 else "s"
-        alarms = f"; {row.false_alarms} false alarm{plural} outside the collisions" * bool(
-            row.false_alarms
-        )
-        lines.append(
-            f"axis {row.axis}: the residual of a {row.amplitude:g} N·m collision {seen}; the "
-            f"threshold there is about {row.min_detectable:.2g} N·m ({guarantee}; best static "
-            f"threshold {row.static_min_detectable:.2g} N·m){alarms}"
-        )
-    return lines

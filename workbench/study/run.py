@@ -34,6 +34,7 @@ from workbench.study.configuration import (
     uncertainty_named,
 )
 from workbench.study.findings import qualitative_findings
+from workbench.study.headline import Headline, headline
 from workbench.study.sizing import check_study_size
 from workbench.study.verdicts import favourable_verdicts, static_verdicts
 
@@ -95,6 +96,15 @@ class StudyResult:
         """
         label = self.collision_run.detector.label
         return self.collision[self.collision["detector"] == label]
+
+    def headline(self) -> Headline:
+        """The verdict table of the collision scenario (:mod:`workbench.study.headline`).
+
+        Returns
+        -------
+        Headline
+        """
+        return headline(self.config, self.collision, robot=self.config.robot)
 
     def save(self, out_dir) -> Path:
         """Write the tables as CSV and the signals as Parquet, each file atomically.

@@ -57,12 +57,18 @@ def run(args: argparse.Namespace) -> int:
     ------
     ConfigError, IdentificationError
         As :func:`workbench.identify.identify` and
-        :func:`workbench.identify.load_identify_config`.
+        :func:`workbench.identify.load_identify_config`; ``--out`` a file or not writable
+        (:func:`workbench.commands.folders.check_out_folder`), a negative ``--seed``.
     """
+    from filters.errors import ConfigError
+    from workbench.commands.folders import check_out_folder
     from workbench.identify.config import load_identify_config
     from workbench.identify.pipeline import IdentifyOptions, identify
     from workbench.simulation.recording import save_frame
 
+    out = check_out_folder(args.out)
+    if args.seed is not None and args.seed < 0:
+        raise ConfigError(f"--seed {args.seed}: must be an integer ≥ 0")
     options = load_identify_config(args.config) if args.config else IdentifyOptions()
     overrides = {
         "robot": args.robot,
@@ -73,10 +79,11 @@ def run(args: argparse.Namespace) -> int:
     }
     options = replace(options, **{k: v for k, v in overrides.items() if v is not None})
     bar = None if args.quiet else ProgressBar()
-    result = identify(options, progress=bar)
-    if bar is not None:
-        bar.close()
-    out = Path(args.out)
+    try:
+        result = identify(options, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
     table = parameter_table(result.to_frame())
     result.estimate.save(out / "estimate.json")
     save_frame(table.reset_index(), out / "estimate.csv")

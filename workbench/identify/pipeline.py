@@ -29,10 +29,11 @@ from pathlib import Path
 from typing import Literal, get_args
 
 import pandas as pd
+import scipy.signal
 
 from filters.errors import ConfigError
 from identification import DynamicModel, load_robot
-from identification.conditioning import Conditioning, conditioned_problem
+from identification.conditioning import Conditioning, conditioned_problem, sampling_time_of
 from identification.estimate import Estimate
 from identification.excitation import ExcitationResult, FourierTrajectory, optimize_excitation
 from identification.least_squares import (
@@ -42,7 +43,7 @@ from identification.least_squares import (
     cross_validate,
     estimate,
 )
-from identification.observation import ObservationProblem
+from identification.observation import IdentificationError, ObservationProblem
 from workbench.blas import fixed_blas_threads
 from workbench.identify.data import Recording, read_recording
 from workbench.keys import setting, with_key_docs
@@ -174,7 +175,9 @@ def identify(
     ConfigError
         A robot without elastic data for ``elastic``; an unreadable data file.
     IdentificationError
-        Missing columns in a data file (all listed); data that cannot identify the parameters.
+        A data file that cannot be used (:class:`workbench.identify.data.DataFileError`, naming
+        the file, the column and the row), a record too short for the conditioning, data that
+        cannot identify the parameters.
 
     Notes
     -----
@@ -190,14 +193,25 @@ def _identify(options: IdentifyOptions, progress: Progress | None) -> Identifica
     robot = load_robot(options.robot)
     if options.elastic and not robot.is_elastic:
         raise ConfigError(f"robot {robot.name!r} has no elastic data: choose e.g. tx40-elastic")
+    # Data files are read and checked before the model is built: a bad file fails at once.
+    files = {
+        key: _read(path, robot, options)
+        for key, path in (("data", options.data), ("validation", options.validation_data))
+        if path is not None
+    }
     model = DynamicModel(robot, elastic=options.elastic)
-    excitation, recording = _main_data(robot, model, options, progress)
+    if "data" in files:
+        excitation, recording = None, files["data"]
+    else:
+        excitation, recording = _simulated(robot, model, options, options.seed, progress, "")
     problem, kept = _problem(model, recording, options)
     metadata = _metadata(options, excitation, recording, kept)
     if options.data is not None:
         problem = replace(problem, true_values=None)
-    # The validation data are read (and checked against ts) before the estimation runs.
-    validation = _validation(robot, model, options, progress, ts=problem.metadata["ts"])
+    # The validation data are checked against ts before the estimation runs.
+    validation = _validation(
+        robot, model, options, progress, files.get("validation"), ts=problem.metadata["ts"]
+    )
     result = estimate(
         replace(problem, metadata={**problem.metadata, **metadata}), method=_method(options)
     )
@@ -215,21 +229,17 @@ def _method(options: IdentifyOptions):
     return OrdinaryLeastSquares() if options.method == "ols" else WeightedLeastSquares()
 
 
-def _main_data(robot, model, options, progress):
-    if options.data is not None:
-        return None, read_recording(options.data, n=robot.n, elastic=options.elastic)
-    return _simulated(robot, model, options, options.seed, progress, "")
+def _read(path: Path, robot, options: IdentifyOptions) -> Recording:
+    return read_recording(path, n=robot.n, elastic=options.elastic, q_limits=robot.q_limits)
 
 
-def _validation(robot, model, options, progress, *, ts) -> ObservationProblem | None:
-    """The cross-validation problem: the validation file, or a second co-simulated trajectory;
-    its sampling time must be the identification data's ``ts``."""
-    if options.validation_data is not None:
-        recording = read_recording(options.validation_data, n=robot.n, elastic=options.elastic)
-    elif options.data is None:
-        _, recording = _simulated(robot, model, options, options.seed + 1, progress, "validation ")
-    else:
+def _validation(robot, model, options, progress, recording, *, ts) -> ObservationProblem | None:
+    """The cross-validation problem: the validation file's ``recording``, or a second
+    co-simulated trajectory; its sampling time must be the identification data's ``ts``."""
+    if recording is None and options.data is not None:
         return None
+    if recording is None:
+        _, recording = _simulated(robot, model, options, options.seed + 1, progress, "validation ")
     return _problem(model, recording, options, ts=ts)[0]
 
 
@@ -287,16 +297,63 @@ def _problem(model, recording: Recording, options: IdentifyOptions, *, ts=None):
     """Conditioned observation problem of (5)/(6) without the stiction rows, and the kept
     fraction (``ts``: the sampling time the record must have, when given)."""
     conditioning = replace(options.conditioning, min_speed=options.min_speed)
-    problem = conditioned_problem(
-        model,
-        recording.timepts,
-        recording.q,
-        recording.tau_m,
-        theta=recording.theta if model.elastic else None,
-        conditioning=conditioning,
-        ts=ts,
-    )
+    try:
+        check_length(len(recording.timepts), conditioning, sampling_time_of(recording.timepts))
+        problem = conditioned_problem(
+            model,
+            recording.timepts,
+            recording.q,
+            recording.tau_m,
+            theta=recording.theta if model.elastic else None,
+            conditioning=conditioning,
+            ts=ts,
+        )
+    except IdentificationError as error:
+        if recording.source == "co-simulation":
+            raise
+        raise type(error)(f"{recording.source}: {error}") from None
     return problem, problem.metadata["conditioning"]["kept_fraction"]
+
+
+def check_length(samples: int, conditioning: Conditioning, ts: float) -> None:
+    """Refuse a record too short for the conditioning's filters and settle drop.
+
+    The zero-phase position low-pass needs more samples than its padding
+    (:func:`scipy.signal.sosfiltfilt`), and the decimated record must keep at least two rows
+    once ``settle_time`` is dropped at each end.
+
+    Parameters
+    ----------
+    samples : int
+        Samples N of the record.
+    conditioning : Conditioning
+        The conditioning it will go through.
+    ts : float
+        Its sampling time (s).
+
+    Raises
+    ------
+    IdentificationError
+        Naming the samples needed and why; or the conditioning's own refusal
+        (:meth:`Conditioning.check`) of a setting that cannot work at ``ts``.
+    """
+    conditioning.check(ts)
+    factor = int(conditioning.decimation)
+    drop = round(conditioning.settle_time / (ts * factor))
+    needed = {"the settle drop": factor * (2 * drop + 1) + 1 + factor}
+    if conditioning.position_cutoff is not None:
+        sos = scipy.signal.butter(
+            conditioning.filter_order, conditioning.position_cutoff, fs=1.0 / ts, output="sos"
+        )
+        zeros = min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
+        needed["the position low-pass"] = 3 * (2 * len(sos) + 1 - zeros) + 1
+    reason, minimum = max(needed.items(), key=lambda item: item[1])
+    if samples < minimum:
+        raise IdentificationError(
+            f"{samples} rows: too few for the conditioning, which needs at least {minimum} at "
+            f"ts = {ts:g} s for {reason} (decimation {factor}, settle_time "
+            f"{conditioning.settle_time:g} s at each end)"
+        )
 
 
 def _metadata(options, excitation, recording, kept) -> dict:

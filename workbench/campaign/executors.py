@@ -13,12 +13,16 @@ workers with one thread each (``--nthreads 1``) to use every core.
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import logging
 import multiprocessing
 import os
+import signal
+import sys
 import tempfile
 import threading
+import time
 import traceback
 import uuid
 from collections.abc import Iterator, Sequence
@@ -27,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from filters.errors import ConfigError
 from workbench.campaign.execute import execute_run
 from workbench.campaign.runs import CampaignRun, PlantSpec
 from workbench.campaign.spec import ExecutorName
@@ -143,17 +148,96 @@ class InProcessExecutor:
             yield attempt_run(run, plants)
 
 
+PARENT_POLL = 0.5
+"""Seconds between a worker's checks that the process that started it is alive."""
+
+
+def watch_parent(parent: int) -> None:
+    """End this worker process when ``parent`` (the campaign's process) is gone.
+
+    A pool worker blocks on its task queue, whose pipe it holds both ends of, so it would live
+    on, reparented, after its campaign is killed. On Linux the kernel sends SIGKILL when the
+    parent dies (``PR_SET_PDEATHSIG``); everywhere a daemon thread checks ``os.getppid()``
+    every :data:`PARENT_POLL` s and exits the process when the parent changed.
+
+    Parameters
+    ----------
+    parent : int
+        Process id of the campaign's process.
+    """
+    _kill_with_parent()
+    if os.getppid() != parent:  # the parent died before the worker got here
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
+def _kill_with_parent() -> None:
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):  # no prctl: the watching thread suffices
+        pass
+
+
+PR_SET_PDEATHSIG = 1
+"""``prctl`` option of Linux: the signal a process receives when its parent dies."""
+
+
+def check_workers(workers: int, *, key: str = "workers") -> int:
+    """Refuse a number of workers that is not an integer ≥ 0 (0: one per core).
+
+    Parameters
+    ----------
+    workers : int
+        The number asked for.
+    key : str
+        Its key or option, for the message.
+
+    Returns
+    -------
+    int
+        ``workers``.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key and the value.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        raise ConfigError(f"{key} = {workers!r}: must be an integer ≥ 0 (0: one per core)")
+    return workers
+
+
 @dataclass(frozen=True)
 class ProcessExecutor:
     """Run on local worker processes (``concurrent.futures``, spawned, one run at a time each).
+
+    Each worker ends when the campaign's process is gone (:func:`watch_parent`), also when it
+    is killed with SIGKILL.
 
     Parameters
     ----------
     workers : int
         Number of processes (0: the number of cores).
+
+    Raises
+    ------
+    ConfigError
+        When ``workers`` is negative or not an integer.
     """
 
     workers: int = 0
+
+    def __post_init__(self):
+        check_workers(self.workers)
 
     def outcomes(self, runs: Sequence[CampaignRun], plants: dict) -> Iterator[RunOutcome]:
         """Yield each run's outcome as it finishes (in completion order).
@@ -174,7 +258,12 @@ class ProcessExecutor:
             return
         workers = min(self.workers or os.cpu_count() or 1, len(runs))
         context = multiprocessing.get_context("spawn")  # no fork of a process with FMUs/threads
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+        pool = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=context,
+            initializer=watch_parent,
+            initargs=(os.getpid(),),
+        )
         try:
             futures = {pool.submit(attempt_run, run, plants): run for run in runs}
             for future in as_completed(futures):
@@ -201,11 +290,23 @@ class DaskExecutor:
         LocalCluster workers (0: the number of cores).
     client : distributed.Client, optional
         An existing client to use (left open).
+    connect_timeout : float
+        Seconds to reach the scheduler before giving up.
+
+    Raises
+    ------
+    ConfigError
+        When ``workers`` is negative; when the scheduler cannot be reached within
+        ``connect_timeout`` (raised as the runs start, naming the address).
     """
 
     scheduler: str = ""
     workers: int = 0
     client: Any = field(default=None, compare=False)
+    connect_timeout: float = 10.0
+
+    def __post_init__(self):
+        check_workers(self.workers)
 
     def _connect(self):
         from dask.distributed import Client, LocalCluster
@@ -213,8 +314,7 @@ class DaskExecutor:
         if self.client is not None:
             return self.client, []
         if self.scheduler:
-            client = Client(self.scheduler)
-            return client, [client]
+            return (client := self._client_of_scheduler(Client)), [client]
         cluster = LocalCluster(
             n_workers=self.workers or os.cpu_count() or 1,
             threads_per_worker=1,
@@ -223,6 +323,18 @@ class DaskExecutor:
         )
         client = Client(cluster)
         return client, [client, cluster]
+
+    def _client_of_scheduler(self, client_class):
+        """A client of the scheduler at :attr:`scheduler`, or a :class:`ConfigError` naming it."""
+        try:
+            return client_class(self.scheduler, timeout=self.connect_timeout)
+        except (OSError, TimeoutError, ValueError, TypeError) as error:
+            reason = " ".join(str(error).split()) or type(error).__name__
+            raise ConfigError(
+                f"cannot reach the Dask scheduler at {self.scheduler!r} within "
+                f"{self.connect_timeout:g} s ({reason}); start it (dask scheduler) or give "
+                "another campaign.scheduler / --scheduler"
+            ) from None
 
     def outcomes(self, runs: Sequence[CampaignRun], plants: dict) -> Iterator[RunOutcome]:
         """Yield each run's outcome as it finishes (in completion order).
@@ -238,6 +350,11 @@ class DaskExecutor:
         ------
         RunOutcome
             One per run; a run whose worker died carries the error.
+
+        Raises
+        ------
+        ConfigError
+            When the scheduler cannot be reached.
         """
         if not runs:
             return
@@ -297,7 +414,9 @@ def ship_plants(plants: dict, needed) -> dict[PlantSpec, PlantFile]:
     return shipped
 
 
-def executor_from_name(name: ExecutorName, *, scheduler: str = "", workers: int = 0) -> Executor:
+def executor_from_name(
+    name: ExecutorName, *, scheduler: str = "", workers: int = 0, connect_timeout: float = 10.0
+) -> Executor:
     """The executor of a name: ``"local"`` in-process, ``"processes"``, ``"dask"``.
 
     Parameters
@@ -308,14 +427,22 @@ def executor_from_name(name: ExecutorName, *, scheduler: str = "", workers: int 
         Dask scheduler address; "" for a LocalCluster (``"dask"`` only).
     workers : int
         Number of processes or LocalCluster workers, 0 for the number of cores.
+    connect_timeout : float
+        Seconds to reach the Dask scheduler (``"dask"`` with a ``scheduler`` only).
 
     Returns
     -------
     InProcessExecutor or ProcessExecutor or DaskExecutor
         The executor.
+
+    Raises
+    ------
+    ConfigError
+        When ``workers`` is negative.
     """
+    check_workers(workers)
     if name == "processes":
         return ProcessExecutor(workers)
     if name == "dask":
-        return DaskExecutor(scheduler, workers)
+        return DaskExecutor(scheduler, workers, connect_timeout=connect_timeout)
     return InProcessExecutor()

@@ -61,6 +61,9 @@ CAMPAIGN_SCHEMA = {
     "executor": Field(str, "local", choices=get_args(ExecutorName), doc="where runs execute"),
     "scheduler": Field(str, "", doc='a Dask scheduler address ("" = a LocalCluster)'),
     "workers": Field(int, 0, minimum=0, doc="processes or LocalCluster workers (0 = cores)"),
+    "connect_timeout": Field(
+        float, 10.0, positive=True, doc="seconds to reach the Dask scheduler before giving up"
+    ),
 }
 """The ``[campaign]`` keys: type, default, accepted values and meaning of each."""
 
@@ -72,7 +75,7 @@ FLOAT_RANGE = {
     "spacing": Field(str, "linear", choices=("linear", "log")),
 }
 INT_RANGE = {
-    "start": Field(int, 0),
+    "start": Field(int, 0, minimum=0),
     "count": Field(int, REQUIRED, minimum=1),
     "step": Field(int, 1, minimum=1),
 }
@@ -94,6 +97,8 @@ class Campaign:
         Processes or LocalCluster workers, 0 for the number of cores.
     source : str
         Where it was read from, for messages.
+    connect_timeout : float
+        Seconds to reach the Dask scheduler before giving up.
     """
 
     runs: tuple[CampaignRun, ...]
@@ -101,6 +106,7 @@ class Campaign:
     scheduler: str
     workers: int
     source: str
+    connect_timeout: float = 10.0
 
 
 def _robot_reference(name: str) -> str:
@@ -119,11 +125,11 @@ def _numbers(value, path: str, source: str, *, integer: bool) -> tuple:
             raise ConfigError(f"{source}: {path}: a log range needs start and stop > 0")
         space = np.geomspace if r["spacing"] == "log" else np.linspace
         return tuple(float(v) for v in space(r["start"], r["stop"], r["num"]))
-    kind = Field(int, None) if integer else Field(float, None, minimum=0.0)
-    return tuple(
-        read_table({"item": item}, {"item": kind}, path=path, source=source)["item"]
-        for item in value
-    )
+    kind = Field(int, None, minimum=0) if integer else Field(float, None, minimum=0.0)
+    table, name = path.rsplit(".", 1)
+    items = {f"{name}[{position}]": item for position, item in enumerate(value)}
+    checked = read_table(items, dict.fromkeys(items, kind), path=table, source=source)
+    return tuple(checked.values())
 
 
 def _plants(table: dict, study: StudyConfig, source: str) -> tuple[PlantSpec, ...]:
@@ -179,6 +185,7 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
         )
     study = StudyConfig.from_mapping({"study": data.get("study", {})}, source=source)
     table = read_table(data.get("campaign", {}), CAMPAIGN_SCHEMA, path="campaign", source=source)
+    _check_no_empty_axis(table, source)
     lists = {
         key: tuple(study_value if table[key] is None else table[key])
         for key, study_value in (
@@ -198,13 +205,12 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
     configurations = [study.uncertainty_configuration(name) for name in lists["uncertainties"]]
     configurations += [UConfiguration(f"U{p:g}pct", p) for p in percents]
     axes = {
-        name: _numbers(
-            [default] if table[name] is None else table[name],
-            f"campaign.{name}",
-            source,
-            integer=name == "seeds",
+        name: _axis(table[name], name, study_key, default, source)
+        for name, study_key, default in (
+            ("kappa", "kappa", study.kappa),
+            ("k", "k", study.k),
+            ("seeds", "seed", study.seed),
         )
-        for name, default in (("kappa", study.kappa), ("k", study.k), ("seeds", study.seed))
     }
     settings = RunSettings.of(
         study,
@@ -223,7 +229,44 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
         for k in axes["k"]
         for seed in axes["seeds"]
     )
-    return Campaign(runs, table["executor"], table["scheduler"], table["workers"], source)
+    if not runs:
+        raise ConfigError(f"{source}: the [campaign] axes cross into no runs")
+    return Campaign(
+        runs, table["executor"], table["scheduler"], table["workers"], source,
+        table["connect_timeout"],
+    )  # fmt: skip
+
+
+def _axis(value, name: str, study_key: str, default, source: str) -> tuple:
+    """A number axis: the campaign's list or range, else the study's value (checked as the
+    study's key, which a run uses as it is)."""
+    integer = name == "seeds"
+    if value is not None:
+        return _numbers(value, f"campaign.{name}", source, integer=integer)
+    kind = Field(int, None, minimum=0) if integer else Field(float, None, minimum=0.0)
+    return (
+        read_table({study_key: default}, {study_key: kind}, path="study", source=source)[study_key],
+    )
+
+
+ALTERNATIVES = {"robots": "fmu", "uncertainties": "percents"}
+"""List axes that may be empty when the other key of the pair gives their runs."""
+
+
+def _check_no_empty_axis(table: dict, source: str) -> None:
+    """Refuse an empty list axis: it crosses into no runs (leaving the key out takes the
+    study's value)."""
+    for key, spec in CAMPAIGN_SCHEMA.items():
+        if spec.default is not None or table[key] != []:
+            continue
+        other = ALTERNATIVES.get(key)
+        if other is not None and table[other]:
+            continue
+        also = f" (and no campaign.{other})" if other else ""
+        raise ConfigError(
+            f"{source}: campaign.{key} = []{also} crosses into no runs; give at least one "
+            "value, or leave the key out to take the study's value"
+        )
 
 
 def campaign_from_file(path: str | os.PathLike) -> Campaign:

@@ -2,18 +2,26 @@
 
 Output folder::
 
+    DIR/campaign.json                 the campaign's manifest: its spec digest, run keys, source
+                                      and state ("running", "complete", "failed" with the failed
+                                      runs, or "interrupted" with the error)
     DIR/runs/<key>.json               one per finished run (inputs, summary and coverage rows),
-                                      written atomically; a resumed campaign skips these runs
+                                      written atomically and fsynced before it counts; a resumed
+                                      campaign skips these runs
+    DIR/runs/<key>.json.corrupt       a run file found unreadable, set aside (and recomputed)
     DIR/summary.csv, DIR/coverage.csv the campaign's tables, sorted by run key
     DIR/failures.csv                  failed runs: their inputs and the error (retried on resume)
+
+A folder is used by one campaign process at a time.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -80,6 +88,10 @@ def finished_keys(out: str | os.PathLike) -> set[str]:
     return {p.name.removesuffix(RUN_SUFFIX) for p in (Path(out) / "runs").glob(f"*{RUN_SUFFIX}")}
 
 
+MANIFEST = "campaign.json"
+CORRUPT_SUFFIX = ".corrupt"
+
+
 def _json_value(value):
     if hasattr(value, "item"):  # numpy scalars
         return value.item()
@@ -103,24 +115,172 @@ def write_run(out: str | os.PathLike, outcome: RunOutcome) -> Path:
     pathlib.Path
         The run file (:func:`run_file`).
     """
-    path = run_file(out, outcome.run.key)
-    path.parent.mkdir(parents=True, exist_ok=True)
     document = {
         "key": outcome.run.key,
         "inputs": outcome.run.inputs(),
         "summary": outcome.rows.summary,
         "coverage": outcome.rows.coverage,
     }
+    return write_json(run_file(out, outcome.run.key), document)
+
+
+def write_json(path: Path, document: dict) -> Path:
+    """Write a JSON document durably: a temporary file, fsynced, renamed over ``path``, and
+    the folder fsynced, so that after a crash the file is either the old one or complete.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The target file; its folder is created if needed.
+    document : dict
+        The content (numpy scalars allowed).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
         with os.fdopen(handle, "w") as stream:
             json.dump(document, stream, default=_json_value)
+            stream.flush()
+            os.fsync(stream.fileno())
         os.chmod(temporary, 0o644)
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+    folder = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(folder)
+    finally:
+        os.close(folder)
     return path
+
+
+def run_file_problem(path: Path) -> str | None:
+    """Why a run file cannot be used (unreadable, not JSON, not a run's document), or None.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        A file ``runs/<key>.json``.
+
+    Returns
+    -------
+    str or None
+        The reason, one line; None for a sound run file.
+    """
+    try:
+        document = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as error:
+        return f"unreadable ({error.strerror})"
+    except ValueError as error:  # JSONDecodeError, UnicodeDecodeError
+        return f"not JSON ({' '.join(str(error).split())})"
+    if not isinstance(document, dict):
+        return "not a JSON object"
+    key = path.name.removesuffix(RUN_SUFFIX)
+    if document.get("key") != key:
+        return f"its key {document.get('key')!r} is not its file name's"
+    for name in ("summary", "coverage"):
+        if not isinstance(document.get(name), list):
+            return f"its field {name!r} is missing or not a list"
+    return None
+
+
+def set_aside_corrupt(out: str | os.PathLike) -> list[tuple[Path, str]]:
+    """Rename the unusable run files of ``out/runs`` to ``*.json.corrupt`` (so their runs are
+    recomputed) and remove temporary files left by a killed campaign.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The campaign's output folder.
+
+    Returns
+    -------
+    list of tuple
+        (new path, reason) of every file set aside.
+    """
+    folder = Path(out) / "runs"
+    for leftover in folder.glob(f".*{RUN_SUFFIX}.*"):
+        leftover.unlink(missing_ok=True)
+    moved = []
+    for path in sorted(folder.glob(f"*{RUN_SUFFIX}")):
+        problem = run_file_problem(path)
+        if problem is None:
+            continue
+        target = path.with_name(path.name + CORRUPT_SUFFIX)
+        number = 0
+        while target.exists():
+            number += 1
+            target = path.with_name(f"{path.name}{CORRUPT_SUFFIX}.{number}")
+        os.replace(path, target)
+        moved.append((target, problem))
+    return moved
+
+
+def spec_digest(keys: Iterable[str]) -> str:
+    """The digest of a campaign's spec: of its run keys (each a digest of every input).
+
+    Parameters
+    ----------
+    keys : iterable of str
+        The run keys.
+
+    Returns
+    -------
+    str
+        First 16 hex digits of the SHA-256 of the sorted keys.
+    """
+    return hashlib.sha256("\n".join(sorted(keys)).encode()).hexdigest()[:16]
+
+
+def read_manifest(out: str | os.PathLike) -> dict | None:
+    """The manifest ``out/campaign.json``, or None when absent or unreadable.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The campaign's output folder.
+
+    Returns
+    -------
+    dict or None
+        Its ``digest``, ``source``, ``keys``, ``state`` …
+    """
+    try:
+        document = json.loads((Path(out) / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(document, dict) or not isinstance(document.get("keys"), list):
+        return None
+    return document
+
+
+def write_manifest(out: str | os.PathLike, keys: Sequence[str], source: str, **state) -> Path:
+    """Write ``out/campaign.json`` durably (:func:`write_json`).
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The campaign's output folder.
+    keys : sequence of str
+        The campaign's run keys.
+    source : str
+        Its campaign file.
+    **state
+        ``state`` and what goes with it (``failed`` keys, ``error``).
+
+    Returns
+    -------
+    pathlib.Path
+        The manifest.
+    """
+    document = {"digest": spec_digest(keys), "source": source, **state, "keys": sorted(keys)}
+    return write_json(Path(out) / MANIFEST, document)
 
 
 def read_run(out: str | os.PathLike, key: str) -> RunRows:

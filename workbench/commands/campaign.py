@@ -1,10 +1,11 @@
 """``workbench campaign CONFIG [--executor local|processes|dask] [--scheduler ADDRESS]
-[--workers N] [--out DIR] [--dry-run]``: many independent study runs, resumable."""
+[--workers N] [--out DIR] [--resume] [--dry-run]``: many independent study runs, resumable."""
 
 from __future__ import annotations
 
 import argparse
 import logging
+import sys
 
 from workbench.progress import ProgressBar
 
@@ -23,7 +24,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Cross the [campaign] axes of CONFIG (robots or FMUs, trajectories, "
         "U-configurations, filters, κ, k, seeds) into runs, execute the unfinished ones and "
         "write one result file per run (DIR/runs/), summary.csv, coverage.csv and "
-        "failures.csv. Rerunning resumes: finished runs are not recomputed.",
+        "failures.csv. Rerunning resumes: finished runs are not recomputed. A DIR holding "
+        "another campaign's runs is refused unless --resume is given.",
     )
     parser.add_argument("config", help="campaign file (TOML, [study] and [campaign] tables)")
     parser.add_argument(
@@ -35,6 +37,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--workers", type=int, help="processes or LocalCluster workers")
     parser.add_argument(
         "--out", default="campaign-out", help="output folder (default campaign-out)"
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue in an --out folder that holds another campaign's runs (other spec): "
+        "the runs both share are kept, the rest computed",
     )
     parser.add_argument("--dry-run", action="store_true", help="list the runs and stop")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -80,12 +88,19 @@ def dry_run(campaign, out) -> int:
     int
         Exit status 0.
     """
-    from workbench.campaign.store import finished_keys
+    from workbench.campaign.store import finished_keys, run_file, run_file_problem
 
     finished = finished_keys(out)
+    corrupt = {key for key in finished if run_file_problem(run_file(out, key)) is not None}
+    finished -= corrupt
     for run in campaign.runs:
         state = "done" if run.key in finished else "todo"
-        print(f"{state}  {run.key}")
+        note = (
+            " (its run file is corrupt: to be set aside and recomputed)"
+            if run.key in corrupt
+            else ""
+        )
+        print(f"{state}  {run.key}{note}")
     todo = sum(run.key not in finished for run in campaign.runs)
     print(f"{len(campaign.runs)} runs, {todo} to compute ({campaign.source})")
     gains = campaign.runs[0].settings.observer_gains if campaign.runs else ()
@@ -110,19 +125,35 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        Exit status: 0, or 1 when a run failed.
+        Exit status: 0, 1 when a run failed, 130 when interrupted (Ctrl-C).
+
+    Raises
+    ------
+    ConfigError
+        A bad campaign file (the key named), ``--workers`` below 1, ``--out`` a file or not
+        writable or holding another campaign's runs without ``--resume``, an unreachable Dask
+        scheduler.
     """
+    from filters.errors import ConfigError
     from workbench.campaign.executors import DaskExecutor, executor_from_name
     from workbench.campaign.run import run_campaign
     from workbench.campaign.spec import campaign_from_file
+    from workbench.commands.folders import check_out_folder
 
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(
+            f"--workers {args.workers}: must be ≥ 1 (leave it out for campaign.workers, "
+            "whose 0 means one per core)"
+        )
     campaign = campaign_from_file(args.config)
     if args.dry_run:
         return dry_run(campaign, args.out)
+    check_out_folder(args.out)
     executor = executor_from_name(
         args.executor or campaign.executor,
         scheduler=campaign.scheduler if args.scheduler is None else args.scheduler,
         workers=campaign.workers if args.workers is None else args.workers,
+        connect_timeout=campaign.connect_timeout,
     )
     if isinstance(executor, DaskExecutor):
         quiet_dask_logs(verbose=args.verbose)
@@ -133,9 +164,22 @@ def run(args: argparse.Namespace) -> int:
         bar(stage + _duration(state.remaining), state.done, state.total)
 
     try:
-        result = run_campaign(campaign, out=args.out, executor=executor, progress=progress)
+        result = run_campaign(
+            campaign, out=args.out, executor=executor, progress=progress, resume=args.resume
+        )
+    except KeyboardInterrupt:
+        result = None
     finally:
         bar.close()
+    if result is None:
+        print(
+            f"interrupted: the finished runs are kept in {args.out}/runs/; rerun the same "
+            "command to resume",
+            file=sys.stderr,
+        )
+        return 130
+    for path, reason in result.set_aside:
+        print(f"set aside corrupt run file {path} ({reason}); its run was recomputed")
     print(
         f"{len(result.computed)} runs computed, {len(result.skipped)} already done, "
         f"{len(result.failures)} failed; results in {result.out}/ (summary.csv, runs/)"

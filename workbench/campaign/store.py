@@ -125,8 +125,9 @@ def write_run(out: str | os.PathLike, outcome: RunOutcome) -> Path:
 
 
 def write_json(path: Path, document: dict) -> Path:
-    """Write a JSON document durably: a temporary file, fsynced, renamed over ``path``, and
-    the folder fsynced, so that after a crash the file is either the old one or complete.
+    """Write a JSON document durably: after a crash the file is either the old one or complete.
+
+    A temporary file is written, fsynced and renamed over ``path``; then the folder is fsynced.
 
     Parameters
     ----------
@@ -191,8 +192,9 @@ def run_file_problem(path: Path) -> str | None:
 
 
 def set_aside_corrupt(out: str | os.PathLike) -> list[tuple[Path, str]]:
-    """Rename the unusable run files of ``out/runs`` to ``*.json.corrupt`` (so their runs are
-    recomputed) and remove temporary files left by a killed campaign.
+    """Rename the unusable run files of ``out/runs`` to ``*.json.corrupt``.
+
+    Their runs are then recomputed. Temporary files left by a killed campaign are removed.
 
     Parameters
     ----------

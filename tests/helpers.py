@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 
@@ -24,3 +26,29 @@ def assert_relative_close(actual, desired, *, rtol: float, scale_axis=None):
     scale = np.max(np.abs(desired), axis=scale_axis, keepdims=scale_axis is not None)
     bound = np.broadcast_to(rtol * scale + 1e-300, desired.shape)
     np.testing.assert_array_less(np.abs(actual - desired), bound)
+
+
+@contextlib.contextmanager
+def read_only_folder(folder):
+    """A folder nobody can create files in, for the block: mode 0o555 and, for root (who writes
+    through permission bits), the immutable attribute (``chattr +i``); both undone at the end.
+    Skips the test where root cannot set the attribute."""
+    import os
+    import subprocess
+
+    import pytest
+
+    folder.mkdir(exist_ok=True)
+    folder.chmod(0o555)
+    immutable = os.geteuid() == 0
+    if immutable:
+        done = subprocess.run(["chattr", "+i", str(folder)], capture_output=True, check=False)
+        if done.returncode != 0:
+            folder.chmod(0o755)
+            pytest.skip(f"root cannot make a folder read-only here: {done.stderr.decode()}")
+    try:
+        yield folder
+    finally:
+        if immutable:
+            subprocess.run(["chattr", "-i", str(folder)], check=True)
+        folder.chmod(0o755)

@@ -23,6 +23,7 @@ from filters.errors import ConfigError
 from identification import DynamicModel, load_robot
 from identification.compatibility import check_estimate_for, estimate_differences
 from identification.estimate import Estimate
+from tests.helpers import read_only_folder
 from workbench.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -364,26 +365,14 @@ def run_workbench(arguments: list[str], cwd: Path) -> subprocess.CompletedProces
 
 
 @pytest.fixture
-def read_only_folder(tmp_path):
-    """A folder nobody can create files in: mode 0o555, and for root (who writes through
-    permission bits) the immutable attribute (``chattr +i``), removed at the end."""
-    folder = tmp_path / "read-only"
-    folder.mkdir()
-    folder.chmod(0o555)
-    immutable = os.geteuid() == 0
-    if immutable:
-        done = subprocess.run(["chattr", "+i", str(folder)], capture_output=True, check=False)
-        if done.returncode != 0:
-            pytest.skip(f"root cannot make a folder read-only here: {done.stderr.decode()}")
-    yield folder
-    if immutable:
-        subprocess.run(["chattr", "-i", str(folder)], check=True)
-    folder.chmod(0o755)
+def read_only(tmp_path):
+    with read_only_folder(tmp_path / "read-only") as folder:
+        yield folder
 
 
-def test_out_a_read_only_folder_is_refused_in_a_real_process(read_only_folder, tmp_path):
+def test_out_a_read_only_folder_is_refused_in_a_real_process(read_only, tmp_path):
     """The real command line, in its own process: exit status 2 and the message, no traceback."""
-    out = read_only_folder
+    out = read_only
     result = run_workbench(["identify", "--out", str(out), "--quiet"], cwd=tmp_path)
     assert result.returncode == 2, result.stderr
     assert "Traceback" not in result.stderr

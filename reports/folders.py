@@ -21,6 +21,7 @@ import json
 import logging
 import os
 import shutil
+import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -33,6 +34,52 @@ MANIFEST = "manifest.json"
 
 _PARTIAL = ".partial-"
 _log = logging.getLogger(__name__)
+
+
+def check_writable_folder(target: str | Path, *, option: str = "--out") -> Path:
+    """Refuse an output folder that is a file or where no file can be created, before any work.
+
+    Nothing is left behind: the folder, or when it does not exist yet its nearest existing
+    parent, must be a folder in which a file can be created (tried with a temporary file,
+    removed at once: permission bits do not tell for every user and file system).
+
+    Parameters
+    ----------
+    target : str or Path
+        The output folder.
+    option : str
+        The option that named it, for the message.
+
+    Returns
+    -------
+    Path
+        ``target`` as a :class:`~pathlib.Path`.
+
+    Raises
+    ------
+    OutputError
+        The path or a parent is a file, or no file can be created there; the message names the
+        option, the path and the reason.
+    """
+    path = Path(target)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{option} {path}: is a file, not a folder; choose a folder")
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise OutputError(f"{option} {path}: {existing} is a file, not a folder")
+    try:
+        handle, probe = tempfile.mkstemp(dir=existing, prefix=".write-test-")
+    except OSError as error:
+        where = "" if existing == path else f" (its parent {existing})"
+        raise OutputError(
+            f"{option} {path}: cannot write there{where} ({error.strerror}); {path} was left "
+            "as it was"
+        ) from None
+    os.close(handle)
+    os.unlink(probe)
+    return path
 
 
 def check_output_folder(target: str | Path) -> Path:
@@ -51,12 +98,11 @@ def check_output_folder(target: str | Path) -> Path:
     Raises
     ------
     OutputError
-        The target is a file; a non-empty folder without a workbench ``manifest.json``; or its
-        parent folder cannot be created or written.
+        The target is refused by :func:`check_writable_folder`, or is a non-empty folder
+        without a workbench ``manifest.json`` (a folder of the user's, never replaced).
     """
+    check_writable_folder(target)
     folder = Path(target).absolute()
-    if folder.exists() and not folder.is_dir():
-        raise OutputError(f"--out {target}: is a file, not a folder; choose a folder")
     if folder.is_dir() and any(folder.iterdir()) and not (folder / MANIFEST).is_file():
         raise OutputError(
             f"--out {target}: the folder holds files of its own and no {MANIFEST} of a "
@@ -66,8 +112,6 @@ def check_output_folder(target: str | Path) -> Path:
         folder.parent.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise _output_error(target, error) from error
-    if not os.access(folder.parent, os.W_OK | os.X_OK):
-        raise OutputError(f"--out {target}: the folder {folder.parent} is not writable")
     return folder
 
 

@@ -306,7 +306,7 @@ def test_the_unbroken_file_identifies(tmp_path, capsys):
     path = from_frame(lambda frame: frame)(tmp_path / "data.csv")
     out = tmp_path / "out"
     assert main(["identify", "--data", str(path), "--out", str(out), "--quiet"]) == 0
-    assert {p.name for p in out.iterdir()} == {"estimate.json", "estimate.csv"}
+    assert {p.name for p in out.iterdir()} == {"estimate.json", "estimate.csv", "manifest.json"}
     assert len(Estimate.load(out / "estimate.json").names) == 52
 
 

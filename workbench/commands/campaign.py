@@ -135,10 +135,10 @@ def run(args: argparse.Namespace) -> int:
         scheduler.
     """
     from filters.errors import ConfigError
+    from reports.folders import check_writable_folder
     from workbench.campaign.executors import DaskExecutor, executor_from_name
     from workbench.campaign.run import run_campaign
     from workbench.campaign.spec import campaign_from_file
-    from workbench.commands.folders import check_out_folder
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(
@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     campaign = campaign_from_file(args.config)
     if args.dry_run:
         return dry_run(campaign, args.out)
-    check_out_folder(args.out)
+    check_writable_folder(args.out)
     executor = executor_from_name(
         args.executor or campaign.executor,
         scheduler=campaign.scheduler if args.scheduler is None else args.scheduler,

@@ -57,16 +57,20 @@ def run(args: argparse.Namespace) -> int:
     ------
     ConfigError, IdentificationError
         As :func:`workbench.identify.identify` and
-        :func:`workbench.identify.load_identify_config`; ``--out`` a file or not writable
-        (:func:`workbench.commands.folders.check_out_folder`), a negative ``--seed``.
+        :func:`workbench.identify.load_identify_config`; a negative ``--seed``.
+    OutputError
+        ``--out`` a file, a folder of the user's or not writable
+        (:func:`reports.folders.check_output_folder`), checked before any work; the folder is
+        written whole or not at all (:func:`reports.folders.staged_output_folder`).
     """
     from filters.errors import ConfigError
-    from workbench.commands.folders import check_out_folder
+    from reports.folders import check_output_folder, staged_output_folder
     from workbench.identify.config import load_identify_config
     from workbench.identify.pipeline import IdentifyOptions, identify
+    from workbench.keys import read_text_file
     from workbench.simulation.recording import save_frame
 
-    out = check_out_folder(args.out)
+    check_output_folder(args.out)
     if args.seed is not None and args.seed < 0:
         raise ConfigError(f"--seed {args.seed}: must be an integer ≥ 0")
     options = load_identify_config(args.config) if args.config else IdentifyOptions()
@@ -85,8 +89,12 @@ def run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     table = parameter_table(result.to_frame())
-    result.estimate.save(out / "estimate.json")
-    save_frame(table.reset_index(), out / "estimate.csv")
+    text = read_text_file(args.config) if args.config else ""
+    text += f"\n# command line: {overrides}\n"
+    with staged_output_folder(args.out, kind="identification", config_text=text) as staging:
+        result.estimate.save(staging / "estimate.json")
+        save_frame(table.reset_index(), staging / "estimate.csv")
+    out = Path(args.out)
     print(format_summary(result))
     print(table.to_string(float_format=lambda x: f"{x:.6g}"))
     print(f"wrote {out / 'estimate.json'} and {out / 'estimate.csv'}")

@@ -6,13 +6,11 @@ on these, so that a campaign run and the study with the same inputs give the sam
 
 from __future__ import annotations
 
-import logging
-
 import numpy as np
 
 from filters import DiscreteFilter
-from filters.errors import ConfigError
 from identification import DynamicModel
+from identification.compatibility import check_estimate_for
 from identification.estimate import Estimate
 from workbench.detection.detector import Detector
 from workbench.detection.detectors import ElasticResidual, MomentumResidual, RigidResidual
@@ -26,8 +24,6 @@ from workbench.detection.uncertainty import (
     uncertainty_from_estimate,
 )
 from workbench.study.config import StudyConfig
-
-_log = logging.getLogger(__name__)
 
 
 def direct_detector(scheme: DiscreteFilter, name: str, formulation: str) -> Detector:
@@ -119,57 +115,11 @@ def estimate_parameters(path: str, model: DynamicModel, label: str) -> Parameter
     Raises
     ------
     ConfigError
-        The estimate is not of the model (:func:`check_estimate_matches`).
+        The estimate is not of the model (:func:`identification.compatibility.check_estimate_for`).
     """
     estimate = Estimate.load(path)
-    check_estimate_matches(estimate, model, path=path)
+    check_estimate_for(estimate, model, source=f"{path} (study.estimate)")
     return uncertainty_from_estimate(estimate, label=label)
-
-
-def check_estimate_matches(estimate: Estimate, model: DynamicModel, *, path: str) -> None:
-    """Refuse an identification estimate of another robot or of another model kind.
-
-    Parameters
-    ----------
-    estimate : identification.Estimate
-        The estimate read from ``path``.
-    model : identification.DynamicModel
-        The study's model.
-    path : str
-        The estimate file, for the message.
-
-    Raises
-    ------
-    ConfigError
-        The model kinds differ, or the base parameters differ: the message names both robots
-        and the first parameters that one has and the other lacks.
-    """
-    kind = "elastic" if model.elastic else "rigid"
-    ours = model.robot.name
-    if estimate.model != kind:
-        raise ConfigError(
-            f"{path} (study.estimate): an estimate of the {estimate.model} model of "
-            f"{estimate.robot!r}; the study uses the {kind} model of {ours!r}"
-        )
-    if estimate.names == model.base_names:
-        if estimate.robot != ours:
-            _log.warning(
-                "%s: an estimate of %r used for %r (same base parameters)", path,
-                estimate.robot, ours,
-            )  # fmt: skip
-        return
-    extra = [name for name in estimate.names if name not in model.base_names]
-    missing = [name for name in model.base_names if name not in estimate.names]
-    differences = [
-        f"{what} {', '.join(names[:5])}{' …' if len(names) > 5 else ''}"
-        for what, names in (("only in the estimate:", extra), (f"only in {ours!r}:", missing))
-        if names
-    ] or ["the same names in another order"]
-    raise ConfigError(
-        f"{path} (study.estimate): an estimate of {estimate.robot!r} "
-        f"({len(estimate.names)} base parameters), not of the study's robot {ours!r} "
-        f"({model.n_b}); {'; '.join(differences)}"
-    )
 
 
 def uncertainties_of(config: StudyConfig, model: DynamicModel) -> dict[str, ParameterUncertainty]:

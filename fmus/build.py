@@ -2,12 +2,15 @@
 
 The FMU is built in the cache folder (:func:`identification.compiled.cache_directory`) under the
 SHA-256 of everything that goes into it (C source, model description, compiler and flags), so a
-changed robot or option never reuses a stale FMU. Nothing is built at import time.
+changed robot or option never reuses a stale FMU. Beside it a record holds the built file's
+SHA-256 and size; a cached FMU that no longer matches it (truncated, altered) is rebuilt, never
+used. Nothing is built at import time.
 """
 
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import platform
 import re
@@ -36,6 +39,8 @@ DEFAULT_SUBSTEPS = {False: 1, True: 8}
 """RK4 substeps per communication step: 1 for the rigid plant, 8 for the elastic one, whose
 joint modes (up to sqrt(K/J) ≈ 500–800 rad/s on tx40-elastic) need h ≲ 0.2 ms for accuracy."""
 DEFAULT_STEP_SIZE = 1e-3
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -257,6 +262,9 @@ def build_plant_fmu(
     ------
     ToolchainError
         When no C compiler is found, compilation fails or the platform is not 64-bit Linux.
+    ConfigError
+        When ``output`` is a folder, lies under a file, or cannot be written (the message
+        names it).
     """
     compiler = compiler or c_compiler()
     if compiler is None:
@@ -274,17 +282,128 @@ def build_plant_fmu(
         fmi_version=fmi_version,
         array_variables=array_variables,
     )
-    cached = cache_directory() / "fmus" / f"{sources.model_identifier}-{sources.digest}.fmu"
-    if not cached.exists():
-        cached.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=cached.parent) as scratch:
-            library = _compile(sources, compiler, Path(scratch))
-            archive = Path(scratch) / cached.name
-            _zip_fmu(sources, library, archive)
-            os.replace(archive, cached)
-    if output is None:
+    target = None if output is None else check_output(Path(output), sources.model_identifier)
+    cached = cached_fmu(sources, compiler)
+    if target is None:
         return cached
-    return copy_atomically(cached, Path(output))
+    try:
+        return copy_atomically(cached, target)
+    except OSError as error:
+        raise ConfigError(
+            f"FMU output {target}: cannot write it there ({error.strerror or error}); give a "
+            "file in a folder you can write"
+        ) from error
+
+
+def check_output(target: Path, identifier: str) -> Path:
+    """Refuse, before any work, an output path the FMU cannot be written to.
+
+    Parameters
+    ----------
+    target : pathlib.Path
+        Where the FMU is to be written.
+    identifier : str
+        The model identifier, to suggest a file name.
+
+    Returns
+    -------
+    pathlib.Path
+        ``target``.
+
+    Raises
+    ------
+    ConfigError
+        When ``target`` is a folder, or one of its parents is an existing file.
+    """
+    if target.is_dir():
+        raise ConfigError(
+            f"FMU output {target}: is a directory; give the FMU's file name, e.g. "
+            f"{target / (identifier + '.fmu')}"
+        )
+    for parent in target.parents:
+        if parent.exists() and not parent.is_dir():
+            raise ConfigError(
+                f"FMU output {target}: {parent} is a file, not a folder; give a file in a folder"
+            )
+    return target
+
+
+INTEGRITY_SUFFIX = ".sha256"
+"""Suffix of the record beside each cached FMU: its SHA-256 and size, written after it."""
+
+
+def cached_fmu(sources: PlantSources, compiler: str) -> Path:
+    """The cached FMU of ``sources``, built when absent or damaged.
+
+    A cached FMU is used only when its size and SHA-256 match the record written beside it when
+    it was built (:data:`INTEGRITY_SUFFIX`); a truncated or altered one, or one without a
+    record, is logged and rebuilt.
+
+    Parameters
+    ----------
+    sources : PlantSources
+        The FMU's sources (their digest names the cached file).
+    compiler : str
+        The C compiler command.
+
+    Returns
+    -------
+    pathlib.Path
+        The cached FMU, intact.
+
+    Raises
+    ------
+    ToolchainError
+        When compilation fails.
+    """
+    cached = cache_directory() / "fmus" / f"{sources.model_identifier}-{sources.digest}.fmu"
+    if cached.exists():
+        problem = cache_problem(cached)
+        if problem is None:
+            return cached
+        logger.warning("cached FMU %s %s: rebuilding it", cached, problem)
+    cached.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=cached.parent) as scratch:
+        library = _compile(sources, compiler, Path(scratch))
+        archive = Path(scratch) / cached.name
+        _zip_fmu(sources, library, archive)
+        record = Path(scratch) / (cached.name + INTEGRITY_SUFFIX)
+        record.write_text(_integrity_record(archive.read_bytes()))
+        os.replace(archive, cached)
+        os.replace(record, cached.with_name(cached.name + INTEGRITY_SUFFIX))
+    return cached
+
+
+def cache_problem(cached: Path) -> str | None:
+    """Why a cached FMU cannot be trusted, or None when it matches its record.
+
+    Parameters
+    ----------
+    cached : pathlib.Path
+        A cached FMU.
+
+    Returns
+    -------
+    str or None
+        ``"has no integrity record"``, ``"is 120 bytes, 41382 recorded"`` or ``"does not
+        match its recorded SHA-256"``; None when its size and hash are those recorded.
+    """
+    try:
+        recorded = cached.with_name(cached.name + INTEGRITY_SUFFIX).read_text().split()
+        data = cached.read_bytes()
+    except OSError:
+        return "has no integrity record"
+    if len(recorded) != 2 or not recorded[1].isdigit():
+        return "has a malformed integrity record"
+    if len(data) != int(recorded[1]):
+        return f"is {len(data)} bytes, {recorded[1]} recorded"
+    if hashlib.sha256(data).hexdigest() != recorded[0]:
+        return "does not match its recorded SHA-256"
+    return None
+
+
+def _integrity_record(data: bytes) -> str:
+    return f"{hashlib.sha256(data).hexdigest()} {len(data)}\n"
 
 
 def copy_atomically(source: Path, target: Path) -> Path:

@@ -1,8 +1,9 @@
 """Check whether an FMU can serve as the arm plant, and say exactly what is missing.
 
-:func:`check_fmu` reads an FMU (no instantiation), finds each of our variables under the FMU's
-names (structured names, FMI 3.0 arrays or a mapping file, see :mod:`fmus.variables`), checks
-causalities, types, units and capability flags, and returns an :class:`FMUCheck`.
+:func:`check_fmu` reads an FMU, finds each of our variables under the FMU's names (structured
+names, FMI 3.0 arrays or a mapping file, see :mod:`fmus.variables`), checks causalities, types,
+units, value references and capability flags, then loads the binary, instantiates it and takes
+one step in a child process (:mod:`fmus.probe`), and returns an :class:`FMUCheck`.
 """
 
 from __future__ import annotations
@@ -13,14 +14,8 @@ from pathlib import Path
 import pandas as pd
 
 from fmus.fmu_file import read_checked_description
-from fmus.variables import (
-    ELASTIC_BLOCKS,
-    REQUIRED,
-    VariableMap,
-    array_problem,
-    count_axes,
-    resolve_variables,
-)
+from fmus.probe import probe_fmu
+from fmus.variables import ELASTIC_BLOCKS, VariableMap, interface_problems
 
 COARSE_STEP = 1e-3
 """Communication step of the paper's co-simulation (s): a default experiment step above it
@@ -148,7 +143,11 @@ def _notes(description, found: dict, capabilities: dict, ts: float) -> list[str]
 
 
 def check_fmu(
-    path: str | Path, *, mapping: VariableMap | None = None, ts: float = COARSE_STEP
+    path: str | Path,
+    *,
+    mapping: VariableMap | None = None,
+    ts: float = COARSE_STEP,
+    load: bool = True,
 ) -> FMUCheck:
     """Check an FMU against the plant interface (module docstring).
 
@@ -160,6 +159,10 @@ def check_fmu(
         Our names → its names (see :func:`fmus.variables.read_variable_map`).
     ts : float
         The communication step it will be driven at (s).
+    load : bool
+        When the model description has no problem, also load its binary, instantiate it and
+        take one step, in a child process (:func:`fmus.probe.probe_fmu`), so that a binary
+        that fails or crashes is reported, not suffered.
 
     Returns
     -------
@@ -171,20 +174,16 @@ def check_fmu(
     ------
     FMUFileError
         When the file is not an FMU the master can load at all (not a zip, not FMI 2/3, not
-        co-simulation, no binary for this platform).
+        co-simulation, no binary for this platform, a binary that is not a shared library
+        of this platform).
     """
     path = Path(path)
     description = read_checked_description(path)
     mapping = mapping or VariableMap()
-    n = count_axes(description, mapping)
-    found, missing, problems = resolve_variables(description, mapping, n) if n else ({}, [], [])
-    if n == 0:
-        problems = [f"no output {mapping.their_name('q[1]')!r} (q[1]): map our names to its names"]
-    problems += [f"missing {block}[1..{n}]" for block in REQUIRED if n and block not in found]
-    problems += [problem for problem in (array_problem(found),) if problem]
+    n, found, missing, problems = interface_problems(description, mapping)
     elastic = all(block in found for block in ELASTIC_BLOCKS)
-    if not elastic and any(block in found for block in ELASTIC_BLOCKS):
-        problems.append("provides only one of theta, thetad")
+    if load and not problems:
+        problems += [problem for problem in (probe_fmu(path, mapping=mapping),) if problem]
     provided = tuple(
         (v.ours, v.theirs, v.value_reference, v.unit or "")
         for variables in found.values()

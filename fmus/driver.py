@@ -21,9 +21,9 @@ import numpy as np
 from fmpy import extract
 from fmpy.fmi1 import FMICallException
 
-from fmus.errors import FMUFault, FMUNonFiniteError, FMUStatusError, status_name
+from fmus.errors import FMUFault, FMUFileError, FMUNonFiniteError, FMUStatusError, status_name
 from fmus.fmi_calls import fmi_calls
-from fmus.fmu_file import read_checked_description
+from fmus.fmu_file import binary_name, read_checked_description
 from fmus.native_step import TERMINATE_SIMULATION, Stepper
 from fmus.plant_interface import PlantInterface, plant_interface
 from fmus.start_values import start_references
@@ -140,13 +140,31 @@ class FMUDriver:
         starts = start_references(
             self.description, start_values, mapping, types=self._calls.start_types, path=self.path
         )
-        self._fmu = self._calls.slave(
-            guid=self.description.guid,
-            modelIdentifier=self.description.coSimulation.modelIdentifier,
-            unzipDirectory=str(self._unzip),
-            instanceName="plant",
-        )
-        self._calls.initialize(self._fmu, t0=self.t0, start_values=starts)
+        try:
+            self._fmu = self._calls.slave(
+                guid=self.description.guid,
+                modelIdentifier=self.description.coSimulation.modelIdentifier,
+                unzipDirectory=str(self._unzip),
+                instanceName="plant",
+            )
+        except Exception as error:  # fmpy: bare Exception (dlopen), AttributeError (symbol)
+            raise FMUFileError(
+                f"FMU {self.path}: cannot load its binary {binary_name(self.description)}: "
+                f"{_one_line(error)}"
+            ) from error
+        try:
+            self._calls.initialize(self._fmu, t0=self.t0, start_values=starts)
+        except FMICallException:
+            raise
+        except Exception as error:  # fmpy: bare Exception when fmi2Instantiate returns NULL
+            raise FMUStatusError(
+                f"FMU {self.path.name}: instantiating it failed ({_one_line(error)}); check "
+                "its GUID and binary",
+                call="fmi2Instantiate" if self.fmi_major == 2 else "fmi3InstantiateCoSimulation",
+                status="Error",
+                time=self.t0,
+                step=0,
+            ) from error
         self._bind_fast_path()
 
     def _bind_fast_path(self) -> None:
@@ -311,11 +329,37 @@ class FMUDriver:
         self._worst_status = max(self._worst_status, 0 if terminate else status)
         self.check_finite(k)
         raise FMUStatusError(
-            f"FMU {self.path.name}: {call} returned {name} at t = {self.time(k):.6g} s (step {k})",
+            f"FMU {self.path.name}: {call} returned {name} at t = {self.time(k):.6g} s (step "
+            f"{k}) with {self.values_text(k)}",
             call=call,
             status=name,
             time=self.time(k),
             step=k,
+        )
+
+    def values_text(self, k: int) -> str:
+        """Our inputs over step k and outputs at t_k, for error messages.
+
+        Parameters
+        ----------
+        k : int
+            Communication step.
+
+        Returns
+        -------
+        str
+            ``"tau_m = [0.1, …], tau_ext = […], q = […], qd = […]"`` (4 significant digits;
+            the output row holds NaN where it was not read).
+        """
+        if not self.n_steps:
+            return "no step taken"
+        k = min(max(k, 0), self.n_steps - 1)
+        n = self.n
+        blocks = [("tau_m", self.inputs[k, :n]), ("tau_ext", self.inputs[k, n:])]
+        row = self.outputs[min(k, self.outputs.shape[0] - 1)]
+        blocks += [(b, row[self.columns(b)]) for b in ("q", "qd") if self.columns(b)]
+        return ", ".join(
+            f"{name} = [{', '.join(f'{v:.4g}' for v in values)}]" for name, values in blocks
         )
 
     def get_state(self):
@@ -360,6 +404,10 @@ class FMUDriver:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join(str(error).split()) or type(error).__name__
 
 
 __all__ = ["FMUDriver", "FMUFault", "PlantInterface", "plant_interface"]

@@ -6,7 +6,8 @@ with the system compiler and cached by the hash of its source, compiler and flag
 (:func:`identification.compiled.build_library`), makes the same calls through the FMU's
 function pointers in one ctypes call. It returns 0, or ``8·call + status`` for the first call
 that did not return fmi2OK (calls 1…4 as above); it stops at Discard or worse and finishes the
-step on Warning. Without a C compiler the driver keeps its four ctypes calls.
+step on Warning. Without a C compiler the driver keeps its four ctypes calls. A cached library
+whose ELF headers do not fit its file (:mod:`fmus.shared_library`) is rebuilt before loading.
 
 ``stepper_step3`` makes the same four calls on an FMI 3.0 FMU (``fmi3SetFloat64``,
 ``fmi3GetFloat64`` with their ``nValues`` argument, ``fmi3DoStep`` with its out-arguments,
@@ -19,6 +20,7 @@ from __future__ import annotations
 import ctypes
 import logging
 
+from fmus.shared_library import shared_library_problem
 from identification.toolchain import build_library, c_compiler
 
 logger = logging.getLogger(__name__)
@@ -164,6 +166,11 @@ def _library_function(name: str):
             logger.info("no C compiler: the FMU driver makes four ctypes calls per step")
             return None
         path = build_library(SOURCE, label="fmu_stepper", compiler=compiler, flags=FLAGS)
+        problem = shared_library_problem(path.read_bytes())
+        if problem:  # loading a truncated library kills the process (SIGBUS): rebuild it
+            logger.warning("cached library %s is %s: rebuilding it", path, problem)
+            path.unlink(missing_ok=True)
+            path = build_library(SOURCE, label="fmu_stepper", compiler=compiler, flags=FLAGS)
         _LIBRARY = ctypes.CDLL(str(path))
     function = getattr(_LIBRARY, name)
     function.restype = ctypes.c_int

@@ -13,15 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from fmus.errors import FMUFileError
-from fmus.variables import (
-    ELASTIC_BLOCKS,
-    REQUIRED,
-    VariableMap,
-    array_problem,
-    block_references,
-    count_axes,
-    resolve_variables,
-)
+from fmus.variables import VariableMap, block_references, interface_problems
 
 logger = logging.getLogger(__name__)
 
@@ -74,22 +66,13 @@ def plant_interface(description, mapping: VariableMap, *, path: Path) -> PlantIn
     ------
     FMUFileError
         When it has no ``q[1]`` output, lacks a required block, has a variable of the wrong
-        causality, type or unit, maps a block to part of an array, or has only one of
-        ``theta`` and ``thetad``.
+        causality, type or unit, a map entry naming a variable it lacks, two of our variables
+        on one value reference, maps a block to part of an array, or has only one of
+        ``theta`` and ``thetad`` (:func:`fmus.variables.interface_problems`).
     """
-    n = count_axes(description, mapping)
-    if n == 0:
-        raise FMUFileError(f"FMU {path}: no q[1] output (map our names to its names with a map)")
-    found, missing, problems = resolve_variables(description, mapping, n)
-    problems += [problem for problem in (array_problem(found),) if problem]
-    absent = [block for block in REQUIRED if block not in found]
-    if absent or problems:
-        details = problems + [f"missing {block}[1..{n}]" for block in absent]
-        raise FMUFileError(f"FMU {path}: cannot be used as a plant: {'; '.join(details)}")
-    if any(block in found for block in ELASTIC_BLOCKS) and not all(
-        block in found for block in ELASTIC_BLOCKS
-    ):
-        raise FMUFileError(f"FMU {path}: provides theta or thetad but not both")
+    n, found, missing, problems = interface_problems(description, mapping)
+    if problems:
+        raise FMUFileError(f"FMU {path}: cannot be used as a plant: {'; '.join(problems)}")
     outputs = tuple(block for block in OUTPUT_ORDER if block in found)
     inputs = ("tau_m", "tau_ext") if "tau_ext" in found else ("tau_m",)
 

@@ -2,28 +2,23 @@
 
 Our names (1-based, structured naming of FMI 2.0 section 2.2.9): inputs ``tau_m[j]``,
 ``tau_ext[j]``; outputs ``q[j]``, ``qd[j]``, ``qdd[j]``, ``theta[j]``, ``thetad[j]``,
-``thetadd[j]``; parameters ``q0[j]``. An FMU with other names is used through a mapping file, a
-TOML table ``[variables]`` from our names to theirs; a whole block may be mapped at once with a
-``{j}`` template::
-
-    [variables]
-    tau_m = "drive.torque[{j}]"    # tau_m[1] -> drive.torque[1], …
-    "q[1]" = "joint1.angle"        # one variable
+``thetadd[j]``; parameters ``q0[j]``. An FMU with other names is used through a mapping file
+(:mod:`fmus.variable_map`), a TOML table ``[variables]`` from our names to theirs.
 
 FMI 3.0 array variables are matched too: ``tau_m`` of dimension n provides ``tau_m[1]``…
+
+Refused, naming the variables: a map entry whose FMU variable does not exist, two of our
+variables carried by one of theirs (a map that sends two of ours to one name, or a model
+description that gives two variables one value reference), and the usual wrong causality, type
+or unit.
 """
 
 from __future__ import annotations
 
-import re
-import tomllib
-from collections.abc import Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Literal
 
-from filters.errors import ConfigError
-from fmus.errors import FMUFileError
+from fmus.variable_map import BLOCK_NAMES, VariableMap, read_variable_map, split_name
 
 Role = Literal["input", "output", "parameter"]
 
@@ -42,111 +37,6 @@ REQUIRED = ("tau_m", "q", "qd")
 """Blocks every plant must provide; ``tau_ext`` is optional (the external torque is then added
 to the motor torque), ``qdd`` optional (recorded as NaN), ``theta…`` needed by elastic plants."""
 ELASTIC_BLOCKS = ("theta", "thetad")
-
-
-@dataclass(frozen=True)
-class VariableMap:
-    """Our variable names → the FMU's names.
-
-    Parameters
-    ----------
-    names : mapping of str to str
-        Explicit entries, ``"q[1]" -> "joint1.angle"``.
-    templates : mapping of str to str
-        Block templates, ``"tau_m" -> "drive.torque[{j}]"``.
-    source : pathlib.Path or None
-        The mapping file, for messages.
-    """
-
-    names: Mapping[str, str] = field(default_factory=dict)
-    templates: Mapping[str, str] = field(default_factory=dict)
-    source: Path | None = None
-
-    def their_name(self, ours: str) -> str:
-        """The FMU name of our variable ``ours`` (itself when not mapped).
-
-        Parameters
-        ----------
-        ours : str
-            Our indexed name, ``"q[1]"``.
-
-        Returns
-        -------
-        str
-            Its explicit entry, else its block's template filled in, else ``ours``.
-        """
-        if ours in self.names:
-            return self.names[ours]
-        block, j = split_name(ours)
-        if block in self.templates:
-            return self.templates[block].replace("{j}", str(j))
-        return ours
-
-
-def split_name(name: str) -> tuple[str, int]:
-    """``"tau_m[3]"`` → ``("tau_m", 3)``.
-
-    Parameters
-    ----------
-    name : str
-        An indexed name.
-
-    Returns
-    -------
-    block : str
-        The name before the brackets.
-    index : int
-        The index in the brackets.
-
-    Raises
-    ------
-    ConfigError
-        When ``name`` is not an identifier followed by ``[digits]``.
-    """
-    match = re.fullmatch(r"([A-Za-z_]\w*)\[(\d+)\]", name)
-    if match is None:
-        raise ConfigError(f"not an indexed variable name: {name!r} (expected like 'tau_m[3]')")
-    return match.group(1), int(match.group(2))
-
-
-def read_variable_map(path: str | Path) -> VariableMap:
-    """Read a mapping file (module docstring).
-
-    Parameters
-    ----------
-    path : str or pathlib.Path
-        The TOML mapping file.
-
-    Returns
-    -------
-    VariableMap
-        Its explicit entries and block templates.
-
-    Raises
-    ------
-    FMUFileError
-        When the file is not TOML, has no ``[variables]`` table, or names an unknown variable.
-    """
-    path = Path(path)
-    try:
-        table = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as error:
-        raise FMUFileError(f"mapping file {path}: {error}") from error
-    variables = table.get("variables")
-    if not isinstance(variables, dict):
-        raise FMUFileError(f"mapping file {path}: needs a [variables] table (our name = theirs)")
-    names, templates = {}, {}
-    for ours, theirs in variables.items():
-        if not isinstance(theirs, str):
-            raise FMUFileError(f"mapping file {path}: {ours} must map to a string")
-        block = ours.split("[")[0]
-        if block not in BLOCKS:
-            raise FMUFileError(
-                f"mapping file {path}: unknown variable {ours!r}; ours are "
-                f"{', '.join(BLOCKS)} (as a block with a {{j}} template, or indexed, e.g. q[1])"
-            )
-        (names if "[" in ours else templates)[ours] = theirs
-    return VariableMap(names=names, templates=templates, source=path)
 
 
 @dataclass(frozen=True)
@@ -249,7 +139,8 @@ def resolve_variables(
     missing : list of str
         Our names not provided (every one of them, e.g. ``"tau_ext[1]"``).
     problems : list of str
-        Wrong causality, type or unit: what is provided but unusable.
+        Wrong causality, type or unit, and map entries naming variables the FMU lacks:
+        what is asked for but unusable.
     """
     lookup = variable_lookup(model_description)
     found, missing, problems = {}, [], []
@@ -260,6 +151,8 @@ def resolve_variables(
             theirs = mapping.their_name(ours)
             if theirs not in lookup:
                 missing.append(ours)
+                if mapping.maps(ours) and (j == 1 or ours in mapping.names):
+                    problems.append(f"{mapping.entry(ours)}: the FMU has no variable {theirs!r}")
                 continue
             element, variable = lookup[theirs]
             problem = _check_variable(ours, theirs, variable, role, unit)
@@ -280,6 +173,117 @@ def resolve_variables(
         if len(resolved) == n:
             found[block] = resolved
     return found, missing, problems
+
+
+def interface_problems(
+    model_description, mapping: VariableMap
+) -> tuple[int, dict[str, list[ResolvedVariable]], list[str], list[str]]:
+    """Axes, our blocks found, our names missing, and why the FMU cannot be the plant.
+
+    Parameters
+    ----------
+    model_description : fmpy.model_description.ModelDescription
+        The FMU's model description.
+    mapping : VariableMap
+        Our names → the FMU's names.
+
+    Returns
+    -------
+    n : int
+        Number of axes (:func:`count_axes`).
+    found : dict
+        Block name → its n resolved variables (:func:`resolve_variables`).
+    missing : list of str
+        Our names not provided.
+    problems : list of str
+        Everything that prevents its use, each naming our variable and its own: no ``q[1]``,
+        a required block incomplete, wrong causality, type or unit, map entries naming
+        variables it lacks, shared value references, partial arrays, only one of ``theta``
+        and ``thetad``. Empty when it can be the plant.
+    """
+    n = count_axes(model_description, mapping)
+    if n == 0:
+        if mapping.maps("q[1]"):
+            theirs = mapping.their_name("q[1]")
+            return 0, {}, [], [f"{mapping.entry('q[1]')}: the FMU has no variable {theirs!r}"]
+        hint = (
+            "no output 'q[1]' (our position of axis 1): map our names to its names with a map "
+            "file (fmu check --map, or map in the study)"
+        )
+        return 0, {}, [], [hint]
+    found, missing, problems = resolve_variables(model_description, mapping, n)
+    problems += mapping_problems(mapping, n)
+    for block in REQUIRED:
+        absent = [name for name in missing if name.split("[")[0] == block]
+        if block not in found and absent:
+            which = f"{block}[1..{n}]" if len(absent) == n else f"{', '.join(absent)} of {n} axes"
+            problems.append(f"missing {which} (required)")
+    problems += aliasing_problems(found)
+    problems += [problem for problem in (array_problem(found),) if problem]
+    if sum(block in found for block in ELASTIC_BLOCKS) == 1:
+        problems.append("provides only one of theta, thetad (an elastic plant needs both)")
+    return n, found, missing, problems
+
+
+def mapping_problems(mapping: VariableMap, n: int) -> list[str]:
+    """Entries of the map for axes the FMU does not have.
+
+    Parameters
+    ----------
+    mapping : VariableMap
+        Our names → the FMU's names.
+    n : int
+        Number of axes of the FMU (:func:`count_axes`).
+
+    Returns
+    -------
+    list of str
+        One message per explicit entry ``x[j]`` with j > n.
+    """
+    return [
+        f"{mapping.entry(ours)}: the FMU has {n} axes (q[1..{n}])"
+        for ours in mapping.names
+        if split_name(ours)[1] > n
+    ]
+
+
+def aliasing_problems(found: dict[str, list[ResolvedVariable]]) -> list[str]:
+    """Pairs of our variables carried by one variable of the FMU.
+
+    Each of our variables needs its own value (and element): two inputs on one value reference
+    overwrite each other, two outputs read the same value. It happens when a map sends two of
+    our names to one of theirs, or when the model description gives two variables one value
+    reference (legal aliases in FMI 2.0, wrong for a plant).
+
+    Parameters
+    ----------
+    found : dict
+        Block name → its resolved variables (:func:`resolve_variables`).
+
+    Returns
+    -------
+    list of str
+        One message per variable that shares its value with an earlier one, naming both.
+    """
+    seen: dict[tuple[int, int | None], ResolvedVariable] = {}
+    problems = []
+    for variables in found.values():
+        for v in variables:
+            first = seen.setdefault((v.value_reference, v.element), v)
+            if first is v:
+                continue
+            if first.theirs == v.theirs:
+                problems.append(
+                    f"our {first.ours} and {v.ours} both map to its {v.theirs!r}: each of our "
+                    "variables needs one of its own"
+                )
+            else:
+                problems.append(
+                    f"our {first.ours} and {v.ours} map to {first.theirs!r} and {v.theirs!r}, "
+                    f"which share value reference {v.value_reference} in its "
+                    "modelDescription.xml: each of our variables needs one of its own"
+                )
+    return problems
 
 
 def block_references(variables: list[ResolvedVariable]) -> list[int]:
@@ -349,3 +353,23 @@ def _check_variable(ours: str, theirs: str, variable, role: Role, unit: str) -> 
     if variable.unit and variable.unit not in (unit, unit.replace(".", "*")):
         return f"{ours} -> {theirs}: unit {variable.unit!r}, expected {unit!r}"
     return None
+
+
+__all__ = [
+    "BLOCKS",
+    "BLOCK_NAMES",
+    "ELASTIC_BLOCKS",
+    "REQUIRED",
+    "ResolvedVariable",
+    "VariableMap",
+    "aliasing_problems",
+    "array_problem",
+    "block_references",
+    "count_axes",
+    "interface_problems",
+    "mapping_problems",
+    "read_variable_map",
+    "resolve_variables",
+    "split_name",
+    "variable_lookup",
+]

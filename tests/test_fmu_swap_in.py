@@ -90,7 +90,7 @@ def test_check_without_map_says_what_is_missing(plants, capsys):
     report = check_fmu(plants[1])
     assert not report.usable
     assert "q[1]" in report.problems[0]
-    assert main(["fmu", "check", str(plants[1])]) == 1
+    assert main(["fmu", "check", str(plants[1])]) == 2
     assert "NOT usable" in capsys.readouterr().out
 
 

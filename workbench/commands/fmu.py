@@ -42,7 +42,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "check",
         help="say which plant variables an FMU provides and what is missing",
         description="Read an FMU, find our plant variables in it (structured names, FMI 3 "
-        "arrays or a mapping file), check causalities, units and capabilities.",
+        "arrays or a mapping file), check causalities, units, value references and "
+        "capabilities, then load its binary, instantiate it and take one step in a child "
+        "process. Exit status 2 when it cannot be the plant.",
     )
     check.add_argument("file", help="the FMU")
     check.add_argument("--map", dest="mapping", help="mapping TOML: [variables] ours = theirs")
@@ -79,7 +81,7 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def run_check(args: argparse.Namespace) -> int:
-    """Print the check report; exit status 1 when the FMU cannot be the plant.
+    """Print the check report; raise when the FMU cannot be the plant.
 
     Parameters
     ----------
@@ -89,9 +91,16 @@ def run_check(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        Exit status: 0 when the FMU can be the plant, else 1.
+        Exit status 0: the FMU can be the plant.
+
+    Raises
+    ------
+    FMUFileError
+        When it cannot (after the report is printed): the problems in one line, naming the
+        file and the variables (the CLI's exit status 2).
     """
     from fmus.check import check_fmu
+    from fmus.errors import FMUFileError
     from fmus.variables import read_variable_map
 
     mapping = read_variable_map(args.mapping) if args.mapping else None
@@ -117,4 +126,8 @@ def run_check(args: argparse.Namespace) -> int:
         )
     else:
         print(report.format())
-    return 0 if report.usable else 1
+    if not report.usable:
+        raise FMUFileError(
+            f"FMU {report.path}: not usable as the plant: {'; '.join(report.problems)}"
+        )
+    return 0

@@ -6,6 +6,8 @@
 - :class:`FMUDriver` steps any FMI 2.0 or 3.0 co-simulation FMU on t_k = t0 + k·ts, fast,
   checking every status;
 - :func:`check_fmu` and :func:`read_variable_map` swap in external plant FMUs;
+  :func:`probe_fmu` loads, instantiates and steps one in a child process, so that a broken
+  binary is reported, not suffered;
 - :func:`simulate_open_loop` runs an FMU open loop with fmpy's own master (a peer to time the
   driver against).
 
@@ -17,6 +19,7 @@ from fmus.check import FMUCheck, check_fmu
 from fmus.driver import FMUDriver
 from fmus.errors import FMUError, FMUFault, FMUFileError, FMUNonFiniteError, FMUStatusError
 from fmus.open_loop import simulate_open_loop
+from fmus.probe import probe_fmu
 from fmus.variables import VariableMap, read_variable_map
 
 __all__ = [
@@ -30,6 +33,7 @@ __all__ = [
     "VariableMap",
     "build_plant_fmu",
     "check_fmu",
+    "probe_fmu",
     "read_variable_map",
     "simulate_open_loop",
 ]

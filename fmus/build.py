@@ -273,6 +273,7 @@ def build_plant_fmu(
             "it, e.g. 'apt-get install gcc', or set CC"
         )
     platform_folder()
+    target = None if output is None else check_output(Path(output), _identifier(robot, elastic))
     sources = plant_sources(
         robot,
         elastic=elastic,
@@ -282,7 +283,6 @@ def build_plant_fmu(
         fmi_version=fmi_version,
         array_variables=array_variables,
     )
-    target = None if output is None else check_output(Path(output), sources.model_identifier)
     cached = cached_fmu(sources, compiler)
     if target is None:
         return cached
@@ -290,8 +290,8 @@ def build_plant_fmu(
         return copy_atomically(cached, target)
     except OSError as error:
         raise ConfigError(
-            f"FMU output {target}: cannot write it there ({error.strerror or error}); give a "
-            "file in a folder you can write"
+            f"FMU output {target}: cannot be written ({error.strerror or error}); give a file "
+            "in a folder you can write"
         ) from error
 
 

@@ -9,7 +9,9 @@ truncated one would kill the process with SIGBUS when loaded).
 from __future__ import annotations
 
 import zipfile
+import zlib
 from pathlib import Path
+from xml.etree import ElementTree
 
 import fmpy
 from fmpy.model_description import ModelDescription, read_model_description
@@ -59,6 +61,7 @@ def read_checked_description(path: str | Path) -> ModelDescription:
     names = _archive_names(path)
     if "modelDescription.xml" not in names:
         raise FMUFileError(f"FMU {path}: the archive has no modelDescription.xml")
+    _check_root(path, _member(path, "modelDescription.xml"))
     try:
         description = read_model_description(str(path))
     except Exception as error:  # fmpy raises bare Exception for schema errors
@@ -107,6 +110,27 @@ def binary_name(description: ModelDescription) -> str:
     return f"binaries/{binary_folder(major)}/{identifier}{fmpy.sharedLibraryExtension}"
 
 
+def _check_root(path: Path, xml: bytes) -> None:
+    """Refuse text that is not XML, or XML that is not an FMI 2.0/3.0 model description."""
+    try:
+        root = ElementTree.fromstring(xml)
+    except ElementTree.ParseError as error:
+        raise FMUFileError(
+            f"FMU {path}: modelDescription.xml is not well-formed XML ({error})"
+        ) from None
+    if root.tag != "fmiModelDescription":
+        raise FMUFileError(
+            f"FMU {path}: modelDescription.xml has the root element <{root.tag}>, not "
+            "<fmiModelDescription>"
+        )
+    version = root.get("fmiVersion", "")
+    if version.split(".")[0] not in ("2", "3"):
+        raise FMUFileError(
+            f"FMU {path}: modelDescription.xml of FMI {version or '(no fmiVersion)'}; the "
+            "master drives FMI 2.0 and 3.0 only"
+        )
+
+
 def _archive_names(path: Path) -> set[str]:
     if path.is_dir():
         raise FMUFileError(f"FMU {path}: is a directory; an FMU is a zip file (.fmu)")
@@ -125,5 +149,5 @@ def _member(path: Path, name: str) -> bytes:
     try:
         with zipfile.ZipFile(path) as archive:
             return archive.read(name)
-    except (zipfile.BadZipFile, OSError, EOFError) as error:
+    except (zipfile.BadZipFile, zlib.error, OSError, EOFError) as error:
         raise FMUFileError(f"FMU {path}: a damaged zip archive ({name}: {error})") from error

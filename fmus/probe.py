@@ -4,11 +4,13 @@ A broken binary does not always fail politely: a corrupted library can kill the 
 loads it (SIGBUS, SIGSEGV, SIGILL). :func:`probe_fmu` runs ``python -m fmus.probe`` as a child
 process, which drives the FMU with :class:`fmus.driver.FMUDriver` for one communication step
 from rest and answers one JSON line; a child killed by a signal is reported by the signal's
-name, so that the caller reports a crash instead of suffering it.
+name, so that the caller reports a crash instead of suffering it. An FMU file that stepped once
+is not probed again by the same process (the answer is kept by its SHA-256 and the map).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import signal
@@ -16,6 +18,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from fmus.errors import FMUFileError
 from fmus.variable_map import VariableMap
 
 PROBE_TIMEOUT = 120.0
@@ -43,7 +46,8 @@ def probe_fmu(
     -------
     str or None
         None when the FMU loaded, instantiated and took a step with finite outputs; else what
-        went wrong: the child's error message, or the signal that killed it.
+        went wrong (the child's error message, or the signal that killed it), without the
+        FMU's name, which the caller gives.
     """
     mapping = mapping or VariableMap()
     request = {
@@ -52,6 +56,27 @@ def probe_fmu(
         "templates": dict(mapping.templates),
         "source": None if mapping.source is None else str(mapping.source),
     }
+    try:
+        content = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as error:
+        return f"cannot be read: {error.strerror or error}"
+    key = (content, json.dumps([request["names"], request["templates"]], sort_keys=True))
+    if key in _STEPPED:
+        return None
+    problem = _run_child(request, timeout)
+    if problem is None:
+        _STEPPED.add(key)
+        return None
+    for name in (request["fmu"], str(path), Path(path).name):  # the caller names the FMU
+        problem = problem.removeprefix(f"FMU {name}: ")
+    return problem
+
+
+_STEPPED: set[tuple[str, str]] = set()
+"""(SHA-256 of the FMU file, map) of the FMUs this process saw step: not probed again."""
+
+
+def _run_child(request: dict, timeout: float) -> str | None:
     try:
         done = subprocess.run(
             [sys.executable, "-m", "fmus.probe"],
@@ -79,6 +104,26 @@ def probe_fmu(
         return str(answer["problem"])
     last = (done.stderr.strip().splitlines() or ["no output"])[-1]
     return f"the child process that loads it exited with status {done.returncode}: {last}"
+
+
+def check_loads(path: str | Path, *, mapping: VariableMap | None = None) -> None:
+    """Raise unless the FMU loads, instantiates and steps in a child process.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The FMU file.
+    mapping : VariableMap, optional
+        Our names → its names.
+
+    Raises
+    ------
+    FMUFileError
+        With :func:`probe_fmu`'s answer, naming the FMU.
+    """
+    problem = probe_fmu(path, mapping=mapping)
+    if problem:
+        raise FMUFileError(f"FMU {path}: {problem}")
 
 
 def _child_environment() -> dict[str, str]:

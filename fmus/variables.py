@@ -218,7 +218,7 @@ def interface_problems(
         if block not in found and absent:
             which = f"{block}[1..{n}]" if len(absent) == n else f"{', '.join(absent)} of {n} axes"
             problems.append(f"missing {which} (required)")
-    problems += aliasing_problems(found)
+    problems += aliasing_problems(found, mapping)
     problems += [problem for problem in (array_problem(found),) if problem]
     if sum(block in found for block in ELASTIC_BLOCKS) == 1:
         problems.append("provides only one of theta, thetad (an elastic plant needs both)")
@@ -247,7 +247,9 @@ def mapping_problems(mapping: VariableMap, n: int) -> list[str]:
     ]
 
 
-def aliasing_problems(found: dict[str, list[ResolvedVariable]]) -> list[str]:
+def aliasing_problems(
+    found: dict[str, list[ResolvedVariable]], mapping: VariableMap | None = None
+) -> list[str]:
     """Pairs of our variables carried by one variable of the FMU.
 
     Each of our variables needs its own value (and element): two inputs on one value reference
@@ -259,31 +261,40 @@ def aliasing_problems(found: dict[str, list[ResolvedVariable]]) -> list[str]:
     ----------
     found : dict
         Block name → its resolved variables (:func:`resolve_variables`).
+    mapping : VariableMap, optional
+        The map that named them, quoted in the message.
 
     Returns
     -------
     list of str
-        One message per variable that shares its value with an earlier one, naming both.
+        One message per pair of blocks that share values, naming the first two variables that
+        do and how many more.
     """
     seen: dict[tuple[int, int | None], ResolvedVariable] = {}
-    problems = []
+    pairs: dict[tuple[str, str], list[tuple[ResolvedVariable, ResolvedVariable]]] = {}
     for variables in found.values():
         for v in variables:
             first = seen.setdefault((v.value_reference, v.element), v)
-            if first is v:
-                continue
-            if first.theirs == v.theirs:
-                problems.append(
-                    f"our {first.ours} and {v.ours} both map to its {v.theirs!r}: each of our "
-                    "variables needs one of its own"
-                )
-            else:
-                problems.append(
-                    f"our {first.ours} and {v.ours} map to {first.theirs!r} and {v.theirs!r}, "
-                    f"which share value reference {v.value_reference} in its "
-                    "modelDescription.xml: each of our variables needs one of its own"
-                )
-    return problems
+            if first is not v:
+                blocks = (first.ours.split("[")[0], v.ours.split("[")[0])
+                pairs.setdefault(blocks, []).append((first, v))
+    return [_alias_text(shared, mapping or VariableMap()) for shared in pairs.values()]
+
+
+def _alias_text(shared: list[tuple[ResolvedVariable, ResolvedVariable]], mapping) -> str:
+    first, second = shared[0]
+    more = f" (and {len(shared) - 1} more like them)" if len(shared) > 1 else ""
+    if first.theirs == second.theirs:
+        how = next((mapping.entry(v.ours) for v in (second, first) if mapping.maps(v.ours)), "")
+        return (
+            f"our {first.ours} and {second.ours} both map to its {second.theirs!r}"
+            f"{f' ({how})' if how else ''}{more}: each of our variables needs one of its own"
+        )
+    return (
+        f"our {first.ours} and {second.ours} map to {first.theirs!r} and {second.theirs!r}, "
+        f"which share value reference {second.value_reference} in its modelDescription.xml"
+        f"{more}: each of our variables needs one of its own"
+    )
 
 
 def block_references(variables: list[ResolvedVariable]) -> list[int]:

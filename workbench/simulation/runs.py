@@ -3,7 +3,7 @@
 :func:`simulate_trajectory` drives the plant FMU around a named trajectory (T1, T2) with the
 robot's PID, encoder quantization on both encoder sides and scheduled collision torques;
 :func:`plant_for` gives the FMU to drive, the robot's own (built once, cached) or an external
-one with its variable map.
+one with its variable map, checked first in a child process.
 """
 
 from __future__ import annotations
@@ -15,7 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from filters.errors import ConfigError
 from fmus import VariableMap, build_plant_fmu, read_variable_map
+from fmus.probe import check_loads
 from identification import DynamicModel, Robot
 from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
 from workbench.simulation.controller import gains_from_robot
@@ -126,7 +128,24 @@ def plant_for(
     -------
     tuple
         (FMU path, variable map or None).
+
+    Raises
+    ------
+    FMUFileError
+        When the map cannot be read, or the external FMU cannot be the plant: checked by
+        loading it, instantiating it and taking one step in a child process
+        (:func:`fmus.probe.check_loads`), so that a broken binary is reported instead of
+        killing this process.
+    ConfigError
+        When a map is given without an external FMU.
     """
     if fmu:
-        return Path(fmu), read_variable_map(variables) if variables else None
+        mapping = read_variable_map(variables) if variables else None
+        check_loads(fmu, mapping=mapping)
+        return Path(fmu), mapping
+    if variables:
+        raise ConfigError(
+            f"map {variables!r} is given without fmu: a variable map belongs to an external "
+            "plant FMU"
+        )
     return build_plant_fmu(robot, elastic=model.elastic), None

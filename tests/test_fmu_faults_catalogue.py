@@ -616,19 +616,6 @@ duration = 0.3
 """
 
 
-@pytest.fixture(scope="module")
-def discarding(tmp_path_factory, compiled_cache) -> Path:
-    """The tx40 plant with fault injection, whose fmi2DoStep returns Discard from t = 0.2 s."""
-    folder = tmp_path_factory.mktemp("discarding")
-    built = build_plant_fmu(load_robot("tx40"), fault_injection=True)
-
-    def discard_at(root):
-        variable(root, "fault_time").find("Real").set("start", "0.2")
-        variable(root, "fault_status").find("Integer").set("start", "2")
-
-    return with_xml(discard_at)(built, folder / "discarding.fmu")
-
-
 def study_case(name: str, plant: Callable[[Path, Path], str], names: tuple[str, ...]):
     return pytest.param(plant, names, id=name)
 
@@ -679,15 +666,35 @@ def test_study_refuses_a_broken_external_plant(plant, names, base, tmp_path):
         assert name in err, (name, err)
 
 
+DIVERGING = """
+[study]
+trajectories = ["T1"]
+uncertainties = ["U1"]
+differentiations = ["D1"]
+duration = 3.0
+monte_carlo_draws = 20
+observer_gains = []
+fmu = "{fmu}"
+[study.collision]
+first = 0.3
+spacing = 0.5
+duration = 0.1
+amplitude = 1e300
+"""
+
+
 @pytest.mark.slow
-def test_study_step_failing_halfway_names_the_fmu_time_and_values(discarding, tmp_path):
-    """An external FMU that steps, then returns Discard at t = 0.2 s: the study stops with one
-    line naming the FMU, the call, the time and the variable values at that step."""
+def test_study_step_failing_halfway_names_the_fmu_time_and_values(base, tmp_path):
+    """The real FMU as an external plant, hit by a collision torque of 1e300 N·m that
+    overflows its state: its fmi2DoStep returns Discard inside the collision (0.3 s ≤ t <
+    0.4 s). The study stops with one line naming the FMU, the call, the time and the values
+    of the variables at that step (the 1e+300 external torque among them)."""
     config = tmp_path / "study.toml"
-    config.write_text(STUDY.format(plant=f'fmu = "{discarding}"'))
+    config.write_text(DIVERGING.format(fmu=base))
     status, err = run_child(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"])
     assert status == 2, err
     assert "Traceback" not in err
     line = next(line for line in err.splitlines() if line.startswith("workbench run: error"))
-    assert "discarding.fmu" in line and "fmi2DoStep returned Discard at t = 0.2 s" in line
-    assert re.search(r"tau_m = \[[-\d.e, ]+\].*q = \[[-\d.e, ]+\]", line), line
+    match = re.search(r"tx40\.fmu: fmi2DoStep returned Discard at t = ([\d.]+) s", line)
+    assert match and 0.3 <= float(match.group(1)) < 0.4, line
+    assert re.search(r"tau_ext = \[[^\]]*1e\+300[^\]]*\].*q = \[[-\d.e+, ]+\]", line), line

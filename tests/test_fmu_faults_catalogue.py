@@ -593,6 +593,32 @@ def test_a_damaged_cached_fmu_is_rebuilt(tmp_path, monkeypatch, damage):
     assert np.all(np.isfinite(simulate_closed_loop(again, config).q))
 
 
+def test_a_truncated_cached_stepper_library_is_rebuilt(base, tmp_path, monkeypatch):
+    """The driver's compiled stepper, cached by the toolchain: truncated in the cache, it is
+    detected by its ELF headers before loading (loading it would kill the process with
+    SIGBUS), rebuilt, and drives the FMU. Reference: the closed loop through ctypes calls,
+    bit-identical."""
+    from fmus import native_step
+    from identification.toolchain import build_library, c_compiler
+
+    monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path / "cache"))
+    path = build_library(
+        native_step.SOURCE, label="fmu_stepper", compiler=c_compiler(), flags=native_step.FLAGS
+    )
+    path.write_bytes(path.read_bytes()[:5000])
+    monkeypatch.setattr(native_step, "_LIBRARY", None)
+    assert native_step.stepper_function() is not None
+    assert native_step.shared_library_problem(path.read_bytes()) is None
+    config = ClosedLoopConfig(
+        trajectory=SinusoidalTrajectory(),
+        gains=gains_from_model(DynamicModel(load_robot("tx40"), evaluation="mapped")),
+        duration=0.1,
+    )
+    native = simulate_closed_loop(base, config).to_frame()
+    monkeypatch.setattr("fmus.fmi_calls.stepper_function", lambda: None)
+    assert_frame_equal(native, simulate_closed_loop(base, config).to_frame(), check_exact=True)
+
+
 def members_library(archive: bytes, folder: Path) -> bytes:
     (folder / "intact.fmu").write_bytes(archive)
     return members(folder / "intact.fmu")[LIBRARY]

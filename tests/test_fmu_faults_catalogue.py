@@ -53,6 +53,12 @@ def base(tmp_path_factory, compiled_cache) -> Path:
     return target
 
 
+@pytest.fixture(scope="module")
+def gains(compiled_cache):
+    """The tx40's PID gains (from its model), for the closed loops of this module."""
+    return gains_from_model(DynamicModel(load_robot("tx40"), evaluation="mapped"))
+
+
 # --- making broken FMUs -------------------------------------------------------------------
 
 
@@ -519,7 +525,7 @@ def test_readme_map_examples_are_those_of_the_format():
     assert any(re.fullmatch(r'"\w+\[\d+\]" = "[^"]+"', line) for line in lines)  # one variable
 
 
-def test_readme_map_examples_drive_the_renamed_fmu(base, tmp_path, capsys):
+def test_readme_map_examples_drive_the_renamed_fmu(base, gains, tmp_path, capsys):
     """An FMU renamed as the README's map entries say, checked and driven with a map made of
     exactly those entries. Reference: the same closed loop on the unrenamed FMU, bit-identical
     (same binary, same value references)."""
@@ -538,7 +544,7 @@ def test_readme_map_examples_drive_the_renamed_fmu(base, tmp_path, capsys):
     assert "drive1.torque … drive6.torque" in capsys.readouterr().out
     config = ClosedLoopConfig(
         trajectory=SinusoidalTrajectory(),
-        gains=gains_from_model(DynamicModel(load_robot("tx40"), evaluation="mapped")),
+        gains=gains,
         duration=0.2,
     )
     expected = simulate_closed_loop(base, config).to_frame()
@@ -566,7 +572,7 @@ def cached_plant(cache: Path) -> Path:
     "damage",
     ["truncate-archive", "truncate-library-inside", "drop-record"],
 )
-def test_a_damaged_cached_fmu_is_rebuilt(tmp_path, monkeypatch, damage):
+def test_a_damaged_cached_fmu_is_rebuilt(gains, tmp_path, monkeypatch, damage):
     """Reference: the FMU built into an empty cache. The damaged cached file is detected by
     its recorded size and SHA-256, rebuilt, and the rebuilt FMU checks and runs."""
     monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path / "cache"))
@@ -587,13 +593,13 @@ def test_a_damaged_cached_fmu_is_rebuilt(tmp_path, monkeypatch, damage):
     assert members(again)[LIBRARY] == members_library(intact, tmp_path)
     config = ClosedLoopConfig(
         trajectory=SinusoidalTrajectory(),
-        gains=gains_from_model(DynamicModel(robot, evaluation="mapped")),
+        gains=gains,
         duration=0.1,
     )
     assert np.all(np.isfinite(simulate_closed_loop(again, config).q))
 
 
-def test_a_truncated_cached_stepper_library_is_rebuilt(base, tmp_path, monkeypatch):
+def test_a_truncated_cached_stepper_library_is_rebuilt(base, gains, tmp_path, monkeypatch):
     """The driver's compiled stepper, cached by the toolchain: truncated in the cache, it is
     detected by its ELF headers before loading (loading it would kill the process with
     SIGBUS), rebuilt, and drives the FMU. Reference: the closed loop through ctypes calls,
@@ -611,7 +617,7 @@ def test_a_truncated_cached_stepper_library_is_rebuilt(base, tmp_path, monkeypat
     assert native_step.shared_library_problem(path.read_bytes()) is None
     config = ClosedLoopConfig(
         trajectory=SinusoidalTrajectory(),
-        gains=gains_from_model(DynamicModel(load_robot("tx40"), evaluation="mapped")),
+        gains=gains,
         duration=0.1,
     )
     native = simulate_closed_loop(base, config).to_frame()

@@ -145,14 +145,13 @@ def resolve_variables(
     lookup = variable_lookup(model_description)
     found, missing, problems = {}, [], []
     for block, (role, unit) in BLOCKS.items():
-        resolved = []
+        resolved, absent = [], []
         for j in range(1, n + 1):
             ours = f"{block}[{j}]"
             theirs = mapping.their_name(ours)
             if theirs not in lookup:
                 missing.append(ours)
-                if mapping.maps(ours) and (j == 1 or ours in mapping.names):
-                    problems.append(f"{mapping.entry(ours)}: the FMU has no variable {theirs!r}")
+                absent.append(ours)
                 continue
             element, variable = lookup[theirs]
             problem = _check_variable(ours, theirs, variable, role, unit)
@@ -170,9 +169,21 @@ def resolve_variables(
                     None if element is None else int(variable.shape[0]),
                 )
             )
+        problems += _absent_problems(mapping, absent)
         if len(resolved) == n:
             found[block] = resolved
     return found, missing, problems
+
+
+def _absent_problems(mapping: VariableMap, absent: list[str]) -> list[str]:
+    """The map's entries among our names ``absent`` from the FMU: each explicit one, and the
+    first of those its block's template gives."""
+    named = [ours for ours in absent if ours in mapping.names]
+    templated = [ours for ours in absent if mapping.maps(ours) and ours not in mapping.names]
+    return [
+        f"{mapping.entry(ours)}: the FMU has no variable {mapping.their_name(ours)!r}"
+        for ours in named + templated[:1]
+    ]
 
 
 def interface_problems(

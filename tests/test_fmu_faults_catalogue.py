@@ -427,6 +427,21 @@ MAPS = [
     ),
     bad_map("block-on-another", '[variables]\ntau_ext = "tau_m[{j}]"\n', "tau_ext[1]", "tau_m[1]"),
     Case(
+        "map-template-short-of-one-axis",
+        lambda fmu, folder: [
+            "fmu",
+            "check",
+            str(
+                with_xml(
+                    lambda root: [rename(root, f"tau_ext[{j}]", f"ext{j}") for j in range(1, 6)]
+                )(fmu, folder / "five.fmu")
+            ),
+            "--map",
+            str(_file_in(folder, "short.toml", '[variables]\ntau_ext = "ext{j}"\n')),
+        ],
+        ("five.fmu", "short.toml", "'ext6'"),
+    ),
+    Case(
         "map-missing-file",
         lambda fmu, folder: ["fmu", "check", str(fmu), "--map", str(folder / "absent.toml")],
         ("absent.toml", "no such file"),
@@ -550,6 +565,13 @@ def test_readme_map_examples_drive_the_renamed_fmu(base, gains, tmp_path, capsys
     expected = simulate_closed_loop(base, config).to_frame()
     swapped = simulate_closed_loop(renamed, config, mapping=mapping).to_frame()
     assert_frame_equal(swapped, expected, check_exact=True)
+
+
+def test_the_map_knows_every_block_of_the_plant_interface():
+    from fmus.variable_map import BLOCK_NAMES
+    from fmus.variables import BLOCKS
+
+    assert tuple(BLOCKS) == BLOCK_NAMES
 
 
 def test_per_block_and_per_element_templates_are_the_same_map(tmp_path):

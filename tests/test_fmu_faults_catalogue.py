@@ -513,6 +513,19 @@ def test_the_real_fmu_passes_the_check_that_loads_it(base, capsys):
     assert capsys.readouterr().out.strip().endswith("usable as the plant")
 
 
+def test_json_report_of_an_unusable_fmu_is_printed_before_the_error(base, tmp_path, capsys):
+    """``fmu check --json`` still prints the report (usable false, the problem listed), then
+    the one-line error with exit status 2."""
+    import json
+
+    bad = with_xml(lambda root: share_reference(root, "q[2]", "q[1]"))(base, tmp_path / "d.fmu")
+    assert main(["fmu", "check", str(bad), "--json"]) == 2
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
+    assert report["usable"] is False and "q[2]" in report["problems"][0]
+    assert captured.err.startswith("workbench fmu: error: FMU ") and "d.fmu" in captured.err
+
+
 # --- the README's map examples ----------------------------------------------------------------
 
 

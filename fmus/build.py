@@ -30,8 +30,10 @@ from identification.robot import Robot
 from identification.toolchain import (
     c_compiler,
     cache_directory,
+    cache_problem,
     compile_shared,
     compiler_identity,
+    replace_with_record,
 )
 
 FMU_COMPILE_FLAGS = ("-O2", "-shared", "-fPIC", "-std=c99", "-fvisibility=hidden")
@@ -328,16 +330,12 @@ def check_output(target: Path, identifier: str) -> Path:
     return target
 
 
-INTEGRITY_SUFFIX = ".sha256"
-"""Suffix of the record beside each cached FMU: its SHA-256 and size, written after it."""
-
-
 def cached_fmu(sources: PlantSources, compiler: str) -> Path:
     """The cached FMU of ``sources``, built when absent or damaged.
 
     A cached FMU is used only when its size and SHA-256 match the record written beside it when
-    it was built (:data:`INTEGRITY_SUFFIX`); a truncated or altered one, or one without a
-    record, is logged and rebuilt.
+    it was built (:func:`identification.toolchain.cache_problem`); a truncated or altered one,
+    or one without a record, is logged and rebuilt.
 
     Parameters
     ----------
@@ -367,43 +365,8 @@ def cached_fmu(sources: PlantSources, compiler: str) -> Path:
         library = _compile(sources, compiler, Path(scratch))
         archive = Path(scratch) / cached.name
         _zip_fmu(sources, library, archive)
-        record = Path(scratch) / (cached.name + INTEGRITY_SUFFIX)
-        record.write_text(_integrity_record(archive.read_bytes()))
-        os.replace(archive, cached)
-        os.replace(record, cached.with_name(cached.name + INTEGRITY_SUFFIX))
+        replace_with_record(archive, cached)
     return cached
-
-
-def cache_problem(cached: Path) -> str | None:
-    """Why a cached FMU cannot be trusted, or None when it matches its record.
-
-    Parameters
-    ----------
-    cached : pathlib.Path
-        A cached FMU.
-
-    Returns
-    -------
-    str or None
-        ``"has no integrity record"``, ``"is 120 bytes, 41382 recorded"`` or ``"does not
-        match its recorded SHA-256"``; None when its size and hash are those recorded.
-    """
-    try:
-        recorded = cached.with_name(cached.name + INTEGRITY_SUFFIX).read_text().split()
-        data = cached.read_bytes()
-    except OSError:
-        return "has no integrity record"
-    if len(recorded) != 2 or not recorded[1].isdigit():
-        return "has a malformed integrity record"
-    if len(data) != int(recorded[1]):
-        return f"is {len(data)} bytes, {recorded[1]} recorded"
-    if hashlib.sha256(data).hexdigest() != recorded[0]:
-        return "does not match its recorded SHA-256"
-    return None
-
-
-def _integrity_record(data: bytes) -> str:
-    return f"{hashlib.sha256(data).hexdigest()} {len(data)}\n"
 
 
 def copy_atomically(source: Path, target: Path) -> Path:

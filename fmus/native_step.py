@@ -20,7 +20,6 @@ from __future__ import annotations
 import ctypes
 import logging
 
-from fmus.shared_library import shared_library_problem
 from identification.toolchain import build_library, c_compiler
 
 logger = logging.getLogger(__name__)
@@ -166,11 +165,6 @@ def _library_function(name: str):
             logger.info("no C compiler: the FMU driver makes four ctypes calls per step")
             return None
         path = build_library(SOURCE, label="fmu_stepper", compiler=compiler, flags=FLAGS)
-        problem = shared_library_problem(path.read_bytes())
-        if problem:  # loading a truncated library kills the process (SIGBUS): rebuild it
-            logger.warning("cached library %s is %s: rebuilding it", path, problem)
-            path.unlink(missing_ok=True)
-            path = build_library(SOURCE, label="fmu_stepper", compiler=compiler, flags=FLAGS)
         _LIBRARY = ctypes.CDLL(str(path))
     function = getattr(_LIBRARY, name)
     function.restype = ctypes.c_int

@@ -161,13 +161,76 @@ def build_library(
         )
     path = library_path(source, label=label, compiler=compiler, flags=flags)
     if path.exists():
-        return path
+        problem = cache_problem(path)
+        if problem is None:
+            return path
+        logger.warning("cached library %s %s: rebuilding it", path, problem)
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=path.parent) as scratch:
         target = Path(scratch) / path.name
         compile_shared(source, target, compiler=compiler, flags=flags, what=label)
-        os.replace(target, path)
+        replace_with_record(target, path)
     return path
+
+
+INTEGRITY_SUFFIX = ".sha256"
+"""Suffix of the record beside each cached artefact: its SHA-256 and size, written after it."""
+
+
+def replace_with_record(built: Path, cached: Path) -> Path:
+    """Move a freshly built file to its cache place, then write its integrity record beside it.
+
+    The record is written last: a file without one (an interrupted move) is never trusted.
+
+    Parameters
+    ----------
+    built : pathlib.Path
+        The new file, on the cache's file system.
+    cached : pathlib.Path
+        Its place in the cache (replaced).
+
+    Returns
+    -------
+    pathlib.Path
+        ``cached``.
+    """
+    data = built.read_bytes()
+    record = built.with_name(built.name + INTEGRITY_SUFFIX)
+    record.write_text(f"{hashlib.sha256(data).hexdigest()} {len(data)}\n")
+    os.replace(built, cached)
+    os.replace(record, cached.with_name(cached.name + INTEGRITY_SUFFIX))
+    return cached
+
+
+def cache_problem(cached: Path) -> str | None:
+    """Why a cached artefact cannot be trusted, or None when it matches its record.
+
+    A truncated shared library kills the process that loads it (SIGBUS), so a cached file is
+    used only when its size and SHA-256 are those recorded when it was built.
+
+    Parameters
+    ----------
+    cached : pathlib.Path
+        A cached file.
+
+    Returns
+    -------
+    str or None
+        ``"has no integrity record"``, ``"is 120 bytes, 41382 recorded"`` or ``"does not
+        match its recorded SHA-256"``; None when its size and hash are those recorded.
+    """
+    try:
+        recorded = cached.with_name(cached.name + INTEGRITY_SUFFIX).read_text().split()
+        data = cached.read_bytes()
+    except OSError:
+        return "has no integrity record"
+    if len(recorded) != 2 or not recorded[1].isdigit():
+        return "has a malformed integrity record"
+    if len(data) != int(recorded[1]):
+        return f"is {len(data)} bytes, {recorded[1]} recorded"
+    if hashlib.sha256(data).hexdigest() != recorded[0]:
+        return "does not match its recorded SHA-256"
+    return None
 
 
 def compile_shared(

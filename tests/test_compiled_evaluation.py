@@ -127,3 +127,31 @@ def test_the_compiler_version_is_part_of_the_cache_key():
     identity = compiler_identity(compiler)
     assert identity.startswith(compiler) and len(identity) > len(compiler)
     assert compiler_identity("no-such-cc") == "no-such-cc"
+
+
+def test_a_damaged_cached_library_is_rebuilt_before_loading(tmp_path, monkeypatch):
+    """A cached shared library truncated, altered or without its record is rebuilt, not loaded
+    (loading a truncated one kills the process with SIGBUS). Reference: the function's value."""
+    import ctypes
+
+    from identification.toolchain import INTEGRITY_SUFFIX, build_library, cache_problem
+
+    monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path / "cache"))
+    source = "double twice(double x) { return 2.0 * x; }\n"
+    path = build_library(source, label="twice")
+    assert cache_problem(path) is None
+    intact = path.read_bytes()
+    damages = {
+        "truncated": lambda: path.write_bytes(intact[:3000]),
+        "altered": lambda: path.write_bytes(intact[:-1] + bytes([intact[-1] ^ 0xFF])),
+        "no record": lambda: path.with_name(path.name + INTEGRITY_SUFFIX).unlink(),
+    }
+    for damage, apply in damages.items():
+        apply()
+        assert cache_problem(path) is not None, damage
+        assert build_library(source, label="twice") == path
+        assert cache_problem(path) is None, damage
+    # Loaded once, at the end: writing over a loaded library in place would fault this process.
+    twice = ctypes.CDLL(str(path)).twice
+    twice.restype, twice.argtypes = ctypes.c_double, [ctypes.c_double]
+    assert twice(1.5) == 3.0

@@ -32,10 +32,12 @@ import numpy as np
 import pytest
 from pandas.testing import assert_frame_equal
 
-from fmus.build import INTEGRITY_SUFFIX, build_plant_fmu
+from fmus.build import build_plant_fmu
 from fmus.check import check_fmu
+from fmus.shared_library import shared_library_problem
 from fmus.variables import read_variable_map
 from identification import DynamicModel, load_robot
+from identification.toolchain import INTEGRITY_SUFFIX, cache_problem
 from workbench.cli import main
 from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
 from workbench.simulation.controller import gains_from_model
@@ -636,8 +638,8 @@ def test_a_damaged_cached_fmu_is_rebuilt(gains, tmp_path, monkeypatch, damage):
 
 def test_a_truncated_cached_stepper_library_is_rebuilt(base, gains, tmp_path, monkeypatch):
     """The driver's compiled stepper, cached by the toolchain: truncated in the cache, it is
-    detected by its ELF headers before loading (loading it would kill the process with
-    SIGBUS), rebuilt, and drives the FMU. Reference: the closed loop through ctypes calls,
+    detected by its recorded size and SHA-256 before loading (loading it would kill the process
+    with SIGBUS), rebuilt, and drives the FMU. Reference: the closed loop through ctypes calls,
     bit-identical."""
     from fmus import native_step
     from identification.toolchain import build_library, c_compiler
@@ -649,7 +651,8 @@ def test_a_truncated_cached_stepper_library_is_rebuilt(base, gains, tmp_path, mo
     path.write_bytes(path.read_bytes()[:5000])
     monkeypatch.setattr(native_step, "_LIBRARY", None)
     assert native_step.stepper_function() is not None
-    assert native_step.shared_library_problem(path.read_bytes()) is None
+    assert cache_problem(path) is None
+    assert shared_library_problem(path.read_bytes()) is None
     config = ClosedLoopConfig(
         trajectory=SinusoidalTrajectory(),
         gains=gains,

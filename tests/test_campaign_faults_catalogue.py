@@ -412,12 +412,16 @@ def resume_in_process(config: Path, out: Path, capsys) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("executor", ["processes", "dask"])
 def test_a_killed_process_campaign_leaves_no_worker_and_resumes_to_the_same_tables(
-    reference, tmp_path, capsys
+    reference, tmp_path, capsys, executor
 ):
+    """SIGKILL on a campaign whose runs are in worker processes: its own pool's, or a Dask
+    LocalCluster's (whose worker processes watch a pipe from their parent and exit when it
+    closes); no worker outlives it, and the resumed campaign gives the uninterrupted tables."""
     config = write_config(tmp_path, FOUR_RUNS, "four.toml")
     out = tmp_path / "out"
-    campaign = start_campaign(config, out, "--executor", "processes", "--workers", "2")
+    campaign = start_campaign(config, out, "--executor", executor, "--workers", "2")
     wait_for_run_files(out, 1, campaign)
     workers = descendants(campaign.pid)
     assert len(workers) >= 2  # the two workers (and multiprocessing's resource tracker)

@@ -94,8 +94,9 @@ class Joint:
         Joint velocity limit (rad/s).
     tau_max : float
         Torque saturation (N·m); ``inf`` when none.
-    dh : DHRow
-        The table row it was made from, kept for reference implementations and reports.
+    dh : DHRow or None
+        The table row it was made from, kept for reference implementations and reports; None
+        for a joint read from a URDF file.
     elastic : ElasticData or None, optional
         Elastic data when the robot file has them.
     """
@@ -110,7 +111,7 @@ class Joint:
     q_limits: tuple[float, float]
     qd_max: float
     tau_max: float
-    dh: DHRow
+    dh: DHRow | None
     elastic: ElasticData | None = None
 
 
@@ -133,6 +134,8 @@ class Robot:
     pid_gains : dict, optional
         Per-axis PID gains of the position controller when the file gives them (``kp``, ``ki``,
         ``kd`` arrays), else empty.
+    tip : str or None, optional
+        For a robot read from a URDF file, the tip link of its chain.
     """
 
     name: str
@@ -142,6 +145,7 @@ class Robot:
     base_translation: np.ndarray
     source: Path | None = None
     pid_gains: dict[str, np.ndarray] = field(default_factory=dict)
+    tip: str | None = None
 
     @property
     def n(self) -> int:

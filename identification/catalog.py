@@ -48,14 +48,18 @@ def catalog_path(name: str) -> Path:
     return Path(str(resources.files("identification.robots") / f"{name}.toml"))
 
 
-def load_robot(name_or_path: str | Path = DEFAULT_ROBOT) -> Robot:
+def load_robot(name_or_path: str | Path = DEFAULT_ROBOT, *, tip: str | None = None) -> Robot:
     """Load a robot from the built-in catalog by name, or from a description file by path.
 
     Parameters
     ----------
     name_or_path : str or pathlib.Path
-        A catalog name (``"tx40"``, ``"tx40-elastic"``, ``"puma560"`` …) or the path of a TOML
-        robot file. A string that names an existing file is read as a file.
+        A catalog name (``"tx40"``, ``"tx40-elastic"``, ``"puma560"``, ``"panda"`` …), the path
+        of a TOML robot file, or the path of a URDF file (``.urdf``). A string that names an
+        existing file is read as a file.
+    tip : str, optional
+        For a URDF, or a robot file or catalog robot that names one, the tip link of the chain
+        (by default the file's ``tip``, else the end of the unique chain of movable joints).
 
     Returns
     -------
@@ -65,9 +69,14 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT) -> Robot:
     Raises
     ------
     RobotFileError
-        For an unknown name or a bad file (the message names the file, joint and field).
+        For an unknown name or a bad file (the message names the file, joint or link and
+        field); :class:`~identification.urdf.UrdfError`, a subclass, for a bad URDF.
     """
     path = Path(name_or_path)
+    if path.suffix.lower() == ".urdf":
+        from identification.urdf_chain import read_urdf_robot
+
+        return read_urdf_robot(path, tip=tip)
     if isinstance(name_or_path, Path) or path.suffix == ".toml" or path.exists():
-        return read_robot_file(path)
-    return read_robot_file(catalog_path(str(name_or_path)))
+        return read_robot_file(path, tip=tip)
+    return read_robot_file(catalog_path(str(name_or_path)), tip=tip)

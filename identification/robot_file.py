@@ -102,13 +102,16 @@ class RobotFileError(ConfigError):
         super().__init__(f"{where}: {message}")
 
 
-def read_robot_file(path: str | Path) -> Robot:
+def read_robot_file(path: str | Path, *, tip: str | None = None) -> Robot:
     """Read and check a robot description file.
 
     Parameters
     ----------
     path : str or pathlib.Path
-        A TOML file in the format of this module.
+        A TOML file in the format of this module, or one that names a URDF (``urdf = ...``,
+        format of :mod:`identification.urdf_file`).
+    tip : str, optional
+        For a file that names a URDF, the chain's tip link (replacing the file's ``tip``).
 
     Returns
     -------
@@ -120,6 +123,8 @@ def read_robot_file(path: str | Path) -> Robot:
     RobotFileError
         On unreadable TOML, unknown or missing keys, wrong lengths, non-finite numbers or
         physically impossible inertias; the message names the file, the joint and the field.
+        For a file that names a URDF, also every error of the URDF
+        (:class:`~identification.urdf.UrdfError`); for another file, a ``tip``.
     """
     path = Path(path)
     try:
@@ -129,6 +134,12 @@ def read_robot_file(path: str | Path) -> Robot:
         raise RobotFileError(str(path), f"cannot be read ({error.strerror})") from error
     except tomllib.TOMLDecodeError as error:
         raise RobotFileError(str(path), f"is not valid TOML ({error})") from error
+    if "urdf" in data:
+        from identification.urdf_file import robot_from_urdf_mapping
+
+        return robot_from_urdf_mapping(data, source=path, tip=tip)
+    if tip is not None:
+        raise RobotFileError(str(path), "a tip link needs a robot file with urdf = ...")
     return robot_from_mapping(data, source=path)
 
 

@@ -21,12 +21,13 @@ import numpy as np
 
 from filters.errors import ConfigError
 from identification.geometry import inertial_from_com, physical_inconsistency
+from identification.robot_file import RobotFileError
 
 JointKind = Literal["revolute", "continuous", "prismatic", "fixed", "floating", "planar"]
 JOINT_KINDS = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 
 
-class UrdfError(ConfigError):
+class UrdfError(RobotFileError):
     """A URDF file is malformed or describes a robot the workbench cannot model.
 
     The message is prefixed by where the problem is: ``PATH, link L, field 'F': MESSAGE`` (or
@@ -70,7 +71,7 @@ class UrdfError(ConfigError):
             where += f", joint {joint!r}"
         if field is not None:
             where += f", field {field!r}"
-        super().__init__(f"{where}: {message}")
+        ConfigError.__init__(self, f"{where}: {message}")
 
 
 @dataclass(frozen=True)

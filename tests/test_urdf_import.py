@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from identification import DynamicModel
+from identification import DynamicModel, RobotFileError, load_robot
 from identification.robot_data import resolve_urdf
 from identification.urdf import UrdfError, read_urdf
 from identification.urdf_chain import read_urdf_robot, rotation_from_z_to
@@ -287,3 +287,93 @@ def test_revolute_joint_without_limits_is_refused(tmp_path):
     path = _write(tmp_path, _link("a"), _link("b"), joint)
     with pytest.raises(UrdfError, match=r"joint 'j1', field 'limit/lower'"):
         read_urdf_robot(path)
+
+
+# ---- robot files that name a URDF, load_robot ----------------------------------------------
+
+
+def _robot_file(tmp_path, text: str) -> Path:
+    (tmp_path / "arm.urdf").write_text(AWKWARD.read_text())
+    path = tmp_path / "arm.toml"
+    path.write_text(text)
+    return path
+
+
+def test_urdf_only_robot_file_is_a_complete_robot(tmp_path):
+    path = _robot_file(tmp_path, 'urdf = "arm.urdf"\ntip = "tool"\n')
+    robot = load_robot(path)
+    direct = read_urdf_robot(AWKWARD, tip="tool")
+    assert robot.name == "awkward_arm" and robot.source == path and robot.n == 4
+    np.testing.assert_array_equal(robot.standard_parameters(), direct.standard_parameters())
+
+
+def test_robot_file_overrides_joint_values(tmp_path):
+    path = _robot_file(
+        tmp_path,
+        'urdf = "arm.urdf"\ntip = "link3"\nname = "mine"\n'
+        "[controller]\nkp = [1.0, 2.0, 3.0]\n"
+        '[[joint]]\nname = "elbow"\nIa = 0.05\nFv = 0.1\nq_min = -1.0\nq_max = 2.0\n'
+        'tau_max = 20.0\n[[joint]]\nname = "shoulder_yaw"\nFs = 0.0\nqd_max = 1.5\n',
+    )
+    robot = load_robot(path)
+    yaw, pitch, elbow = robot.joints
+    assert robot.name == "mine"
+    assert (elbow.Ia, elbow.Fv, elbow.Fs) == (0.05, 0.1, 0.7)  # Fs kept from <dynamics>
+    assert elbow.q_limits == (-1.0, 2.0) and elbow.tau_max == 20.0
+    assert (yaw.Fv, yaw.Fs, yaw.qd_max) == (0.8, 0.0, 1.5)
+    assert pitch.Ia == 0.0
+    np.testing.assert_array_equal(robot.pid_gains["kp"], [1.0, 2.0, 3.0])
+
+
+def test_robot_file_with_elastic_joints_builds_the_elastic_model(tmp_path):
+    elastic = "[joint.elastic]\nK = 5000.0\nFvm = 0.2\nFsm = 0.3\nFva = 0.1\nFsa = 0.1\n"
+    joints = "".join(
+        f'[[joint]]\nname = "{name}"\nIa = 0.02\n{elastic}'
+        for name in ("shoulder_yaw", "shoulder_pitch")
+    )
+    robot = load_robot(_robot_file(tmp_path, f'urdf = "arm.urdf"\ntip = "link2"\n{joints}'))
+    assert robot.is_elastic and robot.joints[0].Fv == pytest.approx(0.3)
+    model = DynamicModel(robot, elastic=True, evaluation="mapped")
+    assert model.n == 2
+
+
+def test_load_robot_reads_a_urdf_with_a_tip():
+    robot = load_robot(str(AWKWARD), tip="link3")
+    assert robot.n == 3 and robot.tip == "link3"
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ('urdf = "absent.urdf"\n', r"field 'urdf': URDF file .*absent\.urdf.* does not exist"),
+        ('urdf = "arm.urdf"\ntip = "tool"\ncolour = 1\n', r"field 'colour': unknown key"),
+        ('urdf = "arm.urdf"\ntip = "tool"\n[[joint]]\nIa = 1.0\n', r"entry 1 needs the URDF"),
+        (
+            'urdf = "arm.urdf"\ntip = "link2"\n[[joint]]\nname = "elbow"\n',
+            r"joint 'elbow'.*not a joint of the chain to 'link2'",
+        ),
+        (
+            'urdf = "arm.urdf"\ntip = "tool"\n[[joint]]\nname = "wrist"\nFv = -1.0\n',
+            r"joint wrist, field 'Fv': value -1.0 must be non-negative",
+        ),
+        (
+            'urdf = "arm.urdf"\ntip = "tool"\n[[joint]]\nname = "wrist"\nq_min = 1.0\nq_max = 0.0\n',
+            r"joint 'wrist', field 'limit': range \[1.0, 0.0\] is empty",
+        ),
+        (
+            'urdf = "arm.urdf"\ntip = "tool"\n[[joint]]\nname = "wrist"\nFv = 1.0\n'
+            "[joint.elastic]\nK = 1.0\nFvm = 0.0\nFsm = 0.0\nFva = 0.0\nFsa = 0.0\n",
+            r"joint wrist, field 'Fv': give the friction of an elastic joint",
+        ),
+        ('urdf = "arm.urdf"\n', r"arm\.urdf, field 'tip': the movable joints branch"),
+        ('urdf = "arm.urdf"\ntip = "tool"\n[controller]\nkp = [1.0]\n', r"controller\.kp"),
+    ],
+)
+def test_bad_robot_file_names_the_field(tmp_path, text, match):
+    with pytest.raises(RobotFileError, match=match):
+        load_robot(_robot_file(tmp_path, text))
+
+
+def test_tip_of_a_dh_robot_is_refused():
+    with pytest.raises(RobotFileError, match="a tip link needs a robot file with urdf"):
+        load_robot("tx40", tip="tool")

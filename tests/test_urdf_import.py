@@ -357,7 +357,8 @@ def test_load_robot_reads_a_urdf_with_a_tip():
             r"joint wrist, field 'Fv': value -1.0 must be non-negative",
         ),
         (
-            'urdf = "arm.urdf"\ntip = "tool"\n[[joint]]\nname = "wrist"\nq_min = 1.0\nq_max = 0.0\n',
+            'urdf = "arm.urdf"\ntip = "tool"\n[[joint]]\nname = "wrist"\n'
+            "q_min = 1.0\nq_max = 0.0\n",
             r"joint 'wrist', field 'limit': range \[1.0, 0.0\] is empty",
         ),
         (

@@ -11,6 +11,7 @@ with a relative tolerance of 1e-8 (design.md's rank rule).
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ from identification.robot_data import resolve_urdf
 from identification.urdf import UrdfError, read_urdf
 from identification.urdf_chain import read_urdf_robot, rotation_from_z_to
 from tests.helpers import assert_relative_close, random_states
+from workbench.cli import main
 
 pin = pytest.importorskip("pinocchio")
 
@@ -378,3 +380,37 @@ def test_bad_robot_file_names_the_field(tmp_path, text, match):
 def test_tip_of_a_dh_robot_is_refused():
     with pytest.raises(RobotFileError, match="a tip link needs a robot file with urdf"):
         load_robot("tx40", tip="tool")
+
+
+# ---- workbench robots import / describe -----------------------------------------------------
+
+
+def test_robots_import_writes_a_file_that_loads_to_the_same_robot(tmp_path, capsys):
+    output = tmp_path / "sub" / "arm.toml"
+    assert main(["robots", "import", str(AWKWARD), "--tip", "link3", "-o", str(output)]) == 0
+    text = output.read_text()
+    assert 'tip = "link3"' in text and "# Ia = 0.0" in text and "# [joint.elastic]" in text
+    robot = load_robot(output)
+    direct = read_urdf_robot(AWKWARD, tip="link3")
+    np.testing.assert_array_equal(robot.standard_parameters(), direct.standard_parameters())
+    np.testing.assert_array_equal(robot.q_limits, direct.q_limits)
+    assert main(["robots", "import", str(AWKWARD), "--tip", "link3", "-o", str(output)]) == 2
+    assert "exists (use --force" in capsys.readouterr().err
+
+
+def test_robots_import_of_a_branching_urdf_names_the_candidates(tmp_path, capsys):
+    assert main(["robots", "import", str(AWKWARD), "-o", str(tmp_path / "arm.toml")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("workbench robots: error:") and "aux_tip, finger_a, finger_b" in err
+
+
+def test_robots_json_states_the_derived_defaults(capsys):
+    assert main(["robots", str(AWKWARD), "--tip", "tool", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    defaults = summary["defaults"]
+    assert summary["joint_names"][-1] == "wrist" and summary["tip"] == "tool"
+    assert defaults["collision_amplitude"] == [1.0, 1.0, 0.8, 0.2]  # 2 % of 40 and 10 N·m
+    assert defaults["trajectory_frequency"] == [0.7, 0.6, 0.5, 0.4]
+    assert (
+        len(defaults["controller"]["kp"]) == 4 and "triple pole" in defaults["controller"]["rule"]
+    )

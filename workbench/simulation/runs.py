@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from fmus import VariableMap, build_plant_fmu, read_variable_map
 from identification import DynamicModel, Robot
+from identification.defaults import home_posture, study_amplitudes, study_frequencies
 from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
 from workbench.simulation.controller import gains_from_robot
 from workbench.simulation.recording import ClosedLoopResult
@@ -80,17 +81,43 @@ def simulate_trajectory(
     -------
     ClosedLoopResult
     """
-    reference = PAPER_TRAJECTORIES[trajectory].at_speed(settings.speed)
+    reference = robot_trajectory(trajectory, model.robot).at_speed(settings.speed)
     _warn_above_velocity_limits(reference, model.robot, trajectory, settings)
     closed_loop = ClosedLoopConfig(  # the elastic plant feeds back the motor encoder
         trajectory=reference,
-        gains=gains_from_robot(model),
+        gains=gains_from_robot(model, q=home_posture(model.robot)),
         duration=settings.duration,
         ts=settings.ts,
         quantization=EncoderQuantization(joint=settings.kappa, motor=settings.kappa),
         collisions=tuple(collisions),
     )
     return simulate_closed_loop(fmu, closed_loop, mapping=mapping)
+
+
+def robot_trajectory(trajectory: str, robot: Robot):
+    """The paper's T1 or T2 fitted to ``robot`` (the paper's own for the TX40).
+
+    Centred at the robot's home posture, with the amplitudes and frequencies of
+    :mod:`identification.defaults`.
+
+    Parameters
+    ----------
+    trajectory : {"T1", "T2"}
+        Name in :data:`workbench.simulation.trajectories.PAPER_TRAJECTORIES`.
+    robot : identification.Robot
+        The robot, for its number of axes and its limits.
+
+    Returns
+    -------
+    SinusoidalTrajectory or FilteredTriangularTrajectory
+        The trajectory with per-axis ``amplitude``, ``frequency`` and ``offset``.
+    """
+    return replace(
+        PAPER_TRAJECTORIES[trajectory],
+        amplitude=study_amplitudes(robot),
+        frequency=study_frequencies(robot.n),
+        offset=home_posture(robot),
+    )
 
 
 def _warn_above_velocity_limits(reference, robot, trajectory: str, settings) -> None:

@@ -136,6 +136,8 @@ class Robot:
         ``kd`` arrays), else empty.
     tip : str or None, optional
         For a robot read from a URDF file, the tip link of its chain.
+    urdf : pathlib.Path or None, optional
+        For a robot read from a URDF file, that file (``source`` is the robot file naming it).
     """
 
     name: str
@@ -146,6 +148,7 @@ class Robot:
     source: Path | None = None
     pid_gains: dict[str, np.ndarray] = field(default_factory=dict)
     tip: str | None = None
+    urdf: Path | None = None
 
     @property
     def n(self) -> int:

@@ -362,7 +362,7 @@ def robot_from_tree(
     -------
     Robot
         Joints named as in the URDF, base frame = root-link frame, gravity
-        :data:`DEFAULT_GRAVITY`, ``source`` the URDF file.
+        :data:`DEFAULT_GRAVITY`, ``source`` and ``urdf`` the URDF file.
 
     Raises
     ------
@@ -414,6 +414,7 @@ def robot_from_tree(
         source=tree.path,
         pid_gains=dict(pid_gains or {}),
         tip=tip,
+        urdf=tree.path,
     )
 
 

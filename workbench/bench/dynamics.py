@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from identification import DynamicModel, catalog_path, load_robot
-from workbench.bench.pinocchio_peer import PinocchioPeer
+from identification import DynamicModel, load_robot
+from workbench.bench.pinocchio_peer import PinocchioPeer, UrdfPinocchioPeer
 from workbench.bench.timing import median_seconds
 
 
@@ -24,7 +24,8 @@ def benchmark_dynamics(
     Parameters
     ----------
     robot_name : str
-        A catalog robot (its rigid model).
+        A catalog robot or robot file (its rigid model); a URDF robot is compared with
+        Pinocchio's own reading of the same URDF.
     n_samples : int
         Samples per evaluation (N).
     repeats : int
@@ -42,7 +43,7 @@ def benchmark_dynamics(
     compiled = DynamicModel(robot, evaluation="compiled")
     compiled.compile()
     mapped = DynamicModel(robot, evaluation="mapped")
-    peer = PinocchioPeer(catalog_path(robot_name))
+    peer = UrdfPinocchioPeer(robot) if robot.urdf is not None else PinocchioPeer(robot.source)
     rng = np.random.default_rng(seed)
     limits = robot.q_limits
     q = rng.uniform(limits[:, 0], limits[:, 1], size=(n_samples, robot.n))

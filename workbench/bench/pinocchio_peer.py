@@ -189,3 +189,38 @@ class PinocchioPeer:
             (n, 10 n) regressor, without rotor inertia and friction columns.
         """
         return self.pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd)
+
+
+class UrdfPinocchioPeer(PinocchioPeer):
+    """A Pinocchio model of a URDF robot's chain, read by Pinocchio's own URDF parser.
+
+    The joints off the chain are locked at 0 (``buildReducedModel``); rotor inertia and friction,
+    which a URDF does not hold, are the robot's.
+
+    Parameters
+    ----------
+    robot : identification.Robot
+        A robot read from a URDF (``robot.urdf`` set) whose chain has revolute joints only.
+
+    Raises
+    ------
+    ValueError
+        When the robot has no URDF, or a continuous joint on its chain (Pinocchio represents it
+        by (cos q, sin q), which the peer's one-sample methods do not convert).
+    """
+
+    def __init__(self, robot):
+        pin = self.pin = _pin()
+        if robot.urdf is None:
+            raise ValueError(f"robot {robot.name!r} was not read from a URDF")
+        full = pin.buildModelFromUrdf(str(robot.urdf))
+        kept = [joint.name for joint in robot.joints]
+        locked = [full.getJointId(name) for name in full.names[1:] if name not in kept]
+        model = pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full
+        if model.nq != model.nv:
+            raise ValueError(f"robot {robot.name!r} has a continuous joint on its chain")
+        model.gravity = pin.Motion(robot.gravity_in_base, np.zeros(3))
+        self.model, self.data = model, model.createData()
+        self.rotor_inertia = np.array([joint.Ia for joint in robot.joints])
+        self.viscous = np.array([joint.Fv for joint in robot.joints])
+        self.coulomb = np.array([joint.Fs for joint in robot.joints])

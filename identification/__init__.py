@@ -1,8 +1,8 @@
 """The robot and its dynamic model in regressor form, (1)–(6) of the paper.
 
-Robot descriptions (built-in catalog and user TOML files), the CasADi symbolic inverse dynamics
-(rigid and elastic-joint), M, C, G, friction, standard and base regressors, base parameters,
-evaluated over many samples by compiled C (:mod:`identification.compiled`, built by
+Robot descriptions (built-in catalog, user TOML and URDF files), the CasADi symbolic inverse
+dynamics (rigid and elastic-joint), M, C, G, friction, standard and base regressors, base
+parameters, evaluated over many samples by compiled C (:mod:`identification.compiled`, built by
 :mod:`identification.toolchain`); exciting trajectories (:mod:`identification.fourier`,
 :mod:`identification.excitation`), the stacked observation problem
 (:mod:`identification.observation`) and least-squares estimation with covariance
@@ -15,6 +15,7 @@ from identification.dynamics import DynamicModel
 from identification.fourier import FourierTrajectory, JointLimits
 from identification.robot import Joint, Robot
 from identification.robot_file import RobotFileError, read_robot_file
+from identification.urdf import UrdfError
 
 __all__ = [
     "DEFAULT_ROBOT",
@@ -25,6 +26,7 @@ __all__ = [
     "JointLimits",
     "Robot",
     "RobotFileError",
+    "UrdfError",
     "catalog_names",
     "catalog_path",
     "load_robot",

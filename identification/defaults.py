@@ -3,8 +3,11 @@
 One rule for every robot, chosen so that the paper's values come out unchanged for the TX40
 (and the Puma 560), whose ranges hold the paper's trajectories with room to spare:
 
-- **home posture**: per joint, 0 when 0 lies inside the position range with a margin of
-  :data:`HOME_MARGIN` of the range on each side, else the middle of the range;
+- **home posture**: the robot file's ``home`` when it gives one, else per joint 0 when 0 lies
+  inside the position range with a margin of :data:`HOME_MARGIN` of the range on each side, else
+  the middle of the range. The rule knows nothing of the kinematics: where it lands on aligned
+  axes (the Panda and the UR5 at 0), the decoupled PID gains on M_jj make the coupled loop far
+  faster than its design, so such robots say ``home`` in their file;
 - **T1/T2 frequencies**: the paper's f0 = 0.7, 0.6, …, 0.2 Hz for axes 1…6, then
   0.65, 0.55, … 0.25 Hz for axes 7…11 (distinct, within the paper's band);
 - **T1/T2 amplitudes**: E0_j = min(0.2 rad, half the room from home to the nearer limit,
@@ -38,18 +41,20 @@ COLLISION_FRACTION = 0.02
 
 
 def home_posture(robot: Robot) -> np.ndarray:
-    """The home posture: 0 where it is well inside the range, else the middle of the range.
+    """The home posture: the robot's own, else 0 where it is well inside the range, else mid-range.
 
     Parameters
     ----------
     robot : Robot
-        The robot, for its position ranges.
+        The robot, for its ``home`` or its position ranges.
 
     Returns
     -------
     numpy.ndarray
         (n,) joint positions (rad).
     """
+    if robot.home is not None:
+        return np.array(robot.home, dtype=float)
     limits = robot.q_limits
     margin = HOME_MARGIN * (limits[:, 1] - limits[:, 0])
     inside = (limits[:, 0] + margin <= 0.0) & (limits[:, 1] - margin >= 0.0)

@@ -138,6 +138,9 @@ class Robot:
         For a robot read from a URDF file, the tip link of its chain.
     urdf : pathlib.Path or None, optional
         For a robot read from a URDF file, that file (``source`` is the robot file naming it).
+    home : numpy.ndarray or None, optional
+        (n,) home posture (rad) when the robot file gives one (see
+        :func:`identification.defaults.home_posture`).
     """
 
     name: str
@@ -149,6 +152,7 @@ class Robot:
     pid_gains: dict[str, np.ndarray] = field(default_factory=dict)
     tip: str | None = None
     urdf: Path | None = None
+    home: np.ndarray | None = None
 
     @property
     def n(self) -> int:

@@ -6,6 +6,7 @@ The TOML adds what a URDF does not hold, per joint by its URDF name::
     tip = "tool0"                     # optional: the chain's last link
     name = "my-arm"                   # optional: the URDF's <robot name> by default
     gravity = [0.0, 0.0, -9.81]       # optional, in the root-link frame
+    home = [0.0, -0.8, ...]           # optional home posture (rad), one value per chain joint
     [controller]                      # optional PID gains per axis: kp, ki, kd
     [[joint]]                         # optional, any subset of the chain's joints
     name = "shoulder_pan_joint"
@@ -31,7 +32,9 @@ from identification.robot_file import ELASTIC_KEYS, RobotFileError, _Reader
 from identification.urdf import read_urdf
 from identification.urdf_chain import robot_from_tree
 
-URDF_ROBOT_KEYS = ("urdf", "tip", "name", "description", "source", "gravity", "controller", "joint")
+URDF_ROBOT_KEYS = (
+    "urdf", "tip", "name", "description", "source", "gravity", "home", "controller", "joint",
+)  # fmt: skip
 OVERRIDE_KEYS = ("Ia", "Fv", "Fs", "q_min", "q_max", "qd_max", "tau_max")
 NON_NEGATIVE = ("Ia", "Fv", "Fs")
 POSITIVE = ("qd_max", "tau_max")
@@ -60,8 +63,8 @@ def robot_from_urdf_mapping(
     ------
     RobotFileError
         On unknown keys, bad values, a joint table without a name or naming a joint that is
-        not on the chain, a missing URDF; and every error of the URDF itself
-        (:class:`~identification.urdf.UrdfError`).
+        not on the chain, a ``home`` outside the joint ranges, a missing URDF; and every error
+        of the URDF itself (:class:`~identification.urdf.UrdfError`).
     """
     reader = _Reader(str(source) if source is not None else "<mapping>")
     reader.check_keys(data, allowed=URDF_ROBOT_KEYS, required=("urdf",))
@@ -98,7 +101,23 @@ def robot_from_urdf_mapping(
     changes["pid_gains"] = reader.controller(data.get("controller", {}), robot.n)
     if "gravity" in data:
         changes["gravity"] = reader.vector(data, "gravity", 3)
+    if "home" in data:
+        changes["home"] = _home(reader, data, robot)
     return dataclasses.replace(robot, **changes)
+
+
+def _home(reader: _Reader, data: Mapping[str, Any], robot: Robot):
+    home = reader.vector(data, "home", robot.n)
+    limits = robot.q_limits
+    outside = (home < limits[:, 0]) | (home > limits[:, 1])
+    if outside.any():
+        j = int(outside.argmax())
+        reader.fail(
+            f"value {home[j]} of joint {robot.joints[j].name} is outside its range "
+            f"[{limits[j, 0]}, {limits[j, 1]}]",
+            field="home",
+        )
+    return home
 
 
 def _override(reader: _Reader, table: Mapping[str, Any], name: str) -> dict[str, Any]:

@@ -19,6 +19,7 @@ from fmus import build_plant_fmu
 from identification import DynamicModel, load_robot
 from identification.defaults import home_posture, study_amplitudes, study_frequencies
 from workbench.cli import main
+from workbench.commands.robots import fastest_closed_loop_pole
 from workbench.simulation.controller import gains_from_robot
 from workbench.simulation.runs import robot_trajectory
 from workbench.simulation.trajectories import PAPER_TRAJECTORIES
@@ -121,3 +122,15 @@ def test_dynamic_model_of_a_two_axis_urdf_arm():
     q = np.random.default_rng(3).uniform(-1.5, 1.5, size=(20, 2))
     assert np.all(np.linalg.eigvalsh(model.mass_matrix(q)) > 0.0)
     assert model.n == 2 and model.regressor(q, q, q).shape == (20, 2, model.n_b)
+
+
+@pytest.mark.parametrize("robot_name", ["panda", "ur5"])
+def test_catalog_urdf_robots_default_loop_is_as_fast_as_the_tx40s(robot_name, tx40_model):
+    """Reference: the TX40's coupled closed loop at home (263 rad/s); within 1.5 times it."""
+    _needs_robot_data()
+    model = DynamicModel(load_robot(robot_name), evaluation="mapped")
+    home = home_posture(model.robot)
+    fastest = fastest_closed_loop_pole(model, gains_from_robot(model, q=home), home)
+    tx40 = fastest_closed_loop_pole(tx40_model, gains_from_robot(tx40_model), np.zeros(6))
+    np.testing.assert_allclose(tx40, 263.26, rtol=1e-3)
+    assert fastest < 1.5 * tx40

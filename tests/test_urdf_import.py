@@ -414,3 +414,11 @@ def test_robots_json_states_the_derived_defaults(capsys):
     assert (
         len(defaults["controller"]["kp"]) == 4 and "triple pole" in defaults["controller"]["rule"]
     )
+
+
+def test_robot_file_home_posture_is_read_and_checked(tmp_path):
+    path = _robot_file(tmp_path, 'urdf = "arm.urdf"\ntip = "link2"\nhome = [0.5, -0.5]\n')
+    np.testing.assert_array_equal(load_robot(path).home, [0.5, -0.5])
+    bad = _robot_file(tmp_path, 'urdf = "arm.urdf"\ntip = "link2"\nhome = [0.5, -2.0]\n')
+    with pytest.raises(RobotFileError, match=r"field 'home': value -2.0 of joint shoulder_pitch"):
+        load_robot(bad)

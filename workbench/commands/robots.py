@@ -12,6 +12,8 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 from filters.errors import ConfigError
 from identification import DynamicModel, catalog_names, load_robot
 from identification.defaults import study_defaults
@@ -96,10 +98,40 @@ def _list(args: argparse.Namespace) -> int:
     return 0
 
 
+def fastest_closed_loop_pole(model: DynamicModel, gains, q) -> float:
+    """|s| of the fastest pole of the coupled rigid loop M(q) s³ + K_d s² + K_p s + K_i.
+
+    The default gains place a triple pole at −ω on each axis as if the axes were decoupled
+    (M diagonal); with strong coupling (aligned axes, light rotors) the coupled loop is faster,
+    and at the 1 kHz sampling too fast: this says how much (TX40 at home: 263 rad/s).
+
+    Parameters
+    ----------
+    model : DynamicModel
+        The robot's model.
+    gains : PIDGains
+        The PID gains.
+    q : array_like
+        The posture (rad).
+
+    Returns
+    -------
+    float
+        The largest pole magnitude (rad/s), filters and sampling left out.
+    """
+    n = model.n
+    inverse = np.linalg.inv(model.mass_matrix(np.asarray(q, dtype=float)))
+    zero, one = np.zeros((n, n)), np.eye(n)
+    gain = [inverse * gains.ki, inverse * gains.kp, inverse * gains.kd]  # M⁻¹ diag(k)
+    companion = np.block([[zero, one, zero], [zero, zero, one], [-gain[0], -gain[1], -gain[2]]])
+    return float(np.abs(np.linalg.eigvals(companion)).max())
+
+
 def _defaults(model: DynamicModel) -> dict:
     defaults = study_defaults(model.robot)
     gains = gains_from_robot(model, q=defaults["home"])
     defaults["controller"] = {
+        "fastest_pole_rad_s": fastest_closed_loop_pole(model, gains, defaults["home"]),
         "rule": "from [controller]"
         if model.robot.pid_gains
         else f"triple pole at -2*pi*{DEFAULT_BANDWIDTH_HZ:g} rad/s on M_jj at home",

@@ -134,3 +134,16 @@ def test_catalog_urdf_robots_default_loop_is_as_fast_as_the_tx40s(robot_name, tx
     tx40 = fastest_closed_loop_pole(tx40_model, gains_from_robot(tx40_model), np.zeros(6))
     np.testing.assert_allclose(tx40, 263.26, rtol=1e-3)
     assert fastest < 1.5 * tx40
+
+
+@pytest.mark.slow
+def test_identification_on_panda_recovers_the_base_parameters(tmp_path, compiled_cache):
+    """Reference: the true base parameters of the co-simulated plant (seeded noise, κ, excitation);
+    at least 90 % of them within 3σ of their estimate (measured: 62 of 62)."""
+    _needs_robot_data()
+    out = tmp_path / "identify"
+    assert main(["identify", "--robot", "panda", "--out", str(out), "--quiet"]) == 0
+    estimate = pd.read_csv(out / "estimate.csv")
+    assert len(estimate) == DynamicModel(load_robot("panda"), evaluation="mapped").n_b
+    within = np.abs(estimate["error"]) <= 3.0 * estimate["std"]
+    assert within.mean() >= 0.9

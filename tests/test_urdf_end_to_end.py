@@ -147,3 +147,18 @@ def test_identification_on_panda_recovers_the_base_parameters(tmp_path, compiled
     assert len(estimate) == DynamicModel(load_robot("panda"), evaluation="mapped").n_b
     within = np.abs(estimate["error"]) <= 3.0 * estimate["std"]
     assert within.mean() >= 0.9
+
+
+@pytest.mark.slow
+def test_campaign_runs_panda_and_ur5_side_by_side(tmp_path, compiled_cache):
+    _needs_robot_data()
+    config = tmp_path / "campaign.toml"
+    config.write_text(
+        "[study]\nduration = 2.0\nmonte_carlo_draws = 5\n[campaign]\n"
+        'robots = ["panda", "ur5"]\ntrajectories = ["T1"]\nuncertainties = ["U1"]\n'
+        'differentiations = ["D1"]\nseeds = [0]\nobserver_gains = [30.0]\n'
+    )
+    out = tmp_path / "out"
+    assert main(["campaign", str(config), "--out", str(out), "--quiet"]) == 0
+    axes = pd.read_csv(out / "summary.csv").groupby("robot")["axis"].max().to_dict()
+    assert axes == {"panda": 7, "ur5": 6}

@@ -23,10 +23,11 @@ from fmus import simulate_open_loop
 from fmus.build import build_plant_fmu
 from fmus.driver import FMUDriver
 from identification import DynamicModel, load_robot
+from identification.defaults import home_posture
 from workbench.bench.timing import median_seconds
 from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
 from workbench.simulation.controller import gains_from_model
-from workbench.simulation.trajectories import SinusoidalTrajectory
+from workbench.simulation.runs import robot_trajectory
 
 
 def _driver_costs(fmu, torque: np.ndarray, n_steps: int, repeats: int) -> tuple[float, float]:
@@ -88,8 +89,8 @@ def benchmark_cosim(
     robot = load_robot(robot_name)
     fmu = build_plant_fmu(robot)
     config = ClosedLoopConfig(
-        trajectory=SinusoidalTrajectory(),
-        gains=gains_from_model(DynamicModel(robot, evaluation="mapped")),
+        trajectory=robot_trajectory("T1", robot),
+        gains=gains_from_model(DynamicModel(robot, evaluation="mapped"), q=home_posture(robot)),
         duration=duration,
         ts=ts,
     )

@@ -148,9 +148,17 @@ def _plants(table: dict, study: StudyConfig, source: str) -> tuple[PlantSpec, ..
 
 
 STUDY_ONLY = frozenset(
-    {"observer_gains", "observer_kappas", "observer_speeds", "detection_deadline", "collision"}
+    {
+        "observer_gains",
+        "observer_kappas",
+        "observer_speeds",
+        "detection_deadline",
+        "collision",
+        "tip",
+    }
 )
-"""Keys of the ``[study]`` table that a campaign file refuses: campaign runs do not use them."""
+"""Keys of the ``[study]`` table that a campaign file refuses: campaign runs do not use them
+(a URDF robot's tip is given in its robot file, ``urdf = …`` and ``tip = …``)."""
 
 
 def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") -> Campaign:
@@ -177,6 +185,11 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
     if unknown:
         raise ConfigError(f"{source}: unknown table {unknown[0]}; accepted: study, campaign")
     unused = sorted(STUDY_ONLY & set(data.get("study", {})))
+    if "tip" in unused:
+        raise ConfigError(
+            f"{source}: study.tip is not used by campaigns: give the URDF robot as a robot file "
+            "with urdf = ... and tip = ..., and name that file in robots"
+        )
     if unused:
         raise ConfigError(
             f"{source}: study.{unused[0]} is not used by campaigns (each run is one configuration "

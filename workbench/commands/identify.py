@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-import pandas as pd
+if TYPE_CHECKING:  # pandas is imported when the command runs: `workbench --help` stays fast
+    import pandas as pd
 
 BAR_WIDTH = 30
 
@@ -149,7 +151,7 @@ def format_summary(result) -> str:
         )
     if result.validation is not None:
         relative = result.validation.relative
-        shown = " ".join("-" if np.isnan(r) else f"{100 * r:.1f}%" for r in relative)
+        shown = " ".join("-" if math.isnan(r) else f"{100 * r:.1f}%" for r in relative)
         lines.append(f"cross-validation, relative RMS torque error per equation: {shown}")
     return "\n".join(lines)
 

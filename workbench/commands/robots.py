@@ -11,15 +11,12 @@ import argparse
 import json
 import math
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from filters.errors import ConfigError
-from identification import DynamicModel, catalog_names, load_robot
-from identification.defaults import study_defaults
-from identification.urdf_template import robot_file_template
-from reports.files import write_text_atomic
-from workbench.simulation.controller import DEFAULT_BANDWIDTH_HZ, gains_from_robot
+
+if TYPE_CHECKING:  # imported when a command runs: `workbench --help` stays fast
+    from identification import DynamicModel
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -78,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _list(args: argparse.Namespace) -> int:
+    from identification import catalog_names, load_robot
+
     rows = []
     for name in catalog_names():
         try:
@@ -119,6 +118,8 @@ def fastest_closed_loop_pole(model: DynamicModel, gains, q) -> float:
     float
         The largest pole magnitude (rad/s), filters and sampling left out.
     """
+    import numpy as np
+
     n = model.n
     inverse = np.linalg.inv(model.mass_matrix(np.asarray(q, dtype=float)))
     zero, one = np.zeros((n, n)), np.eye(n)
@@ -128,6 +129,9 @@ def fastest_closed_loop_pole(model: DynamicModel, gains, q) -> float:
 
 
 def _defaults(model: DynamicModel) -> dict:
+    from identification.defaults import study_defaults
+    from workbench.simulation.controller import DEFAULT_BANDWIDTH_HZ, gains_from_robot
+
     defaults = study_defaults(model.robot)
     gains = gains_from_robot(model, q=defaults["home"])
     defaults["controller"] = {
@@ -148,6 +152,8 @@ def _finite(values) -> list[float | None]:
 
 
 def _describe(args: argparse.Namespace) -> int:
+    from identification import DynamicModel, load_robot
+
     robot = load_robot(args.robot, tip=args.tip)
     model = DynamicModel(robot, elastic=args.elastic, evaluation="mapped")
     summary = {
@@ -177,6 +183,9 @@ def _describe(args: argparse.Namespace) -> int:
 
 
 def _import(args: argparse.Namespace) -> int:
+    from identification.urdf_template import robot_file_template
+    from reports.files import write_text_atomic
+
     if args.urdf is None or args.output is None:
         raise ConfigError("robots import: give the URDF file and -o robot.toml")
     urdf, output = Path(args.urdf), Path(args.output)

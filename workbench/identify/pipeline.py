@@ -82,7 +82,8 @@ class IdentifyOptions:
         Data conditioning (the ``[identify.conditioning]`` table).
     """
 
-    robot: str = setting("tx40", "catalog name or robot file")
+    robot: str = setting("tx40", "catalog name or robot file (TOML or URDF)")
+    tip: str = setting("", "a URDF robot's tip link (default: the file's, else its one chain)")
     elastic: bool = setting(False, "identify the elastic-joint model (6) (uses theta_meas)")
     harmonics: int = setting(5, "harmonics L of the exciting Fourier trajectory", positive=True)
     base_frequency: float = setting(0.1, "its base frequency (Hz)", positive=True)
@@ -190,7 +191,7 @@ def identify(
 
 
 def _identify(options: IdentifyOptions, progress: Progress | None) -> IdentificationRun:
-    robot = load_robot(options.robot)
+    robot = load_robot(options.robot, tip=options.tip or None)
     if options.elastic and not robot.is_elastic:
         raise ConfigError(f"robot {robot.name!r} has no elastic data: choose e.g. tx40-elastic")
     # Data files are read and checked before the model is built: a bad file fails at once.

@@ -74,7 +74,8 @@ class StudyConfig:
         Where it was read from, for messages.
     """
 
-    robot: str = setting("tx40", "catalog name (workbench robots) or a robot file (TOML)")
+    robot: str = setting("tx40", "catalog name (workbench robots) or a robot file (TOML, URDF)")
+    tip: str = setting("", "a URDF robot's tip link (default: the file's, else its one chain)")
     model: ModelKind = setting(
         "rigid", "dynamic model (elastic: a robot with elastic data)",
         choices=get_args(ModelKind),

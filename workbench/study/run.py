@@ -191,9 +191,12 @@ def robot_of(config: StudyConfig) -> Robot:
         The robot file or name is refused.
     """
     try:
-        return load_robot(config.robot)
+        return load_robot(config.robot, tip=config.tip or None)
     except ConfigError as error:
-        raise ConfigError(f"{config.source}: study.robot = {config.robot!r}: {error}") from error
+        key = f"study.robot = {config.robot!r}" + (
+            f", study.tip = {config.tip!r}" * bool(config.tip)
+        )
+        raise ConfigError(f"{config.source}: {key}: {error}") from error
 
 
 def model_of(config: StudyConfig, robot: Robot) -> DynamicModel:

@@ -254,3 +254,21 @@ def test_a_trajectory_faster_than_the_joints_allow_is_flagged(tx40_model, caplog
             build_plant_fmu(tx40_model.robot), tx40_model, "T1", config.simulation()
         )
     assert "passes the velocity limit of tx40 on axes 1 (7.04 > 5.01 rad/s)" in caplog.text
+
+
+def test_collision_amplitudes_default_to_the_axes_torque_range():
+    """Without ``amplitude``: 1 N·m, or 2 % of the axis's tau_max when smaller (reference: the
+    Panda's published torque limits, 87 N·m on axes 1-4 and 12 N·m on 5-7, in its robot file);
+    with ``amplitude``: that value on every axis; the TX40 (no torque limits) keeps 1 N·m."""
+    from identification import load_robot
+    from workbench.study.config import CollisionScenario, StudyConfig
+    from workbench.study.run import scenario_collisions
+
+    panda = load_robot("panda")
+    config = StudyConfig(duration=12.0)
+    amplitudes = [c.amplitude for c in scenario_collisions(config, panda)]
+    assert amplitudes == [1.0, 1.0, 1.0, 1.0, 0.24, 0.24, 0.24]
+    given = StudyConfig(duration=12.0, collision=CollisionScenario(amplitude=0.5))
+    assert [c.amplitude for c in scenario_collisions(given, panda)] == [0.5] * 7
+    tx40 = [c.amplitude for c in scenario_collisions(StudyConfig(), load_robot("tx40"))]
+    assert tx40 == [1.0] * 6

@@ -227,6 +227,11 @@ def _toml_value(value: Any) -> str:
     return repr(value)
 
 
+def _assignment(name: str, default: Any) -> str:
+    """``name = default`` in TOML; commented out for a key that is absent by default (None)."""
+    return f"# {name} = …" if default is None else f"{name} = {_toml_value(default)}"
+
+
 def commented_table(record: type, path: str) -> str:
     """The TOML text of a record's defaults, one key a line with its doc as a comment.
 
@@ -246,9 +251,10 @@ def commented_table(record: type, path: str) -> str:
     """
     lines, tables = [f"[{path}]"], []
     keys = [item for item in fields(record) if _KEY in item.metadata]
-    width = max(len(f"{item.name} = {_toml_value(item.default)}") for item in keys)
+    assignments = {item.name: _assignment(item.name, item.default) for item in keys}
+    width = max(len(text) for text in assignments.values())
     for item in keys:
-        assignment = f"{item.name} = {_toml_value(item.default)}"
+        assignment = assignments[item.name]
         lines.append(f"{assignment:<{width}}  # {_doc_with_choices(item.metadata[_KEY])}")
     for item in fields(record):
         if _TABLE in item.metadata:

@@ -55,7 +55,10 @@ class CollisionScenario:
     trajectory: str = setting("T1", "trajectory of the collision run", choices=TRAJECTORY_NAMES)
     uncertainty: str = setting("U1", 'its χ*: a U-configuration or "estimate"')
     differentiation: str = setting("D1", "its filter (also the observers' velocities)")
-    amplitude: float = setting(1.0, "N·m")
+    amplitude: float | None = setting(
+        None, "N·m on every axis; absent: 1 N·m, or 2 % of the axis's tau_max when smaller",
+        kind=float,
+    )  # fmt: skip
     duration: float = setting(0.5, "s, on each axis in turn", positive=True)
     first: float = setting(1.0, "s, start of the first collision", minimum=0.0)
     spacing: float = setting(1.5, "s between starts", minimum=0.0)

@@ -86,7 +86,8 @@ def headline(config: StudyConfig, collision: pd.DataFrame, *, robot: str) -> Hea
         columns[(detector, "FA")] = [str(int(v)) for v in rows["false_alarms"]]
     columns[("best", "")] = [_best(collision[collision["axis"] == axis]) for axis in axes]
     table = pd.DataFrame(columns, index=axes)
-    return Headline(context=_context(config, robot), note=_note(config), table=table)
+    amplitudes = [float(collision[collision["axis"] == axis]["amplitude"].iloc[0]) for axis in axes]
+    return Headline(context=_context(config, robot, amplitudes), note=_note(config), table=table)
 
 
 def _best(rows: pd.DataFrame) -> str:
@@ -96,13 +97,21 @@ def _best(rows: pd.DataFrame) -> str:
     return str(pool.loc[pool["min_detectable"].idxmin(), "detector"])
 
 
-def _context(config: StudyConfig, robot: str) -> str:
+def _amplitude(configured: float | None, amplitudes: list[float]) -> str:
+    """The collision amplitude in words: one value, or the range of the per-axis defaults."""
+    if configured is not None or len(set(amplitudes)) == 1:
+        return f"{amplitudes[0]:g} N·m"
+    return f"{min(amplitudes):g}–{max(amplitudes):g} N·m (2 % of tau_max where below 1 N·m)"
+
+
+def _context(config: StudyConfig, robot: str, amplitudes: list[float]) -> str:
     """The sentence naming what the verdict rows describe."""
     scenario = config.collision
     plant = f"the plant FMU {config.fmu}" if config.fmu else "the built-in plant FMU"
     return (
         f"Collision scenario on {robot} ({config.model} model, {plant}): "
-        f"{scenario.amplitude:g} N·m for {scenario.duration:g} s on each axis in turn from "
+        f"{_amplitude(scenario.amplitude, amplitudes)} for {scenario.duration:g} s on each "
+        f"axis in turn from "
         f"t = {scenario.first:g} s every {scenario.spacing:g} s, on trajectory "
         f"{scenario.trajectory} with uncertainty {scenario.uncertainty} and filter "
         f"{scenario.differentiation} [{scenario.trajectory}, {scenario.uncertainty}, "

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import pandas as pd
 
 from filters.errors import ConfigError, ModelKindError
 from identification import DynamicModel, Robot, load_robot
+from identification.defaults import collision_amplitudes
 from workbench.blas import fixed_blas_threads
 from workbench.detection.runs import DetectorRun, run_detector
 from workbench.detection.verdicts import Collision, paper_collisions
@@ -137,15 +138,17 @@ class StudyResult:
         return out
 
 
-def scenario_collisions(config: StudyConfig, n: int) -> list[Collision]:
-    """The collision scenario's torques on the ``n`` axes.
+def scenario_collisions(config: StudyConfig, robot: Robot) -> list[Collision]:
+    """The collision scenario's torques on the robot's axes.
 
     Parameters
     ----------
     config : StudyConfig
         Its ``[study.collision]`` table and ``duration``.
-    n : int
-        Number of axes.
+    robot : identification.Robot
+        The robot: its axes, and its torque limits for the default amplitudes
+        (:func:`identification.defaults.collision_amplitudes`: 1 N·m, or 2 % of ``tau_max``
+        when smaller) where ``amplitude`` is not given.
 
     Returns
     -------
@@ -157,13 +160,24 @@ def scenario_collisions(config: StudyConfig, n: int) -> list[Collision]:
         The last collision ends after ``study.duration``.
     """
     scenario = config.collision
-    collisions = paper_collisions(
-        n,
-        amplitude=scenario.amplitude,
-        duration=scenario.duration,
-        first=scenario.first,
-        spacing=scenario.spacing,
+    amplitudes = (
+        collision_amplitudes(robot)
+        if scenario.amplitude is None
+        else [scenario.amplitude] * robot.n
     )
+    collisions = [
+        replace(collision, amplitude=float(amplitude))
+        for collision, amplitude in zip(
+            paper_collisions(
+                robot.n,
+                duration=scenario.duration,
+                first=scenario.first,
+                spacing=scenario.spacing,
+            ),
+            amplitudes,
+            strict=True,
+        )
+    ]
     last_end = max(c.start + c.duration for c in collisions)
     if last_end > config.duration:
         raise ConfigError(
@@ -263,7 +277,7 @@ class _Study:
         self.simulation = config.simulation()
         self.filters = config.filters()
         self.uncertainties = uncertainties_of(config, self.model)
-        self.collisions = scenario_collisions(config, robot.n)
+        self.collisions = scenario_collisions(config, robot)
         self.plant = plant_for(robot, self.model, fmu=config.fmu, variables=config.map)
         # The collision scenario's filter (name, filter) gives the observers their velocities.
         name = config.collision.differentiation

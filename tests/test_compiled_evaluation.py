@@ -72,7 +72,8 @@ def test_libraries_are_built_on_first_use_and_then_reused(tmp_path, monkeypatch)
     assert list(tmp_path.iterdir()) == []  # constructing builds nothing
     model.gravity(np.zeros(6))
     built = sorted(p.name for p in tmp_path.iterdir())
-    assert len(built) == 1 and built[0].endswith(".so")
+    # the library and its integrity record (size and SHA-256, identification.toolchain)
+    assert len(built) == 2 and built[0].endswith(".so") and built[1] == built[0] + ".sha256"
     DynamicModel(load_robot("tx40")).gravity(np.ones(6))
     assert sorted(p.name for p in tmp_path.iterdir()) == built
 

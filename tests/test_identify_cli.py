@@ -64,7 +64,7 @@ def test_unknown_key_is_refused_with_its_path(tmp_path):
         ("method = 'lsq'", r"identify\.method = 'lsq': 'lsq' is not one of 'ols', 'wls'"),
         ("duration = -1", r"identify\.duration = -1 must be > 0"),
         ("elastic = 1", r"identify\.elastic = 1 must be a boolean"),
-        ("robots = 'tx40'", r"unknown key identify\.robots; accepted keys are robot, elastic"),
+        ("robots = 'tx40'", r"unknown key identify\.robots; accepted keys are robot, tip, elastic"),
     ],
 )
 def test_wrong_values_are_refused_with_the_accepted_ones(tmp_path, text, message):

@@ -162,8 +162,10 @@ def test_study_command_writes_the_tables(tmp_path, small_config, capsys):
     config = tmp_path / "study.toml"
     config.write_text(SMALL.replace("monte_carlo_draws = 40", "monte_carlo_draws = 5"))
     assert main(["study", str(config), "--out", str(tmp_path / "out"), "--quiet"]) == 0
-    assert "min_detectable" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "Collision scenario on tx40" in out and "best" in out  # the verdict table
     assert (tmp_path / "out" / "summary.csv").exists()
+    assert (tmp_path / "out" / "manifest.json").exists()
 
 
 @pytest.mark.parametrize(

@@ -389,6 +389,8 @@ def copy_atomically(source: Path, target: Path) -> Path:
     os.close(handle)
     try:
         shutil.copyfile(source, temporary)
+        # mkstemp creates the file private (0600); an FMU is meant to be shared.
+        os.chmod(temporary, 0o644)
         os.replace(temporary, target)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)

@@ -176,3 +176,4 @@ def test_fmu_build_command_writes_an_fmi3_fmu(tmp_path, capsys):
     assert main(["fmu", "build", "tx40", "--fmi-version", "3.0", "-o", str(target)]) == 0
     description = fmpy.read_model_description(str(target))
     assert description.fmiVersion == "3.0" and description.coSimulation is not None
+    assert target.stat().st_mode & 0o777 == 0o644  # shared like the reports, not private

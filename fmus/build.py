@@ -315,7 +315,8 @@ def check_output(target: Path, identifier: str) -> Path:
     Raises
     ------
     ConfigError
-        When ``target`` is a folder, or one of its parents is an existing file.
+        When ``target`` is a folder, an existing file that is not an FMU (a zip archive), or
+        one of its parents is an existing file.
     """
     if target.is_dir():
         raise ConfigError(
@@ -327,6 +328,11 @@ def check_output(target: Path, identifier: str) -> Path:
             raise ConfigError(
                 f"FMU output {target}: {parent} is a file, not a folder; give a file in a folder"
             )
+    if target.is_file() and not zipfile.is_zipfile(target):
+        raise ConfigError(
+            f"FMU output {target}: an existing file that is not an FMU; it is not replaced: "
+            "remove it or give another name"
+        )
     return target
 
 

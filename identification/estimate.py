@@ -163,20 +163,29 @@ class Estimate:
         """
         path = Path(path)
         try:
-            data = json.loads(path.read_text())
+            data = json.loads(path.read_bytes().decode("utf-8"))
+        except UnicodeDecodeError as error:
+            raise ConfigError(f"{path}: byte {error.start} is not UTF-8") from None
         except (OSError, json.JSONDecodeError) as error:
             raise ConfigError(f"{path}: not a readable estimate file ({error})") from error
+        if not isinstance(data, dict):
+            raise ConfigError(f"{path}: an estimate file holds a JSON object")
         required = ("names", "values", "covariance", "residual_std", "condition_number")
         for key in (*required, "method", "model", "robot", "n_rows"):
             if key not in data:
                 raise ConfigError(f"{path}: field {key!r} is missing")
-        n_b = len(data["names"])
-        values = np.asarray(data["values"], dtype=float)
-        covariance = np.asarray(data["covariance"], dtype=float)
-        if values.shape != (n_b,) or covariance.shape != (n_b, n_b):
-            raise ConfigError(
-                f"{path}: field 'values' or 'covariance' does not match the {n_b} names"
-            )
+        names = data["names"]
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise ConfigError(f"{path}: field 'names' must be a list of parameter names")
+        repeated = sorted({name for name in names if names.count(name) > 1})
+        if repeated:
+            raise ConfigError(f"{path}: field 'names' repeats {', '.join(repeated)}")
+        n_b = len(names)
+        values = _float_array(data, "values", (n_b,), path)
+        covariance = _float_array(data, "covariance", (n_b, n_b), path)
+        _check_covariance(covariance, path)
+        if data.get("true_values") is not None:
+            _float_array(data, "true_values", (n_b,), path)
         true_values = data.get("true_values")
         return cls(
             names=tuple(data["names"]),
@@ -190,4 +199,37 @@ class Estimate:
             n_rows=int(data["n_rows"]),
             true_values=None if true_values is None else np.asarray(true_values, dtype=float),
             metadata=data.get("metadata", {}),
+        )
+
+
+def _float_array(data: dict, key: str, shape: tuple[int, ...], path: Path) -> np.ndarray:
+    """Field ``key`` of an estimate file as a finite float array of ``shape``."""
+    try:
+        array = np.asarray(data[key], dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{path}: field {key!r} must hold numbers") from None
+    if array.shape != shape:
+        raise ConfigError(
+            f"{path}: field {key!r} has shape {array.shape}, not {shape} for the {shape[0]} names"
+        )
+    if not np.isfinite(array).all():
+        index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
+        raise ConfigError(
+            f"{path}: field {key!r}{list(index)} = {float(array[index])} is not finite"
+        )
+    return array
+
+
+def _check_covariance(covariance: np.ndarray, path: Path) -> None:
+    """Refuse a covariance that is not symmetric positive semi-definite (to rounding)."""
+    scale = max(float(np.abs(covariance).max()), np.finfo(float).tiny)
+    asymmetry = float(np.abs(covariance - covariance.T).max())
+    if asymmetry > 1e-9 * scale:
+        raise ConfigError(
+            f"{path}: field 'covariance' is not symmetric (largest |Σ - Σᵀ| = {asymmetry:.3g})"
+        )
+    lowest = float(np.linalg.eigvalsh(covariance).min())
+    if lowest < -1e-9 * scale:
+        raise ConfigError(
+            f"{path}: field 'covariance' is not positive semi-definite (eigenvalue {lowest:.3g})"
         )

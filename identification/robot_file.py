@@ -26,6 +26,7 @@ expressed about the joint's body frame (see :mod:`identification.robot`). Every 
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -50,6 +51,9 @@ DH_KEYS = {"modified": ("alpha", "d", "theta", "r"), "standard": ("a", "alpha", 
 COM_KEYS = ("mass", "com", "inertia_com")
 DRIVE_KEYS = ("Ia", "Fv", "Fs")
 LIMIT_KEYS = ("q_min", "q_max")
+ROBOT_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
+"""A robot's name: it names compiled functions, files and FMU identifiers."""
+
 OPTIONAL_JOINT_KEYS = ("name", "qd_max", "tau_max", "elastic")
 ELASTIC_KEYS = ("K", "Fvm", "Fsm", "Fva", "Fsa")
 ROBOT_KEYS = (
@@ -170,6 +174,11 @@ def robot_from_mapping(data: Mapping[str, Any], *, source: Path | None = None) -
     """
     reader = _Reader(str(source) if source is not None else "<mapping>")
     reader.check_keys(data, allowed=ROBOT_KEYS, required=("name", "gravity", "joint"))
+    if not isinstance(data["name"], str) or ROBOT_NAME.fullmatch(data["name"]) is None:
+        reader.fail(
+            f"name {data['name']!r}: use letters, digits, '_' and '-', starting with a letter",
+            field="name",
+        )
     convention = data.get("convention", "modified")
     if convention not in DH_KEYS:
         reader.fail(

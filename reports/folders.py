@@ -98,11 +98,18 @@ def check_output_folder(target: str | Path) -> Path:
     Raises
     ------
     OutputError
-        The target is refused by :func:`check_writable_folder`, or is a non-empty folder
-        without a workbench ``manifest.json`` (a folder of the user's, never replaced).
+        The target is refused by :func:`check_writable_folder`, is a non-empty folder
+        without a workbench ``manifest.json`` (a folder of the user's, never replaced), or lies
+        inside another run's folder.
     """
     check_writable_folder(target)
     folder = Path(target).absolute()
+    for parent in folder.parents:
+        if (parent / MANIFEST).is_file():
+            raise OutputError(
+                f"--out {target}: inside {parent}, the folder of another workbench run (it "
+                "is replaced whole by its next run): choose a folder outside it"
+            )
     if folder.is_dir() and any(folder.iterdir()) and not (folder / MANIFEST).is_file():
         raise OutputError(
             f"--out {target}: the folder holds files of its own and no {MANIFEST} of a "

@@ -463,7 +463,8 @@ OUTPUTS = [
         "plain.txt",
         "is a file",
     ),
-    bad_output("unwritable", lambda folder: Path("/proc/version"), "/proc/version", "cannot be"),
+    bad_output("unwritable", lambda folder: Path("/proc/new.fmu"), "/proc/new.fmu", "cannot be"),
+    bad_output("not an FMU", lambda folder: Path("/proc/version"), "/proc/version", "not an FMU"),
 ]
 
 CATALOGUE = ARCHIVES + LIBRARIES + VARIABLES + MAPS + OUTPUTS

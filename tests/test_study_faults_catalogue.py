@@ -571,3 +571,143 @@ def test_interrupted_run_keeps_what_it_wrote_marked_failed(tmp_path, signum, sta
     assert failed["status"] == "failed"
     assert "summary.csv" in failed["files"]
     assert not list(tmp_path.glob(".out.partial-*"))
+
+
+# --- found by an independent review: more files and folders -----------------------------------
+
+
+def edited_estimate(path: Path, edit) -> Path:
+    """A catalog TX40 estimate (see :func:`write_estimate`) with its JSON edited by ``edit``."""
+    write_estimate(path, "tx40")
+    document = json.loads(path.read_text(encoding="utf-8"))
+    edit(document)
+    path.write_text(json.dumps(document), encoding="utf-8")
+    return path
+
+
+def _set(key, index, value):
+    def edit(document):
+        target = document[key]
+        for i in index[:-1]:
+            target = target[i]
+        target[index[-1]] = value
+
+    return edit
+
+
+ESTIMATE_EDITS = [
+    ("a value not finite", _set("values", [0], float("nan")), "field 'values'[0] = nan"),
+    ("a negative variance", _set("covariance", [0, 0], -1.0), "positive semi-definite"),
+    ("an asymmetric covariance", _set("covariance", [0, 1], 1e3), "not symmetric"),
+    ("a repeated name", lambda d: d["names"].__setitem__(1, d["names"][0]), "repeats"),
+    ("values one short", lambda d: d["values"].pop(), "field 'values' has shape"),
+    ("truths three long", lambda d: d.__setitem__("true_values", [1.0] * 3), "true_values"),
+    ("text values", _set("values", [2], "big"), "field 'values' must hold numbers"),
+    ("not an object", lambda d: d.clear() or d.update({"x": 1}), "field 'names' is missing"),
+]
+
+
+@pytest.mark.parametrize(
+    ("case", "edit", "named"), ESTIMATE_EDITS, ids=[case for case, _, _ in ESTIMATE_EDITS]
+)
+def test_inconsistent_estimate_file_is_refused(tmp_path, monkeypatch, capsys, case, edit, named):
+    monkeypatch.chdir(tmp_path)
+    edited_estimate(Path("bad.json"), edit)
+    Path("study.toml").write_text(
+        "[study]\nuncertainties = ['estimate']\nestimate = 'bad.json'\n"
+        "[study.collision]\nuncertainty = 'estimate'\n",
+        encoding="utf-8",
+    )
+    refused(capsys, ["study", "study.toml", "--out", "out", "--quiet"], "bad.json", named)
+    refused(capsys, ["report", "identification", "bad.json", "--out", "rep"], "bad.json", named)
+    assert not Path("out").exists() and not Path("rep").exists()
+
+
+def test_non_utf8_estimate_and_identify_config_are_named(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    write_estimate(Path("est.json"), "tx40")
+    Path("est.json").write_bytes(Path("est.json").read_bytes().replace(b'"tx40"', b'"tx\xe940"'))
+    refused(capsys, ["report", "identification", "est.json", "--out", "rep"], "est.json", "UTF-8")
+    Path("identify.toml").write_bytes(b"[identify]\nharmonics = 3\n# caf\xe9\n")
+    refused(capsys, ["identify", "identify.toml", "--quiet"], "identify.toml", "UTF-8")
+
+
+@pytest.mark.parametrize(
+    ("case", "pattern", "replacement", "named"),
+    [
+        ("empty name", r'^name = "tx40"', 'name = ""', "'name'"),
+        ("name with a space", r'^name = "tx40"', 'name = "my arm"', "'name'"),
+        ("kp without ki and kd", r"^\[base\]", "[controller]\nkp = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n"
+         "\n[base]", "ki, kd"),
+    ],
+    ids=["empty name", "name with a space", "kp without ki and kd"],
+)  # fmt: skip
+def test_robot_file_name_and_controller_are_checked(
+    tmp_path, monkeypatch, capsys, case, pattern, replacement, named
+):
+    monkeypatch.chdir(tmp_path)
+    Path("arm.toml").write_text(tx40_with(pattern, replacement), encoding="utf-8")
+    Path("study.toml").write_text(f"[study]\nrobot = 'arm.toml'\n{SHORT_COLLISION}", "utf-8")
+    refused(capsys, ["study", "study.toml", "--out", "out", "--quiet"], "arm.toml", named)
+
+
+def test_user_filter_named_like_a_built_in_is_refused(tmp_path, monkeypatch, capsys):
+    """A [filters.D1] would be reported as the paper's D1 (11): refused, not silently used."""
+    monkeypatch.chdir(tmp_path)
+    Path("filters.toml").write_text("[filters.D1]\nnum = [500.0, 0.0, -500.0]\n", "utf-8")
+    Path("study.toml").write_text("[study]\nfilters_file = 'filters.toml'\n", encoding="utf-8")
+    refused(capsys, ["study", "study.toml", "--out", "out", "--quiet"], "[filters.D1]", "built-in")
+
+
+def test_out_inside_another_runs_folder_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["report", "filters", "--out", "first"]) == 0
+    capsys.readouterr()
+    refused(capsys, ["report", "filters", "--out", "first/nested"], "first/nested", "inside")
+    assert not Path("first/nested").exists()
+
+
+def test_fmu_build_does_not_replace_a_file_that_is_not_an_fmu(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    Path("notes.txt").write_text("keep me\n", encoding="utf-8")
+    refused(capsys, ["fmu", "build", "tx40", "-o", "notes.txt"], "notes.txt", "not an FMU")
+    assert Path("notes.txt").read_text(encoding="utf-8") == "keep me\n"
+
+
+CAMPAIGN_STUDY = "[study]\nduration = 1.0\ntrajectories = ['T1']\nmonte_carlo_draws = 5\n"
+
+
+@pytest.mark.parametrize(
+    ("case", "campaign", "named"),
+    [
+        ("a float range of one value", "kappa = {start = 1e-6, stop = 1e-6, num = 3}", "repeats"),
+        ("an integer range of step 0", "seeds = {start = 0, count = 3, step = 0}", "seeds.step"),
+        ("a billion seeds", "seeds = {start = 0, count = 1000000000}", "at most 100,000"),
+    ],
+    ids=["float range of one value", "integer range of step 0", "a billion seeds"],
+)
+def test_campaign_range_that_repeats_or_cannot_run_is_refused(
+    tmp_path, monkeypatch, capsys, case, campaign, named
+):
+    monkeypatch.chdir(tmp_path)
+    Path("c.toml").write_text(f"{CAMPAIGN_STUDY}[campaign]\n{campaign}\n", encoding="utf-8")
+    started = time.monotonic()
+    refused(capsys, ["campaign", "c.toml", "--out", "out", "--dry-run"], "c.toml", named)
+    assert time.monotonic() - started < 30.0  # refused, not expanded
+
+
+@pytest.mark.parametrize("kind", ["a study's folder", "a folder of the user's"])
+def test_campaign_out_that_is_not_a_campaigns_folder_is_refused(
+    tmp_path, monkeypatch, capsys, kind
+):
+    monkeypatch.chdir(tmp_path)
+    Path("c.toml").write_text(f"{CAMPAIGN_STUDY}[campaign]\nseeds = [0]\n", encoding="utf-8")
+    Path("out").mkdir()
+    if kind == "a study's folder":
+        Path("out", MANIFEST).write_text('{"status": "complete"}\n', encoding="utf-8")
+        named = "folder of a workbench run"
+    else:
+        named = "not a campaign's"
+    Path("out", "summary.csv").write_text("mine\n", encoding="utf-8")
+    refused(capsys, ["campaign", "c.toml", "--out", "out", "--quiet"], "--out out", named)
+    assert Path("out", "summary.csv").read_text(encoding="utf-8") == "mine\n"

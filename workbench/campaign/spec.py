@@ -109,6 +109,10 @@ class Campaign:
     connect_timeout: float = 10.0
 
 
+MAX_AXIS_VALUES = 100_000
+"""Most values a range axis of a campaign may expand to (a larger one cannot be run)."""
+
+
 def _robot_reference(name: str) -> str:
     path = Path(name)
     return str(path.resolve()) if path.suffix == ".toml" or path.exists() else name
@@ -117,14 +121,25 @@ def _robot_reference(name: str) -> str:
 def _numbers(value, path: str, source: str, *, integer: bool) -> tuple:
     """A list, or a range table, of numbers."""
     if isinstance(value, dict):
+        r = read_table(value, INT_RANGE if integer else FLOAT_RANGE, path=path, source=source)
+        size = r["count"] if integer else r["num"]
+        if size > MAX_AXIS_VALUES:
+            raise ConfigError(
+                f"{source}: {path}: {size:,} values; a campaign axis holds at most "
+                f"{MAX_AXIS_VALUES:,} (each is at least one study run)"
+            )
         if integer:
-            r = read_table(value, INT_RANGE, path=path, source=source)
-            return tuple(r["start"] + i * r["step"] for i in range(r["count"]))
-        r = read_table(value, FLOAT_RANGE, path=path, source=source)
-        if r["spacing"] == "log" and (r["start"] <= 0 or r["stop"] <= 0):
-            raise ConfigError(f"{source}: {path}: a log range needs start and stop > 0")
-        space = np.geomspace if r["spacing"] == "log" else np.linspace
-        return tuple(float(v) for v in space(r["start"], r["stop"], r["num"]))
+            values = tuple(r["start"] + i * r["step"] for i in range(r["count"]))
+        else:
+            if r["spacing"] == "log" and (r["start"] <= 0 or r["stop"] <= 0):
+                raise ConfigError(f"{source}: {path}: a log range needs start and stop > 0")
+            space = np.geomspace if r["spacing"] == "log" else np.linspace
+            values = tuple(float(v) for v in space(r["start"], r["stop"], r["num"]))
+        if len(set(values)) != len(values):
+            raise ConfigError(
+                f"{source}: {path} = {value!r} repeats a value: the same run would count twice"
+            )
+        return values
     kind = Field(int, None, minimum=0) if integer else Field(float, None, minimum=0.0)
     table, name = path.rsplit(".", 1)
     items = {f"{name}[{position}]": item for position, item in enumerate(value)}

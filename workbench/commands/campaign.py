@@ -135,7 +135,6 @@ def run(args: argparse.Namespace) -> int:
         scheduler.
     """
     from filters.errors import ConfigError
-    from reports.folders import check_writable_folder
     from workbench.campaign.executors import DaskExecutor, executor_from_name
     from workbench.campaign.run import run_campaign
     from workbench.campaign.spec import campaign_from_file
@@ -148,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
     campaign = campaign_from_file(args.config)
     if args.dry_run:
         return dry_run(campaign, args.out)
-    check_writable_folder(args.out)
+    check_campaign_folder(args.out)
     executor = executor_from_name(
         args.executor or campaign.executor,
         scheduler=campaign.scheduler if args.scheduler is None else args.scheduler,
@@ -187,3 +186,37 @@ def run(args: argparse.Namespace) -> int:
     for row in result.failures.itertuples():
         print(f"failed: {row.run}: {row.error}")
     return 1 if len(result.failures) else 0
+
+
+def check_campaign_folder(out: str) -> None:
+    """Refuse a campaign ``--out`` that is not writable, a user's folder, or inside a run's.
+
+    Parameters
+    ----------
+    out : str
+        The campaign folder: new, empty, or a campaign's (``campaign.json`` or ``runs/``),
+        which is resumed.
+
+    Raises
+    ------
+    OutputError
+        Naming the folder and why.
+    """
+    from filters.errors import OutputError
+    from reports.folders import MANIFEST as RUN_MANIFEST
+    from reports.folders import check_writable_folder
+    from workbench.campaign.store import MANIFEST
+
+    folder = check_writable_folder(out).absolute()
+    for parent in (folder, *folder.parents):
+        if (parent / RUN_MANIFEST).is_file():
+            raise OutputError(
+                f"--out {out}: {parent} is the folder of a workbench run ({RUN_MANIFEST}), "
+                "replaced whole by its next run: give the campaign a folder of its own"
+            )
+    ours = (folder / MANIFEST).is_file() or (folder / "runs").is_dir()
+    if folder.is_dir() and any(folder.iterdir()) and not ours:
+        raise OutputError(
+            f"--out {out}: the folder holds files of its own and is not a campaign's (no "
+            f"{MANIFEST}, no runs/): choose a new or empty folder"
+        )

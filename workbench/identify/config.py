@@ -68,6 +68,8 @@ def load_identify_config(path: str | Path) -> IdentifyOptions:
         raise ConfigError(f"{path}: cannot read the configuration ({error.strerror})") from None
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{path}: not valid TOML ({error})") from None
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{path}: byte {error.start} is not UTF-8; save it as UTF-8") from None
     unknown = sorted(set(document) - {"identify"})
     if unknown:
         raise ConfigError(f"{path}: unknown table or key {unknown[0]!r} (accepted: identify)")

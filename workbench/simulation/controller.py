@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from filters.errors import ConfigError
 from identification import DynamicModel
 
 DEFAULT_BANDWIDTH_HZ = 10.0
@@ -121,6 +122,13 @@ def gains_from_robot(model: DynamicModel, **options) -> PIDGains:
     if not table:
         return gains_from_model(model, **options)
     base = gains_from_model(model, **options)
+    missing = [key for key in ("kp", "ki", "kd") if key not in table]
+    if missing:
+        raise ConfigError(
+            f"{model.robot.source or model.robot.name}: [controller] gives "
+            f"{', '.join(k for k in ('kp', 'ki', 'kd') if k in table) or 'no gain'} but not "
+            f"{', '.join(missing)}: give kp, ki and kd together, or none for the derived gains"
+        )
     kp, ki, kd = (np.asarray(table[key], dtype=float) for key in ("kp", "ki", "kd"))
     tracking = np.sqrt(np.divide(kd, ki, out=np.ones_like(kd), where=ki > 0))
     return PIDGains(kp, ki, kd, base.tau_max, base.derivative_time, tracking)

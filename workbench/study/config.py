@@ -441,6 +441,13 @@ class StudyConfig:
                 user = set(load_filter_config(self.filters_file, ts=self.ts))
             except ConfigError as error:
                 raise ConfigError(f"{self.source}: study.filters_file: {error}") from error
+            shadowing = sorted(user & set(BUILT_IN_FILTERS))
+            if shadowing:
+                raise ConfigError(
+                    f"{self.source}: study.filters_file = {self.filters_file!r}: "
+                    f"[filters.{shadowing[0]}] is named like a built-in scheme; give it "
+                    "another name (the tables would show it as the built-in one)"
+                )
         for name in names:
             if name not in user and name not in BUILT_IN_FILTERS:
                 raise ConfigError(

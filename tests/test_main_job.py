@@ -43,7 +43,7 @@ def test_unknown_key_is_refused_with_its_path(tmp_path, capsys):
     path.write_text("[study]\nrobots = 'tx40'\n")
     assert main(["run", str(path), "--quiet"]) == 2
     assert "unknown key study.robots" in capsys.readouterr().err
-    with pytest.raises(ConfigError, match=r"study\.k = -1\.0 must be ≥ 0"):
+    with pytest.raises(ConfigError, match=r"study\.k = -1\.0 must be > 0"):
         StudyConfig.from_text("[study]\nk = -1.0\n", source="text")
 
 

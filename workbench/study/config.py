@@ -57,7 +57,7 @@ class CollisionScenario:
     differentiation: str = setting("D1", "its filter (also the observers' velocities)")
     amplitude: float | None = setting(
         None, "N·m on every axis; absent: 1 N·m, or 2 % of the axis's tau_max when smaller",
-        kind=float,
+        kind=float, positive=True,
     )  # fmt: skip
     duration: float = setting(0.5, "s, on each axis in turn", positive=True)
     first: float = setting(1.0, "s, start of the first collision", minimum=0.0)
@@ -110,7 +110,7 @@ class StudyConfig:
         DEFAULT_RESOLUTION, "encoder resolution (rad): 15-bit motor encoder behind 32:1 gears",
         positive=True,
     )  # fmt: skip
-    k: float = setting(3.0, "coverage factor of the envelopes (99.7 %)", minimum=0.0)
+    k: float = setting(3.0, "coverage factor of the envelopes (99.7 %)", positive=True)
     seed: int = setting(0, "every random draw derives from it", minimum=0)
     settle_time: float = setting(
         0.2, "s left out at the start (filters and controller settle)", minimum=0.0
@@ -367,6 +367,11 @@ class StudyConfig:
             Naming the key and the accepted values.
         """
         self.check_durations()
+        if self.map and not self.fmu:
+            raise ConfigError(
+                f"{self.source}: study.map = {self.map!r} without study.fmu: a variable map "
+                "names the variables of an external FMU; give the FMU, or drop the map"
+            )
         self.check_observer_settings()
         self.check_uncertainties(self.uncertainties, "study.uncertainties")
         self.check_uncertainties((self.collision.uncertainty,), "study.collision.uncertainty")

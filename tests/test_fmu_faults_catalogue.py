@@ -721,7 +721,7 @@ def _aliasing(fmu: Path, folder: Path) -> str:
         study_case(
             "map-without-fmu",
             lambda fmu, folder: 'map = "some.toml"',
-            ("some.toml", "without fmu"),
+            ("some.toml", "without study.fmu"),
         ),
     ],
 )

@@ -538,6 +538,14 @@ def staged_table_written(folder: Path, out: str) -> bool:
     return any(folder.glob(f".{out}.partial-*/summary.csv"))
 
 
+def report_being_drawn(folder: Path, out: str) -> bool:
+    """The report's figures are being written: the tables and the Parquet signals are done.
+
+    A signal sent while pyarrow writes Parquet may be taken by pyarrow's own SIGINT handling;
+    the interruption tests signal while matplotlib draws, in the interpreter's hands."""
+    return any(folder.glob(f".{out}.partial-*/figures/*.png"))
+
+
 @pytest.mark.slow
 def test_killed_run_keeps_the_previous_complete_folder(tmp_path):
     (tmp_path / "study.toml").write_text(SHORT_STUDY, encoding="utf-8")
@@ -563,7 +571,7 @@ def test_killed_run_keeps_the_previous_complete_folder(tmp_path):
 def test_interrupted_run_keeps_what_it_wrote_marked_failed(tmp_path, signum, status):
     (tmp_path / "study.toml").write_text(SHORT_STUDY, encoding="utf-8")
     run = start_run(tmp_path, "out")
-    wait_for(lambda: staged_table_written(tmp_path, "out") or run.poll() is not None)
+    wait_for(lambda: report_being_drawn(tmp_path, "out") or run.poll() is not None)
     run.send_signal(signum)
     returned, err = finish(run)
     assert returned == status, err

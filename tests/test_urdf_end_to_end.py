@@ -19,8 +19,13 @@ from fmus import build_plant_fmu
 from identification import DynamicModel, load_robot
 from identification.defaults import home_posture, study_amplitudes, study_frequencies
 from workbench.cli import main
-from workbench.commands.robots import fastest_closed_loop_pole
-from workbench.simulation.controller import gains_from_robot
+from workbench.simulation.controller import (
+    FASTEST_POLE_FRACTION_OF_NYQUIST,
+    POSTURES_CHECKED,
+    fastest_closed_loop_pole,
+    gains_for_motion,
+    gains_from_robot,
+)
 from workbench.simulation.runs import robot_trajectory
 from workbench.simulation.trajectories import PAPER_TRAJECTORIES
 
@@ -134,6 +139,53 @@ def test_catalog_urdf_robots_default_loop_is_as_fast_as_the_tx40s(robot_name, tx
     tx40 = fastest_closed_loop_pole(tx40_model, gains_from_robot(tx40_model), np.zeros(6))
     np.testing.assert_allclose(tx40, 263.26, rtol=1e-3)
     assert fastest < 1.5 * tx40
+
+
+@pytest.mark.parametrize("robot_name", ["tx40", "puma560", "tx40-elastic"])
+@pytest.mark.parametrize("trajectory", ["T1", "T2"])
+def test_gains_for_the_paper_trajectories_are_the_derived_ones(robot_name, trajectory):
+    """Reference: :func:`gains_from_robot` at home, bit for bit (the study's numbers unchanged)."""
+    model = DynamicModel(load_robot(robot_name), evaluation="mapped")
+    home = home_posture(model.robot)
+    reference = robot_trajectory(trajectory, model.robot)
+    ours = gains_for_motion(model, reference, duration=12.0, ts=1e-3, q=home)
+    derived = gains_from_robot(model, q=home)
+    for field in ("kp", "ki", "kd", "tracking_time"):
+        np.testing.assert_array_equal(getattr(ours, field), getattr(derived, field))
+
+
+def test_gains_of_a_strongly_coupled_arm_are_slowed_to_the_sampling_limit():
+    """Reference: the coupled loop's poles (companion matrix) at the motion's postures; the
+    fastest one on 0.5·π/ts to 1e-9 relative, where the 10 Hz gains put it beyond π/ts (awkward arm,
+    2 axes, no rotor inertia, on a wide sinusoid)."""
+    from workbench.simulation.trajectories import SinusoidalTrajectory
+
+    model = DynamicModel(load_robot(AWKWARD, tip="link2"), evaluation="mapped")
+    motion = SinusoidalTrajectory(amplitude=[1.5, 2.5], frequency=[0.3, 0.5])
+    postures = motion.sample(np.linspace(0.0, 10.0, POSTURES_CHECKED)).q
+    derived = gains_from_robot(model)
+    assert max(fastest_closed_loop_pole(model, derived, q) for q in postures) > np.pi / 1e-3
+    slowed = gains_for_motion(model, motion, duration=10.0, ts=1e-3)
+    fastest = max(fastest_closed_loop_pole(model, slowed, q) for q in postures)
+    np.testing.assert_allclose(fastest, FASTEST_POLE_FRACTION_OF_NYQUIST * np.pi / 1e-3, rtol=1e-9)
+    assert np.all(slowed.kp < derived.kp)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("tip", ["link2", "link3"])
+def test_identification_on_a_small_coupled_arm_recovers_the_base_parameters(
+    tip, tmp_path, compiled_cache
+):
+    """Reference: the true base parameters of the co-simulated plant; at least 90 % within 3σ
+    (measured: 15 of 15 for 2 axes, 25 of 25 for 3, largest errors 1.2σ and 1.7σ; with the
+    10 Hz gains not slowed, 2 of 15)."""
+    config = tmp_path / "identify.toml"
+    config.write_text(f'[identify]\nrobot = "{AWKWARD.as_posix()}"\ntip = "{tip}"\n')
+    out = tmp_path / "identify"
+    assert main(["identify", str(config), "--out", str(out), "--quiet"]) == 0
+    estimate = pd.read_csv(out / "estimate.csv")
+    within = np.abs(estimate["error"]) <= 3.0 * estimate["std"]
+    assert within.mean() >= 0.9
 
 
 @pytest.mark.slow

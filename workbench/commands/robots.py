@@ -97,48 +97,37 @@ def _list(args: argparse.Namespace) -> int:
     return 0
 
 
-def fastest_closed_loop_pole(model: DynamicModel, gains, q) -> float:
-    """|s| of the fastest pole of the coupled rigid loop M(q) s³ + K_d s² + K_p s + K_i.
-
-    The default gains place a triple pole at −ω on each axis as if the axes were decoupled
-    (M diagonal); with strong coupling (aligned axes, light rotors) the coupled loop is faster,
-    and at the 1 kHz sampling too fast: this says how much (TX40 at home: 263 rad/s).
-
-    Parameters
-    ----------
-    model : DynamicModel
-        The robot's model.
-    gains : PIDGains
-        The PID gains.
-    q : array_like
-        The posture (rad).
-
-    Returns
-    -------
-    float
-        The largest pole magnitude (rad/s), filters and sampling left out.
-    """
-    import numpy as np
-
-    n = model.n
-    inverse = np.linalg.inv(model.mass_matrix(np.asarray(q, dtype=float)))
-    zero, one = np.zeros((n, n)), np.eye(n)
-    gain = [inverse * gains.ki, inverse * gains.kp, inverse * gains.kd]  # M⁻¹ diag(k)
-    companion = np.block([[zero, one, zero], [zero, zero, one], [-gain[0], -gain[1], -gain[2]]])
-    return float(np.abs(np.linalg.eigvals(companion)).max())
-
-
 def _defaults(model: DynamicModel) -> dict:
     from identification.defaults import study_defaults
-    from workbench.simulation.controller import DEFAULT_BANDWIDTH_HZ, gains_from_robot
+    from workbench.simulation.controller import (
+        DEFAULT_BANDWIDTH_HZ,
+        FASTEST_POLE_FRACTION_OF_NYQUIST,
+        fastest_closed_loop_pole,
+        gains_for_motion,
+    )
+    from workbench.simulation.runs import robot_trajectory
+    from workbench.study import StudyConfig
 
     defaults = study_defaults(model.robot)
-    gains = gains_from_robot(model, q=defaults["home"])
+    study = StudyConfig()
+    gains = gains_for_motion(
+        model,
+        robot_trajectory("T1", model.robot),
+        duration=study.duration,
+        ts=study.ts,
+        q=defaults["home"],
+    )
+    bandwidth_hz = gains.ki[0] / gains.kp[0] * 3 / (2 * math.pi)  # k_i/k_p = ω/3
     defaults["controller"] = {
-        "fastest_pole_rad_s": fastest_closed_loop_pole(model, gains, defaults["home"]),
+        "fastest_pole_at_home_rad_s": fastest_closed_loop_pole(model, gains, defaults["home"]),
         "rule": "from [controller]"
         if model.robot.pid_gains
-        else f"triple pole at -2*pi*{DEFAULT_BANDWIDTH_HZ:g} rad/s on M_jj at home",
+        else (
+            f"triple pole at -2*pi*{DEFAULT_BANDWIDTH_HZ:g} rad/s on M_jj at home, lowered "
+            f"until no coupled pole on the study's T1 exceeds "
+            f"{FASTEST_POLE_FRACTION_OF_NYQUIST:g}*pi/ts"
+        ),
+        "bandwidth_hz_on_T1": None if model.robot.pid_gains else float(f"{bandwidth_hz:.9g}"),
         "kp": gains.kp.tolist(),
         "ki": gains.ki.tolist(),
         "kd": gains.kd.tolist(),

@@ -72,7 +72,9 @@ class IdentifyOptions:
     paper-notes); 0.5 N·m of torque noise makes the residual noise-dominated, so that the
     covariance is meaningful; the PID's bandwidth is 10 Hz for rigid plants and 5 Hz for elastic
     ones, because with 10 Hz on motor encoders the elastic tx40 goes unstable on the exciting
-    trajectories (also with 32 RK4 substeps, so it is the loop, not the integration). Without
+    trajectories (also with 32 RK4 substeps, so it is the loop, not the integration); either is
+    lowered where the coupled loop would be too fast for the sampling on the excitation
+    (:func:`workbench.simulation.controller.gains_for_motion`). Without
     ``validation_data`` (and without ``data``) a second trajectory, ``seed + 1``, is
     co-simulated for the cross-validation.
 
@@ -248,7 +250,7 @@ def _simulated(robot, model, options, seed, progress, prefix):
     """Optimize an exciting trajectory and co-simulate it on the plant FMU."""
     from fmus.build import build_plant_fmu
     from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
-    from workbench.simulation.controller import gains_from_model
+    from workbench.simulation.controller import gains_for_motion
     from workbench.simulation.sensors import EncoderQuantization, TorqueNoise
 
     rigid = model if not model.elastic else DynamicModel(robot)
@@ -262,9 +264,16 @@ def _simulated(robot, model, options, seed, progress, prefix):
         progress=_stage(progress, prefix + "excitation"),
     )
     noise = TorqueNoise(options.torque_noise, seed=seed) if options.torque_noise > 0 else None
+    gains = gains_for_motion(
+        model,
+        excitation.trajectory,
+        duration=options.duration,
+        ts=ClosedLoopConfig.ts,
+        bandwidth_hz=_bandwidth(options),
+    )
     config = ClosedLoopConfig(
         trajectory=excitation.trajectory,
-        gains=gains_from_model(model, bandwidth_hz=_bandwidth(options)),
+        gains=gains,
         duration=options.duration,
         quantization=EncoderQuantization(joint=options.kappa, motor=options.kappa),
         noise=noise,

@@ -9,7 +9,9 @@ PID Control*, 2006, sections 3.3–3.5: derivative filter, back-calculation):
     I_k+1 = I_k + k_i ts e_k + (ts/T_t)(τ_k − v_k)
 
 The back-calculation term (tracking time T_t) discharges the integrator while the torque is
-saturated. :func:`gains_from_model` gives default gains from the robot's mass matrix.
+saturated. :func:`gains_from_model` gives default gains from the robot's mass matrix and
+:func:`gains_for_motion` lowers their bandwidth where the coupled loop would be too fast for the
+sampling along the motion it is to follow.
 """
 
 from __future__ import annotations
@@ -26,6 +28,13 @@ DEFAULT_BANDWIDTH_HZ = 10.0
 the paper's highest trajectory frequency (0.7 Hz) and 100 times below the 1 kHz sampling. On tx40
 and T1 it keeps the tracking error below 8·10⁻³ rad (4 % of E0) on every axis after the 1 s
 start-up, the wrist axes being limited by their Coulomb friction against small inertias."""
+
+FASTEST_POLE_FRACTION_OF_NYQUIST = 0.5
+"""The default gains' coupled closed loop may have no pole faster than this fraction of the
+Nyquist frequency π/ts anywhere on the motion (see :func:`gains_for_motion`)."""
+
+POSTURES_CHECKED = 256
+"""Postures, equally spaced in time along the motion, at which the coupled loop is checked."""
 
 
 @dataclass(frozen=True)
@@ -132,6 +141,91 @@ def gains_from_robot(model: DynamicModel, **options) -> PIDGains:
     kp, ki, kd = (np.asarray(table[key], dtype=float) for key in ("kp", "ki", "kd"))
     tracking = np.sqrt(np.divide(kd, ki, out=np.ones_like(kd), where=ki > 0))
     return PIDGains(kp, ki, kd, base.tau_max, base.derivative_time, tracking)
+
+
+def fastest_closed_loop_pole(model: DynamicModel, gains: PIDGains, q) -> float:
+    """|s| of the fastest pole of the coupled loop M(q) s³ + K_d s² + K_p s + K_i.
+
+    The default gains place a triple pole at −ω on each axis as if the axes were decoupled
+    (M diagonal); with strong coupling (aligned axes, light rotors) the coupled loop is faster,
+    and at the 1 kHz sampling possibly too fast: this says how much (TX40 at home: 263 rad/s).
+    For an elastic model M is the rigid limit, link inertia plus the motor inertias.
+
+    Parameters
+    ----------
+    model : DynamicModel
+        The robot's model.
+    gains : PIDGains
+        The PID gains.
+    q : array_like
+        The posture (rad).
+
+    Returns
+    -------
+    float
+        The largest pole magnitude (rad/s), the derivative filter and the sampling left out.
+    """
+    mass = model.mass_matrix(np.asarray(q, dtype=float))
+    if model.elastic:
+        mass = mass + np.diag([joint.Ia for joint in model.robot.joints])
+    inverse = np.linalg.inv(mass)
+    n = model.n
+    zero, one = np.zeros((n, n)), np.eye(n)
+    gain = [inverse * gains.ki, inverse * gains.kp, inverse * gains.kd]  # M⁻¹ diag(k)
+    companion = np.block([[zero, one, zero], [zero, zero, one], [-gain[0], -gain[1], -gain[2]]])
+    return float(np.abs(np.linalg.eigvals(companion)).max())
+
+
+def gains_for_motion(
+    model: DynamicModel,
+    trajectory,
+    *,
+    duration: float,
+    ts: float,
+    bandwidth_hz: float = DEFAULT_BANDWIDTH_HZ,
+    q: np.ndarray | None = None,
+) -> PIDGains:
+    """The robot's gains (:func:`gains_from_robot`), the derived ones slowed for the motion.
+
+    The derived gains are designed on the diagonal of M at ``q``; on an arm whose axes are
+    strongly coupled (light links, no rotor inertia) the coupled loop of
+    :func:`fastest_closed_loop_pole` is many times faster than ω in some postures, and beyond
+    the sampling's reach it rings. Every pole of the loop scales with ω (k_p ∝ ω², k_i ∝ ω³,
+    k_d ∝ ω), so where the fastest pole over :data:`POSTURES_CHECKED` postures of the motion
+    exceeds :data:`FASTEST_POLE_FRACTION_OF_NYQUIST` · π/ts, ω is lowered by that ratio, which
+    puts the fastest pole on the limit. The same rule for every robot; the TX40, Puma 560,
+    Panda and UR5 stay at their bandwidth (fastest poles 262–891 rad/s against 1571 rad/s at
+    1 kHz). Gains of the robot file's ``[controller]`` are used as they are.
+
+    Parameters
+    ----------
+    model : DynamicModel
+        The robot's model.
+    trajectory : object
+        The reference, with ``sample(timepts)`` giving its positions ``q``.
+    duration : float
+        Length of the motion (s).
+    ts : float
+        Sampling time of the controller (s).
+    bandwidth_hz : float
+        ω/2π (Hz) before the check.
+    q : numpy.ndarray, optional
+        Configuration at which the gains are designed (default zeros).
+
+    Returns
+    -------
+    PIDGains
+        The gains.
+    """
+    gains = gains_from_robot(model, bandwidth_hz=bandwidth_hz, q=q)
+    if model.robot.pid_gains:
+        return gains
+    postures = trajectory.sample(np.linspace(0.0, duration, POSTURES_CHECKED)).q
+    fastest = max(fastest_closed_loop_pole(model, gains, posture) for posture in postures)
+    limit = FASTEST_POLE_FRACTION_OF_NYQUIST * np.pi / ts
+    if fastest <= limit:
+        return gains
+    return gains_from_model(model, bandwidth_hz=bandwidth_hz * limit / fastest, q=q)
 
 
 class PIDController:

@@ -21,7 +21,7 @@ from fmus.probe import check_loads
 from identification import DynamicModel, Robot
 from identification.defaults import home_posture, study_amplitudes, study_frequencies
 from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
-from workbench.simulation.controller import gains_from_robot
+from workbench.simulation.controller import gains_for_motion
 from workbench.simulation.recording import ClosedLoopResult
 from workbench.simulation.sensors import EncoderQuantization, ExternalTorque
 from workbench.simulation.trajectories import PAPER_TRAJECTORIES
@@ -87,7 +87,13 @@ def simulate_trajectory(
     _warn_above_velocity_limits(reference, model.robot, trajectory, settings)
     closed_loop = ClosedLoopConfig(  # the elastic plant feeds back the motor encoder
         trajectory=reference,
-        gains=gains_from_robot(model, q=home_posture(model.robot)),
+        gains=gains_for_motion(
+            model,
+            reference,
+            duration=settings.duration,
+            ts=settings.ts,
+            q=home_posture(model.robot),
+        ),
         duration=settings.duration,
         ts=settings.ts,
         quantization=EncoderQuantization(joint=settings.kappa, motor=settings.kappa),

@@ -121,6 +121,33 @@ def test_study_runs_end_to_end_on_urdf_robots(robot, tmp_path, compiled_cache):
     assert np.isfinite(summary["threshold_max"]).all()
 
 
+@pytest.mark.slow
+def test_study_on_an_fmi3_array_plant_of_a_two_axis_urdf_arm_equals_the_built_in_one(
+    tmp_path, compiled_cache
+):
+    """Reference: the study on the built-in FMI 2.0 plant of the same arm; the FMI 3.0 FMU with
+    array variables, built by ``fmu build --tip``, gives the same tables exactly (same C)."""
+    fmu = tmp_path / "arm3.fmu"
+    command = ["fmu", "build", str(AWKWARD), "--tip", "link2", "--fmi-version", "3.0"]
+    assert main([*command, "--array-variables", "-o", str(fmu)]) == 0
+    with zipfile.ZipFile(fmu) as archive:
+        description = ElementTree.fromstring(archive.read("modelDescription.xml"))
+    assert description.get("fmiVersion") == "3.0"
+    arrays = {v.get("name"): v.find("Dimension") for v in description.iter("Float64")}
+    assert arrays["tau_m"] is not None and arrays["tau_m"].get("start") == "2"
+    tables = {}
+    for plant in ("built-in", "fmi3"):
+        config = tmp_path / f"{plant}.toml"
+        head = 'tip = "link2"\n' + (f'fmu = "{fmu.as_posix()}"\n' if plant == "fmi3" else "")
+        text = STUDY.format(robot=AWKWARD.as_posix(), duration=2.2)
+        config.write_text(text.replace("[study]\n", "[study]\n" + head, 1))
+        out = tmp_path / plant
+        assert main(["study", str(config), "--out", str(out), "--quiet"]) == 0
+        tables[plant] = [pd.read_csv(out / name) for name in ("summary.csv", "collision.csv")]
+    for ours, theirs in zip(tables["built-in"], tables["fmi3"], strict=True):
+        pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+
+
 def test_dynamic_model_of_a_two_axis_urdf_arm():
     """n = 2: the model, its base parameters and M positive definite at random states."""
     model = DynamicModel(load_robot(AWKWARD, tip="link2"), evaluation="mapped")
@@ -179,10 +206,14 @@ def test_identification_on_a_small_coupled_arm_recovers_the_base_parameters(
     """Reference: the true base parameters of the co-simulated plant; at least 90 % within 3σ
     (measured: 15 of 15 for 2 axes, 25 of 25 for 3, largest errors 1.2σ and 1.7σ; with the
     10 Hz gains not slowed, 2 of 15)."""
-    config = tmp_path / "identify.toml"
-    config.write_text(f'[identify]\nrobot = "{AWKWARD.as_posix()}"\ntip = "{tip}"\n')
     out = tmp_path / "identify"
-    assert main(["identify", str(config), "--out", str(out), "--quiet"]) == 0
+    if tip == "link2":  # the [identify] table's keys
+        config = tmp_path / "identify.toml"
+        config.write_text(f'[identify]\nrobot = "{AWKWARD.as_posix()}"\ntip = "{tip}"\n')
+        command = ["identify", str(config)]
+    else:  # the command line's
+        command = ["identify", "--robot", str(AWKWARD), "--tip", tip]
+    assert main([*command, "--out", str(out), "--quiet"]) == 0
     estimate = pd.read_csv(out / "estimate.csv")
     within = np.abs(estimate["error"]) <= 3.0 * estimate["std"]
     assert within.mean() >= 0.9

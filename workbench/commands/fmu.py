@@ -23,6 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "robot or a robot file. Builds are cached by the hash of their sources.",
     )
     build.add_argument("robot", help="catalog name or robot file")
+    build.add_argument("--tip", help="the chain's tip link (URDF robots)")
     build.add_argument("--elastic", action="store_true", help="elastic-joint plant (2)-(3)")
     build.add_argument("--substeps", type=int, help="RK4 steps per communication step")
     build.add_argument("-o", "--output", help="write the FMU here (default: print cache path)")
@@ -69,7 +70,7 @@ def run_build(args: argparse.Namespace) -> int:
     from identification import load_robot
 
     path = build_plant_fmu(
-        load_robot(args.robot),
+        load_robot(args.robot, tip=args.tip),
         elastic=args.elastic,
         substeps=args.substeps,
         output=args.output,

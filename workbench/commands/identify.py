@@ -33,6 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("config", nargs="?", help="TOML file with an [identify] table")
     parser.add_argument("--robot", help="catalog name or robot file (default tx40)")
+    parser.add_argument("--tip", help="the chain's tip link (URDF robots)")
     parser.add_argument("--elastic", action="store_true", default=None, help="elastic model (6)")
     parser.add_argument("--out", default="identification-out", help="output folder")
     parser.add_argument("--data", help="recorded data (CSV/Parquet) instead of co-simulation")
@@ -78,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
     options = load_identify_config(args.config) if args.config else IdentifyOptions()
     overrides = {
         "robot": args.robot,
+        "tip": args.tip,
         "elastic": args.elastic,
         "data": None if args.data is None else Path(args.data),
         "method": args.method,

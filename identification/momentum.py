@@ -98,10 +98,16 @@ class MomentumModel:
         inputs = [s.q, velocity, chi]
         functions = {
             "momentum_values": ca.Function(
-                "momentum_values", inputs, [ca.densify(p_chi), ca.densify(beta_chi)]
+                "momentum_values",
+                inputs,
+                [ca.densify(p_chi), ca.densify(beta_chi)],
+                {"cse": True},  # as identification.model_functions
             ),
             "momentum_terms": ca.Function(
-                "momentum_terms", inputs, [flat(e) for e in (*regressors, *jacobians)]
+                "momentum_terms",
+                inputs,
+                [flat(e) for e in (*regressors, *jacobians)],
+                {"cse": True},
             ),
         }
         return functions, np.flatnonzero(used)

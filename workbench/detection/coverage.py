@@ -152,16 +152,17 @@ def excursion_rates(
     eigenvalues, eigenvectors = np.linalg.eigh(covariance)
     factor = eigenvectors * np.sqrt(np.maximum(eigenvalues, 0.0))  # Σ = F Fᵀ, PSD-safe
     rng = np.random.default_rng(seed)
-    n = phi.shape[1]
+    samples, n = phi.shape[:2]
+    stacked = phi.reshape(samples * n, -1)  # one product per chunk of draws: (N n, n_b)(n_b, d)
     counts = {"online": np.zeros((2, n)), "true": np.zeros((2, n))}
     for start in range(0, draws, DRAW_CHUNK):
         count = min(DRAW_CHUNK, draws - start)
         delta = rng.standard_normal((count, len(covariance))) @ factor.T
-        errors = np.abs(np.einsum("kib,db->dki", phi, delta))
+        errors = np.abs(stacked @ delta.T).reshape(samples, n, count)
         for name, envelope in (("online", online), ("true", true_states)):
-            outside = errors > envelope
-            counts[name][0] += outside.sum(axis=(0, 1))
-            counts[name][1] += outside.any(axis=1).sum(axis=0)
+            outside = errors > envelope[:, :, None]
+            counts[name][0] += outside.sum(axis=(0, 2))
+            counts[name][1] += outside.any(axis=0).sum(axis=1)
     scale = np.array([[draws * phi.shape[0]], [draws]])
     return {name: value / scale for name, value in counts.items()}
 

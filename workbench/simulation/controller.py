@@ -158,21 +158,22 @@ def fastest_closed_loop_pole(model: DynamicModel, gains: PIDGains, q) -> float:
     gains : PIDGains
         The PID gains.
     q : array_like
-        The posture (rad).
+        (n,) posture, or (N, n) postures (rad): the fastest pole over all of them.
 
     Returns
     -------
     float
         The largest pole magnitude (rad/s), the derivative filter and the sampling left out.
     """
-    mass = model.mass_matrix(np.asarray(q, dtype=float))
+    mass = model.mass_matrix(np.atleast_2d(np.asarray(q, dtype=float)))
     if model.elastic:
         mass = mass + np.diag([joint.Ia for joint in model.robot.joints])
     inverse = np.linalg.inv(mass)
-    n = model.n
-    zero, one = np.zeros((n, n)), np.eye(n)
-    gain = [inverse * gains.ki, inverse * gains.kp, inverse * gains.kd]  # M⁻¹ diag(k)
-    companion = np.block([[zero, one, zero], [zero, zero, one], [-gain[0], -gain[1], -gain[2]]])
+    count, n = inverse.shape[0], model.n
+    companion = np.zeros((count, 3 * n, 3 * n))
+    companion[:, : 2 * n, n:] = np.eye(2 * n)
+    for block, gain in enumerate((gains.ki, gains.kp, gains.kd)):  # −M⁻¹ diag(k)
+        companion[:, 2 * n :, block * n : (block + 1) * n] = -inverse * gain
     return float(np.abs(np.linalg.eigvals(companion)).max())
 
 
@@ -221,7 +222,7 @@ def gains_for_motion(
     if model.robot.pid_gains:
         return gains
     postures = trajectory.sample(np.linspace(0.0, duration, POSTURES_CHECKED)).q
-    fastest = max(fastest_closed_loop_pole(model, gains, posture) for posture in postures)
+    fastest = fastest_closed_loop_pole(model, gains, postures)
     limit = FASTEST_POLE_FRACTION_OF_NYQUIST * np.pi / ts
     if fastest <= limit:
         return gains

@@ -158,10 +158,12 @@ class FilteredTriangularTrajectory:
         c = np.array([[1.0, 0.0], [0.0, 1.0], [-(wf**2), -2 * wf]])
         d = np.array([[0.0], [0.0], [wf**2]])
         ad, bd, cd, dd, _ = signal.cont2discrete((a, b, c, d), ts, method="zoh")
-        outputs = np.empty((3, *triangle.shape))
-        for j in range(n):
-            _, y, _ = signal.dlsim((ad, bd, cd, dd, ts), triangle[:, j])
-            outputs[:, :, j] = y.T
+        states = np.empty((triangle.shape[0], 2, n))  # dlsim's recursion, all axes at once
+        state = np.zeros((2, n))
+        for k, u in enumerate(triangle):
+            states[k] = state
+            state = ad @ state + bd * u
+        outputs = np.einsum("oi,kij->okj", cd, states) + dd[:, :, None] * triangle[None]
         offset = _per_axis(self.offset, n, "offset")
         return TrajectorySamples(timepts, offset + outputs[0], outputs[1], outputs[2])
 

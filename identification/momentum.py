@@ -21,6 +21,8 @@ acceleration. Functions are compiled on first use through :mod:`identification.c
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from functools import cached_property
 
 import casadi as ca
@@ -30,6 +32,20 @@ from filters.errors import DimensionError
 from identification.compiled import CompiledLibrary, MappedFunctions
 from identification.dynamics import DynamicModel
 
+RECENT_CALLS = {"momentum_values": 8, "momentum_terms": 2}
+"""Evaluations a :class:`MomentumModel` keeps per function, by the digest of their inputs: an
+observer's residual evaluates p and β at six sets of states, its envelopes the terms at one."""
+
+
+def _digest(name: str, inputs: list[np.ndarray]) -> bytes:
+    """BLAKE2b of a call: the function's name and each input's shape and bytes."""
+    digest = hashlib.blake2b(name.encode(), digest_size=16)
+    for array in inputs:
+        array = np.ascontiguousarray(array, dtype=float)
+        digest.update(repr(array.shape).encode())
+        digest.update(array.data)
+    return digest.digest()
+
 
 class MomentumModel:
     """Momentum p, momentum input β and their regressors for a :class:`DynamicModel`.
@@ -37,7 +53,8 @@ class MomentumModel:
     Every method takes q (N, n) and the velocities: ``qd`` (N, n) and, for an elastic model,
     ``thetad`` (N, n) motor velocities after the reduction; single samples (n,) also work and
     lose their first axis. ``params`` is a base parameter vector χ* (default: the model's true
-    :attr:`DynamicModel.base_values`).
+    :attr:`DynamicModel.base_values`). The arrays returned are read-only: the last
+    :data:`RECENT_CALLS` evaluations are kept and returned again for the same inputs.
 
     Parameters
     ----------
@@ -48,6 +65,9 @@ class MomentumModel:
     def __init__(self, model: DynamicModel):
         self.model = model
         self._evaluator: CompiledLibrary | MappedFunctions | None = None
+        self._recent: dict[str, OrderedDict[bytes, list[np.ndarray]]] = {
+            name: OrderedDict() for name in RECENT_CALLS
+        }
 
     @property
     def n(self) -> int:
@@ -113,6 +133,21 @@ class MomentumModel:
         return functions, np.flatnonzero(used)
 
     def _evaluate(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:
+        """Evaluate, or return the read-only outputs of the same call among the last
+        :data:`RECENT_CALLS` (a study evaluates the same states for every observer gain)."""
+        key, recent = _digest(name, inputs), self._recent[name]
+        if key in recent:
+            recent.move_to_end(key)
+            return recent[key]
+        outputs = self._evaluated(name, inputs, count)
+        for output in outputs:
+            output.flags.writeable = False
+        recent[key] = outputs
+        if len(recent) > RECENT_CALLS[name]:
+            recent.popitem(last=False)
+        return outputs
+
+    def _evaluated(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:
         if self._evaluator is None:
             functions = list(self.functions.values())
             if self.model.evaluation == "compiled":

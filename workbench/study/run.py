@@ -10,6 +10,7 @@ drawn once (one δχ kept for every simulation of that configuration, paper-note
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -72,6 +73,9 @@ class StudyResult:
         What produced it.
     head_to_head : HeadToHead or None
         The detectors compared on the collision scenario (None without observer gains).
+    cosimulation_seconds : float
+        Wall time spent in the study's co-simulations, all of them summed (the free and the
+        collision runs and the sweeps'): what the rest of the study is measured against.
     """
 
     summary: pd.DataFrame
@@ -83,6 +87,7 @@ class StudyResult:
     records: dict[str, ClosedLoopResult]
     config: StudyConfig
     head_to_head: HeadToHead | None = None
+    cosimulation_seconds: float = 0.0
 
     @property
     def comparison(self) -> pd.DataFrame | None:
@@ -287,6 +292,7 @@ class _Study:
             observers, self.scheme[1], name, elastic=self.model.elastic
         )
         self.records: dict[str, ClosedLoopResult] = {}
+        self.cosimulation_seconds = 0.0
         self.done = 0
         self.total = 0
 
@@ -299,9 +305,12 @@ class _Study:
         """Co-simulate ``trajectory`` with these collisions (at the study's settings)."""
         fmu, mapping = self.plant
         external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in collisions]
-        return simulate_trajectory(
+        start = time.perf_counter()
+        record = simulate_trajectory(
             fmu, self.model, trajectory, simulation or self.simulation, external, mapping=mapping
         )
+        self.cosimulation_seconds += time.perf_counter() - start
+        return record
 
     def run(self) -> StudyResult:
         config, model, settings = self.config, self.model, self.settings
@@ -362,6 +371,7 @@ class _Study:
             records=self.records,
             config=config,
             head_to_head=compared,
+            cosimulation_seconds=self.cosimulation_seconds,
         )
 
     @property

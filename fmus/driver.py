@@ -249,11 +249,41 @@ class FMUDriver:
         if self._native is not None:
             code = self._native(self._stepper_address, k)
             if code:
-                self._status(code & 7, self._calls.call_names[code >> 3], k)
+                self.step_code(code, k)
         else:
             self._step_through_ctypes(k)
         if k + 1 - self._checked >= CHECK_EVERY:
             self.check_finite(k + 1)
+
+    @property
+    def native_step(self) -> tuple[int, int] | None:
+        """The compiled step, for a compiled caller: (address of ``stepper_step(const Stepper*,
+        long) -> int`` of :mod:`fmus.native_step`, address of its Stepper), or None.
+
+        A caller that steps through it hands any non-zero code to :meth:`step_code` and calls
+        :meth:`check_finite` at least every :data:`CHECK_EVERY` steps, as :meth:`step` does.
+        """
+        if self._native is None:
+            return None
+        function = ctypes.cast(self._native, ctypes.c_void_p).value
+        return int(function), int(self._stepper_address)
+
+    def step_code(self, code: int, k: int) -> None:
+        """Act on the non-zero code of a compiled step k: log a Warning, raise on worse.
+
+        Parameters
+        ----------
+        code : int
+            ``8·call + status`` (:mod:`fmus.native_step`).
+        k : int
+            The step.
+
+        Raises
+        ------
+        FMUStatusError
+            The call returned Discard, Error or Fatal, or the FMU asked to terminate.
+        """
+        self._status(code & 7, self._calls.call_names[code >> 3], k)
 
     def _step_through_ctypes(self, k: int) -> None:
         c = self._component

@@ -17,7 +17,7 @@ def test_cosim_benchmark_reports_every_figure(tmp_path_factory, monkeypatch, cap
         assert result[key] > 0
     assert set(result["targets"]) == {
         "at_least_50000_steps_per_s",
-        "within_3x_of_do_step",
+        "within_2.5x_of_do_step",
         "faster_than_simulate_fmu",
     }
     assert "closed loop" in format_cosim_benchmark(result)

@@ -640,8 +640,9 @@ def test_a_damaged_cached_fmu_is_rebuilt(gains, tmp_path, monkeypatch, damage):
 def test_a_truncated_cached_stepper_library_is_rebuilt(base, gains, tmp_path, monkeypatch):
     """The driver's compiled stepper, cached by the toolchain: truncated in the cache, it is
     detected by its recorded size and SHA-256 before loading (loading it would kill the process
-    with SIGBUS), rebuilt, and drives the FMU. Reference: the closed loop through ctypes calls,
-    bit-identical."""
+    with SIGBUS), rebuilt, and drives the FMU. Reference: the closed loop through ctypes calls
+    (its controller then in numpy, :mod:`workbench.simulation.native_loop` needing the stepper),
+    to rounding: 1e-12 relative."""
     from fmus import native_step
     from identification.toolchain import build_library, c_compiler
 
@@ -661,7 +662,8 @@ def test_a_truncated_cached_stepper_library_is_rebuilt(base, gains, tmp_path, mo
     )
     native = simulate_closed_loop(base, config).to_frame()
     monkeypatch.setattr("fmus.fmi_calls.stepper_function", lambda: None)
-    assert_frame_equal(native, simulate_closed_loop(base, config).to_frame(), check_exact=True)
+    through_ctypes = simulate_closed_loop(base, config).to_frame()
+    assert_frame_equal(native, through_ctypes, check_exact=False, rtol=1e-12, atol=1e-12)
 
 
 def members_library(archive: bytes, folder: Path) -> bytes:

@@ -219,10 +219,10 @@ def test_fmi3_array_variables_are_driven(fmi3_plants, monkeypatch, native, which
         duration=0.6,
         collisions=(ExternalTorque(axis=2, amplitude=2.0, start=0.2, duration=0.2),),
     )
+    if not native:  # both FMUs then stepped by ctypes calls, the loop in numpy
+        monkeypatch.setattr("fmus.fmi_calls.stepper3_function", lambda: None)
     expected = simulate_closed_loop(scalars, config).to_frame()
     assert expected["q1"].iloc[0] == 0.1
-    if not native:
-        monkeypatch.setattr("fmus.fmi_calls.stepper3_function", lambda: None)
     assert_frame_equal(simulate_closed_loop(plant, config).to_frame(), expected, check_exact=True)
 
 

@@ -11,8 +11,9 @@ several repeats after a warm-up; the FMU build is cached and not timed):
 - the driver's full step (set, get, doStep, get) without the controller, under that torque;
 - ``fmpy.simulate_fmu`` open loop on the same FMU, same step and output interval.
 
-Targets (issue 4): ≥ 50 000 closed-loop steps per second, at most 3× the FMU's doStep cost, and
-faster than ``fmpy.simulate_fmu``.
+Targets: ≥ 50 000 closed-loop steps per second, at most 2.5× the FMU's doStep cost (the
+controller and the encoders run in C beside the compiled step,
+:mod:`workbench.simulation.native_loop`), and faster than ``fmpy.simulate_fmu``.
 """
 
 from __future__ import annotations
@@ -119,7 +120,7 @@ def benchmark_cosim(
         "speedup_over_simulate_fmu": simulate / closed,
         "targets": {
             "at_least_50000_steps_per_s": bool(n_steps / closed >= 50_000),
-            "within_3x_of_do_step": bool(closed_us <= 3 * 1e6 * do_step),
+            "within_2.5x_of_do_step": bool(closed_us <= 2.5 * 1e6 * do_step),
             "faster_than_simulate_fmu": bool(closed < simulate),
         },
     }
@@ -153,8 +154,8 @@ def format_cosim_benchmark(result: dict) -> str:
             f"fmpy.simulate_fmu  {result['fmpy_simulate_fmu_steps_per_s']:>10.0f} steps/s "
             f"{result['fmpy_simulate_fmu_us_per_step']:>7.2f} µs/step",
             f"targets: >= 50000 steps/s {mark[targets['at_least_50000_steps_per_s']]}; "
-            f"<= 3x doStep ({result['closed_loop_over_do_step']:.2f}x) "
-            f"{mark[targets['within_3x_of_do_step']]}; faster than simulate_fmu "
+            f"<= 2.5x doStep ({result['closed_loop_over_do_step']:.2f}x) "
+            f"{mark[targets['within_2.5x_of_do_step']]}; faster than simulate_fmu "
             f"({result['speedup_over_simulate_fmu']:.1f}x) "
             f"{mark[targets['faster_than_simulate_fmu']]}",
         ]

@@ -25,7 +25,6 @@ from workbench.simulation.runs import simulate_trajectory
 from workbench.study.config import StudyConfig
 from workbench.study.run import run_study
 
-
 CAMPAIGN_TARGET_RATIO = 3.0
 """The whole default study may take at most this many times its own co-simulations."""
 

@@ -25,12 +25,13 @@ from typing import Literal, Protocol
 import numpy as np
 
 from filters.errors import ConfigError, DimensionError
-from fmus.driver import FMUDriver
+from fmus.driver import CHECK_EVERY, FMUDriver
 from fmus.errors import FMUFault
 from fmus.fmu_file import read_checked_description
 from fmus.variables import VariableMap, variable_lookup
 from identification.samples import TrajectorySamples
 from workbench.simulation.controller import PIDController, PIDGains
+from workbench.simulation.native_loop import NativeLoop
 from workbench.simulation.recording import ClosedLoopResult
 from workbench.simulation.sensors import (
     EncoderQuantization,
@@ -267,6 +268,42 @@ class _Loop:
         self.noise = config.noise.draw(n_steps, n) if config.noise is not None else None
 
     def run(self, progress: Progress | None) -> None:
+        step = self.driver.native_step
+        if step is not None and NativeLoop.available():
+            self._run_native(step, progress)
+        else:
+            self._run_python(progress)
+
+    def _run_native(self, step: tuple[int, int], progress: Progress | None) -> None:
+        """Blocks of :data:`fmus.driver.CHECK_EVERY` steps in C (:mod:`native_loop`)."""
+        driver, n_steps, n = self.driver, self.config.n_steps, self.driver.n
+        loop = NativeLoop(
+            self.config.gains,
+            ts=self.config.ts,
+            arrays={
+                "reference": np.ascontiguousarray(self.q_ref, dtype=float),
+                "measured_all": self.measured_all,
+                "measured": self.measured,
+                "torques": driver.inputs[:, :n],
+                "noise": self.noise,
+            },
+            resolution=self.resolution,
+        )
+        every = max(1, math.ceil(n_steps / PROGRESS_CALLS))
+        k = 0
+        while k < n_steps:
+            end = min(n_steps, k + CHECK_EVERY)
+            stopped = loop.steps(k, end, step)
+            if stopped is not None:
+                code, at = stopped
+                driver.step_code(code, at)  # a Warning is logged; worse raises
+                end = at + 1
+            driver.check_finite(end)
+            if progress is not None and (end // every > k // every or end == n_steps):
+                progress(end, n_steps)
+            k = end
+
+    def _run_python(self, progress: Progress | None) -> None:
         driver, n_steps = self.driver, self.config.n_steps
         n, resolution = driver.n, self.resolution
         torques, measured, measured_all = driver.inputs[:, :n], self.measured, self.measured_all

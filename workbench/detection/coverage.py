@@ -153,16 +153,24 @@ def excursion_rates(
     factor = eigenvectors * np.sqrt(np.maximum(eigenvalues, 0.0))  # Σ = F Fᵀ, PSD-safe
     rng = np.random.default_rng(seed)
     samples, n = phi.shape[:2]
-    stacked = phi.reshape(samples * n, -1)  # one product per chunk of draws: (N n, n_b)(n_b, d)
+    # One product per chunk of draws, (N n, n_b)(n_b, d), in single precision: its rounding
+    # (~1e-7 relative) moves a sample across an envelope far less often than once per run.
+    stacked = phi.reshape(samples * n, -1).astype(np.float32)
+    envelopes = {
+        "online": np.asarray(online, dtype=np.float32)[:, :, None],
+        "true": np.asarray(true_states, dtype=np.float32)[:, :, None],
+    }
     counts = {"online": np.zeros((2, n)), "true": np.zeros((2, n))}
     for start in range(0, draws, DRAW_CHUNK):
         count = min(DRAW_CHUNK, draws - start)
         delta = rng.standard_normal((count, len(covariance))) @ factor.T
-        errors = np.abs(stacked @ delta.T).reshape(samples, n, count)
-        for name, envelope in (("online", online), ("true", true_states)):
-            outside = errors > envelope[:, :, None]
-            counts[name][0] += outside.sum(axis=(0, 2))
-            counts[name][1] += outside.any(axis=0).sum(axis=1)
+        errors = stacked @ delta.T.astype(np.float32)
+        np.abs(errors, out=errors)
+        errors = errors.reshape(samples, n, count)
+        for name, envelope in envelopes.items():
+            outside = errors > envelope
+            counts[name][0] += np.count_nonzero(outside, axis=(0, 2))
+            counts[name][1] += np.count_nonzero(outside.any(axis=0), axis=1)
     scale = np.array([[draws * phi.shape[0]], [draws]])
     return {name: value / scale for name, value in counts.items()}
 

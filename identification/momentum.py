@@ -36,6 +36,11 @@ RECENT_CALLS = {"momentum_values": 8, "momentum_terms": 2}
 """Evaluations a :class:`MomentumModel` keeps per function, by the digest of their inputs: an
 observer's residual evaluates p and β at six sets of states, its envelopes the terms at one."""
 
+RECENT_BYTES = 128 * 2**20
+"""At most this much is kept per function (the oldest evaluations go first; a longer one is not
+kept), so that long records cost time, not memory: the terms of 10 s at 1 kHz of a 6-axis arm
+take 62 MB."""
+
 
 def _digest(name: str, inputs: list[np.ndarray]) -> bytes:
     """BLAKE2b of a call: the function's name and each input's shape and bytes."""
@@ -45,6 +50,10 @@ def _digest(name: str, inputs: list[np.ndarray]) -> bytes:
         digest.update(repr(array.shape).encode())
         digest.update(array.data)
     return digest.digest()
+
+
+def _size(recent: OrderedDict[bytes, list[np.ndarray]]) -> int:
+    return sum(output.nbytes for outputs in recent.values() for output in outputs)
 
 
 class MomentumModel:
@@ -143,7 +152,7 @@ class MomentumModel:
         for output in outputs:
             output.flags.writeable = False
         recent[key] = outputs
-        if len(recent) > RECENT_CALLS[name]:
+        while len(recent) > RECENT_CALLS[name] or _size(recent) > RECENT_BYTES:
             recent.popitem(last=False)
         return outputs
 

@@ -113,6 +113,12 @@ BENCHMARKS = {
         "envelopes on 10 s of co-simulated T1 data (median of repeats).",
         (REPEATS,),
     ),
+    "scale": Benchmark(
+        "study time and peak memory against the length of its data (10, 60, 300 s)",
+        "A study of T1, U1, D1 and one observer on 10 s, 60 s and 300 s of data, each in its "
+        "own process: wall time and peak RSS per run, and the slopes per second of data "
+        "(the RSS beyond the recorded signals' own).",
+    ),
     "campaign": Benchmark(
         "a 32-run campaign in-process and on a 2-worker Dask LocalCluster",
         "The same 32 short runs (4 s of co-simulation each) in-process and on a LocalCluster of "

@@ -17,13 +17,14 @@ A bound that does not hold is a finding to show: the rates are reported as measu
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from identification import DynamicModel
 from workbench.detection.elastic import formulation_rows
-from workbench.detection.envelopes import parametric_sigma
+from workbench.detection.envelopes import parametric_sigma, sample_chunks
 from workbench.detection.momentum import true_velocities
 from workbench.detection.momentum_envelopes import observer_phi
 from workbench.detection.observer import MomentumObserver
@@ -55,7 +56,7 @@ def nominal_rate(k: float) -> float:
 
 
 def true_regressor(
-    model: DynamicModel, record: Recording, formulation: str, skip: int
+    model: DynamicModel, record: Recording, formulation: str, window: slice
 ) -> np.ndarray:
     """φ along the true motion: (5) for the rigid model, the formulation's rows of (6) if elastic.
 
@@ -69,15 +70,14 @@ def true_regressor(
         The plant's motion ``q, qd, qdd`` (and ``theta, thetad, thetadd``).
     formulation : {"rigid", "fl1", "fl2"}
         Which regressor rows.
-    skip : int
-        Samples left out at the start.
+    window : slice
+        The samples.
 
     Returns
     -------
     numpy.ndarray
-        (N − skip, n, n_b).
+        (samples of the window, n, n_b).
     """
-    window = slice(skip, None)
     if formulation == "rigid":
         return model.regressor(record.q[window], record.qd[window], record.qdd[window])
     names = ("q", "qd", "qdd", "theta", "thetad", "thetadd")
@@ -111,12 +111,18 @@ def parametric_excursions(
     dict
         As :func:`excursion_rates`.
     """
-    phi = true_regressor(model, record, run.formulation, skip)
-    phi[:, :, coulomb_indices(model.base_names)] = 0.0
+    coulomb = coulomb_indices(model.base_names)
     covariance = run.parameters.covariance
     online = run.envelopes.parametric[skip:]
-    true_states = run.envelopes.k * parametric_sigma(phi, covariance)
-    return excursion_rates(phi, online, true_states, covariance, draws=draws, seed=seed)
+
+    def chunks():
+        for chunk in sample_chunks(len(online)):
+            window = slice(skip + chunk.start, skip + chunk.stop)
+            phi = true_regressor(model, record, run.formulation, window)
+            phi[:, :, coulomb] = 0.0
+            yield phi, online[chunk], run.envelopes.k * parametric_sigma(phi, covariance)
+
+    return chunked_excursion_rates(chunks(), covariance, draws=draws, seed=seed)
 
 
 def excursion_rates(
@@ -149,30 +155,74 @@ def excursion_rates(
         ``{"online": (2, n), "true": (2, n)}``: row 0 the fraction of samples outside, row 1 the
         fraction of draws (whole trajectories) with at least one sample outside.
     """
+    chunks = ((phi[c], online[c], true_states[c]) for c in sample_chunks(len(phi)))
+    return chunked_excursion_rates(chunks, covariance, draws=draws, seed=seed)
+
+
+def chunked_excursion_rates(
+    chunks: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    covariance: np.ndarray,
+    *,
+    draws: int,
+    seed: int,
+) -> dict[str, np.ndarray]:
+    """:func:`excursion_rates` over consecutive chunks of samples, the draws shared by all.
+
+    Only a chunk's regressor and its errors for a block of draws are held at a time, so the
+    memory does not grow with the length of the run.
+
+    Parameters
+    ----------
+    chunks : iterable of tuple
+        (φ (m, n, n_b), online (m, n), true_states (m, n)) of consecutive samples.
+    covariance : numpy.ndarray
+        (n_b, n_b) Σ (positive semi-definite).
+    draws : int
+        Number of draws of δχ.
+    seed : int
+        Seed of ``numpy.random.default_rng`` for the draws.
+
+    Returns
+    -------
+    dict
+        As :func:`excursion_rates`.
+    """
     eigenvalues, eigenvectors = np.linalg.eigh(covariance)
     factor = eigenvectors * np.sqrt(np.maximum(eigenvalues, 0.0))  # Σ = F Fᵀ, PSD-safe
     rng = np.random.default_rng(seed)
-    samples, n = phi.shape[:2]
-    # One product per chunk of draws, (N n, n_b)(n_b, d), in single precision: its rounding
-    # (~1e-7 relative) moves a sample across an envelope far less often than once per run.
-    stacked = phi.reshape(samples * n, -1).astype(np.float32)
-    envelopes = {
-        "online": np.asarray(online, dtype=np.float32)[:, :, None],
-        "true": np.asarray(true_states, dtype=np.float32)[:, :, None],
-    }
-    counts = {"online": np.zeros((2, n)), "true": np.zeros((2, n))}
-    for start in range(0, draws, DRAW_CHUNK):
+    blocks = []
+    for start in range(0, draws, DRAW_CHUNK):  # the draws in the order of the seeded stream
         count = min(DRAW_CHUNK, draws - start)
         delta = rng.standard_normal((count, len(covariance))) @ factor.T
-        errors = stacked @ delta.T.astype(np.float32)
-        np.abs(errors, out=errors)
-        errors = errors.reshape(samples, n, count)
-        for name, envelope in envelopes.items():
-            outside = errors > envelope
-            counts[name][0] += np.count_nonzero(outside, axis=(0, 2))
-            counts[name][1] += np.count_nonzero(outside.any(axis=0), axis=1)
-    scale = np.array([[draws * phi.shape[0]], [draws]])
-    return {name: value / scale for name, value in counts.items()}
+        blocks.append(np.ascontiguousarray(delta.T, dtype=np.float32))
+    counts, ever, samples = None, None, 0
+    for phi, online, true_states in chunks:
+        m, n = phi.shape[:2]
+        if counts is None:
+            counts = {name: np.zeros(n) for name in ("online", "true")}
+            ever = {name: np.zeros((draws, n), dtype=bool) for name in ("online", "true")}
+        samples += m
+        # One product per block of draws, (m n, n_b)(n_b, d), in single precision: its rounding
+        # (~1e-7 relative) moves a sample across an envelope far less often than once per run.
+        stacked = phi.reshape(m * n, -1).astype(np.float32)
+        envelopes = {
+            "online": np.asarray(online, dtype=np.float32)[:, :, None],
+            "true": np.asarray(true_states, dtype=np.float32)[:, :, None],
+        }
+        first = 0
+        for block in blocks:
+            errors = stacked @ block
+            np.abs(errors, out=errors)
+            errors = errors.reshape(m, n, block.shape[1])
+            for name, envelope in envelopes.items():
+                outside = errors > envelope
+                counts[name] += np.count_nonzero(outside, axis=(0, 2))
+                ever[name][first : first + block.shape[1]] |= outside.any(axis=0).T
+            first += block.shape[1]
+    return {
+        name: np.stack([counts[name] / (draws * samples), ever[name].mean(axis=0)])
+        for name in ("online", "true")
+    }
 
 
 def coverage_rows(

@@ -143,6 +143,56 @@ def parametric_sigma(regressor: np.ndarray, covariance: np.ndarray) -> np.ndarra
     return np.sqrt(np.maximum(variance, 0.0)).reshape(regressor.shape[:2])
 
 
+SAMPLE_CHUNK = 4096
+"""Samples whose regressor is evaluated at once where only a per-sample reduction of it is kept
+(σ_p, the Monte Carlo excursions): the memory then stays that of a chunk, whatever the length."""
+
+
+def sample_chunks(count: int) -> list[slice]:
+    """Consecutive slices of at most :data:`SAMPLE_CHUNK` samples covering ``0 … count − 1``.
+
+    Parameters
+    ----------
+    count : int
+        Number of samples N.
+
+    Returns
+    -------
+    list of slice
+        The chunks, in order.
+    """
+    starts = range(0, count, SAMPLE_CHUNK)
+    return [slice(start, min(count, start + SAMPLE_CHUNK)) for start in starts]
+
+
+def regressor_sigma(
+    model: DynamicModel, states: tuple[np.ndarray, ...], covariance: np.ndarray
+) -> np.ndarray:
+    """σ_p of (21) along ``states``: the base regressor without its Coulomb columns, chunk by chunk.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid model.
+    states : tuple of numpy.ndarray
+        q, q̇, q̈, each (N, n), where φ is evaluated.
+    covariance : numpy.ndarray
+        (n_b, n_b) Σ_χ*.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n) σ_p (N·m), as :func:`parametric_sigma` of the whole regressor.
+    """
+    coulomb = coulomb_indices(model.base_names)
+    sigma = np.empty(np.shape(states[0]))
+    for chunk in sample_chunks(len(states[0])):
+        regressor = model.regressor(*(state[chunk] for state in states))
+        regressor[:, :, coulomb] = 0.0
+        sigma[chunk] = parametric_sigma(regressor, covariance)
+    return sigma
+
+
 def differentiation_halfwidth(
     model: DynamicModel,
     states: EstimatedStates,
@@ -222,12 +272,11 @@ def envelopes(
     bounds = derivative_bounds(
         scheme, v_max=v_max, a_max=a_max, noise_variance=quantization_variance(kappa), k=k
     )
-    names = model.base_names
-    regressor = model.regressor(*(parametric_states or (states.q, states.qd, states.qdd)))
-    coulomb = coulomb_indices(names)
-    no_coulomb = regressor.copy()
-    no_coulomb[:, :, coulomb] = 0.0
-    sigma_p = parametric_sigma(no_coulomb, uncertainty.covariance)
+    sigma_p = regressor_sigma(
+        model,
+        parametric_states or (states.q, states.qd, states.qdd),
+        uncertainty.covariance,
+    )
     differentiation = differentiation_halfwidth(
         model, states, uncertainty.estimate, bounds.total_d, bounds.total_dd
     )

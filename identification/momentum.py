@@ -32,9 +32,10 @@ from filters.errors import DimensionError
 from identification.compiled import CompiledLibrary, MappedFunctions
 from identification.dynamics import DynamicModel
 
-RECENT_CALLS = {"momentum_values": 8, "momentum_terms": 2}
+RECENT_CALLS = {"momentum_values": 8, "momentum_terms": 8}
 """Evaluations a :class:`MomentumModel` keeps per function, by the digest of their inputs: an
-observer's residual evaluates p and β at six sets of states, its envelopes the terms at one."""
+observer's residual evaluates p and β at six sets of states, its envelopes the terms at one (chunk
+by chunk: the chunks of a 10 s record are kept whole and serve every gain)."""
 
 RECENT_BYTES = 128 * 2**20
 """At most this much is kept per function (the oldest evaluations go first; a longer one is not

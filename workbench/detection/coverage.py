@@ -26,7 +26,7 @@ from identification import DynamicModel
 from workbench.detection.elastic import formulation_rows
 from workbench.detection.envelopes import parametric_sigma, sample_chunks
 from workbench.detection.momentum import true_velocities
-from workbench.detection.momentum_envelopes import observer_phi
+from workbench.detection.momentum_envelopes import observer_phi_chunks
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.residuals import coulomb_indices
 from workbench.detection.settings import AnalysisSettings
@@ -317,14 +317,21 @@ def observer_coverage_rows(
     draws = draws or settings.monte_carlo_draws
     skip = settings.settle_samples
     analysis, env = computed
-    phi = observer_phi(model, observer, true_velocities(record, elastic=model.elastic))
-    phi[:, :, coulomb_indices(model.base_names)] = 0.0
-    phi = phi[skip:]
-    true_env = settings.k * parametric_sigma(phi, uncertainty.covariance)
-    rates = excursion_rates(
-        phi, env.parametric[skip:], true_env, uncertainty.covariance, draws=draws,
-        seed=derived_seed(settings.seed, f"coverage-{label}"),
-    )  # fmt: skip
+    coulomb, covariance = coulomb_indices(model.base_names), uncertainty.covariance
+    truth = true_velocities(record, elastic=model.elastic)
+
+    def chunks():
+        for window, phi, _ in observer_phi_chunks(model, observer, truth):
+            kept = slice(max(skip - window.start, 0), None)  # settled samples only
+            if window.stop <= skip:
+                continue
+            phi = np.array(phi[kept])
+            phi[:, :, coulomb] = 0.0
+            online = env.parametric[max(window.start, skip) : window.stop]
+            yield phi, online, settings.k * parametric_sigma(phi, covariance)
+
+    seed = derived_seed(settings.seed, f"coverage-{label}")
+    rates = chunked_excursion_rates(chunks(), covariance, draws=draws, seed=seed)
     outside_d = np.abs(analysis.differentiation_error[skip:]) > env.differentiation[skip:]
     return [
         {

@@ -31,7 +31,14 @@ from filters import (
     velocity_from_position,
 )
 from identification import DynamicModel
-from workbench.detection.envelopes import Envelopes, filter_memory, parametric_sigma, reversal_zone
+from workbench.detection import observer_regressor
+from workbench.detection.envelopes import (
+    Envelopes,
+    filter_memory,
+    parametric_sigma,
+    reversal_zone,
+    sample_chunks,
+)
 from workbench.detection.momentum import VelocityStates, momentum_model
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.residuals import coulomb_indices, without_coulomb
@@ -113,6 +120,57 @@ def observer_phi(
     """
     terms = terms or momentum_model(model).terms(states.q, states.qd, states.thetad)
     return observer.filter_regressor(terms[0], terms[1])
+
+
+def observer_phi_chunks(
+    model: DynamicModel,
+    observer: MomentumObserver,
+    states: VelocityStates,
+    params=None,
+    columns=None,
+):
+    """Φ_O along the states chunk by chunk, with the momentum terms of each chunk.
+
+    Each chunk of :func:`workbench.detection.envelopes.sample_chunks` is evaluated from one
+    sample before it (the recursion's last row carried over), so the rows equal those of
+    :func:`observer_phi` on the whole record; only a chunk's Y_p, Y_u and Φ_O are held. Without
+    a C compiler, one chunk: the whole record.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        Rigid or elastic model.
+    observer : MomentumObserver
+        Gain and discrete form.
+    states : VelocityStates
+        q, q̇ (θ̇) where Y_p and Y_u are evaluated.
+    params : numpy.ndarray, optional
+        χ* of the Jacobians (default the model's).
+    columns : array_like of int, optional
+        Base columns of Φ_O (default all).
+
+    Yields
+    ------
+    window : slice
+        The chunk's samples.
+    phi : numpy.ndarray
+        (m, n, len(columns)) Φ_O on the window.
+    terms : tuple of numpy.ndarray
+        ``momentum_model(model).terms(...)`` on the window.
+    """
+    arrays = (states.q, states.qd, states.thetad)
+    count = len(states.q)
+    chunks = sample_chunks(count) if observer_regressor.available() else [slice(0, count)]
+    last = None
+    for chunk in chunks:
+        start = max(chunk.start - 1, 0)  # the previous chunk's last sample, again
+        window = slice(start, chunk.stop)
+        inputs = [None if a is None else a[window] for a in arrays]
+        terms = momentum_model(model).terms(*inputs, params)
+        phi = observer.filter_regressor(terms[0], terms[1], columns, initial=last)
+        last = phi[-1]
+        drop = chunk.start - start
+        yield chunk, phi[drop:], tuple(term[drop:] for term in terms)
 
 
 def _uncertain_columns(model, uncertainty) -> np.ndarray:
@@ -221,10 +279,14 @@ def observer_envelopes(
         velocity_bound = np.concatenate([velocity_bound, motor.total_d])
         zone_states.append(states.thetad)
     star = uncertainty.estimate
-    terms = momentum_model(model).terms(states.q, states.qd, states.thetad, star)
     keep = _uncertain_columns(model, uncertainty)
-    phi = observer.filter_regressor(terms[0], terms[1], keep)
-    sigma_p = parametric_sigma(phi, uncertainty.covariance[np.ix_(keep, keep)])
+    covariance = uncertainty.covariance[np.ix_(keep, keep)]
+    sigma_p, jacobians = np.empty(states.q.shape), ([], [])
+    for window, phi, chunk_terms in observer_phi_chunks(model, observer, states, star, keep):
+        sigma_p[window] = parametric_sigma(phi, covariance)
+        jacobians[0].append(chunk_terms[2])
+        jacobians[1].append(chunk_terms[3])
+    terms = (None, None, np.concatenate(jacobians[0]), np.concatenate(jacobians[1]))
     momentum_jacobian = np.abs(terms[2])
     differentiation = _worst_case(observer, "p", momentum_jacobian @ velocity_bound) + _worst_case(
         observer, "u", np.abs(_input_jacobian(model, terms, star)) @ velocity_bound

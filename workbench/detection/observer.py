@@ -34,7 +34,7 @@ from typing import Literal
 import numpy as np
 import scipy.signal
 
-from filters.errors import ConfigError
+from filters.errors import ConfigError, ToolchainError
 from workbench.detection import observer_regressor
 
 ObserverForm = Literal["euler", "trapezoidal", "exact"]
@@ -267,7 +267,7 @@ class MomentumObserver:
         return self.recursion(self.drive(p, beta, tau_m))
 
     def filter_regressor(
-        self, momentum_reg: np.ndarray, input_reg: np.ndarray, columns=None
+        self, momentum_reg: np.ndarray, input_reg: np.ndarray, columns=None, initial=None
     ) -> np.ndarray:
         """Φ_O (N, n, m) with r(χ*) = Φ_O χ* − L[τ_m]: Y_p, Y_u through the observer.
 
@@ -277,6 +277,10 @@ class MomentumObserver:
             Y_p and Y_u, (N, n, n_b).
         columns : array_like of int, optional
             The m base columns to filter (default all n_b).
+        initial : numpy.ndarray, optional
+            (n, m) Φ_O of the first sample, for a chunk that continues another
+            (:func:`workbench.detection.observer_regressor.filtered_regressor`; the compiled
+            path only). Default zeros.
 
         Returns
         -------
@@ -292,11 +296,13 @@ class MomentumObserver:
         if columns is None:
             columns = np.arange(momentum_reg.shape[-1])
         if not observer_regressor.available():
+            if initial is not None:
+                raise ToolchainError("a chunk of the observer regressor needs a C compiler")
             picked = (momentum_reg[..., columns], input_reg[..., columns])
             return self.recursion(self.drive(*picked, None))
         c = self.coefficients(momentum_reg.shape[1])
         return observer_regressor.filtered_regressor(
-            momentum_reg, input_reg, columns, a=c.a, g=c.g, c0=c.c0, c1=c.c1
+            momentum_reg, input_reg, columns, a=c.a, g=c.g, c0=c.c0, c1=c.c1, initial=initial
         )
 
     def lag(self, signal: np.ndarray) -> np.ndarray:

@@ -23,17 +23,18 @@ from identification.toolchain import build_library, c_compiler
 
 SOURCE = r"""
 /* Observer regressor: phi[k,i,c] = a[i] phi[k-1,i,c] + g[i] (yp[k,i,col] - yp[k-1,i,col])
- * - c0[i] yu[k,i,col] - c1[i] yu[k-1,i,col], col = columns[c], phi[0] = 0. Row-major arrays. */
+ * - c0[i] yu[k,i,col] - c1[i] yu[k-1,i,col], col = columns[c], phi[0] = initial (0 if NULL: a
+ * record's first sample; a chunk's first row is the previous chunk's last). Row-major arrays. */
 int observer_filtered_regressor(long long n_samples, long long n_axes, long long width,
                                 long long n_columns, const long long* columns,
                                 const double* momentum, const double* input, const double* a,
                                 const double* g, const double* c0, const double* c1,
-                                double* phi) {
+                                const double* initial, double* phi) {
   const long long row = n_axes * width, out_row = n_axes * n_columns;
   long long k, i, c, e;
   for (c = 0; c < n_columns; ++c)
     if (columns[c] < 0 || columns[c] >= width) return 1;
-  for (e = 0; e < out_row && n_samples > 0; ++e) phi[e] = 0.0;
+  for (e = 0; e < out_row && n_samples > 0; ++e) phi[e] = initial ? initial[e] : 0.0;
   for (k = 1; k < n_samples; ++k) {
     const double* p = momentum + k * row;
     const double* p_prev = p - row;
@@ -71,7 +72,7 @@ def _kernel():
     library = ctypes.CDLL(str(build_library(SOURCE, label="observer_regressor")))
     entry = library.observer_filtered_regressor
     entry.restype = ctypes.c_int
-    entry.argtypes = [ctypes.c_longlong] * 4 + [ctypes.c_void_p] * 8
+    entry.argtypes = [ctypes.c_longlong] * 4 + [ctypes.c_void_p] * 9
     return entry
 
 
@@ -84,8 +85,12 @@ def filtered_regressor(
     g: np.ndarray,
     c0: np.ndarray,
     c1: np.ndarray,
+    initial: np.ndarray | None = None,
 ) -> np.ndarray:
     """Φ_O (N, n, m) of the columns ``columns`` of Y_p, Y_u (each (N, n, n_b)).
+
+    Over a record in chunks, each chunk starts one sample early, at the previous chunk's last
+    sample, whose Φ_O row is ``initial``: the chunks then join exactly.
 
     Parameters
     ----------
@@ -96,6 +101,8 @@ def filtered_regressor(
     a, g, c0, c1 : numpy.ndarray
         (n,) the observer's coefficients per axis
         (:class:`workbench.detection.observer.ObserverCoefficients`).
+    initial : numpy.ndarray, optional
+        (n, m) Φ_O of the first sample (default zeros: a record's start).
 
     Returns
     -------
@@ -121,6 +128,10 @@ def filtered_regressor(
     if any(v.shape != (axes,) for v in coefficients):
         raise DimensionError(f"observer coefficients: expected {axes} per axis")
     phi = np.empty((samples, axes, picked.size))
+    if initial is not None:
+        initial = np.ascontiguousarray(initial, dtype=float)
+        if initial.shape != (axes, picked.size):
+            raise DimensionError(f"observer regressor initial row: shape {initial.shape}")
     status = _kernel()(
         samples,
         axes,
@@ -130,6 +141,7 @@ def filtered_regressor(
         yp.ctypes.data,
         yu.ctypes.data,
         *(v.ctypes.data for v in coefficients),
+        None if initial is None else initial.ctypes.data,
         phi.ctypes.data,
     )
     if status != 0:

@@ -17,14 +17,13 @@ Every figure is also written as ``figures/*.png`` and ``*.svg`` and every table 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from filters import DiscreteFilter, frequency_response
-from reports.canvas import new_figure, save_figure
+from reports.canvas import save_figure
+from reports.comparison_figure import comparison_figure
 from reports.figures import bode_figure
 from reports.files import write_table_csv
 from reports.filters_report import add_bode_section, add_gains_section
@@ -32,116 +31,15 @@ from reports.filters_tables import noise_gains_frame
 from reports.html import HtmlDocument, Section, write_html
 from reports.identification_report import add_identification_section
 from reports.provenance import add_provenance
-from reports.series import Band, Panel, Span, panels_figure
+from reports.study_figures import (
+    CollisionSeries,
+    EnvelopeSeries,
+    collision_run_figure,
+    collision_zoom_figure,
+    error_figure,
+)
 
-PLOT_POINTS = 1500
-"""Samples per curve in the time figures (the CSV/Parquet tables keep every sample)."""
-
-
-@dataclass(frozen=True, eq=False)
-class EnvelopeSeries:
-    """One configuration's actual errors and envelopes along the trajectory (Figs. 3 and 4).
-
-    Parameters
-    ----------
-    label : str
-        The configuration's label, e.g. ``"T1_U1_D1"``.
-    error_symbol : str
-        How its detector writes its errors: δτ (direct residual), δr (momentum observer).
-    timepts : numpy.ndarray, shape (N,)
-        The time grid, s.
-    parametric_error : numpy.ndarray, shape (N, n)
-        The actual parametric error δτ^p = φ δχ of (21), N·m.
-    parametric_envelope : numpy.ndarray, shape (N, n)
-        Half width kσ_p of its envelope, N·m.
-    differentiation_error : numpy.ndarray, shape (N, n)
-        The actual differentiation error δτ^d of (21), N·m.
-    differentiation_envelope : numpy.ndarray, shape (N, n)
-        Half width of its worst-case bound, N·m.
-    """
-
-    label: str
-    error_symbol: str
-    timepts: np.ndarray
-    parametric_error: np.ndarray
-    parametric_envelope: np.ndarray
-    differentiation_error: np.ndarray
-    differentiation_envelope: np.ndarray
-
-
-@dataclass(frozen=True, eq=False)
-class CollisionSeries:
-    """The residual of the collision run with its thresholds and the collision windows (Fig. 5).
-
-    Parameters
-    ----------
-    label : str
-        The run's label.
-    timepts : numpy.ndarray, shape (N,)
-        The time grid, s.
-    residual : numpy.ndarray, shape (N, n)
-        The residual r = τ* − τ_m (16), N·m.
-    threshold : numpy.ndarray, shape (N, n)
-        The adaptive threshold (the sum of the envelopes), N·m.
-    static_threshold : numpy.ndarray, shape (n,)
-        The best constant threshold per axis without false alarm, N·m.
-    collisions : sequence of tuple of (int, float, float)
-        (axis 1..n, start s, stop s) of each collision torque.
-    """
-
-    label: str
-    timepts: np.ndarray
-    residual: np.ndarray
-    threshold: np.ndarray
-    static_threshold: np.ndarray
-    collisions: Sequence[tuple[int, float, float]]
-
-
-def _every(timepts: np.ndarray) -> slice:
-    return slice(None, None, max(1, len(timepts) // PLOT_POINTS))
-
-
-def _error_figure(series: EnvelopeSeries, part: str):
-    errors = series.parametric_error if part == "p" else series.differentiation_error
-    widths = series.parametric_envelope if part == "p" else series.differentiation_envelope
-    symbol = f"{series.error_symbol}^{part}"
-    band = "±kσ_p" if part == "p" else f"[{symbol}_min, {symbol}_max]"
-    pick = _every(series.timepts)
-    panels = [
-        Panel(
-            {f"{symbol} (actual)": errors[pick, j]},
-            ylabel=f"axis {j + 1} (N·m)",
-            bands=[Band.symmetric(widths[pick, j], label=band)],
-        )
-        for j in range(errors.shape[1])
-    ]
-    title = f"{series.label}: {symbol} and its envelope"
-    return panels_figure(series.timepts[pick], panels, title=title)
-
-
-def _collision_figure(series: CollisionSeries):
-    pick = _every(series.timepts)
-    panels = []
-    for j in range(series.residual.shape[1]):
-        spans = [
-            Span(start, stop, "collision")
-            for axis, start, stop in series.collisions
-            if axis == j + 1
-        ]
-        panels.append(
-            Panel(
-                {
-                    "|r|": np.abs(series.residual[pick, j]),
-                    "static threshold": np.full(
-                        len(series.timepts[pick]), series.static_threshold[j]
-                    ),
-                },
-                ylabel=f"axis {j + 1} (N·m)",
-                bands=[Band(0.0, series.threshold[pick, j], label="below the adaptive threshold")],
-                spans=spans,
-            )
-        )
-    return panels_figure(series.timepts[pick], panels, title=f"{series.label}: residual (Fig. 5)")
+__all__ = ["CollisionSeries", "EnvelopeSeries", "build_study_report"]
 
 
 def _differentiation_part(document: HtmlDocument, folder: Path, filters, omega_c: float):
@@ -169,7 +67,7 @@ def _uncertainty_part(section: Section, folder: Path, summary, series_list) -> N
     for series in series_list:
         for part in ("p", "d"):
             name = f"errors_{series.label}_{part}"
-            saved = save_figure(_error_figure(series, part), folder, name)
+            saved = save_figure(error_figure(series, part), folder, name)
             section.figure(
                 saved.png,
                 caption=f"{series.label}, {series.error_symbol}^{part} and its envelope "
@@ -186,11 +84,19 @@ def _detection_part(section: Section, folder: Path, collision, coverage, series)
         "alarms."
     )
     if series is not None:
-        saved = save_figure(_collision_figure(series), folder, "residual_collision", svg=True)
+        saved = save_figure(collision_zoom_figure(series), folder, "residual_collision")
         section.figure(
             saved.png,
-            caption="Fig. 5: |residual| against the adaptive and static thresholds, "
-            "collisions shaded (figures/residual_collision.png)",
+            caption="Fig. 5: per axis, |r| around its collision (shaded) against the adaptive "
+            "threshold, the collision amplitude and the static threshold; dots mark the samples "
+            "beyond the threshold during the collision, triangles the spikes above the range "
+            "(figures/residual_collision.png)",
+        )
+        whole = save_figure(collision_run_figure(series), folder, "residual_collision_run")
+        section.figure(
+            whole.png,
+            caption="The whole collision run: the peak |r| of every 1500th of the run against "
+            "the adaptive and the static thresholds (figures/residual_collision_run.png)",
         )
     section.table(collision, caption="Verdicts per collision (tables/collision.csv)")
     section.paragraph(
@@ -201,45 +107,6 @@ def _detection_part(section: Section, folder: Path, collision, coverage, series)
         "is reported as measured."
     )
     section.table(coverage, caption="Coverage of the envelopes (tables/coverage.csv)")
-
-
-COMPARISON_PANELS = (
-    ("threshold_median", "median threshold (N·m)", True),
-    ("min_detectable", "minimum detectable amplitude (N·m)", True),
-    ("delay_ms", "detection delay (ms)", False),
-    ("alarms", "false alarms (free + collision run)", False),
-)
-"""Panels of the comparison figure: column, axis label, logarithmic."""
-
-
-def _own_setting(comparison: pd.DataFrame) -> pd.DataFrame:
-    """The rows at the study's own κ and speed (``sweep`` = ``"none"``)."""
-    if "sweep" in comparison:
-        comparison = comparison[comparison["sweep"] == "none"]
-    return comparison.assign(
-        delay_ms=1e3 * comparison["delay_s"],
-        alarms=comparison["false_alarms_free"] + comparison["false_alarms"],
-    )
-
-
-def _comparison_figure(comparison: pd.DataFrame):
-    figure, axes = new_figure(nrows=2, ncols=2, size=(10.0, 6.5), sharex=True)
-    rows = _own_setting(comparison)
-    for ax, (column, label, log) in zip(axes.ravel(), COMPARISON_PANELS, strict=True):
-        table = rows.pivot(index="axis", columns="detector", values=column)
-        table = table[list(rows["detector"].unique())]  # the comparison's order, not sorted
-        width = 0.8 / max(len(table.columns), 1)
-        for i, detector in enumerate(table.columns):
-            offset = (i - (len(table.columns) - 1) / 2) * width
-            ax.bar(table.index + offset, table[detector], width=width, label=detector)
-        ax.set_ylabel(label)
-        if log:
-            ax.set_yscale("log")
-        ax.grid(True, axis="y", alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("axis")
-    axes[0, 0].legend(fontsize="small", ncols=2)
-    return figure
 
 
 def _comparison_part(section: Section, folder: Path, comparison: pd.DataFrame) -> None:
@@ -254,7 +121,7 @@ def _comparison_part(section: Section, folder: Path, comparison: pd.DataFrame) -
         "detected). Verdicts rank, per axis, only the detectors without false alarms there."
     )
     write_table_csv(comparison, folder, "comparison")
-    saved = save_figure(_comparison_figure(comparison), folder, "comparison")
+    saved = save_figure(comparison_figure(comparison), folder, "comparison")
     section.figure(
         saved.png,
         caption="Threshold, minimum detectable amplitude, detection delay and false alarms per "

@@ -80,6 +80,7 @@ def test_figures_and_tables_are_written(report_dir):
         "errors_T1_U1_D1_p",
         "errors_T1_U1_D1_d",
         "residual_collision",
+        "residual_collision_run",
         "comparison",
         "errors_T1_U1_D1_observer-K30_p",  # the observer's errors, one pair per default gain
         "errors_T1_U1_D1_observer-K100_d",

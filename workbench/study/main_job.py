@@ -71,6 +71,8 @@ def _envelope_series(result: StudyResult) -> list[EnvelopeSeries]:
             parametric_envelope=run.envelopes.parametric[keep],
             differentiation_error=run.analysis.differentiation_error[keep],
             differentiation_envelope=run.envelopes.differentiation[keep],
+            coulomb_envelope=run.envelopes.coulomb[keep],
+            threshold=run.envelopes.threshold()[keep],
         )
         for run in result.runs
         if run.differentiation == chosen and _plotted(run, result.config)
@@ -89,15 +91,15 @@ def _collision_series(result: StudyResult) -> CollisionSeries:
         )
         for i, row in enumerate(result.scenario_collision.itertuples())
     ]
+    rows = result.scenario_collision.sort_values("axis")
     return CollisionSeries(
         label=run.label,
         timepts=run.analysis.timepts[keep],
         residual=run.analysis.residual[keep],
         threshold=run.envelopes.threshold()[keep],
-        static_threshold=result.scenario_collision.sort_values("axis")[
-            "static_min_detectable"
-        ].to_numpy(),
+        static_threshold=rows["static_min_detectable"].to_numpy(),
         collisions=windows,
+        amplitudes=rows["amplitude"].to_numpy(dtype=float),
     )
 
 

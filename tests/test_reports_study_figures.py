@@ -1,0 +1,148 @@
+"""The study report's time figures (:mod:`reports.study_figures`) and its head-to-head figure
+(:mod:`reports.comparison_figure`), on synthetic signals whose answers are known by
+construction."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from reports.comparison_figure import comparison_figure
+from reports.study_figures import (
+    HEADROOM,
+    CollisionSeries,
+    EnvelopeSeries,
+    collision_run_figure,
+    collision_zoom_figure,
+    error_figure,
+    minmax_decimate,
+)
+
+TS = 1e-3
+
+
+def test_minmax_decimation_keeps_every_spike():
+    """Reference: the construction — single-sample spikes of ±5 on noise of ±0.1 among 20 000
+    samples survive the reduction to 1500 buckets exactly (their values, at their times)."""
+    rng = np.random.default_rng(3)
+    timepts = np.arange(20_000) * TS
+    values = rng.uniform(-0.1, 0.1, timepts.size)
+    spikes = [1234, 9876, 15_001]
+    values[spikes] = [5.0, -5.0, 4.5]
+    t, kept = minmax_decimate(timepts, values)
+    assert len(kept) <= 3000 and np.all(np.diff(t) > 0)
+    for index in spikes:
+        assert timepts[index] in t and values[index] in kept
+
+
+def _collision_series(n: int = 2) -> CollisionSeries:
+    """|r| of 0.1 N·m with a 30 N·m spike outside the range and, on axis 1, 1.2 N·m during
+    its collision against a 1 N·m threshold: 100 samples beyond it, by construction."""
+    timepts = np.arange(4000) * TS
+    residual = np.full((timepts.size, n), 0.1)
+    threshold = np.full((timepts.size, n), 1.0)
+    collisions = [(j + 1, 1.0 + j, 1.3 + j) for j in range(n)]
+    residual[(timepts >= 1.0) & (timepts < 1.1), 0] = 1.2
+    residual[1050, 0] = 30.0  # a spike inside the window: clipped and marked
+    return CollisionSeries(
+        label="T1-collision_U1_D1",
+        timepts=timepts,
+        residual=residual,
+        threshold=threshold,
+        static_threshold=np.array([12.0, 0.9, *[2.0] * (n - 2)]),
+        collisions=collisions,
+        amplitudes=np.full(n, 0.8),
+    )
+
+
+def test_fig5_zooms_each_axis_on_its_collision_with_one_legend():
+    series = _collision_series()
+    figure = collision_zoom_figure(series)
+    first, second = figure.axes[:2]
+    # ± half the collision (0.15 s) around [1.0, 1.3] s, to the millisecond
+    np.testing.assert_allclose(first.get_xlim(), (0.85, 1.45), atol=1e-9)
+    np.testing.assert_allclose(second.get_xlim(), (1.85, 2.45), atol=1e-9)
+    bottom, top = first.get_ylim()
+    # the range holds the threshold (1), the amplitude (0.8) and |r| during the collision
+    # (1.2 on the 95th percentile): HEADROOM × 1.2, not the 30 N·m spike
+    assert bottom == 0.0
+    np.testing.assert_allclose(top, HEADROOM * 1.2, rtol=1e-12)
+    lines = {line.get_label(): line for line in first.get_lines()}
+    crossed = lines["|r| beyond the threshold"].get_xdata()
+    assert len(crossed) == 100  # samples 1000–1099, |r| = 1.2 (and 30) > 1
+    clipped = lines["clipped above the range"]
+    np.testing.assert_allclose(clipped.get_xdata(), [1.05], atol=1e-12)
+    np.testing.assert_allclose(clipped.get_ydata(), [top])
+    assert "not crossed" in second.get_title() and "100 samples beyond" in first.get_title()
+    assert len(figure.legends) == 1 and all(ax.get_legend() is None for ax in figure.axes)
+    # axis 1's static threshold (12 N·m) is above the range: written, not drawn
+    assert any("static threshold 12 N·m" in text.get_text() for text in first.texts)
+    assert "static threshold" in {line.get_label() for line in second.get_lines()}
+
+
+def test_fig5_of_seven_axes_has_seven_panels():
+    figure = collision_zoom_figure(_collision_series(n=3))
+    assert len([ax for ax in figure.axes if ax.get_visible()]) == 3
+    series = _collision_series(n=2)
+    seven = CollisionSeries(
+        label="panda",
+        timepts=series.timepts,
+        residual=np.tile(series.residual[:, :1], (1, 7)),
+        threshold=np.ones((series.timepts.size, 7)),
+        static_threshold=np.full(7, 2.0),
+        collisions=[(j + 1, 0.2 + 0.5 * j, 0.5 + 0.5 * j) for j in range(7)],
+        amplitudes=np.full(7, 1.0),
+    )
+    figure = collision_zoom_figure(seven)
+    visible = [ax for ax in figure.axes if ax.get_visible()]
+    assert [ax.get_title().split(":")[0] for ax in visible] == [f"axis {j}" for j in range(1, 8)]
+    whole = collision_run_figure(seven)
+    assert len(whole.axes) == 7 and len(whole.legends) == 1
+
+
+def test_error_figures_draw_the_coulomb_envelope_and_the_total_threshold():
+    """Reference: the construction — a ±0.5 band, a Coulomb envelope of 4 N·m and a 6 N·m
+    spike; the y-range follows the error, and the Coulomb band and threshold are drawn."""
+    timepts = np.arange(2000) * TS
+    error = np.zeros((timepts.size, 1))
+    error[700, 0] = 6.0
+    ones = np.ones((timepts.size, 1))
+    series = EnvelopeSeries(
+        label="T1_U1_D1",
+        error_symbol="δτ",
+        timepts=timepts,
+        parametric_error=error,
+        parametric_envelope=0.5 * ones,
+        differentiation_error=error,
+        differentiation_envelope=0.5 * ones,
+        coulomb_envelope=4.0 * ones,
+        threshold=5.0 * ones,
+    )
+    figure = error_figure(series, "d")
+    (ax,) = figure.axes
+    labels = [c.get_label() for c in ax.collections] + [line.get_label() for line in ax.lines]
+    assert "+ Coulomb envelope" in labels and "total threshold" in labels
+    np.testing.assert_allclose(ax.get_ylim(), (-HEADROOM * 6.0, HEADROOM * 6.0))
+    assert len(figure.legends) == 1
+
+
+def test_comparison_figure_marks_the_amplitude_and_the_missed_collisions():
+    rows = []
+    for detector, delay in (("direct-D1", 0.004), ("observer-K10", np.nan)):
+        for axis in (1, 2):
+            rows.append(
+                {
+                    "detector": detector, "axis": axis, "amplitude": 1.0, "sweep": "none",
+                    "threshold_median": 0.5 * axis, "min_detectable": 0.6 * axis,
+                    "delay_s": delay, "false_alarms_free": 0, "false_alarms": axis - 1,
+                }
+            )  # fmt: skip
+    figure = comparison_figure(pd.DataFrame(rows))
+    threshold, minimum, delay, _ = figure.axes
+    assert sum(t.get_text() == "not detected" for t in delay.texts) == 2  # K10 on both axes
+    for ax in (threshold, minimum):
+        marks = [c for c in ax.collections if c.get_label() == "collision amplitude"]
+        assert marks and np.allclose(marks[0].get_segments()[0][:, 1], 1.0)
+    figure.canvas.draw()
+    labels = [t.get_text() for t in minimum.get_yticklabels() if t.get_text()]
+    assert labels and all("10^" not in text and "$" not in text for text in labels), labels

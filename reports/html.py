@@ -27,7 +27,7 @@ import pandas as pd
 
 from filters.errors import ConfigError
 from reports.files import write_text_atomic
-from reports.tables import format_number, table_html
+from reports.tables import format_number, split_for_page, table_html
 
 _STYLE = """
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; max-width: 72rem;
@@ -38,16 +38,24 @@ table { border-collapse: collapse; margin: 1rem 0; font-size: .92rem; }
 caption { caption-side: top; text-align: left; font-weight: 600; padding-bottom: .3rem; }
 th, td { border: 1px solid #ccc; padding: .25rem .6rem; }
 th { background: #f0f0f0; }
+td { white-space: nowrap; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; font-family: ui-monospace,
          "DejaVu Sans Mono", monospace; white-space: nowrap; }
 .table-wrap { max-width: 100%; overflow-x: auto; }
 .table-wrap tr > :first-child { position: sticky; left: 0; background: #fff; z-index: 1; }
 .table-wrap thead tr > :first-child, .table-wrap tbody th { background: #f0f0f0; }
-th.group { text-align: center; }
+td { white-space: nowrap; }
+table.compact { font-size: .82rem; }
+table.compact th, table.compact td { padding: .12rem .3rem; }
+nav ul { display: flex; flex-wrap: wrap; gap: .2rem 1.2rem; list-style: none; padding: 0; }
+th.group { text-align: center; white-space: nowrap; }
 p.note { background: #fff4d6; border-left: 4px solid #e0a800; padding: .4rem .6rem; }
 figure { margin: 1.2rem 0; }
 figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
 figcaption { font-size: .92rem; color: #333; margin-top: .3rem; }
+dl.groups dt { font-weight: 600; margin-top: .6rem; }
+dl.groups dd { margin-left: 1.2rem; }
+dl.groups ul { margin: .2rem 0; padding-left: 1.1rem; }
 pre { background: #f6f6f6; border: 1px solid #ddd; padding: .6rem; overflow-x: auto; }
 """
 
@@ -137,6 +145,28 @@ class Section:
         self._blocks.append(f"<ul>{entries}</ul>")
         return self
 
+    def grouped_items(self, groups: Sequence[tuple[str, Sequence[str]]]) -> Section:
+        """Append named groups of bulleted items (e.g. findings per axis and per detector).
+
+        Parameters
+        ----------
+        groups : sequence of (str, sequence of str)
+            Each group's name and its items, escaped.
+
+        Returns
+        -------
+        Section
+            ``self``, for chaining.
+        """
+        entries = "".join(
+            f"<dt>{html.escape(name)}</dt><dd><ul>"
+            + "".join(f"<li>{html.escape(text)}</li>" for text in texts)
+            + "</ul></dd>"
+            for name, texts in groups
+        )
+        self._blocks.append(f'<dl class="groups">{entries}</dl>')
+        return self
+
     def preformatted(self, text: str) -> Section:
         """Append text kept as written (a configuration file, a log).
 
@@ -160,8 +190,14 @@ class Section:
         caption: str | None = None,
         formatter: Callable[[object], str] = format_number,
         index: bool | None = None,
+        per: str | None = None,
+        compact: bool = False,
     ) -> Section:
-        """Append a table of ``frame`` (see :func:`~reports.tables.table_html`).
+        """Append a table of ``frame`` (see :func:`~reports.tables.table_html`), split to fit.
+
+        A table wider than the page is split by columns, its identifying columns first and
+        repeated in every part (:func:`~reports.tables.split_for_page`); with ``per``, it is
+        first split by rows, one table per value of that column.
 
         Parameters
         ----------
@@ -173,13 +209,38 @@ class Section:
             Formats each cell; :func:`~reports.tables.format_number` by default.
         index : bool, optional
             Whether to write the index; by default when it is named.
+        per : str, optional
+            A column (``"detector"``): one table per value, without that column.
+        compact : bool, optional
+            Smaller type and padding (a table that should fit one screen).
 
         Returns
         -------
         Section
             ``self``, for chaining.
         """
-        self._blocks.append(table_html(frame, caption=caption, formatter=formatter, index=index))
+        groups = [(None, frame)]
+        if per is not None and per in frame.columns:
+            groups = [
+                (value, rows.drop(columns=per)) for value, rows in frame.groupby(per, sort=False)
+            ]
+        for value, rows in groups:
+            parts = split_for_page(rows, formatter=formatter, compact=compact)
+            for i, part in enumerate(parts, start=1):
+                title = caption or ""
+                if value is not None:
+                    title = f"{title} — {per} {value}" if title else f"{per} {value}"
+                if len(parts) > 1:
+                    title += f" (part {i} of {len(parts)})"
+                self._blocks.append(
+                    table_html(
+                        part,
+                        caption=title or None,
+                        formatter=formatter,
+                        index=index,
+                        compact=compact,
+                    )
+                )
         return self
 
     def figure(self, image: bytes, *, caption: str, alt: str | None = None) -> Section:

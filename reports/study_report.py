@@ -10,19 +10,21 @@ It renders tables and arrays it is given — it knows nothing of how they were c
   (Fig. 5), the verdicts, the adaptive-versus-static comparison, the Monte Carlo coverage;
 - the configuration, the seed and the versions that produced it.
 
-Every figure is also written as ``figures/*.png`` and ``*.svg`` and every table as
-``tables/*.csv``.
+Every figure is also written as ``figures/*.png`` (and ``*.svg`` for Figs. 1 and 5 and the
+comparison: the time series' SVGs would be about 1 MB each). The study's own tables are written
+once, by the study, into ``tables/`` (CSV at full precision); the report writes only the tables
+it computes itself (Table I's noise gains, the estimate).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import pandas as pd
 
 from filters import DiscreteFilter, frequency_response
-from reports.canvas import save_figure
+from reports.canvas import SavedFigure, save_figure
 from reports.comparison_figure import comparison_figure
 from reports.figures import bode_figure
 from reports.files import write_table_csv
@@ -41,17 +43,43 @@ from reports.study_figures import (
 
 __all__ = ["CollisionSeries", "EnvelopeSeries", "build_study_report"]
 
+Progress = Callable[[str, int, int], None]
 
-def _differentiation_part(document: HtmlDocument, folder: Path, filters, omega_c: float):
+PAPER_REFERENCE = (
+    'N. Briquet-Kerestedjian, M. Makarov, M. Grossard and P. Rodriguez-Ayerbe, "Quantifying '
+    'the Uncertainties-Induced Errors in Robot Impact Detection Methods", IECON 2016, 42nd '
+    "Annual Conference of the IEEE Industrial Electronics Society, Florence, 2016"
+)
+"""The paper whose equations (1)…(25) the report cites."""
+
+
+class _Saver:
+    """Saves the report's figures into ``folder`` and reports each one to ``progress``."""
+
+    def __init__(self, folder: Path, progress: Progress | None, total: int):
+        self.folder, self.progress, self.total, self.done = folder, progress, total, 0
+
+    def __call__(self, figure, name: str, *, svg: bool = True) -> SavedFigure:
+        saved = save_figure(figure, self.folder, name, svg=svg)
+        self.tick(f"report: figure {name}")
+        return saved
+
+    def tick(self, stage: str) -> None:
+        self.done += 1
+        if self.progress is not None:
+            self.progress(stage, self.done, self.total)
+
+
+def _differentiation_part(document: HtmlDocument, save: _Saver, filters, omega_c: float):
     responses = [frequency_response(filt) for filt in filters]
-    bode = save_figure(bode_figure(responses, omega_c=omega_c), folder, "bode")
+    bode = save(bode_figure(responses, omega_c=omega_c), "bode")
     add_bode_section(document, bode.png, filters, omega_c=omega_c)
     gains = noise_gains_frame(filters)
-    write_table_csv(gains, folder, "noise_gains")
+    write_table_csv(gains, save.folder, "noise_gains")
     add_gains_section(document, gains)
 
 
-def _uncertainty_part(section: Section, folder: Path, summary, series_list) -> None:
+def _uncertainty_part(section: Section, save: _Saver, summary, series_list) -> None:
     section.paragraph(
         "For each configuration [T, U, D] and axis: the actual parametric error δτ^p = φ δχ and "
         "differentiation error δτ^d of (21) (in simulation the truth is known) against the "
@@ -63,11 +91,13 @@ def _uncertainty_part(section: Section, folder: Path, summary, series_list) -> N
         "its eps_max is its discretization error, which also holds the plant's Coulomb friction "
         "jumping within a step at velocity reversals, so it is not the ε of (20)–(21)."
     )
-    section.table(summary, caption="Summary per configuration and axis (tables/summary.csv)")
+    section.table(
+        summary, caption="Summary per configuration and axis (tables/summary.csv)", per="detector"
+    )
     for series in series_list:
         for part in ("p", "d"):
             name = f"errors_{series.label}_{part}"
-            saved = save_figure(error_figure(series, part), folder, name)
+            saved = save(error_figure(series, part), name, svg=False)
             section.figure(
                 saved.png,
                 caption=f"{series.label}, {series.error_symbol}^{part} and its envelope "
@@ -75,7 +105,7 @@ def _uncertainty_part(section: Section, folder: Path, summary, series_list) -> N
             )
 
 
-def _detection_part(section: Section, folder: Path, collision, coverage, series) -> None:
+def _detection_part(section: Section, save: _Saver, collision, coverage, series) -> None:
     section.paragraph(
         "The collision scenario: an external torque on each axis in turn. The adaptive threshold "
         "is the sum of the envelopes; the static one is the best constant per axis without false "
@@ -84,7 +114,7 @@ def _detection_part(section: Section, folder: Path, collision, coverage, series)
         "alarms."
     )
     if series is not None:
-        saved = save_figure(collision_zoom_figure(series), folder, "residual_collision")
+        saved = save(collision_zoom_figure(series), "residual_collision")
         section.figure(
             saved.png,
             caption="Fig. 5: per axis, |r| around its collision (shaded) against the adaptive "
@@ -92,13 +122,15 @@ def _detection_part(section: Section, folder: Path, collision, coverage, series)
             "beyond the threshold during the collision, triangles the spikes above the range "
             "(figures/residual_collision.png)",
         )
-        whole = save_figure(collision_run_figure(series), folder, "residual_collision_run")
+        whole = save(collision_run_figure(series), "residual_collision_run", svg=False)
         section.figure(
             whole.png,
             caption="The whole collision run: the peak |r| of every 1500th of the run against "
             "the adaptive and the static thresholds (figures/residual_collision_run.png)",
         )
-    section.table(collision, caption="Verdicts per collision (tables/collision.csv)")
+    section.table(
+        collision, caption="Verdicts per collision (tables/collision.csv)", per="detector"
+    )
     section.paragraph(
         "Monte Carlo coverage: with χ* and Σ fixed, the truth is drawn as χ = χ* − δχ, "
         "δχ ~ N(0, Σ); the fraction of samples where δτ^p leaves ±kσ_p is shown beside the "
@@ -106,10 +138,12 @@ def _detection_part(section: Section, folder: Path, collision, coverage, series)
         "states; the differentiation bound's rate is that of the run. A bound that does not hold "
         "is reported as measured."
     )
-    section.table(coverage, caption="Coverage of the envelopes (tables/coverage.csv)")
+    section.table(
+        coverage, caption="Coverage of the envelopes (tables/coverage.csv)", per="detector"
+    )
 
 
-def _comparison_part(section: Section, folder: Path, comparison: pd.DataFrame) -> None:
+def _comparison_part(section: Section, save: _Saver, comparison: pd.DataFrame) -> None:
     section.paragraph(
         "The same co-simulated data and χ* through the direct residual (16) with each "
         "differentiation filter and through the generalized-momentum observer (De Luca et al. "
@@ -120,14 +154,15 @@ def _comparison_part(section: Section, folder: Path, comparison: pd.DataFrame) -
         "shows the study's own κ and speed, sweep = none; a missing delay bar is a collision not "
         "detected). Verdicts rank, per axis, only the detectors without false alarms there."
     )
-    write_table_csv(comparison, folder, "comparison")
-    saved = save_figure(comparison_figure(comparison), folder, "comparison")
+    saved = save(comparison_figure(comparison), "comparison")
     section.figure(
         saved.png,
         caption="Threshold, minimum detectable amplitude, detection delay and false alarms per "
         "axis and detector (figures/comparison.png)",
     )
-    section.table(comparison, caption="Detectors head to head (tables/comparison.csv)")
+    section.table(
+        comparison, caption="Detectors head to head (tables/comparison.csv)", per="detector"
+    )
 
 
 def build_study_report(
@@ -136,7 +171,7 @@ def build_study_report(
     summary: pd.DataFrame,
     collision: pd.DataFrame,
     coverage: pd.DataFrame,
-    findings: Sequence[str],
+    findings: Sequence[tuple[str, Sequence[str]]],
     envelope_series: Sequence[EnvelopeSeries],
     collision_series: CollisionSeries | None,
     filters: Sequence[DiscreteFilter],
@@ -151,10 +186,14 @@ def build_study_report(
     verdict_context: str = "",
     verdict_note: str | None = None,
     verdict_legend: str = "",
+    progress: Progress | None = None,
+    files: Mapping[str, Path] | None = None,
+    effective_config: str | None = None,
 ) -> Path:
-    """Write the study report ``out_dir/report.html`` with its figures and tables.
+    """Write the study report ``out_dir/report.html`` with its figures.
 
-    The verdict table, when given, opens the report: the answer before the analysis.
+    The verdict table, when given, opens the report: the answer before the analysis. The
+    study's tables shown are not written here (the study writes them to ``tables/``).
 
     Parameters
     ----------
@@ -166,8 +205,8 @@ def build_study_report(
         Verdicts per collision (``tables/collision.csv``).
     coverage : pandas.DataFrame
         Monte Carlo coverage of the envelopes (``tables/coverage.csv``).
-    findings : sequence of str
-        One sentence per finding, listed first.
+    findings : sequence of (str, sequence of str)
+        The findings per group (axis, detector, the whole study), after the verdicts.
     envelope_series : sequence of EnvelopeSeries
         The configurations whose errors are drawn (Figs. 3 and 4).
     collision_series : CollisionSeries or None
@@ -196,6 +235,12 @@ def build_study_report(
         A warning shown beside the verdicts.
     verdict_legend : str
         The verdict table's headings spelled out.
+    progress : callable, optional
+        ``progress(stage, done, total)`` after each figure and the page.
+    files : mapping, optional
+        The input files (robot file, plant FMU …) listed with their SHA-256.
+    effective_config : str, optional
+        The configuration as run, every key (defaults merged in).
 
     Returns
     -------
@@ -203,38 +248,38 @@ def build_study_report(
         ``out_dir/report.html``.
     """
     folder = Path(out_dir)
-    for name, frame in (
-        ("summary", summary),
-        ("collision", collision),
-        ("coverage", coverage),
-        ("findings", pd.DataFrame({"finding": list(findings)})),
-    ):
-        write_table_csv(frame, folder, name)
+    figures = 1 + 2 * len(envelope_series) + 2 * (collision_series is not None)
+    save = _Saver(folder, progress, figures + (comparison is not None) + 1)
     document = HtmlDocument(
         "Uncertainty-induced errors of collision detection: study report",
         lead="Residual r = τ* − τ_m of the inverse dynamic model (16), its parametric and "
         "differentiation errors (21) bounded along the trajectory, and the collisions it can "
-        "detect without false alarms.",
+        f"detect without false alarms. Equation and figure numbers are those of {PAPER_REFERENCE}.",
     )
     if verdicts is not None:
         part = document.section("Verdicts")
         if verdict_note:
             part.paragraph(verdict_note, note=True)
-        part.table(verdicts, caption="Per axis, each detector on the collision scenario")
+        part.table(
+            verdicts, caption="Per axis, each detector on the collision scenario", compact=True
+        )
         part.paragraph(verdict_context).paragraph(verdict_legend)
-    document.section("Findings").items(list(findings))
-    _differentiation_part(document, folder, list(filters), omega_c)
+    document.section("Findings").grouped_items(findings)
+    _differentiation_part(document, save, list(filters), omega_c)
     if estimate is not None:
         add_identification_section(document, folder, estimate, {"parameters": len(estimate)})
     _uncertainty_part(
-        document.section("Uncertainty-induced errors"), folder, summary, envelope_series
+        document.section("Uncertainty-induced errors"), save, summary, envelope_series
     )
-    _detection_part(document.section("Detection"), folder, collision, coverage, collision_series)
+    _detection_part(document.section("Detection"), save, collision, coverage, collision_series)
     if comparison is not None:
         _comparison_part(
-            document.section("Direct residual versus momentum observer"), folder, comparison
+            document.section("Direct residual versus momentum observer"), save, comparison
         )
     add_provenance(
-        document, config_text=config_text, seed=seed, settings=settings, versions=versions
-    )
-    return write_html(document, folder / "report.html")
+        document, config_text=config_text, seed=seed, settings=settings, versions=versions,
+        files=files, effective_config=effective_config,
+    )  # fmt: skip
+    page = write_html(document, folder / "report.html")
+    save.tick("report: report.html")
+    return page

@@ -85,28 +85,83 @@ def test_figures_and_tables_are_written(report_dir):
         "errors_T1_U1_D1_observer-K30_p",  # the observer's errors, one pair per default gain
         "errors_T1_U1_D1_observer-K100_d",
     ):
-        assert f"{stem}.png" in figures and f"{stem}.svg" in figures
+        assert f"{stem}.png" in figures, stem
+    # SVG for the figures a paper takes (Fig. 1, Fig. 5, the comparison), not the long series
+    assert sorted(name for name in figures if name.endswith(".svg")) == [
+        "bode.svg",
+        "comparison.svg",
+        "residual_collision.svg",
+    ]
     for path in (report_dir / "figures").glob("*.png"):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     collision = pd.read_csv(report_dir / "tables" / "collision.csv")
     for _, rows in collision.groupby("detector"):  # direct-D1 and each observer gain
         assert list(rows["axis"]) == [1, 2, 3, 4, 5, 6]
     assert collision["detector"].nunique() >= 2
-    assert (report_dir / "summary.csv").exists() and (report_dir / "signals").is_dir()
+    assert (report_dir / "signals").is_dir()
 
 
-def test_report_tables_equal_the_study_outputs(report_dir):
-    """The tables under tables/ are the study's own numbers (CSV at full precision: exact)."""
-    summary = pd.read_csv(report_dir / "summary.csv")
-    tables = report_dir / "tables"
-    pd.testing.assert_frame_equal(pd.read_csv(tables / "summary.csv"), summary, check_dtype=False)
-    collision = pd.read_csv(report_dir / "collision.csv")
-    pd.testing.assert_frame_equal(
-        pd.read_csv(tables / "collision.csv"), collision, check_dtype=False
-    )
+def test_each_table_is_written_once(report_dir):
+    """The study's tables are in tables/ only (one CSV each, at full precision), and the report
+    shows their numbers."""
+    assert not list(report_dir.glob("*.csv"))  # no second copy beside tables/
+    names = sorted(p.name for p in (report_dir / "tables").iterdir())
+    for name in ("summary", "collision", "coverage", "comparison", "findings", "noise_gains"):
+        assert names.count(f"{name}.csv") == 1, names
+    collision = pd.read_csv(report_dir / "tables" / "collision.csv")
     html = (report_dir / "report.html").read_text()
     for value in collision["min_detectable"]:
         assert format_number(value) in html  # the verdicts table shows the computed values
+    findings = pd.read_csv(report_dir / "tables" / "findings.csv")
+    assert list(findings.columns) == ["group", "finding"]
+    assert {"axis 1", "the whole study"} <= set(findings["group"])
+
+
+def test_signals_are_compact_and_files_readable_by_all(report_dir):
+    """Default signals: the records and the collision run only, torques in float32 and
+    positions in float64 (exact multiples of κ), zstd-compressed; every file mode 0644."""
+    import pyarrow.parquet as pq
+
+    names = sorted(p.name for p in (report_dir / "signals").iterdir())
+    assert names == [
+        "record_T1.parquet",
+        "record_T1_collision.parquet",
+        "residual_T1-collision_U1_D1.parquet",
+    ], names
+    record = pq.read_table(report_dir / "signals" / "record_T1.parquet").schema
+    assert str(record.field("tau_m1").type) == "float" and str(record.field("q_meas1").type) == (
+        "double"
+    )
+    metadata = pq.read_metadata(report_dir / "signals" / "record_T1.parquet")
+    assert metadata.row_group(0).column(1).compression == "ZSTD"
+    modes = {p.relative_to(report_dir): p.stat().st_mode & 0o777 for p in report_dir.rglob("*")}
+    assert {m for p, m in modes.items() if (report_dir / p).is_file()} == {0o644}, modes
+
+
+def test_provenance_names_date_commit_inputs_and_the_configuration_as_run(report_dir):
+    """The provenance block: date, version, commit, the SHA-256 of the robot file and of the
+    plant FMU (reference: hashlib over the files themselves), and the configuration as run,
+    which reads back to the configuration the study used."""
+    import hashlib
+    import html as markup
+
+    from identification.catalog import catalog_path
+
+    page = (report_dir / "report.html").read_text(encoding="utf-8")
+    provenance = markup.unescape(page[page.index('id="provenance"') :])
+    assert re.search(r"date \(UTC\)</th>|<td>date \(UTC\)</td>", provenance)
+    assert re.search(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\+00:00", provenance)
+    commit = r"<td>git commit</td><td>(?:[0-9a-f]{40}(?: \+ changes)?|not a git checkout)</td>"
+    assert re.search(commit, provenance)
+    robot = hashlib.sha256(catalog_path("tx40").read_bytes()).hexdigest()
+    cell = r'<td(?: class="num")?>'
+    assert re.search(f"<td>robot file</td><td>tx40.toml</td>{cell}{robot}</td>", provenance)
+    fmu = re.search(f"<td>plant FMU</td><td>([^<]+)</td>{cell}([0-9a-f]{{64}})</td>", provenance)
+    assert fmu, "the plant FMU's hash is listed"
+    ran = provenance.split("Configuration, as run")[1].split("<pre>")[1].split("</pre>")[0]
+    config = StudyConfig.from_text(ran, source="as run")
+    assert config.duration == 4.0 and config.trajectories == ("T1",)
+    assert config.monte_carlo_draws == 5 and config.collision.spacing == 0.55
 
 
 CHROMIUM_FLAGS = [
@@ -133,6 +188,12 @@ window.addEventListener("load", () => {
     first_table_overflow: verdicts.scrollWidth - verdicts.parentElement.clientWidth,
     wraps_beyond_page: wraps.filter(
       w => w.getBoundingClientRect().right > window.innerWidth + 1).length,
+    tables_wider_than_page: wraps.filter(w => w.scrollWidth > w.clientWidth + 1).map(
+      w => (w.querySelector("caption") || {}).textContent),
+    tables: wraps.length,
+    first_heading: document.querySelector("h2").textContent,
+    verdicts_bottom: Math.max(...[...document.querySelector("section").querySelectorAll(
+      "table")].map(t => t.getBoundingClientRect().bottom)),
   }));
 });
 </script>"""
@@ -164,9 +225,13 @@ def test_report_renders_in_a_headless_browser(report_dir, tmp_path):
     width, height = layout["viewport"]
     assert "collision scenario" in layout["first_table_caption"]  # the verdicts come first
     assert layout["first_table_bottom"] <= height, layout  # ... within the first screen
+    assert layout["verdicts_bottom"] <= height, layout  # every part of it
     assert layout["first_table_overflow"] <= 0, layout  # ... and not wider than the page
     assert layout["page_width"] <= width, layout  # no table pushes the page sideways
     assert layout["wraps_beyond_page"] == 0, layout
+    # no table scrolls sideways inside its frame either: each fits the page's width
+    assert layout["tables"] >= 5 and layout["tables_wider_than_page"] == [], layout
+    assert layout["first_heading"] == "Verdicts", layout
 
 
 def test_run_prints_the_verdict_table_of_the_report(tmp_path, capsys):
@@ -181,8 +246,10 @@ def test_run_prints_the_verdict_table_of_the_report(tmp_path, capsys):
     html = (tmp_path / "out" / "report.html").read_text()
     assert html.index(">Verdicts</h2>") < html.index(">Findings</h2>")
     assert context.replace("·", "&middot;") in html or context in html
-    collision = pd.read_csv(tmp_path / "out" / "collision.csv")
-    rows = [line.split() for line in out.splitlines() if re.match(r"^[1-6] ", line)]
+    collision = pd.read_csv(tmp_path / "out" / "tables" / "collision.csv")
+    table = out[out.index(context) :]  # the verdict table ends the output, after the findings
+    assert out.index("Findings") < out.index(context)
+    rows = [line.split() for line in table.splitlines() if re.match(r"^[1-6] ", line)][:6]
     assert [int(row[0]) for row in rows] == [1, 2, 3, 4, 5, 6]
     for detector in collision["detector"].unique():
         assert detector in out and f">{detector}</th>" in html

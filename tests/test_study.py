@@ -143,7 +143,7 @@ def test_the_same_config_gives_the_same_numbers(small_config, small_study):
 
 
 def test_results_are_written_and_read_back(tmp_path, small_study):
-    out = small_study.save(tmp_path / "out")
+    out = small_study.save(tmp_path / "out", signals="all")  # every run's, not only the default
     summary = pd.read_csv(out / "summary.csv")
     pd.testing.assert_frame_equal(summary, small_study.summary, check_dtype=False)
     assert (out / "collision.csv").exists() and (out / "coverage.csv").exists()

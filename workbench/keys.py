@@ -263,6 +263,34 @@ def commented_table(record: type, path: str) -> str:
     return "\n".join(lines) + "".join(tables)
 
 
+def values_table(config: Any, path: str) -> str:
+    """The TOML text of a record's values, its sub-tables after (the effective configuration).
+
+    Keys whose value is None (absent) are left out; what :func:`commented_table` prints as the
+    defaults, this prints as the run used them.
+
+    Parameters
+    ----------
+    config : dataclass instance
+        The record (declared with :func:`setting` and :func:`table`).
+    path : str
+        The table's dotted path (``"study"``).
+
+    Returns
+    -------
+    str
+        The TOML, without a final newline.
+    """
+    lines, tables = [f"[{path}]"], []
+    for item in fields(config):
+        value = getattr(config, item.name)
+        if _KEY in item.metadata and value is not None:
+            lines.append(f"{item.name} = {_toml_value(value)}")
+        elif _TABLE in item.metadata:
+            tables.append("\n\n" + values_table(value, f"{path}.{item.name}"))
+    return "\n".join(lines) + "".join(tables)
+
+
 def _describe(kind) -> str:
     kinds = kind if isinstance(kind, tuple) else (kind,)
     names = {

@@ -1,53 +1,129 @@
-"""A text progress bar for the command line (library code only calls progress callbacks)."""
+"""Progress on the command line (library code only calls ``progress(stage, done, total)``).
+
+On a terminal, a live line drawn by `rich <https://github.com/Textualize/rich>`_: a spinner,
+the stage, a bar, done/total and the elapsed time. rich redraws it from its own thread ten
+times a second, so a stage that calls back seldom (a co-simulation, the report's figures) still
+shows a turning spinner and a running clock: no stage looks hung. On a stream that is not a
+terminal (a log file, CI), one plain line per stage with the elapsed time, no control codes.
+With ``quiet``, nothing. rich is imported only when a live line is drawn, so ``workbench
+--help`` does not pay for it.
+"""
 
 from __future__ import annotations
 
 import sys
 import time
+from contextlib import contextmanager
 from typing import TextIO
+
+REFRESH_PER_SECOND = 10
+"""Redraws of the live line per second (its spinner and clock move between callbacks)."""
 
 
 class ProgressBar:
-    """Draw ``[#####.....] done/total stage`` on a terminal stream, in place.
+    """Show ``progress(stage, done, total)`` callbacks on a stream.
 
-    Call it as ``bar(stage, done, total)``; :meth:`close` ends the line. With ``quiet`` it draws
-    nothing. On a stream that is not a terminal it prints one line per stage change instead.
+    Live on a terminal, one line per stage elsewhere, nothing when ``quiet``.
+
+    Call it as ``bar(stage, done, total)``; :meth:`close` (or leaving a ``with`` block) ends
+    the live line.
 
     Parameters
     ----------
     quiet : bool
-        Draw nothing.
+        Show nothing.
     stream : file, optional
         Default ``sys.stderr``.
-    width : int
-        Characters of the bar.
     """
 
-    def __init__(self, *, quiet: bool = False, stream: TextIO | None = None, width: int = 30):
+    def __init__(self, *, quiet: bool = False, stream: TextIO | None = None):
         self.quiet = quiet
         self.stream = stream or sys.stderr
-        self.width = width
         self.started = time.perf_counter()
-        self._last_stage = None
-        self._drawn = False
+        self._last_stage: str | None = None
+        self._live = None
+        self._task = None
+        if not quiet and _is_terminal(self.stream):
+            self._start_live()  # from the start: the first stage may take seconds
+
+    def __enter__(self) -> ProgressBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     def __call__(self, stage: str, done: int, total: int) -> None:
         if self.quiet:
             return
-        elapsed = time.perf_counter() - self.started
-        if not self.stream.isatty():
+        if not _is_terminal(self.stream):
             if stage != self._last_stage:
+                elapsed = time.perf_counter() - self.started
                 print(f"{stage} ({elapsed:.1f} s)", file=self.stream, flush=True)
                 self._last_stage = stage
             return
-        filled = round(self.width * done / max(total, 1))
-        bar = "#" * filled + "." * (self.width - filled)
-        self.stream.write(f"\r[{bar}] {done}/{total} {stage[:40]:<40} {elapsed:6.1f} s")
-        self.stream.flush()
-        self._drawn = True
+        if self._live is None:  # closed, then called again: a new live line
+            self._start_live()
+        self._live.update(self._task, description=stage, completed=done, total=max(total, 1))
+
+    def _start_live(self) -> None:
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            SpinnerColumn,
+            TextColumn,
+            TimeElapsedColumn,
+        )
+
+        self._live = Progress(
+            SpinnerColumn(),
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=Console(file=self.stream),
+            refresh_per_second=REFRESH_PER_SECOND,
+            transient=True,
+        )
+        self._live.start()
+        self._task = self._live.add_task("starting", total=1)
 
     def close(self) -> None:
-        """End the bar's line."""
-        if self._drawn and not self.quiet:
-            self.stream.write("\n")
-            self.stream.flush()
+        """End the live line (it is cleared: what follows is the command's answer)."""
+        if self._live is not None:
+            self._live.stop()
+            self._live = None
+
+
+def _is_terminal(stream: TextIO) -> bool:
+    isatty = getattr(stream, "isatty", None)
+    return bool(isatty and isatty())
+
+
+@contextmanager
+def working(stage: str, *, quiet: bool = False, stream: TextIO | None = None):
+    """Show one stage while the block runs.
+
+    A spinner and a clock on a terminal, one line elsewhere.
+
+    Parameters
+    ----------
+    stage : str
+        What the block does, e.g. ``"building the plant FMU"``.
+    quiet : bool
+        Show nothing.
+    stream : file, optional
+        Default ``sys.stderr``.
+
+    Yields
+    ------
+    ProgressBar
+        The bar, for further stages.
+    """
+    bar = ProgressBar(quiet=quiet, stream=stream)
+    bar(stage, 0, 1)
+    try:
+        yield bar
+    finally:
+        bar.close()

@@ -135,6 +135,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """
     parser = subparsers.add_parser("bench", help="run a benchmark and print its figures")
     parser.add_argument("--json", action="store_true", help="print JSON (with no BENCHMARK)")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.set_defaults(handler=run_all)
     benchmarks = parser.add_subparsers(dest="benchmark", metavar="BENCHMARK")
     for name, benchmark in BENCHMARKS.items():
@@ -147,6 +148,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         for option in benchmark.options:
             option.add_to(sub)
         sub.add_argument("--json", action="store_true", help="print JSON")
+        sub.add_argument("--quiet", action="store_true", help="no progress output")
         sub.set_defaults(handler=run_benchmark)
 
 
@@ -167,6 +169,8 @@ def run_benchmark(args: argparse.Namespace) -> int:
     int
         Exit status 0.
     """
+    from workbench.progress import working
+
     name = args.benchmark
     benchmark, module = BENCHMARKS[name], _module(name)
     if benchmark.dask:
@@ -174,9 +178,10 @@ def run_benchmark(args: argparse.Namespace) -> int:
 
         quiet_dask_logs(verbose=args.verbose)
     given = {o.keyword: getattr(args, o.keyword) for o in benchmark.options}
-    result = getattr(module, f"benchmark_{name}")(
-        **{keyword: value for keyword, value in given.items() if value is not None}
-    )
+    with working(f"bench {name}", quiet=args.quiet):
+        result = getattr(module, f"benchmark_{name}")(
+            **{keyword: value for keyword, value in given.items() if value is not None}
+        )
     text = getattr(module, f"format_{name}_benchmark")
     print(json.dumps(result, indent=2) if args.json else text(result))
     return 0
@@ -195,9 +200,12 @@ def run_all(args: argparse.Namespace) -> int:
     int
         Exit status 0.
     """
+    from workbench.progress import working
+
     results = {}
     for name in BENCHMARKS:
-        results[name] = getattr(_module(name), f"benchmark_{name}")()
+        with working(f"bench {name}", quiet=args.quiet):
+            results[name] = getattr(_module(name), f"benchmark_{name}")()
         if not args.json:
             print(f"{name}: {json.dumps(results[name])}", flush=True)
     if args.json:

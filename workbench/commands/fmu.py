@@ -37,6 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="FMI 3.0: each block (tau_m, q, ...) as one array variable instead of scalars",
     )
+    build.add_argument("--quiet", action="store_true", help="no progress output")
     build.set_defaults(handler=run_build)
     check = actions.add_parser(
         "check",
@@ -67,15 +68,17 @@ def run_build(args: argparse.Namespace) -> int:
     """
     from fmus.build import build_plant_fmu
     from identification import load_robot
+    from workbench.progress import working
 
-    path = build_plant_fmu(
-        load_robot(args.robot),
-        elastic=args.elastic,
-        substeps=args.substeps,
-        output=args.output,
-        fmi_version=args.fmi_version,
-        array_variables=args.array_variables,
-    )
+    with working(f"fmu build {args.robot}: generating and compiling", quiet=args.quiet):
+        path = build_plant_fmu(
+            load_robot(args.robot),
+            elastic=args.elastic,
+            substeps=args.substeps,
+            output=args.output,
+            fmi_version=args.fmi_version,
+            array_variables=args.array_variables,
+        )
     print(path)
     return 0
 

@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from workbench.progress import ProgressBar
+
 if TYPE_CHECKING:  # pandas is imported when the command runs: `workbench --help` stays fast
     import pandas as pd
-
-BAR_WIDTH = 30
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -84,12 +83,8 @@ def run(args: argparse.Namespace) -> int:
         "seed": args.seed,
     }
     options = replace(options, **{k: v for k, v in overrides.items() if v is not None})
-    bar = None if args.quiet else ProgressBar()
-    try:
+    with ProgressBar(quiet=args.quiet) as bar:
         result = identify(options, progress=bar)
-    finally:
-        if bar is not None:
-            bar.close()
     table = parameter_table(result.to_frame())
     text = read_text_file(args.config) if args.config else ""
     text += f"\n# command line: {overrides}\n"
@@ -154,33 +149,3 @@ def format_summary(result) -> str:
         shown = " ".join("-" if math.isnan(r) else f"{100 * r:.1f}%" for r in relative)
         lines.append(f"cross-validation, relative RMS torque error per equation: {shown}")
     return "\n".join(lines)
-
-
-class ProgressBar:
-    """A text bar on stderr, one line per stage: ``progress(stage, done, total)``.
-
-    Parameters
-    ----------
-    stream : file, optional
-        Default ``sys.stderr``.
-    """
-
-    def __init__(self, stream=None):
-        self.stream = stream or sys.stderr
-        self.stage: str | None = None
-
-    def __call__(self, stage: str, done: int, total: int) -> None:
-        if stage != self.stage:
-            self.close()
-            self.stage = stage
-        filled = int(BAR_WIDTH * done / max(total, 1))
-        bar = "#" * filled + "." * (BAR_WIDTH - filled)
-        self.stream.write(f"\r{stage:<26} [{bar}] {done}/{total}")
-        self.stream.flush()
-
-    def close(self) -> None:
-        """End the current line."""
-        if self.stage is not None:
-            self.stream.write("\n")
-            self.stream.flush()
-        self.stage = None

@@ -93,6 +93,7 @@ def register_filters(
         metavar="DIR",
         help="report folder (default: ./%(default)s)",
     )
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
     add_filter_arguments(parser)
     parser.add_argument(
         "--kappa",
@@ -140,6 +141,7 @@ def run_filters(args: argparse.Namespace) -> int:
     from reports.filters_report import DEFAULT_KAPPA, build_filters_report
     from reports.folders import staged_output_folder
     from reports.provenance import package_versions
+    from workbench.progress import working
 
     chosen = selected_filters(ts=args.ts, omega_c=args.wc, config=args.config)
     versions = package_versions()
@@ -147,7 +149,10 @@ def run_filters(args: argparse.Namespace) -> int:
         versions[PROJECT_DISTRIBUTION] = f"{__version__} (source tree)"
     kappa = DEFAULT_KAPPA if args.kappa is None else args.kappa
     text = _config_text(args, kappa=kappa)
-    with staged_output_folder(args.out, kind="filters report", config_text=text) as staging:
+    with (
+        staged_output_folder(args.out, kind="filters report", config_text=text) as staging,
+        working("report filters: figures and tables", quiet=args.quiet),
+    ):
         build_filters_report(
             chosen,
             out_dir=staging,
@@ -192,6 +197,7 @@ def register_identification(
         metavar="DIR",
         help="report folder (default: ./%(default)s)",
     )
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
     return parser
 
 
@@ -211,6 +217,7 @@ def run_identification(args: argparse.Namespace) -> int:
     from identification.estimate import Estimate
     from reports.folders import staged_output_folder
     from reports.identification_report import build_identification_report
+    from workbench.progress import working
 
     estimate = Estimate.load(args.estimate)
     summary = {
@@ -222,7 +229,10 @@ def run_identification(args: argparse.Namespace) -> int:
         "residual σ per equation (N·m)": ", ".join(f"{v:.3g}" for v in estimate.residual_std),
     }
     text = f"# estimate {args.estimate.name}"
-    with staged_output_folder(args.out, kind="identification report", config_text=text) as staging:
+    with (
+        staged_output_folder(args.out, kind="identification report", config_text=text) as staging,
+        working("report identification: figures and tables", quiet=args.quiet),
+    ):
         build_identification_report(
             estimate.to_frame(),
             out_dir=staging,

@@ -28,7 +28,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="print the embedded default configuration, commented, and stop",
     )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--signals",
+        choices=("collision", "all", "none"),
+        default="collision",
+        help="signals/ to write: the records and the collision run's residual (default), also "
+        "every run's residual and envelopes (about 40 MB more on the default study), or none",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.set_defaults(handler=run)
 
 
@@ -52,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from workbench.keys import read_text_file
     from workbench.study.config import default_config_text
+    from workbench.study.findings import findings_text
     from workbench.study.main_job import run_main_job
 
     if args.print_config:
@@ -64,9 +72,13 @@ def run(args: argparse.Namespace) -> int:
         source = str(args.config)
     bar = ProgressBar(quiet=args.quiet)
     try:
-        result = run_main_job(text, source=source, out_dir=args.out, progress=bar)
+        result = run_main_job(
+            text, source=source, out_dir=args.out, progress=bar, signals=args.signals
+        )
     finally:
         bar.close()
+    print(findings_text(result.study.finding_groups()))
+    print()
     print(result.study.headline().text())
     print(f"report: {result.report}")
     return 0

@@ -29,7 +29,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", default="study-out", help="output folder (default study-out)")
     parser.add_argument("--robot", help="catalog robot or robot file (overrides the config)")
     parser.add_argument("--seed", type=int, help="seed (overrides the config)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--signals",
+        choices=("collision", "all", "none"),
+        default="collision",
+        help="signals/ to write: the records and the collision run's residual (default), also "
+        "every run's residual and envelopes, or none",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.set_defaults(handler=run)
 
 
@@ -49,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from reports.folders import staged_output_folder
     from workbench.keys import read_text_file
     from workbench.study.config import StudyConfig
+    from workbench.study.findings import findings_text
     from workbench.study.run import run_study
 
     text = read_text_file(args.config) if args.config else ""
@@ -63,12 +71,13 @@ def run(args: argparse.Namespace) -> int:
             result = run_study(config, progress=bar)
         finally:
             bar.close()
-        result.save(staging)
+        result.save(staging, signals=args.signals)
     out = args.out
+    print(findings_text(result.finding_groups()))
+    print()
     print(result.headline().text())
-    for finding in result.findings:
-        print(f"- {finding}")
-    written = "summary.csv, collision.csv, coverage.csv, comparison.csv, findings.csv, signals/"
+    written = "summary.csv, collision.csv, coverage.csv, comparison.csv, findings.csv"
+    written += ", signals/" * (args.signals != "none")
     if result.comparison is None:
         written = written.replace("comparison.csv, ", "")
     print(f"results in {out}/ ({written})")

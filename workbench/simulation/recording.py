@@ -185,7 +185,11 @@ class ClosedLoopResult:
 
 
 def save_frame(
-    frame: pd.DataFrame, path: str | os.PathLike, *, file_format: FileFormat | None = None
+    frame: pd.DataFrame,
+    path: str | os.PathLike,
+    *,
+    file_format: FileFormat | None = None,
+    compression: str = "snappy",
 ) -> Path:
     """Write ``frame`` to a temporary file in the target folder, then rename it into place.
 
@@ -197,6 +201,8 @@ def save_frame(
         Target file; its folder is created.
     file_format : {"parquet", "csv"}, optional
         Format; by default from the suffix of ``path``.
+    compression : str, optional
+        Parquet's codec (pyarrow's names: ``"snappy"``, ``"zstd"`` …).
 
     Returns
     -------
@@ -218,7 +224,7 @@ def save_frame(
     os.chmod(temporary, 0o644)  # mkstemp's 0600 would make results unreadable to others
     try:
         if file_format == "parquet":
-            frame.to_parquet(temporary, index=False)
+            frame.to_parquet(temporary, index=False, compression=compression)
         else:
             frame.to_csv(temporary, index=False, float_format="%.17g")
         os.replace(temporary, path)

@@ -50,3 +50,80 @@ def qualitative_findings(summary: pd.DataFrame) -> tuple[str, ...]:
             "link's elastic oscillations; in fl2 the stiffness cancels)"
         )
     return tuple(findings)
+
+
+WHOLE_STUDY = "the whole study"
+"""The group of the findings that name neither an axis nor a detector."""
+
+
+def finding_groups(
+    findings: tuple[str, ...], *, axes: int, detectors: tuple[str, ...]
+) -> tuple[tuple[str, tuple[str, ...]], ...]:
+    """The findings grouped per axis, then per detector, then the whole study's.
+
+    A finding belongs to the axis or the detector its text opens with (``"axis 2: …"``,
+    ``"direct-D1: …"``); that opening is the group's name and is left out of the texts.
+
+    Parameters
+    ----------
+    findings : tuple of str
+        The study's findings, as stated.
+    axes : int
+        The robot's axes.
+    detectors : tuple of str
+        The detectors' labels.
+
+    Returns
+    -------
+    tuple of (str, tuple of str)
+        (group, its findings) in the order axis 1 … n, the detectors, :data:`WHOLE_STUDY`;
+        empty groups left out.
+    """
+    names = [f"axis {j}" for j in range(1, axes + 1)] + list(detectors)
+    groups: dict[str, list[str]] = {name: [] for name in [*names, WHOLE_STUDY]}
+    for finding in findings:
+        head, _, rest = finding.partition(": ")
+        if head in groups and head != WHOLE_STUDY and rest:
+            groups[head].append(rest)
+        else:
+            groups[WHOLE_STUDY].append(finding)
+    return tuple((name, tuple(texts)) for name, texts in groups.items() if texts)
+
+
+def findings_frame(groups: tuple[tuple[str, tuple[str, ...]], ...]) -> pd.DataFrame:
+    """The grouped findings as a table: ``group``, ``finding`` (as stated, opening included).
+
+    Parameters
+    ----------
+    groups : tuple of (str, tuple of str)
+        :func:`finding_groups`'s groups.
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    rows = [
+        {"group": name, "finding": text if name == WHOLE_STUDY else f"{name}: {text}"}
+        for name, texts in groups
+        for text in texts
+    ]
+    return pd.DataFrame(rows, columns=["group", "finding"])
+
+
+def findings_text(groups: tuple[tuple[str, tuple[str, ...]], ...]) -> str:
+    """The grouped findings as console text: each group's name, then its findings indented.
+
+    Parameters
+    ----------
+    groups : tuple of (str, tuple of str)
+        :func:`finding_groups`'s groups.
+
+    Returns
+    -------
+    str
+    """
+    lines = ["Findings"]
+    for name, texts in groups:
+        lines.append(f"  {name}")
+        lines += [f"    - {text}" for text in texts]
+    return "\n".join(lines)

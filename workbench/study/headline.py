@@ -8,17 +8,20 @@ axis, and the sentence that names the configuration the rows describe.
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass
 
 import pandas as pd
 
 from workbench.study.config import StudyConfig
+from workbench.study.verdicts import best_per_axis
 
 LEGEND = (
     "thr: the threshold at the collision (N·m); min: the smallest collision flagged on every "
     "sample of its window, the minimum detectable amplitude (N·m); hit: detected, with the delay; "
-    "FA: false alarms outside the collisions; best: of the detectors that flag the collision "
-    "without a false alarm, the one with the smallest min (else the smallest min)."
+    "FA: false alarms outside the collisions; best: of the detectors without a false alarm on "
+    "the collision-free run, the one with the smallest min (of all of them where each has one): "
+    "the smallest collision it is sure to see, as the findings rank them."
 )
 """The verdict table's headings, spelled out under it."""
 
@@ -42,22 +45,89 @@ class Headline:
     note: str | None
     table: pd.DataFrame
 
-    def text(self) -> str:
-        """The headline as console text: the sentences, then the table.
+    def text(self, *, width: int | None = None) -> str:
+        """The headline as console text: the sentences, then the table, then its legend.
+
+        A table wider than ``width`` is split into blocks of whole detector groups, each block
+        repeating the axis column (the best detector ends the last block).
+
+        Parameters
+        ----------
+        width : int, optional
+            Characters per line; the terminal's width by default (100 when not a terminal).
 
         Returns
         -------
         str
         """
-        with pd.option_context("display.width", 250, "display.max_columns", None):
-            table = self.table.to_string()
+        width = width or shutil.get_terminal_size((100, 24)).columns
         lines = [self.context]
         if self.note:
             lines.append(self.note)
-        return "\n".join([*lines, table, LEGEND])
+        blocks = [_block_text(self.table, block) for block in _blocks(self.table, width)]
+        return "\n".join([*lines, "\n\n".join(blocks), LEGEND])
 
 
-def headline(config: StudyConfig, collision: pd.DataFrame, *, robot: str) -> Headline:
+GAP = "  "
+"""Between two columns of the console table."""
+
+
+def _column_widths(table: pd.DataFrame) -> dict[tuple[str, str], int]:
+    return {
+        column: max(len(column[1]), *(len(cell) for cell in table[column]))
+        for column in table.columns
+    }
+
+
+def _group_width(table: pd.DataFrame, group: str, widths) -> int:
+    inner = [widths[c] for c in table.columns if c[0] == group]
+    return max(len(group), sum(inner) + len(GAP) * (len(inner) - 1))
+
+
+def _blocks(table: pd.DataFrame, width: int) -> list[list[str]]:
+    """Whole column groups per block, each block at most ``width`` wide (one group at least)."""
+    widths = _column_widths(table)
+    groups = list(dict.fromkeys(c[0] for c in table.columns))
+    start = max(len(str(table.index.name)), *(len(str(a)) for a in table.index))
+    blocks: list[list[str]] = [[]]
+    used = start
+    for group in groups:
+        need = len(GAP) + _group_width(table, group, widths)
+        if blocks[-1] and used + need > width:
+            blocks.append([])
+            used = start
+        blocks[-1].append(group)
+        used += need
+    return blocks
+
+
+def _block_text(table: pd.DataFrame, groups: list[str]) -> str:
+    """One block of the console table: group names, metric names, one line per axis."""
+    widths = _column_widths(table)
+    first = max(len(str(table.index.name)), *(len(str(a)) for a in table.index))
+    top = [str(table.index.name).ljust(first)]
+    sub = [" " * first]
+    rows = [[str(axis).ljust(first)] for axis in table.index]
+    for group in groups:
+        columns = [c for c in table.columns if c[0] == group]
+        span = _group_width(table, group, widths)
+        top.append(group.center(span) if group != "best" else group.ljust(span))
+        cells = GAP.join(c[1].rjust(widths[c]) for c in columns)
+        sub.append(cells.rjust(span))
+        for row, (_, values) in zip(rows, table[columns].iterrows(), strict=True):
+            text = GAP.join(str(v).rjust(widths[c]) for c, v in zip(columns, values, strict=True))
+            row.append(text.rjust(span) if group != "best" else text.strip().ljust(span))
+    lines = [GAP.join(top), GAP.join(sub), *(GAP.join(row) for row in rows)]
+    return "\n".join(line.rstrip() for line in lines)
+
+
+def headline(
+    config: StudyConfig,
+    collision: pd.DataFrame,
+    *,
+    robot: str,
+    comparison: pd.DataFrame | None = None,
+) -> Headline:
     """The verdict table of a study's collision rows.
 
     Parameters
@@ -68,6 +138,10 @@ def headline(config: StudyConfig, collision: pd.DataFrame, *, robot: str) -> Hea
         The study's collision table: one row per detector and axis.
     robot : str
         The robot's name.
+    comparison : pandas.DataFrame, optional
+        The head-to-head table: where given, the best detector of an axis is the findings'
+        (the smallest minimum detectable amplitude without false alarms on the collision-free
+        run, :func:`workbench.study.verdicts.best_per_axis`).
 
     Returns
     -------
@@ -84,17 +158,23 @@ def headline(config: StudyConfig, collision: pd.DataFrame, *, robot: str) -> Hea
             for hit, delay in zip(rows["detected"], rows["delay_s"], strict=True)
         ]
         columns[(detector, "FA")] = [str(int(v)) for v in rows["false_alarms"]]
-    columns[("best", "")] = [_best(collision[collision["axis"] == axis]) for axis in axes]
+    columns[("best", "")] = _best_per_axis(collision, comparison, axes)
     table = pd.DataFrame(columns, index=axes)
     amplitudes = [float(collision[collision["axis"] == axis]["amplitude"].iloc[0]) for axis in axes]
     return Headline(context=_context(config, robot, amplitudes), note=_note(config), table=table)
 
 
-def _best(rows: pd.DataFrame) -> str:
-    """The detector of an axis that flags without false alarm at the smallest amplitude."""
-    clean = rows[rows["detected"].astype(bool) & (rows["false_alarms"] == 0)]
-    pool = clean if len(clean) else rows
-    return str(pool.loc[pool["min_detectable"].idxmin(), "detector"])
+def _best_per_axis(collision: pd.DataFrame, comparison: pd.DataFrame | None, axes) -> list[str]:
+    """Per axis, the detector with the smallest minimum detectable amplitude among those
+    without false alarms (all of them where every one has some): on the collision-free run
+    when the comparison is given (the findings' ranking), else on the collision run."""
+    if comparison is None:
+        table, alarms = collision, "false_alarms"
+    else:
+        own = comparison["sweep"] == "none" if "sweep" in comparison else slice(None)
+        table, alarms = comparison[own], "false_alarms_free"
+    best = best_per_axis(table, "min_detectable", alarms).set_index("axis")["detector"]
+    return [str(best[axis]) for axis in axes]
 
 
 def _amplitude(configured: float | None, amplitudes: list[float]) -> str:

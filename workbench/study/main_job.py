@@ -16,12 +16,14 @@ from pathlib import Path
 from filters import DEFAULT_OMEGA_C
 from identification.estimate import Estimate
 from reports.folders import staged_output_folder
+from reports.provenance import git_commit, utc_now
 from reports.study_report import CollisionSeries, EnvelopeSeries, build_study_report
 from workbench import __version__
 from workbench.detection.runs import DetectorRun
+from workbench.keys import values_table
 from workbench.study.config import StudyConfig, default_config_text
 from workbench.study.headline import LEGEND
-from workbench.study.run import StudyResult, run_study
+from workbench.study.run import SignalChoice, StudyResult, run_study
 
 Progress = Callable[[str, int, int], None]
 
@@ -109,14 +111,15 @@ def run_main_job(
     source: str = "<default>",
     out_dir: str | Path = "workbench-report",
     progress: Progress | None = None,
+    signals: SignalChoice = "collision",
 ) -> MainJobResult:
     """Run the study of a configuration and write the report.
 
-    The folder gets ``report.html``, ``figures/``, ``tables/`` and the study's CSV and Parquet
-    outputs (``summary.csv``, ``collision.csv``, ``coverage.csv``, ``signals/``) and
-    ``manifest.json``. It is written in a staging folder and moved into place when complete
-    (:func:`reports.folders.staged_output_folder`): a failed run leaves ``OUT.failed/``, never a
-    folder that mixes two runs.
+    The folder gets ``report.html``, ``figures/``, ``tables/`` (the study's ``summary.csv``,
+    ``collision.csv``, ``coverage.csv``, ``comparison.csv``, ``findings.csv``, each once, and the
+    report's own), ``signals/`` and ``manifest.json``. It is written in a staging folder and
+    moved into place when complete (:func:`reports.folders.staged_output_folder`): a failed run
+    leaves ``OUT.failed/``, never a folder that mixes two runs.
 
     Parameters
     ----------
@@ -128,6 +131,8 @@ def run_main_job(
         The report folder.
     progress : callable, optional
         ``progress(stage, done, total)`` after each step of the study, and for the report.
+    signals : {"collision", "all", "none"}, optional
+        Which signals go to ``signals/`` (:meth:`~workbench.study.run.StudyResult.save`).
 
     Returns
     -------
@@ -142,15 +147,58 @@ def run_main_job(
     config = StudyConfig.from_text(text, source=source)
     with staged_output_folder(out_dir, kind="study report", config_text=text) as staging:
         study = run_study(config, progress=progress)
-        study.save(staging)
-        _write_report(study, staging, config_text=text)
-        if progress is not None:
-            progress("report", 1, 1)
+        study.save(staging, tables="tables", signals=signals)
+        _write_report(study, staging, config_text=text, progress=progress)
     out = Path(out_dir)
     return MainJobResult(study=study, report=out / "report.html", out_dir=out)
 
 
-def _write_report(study: StudyResult, folder: Path, *, config_text: str) -> Path:
+def input_files(study: StudyResult) -> dict[str, Path]:
+    """The files a study read, by what they are: robot file, its URDF, plant FMU, estimate.
+
+    Parameters
+    ----------
+    study : StudyResult
+        The study.
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+    """
+    robot = study.robot
+    candidates = {
+        "robot file": None if robot is None else robot.source,
+        "robot URDF": None if robot is None else robot.urdf,
+        "plant FMU": study.plant,
+        "estimate": study.config.estimate or None,
+        "filters file": study.config.filters_file or None,
+    }
+    return {what: Path(path) for what, path in candidates.items() if path}
+
+
+def effective_config_text(config: StudyConfig) -> str:
+    """The configuration as the study ran it: every key with its value, the defaults merged in.
+
+    Parameters
+    ----------
+    config : StudyConfig
+        The study's configuration.
+
+    Returns
+    -------
+    str
+        TOML text that :meth:`StudyConfig.from_text` reads back to the same configuration.
+    """
+    extra = "".join(
+        f"\n\n[study.uncertainty.{u.name}]\nmax_percent = {u.max_percent!r}"
+        for u in config.extra_uncertainties
+    )
+    return values_table(config, "study") + extra + "\n"
+
+
+def _write_report(
+    study: StudyResult, folder: Path, *, config_text: str, progress: Progress | None
+) -> Path:
     """Write ``report.html`` of a study, its figures and tables into ``folder``."""
     config = study.config
     verdicts = study.headline()
@@ -162,7 +210,7 @@ def _write_report(study: StudyResult, folder: Path, *, config_text: str) -> Path
         summary=study.summary,
         collision=study.collision,
         coverage=study.coverage,
-        findings=study.findings,
+        findings=study.finding_groups(),
         envelope_series=_envelope_series(study),
         collision_series=_collision_series(study),
         filters=list(config.filters().values()),
@@ -172,14 +220,19 @@ def _write_report(study: StudyResult, folder: Path, *, config_text: str) -> Path
         config_text=config_text,
         seed=config.seed,
         settings={
+            "date (UTC)": utc_now(),
             "project version": __version__,
+            "git commit": git_commit(Path(__file__).parent),
             "robot": config.robot,
             "ts (s)": config.ts,
             "kappa (rad)": config.kappa,
             "k": config.k,
         },
+        files=input_files(study),
+        effective_config=effective_config_text(config),
         verdicts=verdicts.table,
         verdict_context=verdicts.context,
         verdict_note=verdicts.note,
         verdict_legend=LEGEND,
+        progress=progress,
     )

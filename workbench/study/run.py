@@ -13,6 +13,7 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Literal
 
 import pandas as pd
 
@@ -34,14 +35,18 @@ from workbench.study.configuration import (
     uncertainties_of,
     uncertainty_named,
 )
-from workbench.study.findings import qualitative_findings
+from workbench.study.findings import finding_groups, findings_frame, qualitative_findings
 from workbench.study.headline import Headline, headline
+from workbench.study.outputs import save_signals
 from workbench.study.sizing import check_study_size
 from workbench.study.verdicts import favourable_verdicts, static_verdicts
 
 logger = logging.getLogger(__name__)
 
 Progress = Callable[[str, int, int], None]
+
+SignalChoice = Literal["collision", "all", "none"]
+"""Which signals a study writes (:meth:`StudyResult.save`)."""
 
 
 @dataclass(frozen=True)
@@ -72,6 +77,10 @@ class StudyResult:
         What produced it.
     head_to_head : HeadToHead or None
         The detectors compared on the collision scenario (None without observer gains).
+    plant : pathlib.Path or None
+        The plant FMU that was driven.
+    robot : identification.Robot or None
+        The robot (its ``source`` and ``urdf`` files).
     """
 
     summary: pd.DataFrame
@@ -83,6 +92,8 @@ class StudyResult:
     records: dict[str, ClosedLoopResult]
     config: StudyConfig
     head_to_head: HeadToHead | None = None
+    plant: Path | None = None
+    robot: Robot | None = None
 
     @property
     def comparison(self) -> pd.DataFrame | None:
@@ -105,18 +116,40 @@ class StudyResult:
         -------
         Headline
         """
-        return headline(self.config, self.collision, robot=self.config.robot)
+        return headline(
+            self.config, self.collision, robot=self.config.robot, comparison=self.comparison
+        )
 
-    def save(self, out_dir) -> Path:
+    def finding_groups(self) -> tuple[tuple[str, tuple[str, ...]], ...]:
+        """The findings per axis, per detector, then the whole study's.
+
+        The report and the console show them in these words.
+
+        Returns
+        -------
+        tuple of (str, tuple of str)
+            See :func:`workbench.study.findings.finding_groups`.
+        """
+        detectors = tuple(dict.fromkeys(self.collision["detector"]))
+        axes = int(self.collision["axis"].max())
+        return finding_groups(self.findings, axes=axes, detectors=detectors)
+
+    def save(self, out_dir, *, tables: str = "", signals: SignalChoice = "collision") -> Path:
         """Write the tables as CSV and the signals as Parquet, each file atomically.
 
         ``summary.csv``, ``collision.csv``, ``coverage.csv``, ``comparison.csv``,
-        ``findings.csv``, and ``signals/``.
+        ``findings.csv`` (with each finding's group), and ``signals/``.
 
         Parameters
         ----------
         out_dir : str or pathlib.Path
             The output folder (created).
+        tables : str, optional
+            The sub-folder of the tables (the report's ``"tables"``); the folder itself by
+            default.
+        signals : {"collision", "all", "none"}, optional
+            ``signals/``: the records and the collision run's residual (default), also every
+            other run's, or nothing (see :func:`save_signals`).
 
         Returns
         -------
@@ -124,17 +157,15 @@ class StudyResult:
             The folder.
         """
         out = Path(out_dir)
-        save_frame(self.summary, out / "summary.csv")
-        save_frame(self.collision, out / "collision.csv")
-        save_frame(self.coverage, out / "coverage.csv")
+        folder = out / tables
+        save_frame(self.summary, folder / "summary.csv")
+        save_frame(self.collision, folder / "collision.csv")
+        save_frame(self.coverage, folder / "coverage.csv")
         if self.comparison is not None:
-            save_frame(self.comparison, out / "comparison.csv")
-        findings = pd.DataFrame({"finding": list(self.findings)})
-        save_frame(findings, out / "findings.csv")
-        for label, record in self.records.items():
-            record.save(out / "signals" / f"record_{label}.parquet")
-        for run in (*self.runs, self.collision_run):
-            save_frame(run.signals(), out / "signals" / f"residual_{run.label}.parquet")
+            save_frame(self.comparison, folder / "comparison.csv")
+        save_frame(findings_frame(self.finding_groups()), folder / "findings.csv")
+        if signals != "none":
+            save_signals(self, out / "signals", every_run=signals == "all")
         return out
 
 
@@ -362,6 +393,8 @@ class _Study:
             records=self.records,
             config=config,
             head_to_head=compared,
+            plant=Path(self.plant[0]),
+            robot=self.model.robot,
         )
 
     @property

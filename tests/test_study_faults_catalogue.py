@@ -535,7 +535,7 @@ def wait_for(condition, *, timeout: float = 240.0) -> None:
 
 
 def staged_table_written(folder: Path, out: str) -> bool:
-    return any(folder.glob(f".{out}.partial-*/summary.csv"))
+    return any(folder.glob(f".{out}.partial-*/tables/summary.csv"))
 
 
 def report_being_drawn(folder: Path, out: str) -> bool:
@@ -580,7 +580,7 @@ def test_interrupted_run_keeps_what_it_wrote_marked_failed(tmp_path, signum, sta
     assert not (tmp_path / "out").exists()
     failed = manifest_of(tmp_path / "out.failed")
     assert failed["status"] == "failed"
-    assert "summary.csv" in failed["files"]
+    assert "tables/summary.csv" in failed["files"]
     assert not list(tmp_path.glob(".out.partial-*"))
 
 

@@ -75,13 +75,26 @@ class ProgressBar:
             TextColumn,
             TimeElapsedColumn,
         )
+        from rich.text import Text
+
+        class Spinner(SpinnerColumn):
+            """Turns also on a finished step: the command goes on until the line closes."""
+
+            def render(self, task):
+                return self.spinner.render(task.get_time())
+
+        class Clock(TimeElapsedColumn):
+            """Seconds since the command started, also between steps."""
+
+            def render(self, task, started=self.started):
+                return Text(f"{time.perf_counter() - started:5.0f} s", style="progress.elapsed")
 
         self._live = Progress(
-            SpinnerColumn(),
+            Spinner(),
             TextColumn("{task.description}"),
             BarColumn(),
             MofNCompleteColumn(),
-            TimeElapsedColumn(),
+            Clock(),
             console=Console(file=self.stream),
             refresh_per_second=REFRESH_PER_SECOND,
             transient=True,

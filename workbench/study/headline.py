@@ -17,8 +17,9 @@ from workbench.study.config import StudyConfig
 from workbench.study.verdicts import best_per_axis
 
 LEGEND = (
-    "thr: the threshold at the collision (N·m); min: the smallest collision flagged on every "
-    "sample of its window, the minimum detectable amplitude (N·m); hit: detected, with the delay; "
+    "collision: its amplitude (N·m), where the axes' differ; thr: the threshold at the collision "
+    "(N·m); min: the smallest collision flagged on every sample of its window, the minimum "
+    "detectable amplitude (N·m); hit: detected, with the delay; "
     "FA: false alarms outside the collisions; best: of the detectors without a false alarm on "
     "the collision-free run, the one with the smallest min (of all of them where each has one): "
     "the smallest collision it is sure to see, as the findings rank them."
@@ -37,8 +38,9 @@ class Headline:
     note : str or None
         A warning when the scenario's uncertainty is not among the study's uncertainties.
     table : pandas.DataFrame
-        One row per axis (index ``axis``); columns (detector, metric) and ``("best", "")``,
-        as text (three significant digits; the collision table keeps full precision).
+        One row per axis (index ``axis``); columns ``("collision", "N·m")`` where the axes'
+        amplitudes differ, (detector, metric) and ``("best", "")``, as text (three significant
+        digits; the collision table keeps full precision).
     """
 
     context: str
@@ -85,7 +87,8 @@ def _group_width(table: pd.DataFrame, group: str, widths) -> int:
 
 
 def _blocks(table: pd.DataFrame, width: int) -> list[list[str]]:
-    """Whole column groups per block, each block at most ``width`` wide (one group at least)."""
+    """Whole column groups per block, each at most ``width`` wide (one group at least; the best
+    detector's column stays with the last group)."""
     widths = _column_widths(table)
     groups = list(dict.fromkeys(c[0] for c in table.columns))
     start = max(len(str(table.index.name)), *(len(str(a)) for a in table.index))
@@ -93,7 +96,7 @@ def _blocks(table: pd.DataFrame, width: int) -> list[list[str]]:
     used = start
     for group in groups:
         need = len(GAP) + _group_width(table, group, widths)
-        if blocks[-1] and used + need > width:
+        if blocks[-1] and used + need > width and group != "best":  # best ends the last block
             blocks.append([])
             used = start
         blocks[-1].append(group)
@@ -148,7 +151,10 @@ def headline(
     Headline
     """
     axes = pd.Index(sorted(set(collision["axis"])), name="axis")
+    amplitudes = [float(collision[collision["axis"] == axis]["amplitude"].iloc[0]) for axis in axes]
     columns = {}
+    if len(set(amplitudes)) > 1:  # per-axis defaults: say which collision each row is
+        columns[("collision", "N·m")] = [f"{a:.3g}" for a in amplitudes]
     for detector in dict.fromkeys(collision["detector"]):
         rows = collision[collision["detector"] == detector].set_index("axis").reindex(axes)
         columns[(detector, "thr")] = [f"{v:.3g}" for v in rows["threshold_at_collision"]]
@@ -160,7 +166,6 @@ def headline(
         columns[(detector, "FA")] = [str(int(v)) for v in rows["false_alarms"]]
     columns[("best", "")] = _best_per_axis(collision, comparison, axes)
     table = pd.DataFrame(columns, index=axes)
-    amplitudes = [float(collision[collision["axis"] == axis]["amplitude"].iloc[0]) for axis in axes]
     return Headline(context=_context(config, robot, amplitudes), note=_note(config), table=table)
 
 

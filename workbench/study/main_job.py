@@ -147,6 +147,8 @@ def run_main_job(
     config = StudyConfig.from_text(text, source=source)
     with staged_output_folder(out_dir, kind="study report", config_text=text) as staging:
         study = run_study(config, progress=progress)
+        if progress is not None:
+            progress("writing the tables and signals", 0, 1)
         study.save(staging, tables="tables", signals=signals)
         _write_report(study, staging, config_text=text, progress=progress)
     out = Path(out_dir)

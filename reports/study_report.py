@@ -84,6 +84,10 @@ def _uncertainty_part(section: Section, save: _Saver, summary, series_list) -> N
         "For each configuration [T, U, D] and axis: the actual parametric error δτ^p = φ δχ and "
         "differentiation error δτ^d of (21) (in simulation the truth is known) against the "
         "±kσ_p envelope and the worst case [δτ^d_min, δτ^d_max] (Figs. 3 and 4 of the paper). "
+        "The green band adds the Coulomb envelope (k σ_Fs, and 4|F_s*| near velocity reversals, "
+        "where the friction's flip or a stop makes the spikes that the smooth-trajectory bounds "
+        "cannot hold) and the dashed line is the total threshold; the y-range follows the error "
+        "and its own envelope, so the Coulomb band and the threshold may leave it. "
         "The summary gives the maxima, ε = |(20) − (21)| and the samples where an actual error "
         "left its envelope; parametric_dominant_fraction says where the parametric part is the "
         "larger one. Rows and figures labelled observer-K… are the generalized-momentum "
@@ -151,8 +155,9 @@ def _comparison_part(section: Section, save: _Saver, comparison: pd.DataFrame) -
         "amplitude, measured detection delay beside the lag's prediction t_d = −ln(1 − h/F)/K_O, "
         "false alarms on the collision-free and the collision runs; repeated at further "
         "encoder resolutions κ and trajectory speeds (columns kappa, speed and sweep; the figure "
-        "shows the study's own κ and speed, sweep = none; a missing delay bar is a collision not "
-        "detected). Verdicts rank, per axis, only the detectors without false alarms there."
+        "shows the study's own κ and speed, sweep = none, with a dashed line at each axis's "
+        'collision amplitude and "not detected" where a detector missed the collision). '
+        "Verdicts rank, per axis, only the detectors without false alarms there."
     )
     saved = save(comparison_figure(comparison), "comparison")
     section.figure(

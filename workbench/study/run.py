@@ -343,7 +343,10 @@ class _Study:
             for d in self.filters
             for f in config.residual_formulations()
         ]
-        self.total = len(config.trajectories) + len(combos) + 3
+        observed_runs = len(config.trajectories) * len(self.uncertainties) * len(self.observers)
+        runs_in_all = len(combos) + observed_runs
+        # co-simulations, analyses, the collision scenario, a coverage per run, the findings
+        self.total = len(config.trajectories) + 2 * runs_in_all + 2
         for trajectory in config.trajectories:
             self.records[trajectory] = self.simulate(trajectory)
             self.step(f"co-simulation {trajectory}")
@@ -366,14 +369,12 @@ class _Study:
                 [collision_table, *compared.collision_rows], ignore_index=True
             )
         self.step("collision scenario")
-        coverage = pd.DataFrame(
-            [
-                row
-                for run in (*runs, *observed)
-                for row in run.detector.coverage(model, self.records[run.trajectory], run, settings)
-            ]
-        )
-        self.step("Monte Carlo coverage")
+        coverage_rows = []
+        for run in (*runs, *observed):
+            record = self.records[run.trajectory]
+            coverage_rows += run.detector.coverage(model, record, run, settings)
+            self.step(f"Monte Carlo coverage {run.label}")
+        coverage = pd.DataFrame(coverage_rows)
         findings = qualitative_findings(pd.DataFrame(direct_rows))
         if compared is not None:
             findings = (
@@ -415,6 +416,7 @@ class _Study:
                         labels=(trajectory, name), bounds=bounds,
                     )  # fmt: skip
                     runs.append(run)
+                    self.step(f"analysis {run.label}")
         return runs
 
     def collision_study(self, runs: list[DetectorRun]) -> tuple[DetectorRun, pd.DataFrame]:

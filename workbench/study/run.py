@@ -345,8 +345,11 @@ class _Study:
         ]
         observed_runs = len(config.trajectories) * len(self.uncertainties) * len(self.observers)
         runs_in_all = len(combos) + observed_runs
-        # co-simulations, analyses, the collision scenario, a coverage per run, the findings
+        swept = len(config.observer_kappas) + len(config.observer_speeds)
+        # co-simulations, analyses, the collision scenario and its sweeps' two co-simulations
+        # each (with observers), a coverage per run, the findings
         self.total = len(config.trajectories) + 2 * runs_in_all + 2
+        self.total += 2 * swept * bool(self.observers)
         for trajectory in config.trajectories:
             self.records[trajectory] = self.simulate(trajectory)
             self.step(f"co-simulation {trajectory}")
@@ -472,9 +475,16 @@ class _Study:
             uncertainty=collision_run.parameters,
             collisions=tuple(self.collisions),
         )
+
+        def simulate(swept, collisions):
+            record = self.simulate(trajectory, collisions, swept)
+            what = "with collisions" if collisions else "collision-free"
+            self.step(f"comparison: κ = {swept.kappa:.3g}, speed ×{swept.speed:g}, {what}")
+            return record
+
         return head_to_head(
             scenario, self.settings, self.simulation,
-            simulate=lambda swept, collisions: self.simulate(trajectory, collisions, swept),
+            simulate=simulate,
             sweeps={"kappa": config.observer_kappas, "speed": config.observer_speeds},
             deadline=config.detection_deadline,
         )  # fmt: skip

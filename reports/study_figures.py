@@ -260,11 +260,6 @@ def _zoom_panel(ax: Axes, series: CollisionSeries, j: int) -> None:
     static = float(series.static_threshold[j])
     if static <= top:
         ax.axhline(static, color="C3", lw=1.0, label="static threshold")
-    else:
-        ax.annotate(
-            f"static threshold {static:.3g} N·m ↑", (0.99, 0.97), xycoords="axes fraction",
-            ha="right", va="top", fontsize="x-small", color="C3",
-        )  # fmt: skip
     ax.plot(t, r, color="C0", lw=0.8, label="|r|")
     crossed = during & (r > threshold)
     ax.plot(t[crossed], np.minimum(r[crossed], top), label="|r| beyond the threshold", **_CROSS)
@@ -272,7 +267,8 @@ def _zoom_panel(ax: Axes, series: CollisionSeries, j: int) -> None:
     ax.set_xlim(left, right)
     ax.set_ylim(0.0, top)
     verdict = f"{crossed.sum()} samples beyond" if crossed.any() else "not crossed"
-    ax.set_title(f"axis {j + 1}: {amplitude:.3g} N·m, {verdict}", fontsize="small")
+    above = f"; static threshold {static:.3g} N·m, above" if static > top else ""
+    ax.set_title(f"axis {j + 1}: {amplitude:.3g} N·m, {verdict}{above}", fontsize="small")
     ax.set_ylabel("N·m")
     ax.grid(True, linewidth=0.4, alpha=0.6)
 

@@ -75,8 +75,9 @@ def test_fig5_zooms_each_axis_on_its_collision_with_one_legend():
     np.testing.assert_allclose(clipped.get_ydata(), [top])
     assert "not crossed" in second.get_title() and "100 samples beyond" in first.get_title()
     assert len(figure.legends) == 1 and all(ax.get_legend() is None for ax in figure.axes)
-    # axis 1's static threshold (12 N·m) is above the range: written, not drawn
-    assert any("static threshold 12 N·m" in text.get_text() for text in first.texts)
+    # axis 1's static threshold (12 N·m) is above the range: written in the title, not drawn
+    assert "static threshold 12 N·m, above" in first.get_title()
+    assert "static threshold" not in {line.get_label() for line in first.get_lines()}
     assert "static threshold" in {line.get_label() for line in second.get_lines()}
 
 

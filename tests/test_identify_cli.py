@@ -33,7 +33,7 @@ def test_identify_writes_the_estimate_files_and_prints_the_table(tmp_path, capsy
     captured = capsys.readouterr()
     assert "ZZ1R" in captured.out and "percent_std" in captured.out
     assert "true_value" in captured.out and "OLS" in captured.out
-    assert "co-simulation" in captured.err and "[" in captured.err  # the progress bar
+    assert "co-simulation (" in captured.err  # progress: one line per stage, off a terminal
     estimate = json.loads((out / "estimate.json").read_text())
     assert estimate["method"] == "ols" and estimate["metadata"]["seed"] == 2
     table = pd.read_csv(out / "estimate.csv")

@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Literal
 
 import pandas as pd
 
@@ -35,14 +36,18 @@ from workbench.study.configuration import (
     uncertainties_of,
     uncertainty_named,
 )
-from workbench.study.findings import qualitative_findings
+from workbench.study.findings import finding_groups, findings_frame, qualitative_findings
 from workbench.study.headline import Headline, headline
+from workbench.study.outputs import save_signals
 from workbench.study.sizing import check_study_size
 from workbench.study.verdicts import favourable_verdicts, static_verdicts
 
 logger = logging.getLogger(__name__)
 
 Progress = Callable[[str, int, int], None]
+
+SignalChoice = Literal["collision", "all", "none"]
+"""Which signals a study writes (:meth:`StudyResult.save`)."""
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,10 @@ class StudyResult:
         What produced it.
     head_to_head : HeadToHead or None
         The detectors compared on the collision scenario (None without observer gains).
+    plant : pathlib.Path or None
+        The plant FMU that was driven.
+    robot : identification.Robot or None
+        The robot (its ``source`` and ``urdf`` files).
     cosimulation_seconds : float
         Wall time spent in the study's co-simulations, all of them summed (the free and the
         collision runs and the sweeps'): what the rest of the study is measured against.
@@ -87,6 +96,8 @@ class StudyResult:
     records: dict[str, ClosedLoopResult]
     config: StudyConfig
     head_to_head: HeadToHead | None = None
+    plant: Path | None = None
+    robot: Robot | None = None
     cosimulation_seconds: float = 0.0
 
     @property
@@ -110,18 +121,40 @@ class StudyResult:
         -------
         Headline
         """
-        return headline(self.config, self.collision, robot=self.config.robot)
+        return headline(
+            self.config, self.collision, robot=self.config.robot, comparison=self.comparison
+        )
 
-    def save(self, out_dir) -> Path:
+    def finding_groups(self) -> tuple[tuple[str, tuple[str, ...]], ...]:
+        """The findings per axis, per detector, then the whole study's.
+
+        The report and the console show them in these words.
+
+        Returns
+        -------
+        tuple of (str, tuple of str)
+            See :func:`workbench.study.findings.finding_groups`.
+        """
+        detectors = tuple(dict.fromkeys(self.collision["detector"]))
+        axes = int(self.collision["axis"].max())
+        return finding_groups(self.findings, axes=axes, detectors=detectors)
+
+    def save(self, out_dir, *, tables: str = "", signals: SignalChoice = "collision") -> Path:
         """Write the tables as CSV and the signals as Parquet, each file atomically.
 
         ``summary.csv``, ``collision.csv``, ``coverage.csv``, ``comparison.csv``,
-        ``findings.csv``, and ``signals/``.
+        ``findings.csv`` (with each finding's group), and ``signals/``.
 
         Parameters
         ----------
         out_dir : str or pathlib.Path
             The output folder (created).
+        tables : str, optional
+            The sub-folder of the tables (the report's ``"tables"``); the folder itself by
+            default.
+        signals : {"collision", "all", "none"}, optional
+            ``signals/``: the records and the collision run's residual (default), also every
+            other run's, or nothing (see :func:`save_signals`).
 
         Returns
         -------
@@ -129,17 +162,15 @@ class StudyResult:
             The folder.
         """
         out = Path(out_dir)
-        save_frame(self.summary, out / "summary.csv")
-        save_frame(self.collision, out / "collision.csv")
-        save_frame(self.coverage, out / "coverage.csv")
+        folder = out / tables
+        save_frame(self.summary, folder / "summary.csv")
+        save_frame(self.collision, folder / "collision.csv")
+        save_frame(self.coverage, folder / "coverage.csv")
         if self.comparison is not None:
-            save_frame(self.comparison, out / "comparison.csv")
-        findings = pd.DataFrame({"finding": list(self.findings)})
-        save_frame(findings, out / "findings.csv")
-        for label, record in self.records.items():
-            record.save(out / "signals" / f"record_{label}.parquet")
-        for run in (*self.runs, self.collision_run):
-            save_frame(run.signals(), out / "signals" / f"residual_{run.label}.parquet")
+            save_frame(self.comparison, folder / "comparison.csv")
+        save_frame(findings_frame(self.finding_groups()), folder / "findings.csv")
+        if signals != "none":
+            save_signals(self, out / "signals", every_run=signals == "all")
         return out
 
 
@@ -321,7 +352,13 @@ class _Study:
             for d in self.filters
             for f in config.residual_formulations()
         ]
-        self.total = len(config.trajectories) + len(combos) + 3
+        observed_runs = len(config.trajectories) * len(self.uncertainties) * len(self.observers)
+        runs_in_all = len(combos) + observed_runs
+        swept = len(config.observer_kappas) + len(config.observer_speeds)
+        # co-simulations, analyses, the collision scenario and its sweeps' two co-simulations
+        # each (with observers), a coverage per run, the findings
+        self.total = len(config.trajectories) + 2 * runs_in_all + 2
+        self.total += 2 * swept * bool(self.observers)
         for trajectory in config.trajectories:
             self.records[trajectory] = self.simulate(trajectory)
             self.step(f"co-simulation {trajectory}")
@@ -344,14 +381,12 @@ class _Study:
                 [collision_table, *compared.collision_rows], ignore_index=True
             )
         self.step("collision scenario")
-        coverage = pd.DataFrame(
-            [
-                row
-                for run in (*runs, *observed)
-                for row in run.detector.coverage(model, self.records[run.trajectory], run, settings)
-            ]
-        )
-        self.step("Monte Carlo coverage")
+        coverage_rows = []
+        for run in (*runs, *observed):
+            record = self.records[run.trajectory]
+            coverage_rows += run.detector.coverage(model, record, run, settings)
+            self.step(f"Monte Carlo coverage {run.label}")
+        coverage = pd.DataFrame(coverage_rows)
         findings = qualitative_findings(pd.DataFrame(direct_rows))
         if compared is not None:
             findings = (
@@ -371,6 +406,8 @@ class _Study:
             records=self.records,
             config=config,
             head_to_head=compared,
+            plant=Path(self.plant[0]),
+            robot=self.model.robot,
             cosimulation_seconds=self.cosimulation_seconds,
         )
 
@@ -392,6 +429,7 @@ class _Study:
                         labels=(trajectory, name), bounds=bounds,
                     )  # fmt: skip
                     runs.append(run)
+                    self.step(f"analysis {run.label}")
         return runs
 
     def collision_study(self, runs: list[DetectorRun]) -> tuple[DetectorRun, pd.DataFrame]:
@@ -447,9 +485,16 @@ class _Study:
             uncertainty=collision_run.parameters,
             collisions=tuple(self.collisions),
         )
+
+        def simulate(swept, collisions):
+            record = self.simulate(trajectory, collisions, swept)
+            what = "with collisions" if collisions else "collision-free"
+            self.step(f"comparison: κ = {swept.kappa:.3g}, speed ×{swept.speed:g}, {what}")
+            return record
+
         return head_to_head(
             scenario, self.settings, self.simulation,
-            simulate=lambda swept, collisions: self.simulate(trajectory, collisions, swept),
+            simulate=simulate,
             sweeps={"kappa": config.observer_kappas, "speed": config.observer_speeds},
             deadline=config.detection_deadline,
         )  # fmt: skip

@@ -257,11 +257,12 @@ class FMUDriver:
 
     @property
     def native_step(self) -> tuple[int, int] | None:
-        """The compiled step, for a compiled caller: (address of ``stepper_step(const Stepper*,
-        long) -> int`` of :mod:`fmus.native_step`, address of its Stepper), or None.
+        """The compiled step for a compiled caller: two addresses, or None without a compiler.
 
-        A caller that steps through it hands any non-zero code to :meth:`step_code` and calls
-        :meth:`check_finite` at least every :data:`CHECK_EVERY` steps, as :meth:`step` does.
+        The addresses are those of ``stepper_step(const Stepper*, long) -> int`` of
+        :mod:`fmus.native_step` and of its Stepper. A caller that steps through it hands any
+        non-zero code to :meth:`step_code` and calls :meth:`check_finite` at least every
+        :data:`CHECK_EVERY` steps, as :meth:`step` does.
         """
         if self._native is None:
             return None

@@ -6,6 +6,7 @@ The public face: a :class:`StudyConfig` (read from a file, or the embedded defau
 """
 
 from workbench.study.config import CollisionScenario, StudyConfig, default_config_text
-from workbench.study.run import StudyResult, run_study
+from workbench.study.result import StudyResult
+from workbench.study.run import run_study
 
 __all__ = ["CollisionScenario", "StudyConfig", "StudyResult", "default_config_text", "run_study"]

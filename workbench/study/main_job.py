@@ -23,7 +23,8 @@ from workbench.detection.runs import DetectorRun
 from workbench.keys import values_table
 from workbench.study.config import StudyConfig, default_config_text
 from workbench.study.headline import LEGEND
-from workbench.study.run import SignalChoice, StudyResult, run_study
+from workbench.study.result import SignalChoice, StudyResult
+from workbench.study.run import run_study
 
 Progress = Callable[[str, int, int], None]
 

@@ -18,7 +18,7 @@ import pandas as pd
 from workbench.simulation.recording import save_frame
 
 if TYPE_CHECKING:
-    from workbench.study.run import StudyResult
+    from workbench.study.result import StudyResult
 
 POSITIONS = re.compile(r"(t|q|q_ref|q_meas|theta|theta_meas)\d*")
 """Signal columns kept in float64: time and positions (multiples of κ to the last bit)."""

@@ -66,6 +66,25 @@ def _check_inputs(function: ca.Function, inputs: Sequence[np.ndarray], n_samples
     return arrays
 
 
+def _output_arrays(function: ca.Function, n_samples: int, given) -> list[np.ndarray]:
+    """New output arrays, or the given ones once checked (C-contiguous float64, right shape)."""
+    shapes = [
+        (n_samples, function.size1_out(i) * function.size2_out(i)) for i in range(function.n_out())
+    ]
+    if given is None:
+        return [np.empty(shape) for shape in shapes]
+    given = list(given)
+    for index, (array, shape) in enumerate(zip(given, shapes, strict=True)):
+        if array.shape != shape or array.dtype != float or not array.flags.c_contiguous:
+            raise DimensionError(
+                f"{function.name()} output {function.name_out(index)}: {array.shape} "
+                f"{array.dtype}, expected C-contiguous float64 {shape}"
+            )
+        if not array.flags.writeable:
+            raise DimensionError(f"{function.name()} output {function.name_out(index)}: read-only")
+    return given
+
+
 class MappedFunctions:
     """Evaluate CasADi functions over samples with ``Function.map`` (no compiler).
 
@@ -78,7 +97,13 @@ class MappedFunctions:
     def __init__(self, functions: Sequence[ca.Function]):
         self._functions = {function.name(): function for function in functions}
 
-    def evaluate(self, name: str, inputs: Sequence[np.ndarray], n_samples: int) -> list[np.ndarray]:
+    def evaluate(
+        self,
+        name: str,
+        inputs: Sequence[np.ndarray],
+        n_samples: int,
+        outputs: Sequence[np.ndarray] | None = None,
+    ) -> list[np.ndarray]:
         """Evaluate function ``name`` on ``n_samples`` samples (see the module docstring).
 
         Parameters
@@ -89,20 +114,23 @@ class MappedFunctions:
             One array per function input, ``(n_samples, size)`` or ``(size,)`` (shared).
         n_samples : int
             Number of samples N.
+        outputs : sequence of numpy.ndarray, optional
+            Arrays to copy the outputs into, each C-contiguous float64 ``(n_samples, size)``.
 
         Returns
         -------
         list of numpy.ndarray
             One ``(n_samples, size)`` array per function output, in CasADi's column-major order
-            of the output matrix.
+            of the output matrix (``outputs`` when given).
 
         Raises
         ------
         DimensionError
-            When an input has another shape.
+            When an input or a given output has another shape.
         """
         function = self._functions[name]
         arrays = _check_inputs(function, inputs, n_samples)
+        given = None if outputs is None else _output_arrays(function, n_samples, outputs)
         mapped = function.map(n_samples, "serial")
         columns = [a.T if a.ndim == 2 else np.tile(a[:, None], (1, n_samples)) for a in arrays]
         results = mapped(*columns)
@@ -114,6 +142,10 @@ class MappedFunctions:
             # map stacks the samples' (rows × columns) outputs side by side.
             blocks = np.asarray(result.full()).reshape(rows, n_samples, columns_out)
             outputs.append(blocks.transpose(1, 2, 0).reshape(n_samples, rows * columns_out))
+        if given is not None:
+            for target, output in zip(given, outputs, strict=True):
+                target[...] = output
+            return given
         return outputs
 
 
@@ -201,7 +233,13 @@ class CompiledLibrary:
             self._entry_points[name] = entry
         return self._entry_points[name]
 
-    def evaluate(self, name: str, inputs: Sequence[np.ndarray], n_samples: int) -> list[np.ndarray]:
+    def evaluate(
+        self,
+        name: str,
+        inputs: Sequence[np.ndarray],
+        n_samples: int,
+        outputs: Sequence[np.ndarray] | None = None,
+    ) -> list[np.ndarray]:
         """Evaluate function ``name`` on ``n_samples`` samples (see the module docstring).
 
         The library is built (or loaded from the cache) on the first call.
@@ -214,26 +252,26 @@ class CompiledLibrary:
             One array per function input, ``(n_samples, size)`` or ``(size,)`` (shared).
         n_samples : int
             Number of samples N.
+        outputs : sequence of numpy.ndarray, optional
+            Arrays to write the outputs into, each C-contiguous float64 ``(n_samples, size)``
+            (default: new ones).
 
         Returns
         -------
         list of numpy.ndarray
             One ``(n_samples, size)`` array per function output, in CasADi's column-major order
-            of the output matrix.
+            of the output matrix (``outputs`` when given).
 
         Raises
         ------
         DimensionError
-            When an input has another shape.
+            When an input or a given output has another shape.
         ToolchainError
             When no C compiler is found, compilation fails, or the function fails at a sample.
         """
         function = self._functions[name]
         arrays = _check_inputs(function, inputs, n_samples)
-        outputs = [
-            np.empty((n_samples, function.size1_out(i) * function.size2_out(i)))
-            for i in range(function.n_out())
-        ]
+        outputs = _output_arrays(function, n_samples, outputs)
         in_pointers = (ctypes.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
         in_strides = (ctypes.c_longlong * len(arrays))(
             *[a.shape[1] if a.ndim == 2 else 0 for a in arrays]

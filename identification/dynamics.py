@@ -174,10 +174,18 @@ class DynamicModel(ElasticJointDynamics):
         params=None,
         shape: tuple[int, ...],
         with_params: bool = True,
+        out: np.ndarray | None = None,
     ) -> np.ndarray:
         states, count, single = self._states(names, arrays)
         inputs = [*states, self._params(params)] if with_params else states
-        (flat,) = self._evaluator(name).evaluate(name, inputs, count)
+        given = None
+        if out is not None:
+            if out.shape != (count, *shape) or not out.flags.c_contiguous:
+                raise DimensionError(
+                    f"{name}: out has shape {out.shape}, expected C-contiguous {(count, *shape)}"
+                )
+            given = [out.reshape(count, -1)]
+        (flat,) = self._evaluator(name).evaluate(name, inputs, count, given)
         result = flat.reshape(count, *shape)
         return result[0] if single else result
 
@@ -329,7 +337,7 @@ class DynamicModel(ElasticJointDynamics):
         """
         return self._regressor("standard_regressor", states, len(self.standard_values))
 
-    def regressor(self, *states) -> np.ndarray:
+    def regressor(self, *states, out: np.ndarray | None = None) -> np.ndarray:
         """The base regressor φ_rig of (5) or φ_fl of (6).
 
         Rigid: ``regressor(q, qd, qdd)``, with φ_rig χ = τ_m + τ_ext. Elastic:
@@ -339,14 +347,17 @@ class DynamicModel(ElasticJointDynamics):
         Parameters
         ----------
         *states : array_like
-            The states, each (N, n) or (n,), in rad, rad/s, rad/s².
+            The states, each (N, n), in rad, rad/s, rad/s² (or (n,) without ``out``).
+        out : numpy.ndarray, optional
+            C-contiguous float64 (N, n, n_b) or (N, 2n, n_b) written by the compiled evaluation
+            directly (no new array).
 
         Returns
         -------
         numpy.ndarray
-            (N, n, n_b) rigid or (N, 2n, n_b) elastic.
+            (N, n, n_b) rigid or (N, 2n, n_b) elastic (``out`` when given).
         """
-        return self._regressor("regressor", states, self.n_b)
+        return self._regressor("regressor", states, self.n_b, out=out)
 
     def regressor_vjp(self, q, qd, qdd, seed) -> np.ndarray:
         """Gradient of ⟨seed, φ_rig(q, q̇, q̈)⟩ with respect to (q, q̇, q̈), sample by sample.
@@ -379,12 +390,12 @@ class DynamicModel(ElasticJointDynamics):
         )
         return flat
 
-    def _regressor(self, name: str, states: tuple, columns: int) -> np.ndarray:
+    def _regressor(self, name: str, states: tuple, columns: int, out=None) -> np.ndarray:
         names = ("q", "qd", "qdd", "theta", "thetad", "thetadd")[: 6 if self.elastic else 3]
         if len(states) != len(names):
             raise DimensionError(f"{name} takes {len(names)} state arrays ({', '.join(names)})")
         rows = 2 * self.n if self.elastic else self.n
-        return self._call(name, names, states, shape=(rows, columns), with_params=False)
+        return self._call(name, names, states, shape=(rows, columns), with_params=False, out=out)
 
     def _require(self, *, elastic: bool, what: str) -> None:
         if self.elastic != elastic:

@@ -15,6 +15,9 @@ from identification import DynamicModel, load_robot
 from workbench.bench.pinocchio_peer import PinocchioPeer, UrdfPinocchioPeer
 from workbench.bench.timing import median_seconds
 
+REGRESSOR_TARGET_RATIO = 12.0
+"""The compiled base regressor, written into a preallocated array, against the Pinocchio loop."""
+
 
 def benchmark_dynamics(
     robot_name: str = "tx40", *, n_samples: int = 10_000, repeats: int = 5, seed: int = 0
@@ -53,9 +56,10 @@ def benchmark_dynamics(
         return lambda: [function(*row) for row in zip(*arrays, strict=True)]
 
     pin = peer.pin
+    regressor_out = np.empty((n_samples, robot.n, compiled.n_b))  # written in place, every call
     cases = {
         "compiled": {
-            "regressor": lambda: compiled.regressor(q, qd, qdd),
+            "regressor": lambda: compiled.regressor(q, qd, qdd, out=regressor_out),
             "mass_matrix": lambda: compiled.mass_matrix(q),
             "inverse_dynamics": lambda: compiled.inverse_dynamics(q, qd, qdd),
         },
@@ -96,6 +100,11 @@ def benchmark_dynamics(
             for quantity in per_sample["compiled"]
         },
         "max_abs_difference": {"inverse_dynamics_vs_pin": float(np.max(np.abs(tau - tau_peer)))},
+        "regressor_target_ratio": REGRESSOR_TARGET_RATIO,
+        "met": {
+            "regressor": per_sample["pin_loop"]["regressor"] / per_sample["compiled"]["regressor"]
+            >= REGRESSOR_TARGET_RATIO
+        },
     }
 
 
@@ -126,4 +135,8 @@ def format_dynamics_benchmark(result: dict) -> str:
         )
     difference = result["max_abs_difference"]["inverse_dynamics_vs_pin"]
     lines.append(f"max |τ − τ_pin| over the first samples: {difference:.2e} N·m")
+    lines.append(
+        f"target: the base regressor ≥ {result['regressor_target_ratio']:g}× the pin loop: "
+        f"{'met' if result['met']['regressor'] else 'not met'}"
+    )
     return "\n".join(lines)

@@ -186,8 +186,13 @@ def regressor_sigma(
     """
     coulomb = coulomb_indices(model.base_names)
     sigma = np.empty(np.shape(states[0]))
-    for chunk in sample_chunks(len(states[0])):
-        regressor = model.regressor(*(state[chunk] for state in states))
+    chunks = sample_chunks(len(states[0]))
+    buffer = np.empty((chunks[0].stop if chunks else 0, model.n, model.n_b))
+    for chunk in chunks:
+        regressor = model.regressor(
+            *(np.asarray(state)[chunk] for state in states),
+            out=buffer[: chunk.stop - chunk.start],
+        )
         regressor[:, :, coulomb] = 0.0
         sigma[chunk] = parametric_sigma(regressor, covariance)
     return sigma

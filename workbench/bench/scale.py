@@ -12,6 +12,7 @@ the RSS slope at most 1 MB per second of data beyond the signals.
 from __future__ import annotations
 
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -61,7 +62,7 @@ def measure_run(duration: float) -> dict:
     Returns
     -------
     dict
-        ``{duration_s, wall_s, peak_rss_mb, signals_mb}``.
+        ``{duration_s, wall_s, peak_rss_mb, signals_mb, pid}``.
     """
     from workbench.study import run_study
 
@@ -80,6 +81,7 @@ def measure_run(duration: float) -> dict:
         "wall_s": wall,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "signals_mb": signals / 2**20,
+        "pid": os.getpid(),
     }
 
 
@@ -94,7 +96,7 @@ def benchmark_scale(*, durations: tuple[float, ...] = DURATIONS) -> dict:
     Returns
     -------
     dict
-        ``runs`` (a list of ``{duration_s, wall_s, peak_rss_mb, signals_mb}``),
+        ``runs`` (a list of ``{duration_s, wall_s, peak_rss_mb, signals_mb, pid}``),
         ``seconds_per_data_second``, ``rss_mb_per_data_second``,
         ``signals_mb_per_data_second``, ``rss_beyond_signals_mb_per_data_second``, the target
         and ``met``.

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from filters import filter_by_name
+from tests.helpers import assert_relative_close
 from workbench.detection.bounds import trajectory_bounds
 from workbench.detection.envelopes import envelopes
 from workbench.detection.residuals import EstimatedStates, rigid_residual, without_coulomb
@@ -83,13 +84,75 @@ def test_residual_splits_into_external_torque_and_error_terms(tx40_model, t1_rec
     np.testing.assert_allclose(analysis.parametric_error, by_dynamics, rtol=0, atol=1e-10)
 
 
-def test_approximation_gap_is_small_on_t1_u1_d1(tx40_model, t1_record):
-    """ε = |(20) − (21)| on [T1, U1, D1] stays below the paper's reported maxima
-    ε = 1e-2·[2.16, 1.66, 1.03, 0.87, 0.57, 0.34] N·m (Section IV); measured ≈ 1e-3 here."""
+def _differentiation_reference(model, record, states, chi_star):
+    """δτ^d = M*(q*) δq̈ + (C*(q*, q̇*) + F_v*) δq̇ (21) from the inverse dynamics alone (the
+    function the Pinocchio comparison checks), not from the model's M, C and friction: with
+    h(v) = τ*(q*, v, 0) − τ*(q*, 0, 0) = C*(q*, v) v + F_v* v (Coulomb out), M* δq̈ is
+    τ*(q*, 0, δq̈) − τ*(q*, 0, 0); F_v* δq̇ the odd part of h at δq̇; and C*(q*, q̇*) δq̇, with C
+    from Christoffel symbols (symmetric in its two velocity arguments), the polarization
+    ¼ [c(q̇* + δq̇) − c(q̇* − δq̇)] of the even part c(v) = C*(q*, v) v of h."""
+    star = without_coulomb(chi_star, model.base_names)
+    zero = np.zeros_like(states.q)
+    dqd, dqdd = states.qd - record.qd, states.qdd - record.qdd
+
+    def torque(qd, qdd):
+        return model.inverse_dynamics(states.q, qd, qdd, star)
+
+    rest = torque(zero, zero)
+
+    def h(v):
+        return torque(v, zero) - rest
+
+    def even(v):
+        return 0.5 * (h(v) + h(-v))
+
+    inertial = torque(zero, dqdd) - rest
+    coriolis = 0.25 * (even(states.qd + dqd) - even(states.qd - dqd))
+    viscous = 0.5 * (h(dqd) - h(-dqd))
+    return inertial + coriolis + viscous
+
+
+@pytest.mark.parametrize("scheme", ["D1", "D2"])
+def test_differentiation_error_is_equation_21(tx40_model, t1_record, scheme):
+    """δτ^d of the analysis against :func:`_differentiation_reference` at every sample: the
+    same quantity by another route, so to rounding (1e-10 of each axis's largest |δτ^d|,
+    measured ~1e-15). A missing Coriolis term (7e-3 N·m on axis 1 here), M* or C* taken at the
+    true states, or the viscous term left out all fail it."""
     uncertainty = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=4)
-    analysis = rigid_residual(tx40_model, t1_record, uncertainty, filter_by_name("D1"))
-    paper = 1e-2 * np.array([2.16, 1.66, 1.03, 0.87, 0.57, 0.34])
-    assert np.all(analysis.gap[SETTLE:].max(axis=0) <= paper)
+    analysis = rigid_residual(tx40_model, t1_record, uncertainty, filter_by_name(scheme))
+    expected = _differentiation_reference(
+        tx40_model, t1_record, analysis.states, uncertainty.estimate
+    )
+    assert_relative_close(analysis.differentiation_error, expected, rtol=1e-10, scale_axis=0)
+    coriolis = np.einsum(
+        "kij,kj->ki",
+        tx40_model.coriolis_matrix(analysis.states.q, analysis.states.qd),
+        analysis.states.qd - t1_record.qd,
+    )
+    # The Coriolis term alone is over 100 tolerances on every axis: leaving it out is seen.
+    assert np.all(np.abs(coriolis).max(axis=0) > 100 * 1e-10 * np.abs(expected).max(axis=0))
+
+
+EPS_MEASURED = {
+    "D1": 1e-3 * np.array([1.42, 0.947, 0.261, 0.0601, 0.0180, 0.000930]),
+    "D2": 1e-3 * np.array([1.24, 0.829, 0.224, 0.0549, 0.0159, 0.000973]),
+}
+"""max ε per axis after the filters settle on [T1, U1 seed 4–7], measured (the largest of the
+four seeds); the spread over seeds is below 3 %."""
+
+
+@pytest.mark.parametrize("scheme", ["D1", "D2"])
+def test_approximation_gap_is_its_measured_size(tx40_model, t1_record, scheme):
+    """ε = |(20) − (21)| per axis on [T1, U1, D] within a factor 1.5 of the measured maxima
+    (:data:`EPS_MEASURED`; the spread over seeds is 3 %) and above a third of them: ε is of
+    second order in (δχ, δq̇, δq̈), so an error of first order in either — δτ^p at the estimated
+    states, a term of (21) dropped — moves it out of the band. The paper's maxima
+    1e-2·[2.16, 1.66, 1.03, 0.87, 0.57, 0.34] N·m (Section IV) are 15–370× larger."""
+    uncertainty = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=4)
+    analysis = rigid_residual(tx40_model, t1_record, uncertainty, filter_by_name(scheme))
+    measured = analysis.gap[SETTLE:].max(axis=0)
+    np.testing.assert_array_less(measured, 1.5 * EPS_MEASURED[scheme])
+    np.testing.assert_array_less(EPS_MEASURED[scheme] / 3.0, measured)
 
 
 def _envelopes(model, record, uncertainty, scheme):

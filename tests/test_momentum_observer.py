@@ -169,14 +169,34 @@ def test_online_parametric_sigma_is_the_spread_of_perturbed_observer_runs(tx40_m
 
 
 def test_error_terms_split_the_residual(tx40_model, t1_record):
-    """r = L[τ_ext] + δr + δr_Coulomb + δr_T by construction (1e-10), and δr^d stays inside
-    its worst-case envelope after the observer settles (5/K_O plus the filter start)."""
+    """r = L[τ_ext] + δr + δr_Coulomb + δr_T (1e-10 N·m), with each term computed here by
+    another route: δr_T as the run of the observer itself with exact χ on the true velocities
+    minus L[τ_ext], inside its quadrature bound (:func:`discretization_tolerance`, the bound of
+    the ideal-observer test); δr^p = Φ_O(true states) δχ (Coulomb columns out, as (21)). A
+    wrong δr, δr^d or δr^p no longer hides in a δr_T taken as what is left over. And δr^d stays
+    inside its worst-case envelope after the observer settles (5/K_O plus the filter start)."""
     u = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=5)
     observer = MomentumObserver(30.0, ts=TS, torque_hold="linear")
     scheme = filter_by_name("D1")
     a = observer_residual(tx40_model, t1_record, u, scheme, observer)
-    total = a.lagged_external + a.exact_error + a.coulomb_error + a.discretization_error
+    truth = true_velocities(t1_record, elastic=False)
+    ideal = observer_residual(
+        tx40_model, t1_record, exact(tx40_model), scheme, observer, states=truth, with_truth=False
+    )
+    lagged = observer.lag(t1_record.tau_ext)
+    discretization = ideal.residual - lagged
+    np.testing.assert_allclose(a.discretization_error, discretization, rtol=0, atol=1e-10)
+    bound = discretization_tolerance(ideal.momentum, "exact")
+    assert np.all(np.abs(discretization).max(axis=0) <= bound)
+    coulomb = [i for i, name in enumerate(tx40_model.base_names) if name.startswith("Fs")]
+    phi = observer_phi(tx40_model, observer, truth)
+    phi[:, :, coulomb] = 0.0
+    np.testing.assert_allclose(a.parametric_error, phi @ u.error, rtol=0, atol=1e-9)
+    total = lagged + a.exact_error + a.coulomb_error + discretization
     np.testing.assert_allclose(a.residual, total, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(
+        a.exact_error, a.parametric_error + a.differentiation_error, rtol=0, atol=1e-10
+    )
     env = observer_envelopes(
         tx40_model, a.states, u, scheme, observer, timepts=t1_record.timepts,
         v_max=0.2 * OMEGA, a_max=0.2 * OMEGA**2, kappa=KAPPA,

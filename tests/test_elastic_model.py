@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
-import numpy as np
+import tomllib
 
+import numpy as np
+import pytest
+
+from identification import catalog_path
 from tests.helpers import assert_relative_close, random_states
+from workbench.bench.pinocchio_peer import PinocchioPeer
 
 
 def _elastic_states(model, count, seed):
@@ -13,6 +18,46 @@ def _elastic_states(model, count, seed):
     theta = q + rng.uniform(-1e-3, 1e-3, size=q.shape)
     thetad, thetadd = qd + rng.normal(size=q.shape), qdd + rng.normal(size=q.shape)
     return q, qd, qdd, theta, thetad, thetadd
+
+
+@pytest.fixture(scope="module")
+def elastic_peer():
+    """Pinocchio's model of tx40-elastic and the file's drive data (K, J_mot, friction split),
+    read from the TOML here."""
+    path = catalog_path("tx40-elastic")
+    with path.open("rb") as stream:
+        joints = tomllib.load(stream)["joint"]
+    drive = {
+        key: np.array([joint["elastic"][key] for joint in joints])
+        for key in ("K", "Fva", "Fsa", "Fvm", "Fsm")
+    }
+    drive["Ia"] = np.array([joint["Ia"] for joint in joints])
+    return PinocchioPeer(path), drive
+
+
+def test_link_and_motor_equations_match_pinocchio(elastic_model, elastic_peer):
+    """(2) and (3) against a reference written here: Pinocchio's RNEA of the links (no rotor
+    inertia) + F_va q̇ + F_sa sign(q̇) + K (q − θ) for the link equation, and
+    J_mot θ̈ + F_vm θ̇ + F_sm sign(θ̇) − K (q − θ) for the motor equation, with K, J_mot and the
+    friction split of the robot file. Double-precision recursions on both sides: 1e-10 of each
+    sample's largest torque (measured ~1e-15)."""
+    peer, drive = elastic_peer
+    q, qd, qdd, theta, thetad, thetadd = _elastic_states(elastic_model, 40, seed=33)
+    deflection = drive["K"] * (q - theta)
+    link = np.array([
+        peer.pin.rnea(peer.model, peer.data, *state) for state in zip(q, qd, qdd, strict=True)
+    ])  # fmt: skip
+    link += drive["Fva"] * qd + drive["Fsa"] * np.sign(qd) + deflection
+    motor = drive["Ia"] * thetadd + drive["Fvm"] * thetad + drive["Fsm"] * np.sign(thetad)
+    motor -= deflection
+    assert_relative_close(
+        elastic_model.link_torque(q, qd, qdd, theta), link, rtol=1e-10, scale_axis=1
+    )
+    assert_relative_close(
+        elastic_model.motor_torque(q, theta, thetad, thetadd), motor, rtol=1e-10, scale_axis=1
+    )
+    # The spring is not lost in the rounding: K (q − θ) is over 1e6 tolerances on each side.
+    assert np.all(np.abs(deflection).max(axis=1) > 1e6 * 1e-10 * np.abs(link).max(axis=1))
 
 
 def test_summed_equation_equals_link_plus_motor(elastic_model):

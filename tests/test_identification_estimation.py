@@ -41,17 +41,21 @@ def test_noise_free_data_recover_the_true_base_parameters(tx40_model):
 
 
 def test_errors_are_consistent_with_the_reported_covariance(tx40_model):
-    """Over 20 seeded repetitions, |δχ_i| ≤ 3σ_i for at least 98 % of the 52 × 20 cases.
+    """Over 20 seeded repetitions, the sum of δχᵀ Σ⁻¹ δχ lies in the two-sided 99.9 % band of
+    χ²(20 × 52) = [896, 1197] (measured 1039).
 
-    For Gaussian errors with the right covariance the expected fraction is 99.73 %; with 1040
-    cases its binomial standard deviation is 0.16 %, so 98 % is more than 10 deviations below:
-    the test fails only if the covariance is wrong (OLS on these heteroscedastic data, for one,
-    reaches only about 97 % here)."""
-    inside = []
+    For Gaussian errors with the reported covariance each quadratic form is χ²(52); a Σ 1.21×
+    too large (σ 10 % too large) gives 858 and one 1.21× too small 1257, both outside; so does
+    OLS's covariance on these heteroscedastic data. The one-sided "≥ 98 % within 3σ" that this
+    replaces passed any inflated Σ."""
+    from scipy import stats
+
+    total = 0.0
     for seed in range(20):
         result = estimate(_noisy_problem(tx40_model, seed), method=WeightedLeastSquares())
-        inside.append(np.abs(result.errors) <= 3.0 * result.std)
-    assert np.mean(inside) >= 0.98
+        total += result.errors @ np.linalg.solve(result.covariance, result.errors)
+    low, high = stats.chi2.ppf([0.0005, 0.9995], 20 * tx40_model.n_b)
+    assert low <= total <= high, f"Σ δχᵀΣ⁻¹δχ = {total:.1f} outside [{low:.0f}, {high:.0f}]"
 
 
 def test_weighted_is_not_worse_than_ordinary_on_heteroscedastic_data(tx40_model):

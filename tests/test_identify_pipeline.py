@@ -24,18 +24,30 @@ def small_run(compiled_cache):
     return result, stages
 
 
+def assert_chi2_consistent(estimates, probability=0.999):
+    """Σ δχᵀ Σ⁻¹ δχ over the estimates inside χ²(Σ n_b)'s two-sided ``probability`` band: for
+    Gaussian errors with the reported covariance each quadratic form is χ²(n_b). Too small a
+    sum says Σ is too large, too large a sum says it is too small (or the errors are biased)."""
+    from scipy import stats
+
+    total = sum(e.errors @ np.linalg.solve(e.covariance, e.errors) for e in estimates)
+    dof = sum(e.errors.size for e in estimates)
+    low, high = stats.chi2.ppf([(1 - probability) / 2, (1 + probability) / 2], dof)
+    assert low <= total <= high, (
+        f"Σ δχᵀΣ⁻¹δχ = {total:.1f} outside χ²({dof}): [{low:.0f}, {high:.0f}]"
+    )
+
+
 def test_errors_are_consistent_with_the_reported_covariance(small_run):
     """Reference: the true base parameters of the plant. With quantization (κ = 6e-6 rad) and
-    0.5 N·m torque noise, at least 90 % of the 52 parameters must lie within 3σ of the truth.
-
-    For a correct covariance and Gaussian errors 99.73 % would: 6 or more outside out of 52 has
-    probability below 1e-9. The bound leaves room for the systematic part of the residual that
-    least squares' σ² cannot see (sign(q̇) friction near the stiction rows kept, the derivative
-    error of the 20 Hz conditioning); measured here 51 of 52 (98 %) with the default settings
-    and on this small run."""
+    0.5 N·m torque noise, δχᵀ Σ⁻¹ δχ inside χ²(52)'s two-sided 99.9 % band [25, 92] (measured
+    54.1; the largest |δχ_i|/σ_i 3.8). A σ 45 % too small (the issue's example) gives 179, and
+    a σ 2× too large 13.5: both fail, where "≥ 90 % within 3σ" passed any inflated Σ. The
+    systematic part of the residual that least squares' σ² cannot see (sign(q̇) friction near
+    the stiction rows kept, the derivative error of the 20 Hz conditioning) is not large enough
+    here to leave the band; the repeated test below resolves a 10 % error in σ."""
     result, _ = small_run
-    errors_in_std = result.estimate.errors / result.estimate.std
-    assert np.mean(np.abs(errors_in_std) <= 3.0) >= 0.90
+    assert_chi2_consistent([result.estimate])
 
 
 def test_well_identified_parameters_are_close_to_the_truth(small_run):
@@ -95,13 +107,11 @@ def test_missing_columns_are_all_listed(tmp_path, small_run):
 @pytest.mark.slow
 def test_covariance_consistency_over_seeded_repetitions(compiled_cache):
     """Four seeds of the default pipeline (5 harmonics, 20 s, 30 IPOPT iterations, 0.5 N·m):
-    at least 95 % of the 4 × 52 errors within 3σ. For a correct covariance the expected 99.73 %
-    with 208 cases has a binomial σ of 0.36 %, so 95 % is far below (seed 0 alone: 51 of 52)."""
-    inside = []
-    for seed in range(4):
-        estimate = identify(IdentifyOptions(seed=seed)).estimate
-        inside.append(np.abs(estimate.errors) <= 3.0 * estimate.std)
-    assert np.mean(inside) >= 0.95
+    Σ δχᵀ Σ⁻¹ δχ inside χ²(4 × 52)'s two-sided 99.9 % band [147, 282]
+    (:func:`assert_chi2_consistent`). An unbiased estimate whose σ is 20 % too large or too
+    small on every parameter gives 144 or 300 and fails; the synthetic test of
+    test_identification_estimation (20 runs) resolves 10 %."""
+    assert_chi2_consistent([identify(IdentifyOptions(seed=seed)).estimate for seed in range(4)])
 
 
 @pytest.mark.slow

@@ -184,9 +184,11 @@ def test_differentiation_and_coulomb_errors_stay_inside_their_bounds(tx40_model,
 
 def test_parametric_envelope_holds_at_the_gaussian_rate(tx40_model, t1_record):
     """With σ_p evaluated where δτ^p is (the true states), δτ^p = φ δχ is exactly N(0, σ_p²) at
-    each sample, so over 1000 seeded draws of δχ (U1) |δτ^p| > 3σ_p on 0.27 % of the samples.
-    Samples within a run are correlated, so the spread of the rate is at worst that of
-    1000 × 6 independent draws: ±0.07 %; accepted 0.1 %–0.5 %. (Evaluated online at the
+    each sample. Over 1000 seeded draws of δχ (U1), two two-sided checks: the mean of
+    (δτ^p/σ_p)² within 1 ± 0.1 (measured 0.975–1.015 over draw seeds 6–15), and the rate of
+    |δτ^p| > 3σ_p within 0.16 %–0.45 % around the nominal 0.27 % (measured 0.23 %–0.32 %). A σ_p
+    10 % too large gives a mean square of 0.83 and a rate of 0.07 %–0.13 %, one 10 % too small
+    1.23 and 0.61 %–0.78 % (measured with the same draws): both fail. (Evaluated online at the
     estimated states, the envelope lags the filters' delay; the study reports that coverage.)"""
     rec = t1_record
     every = slice(SETTLE, None, 20)
@@ -208,8 +210,12 @@ def test_parametric_envelope_holds_at_the_gaussian_rate(tx40_model, t1_record):
     coulomb = [i for i, name in enumerate(tx40_model.base_names) if name.startswith("Fs")]
     phi[:, :, coulomb] = 0.0
     errors = np.random.default_rng(6).normal(size=(1000, base.std.size)) * base.std
-    outside = np.abs(np.einsum("kib,db->dki", phi, errors)) > env.parametric[every]
-    assert 0.001 <= np.mean(outside) <= 0.005
+    parametric = np.einsum("kib,db->dki", phi, errors)
+    sigma = env.parametric[every] / 3.0
+    mean_square = np.mean((parametric / sigma) ** 2)
+    rate = np.mean(np.abs(parametric) > env.parametric[every])
+    assert 0.9 <= mean_square <= 1.1, f"mean (δτ^p/σ_p)² = {mean_square:.3f}"
+    assert 0.0016 <= rate <= 0.0045, f"rate outside ±3σ_p = {rate:.4%}"
 
 
 def test_count_excursions():

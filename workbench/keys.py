@@ -416,3 +416,54 @@ def read_text_file(path: str | Path) -> str:
             f"{path}: line {line}: byte 0x{data[error.start]:02x} is not UTF-8; save the file "
             "as UTF-8"
         ) from None
+
+
+ROBOT_FILE_SUFFIXES = (".toml", ".urdf")
+"""Suffixes that make a robot key's value a file rather than a catalog name."""
+
+
+def path_from_file(value: str, folder: Path | None) -> str:
+    """A file path named in a configuration file, taken relative to that file's folder.
+
+    Parameters
+    ----------
+    value : str
+        The path as written ("" for none); an absolute path is kept as it is.
+    folder : pathlib.Path or None
+        The folder of the file that names it; None keeps ``value`` (a path from the command
+        line or the working directory).
+
+    Returns
+    -------
+    str
+        ``folder / value``, or ``value`` when it is "" or ``folder`` is None.
+    """
+    if not value or folder is None:
+        return value
+    return str(folder / value)
+
+
+def robot_from_file(value: str, folder: Path | None) -> str:
+    """A robot key's value named in a configuration file, a robot file taken from its folder.
+
+    A catalog name stays a name.
+
+    Parameters
+    ----------
+    value : str
+        A catalog name or a robot file (TOML or URDF).
+    folder : pathlib.Path or None
+        The folder of the configuration file; None keeps ``value``.
+
+    Returns
+    -------
+    str
+        The file's path relative to ``folder`` when ``value`` ends in ``.toml`` or ``.urdf``
+        or names a file there, else ``value``.
+    """
+    if not value or folder is None:
+        return value
+    candidate = folder / value
+    if Path(value).suffix.lower() in ROBOT_FILE_SUFFIXES or candidate.is_file():
+        return str(candidate)
+    return value

@@ -39,7 +39,7 @@ import numpy as np
 from filters.errors import ConfigError
 from workbench.campaign.runs import CampaignRun, PlantSpec, RunSettings, absolute
 from workbench.detection.uncertainty import UConfiguration
-from workbench.keys import REQUIRED, Field, load_toml, read_table
+from workbench.keys import REQUIRED, Field, load_toml, path_from_file, read_table, robot_from_file
 from workbench.study.config import TRAJECTORY_NAMES, StudyConfig
 from workbench.study.validation import check_observer_gains
 
@@ -147,7 +147,12 @@ def _numbers(value, path: str, source: str, *, integer: bool) -> tuple:
     return tuple(checked.values())
 
 
-def _plants(table: dict, study: StudyConfig, source: str) -> tuple[PlantSpec, ...]:
+def _plants(
+    table: dict, study: StudyConfig, source: str, folder: Path | None
+) -> tuple[PlantSpec, ...]:
+    """The plants of the runs; the files the campaign file names are taken from ``folder``
+    (the study's, already taken from there by :meth:`StudyConfig.from_mapping`)."""
+
     def plant(robot: str, fmu: str = "", variables: str = "") -> PlantSpec:
         if not isinstance(robot, str):
             raise ConfigError(f"{source}: campaign.robots: {robot!r} must be a string")
@@ -156,10 +161,20 @@ def _plants(table: dict, study: StudyConfig, source: str) -> tuple[PlantSpec, ..
     externals = [
         read_table(item, FMU_SCHEMA, path="campaign.fmu", source=source) for item in table["fmu"]
     ]
-    plants = [plant(e["robot"] or study.robot, e["path"], e["map"]) for e in externals]
+    plants = [
+        plant(
+            robot_from_file(e["robot"], folder) if e["robot"] else study.robot,
+            path_from_file(e["path"], folder),
+            path_from_file(e["map"], folder),
+        )
+        for e in externals
+    ]
     if table["robots"] is None and not plants:
         return (plant(study.robot, study.fmu, study.map),)
-    return tuple(plant(robot) for robot in table["robots"] or ()) + tuple(plants)
+    robots = [
+        r if not isinstance(r, str) else robot_from_file(r, folder) for r in table["robots"] or ()
+    ]
+    return tuple(plant(robot) for robot in robots) + tuple(plants)
 
 
 STUDY_ONLY = frozenset(
@@ -176,7 +191,9 @@ STUDY_ONLY = frozenset(
 (a URDF robot's tip is given in its robot file, ``urdf = …`` and ``tip = …``)."""
 
 
-def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") -> Campaign:
+def campaign_from_mapping(
+    data: dict[str, Any], *, source: str = "<mapping>", folder: Path | None = None
+) -> Campaign:
     """Build a campaign from a parsed TOML document, checking every key.
 
     Parameters
@@ -185,6 +202,10 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
         The document: ``[study]`` and ``[campaign]`` tables (module docstring).
     source : str
         The file name, for messages.
+    folder : pathlib.Path, optional
+        The folder of the file it was read from: the files it names (robot files, FMUs, maps,
+        the study's estimate and filters_file) are taken from there; None takes them from the
+        working directory.
 
     Returns
     -------
@@ -211,7 +232,7 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
             "without the collision scenario and the comparison); the observer's gains are "
             "campaign.observer_gains"
         )
-    study = StudyConfig.from_mapping({"study": data.get("study", {})}, source=source)
+    study = StudyConfig.from_mapping({"study": data.get("study", {})}, source=source, folder=folder)
     table = read_table(data.get("campaign", {}), CAMPAIGN_SCHEMA, path="campaign", source=source)
     _check_no_empty_axis(table, source)
     lists = {
@@ -248,7 +269,7 @@ def campaign_from_mapping(data: dict[str, Any], *, source: str = "<mapping>") ->
     formulations = ("rigid",) if study.model == "rigid" else lists["formulations"]
     runs = tuple(
         CampaignRun(plant, t, u, d, f, kappa, k, seed, settings, observe=f == formulations[0])
-        for plant in _plants(table, study, source)
+        for plant in _plants(table, study, source, folder)
         for t in lists["trajectories"]
         for u in configurations
         for d in lists["differentiations"]
@@ -298,7 +319,7 @@ def _check_no_empty_axis(table: dict, source: str) -> None:
 
 
 def campaign_from_file(path: str | os.PathLike) -> Campaign:
-    """Read a campaign file (module docstring).
+    """Read a campaign file (module docstring); the files it names are taken from its folder.
 
     Parameters
     ----------
@@ -315,4 +336,4 @@ def campaign_from_file(path: str | os.PathLike) -> Campaign:
     ConfigError
         When the file cannot be read or a key is wrong.
     """
-    return campaign_from_mapping(load_toml(path), source=str(path))
+    return campaign_from_mapping(load_toml(path), source=str(path), folder=Path(path).parent)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from workbench.progress import ProgressBar
 
@@ -57,14 +58,13 @@ def run(args: argparse.Namespace) -> int:
     if args.print_config:
         print(default_config_text(), end="")
         return 0
-    text = None
-    source = "<default>"
+    text, source, folder = None, "<default>", None
     if args.config:
         text = read_text_file(args.config)
-        source = str(args.config)
+        source, folder = str(args.config), Path(args.config).parent
     bar = ProgressBar(quiet=args.quiet)
     try:
-        result = run_main_job(text, source=source, out_dir=args.out, progress=bar)
+        result = run_main_job(text, source=source, folder=folder, out_dir=args.out, progress=bar)
     finally:
         bar.close()
     print(result.study.headline().text())

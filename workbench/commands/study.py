@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from workbench.progress import ProgressBar
 
@@ -52,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
     from workbench.study.run import run_study
 
     text = read_text_file(args.config) if args.config else ""
-    config = StudyConfig.from_text(text, source=args.config) if args.config else StudyConfig()
+    config = StudyConfig()
+    if args.config:
+        config = StudyConfig.from_text(text, source=args.config, folder=Path(args.config).parent)
     overrides = {k: getattr(args, k) for k in ("robot", "seed") if getattr(args, k) is not None}
     if overrides:
         config = config.with_overrides(overrides, source="the command line")

@@ -17,7 +17,7 @@ from typing import get_args
 from filters.errors import ConfigError
 from identification.conditioning import Conditioning, DerivativeScheme
 from workbench.identify.pipeline import IdentifyOptions
-from workbench.keys import Field, read_table, schema_of
+from workbench.keys import Field, read_table, robot_from_file, schema_of
 
 CONDITIONING_KEYS = {
     "position_cutoff": {"kind": (float, bool), "doc": "Hz of the position low-pass; false: none"},
@@ -42,8 +42,8 @@ def load_identify_config(path: str | Path) -> IdentifyOptions:
     """Read the ``[identify]`` table of a TOML file (keys of :class:`IdentifyOptions`).
 
     ``[identify.conditioning]`` holds the fields of :class:`Conditioning`
-    (``position_cutoff = false`` for no position filter). Relative data paths are taken from the
-    file's folder.
+    (``position_cutoff = false`` for no position filter). Relative data paths and a robot file
+    are taken from the file's folder.
 
     Parameters
     ----------
@@ -90,7 +90,7 @@ def options_from_table(
     source : str
         The file name, for messages.
     folder : pathlib.Path, optional
-        Folder relative data paths are taken from; None leaves them as given.
+        Folder relative data paths and a robot file are taken from; None leaves them as given.
 
     Returns
     -------
@@ -110,6 +110,7 @@ def options_from_table(
     for key in ("data", "validation_data"):
         if options[key] is not None:
             options[key] = Path(options[key]) if folder is None else folder / options[key]
+    options["robot"] = robot_from_file(options["robot"], folder)
     settings = read_table(
         conditioning, _conditioning_schema(), path="identify.conditioning", source=source
     )

@@ -37,6 +37,7 @@ from workbench.study.validation import (
     check_observer_gains,
     check_positive_values,
     filter_named,
+    paths_from_file,
     read_extra_uncertainties,
 )
 
@@ -141,7 +142,9 @@ class StudyConfig:
     source: str = "<default>"
 
     @classmethod
-    def from_mapping(cls, data: dict[str, Any], *, source: str = "<mapping>") -> StudyConfig:
+    def from_mapping(
+        cls, data: dict[str, Any], *, source: str = "<mapping>", folder: Path | None = None
+    ) -> StudyConfig:
         """Build from a parsed TOML document with a ``[study]`` table, checking every key.
 
         Parameters
@@ -150,6 +153,10 @@ class StudyConfig:
             The parsed document.
         source : str
             Its file name, for messages.
+        folder : pathlib.Path, optional
+            The folder of the file it was read from: the relative paths of the files it names
+            are taken from there (:func:`~workbench.study.validation.paths_from_file`). None
+            takes them as given (relative to the working directory).
 
         Returns
         -------
@@ -164,7 +171,7 @@ class StudyConfig:
         study = data.get("study", {})
         if not isinstance(study, dict):
             raise ConfigError(f"{source}: study must be a table")
-        study = dict(study)
+        study = paths_from_file(study, folder)
         extras = read_extra_uncertainties(study.pop("uncertainty", {}), source)
         values = read_table(study, schema_of(cls), path="study", source=source)
         unknown_top = sorted(set(data) - {"study"})
@@ -175,7 +182,7 @@ class StudyConfig:
         return config
 
     @classmethod
-    def from_text(cls, text: str, *, source: str) -> StudyConfig:
+    def from_text(cls, text: str, *, source: str, folder: Path | None = None) -> StudyConfig:
         """Parse a study configuration from TOML text (:meth:`from_mapping`).
 
         Parameters
@@ -184,6 +191,9 @@ class StudyConfig:
             The TOML document.
         source : str
             Where it comes from, for messages.
+        folder : pathlib.Path, optional
+            The folder of the file it was read from, for its relative paths
+            (:meth:`from_mapping`).
 
         Returns
         -------
@@ -198,11 +208,11 @@ class StudyConfig:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as error:
             raise ConfigError(f"{source}: is not valid TOML ({error})") from error
-        return cls.from_mapping(data, source=source)
+        return cls.from_mapping(data, source=source, folder=folder)
 
     @classmethod
     def from_file(cls, path: str | Path) -> StudyConfig:
-        """Read a study configuration file (:meth:`from_mapping`).
+        """Read a study configuration file (:meth:`from_mapping`), its paths from its folder.
 
         Parameters
         ----------
@@ -213,7 +223,7 @@ class StudyConfig:
         -------
         StudyConfig
         """
-        return cls.from_mapping(load_toml(path), source=str(path))
+        return cls.from_mapping(load_toml(path), source=str(path), folder=Path(path).parent)
 
     def with_overrides(self, values: dict[str, Any], *, source: str) -> StudyConfig:
         """This configuration with some keys replaced, checked as if read from a file.

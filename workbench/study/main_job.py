@@ -105,6 +105,7 @@ def run_main_job(
     config_text: str | None = None,
     *,
     source: str = "<default>",
+    folder: Path | None = None,
     out_dir: str | Path = "workbench-report",
     progress: Progress | None = None,
 ) -> MainJobResult:
@@ -122,6 +123,9 @@ def run_main_job(
         A TOML configuration; default :func:`workbench.study.config.default_config_text`.
     source : str
         Where the text comes from, for messages.
+    folder : pathlib.Path, optional
+        The folder of the configuration file: the files it names are taken from there
+        (None: from the working directory).
     out_dir : str or pathlib.Path
         The report folder.
     progress : callable, optional
@@ -137,7 +141,7 @@ def run_main_job(
         ``out_dir`` is a file or a folder of the user's, or cannot be written.
     """
     text = default_config_text() if config_text is None else config_text
-    config = StudyConfig.from_text(text, source=source)
+    config = StudyConfig.from_text(text, source=source, folder=folder)
     with staged_output_folder(out_dir, kind="study report", config_text=text) as staging:
         study = run_study(config, progress=progress)
         study.save(staging)

@@ -1,10 +1,12 @@
 """Checks and look-ups that several configuration readers share (the study's and a campaign's):
-value lists, observer gains, filter names. Errors name the file and the key.
+value lists, observer gains, filter names, the files a configuration names. Errors name the file
+and the key.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -13,7 +15,7 @@ from filters import DiscreteFilter, filter_by_name, load_filter_config
 from filters.errors import ConfigError
 from workbench.detection.observer import MomentumObserver, ObserverGainError
 from workbench.detection.uncertainty import UConfiguration
-from workbench.keys import Field, read_table
+from workbench.keys import Field, path_from_file, read_table, robot_from_file
 
 
 def filter_named(name: str, *, ts: float, filters_file: str) -> DiscreteFilter:
@@ -182,3 +184,32 @@ def read_extra_uncertainties(tables: Any, source: str) -> tuple[UConfiguration, 
             raise ConfigError(f"{source}: {path}.max_percent = {percent} must be below 100")
         extras.append(UConfiguration(name, percent))
     return tuple(extras)
+
+
+PATH_KEYS = ("fmu", "map", "estimate", "filters_file")
+"""Keys of ``[study]`` that name files: relative to the configuration file that names them."""
+
+
+def paths_from_file(study: dict[str, Any], folder: Path | None) -> dict[str, Any]:
+    """A copy of a ``[study]`` table whose file paths are taken from ``folder``.
+
+    Parameters
+    ----------
+    study : dict
+        The table as read.
+    folder : pathlib.Path or None
+        The folder of the file it was read from; None leaves the paths as given.
+
+    Returns
+    -------
+    dict
+        The table, :data:`PATH_KEYS` and a robot file's path joined to ``folder`` (values of
+        the wrong type are left for the reader to refuse).
+    """
+    study = dict(study)
+    for key in PATH_KEYS:
+        if isinstance(study.get(key), str):
+            study[key] = path_from_file(study[key], folder)
+    if isinstance(study.get("robot"), str):
+        study["robot"] = robot_from_file(study["robot"], folder)
+    return study

@@ -169,10 +169,16 @@ def plant_sources(
     return PlantSources(identifier, source, xml, digest[:20], fmi_version)
 
 
+ARCHITECTURES = {"x86_64": "x86_64", "amd64": "x86_64", "aarch64": "aarch64", "arm64": "aarch64"}
+"""``platform.machine()`` names → the architecture of FMI 3.0's platform tuples."""
+
+
 def platform_folder(fmi_version: FMIVersion = "2.0") -> str:
     """The binaries folder of this platform for an FMU of the given FMI version.
 
-    ``linux64`` for FMI 2.0 (section 2.3), ``x86_64-linux`` for FMI 3.0 (section 2.5.1.1).
+    From the machine's architecture: ``linux64`` for FMI 2.0 on any 64-bit Linux (section 2.3
+    names no architecture), ``<arch>-linux`` for FMI 3.0 (section 2.5.1.1: ``x86_64-linux``,
+    ``aarch64-linux``), the names fmpy looks for.
 
     Parameters
     ----------
@@ -189,11 +195,12 @@ def platform_folder(fmi_version: FMIVersion = "2.0") -> str:
     ToolchainError
         On a platform the plant FMU cannot be built for.
     """
-    if platform.system() == "Linux" and platform.architecture()[0] == "64bit":
-        return "linux64" if fmi_version == "2.0" else "x86_64-linux"
+    architecture = ARCHITECTURES.get(platform.machine().lower())
+    if platform.system() == "Linux" and platform.architecture()[0] == "64bit" and architecture:
+        return "linux64" if fmi_version == "2.0" else f"{architecture}-linux"
     raise ToolchainError(
-        f"building the plant FMU needs 64-bit Linux (found {platform.system()} "
-        f"{platform.architecture()[0]})"
+        f"building the plant FMU needs 64-bit Linux on x86_64 or aarch64 (found "
+        f"{platform.system()} {platform.architecture()[0]} {platform.machine()})"
     )
 
 

@@ -5,8 +5,14 @@ from __future__ import annotations
 import os
 
 import pytest
+from hypothesis import settings
 
 from identification import DynamicModel, load_robot
+
+# Property tests draw the same examples on every run and machine (a failure is reproducible, a
+# pass is not luck) and have no per-example deadline (the first example may compile a model).
+settings.register_profile("workbench", derandomize=True, deadline=None, database=None)
+settings.load_profile("workbench")
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
@@ -225,6 +225,7 @@ def test_elastic_plant_tracks_t1_on_motor_encoders(tmp_path_factory):
     assert_allclose(steps, np.rint(steps), atol=1e-6)
 
 
+@settings(max_examples=100, deadline=None, derandomize=True)
 @given(
     q=st.floats(min_value=-10.0, max_value=10.0),
     resolution=st.floats(min_value=1e-7, max_value=1e-1),

@@ -44,7 +44,7 @@ def test_estimated_parameters_enter_every_matrix(tx40_model):
     )
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(st.integers(min_value=0, max_value=2**32 - 1))
 def test_mass_matrix_is_symmetric_positive_definite(tx40_model, seed):
     """M_rig(q) = M_rigᵀ ≻ 0 at any posture (property test; symmetry to rounding, 1e-14)."""

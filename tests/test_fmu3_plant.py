@@ -14,7 +14,7 @@ from fmpy.validation import validate_fmu
 from numpy.testing import assert_array_equal
 
 from filters.errors import ConfigError
-from fmus.build import build_plant_fmu, plant_sources
+from fmus.build import build_plant_fmu, plant_sources, platform_folder
 from fmus.check import check_fmu
 from fmus.driver import FMUDriver
 from fmus.errors import FMUStatusError
@@ -73,7 +73,7 @@ def test_fmi3_model_description_has_the_structured_float64_variables(plants):
     references = [v.valueReference for v in description.modelVariables]
     assert len(set(references)) == len(references)
     with zipfile.ZipFile(plants["3.0"]) as archive:
-        assert "binaries/x86_64-linux/tx40_rigid_plant.so" in archive.namelist()
+        assert f"binaries/{platform_folder('3.0')}/tx40_rigid_plant.so" in archive.namelist()
 
 
 def test_fmi_version_is_part_of_the_cache_key():

@@ -32,7 +32,7 @@ import numpy as np
 import pytest
 from pandas.testing import assert_frame_equal
 
-from fmus.build import build_plant_fmu
+from fmus.build import build_plant_fmu, platform_folder
 from fmus.check import check_fmu
 from fmus.shared_library import shared_library_problem
 from fmus.variables import read_variable_map
@@ -44,7 +44,7 @@ from workbench.simulation.controller import gains_from_model
 from workbench.simulation.trajectories import SinusoidalTrajectory
 
 ROOT = Path(__file__).resolve().parents[1]
-LIBRARY = "binaries/linux64/tx40_rigid_plant.so"
+LIBRARY = f"binaries/{platform_folder('2.0')}/tx40_rigid_plant.so"
 
 
 @pytest.fixture(scope="module")
@@ -307,7 +307,7 @@ ARCHIVES = [
     bad_fmu(
         "other-model-identifier",
         with_xml(lambda root: root.find("CoSimulation").set("modelIdentifier", "other")),
-        names=("binaries/linux64/other.so",),
+        names=(f"binaries/{platform_folder('2.0')}/other.so",),
     ),
     bad_fmu("damaged-zip", corrupt_compressed_library, names=("damaged zip", LIBRARY)),
 ]

@@ -14,7 +14,7 @@ from fmpy.validation import validate_fmu
 from numpy.testing import assert_allclose, assert_array_equal
 
 from fmus import simulate_open_loop
-from fmus.build import build_plant_fmu, plant_sources
+from fmus.build import build_plant_fmu, plant_sources, platform_folder
 from fmus.driver import FMUDriver
 from identification import DynamicModel, load_robot
 
@@ -260,7 +260,7 @@ def test_fmu_steps_from_a_plain_c_program_through_dlopen(plant_fmus, tmp_path):
         archive.extractall(tmp_path / "fmu")
         xml = archive.read("modelDescription.xml").decode()
     guid = xml.split('guid="')[1].split('"')[0]
-    library = next((tmp_path / "fmu" / "binaries" / "linux64").glob("*.so"))
+    library = next((tmp_path / "fmu" / "binaries" / platform_folder("2.0")).glob("*.so"))
     (tmp_path / "main.c").write_text(C_PROGRAM)
     compiler = os.environ.get("CC") or shutil.which("cc") or "gcc"
     subprocess.run(

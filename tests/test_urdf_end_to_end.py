@@ -138,15 +138,19 @@ def test_catalog_urdf_robots_default_loop_is_as_fast_as_the_tx40s(robot_name, tx
 
 @pytest.mark.slow
 def test_identification_on_panda_recovers_the_base_parameters(tmp_path, compiled_cache):
-    """Reference: the true base parameters of the co-simulated plant (seeded noise, κ, excitation);
-    at least 90 % of them within 3σ of their estimate (measured: 62 of 62)."""
+    """Reference: the true base parameters of the co-simulated plant (seeded noise, κ, excitation):
+    δχᵀ Σ⁻¹ δχ inside χ²(n_b)'s two-sided 99.9 % band (n_b = 62: [32, 105]), so that neither a Σ
+    too small nor one too large passes (the one-sided "≥ 90 % within 3σ" it replaces measured 62
+    of 62)."""
     _needs_robot_data()
+    from identification.estimate import Estimate
+    from tests.test_identify_pipeline import assert_chi2_consistent
+
     out = tmp_path / "identify"
     assert main(["identify", "--robot", "panda", "--out", str(out), "--quiet"]) == 0
-    estimate = pd.read_csv(out / "estimate.csv")
-    assert len(estimate) == DynamicModel(load_robot("panda"), evaluation="mapped").n_b
-    within = np.abs(estimate["error"]) <= 3.0 * estimate["std"]
-    assert within.mean() >= 0.9
+    estimate = Estimate.load(out / "estimate.json")
+    assert len(estimate.values) == DynamicModel(load_robot("panda"), evaluation="mapped").n_b
+    assert_chi2_consistent([estimate])
 
 
 @pytest.mark.slow

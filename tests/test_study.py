@@ -122,15 +122,40 @@ def test_collisions_well_below_the_threshold_go_unseen_well_above_are_detected(s
     assert (direct["static_min_detectable"] > direct["min_detectable"]).sum() >= 4
 
 
-def test_coverage_reports_online_and_true_state_rates(small_study):
-    """With σ_p at the true states the excursion rate must be the Gaussian 0.27 %: over 40 draws
-    × 6 axes × 2 configurations its mean lies within 0.05 %–0.8 % (samples within a run are
-    correlated, so the spread is about that of 480 draws). The online rate is reported as it
-    comes out (it is higher: the estimates lag a jerky closed-loop motion)."""
+def test_coverage_reports_online_and_true_state_rates(small_study, tx40_model):
+    """With σ_p at the true states the excursion rate must be the Gaussian 0.27 %. The study's
+    own 40 draws are too few to resolve a 10 % error in σ_p, so the same computation
+    (:func:`parametric_excursions`, on the study's runs and record) is repeated with 1000 draws:
+    the mean over the two configurations within 0.18 %–0.48 % (measured 0.28 %–0.34 % over four
+    draw seeds). A σ_p 10 % too large gives 0.10 %–0.15 %, one 10 % too small 0.67 %–0.85 %
+    (measured with the same draws): both fail. The reported rates are that function's with the
+    study's draws and seed. The online rate is reported as it comes out (it is higher: the
+    estimates lag a jerky closed-loop motion)."""
+    from workbench.detection.coverage import parametric_excursions
+    from workbench.detection.uncertainty import derived_seed
+
     coverage = small_study.coverage
     assert np.allclose(coverage["nominal_rate"], 0.0026998, rtol=1e-4)
     direct = coverage[coverage["detector"] == "direct-D1"]
-    assert 0.0005 <= direct["outside_p_rate_true_states"].mean() <= 0.008
+    settings = small_study.config.analysis()
+    record = small_study.records["T1"]
+    runs = [run for run in small_study.runs if run.label in {"T1_U1_D1", "T1_U2_D1"}]
+    rates = []
+    for run in runs:
+        reported = direct[direct["uncertainty"] == run.label.split("_")[1]]
+        seed = derived_seed(settings.seed, f"coverage-{run.label}")
+        again = parametric_excursions(
+            tx40_model, record, run, draws=settings.monte_carlo_draws, seed=seed,
+            skip=settings.settle_samples,
+        )  # fmt: skip
+        np.testing.assert_allclose(
+            reported.sort_values("axis")["outside_p_rate_true_states"], again["true"][0]
+        )
+        many = parametric_excursions(
+            tx40_model, record, run, draws=1000, seed=7, skip=settings.settle_samples
+        )
+        rates.append(many["true"][0].mean())
+    assert len(rates) == 2 and 0.0018 <= np.mean(rates) <= 0.0048, f"rate {np.mean(rates):.4%}"
     assert (coverage["outside_p_rate"] >= 0).all() and len(coverage) == 24
     assert coverage[["outside_d_rate", "outside_d_any"]].notna().all().all()
 

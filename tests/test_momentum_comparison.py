@@ -61,21 +61,23 @@ def test_comparison_table_has_every_detector_and_axis(tx40_model, cosim):
 @pytest.mark.slow
 def test_observer_parametric_coverage_at_true_states_is_near_nominal(tx40_model, cosim):
     """At the true states Φ_O δχ is Gaussian with exactly σ_p: the sample rate outside ±3σ_p
-    must come out near the nominal 0.27 %. Tolerance as for the direct residual (test_study):
-    the mean over the 6 axes of 200 seeded draws within 0.05 %–0.8 % (samples of one draw are
-    strongly correlated in time, so the spread is about that of 1200 independent draws); each
-    axis below 2 % (an envelope 0.7× too narrow would give 3.6 %)."""
+    must come out near the nominal 0.27 %. Over 2000 seeded draws the mean over the 6 axes lies
+    within 0.16 %–0.45 % (measured 0.20 %–0.33 % over six draw seeds, 1000 and 2000 draws; the
+    observer's filtered regressor makes the samples of one draw strongly correlated, hence the
+    many draws). A σ_p 10 % too large gives 0.07 %–0.14 %, one 10 % too small 0.58 %–0.78 %
+    (measured with the same draws): both fail. Each axis below 2 % (an envelope 0.7× too narrow
+    would give 3.6 %)."""
     config, _, free, _, u = cosim
     detector = MomentumResidual(MomentumObserver(30.0), filter_by_name("D1"), "D1")
     settings = replace(config.analysis(), settle_samples=200)
     output = detector.run(tx40_model, free, u, settings)
     rows = observer_coverage_rows(
         tx40_model, free, u, detector.observer, settings,
-        computed=(output.analysis, output.envelopes), label=detector.label, draws=200,
+        computed=(output.analysis, output.envelopes), label=detector.label, draws=2000,
     )  # fmt: skip
     rates = np.array([row["outside_p_rate_true_states"] for row in rows])
     assert len(rows) == 6 and np.all(rates < 0.02)
-    assert 0.0005 <= rates.mean() <= 0.008
+    assert 0.0016 <= rates.mean() <= 0.0045, f"mean rate {rates.mean():.4%}"
     assert all(row["outside_d_rate"] == 0.0 for row in rows)
 
 

@@ -4,7 +4,8 @@ tests that must catch it run against the copy in a child process.
 A fault is one exact text replacement in one file (it must occur once, so that a change of the
 code under it is noticed here rather than silently testing nothing). The child runs pytest on
 the named tests with the copy first on the import path; the mutant is caught when every named
-test fails. The same tests pass on the unchanged tree (they are part of the suite).
+test fails. The same tests pass on the unchanged tree (they are part of the suite). The
+children run two at a time (the machine's two cores), each on one BLAS thread.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import re
 import shutil
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -145,11 +147,31 @@ def _apply(tree: Path, mutant: Mutant) -> None:
 
 
 def _run_tests(tree: Path, tests: tuple[str, ...]) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(tree), "PYTHONDONTWRITEBYTECODE": "1"}
+    env = {
+        **os.environ, "PYTHONPATH": str(tree), "PYTHONDONTWRITEBYTECODE": "1",
+        "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+    }  # fmt: skip
     command = [sys.executable, "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", "-m", ""]
     return subprocess.run(
         [*command, *tests], cwd=tree, env=env, capture_output=True, text=True, timeout=600
     )
+
+
+def _mutate_and_run(folder: Path, mutant: Mutant) -> subprocess.CompletedProcess:
+    tree = _copy_tree(folder / "tree")
+    _apply(tree, mutant)
+    return _run_tests(tree, mutant.tests)
+
+
+@pytest.fixture(scope="module")
+def outcomes(tmp_path_factory):
+    """Every mutant's child run, started up front two at a time: name → future."""
+    pool = ThreadPoolExecutor(max_workers=2)
+    futures = {
+        m.name: pool.submit(_mutate_and_run, tmp_path_factory.mktemp("mutant"), m) for m in MUTANTS
+    }
+    yield futures
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def test_the_child_imports_the_copy(tmp_path):
@@ -165,17 +187,15 @@ def test_the_child_imports_the_copy(tmp_path):
 
 
 @pytest.mark.parametrize("mutant", MUTANTS, ids=[m.name for m in MUTANTS])
-def test_mutant_is_caught(tmp_path, mutant):
+def test_mutant_is_caught(outcomes, mutant):
     """Every test named for the fault fails on the mutated copy (and only for test failures:
     exit status 1, not a collection or usage error)."""
-    tree = _copy_tree(tmp_path / "tree")
-    _apply(tree, mutant)
-    done = _run_tests(tree, mutant.tests)
+    done = outcomes[mutant.name].result()
     failed = set(re.findall(r"^FAILED (\S+)", done.stdout, flags=re.MULTILINE))
     summary = done.stdout.strip().splitlines()[-1] if done.stdout.strip() else done.stderr
     assert done.returncode == 1, f"{mutant.name}: not caught ({summary})\n{done.stdout[-3000:]}"
     for test in mutant.tests:
-        assert any(
-            f == test or f.startswith(f"{test}::") or f.startswith(f"{test}[") for f in failed
-        ), f"{mutant.name}: {test} did not fail; failed: {sorted(failed)}"
+        assert any(f == test or f.startswith((f"{test}::", f"{test}[")) for f in failed), (
+            f"{mutant.name}: {test} did not fail; failed: {sorted(failed)}"
+        )
     print(f"{mutant.name}: caught by {', '.join(sorted(failed))}")

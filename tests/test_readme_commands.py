@@ -126,3 +126,29 @@ def test_fmi3_plant_and_a_local_cluster_campaign(tmp_path):
     shell("workbench campaign campaign.toml --out campaign-out --quiet", tmp_path)
     summary = pd.read_csv(tmp_path / "campaign-out" / "summary.csv")
     assert sorted(set(summary["seed"])) == [0, 1] and summary["axis"].max() == 6
+
+
+def test_swap_in_of_a_renamed_fmu_with_its_map(tmp_path):
+    """The README's swap-in of an external FMU with other variable names: our FMU built by the
+    command line, rewritten with other names and without tau_ext
+    (:func:`tests.test_fmu_swap_in.rename_and_drop_tau_ext`), checked with its map (exit 0,
+    every variable provided) and driven by ``workbench study`` from a configuration in another
+    folder that names the FMU and the map beside it."""
+    from tests.test_fmu_swap_in import MAP_TOML, rename_and_drop_tau_ext, rewrite_fmu
+
+    plant = tmp_path / "plant"
+    plant.mkdir()
+    shell("workbench fmu build tx40 -o ours.fmu", plant)
+    rewrite_fmu(plant / "ours.fmu", plant / "their_arm.fmu", rename_and_drop_tau_ext)
+    (plant / "their-map.toml").write_text(MAP_TOML)
+    check = shell("workbench fmu check their_arm.fmu --map their-map.toml", plant)
+    assert "drive1.torque" in check.stdout
+    (plant / "swap.toml").write_text(
+        '[study]\nfmu = "their_arm.fmu"\nmap = "their-map.toml"\ntrajectories = ["T1"]\n'
+        'uncertainties = ["U1"]\ndifferentiations = ["D1"]\nduration = 2.0\n'
+        "monte_carlo_draws = 5\nobserver_gains = [30.0]\nobserver_kappas = []\n"
+        "observer_speeds = []\n[study.collision]\nfirst = 0.3\nspacing = 0.25\nduration = 0.2\n"
+    )
+    shell("workbench study plant/swap.toml --out swap-out --quiet", tmp_path)
+    summary = pd.read_csv(tmp_path / "swap-out" / "summary.csv")
+    assert summary["axis"].max() == 6 and set(summary["uncertainty"]) == {"U1"}

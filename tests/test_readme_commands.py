@@ -113,17 +113,20 @@ def test_study_on_puma560_t2_with_user_filter_and_uncertainty(tmp_path):
 
 def test_fmi3_plant_and_a_local_cluster_campaign(tmp_path):
     """Our plant built as an FMI 3.0 FMU with array variables, checked, and swapped in by a
-    two-run campaign on a Dask LocalCluster of 2 workers (``executor = "dask"``): both runs'
-    rows, on 6 axes, and the FMU named as the plant."""
+    two-run campaign on a Dask LocalCluster of 2 workers (``campaign --executor dask --workers
+    2``): both runs' rows, on 6 axes."""
     shell("workbench fmu build tx40 --fmi-version 3.0 --array-variables -o arm3.fmu", tmp_path)
     assert "arm3.fmu" in shell("workbench fmu check arm3.fmu", tmp_path).stdout
     (tmp_path / "campaign.toml").write_text(
         "[study]\nduration = 1.0\nmonte_carlo_draws = 5\n[campaign]\n"
         'trajectories = ["T1"]\nuncertainties = ["U1"]\ndifferentiations = ["D1"]\n'
-        'seeds = [0, 1]\nexecutor = "dask"\nworkers = 2\n'
+        "seeds = [0, 1]\n"
         '[[campaign.fmu]]\npath = "arm3.fmu"\nrobot = "tx40"\n'
     )
-    shell("workbench campaign campaign.toml --out campaign-out --quiet", tmp_path)
+    shell(
+        "workbench campaign campaign.toml --executor dask --workers 2 --out campaign-out --quiet",
+        tmp_path,
+    )
     summary = pd.read_csv(tmp_path / "campaign-out" / "summary.csv")
     assert sorted(set(summary["seed"])) == [0, 1] and summary["axis"].max() == 6
 

@@ -29,6 +29,13 @@ ENVELOPES = "workbench/detection/envelopes.py"
 T_RESIDUALS = "tests/test_residuals_envelopes.py"
 T_OBSERVER = "tests/test_momentum_observer.py"
 T_ELASTIC = "tests/test_elastic_residuals.py"
+SIGMA_P_TESTS = (
+    f"{T_RESIDUALS}::test_parametric_envelope_holds_at_the_gaussian_rate",
+    "tests/test_study.py::test_coverage_reports_online_and_true_state_rates",
+    "tests/test_momentum_comparison.py::"
+    "test_observer_parametric_coverage_at_true_states_is_near_nominal",
+)
+"""The coverage checks at the true states: the direct residual's, the study's, the observer's."""
 
 
 @dataclass(frozen=True)
@@ -80,13 +87,13 @@ MUTANTS = (
         "σ_p 10 % too small", ENVELOPES,
         "    return np.sqrt(np.maximum(variance, 0.0)).reshape(regressor.shape[:2])",
         "    return 0.9 * np.sqrt(np.maximum(variance, 0.0)).reshape(regressor.shape[:2])",
-        (f"{T_RESIDUALS}::test_parametric_envelope_holds_at_the_gaussian_rate",),
+        SIGMA_P_TESTS,
     ),
     Mutant(
         "σ_p 10 % too large", ENVELOPES,
         "    return np.sqrt(np.maximum(variance, 0.0)).reshape(regressor.shape[:2])",
         "    return 1.1 * np.sqrt(np.maximum(variance, 0.0)).reshape(regressor.shape[:2])",
-        (f"{T_RESIDUALS}::test_parametric_envelope_holds_at_the_gaussian_rate",),
+        SIGMA_P_TESTS,
     ),
     Mutant(
         "a tap of D1 (11) shifted by one sample", "filters/schemes.py",

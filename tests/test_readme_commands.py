@@ -155,3 +155,21 @@ def test_swap_in_of_a_renamed_fmu_with_its_map(tmp_path):
     shell("workbench study plant/swap.toml --out swap-out --quiet", tmp_path)
     summary = pd.read_csv(tmp_path / "swap-out" / "summary.csv")
     assert summary["axis"].max() == 6 and set(summary["uncertainty"]) == {"U1"}
+
+
+def test_elastic_fmi3_plant_in_the_study(tmp_path):
+    """The elastic tx40 built as an FMI 3.0 FMU (scalar variables) and driven by the elastic
+    study (both formulations and the observer) through ``workbench run``: the report is written
+    and both formulations' rows are there on 6 axes."""
+    shell("workbench fmu build tx40-elastic --elastic --fmi-version 3.0 -o elastic3.fmu", tmp_path)
+    (tmp_path / "elastic.toml").write_text(
+        '[study]\nrobot = "tx40-elastic"\nmodel = "elastic"\nfmu = "elastic3.fmu"\n'
+        'trajectories = ["T1"]\nuncertainties = ["U1"]\ndifferentiations = ["D1"]\n'
+        "duration = 2.0\nmonte_carlo_draws = 5\nobserver_gains = [30.0]\nobserver_kappas = []\n"
+        "observer_speeds = []\n[study.collision]\nfirst = 0.3\nspacing = 0.25\nduration = 0.2\n"
+    )
+    shell("workbench run elastic.toml --out elastic-report --quiet", tmp_path)
+    assert (tmp_path / "elastic-report" / "report.html").is_file()
+    summary = pd.read_csv(tmp_path / "elastic-report" / "summary.csv")
+    assert set(summary["detector"]) == {"direct-fl1-D1", "direct-fl2-D1", "observer-K30"}
+    assert summary["axis"].max() == 6

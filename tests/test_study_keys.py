@@ -4,11 +4,12 @@ default and at another value gives different tables (slow: one co-simulated stud
 Reference: the same small study with every key at its value below; a key whose change moves
 nothing in the summary, collision, coverage and comparison tables or the verdicts is inert and
 fails here. Keys tested elsewhere on their own: ``fmu``, ``map`` (tests/test_fmu_swap_in.py),
-``estimate`` (tests/test_main_job.py), ``filters_file`` and ``bounds_from``
-(tests/test_readme_commands.py), ``tip`` (tests/test_urdf_end_to_end.py).
+``estimate`` (tests/test_main_job.py), ``filters_file`` (tests/test_readme_commands.py).
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -26,6 +27,7 @@ BASE = {
 }  # fmt: skip
 """The small study every key is changed from (keys not named: their defaults)."""
 
+AWKWARD = Path(__file__).parent / "robots" / "awkward_arm.urdf"
 T12, U12, D12 = '["T1", "T2"]', '["U1", "U2"]', '["D1", "D2"]'
 ELASTIC = {"robot": '"tx40-elastic"', "model": '"elastic"'}
 CHANGES = {
@@ -58,9 +60,10 @@ CHANGES = {
     "collision.duration": ({}, {"collision.duration": "0.15"}),
     "collision.first": ({}, {"collision.first": "0.25"}),
     "collision.spacing": ({}, {"collision.spacing": "0.21"}),
+    "tip": ({"robot": f'"{AWKWARD.as_posix()}"', "tip": '"link2"'}, {"tip": '"link3"'}),
 }  # fmt: skip
 """Key → (the context both runs share, the change of the key), as TOML values: a collision on
-T2 needs T2 among the trajectories, ``formulations`` the elastic model."""
+T2 needs T2 among the trajectories, ``formulations`` the elastic model, ``tip`` a URDF robot."""
 
 
 def _config(**values: str) -> str:
@@ -105,6 +108,6 @@ def test_key_changes_the_outcome(base_outcome, key):
     least one table."""
     context, change = CHANGES[key]
     base = _outcome(_config(**context)) if context else base_outcome
-    changed = _outcome(_config(**context, **change))
+    changed = _outcome(_config(**(context | change)))
     moved = [name for name in base if _differs(base[name], changed[name])]
     assert moved, f"study.{key} changed nothing in {', '.join(base)}"

@@ -31,6 +31,7 @@ STAGES = {
     "workbench.study": 3,
     "workbench.identify": 3,
     "workbench.campaign": 4,
+    "workbench.deploy": 4,
     "workbench.cli": 5,
     "workbench.__main__": 5,
     "workbench.commands": 5,

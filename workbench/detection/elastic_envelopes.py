@@ -89,14 +89,7 @@ def elastic_envelopes(
     phi[:, :, coulomb_indices(names)] = 0.0
     sigma_p = parametric_sigma(phi, uncertainty.covariance)
     joint = states.joint
-    nc = without_coulomb(chi_star, names)
-    damping = model.coriolis_matrix(joint.q, joint.qd, nc) + np.diag(
-        viscous_levels(model, chi_star, motor=False)
-    )
-    differentiation = (
-        np.abs(model.mass_matrix(joint.q, nc)) @ bounds_q.total_dd
-        + np.abs(damping) @ bounds_q.total_d
-    )
+    differentiation = link_halfwidth(model, joint.q, joint.qd, chi_star, bounds_q)
     inertia, stiffness = model.drive_constants(chi_star)
     memory = filter_memory(scheme)
     coulomb = _coulomb_levels(model, uncertainty, "a", k, joint.qd, bounds_q.total_d, memory)
@@ -127,8 +120,51 @@ def elastic_envelopes(
     )
 
 
-def _coulomb_levels(model, uncertainty, side, k, velocity, bound_d, memory) -> np.ndarray:
-    """k σ_Fs + 4|F_s*| in the reversal zone, for the joint (``"a"``) or motor (``"m"``) side."""
+def link_halfwidth(model: DynamicModel, q, qd, chi_star, bounds_q) -> np.ndarray:
+    """Worst case of the link side's δτ^d: Σ_j |M*_ij| b_dd,j + |C*_ij + F_va*,ij| b_d,j.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The elastic model.
+    q, qd : numpy.ndarray
+        (N, n) estimated joint positions (rad) and velocities (rad/s).
+    chi_star : numpy.ndarray
+        (n_b,) χ* (its Coulomb part is left out).
+    bounds_q : filters.DerivativeBounds
+        b_d, b_dd of the joint encoders.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n) half-width (N·m).
+    """
+    nc = without_coulomb(chi_star, model.base_names)
+    damping = model.coriolis_matrix(q, qd, nc) + np.diag(
+        viscous_levels(model, chi_star, motor=False)
+    )
+    return np.abs(model.mass_matrix(q, nc)) @ bounds_q.total_dd + np.abs(damping) @ bounds_q.total_d
+
+
+def side_coulomb_constants(
+    model: DynamicModel, uncertainty: ParameterUncertainty, side: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """|F_s*| and σ_Fs per axis of the joint (``"a"``) or motor (``"m"``) side.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The elastic model.
+    uncertainty : ParameterUncertainty
+        χ* and Σ_χ*.
+    side : {"a", "m"}
+        Which friction: F_sa of the joints or F_sm of the motors.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (|F_s*|, σ_Fs), each (n,) in N·m.
+    """
     names = model.base_names
     star = uncertainty.estimate
     levels, stds = np.zeros(model.n), np.zeros(model.n)
@@ -137,4 +173,10 @@ def _coulomb_levels(model, uncertainty, side, k, velocity, bound_d, memory) -> n
             joint = int(name[3:]) - 1
             levels[joint] = abs(star[index])
             stds[joint] = np.sqrt(uncertainty.covariance[index, index])
+    return levels, stds
+
+
+def _coulomb_levels(model, uncertainty, side, k, velocity, bound_d, memory) -> np.ndarray:
+    """k σ_Fs + 4|F_s*| in the reversal zone, for the joint (``"a"``) or motor (``"m"``) side."""
+    levels, stds = side_coulomb_constants(model, uncertainty, side)
     return k * stds + 4.0 * levels * reversal_zone(velocity, bound_d, memory)

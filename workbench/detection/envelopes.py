@@ -288,16 +288,36 @@ def filter_memory(scheme: DiscreteFilter, *, fraction: float = 1e-3) -> int:
     return int(np.argmax(tail < fraction * tail[0]))
 
 
-def _coulomb_bound(model, states, uncertainty, bound_d, k, memory) -> np.ndarray:
+def coulomb_constants(
+    model: DynamicModel, uncertainty: ParameterUncertainty
+) -> tuple[np.ndarray, np.ndarray]:
+    """|F_s*| and σ_Fs per axis of the rigid model: the constants of the Coulomb envelope.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid model.
+    uncertainty : ParameterUncertainty
+        χ* and Σ_χ*.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (|F_s*|, σ_Fs), each (n,) in N·m; the envelope is k σ_Fs + 4|F_s*| in the reversal zone.
+    """
     names = model.base_names
     star = uncertainty.estimate
     levels = model.friction(np.eye(model.n), star) - model.friction(
         np.eye(model.n), without_coulomb(star, names)
     )
-    coulomb_star = np.abs(np.diag(levels))
     std = np.zeros(model.n)
     for index in coulomb_indices(names):
         joint = int("".join(ch for ch in names[index] if ch.isdigit())) - 1
         std[joint] = np.sqrt(uncertainty.covariance[index, index])
+    return np.abs(np.diag(levels)), std
+
+
+def _coulomb_bound(model, states, uncertainty, bound_d, k, memory) -> np.ndarray:
+    coulomb_star, std = coulomb_constants(model, uncertainty)
     zone = reversal_zone(states.qd, bound_d, memory)
     return k * std + 4.0 * coulomb_star * zone

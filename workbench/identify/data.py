@@ -202,8 +202,9 @@ def _columns(frame: pd.DataFrame, path: Path, *, n: int, elastic: bool) -> dict[
     return columns
 
 
-def _numeric(frame: pd.DataFrame, used: list[str], path: Path) -> np.ndarray:
-    """The ``used`` columns as floats; text cells and NaN/Inf refused with their rows."""
+def _numeric(frame: pd.DataFrame, used: list[str], path: Path, offset: int = 0) -> np.ndarray:
+    """The ``used`` columns as floats; text cells and NaN/Inf refused with their rows (the
+    frame's first row is row ``offset`` of the file: a chunk of a streamed log)."""
     if len(frame) == 0:
         raise DataFileError(f"{path}: no data rows after the header")
     for name in used:
@@ -215,16 +216,17 @@ def _numeric(frame: pd.DataFrame, used: list[str], path: Path) -> np.ndarray:
         if text.size:
             raise DataFileError(
                 f"{path}: column {name}: {text.size} cells are not numbers, the first "
-                f"{column.iloc[text[0]]!r} at {_where(path, int(text[0]))}"
+                f"{column.iloc[text[0]]!r} at {_where(path, offset + int(text[0]))}"
             )
     values = frame[used].apply(pd.to_numeric, errors="coerce").to_numpy(dtype=float)
     bad = ~np.isfinite(values)
     if bad.any():
         rows, cols = np.nonzero(bad)
         where = ", ".join(
-            f"row {r} column {used[c]}" for r, c in zip(rows[:SHOWN], cols[:SHOWN], strict=True)
+            f"row {offset + r} column {used[c]}"
+            for r, c in zip(rows[:SHOWN], cols[:SHOWN], strict=True)
         )
-        first = _where(path, int(rows[0]))
+        first = _where(path, offset + int(rows[0]))
         raise DataFileError(
             f"{path}: {len(np.unique(rows))} rows hold NaN or Inf ({where}"
             f"{' …' if rows.size > SHOWN else ''}), the first at {first} (an empty cell reads "
@@ -233,7 +235,9 @@ def _numeric(frame: pd.DataFrame, used: list[str], path: Path) -> np.ndarray:
     return values
 
 
-def _check_time(t: np.ndarray, path: Path) -> None:
+def _check_time(t: np.ndarray, path: Path, offset: int = 0) -> None:
+    """Refuse a time column that is not increasing, not uniform or not in seconds (``t[0]`` is
+    row ``offset`` of the file)."""
     if t.size < 2:
         raise DataFileError(f"{path}: column t: {t.size} row; at least 2 samples are needed")
     steps = np.diff(t)
@@ -242,7 +246,7 @@ def _check_time(t: np.ndarray, path: Path) -> None:
         k = int(back[0]) + 1
         how = "repeats" if steps[k - 1] == 0 else "goes back to"
         raise DataFileError(
-            f"{path}: column t must increase strictly: at {_where(path, k)} it {how} "
+            f"{path}: column t must increase strictly: at {_where(path, offset + k)} it {how} "
             f"{t[k]!r} after {t[k - 1]!r} ({back.size} such rows)"
         )
     step = float(np.median(steps))
@@ -260,7 +264,7 @@ def _check_time(t: np.ndarray, path: Path) -> None:
         k = int(irregular[0]) + 1
         raise DataFileError(
             f"{path}: column t is not uniformly sampled: {irregular.size} steps differ from "
-            f"{step:g} s, the first at {_where(path, k)} ({t[k]!r} after {t[k - 1]!r})"
+            f"{step:g} s, the first at {_where(path, offset + k)} ({t[k]!r} after {t[k - 1]!r})"
         )
 
 

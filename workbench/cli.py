@@ -28,6 +28,7 @@ COMMAND_MODULES = (
     "identify",
     "campaign",
     "detect",
+    "detector",
 )
 
 

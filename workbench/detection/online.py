@@ -296,7 +296,7 @@ class DirectStream:
         self.joint_bounds = derivative_bounds(
             scheme, v_max=v_max, a_max=a_max, noise_variance=noise, k=k
         )
-        memory = filter_memory(scheme)
+        self.memory = memory = filter_memory(scheme)
         self.columns = np.setdiff1d(np.arange(model.n_b), coulomb_indices(model.base_names))
         self.factor = factor_rows(model, uncertainty.covariance, self.columns)
         self.filters = [DerivativeStream(scheme)]

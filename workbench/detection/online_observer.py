@@ -111,15 +111,18 @@ class ObserverStream:
         self.momentum = momentum_model(model)
         noise = quantization_variance(kappa)
         sides = [bounds.joint] + ([bounds.motor or bounds.joint] if model.elastic else [])
-        self.velocity_bound = np.concatenate([
-            derivative_bounds(scheme, v_max=v, a_max=a, noise_variance=noise, k=k).total_d
-            for v, a in sides
-        ])  # fmt: skip
+        self.side_bounds = [
+            derivative_bounds(scheme, v_max=v, a_max=a, noise_variance=noise, k=k) for v, a in sides
+        ]
+        self.velocity_bound = np.concatenate([b.total_d for b in self.side_bounds])
+        self.coulomb_levels = _coulomb_levels(model, uncertainty.estimate)
+        self.coulomb_std = _coulomb_std(model, uncertainty)
         self.columns = _uncertain_columns(model, uncertainty)
         self.factor = factor_rows(model, uncertainty.covariance, self.columns)
         self.coefficients = c = observer.coefficients(model.n)
         self.filters = [DerivativeStream(scheme, accelerations=False) for _ in sides]
-        self.zone = ReversalZone(self.velocity_bound, filter_memory(scheme))
+        self.memory = filter_memory(scheme)
+        self.zone = ReversalZone(self.velocity_bound, self.memory)
         self.lag = velocity_lag(scheme)
         absolute_p = [absolute_filter(g, -g, a) for g, a in zip(c.g, c.a, strict=True)]
         absolute_u = [absolute_filter(*b, a) for *b, a in zip(c.c0, c.c1, c.a, strict=True)]
@@ -195,8 +198,8 @@ class ObserverStream:
         )
         velocities = np.hstack([qd] + ([thetad] if model.elastic else []))
         zone = self.zone.run(velocities)
-        levels = _coulomb_levels(model, chi_star)
-        input_bound = self.k * _coulomb_std(model, self.uncertainty) + 2.0 * levels * zone
+        levels = self.coulomb_levels
+        input_bound = self.k * self.coulomb_std + 2.0 * levels * zone
         joint_input = input_bound[:, :n] + (input_bound[:, n:] if model.elastic else 0.0)
         diagonal = np.abs(np.diagonal(terms[2][:, :, :n], axis1=1, axis2=2))
         jump = np.zeros_like(input_bound)

@@ -1,0 +1,72 @@
+"""``workbench detector build [CONFIG] [-o detector.fmu] [--c-dir DIR]``: the detector as code."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``detector`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``workbench`` parser.
+    """
+    parser = subparsers.add_parser(
+        "detector", help="build the online detector as C sources and as an FMU"
+    )
+    actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
+    build = actions.add_parser(
+        "build",
+        help="generate the detector's C library (--c-dir) and/or its FMU (-o)",
+        description="Generate the online detector of a [detector] table: with --c-dir the C "
+        "sources (CasADi's per-sample terms and the wrapper), detector.h, a Makefile and a "
+        "CMakeLists.txt building libdetector.a; with -o an FMI 2.0 co-simulation FMU (inputs "
+        "q_meas[j], tau_m[j]; outputs r[j], threshold[j], alarm[j], alarm; parameters k, "
+        "persistence). --print-config prints the default [detector] table, commented.",
+    )
+    build.add_argument("config", nargs="?", help="TOML file with a [detector] table")
+    build.add_argument("-o", "--output", help="write the detector FMU there")
+    build.add_argument("--c-dir", help="write the C library's sources there")
+    build.add_argument("--print-config", action="store_true", help="print the default table")
+    build.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build what was asked and say where it is.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
+    from filters.errors import ConfigError
+    from workbench.deploy.config import DetectorConfig, default_detector_text
+
+    if args.print_config:
+        print(default_detector_text(), end="")
+        return 0
+    if not args.output and not args.c_dir:
+        raise ConfigError("detector build: give -o detector.fmu, --c-dir DIR, or both")
+    from workbench.deploy.online import OnlineDetector
+
+    config = DetectorConfig.from_file(args.config) if args.config else DetectorConfig()
+    detector = OnlineDetector.from_config(config)
+    if args.c_dir:
+        from workbench.deploy.codegen import write_c_library
+
+        written = write_c_library(detector, args.c_dir)
+        names = ", ".join(path.name for path in written)
+        print(f"{detector.label}: C library sources in {args.c_dir}/ ({names}); run make there")
+    if args.output:
+        from workbench.deploy.codegen import build_detector_fmu
+
+        path = build_detector_fmu(detector, args.output)
+        print(f"{detector.label}: FMU {path}")
+    return 0

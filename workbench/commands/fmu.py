@@ -100,9 +100,12 @@ def run_check(args: argparse.Namespace) -> int:
         file and the variables (the CLI's exit status 2).
     """
     from fmus.check import check_fmu
+    from fmus.detector_check import is_detector_description
     from fmus.errors import FMUFileError
     from fmus.variables import read_variable_map
 
+    if is_detector_description(args.file):
+        return _check_detector(args.file)
     mapping = read_variable_map(args.mapping) if args.mapping else None
     report = check_fmu(args.file, mapping=mapping)
     if args.json:
@@ -130,4 +133,18 @@ def run_check(args: argparse.Namespace) -> int:
         raise FMUFileError(
             f"FMU {report.path}: not usable as the plant: {'; '.join(report.problems)}"
         )
+    return 0
+
+
+def _check_detector(path: str) -> int:
+    """``fmu check`` of a detector FMU (:mod:`fmus.detector_check`): exit status 0 when usable."""
+    from fmus.detector_check import detector_problems
+    from fmus.errors import FMUFileError
+
+    n, elastic, problems = detector_problems(path)
+    kind = "elastic (motor encoders too)" if elastic else "rigid"
+    if problems:
+        raise FMUFileError(f"FMU {path}: not usable as a detector: {'; '.join(problems)}")
+    print(f"{path}: detector FMU, {n} axes, {kind}: inputs, outputs, k and persistence "
+          "present; it loads and steps: usable as the detector")  # fmt: skip
     return 0

@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from filters.discrete import steady_state
+from fmus.detector_fmu import build_detector_fmu as fmu_builder
 from fmus.detector_source import (
     CMAKE,
     FUNCTION_NAME,
@@ -158,3 +159,21 @@ def write_c_library(detector: OnlineDetector, folder: str | Path) -> list[Path]:
         "CMakeLists.txt": CMAKE,
     }
     return [write_text_atomic(folder / name, text) for name, text in files.items()]
+
+
+def build_detector_fmu(detector: OnlineDetector, output: str | Path | None = None) -> Path:
+    """The detector's FMI 2.0 co-simulation FMU (:func:`fmus.detector_fmu.build_detector_fmu`).
+
+    Parameters
+    ----------
+    detector : OnlineDetector
+        The detector.
+    output : str or pathlib.Path, optional
+        Where to write it (default: the cached FMU only).
+
+    Returns
+    -------
+    pathlib.Path
+        The FMU.
+    """
+    return fmu_builder(detector_spec(detector), output)

@@ -1,0 +1,84 @@
+"""The detector FMU: valid FMI 2.0 co-simulation, accepted by ``fmu check``, equal to Python.
+
+References: fmpy's own validation (:func:`fmpy.validation.validate_fmu`) for the archive and
+the model description; the Python online detector (:class:`workbench.deploy.OnlineDetector`)
+with the same k and persistence for the outputs. Tolerance: 1e-9 N·m on r and the threshold
+(CasADi's generated C against the compiled library and numpy: measured ≤ 1e-13 N·m), the
+alarms identical.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from fmus import build_plant_fmu
+from fmus.detector_runner import DetectorFMU
+from workbench.cli import main
+from workbench.deploy import DetectorConfig, OnlineDetector, detector_parts
+from workbench.simulation.runs import SimulationSettings, simulate_trajectory
+from workbench.simulation.sensors import ExternalTorque
+
+TOLERANCE = 1e-9
+CASES = [
+    ("rigid direct", 'kind = "direct"\npersistence = 2\nk = 2.5\n', False),
+    ("elastic observer", 'robot = "tx40-elastic"\nmodel = "elastic"\nkind = "observer"\n', True),
+]
+
+
+@pytest.fixture(scope="module")
+def records(tx40_model, elastic_model):
+    settings = SimulationSettings(duration=1.2, ts=1e-3, speed=1.0, kappa=2e-5)
+    collision = [ExternalTorque(axis=3, amplitude=10.0, start=0.8, duration=0.2)]
+    return {
+        model.elastic: simulate_trajectory(
+            build_plant_fmu(model.robot, elastic=model.elastic), model, "T1", settings, collision
+        )
+        for model in (tx40_model, elastic_model)
+    }
+
+
+@pytest.mark.parametrize(("name", "text", "elastic"), CASES, ids=[c[0] for c in CASES])
+def test_detector_fmu_is_valid_and_equals_the_python_detector(records, tmp_path, capsys, name,
+                                                               text, elastic):  # fmt: skip
+    config = tmp_path / "detector.toml"
+    config.write_text(f"[detector]\nduration = 1.2\nkappa = 2e-5\n{text}")
+    fmu = tmp_path / "detector.fmu"
+    assert main(["detector", "build", str(config), "-o", str(fmu)]) == 0
+    assert validate_fmu(str(fmu)) == []
+    assert main(["fmu", "check", str(fmu)]) == 0
+    assert "usable as the detector" in capsys.readouterr().out
+    record = records[elastic]
+    inputs = [record.q_meas, record.tau_m] + ([record.theta_meas] if elastic else [])
+    parts = detector_parts(DetectorConfig.from_file(config))
+    for k, persistence in ((None, None), (4.0, 3)):
+        python = OnlineDetector(parts, k=k, persistence=persistence).run(*inputs)
+        instance = DetectorFMU(fmu, k=k, persistence=persistence)
+        try:
+            r, threshold, alarm = instance.run(*inputs)
+        finally:
+            instance.close()
+        np.testing.assert_allclose(r, python.residual, rtol=0, atol=TOLERANCE)
+        np.testing.assert_allclose(threshold, python.threshold, rtol=0, atol=TOLERANCE)
+        np.testing.assert_array_equal(alarm, python.alarm)
+        assert alarm[800:1000, 2].any(), "the collision on axis 3 is flagged"
+
+
+def test_fmu_check_refuses_a_plant_as_detector_and_names_what_lacks(tmp_path, capsys):
+    """A detector FMU whose model description lacks a variable is refused, naming it."""
+    import zipfile
+
+    config = tmp_path / "detector.toml"
+    config.write_text("[detector]\nduration = 1.2\n")
+    fmu = tmp_path / "detector.fmu"
+    assert main(["detector", "build", str(config), "-o", str(fmu)]) == 0
+    damaged = tmp_path / "damaged.fmu"
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(damaged, "w") as target:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'name="threshold[2]"', b'name="limit[2]"')
+            target.writestr(item, data)
+    assert main(["fmu", "check", str(damaged)]) == 2
+    assert "not usable as a detector: no Real output 'threshold[2]'" in capsys.readouterr().err

@@ -17,6 +17,7 @@ from fmus import build_plant_fmu
 from fmus.detector_runner import DetectorFMU
 from workbench.cli import main
 from workbench.deploy import DetectorConfig, OnlineDetector, detector_parts
+from workbench.deploy.cosim import cosimulate_with_detector
 from workbench.simulation.runs import SimulationSettings, simulate_trajectory
 from workbench.simulation.sensors import ExternalTorque
 
@@ -65,7 +66,7 @@ def test_detector_fmu_is_valid_and_equals_the_python_detector(records, tmp_path,
         assert alarm[800:1000, 2].any(), "the collision on axis 3 is flagged"
 
 
-def test_fmu_check_refuses_a_plant_as_detector_and_names_what_lacks(tmp_path, capsys):
+def test_fmu_check_refuses_a_detector_fmu_that_lacks_a_variable(tmp_path, capsys):
     """A detector FMU whose model description lacks a variable is refused, naming it."""
     import zipfile
 
@@ -82,3 +83,23 @@ def test_fmu_check_refuses_a_plant_as_detector_and_names_what_lacks(tmp_path, ca
             target.writestr(item, data)
     assert main(["fmu", "check", str(damaged)]) == 2
     assert "not usable as a detector: no Real output 'threshold[2]'" in capsys.readouterr().err
+
+
+def test_plant_and_detector_fmus_cosimulated_in_one_loop(tx40_model, tmp_path):
+    """The detector FMU stepped inside the closed loop gives the Python detector's outputs on
+    the loop's own record (tolerance 1e-9 N·m, alarms identical)."""
+    config = tmp_path / "detector.toml"
+    config.write_text("[detector]\nduration = 1.2\nkappa = 2e-5\n")
+    fmu = tmp_path / "detector.fmu"
+    assert main(["detector", "build", str(config), "-o", str(fmu)]) == 0
+    settings = SimulationSettings(duration=1.2, ts=1e-3, speed=1.0, kappa=2e-5)
+    collision = [ExternalTorque(axis=3, amplitude=10.0, start=0.8, duration=0.2)]
+    plant = build_plant_fmu(tx40_model.robot)
+    out = cosimulate_with_detector(fmu, plant, tx40_model, "T1", settings, collision)
+    python = OnlineDetector.from_config(DetectorConfig.from_file(config))
+    expected = python.run(out.record.q_meas, out.record.tau_m)
+    np.testing.assert_allclose(out.detection.residual, expected.residual, rtol=0, atol=TOLERANCE)
+    np.testing.assert_allclose(out.detection.threshold, expected.threshold, rtol=0,
+                               atol=TOLERANCE)  # fmt: skip
+    np.testing.assert_array_equal(out.detection.alarm, expected.alarm)
+    assert out.detection.alarm[800:1000, 2].any(), "the collision on axis 3 is flagged"

@@ -44,6 +44,8 @@ logger = logging.getLogger(__name__)
 
 Feedback = Literal["auto", "joint", "motor"]
 Progress = Callable[[int, int], None]
+Monitor = Callable[[int, np.ndarray, np.ndarray, "np.ndarray | None"], None]
+"""``monitor(k, q_meas, tau_m, theta_meas)``: a detector stepped in the loop."""
 PROGRESS_CALLS = 100
 
 
@@ -128,6 +130,7 @@ def simulate_closed_loop(
     mapping: VariableMap | None = None,
     parameters: dict[str, float] | None = None,
     progress: Progress | None = None,
+    monitor: Monitor | None = None,
 ) -> ClosedLoopResult:
     """Run the closed loop of the module docstring on a plant FMU.
 
@@ -143,6 +146,10 @@ def simulate_closed_loop(
         Further start values of FMU parameters, by the FMU's names (``{"substeps": 4}``).
     progress : callable, optional
         ``progress(done, total)`` about every 1 % of the steps, and once at the end.
+    monitor : callable, optional
+        ``monitor(k, q_meas, tau_m, theta_meas)`` at every step, after the plant's step, with
+        the encoders at t_k and the torque applied from t_k (``theta_meas`` None for a rigid
+        plant): a detector co-simulated in the same loop.
 
     Returns
     -------
@@ -167,7 +174,7 @@ def simulate_closed_loop(
             raise DimensionError(f"gains for {config.gains.n} axes, the plant has {driver.n}")
         loop = _Loop(driver, config, reference.q)
         try:
-            loop.run(progress)
+            loop.run(progress, monitor)
         except FMUFault as error:
             error.signals = loop.result(error.step)
             raise
@@ -266,7 +273,7 @@ class _Loop:
         driver.inputs[:, n:] = self.tau_ext
         self.noise = config.noise.draw(n_steps, n) if config.noise is not None else None
 
-    def run(self, progress: Progress | None) -> None:
+    def run(self, progress: Progress | None, monitor: Monitor | None = None) -> None:
         driver, n_steps = self.driver, self.config.n_steps
         n, resolution = driver.n, self.resolution
         torques, measured, measured_all = driver.inputs[:, :n], self.measured, self.measured_all
@@ -281,11 +288,22 @@ class _Loop:
             if noise is not None:
                 torque += noise[k]
             step(k)
+            if monitor is not None:
+                self._monitor(monitor, k)
             if progress is not None and (k + 1) % every == 0:
                 progress(k + 1, n_steps)
         driver.check_finite(n_steps)
         if progress is not None and n_steps % every:
             progress(n_steps, n_steps)
+
+    def _monitor(self, monitor: Monitor, k: int) -> None:
+        """The encoders at t_k and the torque from t_k, as the recorded signals hold them."""
+        driver, quantization, n = self.driver, self.config.quantization, self.driver.n
+        outputs = driver.outputs[k]
+        q_meas = quantize(outputs[driver.columns("q")], quantization.joint)
+        theta = driver.columns("theta")
+        theta_meas = None if theta is None else quantize(outputs[theta], quantization.motor)
+        monitor(k, q_meas, driver.inputs[k, :n].copy(), theta_meas)
 
     def result(self, n_rows: int) -> ClosedLoopResult:
         """The first ``n_rows`` recorded steps."""

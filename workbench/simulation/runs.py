@@ -20,7 +20,7 @@ from fmus import VariableMap, build_plant_fmu, read_variable_map
 from fmus.probe import check_loads
 from identification import DynamicModel, Robot
 from identification.defaults import home_posture, study_amplitudes, study_frequencies
-from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
+from workbench.simulation.closed_loop import ClosedLoopConfig, Monitor, simulate_closed_loop
 from workbench.simulation.controller import gains_from_robot
 from workbench.simulation.recording import ClosedLoopResult
 from workbench.simulation.sensors import EncoderQuantization, ExternalTorque
@@ -59,6 +59,7 @@ def simulate_trajectory(
     collisions: Sequence[ExternalTorque] = (),
     *,
     mapping: VariableMap | None = None,
+    monitor: Monitor | None = None,
 ) -> ClosedLoopResult:
     """Co-simulate the closed loop on one of the paper's trajectories.
 
@@ -78,6 +79,9 @@ def simulate_trajectory(
         Scheduled external torques.
     mapping : fmus.VariableMap, optional
         Variable names of an external FMU.
+    monitor : callable, optional
+        A detector stepped in the same loop
+        (:func:`workbench.simulation.closed_loop.simulate_closed_loop`).
 
     Returns
     -------
@@ -93,7 +97,7 @@ def simulate_trajectory(
         quantization=EncoderQuantization(joint=settings.kappa, motor=settings.kappa),
         collisions=tuple(collisions),
     )
-    return simulate_closed_loop(fmu, closed_loop, mapping=mapping)
+    return simulate_closed_loop(fmu, closed_loop, mapping=mapping, monitor=monitor)
 
 
 def robot_trajectory(trajectory: str, robot: Robot):

@@ -145,3 +145,17 @@ def test_inputs_are_checked(records):
     detector = OnlineDetector.from_config(_config(""))
     with pytest.raises(DimensionError, match=r"q_meas has shape \(4, 5\); expected \(N, 6\)"):
         detector.run(np.zeros((4, 5)), np.zeros((4, 6)))
+
+
+@pytest.mark.parametrize("elastic", [False, True], ids=["rigid", "elastic fl2"])
+def test_unfused_direct_stream_equals_the_offline_study(records, elastic):
+    """The direct stream evaluating the model's functions one by one (the offline study's own
+    building blocks, not the fused compiled pass) gives the same r and threshold, to 1e-9."""
+    text = 'robot = "tx40-elastic"\nmodel = "elastic"\n' if elastic else ""
+    parts = OnlineDetector.from_config(_config(text)).parts
+    online = OnlineDetector(parts, fused=False)
+    offline = direct_detector(parts.scheme, "D1", "fl2" if elastic else "rigid")
+    r_off, th_off = _offline(offline, parts, records[elastic])
+    r, th = _online(online, records[elastic], 997)
+    np.testing.assert_allclose(r, r_off, rtol=0, atol=TOLERANCE)
+    np.testing.assert_allclose(th, th_off, rtol=0, atol=TOLERANCE)

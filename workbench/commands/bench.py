@@ -121,6 +121,18 @@ BENCHMARKS = {
         (Option("--workers", "workers", "Dask workers"),),
         dask=True,
     ),
+    "detector": Benchmark(
+        "online detector: FMU and C library per sample beside the plant, Python, detect",
+        "The detector FMU's fmi2DoStep and the generated C library's detector_step (µs per "
+        "sample) beside the plant FMU's fmi2DoStep in the same run (target <= 2x), the Python "
+        "chunked path in samples/s (target >= 100x real time), and workbench detect on a long "
+        "log (default one hour at 1 kHz): its time and peak memory (target <= 1 GB).",
+        (
+            Option("--steps", "n_steps", "steps per timed loop"),
+            REPEATS,
+            Option("--log-seconds", "log_seconds", "length of the detect log (0: skip)", float),
+        ),
+    ),
 }
 """The benchmarks by name, in the order ``workbench bench`` runs them with no BENCHMARK."""
 

@@ -26,9 +26,11 @@ from fmus.detector_source import (
     terms_source,
 )
 from fmus.detector_wrapper import wrapper_source
+from identification.compiled import CompiledLibrary, MappedFunctions
 from reports.files import write_text_atomic
-from workbench.deploy.online import OnlineDetector
+from workbench.deploy.online import DetectorParts, OnlineDetector
 from workbench.detection.elastic import viscous_levels
+from workbench.detection.online import DirectStream
 from workbench.detection.residuals import without_coulomb
 
 
@@ -37,17 +39,30 @@ def _rows(expression: ca.SX) -> ca.SX:
     return ca.vec(expression.T)
 
 
-def _direct_function(detector: OnlineDetector) -> ca.Function:
-    model, stream = detector.parts.model, detector.stream
+def direct_function(parts: DetectorParts, stream: DirectStream) -> ca.Function:
+    """``detector_terms`` of a direct residual: (q, q̇, q̈[, θ, θ̇, θ̈], b_d, b_dd) → (τ*, σ_p, δτ^d).
+
+    Parameters
+    ----------
+    parts : DetectorParts
+        The model and χ*.
+    stream : DirectStream
+        The kept columns and the rows of L.
+
+    Returns
+    -------
+    casadi.Function
+    """
+    model = parts.model
     n, f = model.n, model.functions
-    chi = ca.DM(detector.parts.uncertainty.estimate)
-    plain = ca.DM(without_coulomb(detector.parts.uncertainty.estimate, model.base_names))
+    chi = ca.DM(parts.uncertainty.estimate)
+    plain = ca.DM(without_coulomb(parts.uncertainty.estimate, model.base_names))
     q, qd, qdd = (ca.SX.sym(name, n) for name in ("q", "qd", "qdd"))
     width = n * (2 if model.elastic else 1)
     bd, bdd = ca.SX.sym("bd", width), ca.SX.sym("bdd", width)
     mass = f["mass_matrix"](q, plain).T
     damping = f["coriolis_matrix"](q, qd, plain).T
-    damping = damping + ca.DM(np.diag(viscous_levels(model, detector.parts.uncertainty.estimate,
+    damping = damping + ca.DM(np.diag(viscous_levels(model, parts.uncertainty.estimate,
                                                      motor=False)))  # fmt: skip
     if model.elastic:
         th, thd, thdd = (ca.SX.sym(name, n) for name in ("theta", "thetad", "thetadd"))
@@ -55,8 +70,8 @@ def _direct_function(detector: OnlineDetector) -> ca.Function:
         torque = f["link_torque"](q, qd, qdd, th, chi) + f["motor_torque"](q, th, thd, thdd, chi)
         phi = f["regressor"](q, qd, qdd, th, thd, thdd).T
         phi = phi[:n, :] + phi[n:, :]
-        inertia, _ = model.drive_constants(detector.parts.uncertainty.estimate)
-        motor_viscous = viscous_levels(model, detector.parts.uncertainty.estimate, motor=True)
+        inertia, _ = model.drive_constants(parts.uncertainty.estimate)
+        motor_viscous = viscous_levels(model, parts.uncertainty.estimate, motor=True)
         half = ca.mtimes(ca.fabs(mass), bdd[:n]) + ca.mtimes(ca.fabs(damping), bd[:n])
         half = half + ca.DM(np.abs(inertia)) * bdd[n:] + ca.DM(np.abs(motor_viscous)) * bd[n:]
     else:
@@ -112,7 +127,7 @@ def detector_spec(detector: OnlineDetector) -> DetectorSpec:
     if parts.observer is None:
         bounds = [stream.joint_bounds] + ([stream.motor_bounds] if model.elastic else [])
         levels = [np.concatenate(pair) for pair in zip(*stream.levels, strict=True)]
-        function, observer = _direct_function(detector), None
+        function, observer = direct_function(parts, stream), None
     else:
         bounds = stream.side_bounds
         levels = [stream.coulomb_levels, stream.coulomb_std]
@@ -177,3 +192,31 @@ def build_detector_fmu(detector: OnlineDetector, output: str | Path | None = Non
         The FMU.
     """
     return fmu_builder(detector_spec(detector), output)
+
+
+def fused_direct_terms(parts: DetectorParts, stream: DirectStream):
+    """The direct stream's terms in one compiled pass per chunk (:attr:`DirectStream.terms`).
+
+    Parameters
+    ----------
+    parts : DetectorParts
+        The model and χ*.
+    stream : DirectStream
+        The stream to give them to.
+
+    Returns
+    -------
+    callable
+        ``terms(sides, b_d, b_dd) -> (τ*, σ_p, δτ^d envelope)``, each (N, n).
+    """
+    function = direct_function(parts, stream)
+    if parts.model.evaluation == "compiled":
+        evaluator = CompiledLibrary([function], label=f"{parts.model._label}_detector")
+    else:
+        evaluator = MappedFunctions([function])
+
+    def terms(sides, bound_d, bound_dd):
+        arrays = [array for side in sides for array in side] + [bound_d, bound_dd]
+        return tuple(evaluator.evaluate(FUNCTION_NAME, arrays, arrays[0].shape[0]))
+
+    return terms

@@ -155,10 +155,14 @@ class OnlineDetector:
         Coverage factor (default the configuration's).
     persistence : int, optional
         Samples beyond the threshold before an alarm (default the configuration's).
+    fused : bool
+        Evaluate a direct residual's model terms in one compiled pass per chunk
+        (:func:`workbench.deploy.codegen.fused_direct_terms`, the generated C's function)
+        instead of one pass per model function; the same expressions either way.
     """
 
     def __init__(self, parts: DetectorParts, *, k: float | None = None,
-                 persistence: int | None = None):  # fmt: skip
+                 persistence: int | None = None, fused: bool = True):  # fmt: skip
         self.parts = parts
         config = parts.config
         self.k = float(config.k if k is None else k)
@@ -166,6 +170,10 @@ class OnlineDetector:
         common = {"bounds": parts.bounds, "kappa": config.kappa, "k": self.k}
         if parts.observer is None:
             self.stream = DirectStream(parts.model, parts.uncertainty, parts.scheme, **common)
+            if fused:
+                from workbench.deploy.codegen import fused_direct_terms
+
+                self.stream.terms = fused_direct_terms(parts, self.stream)
         else:
             self.stream = ObserverStream(
                 parts.model, parts.uncertainty, parts.scheme, parts.observer, **common

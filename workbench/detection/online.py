@@ -243,6 +243,11 @@ def factor_rows(model: DynamicModel, covariance: np.ndarray, columns: np.ndarray
     -------
     numpy.ndarray
         (m, n_b) rows of L.
+
+    Raises
+    ------
+    ConfigError
+        When Σ_χ* is not (n_b, n_b).
     """
     if covariance.shape != (model.n_b, model.n_b):
         raise ConfigError(
@@ -253,6 +258,9 @@ def factor_rows(model: DynamicModel, covariance: np.ndarray, columns: np.ndarray
 
 def sigma_from_factor(regressor: np.ndarray, factor: np.ndarray) -> np.ndarray:
     """σ_p = sqrt(row sums of (φ L)²) sample by sample.
+
+    One matrix product for the whole chunk; a diagonal Σ_χ* (the U-configurations) scales the
+    columns instead.
 
     Parameters
     ----------
@@ -266,8 +274,10 @@ def sigma_from_factor(regressor: np.ndarray, factor: np.ndarray) -> np.ndarray:
     numpy.ndarray
         (N, n) σ_p (N·m).
     """
-    product = regressor @ factor
-    return np.sqrt(np.einsum("kij,kij->ki", product, product))
+    flat = regressor.reshape(-1, regressor.shape[2])
+    diagonal = np.all(np.count_nonzero(factor, axis=1) <= 1)  # one entry a row
+    product = flat * factor.sum(axis=1) if diagonal else flat @ factor
+    return np.sqrt(np.einsum("ij,ij->i", product, product)).reshape(regressor.shape[:2])
 
 
 class DirectStream:
@@ -311,6 +321,12 @@ class DirectStream:
             self.levels = [side_coulomb_constants(model, uncertainty, s) for s in ("a", "m")]
         else:
             self.levels = [coulomb_constants(model, uncertainty)]
+        bounds_list = [self.joint_bounds] + ([self.motor_bounds] if model.elastic else [])
+        self._bounds = tuple(np.concatenate([getattr(b, f"total_{d}") for b in bounds_list])
+                             for d in ("d", "dd"))  # fmt: skip
+        self.terms = None
+        """Optional fused evaluation ``terms(sides, b_d, b_dd) -> (τ*, σ_p, δτ^d envelope)``
+        of the same expressions (one compiled pass instead of one per model function)."""
 
     def reset(self) -> None:
         """Back to the state before the first sample."""
@@ -341,6 +357,11 @@ class DirectStream:
         if model.elastic:
             thetad, thetadd = self.filters[1].run(theta_meas)
             velocities.append(thetad)
+        if self.terms is not None:
+            sides = [(q_meas, qd, qdd)] + ([(theta_meas, thetad, thetadd)] if model.elastic else [])
+            tau_star, sigma_p, differentiation = self.terms(sides, *self._bounds)
+            return self._finish(tau_star, tau_m, sigma_p, differentiation, velocities)
+        if model.elastic:
             states = (q_meas, qd, qdd, theta_meas, thetad, thetadd)
             tau_star = model.link_torque(q_meas, qd, qdd, theta_meas, chi_star)
             tau_star = tau_star + model.motor_torque(q_meas, theta_meas, thetad, thetadd, chi_star)
@@ -354,6 +375,10 @@ class DirectStream:
                 self.joint_bounds.total_d, self.joint_bounds.total_dd,
             )  # fmt: skip
         sigma_p = sigma_from_factor(phi, self.factor)
+        return self._finish(tau_star, tau_m, sigma_p, differentiation, velocities)
+
+    def _finish(self, tau_star, tau_m, sigma_p, differentiation, velocities) -> StreamOutput:
+        """The Coulomb envelope, the residual and the threshold from the model's terms."""
         coulomb = 0.0
         for zone, velocity, (level, std) in zip(self.zones, velocities, self.levels, strict=True):
             coulomb = coulomb + (self.k * std + 4.0 * level * zone.run(velocity))

@@ -130,3 +130,20 @@ def test_a_bad_log_is_refused_before_anything_is_written(log, tmp_path, capsys, 
     assert main([*args, "--chunk", "1000"]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists() and not (tmp_path / "out.failed").exists()
+
+
+def test_detect_with_the_detector_fmu_gives_the_same_alarms(log, tmp_path):
+    """``--detector detector.fmu`` (the FMU built from the same table) lists the same episodes
+    as the Python detector (reference: the run above; tolerance 1e-9 N·m on the peaks)."""
+    folder, _ = log
+    fmu = tmp_path / "detector.fmu"
+    assert main(["detector", "build", str(folder / "detector.toml"), "-o", str(fmu)]) == 0
+    for name, detector in (("python", folder / "detector.toml"), ("fmu", fmu)):
+        args = ["detect", str(folder / "log.csv"), "--detector", str(detector)]
+        assert main([*args, "--out", str(tmp_path / name)]) == 0
+    python = pd.read_csv(tmp_path / "python" / "alarms.csv")
+    from_fmu = pd.read_csv(tmp_path / "fmu" / "alarms.csv")
+    assert list(from_fmu.axis) == list(python.axis) and len(python) > 0
+    np.testing.assert_array_equal(from_fmu.onset_s, python.onset_s)
+    np.testing.assert_array_equal(from_fmu.end_s, python.end_s)
+    np.testing.assert_allclose(from_fmu.peak_abs_r, python.peak_abs_r, rtol=0, atol=1e-9)

@@ -23,7 +23,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "r{j}, threshold{j}, alarm{j}). A bad log is refused before anything is written.",
     )
     parser.add_argument("recording", help="the log (CSV or Parquet)")
-    parser.add_argument("--detector", help="TOML file with a [detector] table (default: defaults)")
+    parser.add_argument(
+        "--detector", help="a [detector] TOML file or a detector FMU (default: the defaults)"
+    )
     parser.add_argument("--out", default="detect-out", help="output folder (default detect-out)")
     parser.add_argument("--chunk", type=int, default=50_000, help="rows per chunk (50000)")
     parser.set_defaults(handler=run)
@@ -52,9 +54,14 @@ def run(args: argparse.Namespace) -> int:
     if args.chunk < 1:
         raise ConfigError(f"--chunk {args.chunk}: must be at least 1 row")
     check_output_folder(args.out)
-    text = read_text_file(args.detector) if args.detector else ""
-    config = DetectorConfig.from_file(args.detector) if args.detector else DetectorConfig()
-    detector = OnlineDetector.from_config(config)
+    if args.detector and args.detector.endswith(".fmu"):
+        from workbench.deploy.cosim import FMUDetector
+
+        text, detector = f"detector FMU {args.detector}", FMUDetector(args.detector)
+    else:
+        text = read_text_file(args.detector) if args.detector else ""
+        config = DetectorConfig.from_file(args.detector) if args.detector else DetectorConfig()
+        detector = OnlineDetector.from_config(config)
     with staged_output_folder(args.out, kind="detect", config_text=text) as staging:
         result = monitor_log(detector, args.recording, staging, chunk=args.chunk)
     print(result.summary())

@@ -87,3 +87,44 @@ def cosimulate_with_detector(
         detector.close()
     r, threshold, alarm = (np.vstack([row[i] for row in rows]) for i in range(3))
     return CosimulatedDetection(record, DetectorSamples(r, threshold, alarm))
+
+
+class FMUDetector:
+    """A detector FMU behind the interface of :class:`OnlineDetector` (``run``, ``reset``).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The detector FMU (:func:`workbench.deploy.codegen.build_detector_fmu`).
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self._instance = DetectorFMU(self.path)
+        self.n, self.elastic, self.ts = self._instance.n, self._instance.elastic, self._instance.ts
+        self.label = self._instance.description.modelName
+
+    def reset(self) -> None:
+        """A new instance: the next sample starts the filters at rest."""
+        self._instance.close()
+        self._instance = DetectorFMU(self.path)
+
+    def run(self, q_meas, tau_m, theta_meas=None) -> DetectorSamples:
+        """Step the FMU once per sample of the chunk.
+
+        Parameters
+        ----------
+        q_meas, tau_m : numpy.ndarray
+            (N, n) encoders (rad) and motor torques (N·m).
+        theta_meas : numpy.ndarray, optional
+            (N, n) motor encoders (elastic detectors).
+
+        Returns
+        -------
+        DetectorSamples
+        """
+        return DetectorSamples(*self._instance.run(q_meas, tau_m, theta_meas))
+
+    def close(self) -> None:
+        """Free the instance."""
+        self._instance.close()

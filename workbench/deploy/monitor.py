@@ -163,8 +163,8 @@ def monitor_log(
 
     Parameters
     ----------
-    detector : OnlineDetector
-        The detector (reset first).
+    detector : OnlineDetector or FMUDetector
+        The detector (reset first): the Python one or a detector FMU.
     path : str or pathlib.Path
         The log (CSV or Parquet, :mod:`workbench.deploy.log`).
     out_dir : str or pathlib.Path
@@ -182,8 +182,8 @@ def monitor_log(
     DataFileError
         A bad log, before anything is written.
     """
-    config, n = detector.parts.config, detector.n
-    reading = {"n": n, "elastic": detector.elastic, "ts": config.ts, "chunk": chunk}
+    n, ts = detector.n, detector.ts
+    reading = {"n": n, "elastic": detector.elastic, "ts": ts, "chunk": chunk}
     for _ in read_log_chunks(path, **reading):
         pass
     detector.reset()
@@ -207,4 +207,4 @@ def monitor_log(
             writer.close()
     alarms = tracker.frame()
     write_text_atomic(out_dir / "alarms.csv", alarms.to_csv(index=False, lineterminator="\n"))
-    return MonitorResult(samples, float(last - first) + config.ts, alarms, ratio, detector.label)
+    return MonitorResult(samples, float(last - first) + ts, alarms, ratio, detector.label)

@@ -212,6 +212,11 @@ class OnlineDetector:
         """The detector's label (:attr:`DetectorParts.label`)."""
         return self.parts.label
 
+    @property
+    def ts(self) -> float:
+        """Sampling time (s)."""
+        return self.parts.config.ts
+
     def reset(self) -> None:
         """Back to the state before the first sample (filters at rest, no alarm)."""
         self.stream.reset()

@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import resource
 import subprocess
 import sys
 import tempfile
@@ -121,13 +120,24 @@ def _long_log(record, seconds: float, path: Path) -> int:
     return tiles * rows
 
 
+DETECT_CHILD = (
+    "import resource, sys\n"
+    "from workbench.cli import main\n"
+    "status = main(sys.argv[1:])\n"
+    "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+    "sys.exit(status)\n"
+)
+"""``workbench detect`` in a child that prints its own peak RSS (KiB): the compiler runs of the
+benchmark's builds are not counted."""
+
+
 def _detect_run(log: Path, config: Path, out: Path) -> tuple[float, float]:
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "workbench", "detect", str(log), "--detector",
-                    str(config), "--out", str(out)], check=True, capture_output=True)  # fmt: skip
+    done = subprocess.run([sys.executable, "-c", DETECT_CHILD, "detect", str(log), "--detector",
+                           str(config), "--out", str(out)], check=True, capture_output=True,
+                          text=True)  # fmt: skip
     elapsed = time.perf_counter() - start
-    peak_kib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return elapsed, peak_kib / 1024.0
+    return elapsed, int(done.stdout.strip().splitlines()[-1]) / 1024.0
 
 
 def benchmark_detector(

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from filters.errors import ConfigError
@@ -91,8 +92,7 @@ def _header(path: Path) -> list[str]:
 
 def _frames(path: Path, used: list[str], chunk: int) -> Iterator[pd.DataFrame]:
     if path.suffix == ".parquet":
-        for batch in pq.ParquetFile(path).iter_batches(batch_size=chunk, columns=used):
-            yield batch.to_pandas()
+        yield from _parquet_frames(pq.ParquetFile(path), used, chunk)
         return
     try:
         reader = pd.read_csv(path, usecols=used, chunksize=chunk, encoding="utf-8")
@@ -102,6 +102,26 @@ def _frames(path: Path, used: list[str], chunk: int) -> Iterator[pd.DataFrame]:
     except pd.errors.ParserError as error:
         reason = " ".join(str(error).split())
         raise DataFileError(f"{path}: not a table of comma-separated values ({reason})") from None
+
+
+def _parquet_frames(file: pq.ParquetFile, used: list[str], chunk: int) -> Iterator[pd.DataFrame]:
+    """``chunk`` rows at a time, one row group's batches after another.
+
+    One batch iterator per row group: a single iterator over the whole file keeps buffers of the
+    row groups it has passed (its allocation grows with the log, not the chunk).
+    """
+    pending, rows = [], 0
+    for group in range(file.metadata.num_row_groups):
+        for batch in file.iter_batches(batch_size=chunk, row_groups=[group], columns=used):
+            pending.append(batch)
+            rows += batch.num_rows
+            while rows >= chunk:
+                table = pa.Table.from_batches(pending)
+                yield table.slice(0, chunk).to_pandas()
+                rest = table.slice(chunk)
+                pending, rows = rest.to_batches(), rest.num_rows
+    if rows:
+        yield pa.Table.from_batches(pending).to_pandas()
 
 
 def read_log_chunks(

@@ -159,3 +159,37 @@ def test_unfused_direct_stream_equals_the_offline_study(records, elastic):
     r, th = _online(online, records[elastic], 997)
     np.testing.assert_allclose(r, r_off, rtol=0, atol=TOLERANCE)
     np.testing.assert_allclose(th, th_off, rtol=0, atol=TOLERANCE)
+
+
+@pytest.mark.parametrize("bounds", ["axes", "limits"])
+def test_study_offers_the_same_causal_bounds(records, bounds):
+    """``[study] bounds_from = "axes"`` / ``"limits"`` with v_max, a_max lists gives the offline
+    detector the bounds of ``[detector] bounds`` of the same name: the same r and threshold to
+    1e-9 N·m."""
+    from workbench.study.config import StudyConfig
+
+    lists = {"a_max": [20.0, 25.0, 30.0, 40.0, 40.0, 50.0]}
+    if bounds == "axes":
+        lists["v_max"] = [1.5, 1.5, 2.0, 3.0, 3.0, 4.0]
+    study = StudyConfig.from_mapping(
+        {"study": {"bounds_from": bounds, "kappa": KAPPA, "ts": TS, "settle_time": 0.0} | lists}
+    )
+    settings = study.analysis()
+    text = f'bounds = "{bounds}"\n' + "".join(f"{k} = {v}\n" for k, v in lists.items())
+    online = OnlineDetector.from_config(_config(text))
+    parts = online.parts
+    offline = direct_detector(parts.scheme, "D1", "rigid")
+    out = offline.run(parts.model, records[False], parts.uncertainty, settings, with_truth=False)
+    r, th = _online(online, records[False], 997)
+    np.testing.assert_allclose(r, out.analysis.residual, rtol=0, atol=TOLERANCE)
+    np.testing.assert_allclose(th, out.envelopes.threshold(), rtol=0, atol=TOLERANCE)
+
+
+def test_study_refuses_fixed_bounds_without_lists():
+    """``bounds_from = "axes"`` without v_max is refused naming the file and the key."""
+    from workbench.study.config import StudyConfig
+
+    with pytest.raises(ConfigError, match=r"s.toml: study.bounds_from = 'axes' needs study.v_max"):
+        StudyConfig.from_mapping(
+            {"study": {"bounds_from": "axes", "a_max": [1.0]}}, source="s.toml"
+        )

@@ -40,6 +40,8 @@ class Field:
         Numbers must be > 0 (not only ≥ ``minimum``).
     nonempty : bool
         A list must hold at least one value.
+    distinct : bool
+        A list may not repeat a value (a repeated run or row); per-axis values may.
     """
 
     kind: type | tuple[type, ...]
@@ -49,6 +51,7 @@ class Field:
     doc: str = ""
     positive: bool = False
     nonempty: bool = False
+    distinct: bool = True
 
 
 REQUIRED = object()
@@ -65,6 +68,7 @@ def setting(
     positive: bool = False,
     nonempty: bool = False,
     kind: type | None = None,
+    distinct: bool = True,
 ) -> Any:
     """Declare a dataclass field as a configuration key.
 
@@ -89,6 +93,8 @@ def setting(
     kind : type, optional
         The TOML type when the default does not tell it (a default of None: the key is optional
         and absent means None).
+    distinct : bool
+        A list may not repeat a value (False for per-axis values).
 
     Returns
     -------
@@ -97,7 +103,7 @@ def setting(
     kind = kind or (list if isinstance(default, tuple) else type(default))
     spec = Field(
         kind, list(default) if isinstance(default, tuple) else default, choices, minimum, doc,
-        positive, nonempty,
+        positive, nonempty, distinct,
     )  # fmt: skip
     return field(default=default, metadata={_KEY: spec})
 
@@ -292,7 +298,7 @@ def _check_value(value, spec: Field, path: str, source: str):
         raise ConfigError(f"{source}: {path} = {value!r} must be > 0")
     if spec.nonempty and isinstance(accepted, list) and not accepted:
         raise ConfigError(f"{source}: {path} = []: give at least one value")
-    if isinstance(accepted, list) and _repeats(accepted):
+    if spec.distinct and isinstance(accepted, list) and _repeats(accepted):
         raise ConfigError(f"{source}: {path}: {accepted!r} repeats a value")
     if spec.choices is not None:
         items = accepted if isinstance(accepted, list) else [accepted]

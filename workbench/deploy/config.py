@@ -69,8 +69,10 @@ class DetectorConfig:
     bounds: BoundsChoice = setting(
         "trajectory", "where v_max, a_max of A_d, A_dd come from", choices=get_args(BoundsChoice)
     )
-    v_max: tuple[float, ...] = setting((), "rad/s per axis (bounds = axes)")
-    a_max: tuple[float, ...] = setting((), "rad/s^2 per axis (bounds = limits or axes)")
+    v_max: tuple[float, ...] = setting((), "rad/s per axis (bounds = axes)", distinct=False)
+    a_max: tuple[float, ...] = setting(
+        (), "rad/s^2 per axis (bounds = limits or axes)", distinct=False
+    )
     trajectory: str = setting(
         "T1", "the planned trajectory (bounds = trajectory)", choices=tuple(PAPER_TRAJECTORIES)
     )

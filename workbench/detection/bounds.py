@@ -128,6 +128,10 @@ class MotionBounds:
             The joint bounds and, with ``motor``, the motor's.
         """
 
+        if settings.bounds_from in ("limits", "axes"):  # fixed before the first sample
+            fixed = settings.fixed_bounds(joint.q.shape[1])
+            return cls(fixed, None if motor is None else fixed)
+
         def bounds(states: EstimatedStates, side: Literal["joint", "motor"]):
             return motion_bounds(
                 record, states.qd, states.qdd, skip=settings.settle_samples,

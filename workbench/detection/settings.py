@@ -5,7 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-BoundsSource = Literal["estimated", "reference", "motion"]
+import numpy as np
+
+from filters.errors import ConfigError
+
+BoundsSource = Literal["estimated", "reference", "motion", "limits", "axes"]
 
 
 @dataclass(frozen=True)
@@ -21,9 +25,10 @@ class AnalysisSettings:
         Sampling time T_s (s) of the record, the filters and the observers.
     settle_samples : int
         Samples left out at the start (the filters' and the controller's transient).
-    bounds_from : {"estimated", "reference", "motion"}
+    bounds_from : {"estimated", "reference", "motion", "limits", "axes"}
         Where v_max, a_max of the bounds A_d, A_dd come from
-        (:func:`workbench.detection.bounds.motion_bounds`).
+        (:func:`workbench.detection.bounds.motion_bounds`); ``"limits"`` and ``"axes"`` take
+        the fixed ``v_max``, ``a_max`` below (causal: the online detector's choice too).
     kappa : float
         Encoder resolution κ (rad) of the joint and motor encoders; position noise κ²/12 (24).
     k : float
@@ -32,6 +37,10 @@ class AnalysisSettings:
         Draws of δχ ~ N(0, Σ_χ*) for the coverage of the parametric envelope.
     seed : int
         Root of every random draw (each derives its own from this and its label).
+    v_max : tuple of float
+        Fixed velocity bounds per axis (rad/s) of ``"limits"`` and ``"axes"``.
+    a_max : tuple of float
+        Fixed acceleration bounds per axis (rad/s²) of ``"limits"`` and ``"axes"``.
     """
 
     ts: float
@@ -41,6 +50,33 @@ class AnalysisSettings:
     k: float
     monte_carlo_draws: int
     seed: int
+    v_max: tuple[float, ...] = ()
+    a_max: tuple[float, ...] = ()
+
+    def fixed_bounds(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The fixed v_max, a_max of ``"limits"`` and ``"axes"``, checked against n axes.
+
+        Parameters
+        ----------
+        n : int
+            Number of axes.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            (v_max, a_max), each (n,).
+
+        Raises
+        ------
+        ConfigError
+            When they do not hold n values each.
+        """
+        if len(self.v_max) != n or len(self.a_max) != n:
+            raise ConfigError(
+                f"bounds_from = {self.bounds_from!r}: v_max {list(self.v_max)} and a_max "
+                f"{list(self.a_max)} must hold one value per axis ({n})"
+            )
+        return np.asarray(self.v_max, dtype=float), np.asarray(self.a_max, dtype=float)
 
     @property
     def window(self) -> slice:

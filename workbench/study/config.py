@@ -17,6 +17,7 @@ from typing import Any, Literal, get_args
 
 from filters import DiscreteFilter, load_filter_config
 from filters.errors import ConfigError
+from identification import load_robot
 from workbench.detection.observer import MomentumObserver, ObserverForm
 from workbench.detection.settings import AnalysisSettings, BoundsSource, settle_samples
 from workbench.detection.uncertainty import U1, U2, UConfiguration
@@ -117,6 +118,10 @@ class StudyConfig:
     )
     bounds_from: BoundsSource = setting(
         "estimated", "where v_max, a_max of A_d, A_dd come from", choices=get_args(BoundsSource)
+    )
+    v_max: tuple[float, ...] = setting((), "rad/s per axis (bounds_from = axes)", distinct=False)
+    a_max: tuple[float, ...] = setting(
+        (), "rad/s^2 per axis (bounds_from = limits or axes)", distinct=False
     )
     monte_carlo_draws: int = setting(
         200, "draws of delta chi for the coverage of the envelopes", minimum=1
@@ -249,6 +254,9 @@ class StudyConfig:
         -------
         AnalysisSettings
         """
+        v_max = self.v_max
+        if self.bounds_from == "limits":  # the robot's velocity limits, causal like the axes'
+            v_max = tuple(float(v) for v in load_robot(self.robot, tip=self.tip or None).qd_max)
         return AnalysisSettings(
             ts=self.ts,
             settle_samples=settle_samples(self.settle_time, self.ts),
@@ -257,6 +265,8 @@ class StudyConfig:
             k=self.k,
             monte_carlo_draws=self.monte_carlo_draws,
             seed=self.seed,
+            v_max=v_max,
+            a_max=self.a_max,
         )
 
     def simulation(self) -> SimulationSettings:
@@ -367,6 +377,7 @@ class StudyConfig:
             Naming the key and the accepted values.
         """
         self.check_durations()
+        self.check_fixed_bounds()
         if self.map and not self.fmu:
             raise ConfigError(
                 f"{self.source}: study.map = {self.map!r} without study.fmu: a variable map "
@@ -379,6 +390,28 @@ class StudyConfig:
         self.check_differentiations(
             (self.collision.differentiation,), "study.collision.differentiation"
         )
+
+    def check_fixed_bounds(self) -> None:
+        """Refuse ``bounds_from = "limits"`` or ``"axes"`` without their per-axis lists.
+
+        Raises
+        ------
+        ConfigError
+            Naming the file, the key and the value.
+        """
+        needed = {"limits": ("a_max",), "axes": ("v_max", "a_max")}.get(self.bounds_from, ())
+        for key in needed:
+            if not getattr(self, key):
+                raise ConfigError(
+                    f"{self.source}: study.bounds_from = {self.bounds_from!r} needs study.{key}, "
+                    "one value per axis"
+                )
+        for key in ("v_max", "a_max"):
+            if any(not (math.isfinite(v) and v > 0) for v in getattr(self, key)):
+                raise ConfigError(
+                    f"{self.source}: study.{key} = {list(getattr(self, key))!r}: every value "
+                    "must be positive and finite"
+                )
 
     def check_durations(self) -> None:
         """Refuse a settle time that leaves too few samples, and a collision shorter than ts.

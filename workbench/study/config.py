@@ -86,6 +86,9 @@ class StudyConfig:
     )  # fmt: skip
     fmu: str = setting("", "an external plant FMU instead of the built-in one ...")
     map: str = setting("", "... and its variable map (TOML: our name -> its name)")
+    detector_fmu: str = setting(
+        "", "a detector FMU (workbench detector build -o) stepped in the collision run's loop"
+    )
     formulations: tuple[str, ...] = setting(
         ("fl1", "fl2"), "elastic residuals, link (2) or summed (4) equation",
         choices=("fl1", "fl2"), nonempty=True,

@@ -34,6 +34,7 @@ from workbench.study.configuration import (
     uncertainties_of,
     uncertainty_named,
 )
+from workbench.study.detector_fmu import with_detector_fmu
 from workbench.study.findings import qualitative_findings
 from workbench.study.headline import Headline, headline
 from workbench.study.sizing import check_study_size
@@ -72,6 +73,9 @@ class StudyResult:
         What produced it.
     head_to_head : HeadToHead or None
         The detectors compared on the collision scenario (None without observer gains).
+    detector_fmu : pandas.DataFrame or None
+        r, thresholds and alarms of ``study.detector_fmu`` stepped in the collision run's loop
+        (:mod:`workbench.study.detector_fmu`); None without one.
     """
 
     summary: pd.DataFrame
@@ -83,6 +87,7 @@ class StudyResult:
     records: dict[str, ClosedLoopResult]
     config: StudyConfig
     head_to_head: HeadToHead | None = None
+    detector_fmu: pd.DataFrame | None = None
 
     @property
     def comparison(self) -> pd.DataFrame | None:
@@ -135,6 +140,8 @@ class StudyResult:
             record.save(out / "signals" / f"record_{label}.parquet")
         for run in (*self.runs, self.collision_run):
             save_frame(run.signals(), out / "signals" / f"residual_{run.label}.parquet")
+        if self.detector_fmu is not None:
+            save_frame(self.detector_fmu, out / "signals" / "detector_fmu_collision.parquet")
         return out
 
 
@@ -288,6 +295,7 @@ class _Study:
         )
         self.records: dict[str, ClosedLoopResult] = {}
         self.done = 0
+        self.detector_fmu_signals: pd.DataFrame | None = None
         self.total = 0
 
     def step(self, stage: str) -> None:
@@ -295,13 +303,16 @@ class _Study:
         if self.progress is not None:
             self.progress(stage, self.done, self.total)
 
-    def simulate(self, trajectory: str, collisions=(), simulation=None) -> ClosedLoopResult:
+    def simulate(
+        self, trajectory: str, collisions=(), simulation=None, monitor=None
+    ) -> ClosedLoopResult:
         """Co-simulate ``trajectory`` with these collisions (at the study's settings)."""
         fmu, mapping = self.plant
         external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in collisions]
         return simulate_trajectory(
-            fmu, self.model, trajectory, simulation or self.simulation, external, mapping=mapping
-        )
+            fmu, self.model, trajectory, simulation or self.simulation, external, mapping=mapping,
+            monitor=monitor,
+        )  # fmt: skip
 
     def run(self) -> StudyResult:
         config, model, settings = self.config, self.model, self.settings
@@ -362,6 +373,7 @@ class _Study:
             records=self.records,
             config=config,
             head_to_head=compared,
+            detector_fmu=self.detector_fmu_signals,
         )
 
     @property
@@ -388,7 +400,12 @@ class _Study:
         """The scenario's direct residual on the collision record, and its collision rows
         against its own collision-free run (reused from ``runs`` when the study has it)."""
         scenario = self.config.collision
-        record = self.simulate(scenario.trajectory, self.collisions)
+        if self.config.detector_fmu:
+            record, self.detector_fmu_signals = with_detector_fmu(
+                self.simulate, self.config, scenario.trajectory, self.collisions
+            )
+        else:
+            record = self.simulate(scenario.trajectory, self.collisions)
         if scenario.trajectory not in self.records:
             self.records[scenario.trajectory] = self.simulate(scenario.trajectory)
         self.records[f"{scenario.trajectory}_collision"] = record

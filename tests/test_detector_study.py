@@ -53,3 +53,12 @@ def test_a_detector_fmu_of_another_ts_is_refused(detector_fmu):
     )
     with pytest.raises(ConfigError, match=r"s.toml: study.detector_fmu = .* samples at 0.001 s"):
         run_study(config)
+
+
+def test_a_campaign_refuses_fixed_per_axis_bounds(tmp_path, capsys):
+    """A campaign with ``bounds_from = "axes"`` is refused before any run, naming the key."""
+    config = tmp_path / "c.toml"
+    lists = "v_max = [1.0, 1, 1, 1, 1, 1]\na_max = [2.0, 2, 2, 2, 2, 2]\n"
+    config.write_text(f'[study]\nbounds_from = "axes"\n{lists}[campaign]\nseeds = [0]\n')
+    assert main(["campaign", str(config), "--out", str(tmp_path / "o"), "--dry-run"]) == 2
+    assert "study.bounds_from = 'axes': a campaign takes" in capsys.readouterr().err

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from filters import DiscreteFilter
+from filters.errors import ConfigError
 from workbench.detection.observer import MomentumObserver, ObserverForm
 from workbench.detection.settings import AnalysisSettings, BoundsSource, settle_samples
 from workbench.detection.uncertainty import UConfiguration
@@ -129,7 +130,19 @@ class RunSettings:
         -------
         RunSettings
             The shared settings.
+
+        Raises
+        ------
+        ConfigError
+            For ``bounds_from = "limits"`` or ``"axes"``: a campaign's runs vary the robot, and
+            their per-axis lists do not follow.
         """
+        if study.bounds_from in ("limits", "axes"):
+            raise ConfigError(
+                f"{study.source}: study.bounds_from = {study.bounds_from!r}: a campaign takes "
+                '"estimated", "reference" or "motion" bounds (its runs vary the robot, '
+                "the per-axis v_max, a_max do not follow)"
+            )
         return cls(
             duration=study.duration,
             speed=study.speed,

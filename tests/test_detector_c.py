@@ -120,3 +120,14 @@ def test_build_needs_an_output(tmp_path, capsys):
     """``detector build`` without -o or --c-dir is refused with exit status 2."""
     assert main(["detector", "build"]) == 2
     assert "give -o detector.fmu, --c-dir DIR, or both" in capsys.readouterr().err
+
+
+def test_print_config_is_the_default_detector_table(capsys):
+    """``detector build --print-config`` prints a table that reads back as the defaults."""
+    import tomllib
+
+    assert main(["detector", "build", "--print-config"]) == 0
+    printed = tomllib.loads(capsys.readouterr().out)
+    assert DetectorConfig.from_mapping(printed, source="printed") == DetectorConfig(
+        source="printed"
+    )

@@ -146,6 +146,8 @@ class DerivativeStream:
             self._states[index] = state
             return out
         order = len(scheme.b) - 1
+        if order == 0:
+            return signal * scheme.b[0]
         history = self._inputs[index]
         extended = np.concatenate([history, signal])
         # Padded at the end: numpy convolves a signal not longer than b in another order.

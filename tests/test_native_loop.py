@@ -33,7 +33,8 @@ def tx40(compiled_cache):
 def _both_paths(fmu, config, monkeypatch):
     native = simulate_closed_loop(fmu, config)
     with monkeypatch.context() as patch:
-        patch.setattr(closed_loop._Loop, "run", lambda self, progress: self._run_python(progress))
+        python_loop = lambda self, progress, monitor=None: self._run_python(progress, monitor)  # noqa: E731
+        patch.setattr(closed_loop._Loop, "run", python_loop)
         python = simulate_closed_loop(fmu, config)
     return native, python
 

@@ -27,6 +27,8 @@ COMMAND_MODULES = (
     "report",
     "identify",
     "campaign",
+    "detect",
+    "detector",
 )
 
 

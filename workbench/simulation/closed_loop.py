@@ -45,6 +45,8 @@ logger = logging.getLogger(__name__)
 
 Feedback = Literal["auto", "joint", "motor"]
 Progress = Callable[[int, int], None]
+Monitor = Callable[[int, np.ndarray, np.ndarray, "np.ndarray | None"], None]
+"""``monitor(k, q_meas, tau_m, theta_meas)``: a detector stepped in the loop."""
 PROGRESS_CALLS = 100
 
 
@@ -129,6 +131,7 @@ def simulate_closed_loop(
     mapping: VariableMap | None = None,
     parameters: dict[str, float] | None = None,
     progress: Progress | None = None,
+    monitor: Monitor | None = None,
 ) -> ClosedLoopResult:
     """Run the closed loop of the module docstring on a plant FMU.
 
@@ -144,6 +147,10 @@ def simulate_closed_loop(
         Further start values of FMU parameters, by the FMU's names (``{"substeps": 4}``).
     progress : callable, optional
         ``progress(done, total)`` about every 1 % of the steps, and once at the end.
+    monitor : callable, optional
+        ``monitor(k, q_meas, tau_m, theta_meas)`` at every step, after the plant's step, with
+        the encoders at t_k and the torque applied from t_k (``theta_meas`` None for a rigid
+        plant): a detector co-simulated in the same loop.
 
     Returns
     -------
@@ -168,7 +175,7 @@ def simulate_closed_loop(
             raise DimensionError(f"gains for {config.gains.n} axes, the plant has {driver.n}")
         loop = _Loop(driver, config, reference.q)
         try:
-            loop.run(progress)
+            loop.run(progress, monitor)
         except FMUFault as error:
             error.signals = loop.result(error.step)
             raise
@@ -267,15 +274,18 @@ class _Loop:
         driver.inputs[:, n:] = self.tau_ext
         self.noise = config.noise.draw(n_steps, n) if config.noise is not None else None
 
-    def run(self, progress: Progress | None) -> None:
+    def run(self, progress: Progress | None, monitor: Monitor | None = None) -> None:
         step = self.driver.native_step
         if step is not None and NativeLoop.available():
-            self._run_native(step, progress)
+            self._run_native(step, progress, monitor)
         else:
-            self._run_python(progress)
+            self._run_python(progress, monitor)
 
-    def _run_native(self, step: tuple[int, int], progress: Progress | None) -> None:
-        """Blocks of :data:`fmus.driver.CHECK_EVERY` steps in C (:mod:`native_loop`)."""
+    def _run_native(
+        self, step: tuple[int, int], progress: Progress | None, monitor: Monitor | None
+    ) -> None:
+        """Blocks of :data:`fmus.driver.CHECK_EVERY` steps in C (:mod:`native_loop`); the
+        monitor, which does not act on the loop, sees each step of a block after it."""
         driver, n_steps, n = self.driver, self.config.n_steps, self.driver.n
         loop = NativeLoop(
             self.config.gains,
@@ -299,11 +309,14 @@ class _Loop:
                 driver.step_code(code, at)  # a Warning is logged; worse raises
                 end = at + 1
             driver.check_finite(end)
+            if monitor is not None:
+                for done in range(k, end):
+                    self._monitor(monitor, done)
             if progress is not None and (end // every > k // every or end == n_steps):
                 progress(end, n_steps)
             k = end
 
-    def _run_python(self, progress: Progress | None) -> None:
+    def _run_python(self, progress: Progress | None, monitor: Monitor | None) -> None:
         driver, n_steps = self.driver, self.config.n_steps
         n, resolution = driver.n, self.resolution
         torques, measured, measured_all = driver.inputs[:, :n], self.measured, self.measured_all
@@ -318,11 +331,22 @@ class _Loop:
             if noise is not None:
                 torque += noise[k]
             step(k)
+            if monitor is not None:
+                self._monitor(monitor, k)
             if progress is not None and (k + 1) % every == 0:
                 progress(k + 1, n_steps)
         driver.check_finite(n_steps)
         if progress is not None and n_steps % every:
             progress(n_steps, n_steps)
+
+    def _monitor(self, monitor: Monitor, k: int) -> None:
+        """The encoders at t_k and the torque from t_k, as the recorded signals hold them."""
+        driver, quantization, n = self.driver, self.config.quantization, self.driver.n
+        outputs = driver.outputs[k]
+        q_meas = quantize(outputs[driver.columns("q")], quantization.joint)
+        theta = driver.columns("theta")
+        theta_meas = None if theta is None else quantize(outputs[theta], quantization.motor)
+        monitor(k, q_meas, driver.inputs[k, :n].copy(), theta_meas)
 
     def result(self, n_rows: int) -> ClosedLoopResult:
         """The first ``n_rows`` recorded steps."""

@@ -56,6 +56,9 @@ class StudyResult:
         The plant FMU that was driven.
     robot : identification.Robot or None
         The robot (its ``source`` and ``urdf`` files).
+    detector_fmu : pandas.DataFrame or None
+        r, thresholds and alarms of ``study.detector_fmu`` stepped in the collision run's loop
+        (:mod:`workbench.study.detector_fmu`); None without one.
     cosimulation_seconds : float
         Wall time spent in the study's co-simulations, all of them summed (the free and the
         collision runs and the sweeps'): what the rest of the study is measured against.
@@ -72,6 +75,7 @@ class StudyResult:
     head_to_head: HeadToHead | None = None
     plant: Path | None = None
     robot: Robot | None = None
+    detector_fmu: pd.DataFrame | None = None
     cosimulation_seconds: float = 0.0
 
     @property
@@ -145,4 +149,6 @@ class StudyResult:
         save_frame(findings_frame(self.finding_groups()), folder / "findings.csv")
         if signals != "none":
             save_signals(self, out / "signals", every_run=signals == "all")
+        if self.detector_fmu is not None:
+            save_frame(self.detector_fmu, out / "signals" / "detector_fmu_collision.parquet")
         return out

@@ -35,6 +35,7 @@ from workbench.study.configuration import (
     uncertainties_of,
     uncertainty_named,
 )
+from workbench.study.detector_fmu import with_detector_fmu
 from workbench.study.findings import qualitative_findings
 from workbench.study.result import StudyResult
 from workbench.study.sizing import check_study_size
@@ -196,6 +197,7 @@ class _Study:
         self.records: dict[str, ClosedLoopResult] = {}
         self.cosimulation_seconds = 0.0
         self.done = 0
+        self.detector_fmu_signals: pd.DataFrame | None = None
         self.total = 0
 
     def step(self, stage: str) -> None:
@@ -203,7 +205,9 @@ class _Study:
         if self.progress is not None:
             self.progress(stage, self.done, self.total)
 
-    def simulate(self, trajectory: str, collisions=(), simulation=None) -> ClosedLoopResult:
+    def simulate(
+        self, trajectory: str, collisions=(), simulation=None, monitor=None
+    ) -> ClosedLoopResult:
         """Co-simulate ``trajectory`` with these collisions (at the study's settings)."""
         fmu, mapping = self.plant
         external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in collisions]
@@ -280,6 +284,7 @@ class _Study:
             plant=Path(self.plant[0]),
             robot=self.model.robot,
             cosimulation_seconds=self.cosimulation_seconds,
+            detector_fmu=self.detector_fmu_signals,
         )
 
     @property
@@ -307,7 +312,12 @@ class _Study:
         """The scenario's direct residual on the collision record, and its collision rows
         against its own collision-free run (reused from ``runs`` when the study has it)."""
         scenario = self.config.collision
-        record = self.simulate(scenario.trajectory, self.collisions)
+        if self.config.detector_fmu:
+            record, self.detector_fmu_signals = with_detector_fmu(
+                self.simulate, self.config, scenario.trajectory, self.collisions
+            )
+        else:
+            record = self.simulate(scenario.trajectory, self.collisions)
         if scenario.trajectory not in self.records:
             self.records[scenario.trajectory] = self.simulate(scenario.trajectory)
         self.records[f"{scenario.trajectory}_collision"] = record

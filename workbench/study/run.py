@@ -213,8 +213,9 @@ class _Study:
         external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in collisions]
         start = time.perf_counter()
         record = simulate_trajectory(
-            fmu, self.model, trajectory, simulation or self.simulation, external, mapping=mapping
-        )
+            fmu, self.model, trajectory, simulation or self.simulation, external, mapping=mapping,
+            monitor=monitor,
+        )  # fmt: skip
         self.cosimulation_seconds += time.perf_counter() - start
         return record
 

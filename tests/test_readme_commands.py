@@ -52,7 +52,7 @@ def test_the_three_uses_as_written(tmp_path):
         "swap-report/report.html",
     ):  # fmt: skip
         assert (tmp_path / name).is_file(), name
-    summary = pd.read_csv(tmp_path / "swap-report" / "summary.csv")
+    summary = pd.read_csv(tmp_path / "swap-report" / "tables" / "summary.csv")
     assert set(summary["uncertainty"]) == {"U1", "estimate"}
 
 
@@ -170,6 +170,6 @@ def test_elastic_fmi3_plant_in_the_study(tmp_path):
     )
     shell("workbench run elastic.toml --out elastic-report --quiet", tmp_path)
     assert (tmp_path / "elastic-report" / "report.html").is_file()
-    summary = pd.read_csv(tmp_path / "elastic-report" / "summary.csv")
+    summary = pd.read_csv(tmp_path / "elastic-report" / "tables" / "summary.csv")
     assert set(summary["detector"]) == {"direct-fl1-D1", "direct-fl2-D1", "observer-K30"}
     assert summary["axis"].max() == 6

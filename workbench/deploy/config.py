@@ -17,6 +17,7 @@ from typing import Any, Literal, get_args
 import numpy as np
 
 from filters.errors import ConfigError
+from workbench.detection.bounds import check_fixed_bounds
 from workbench.detection.observer import ObserverForm
 from workbench.keys import (
     commented_table,
@@ -132,20 +133,7 @@ class DetectorConfig:
         ConfigError
             Naming the file, the key and the value.
         """
-        needed = {"limits": ("a_max",), "axes": ("v_max", "a_max")}.get(self.bounds, ())
-        for key in needed:
-            if not getattr(self, key):
-                raise ConfigError(
-                    f"{self.source}: detector.bounds = {self.bounds!r} needs detector.{key}, "
-                    "one value per axis"
-                )
-        for key in ("v_max", "a_max"):
-            values = getattr(self, key)
-            if any(not (np.isfinite(v) and v > 0) for v in values):
-                raise ConfigError(
-                    f"{self.source}: detector.{key} = {list(values)!r}: every value must be "
-                    "positive and finite"
-                )
+        check_fixed_bounds(self.source, "detector", "bounds", self.bounds, self.v_max, self.a_max)
 
     def axis_values(self, key: str, n: int) -> np.ndarray:
         """A per-axis list, checked against the robot's axis count.

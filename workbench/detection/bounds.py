@@ -15,6 +15,7 @@ from typing import Literal
 import numpy as np
 
 from filters import DiscreteFilter
+from filters.errors import ConfigError
 from workbench.detection.residuals import EstimatedStates, estimate_states
 from workbench.detection.settings import AnalysisSettings
 from workbench.simulation.recording import Recording
@@ -165,3 +166,41 @@ def estimated_bounds(
     joint = estimate_states(record.q_meas, scheme)
     motor_states = estimate_states(record.theta_meas, scheme) if motor else None
     return MotionBounds.of(record, joint, motor_states, settings)
+
+
+def check_fixed_bounds(source: str, table: str, mode_key: str, mode: str, v_max, a_max) -> None:
+    """Refuse fixed motion bounds without the per-axis lists they need, or with bad values.
+
+    ``"limits"`` takes q̇ from the robot's limits and needs ``a_max``; ``"axes"`` needs both
+    ``v_max`` and ``a_max``; every value given must be positive and finite.
+
+    Parameters
+    ----------
+    source : str
+        The configuration file, named in the error.
+    table : str
+        The keys' table (``"study"``, ``"detector"``).
+    mode_key : str
+        The key that chooses the bounds (``"bounds_from"``, ``"bounds"``).
+    mode : str
+        Its value.
+    v_max, a_max : sequence of float
+        The per-axis lists (rad/s, rad/s²), possibly empty.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file, the key and the value.
+    """
+    lists = {"v_max": v_max, "a_max": a_max}
+    for key in {"limits": ("a_max",), "axes": ("v_max", "a_max")}.get(mode, ()):
+        if not lists[key]:
+            raise ConfigError(
+                f"{source}: {table}.{mode_key} = {mode!r} needs {table}.{key}, one value per axis"
+            )
+    for key, values in lists.items():
+        if any(not (np.isfinite(v) and v > 0) for v in values):
+            raise ConfigError(
+                f"{source}: {table}.{key} = {list(values)!r}: every value must be positive and "
+                "finite"
+            )

@@ -18,6 +18,7 @@ from typing import Any, Literal, get_args
 from filters import DiscreteFilter, load_filter_config
 from filters.errors import ConfigError
 from identification import load_robot
+from workbench.detection.bounds import check_fixed_bounds
 from workbench.detection.observer import MomentumObserver, ObserverForm
 from workbench.detection.settings import AnalysisSettings, BoundsSource, settle_samples
 from workbench.detection.uncertainty import U1, U2, UConfiguration
@@ -412,19 +413,9 @@ class StudyConfig:
         ConfigError
             Naming the file, the key and the value.
         """
-        needed = {"limits": ("a_max",), "axes": ("v_max", "a_max")}.get(self.bounds_from, ())
-        for key in needed:
-            if not getattr(self, key):
-                raise ConfigError(
-                    f"{self.source}: study.bounds_from = {self.bounds_from!r} needs study.{key}, "
-                    "one value per axis"
-                )
-        for key in ("v_max", "a_max"):
-            if any(not (math.isfinite(v) and v > 0) for v in getattr(self, key)):
-                raise ConfigError(
-                    f"{self.source}: study.{key} = {list(getattr(self, key))!r}: every value "
-                    "must be positive and finite"
-                )
+        check_fixed_bounds(
+            self.source, "study", "bounds_from", self.bounds_from, self.v_max, self.a_max
+        )
 
     def check_durations(self) -> None:
         """Refuse a settle time that leaves too few samples, and a collision shorter than ts.

@@ -28,6 +28,7 @@ from workbench.identify.data import (
     _columns,
     _numeric,
     _where,
+    check_header,
 )
 
 DEFAULT_CHUNK = 50_000
@@ -77,16 +78,7 @@ def _header(path: Path) -> list[str]:
                 f"{path}: not UTF-8 text: byte 0x{error.object[error.start]:02x} in the header; "
                 "save the file as UTF-8"
             ) from None
-        if not any(name.strip() for name in names):
-            raise DataFileError(f"{path}: the file is empty (no header line)")
-    seen: dict[str, int] = {}
-    for position, name in enumerate(names, start=1):
-        if name in seen:
-            raise DataFileError(
-                f"{path}: column {name!r} appears twice in the header (columns {seen[name]} "
-                f"and {position})"
-            )
-        seen[name] = position
+    check_header(path, names)
     return names
 
 

@@ -98,9 +98,11 @@ def velocity_lag(scheme: DiscreteFilter, *, samples: int = 400) -> float:
 
 
 def observer_phi(
-    model: DynamicModel, observer: MomentumObserver, states: VelocityStates, terms=None
+    model: DynamicModel, observer: MomentumObserver, states: VelocityStates
 ) -> np.ndarray:
     """The observer regressor Φ_O along the states (see :mod:`workbench.detection.momentum`).
+
+    The chunks of :func:`observer_phi_chunks`, joined.
 
     Parameters
     ----------
@@ -110,16 +112,13 @@ def observer_phi(
         Gain and discrete form.
     states : VelocityStates
         q, q̇ (θ̇) where Y_p and Y_u are evaluated.
-    terms : tuple, optional
-        ``momentum_model(model).terms(...)`` of these states, when already computed.
 
     Returns
     -------
     numpy.ndarray
         (N, n, n_b) Φ_O, with δr^p = Φ_O δχ.
     """
-    terms = terms or momentum_model(model).terms(states.q, states.qd, states.thetad)
-    return observer.filter_regressor(terms[0], terms[1])
+    return np.concatenate([phi for _, phi, _ in observer_phi_chunks(model, observer, states)])
 
 
 def observer_phi_chunks(
@@ -133,7 +132,7 @@ def observer_phi_chunks(
 
     Each chunk of :func:`workbench.detection.envelopes.sample_chunks` is evaluated from one
     sample before it (the recursion's last row carried over), so the rows equal those of
-    :func:`observer_phi` on the whole record; only a chunk's Y_p, Y_u and Φ_O are held. Without
+    one pass over the whole record; only a chunk's Y_p, Y_u and Φ_O are held. Without
     a C compiler, one chunk: the whole record.
 
     Parameters

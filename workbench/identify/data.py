@@ -154,6 +154,33 @@ def _read_frame(path: Path) -> pd.DataFrame:
     return frame
 
 
+def check_header(path: Path, names: list[str]) -> None:
+    """Refuse a CSV header that is empty or names a column twice.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file, named in the error.
+    names : list of str
+        The header's column names.
+
+    Raises
+    ------
+    DataFileError
+        Naming the file, the column and both positions.
+    """
+    if not any(name.strip() for name in names):
+        raise DataFileError(f"{path}: the file is empty (no header line)")
+    seen: dict[str, int] = {}
+    for position, name in enumerate(names, start=1):
+        if name in seen:
+            raise DataFileError(
+                f"{path}: column {name!r} appears twice in the header (columns {seen[name]} "
+                f"and {position})"
+            )
+        seen[name] = position
+
+
 def _read_csv(path: Path) -> pd.DataFrame:
     data = path.read_bytes()
     try:
@@ -164,17 +191,7 @@ def _read_csv(path: Path) -> pd.DataFrame:
             f"{path}: not UTF-8 text: byte 0x{data[error.start]:02x} at offset {error.start} "
             f"(line {line}); save the file as UTF-8"
         ) from None
-    header = next(csv.reader(io.StringIO(text)), [])
-    if not any(name.strip() for name in header):
-        raise DataFileError(f"{path}: the file is empty (no header line)")
-    seen: dict[str, int] = {}
-    for position, name in enumerate(header, start=1):
-        if name in seen:
-            raise DataFileError(
-                f"{path}: column {name!r} appears twice in the header (columns {seen[name]} "
-                f"and {position})"
-            )
-        seen[name] = position
+    check_header(path, next(csv.reader(io.StringIO(text)), []))
     try:
         return pd.read_csv(io.StringIO(text))
     except pd.errors.ParserError as error:

@@ -305,10 +305,28 @@ class PIDController:
             out[:] = self._v
 
 
+def derivative_coefficients(gains: PIDGains, ts: float) -> tuple[float, float]:
+    """(a, c) of the derivative filter D_k = a D_k−1 + c (e_k − e_k−1) (module docstring).
+
+    Parameters
+    ----------
+    gains : PIDGains
+        Its derivative time T_f.
+    ts : float
+        Sampling time (s).
+
+    Returns
+    -------
+    tuple of float
+        a = T_f/(T_f + ts) and c = (1 − a)/ts.
+    """
+    a = gains.derivative_time / (gains.derivative_time + ts)
+    return a, (1.0 - a) / ts
+
+
 def _pid_matrix(gains: PIDGains, ts: float) -> np.ndarray:
     """W of :class:`PIDController`: blocks of diagonal n×n matrices (module docstring)."""
-    a = gains.derivative_time / (gains.derivative_time + ts)
-    c = (1.0 - a) / ts
+    a, c = derivative_coefficients(gains, ts)
     kp, ki, kd = gains.kp, gains.ki, gains.kd
     one = np.ones_like(kp)
     rows = {  # output block -> coefficients of (I, D_prev, e_prev, e)

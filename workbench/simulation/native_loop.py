@@ -29,8 +29,9 @@ import functools
 
 import numpy as np
 
+from filters.errors import DimensionError
 from identification.toolchain import build_library, c_compiler
-from workbench.simulation.controller import PIDGains
+from workbench.simulation.controller import PIDGains, derivative_coefficients
 
 SOURCE = r"""
 #include <math.h>
@@ -141,7 +142,7 @@ class NativeLoop:
     def __init__(self, gains: PIDGains, *, ts: float, arrays: dict, resolution: float):
         self._function = _function()
         n = gains.n
-        a = gains.derivative_time / (gains.derivative_time + ts)
+        a, c = derivative_coefficients(gains, ts)
         self._keep = {  # the buffers the C structure points into, alive with it
             "kp": np.ascontiguousarray(gains.kp, dtype=float),
             "ki": np.ascontiguousarray(gains.ki, dtype=float),
@@ -156,13 +157,13 @@ class NativeLoop:
         for name in ("reference", "measured_all", "torques", "measured", "noise"):
             array = self._keep.get(name)
             if array is not None and (array.dtype != float or array.strides[1] != 8):
-                raise ValueError(f"{name}: float64 rows with unit-strided columns expected")
+                raise DimensionError(f"{name}: float64 rows with unit-strided columns expected")
         keep = self._keep
         self._state = _LoopState(
             n=n,
             **{name: keep[name].ctypes.data for name in ("kp", "ki", "kd", "tau_max", "aw")},
             a=a,
-            c=(1.0 - a) / ts,
+            c=c,
             ts=ts,
             saturated=int(np.any(np.isfinite(gains.tau_max))),
             started=0,

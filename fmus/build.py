@@ -10,7 +10,6 @@ used. Nothing is built at import time.
 from __future__ import annotations
 
 import hashlib
-import logging
 import os
 import platform
 import re
@@ -30,10 +29,9 @@ from identification.robot import Robot
 from identification.toolchain import (
     c_compiler,
     cache_directory,
-    cache_problem,
+    cached_build,
     compile_shared,
     compiler_identity,
-    replace_with_record,
 )
 
 FMU_COMPILE_FLAGS = ("-O2", "-shared", "-fPIC", "-std=c99", "-fvisibility=hidden")
@@ -41,8 +39,6 @@ DEFAULT_SUBSTEPS = {False: 1, True: 8}
 """RK4 substeps per communication step: 1 for the rigid plant, 8 for the elastic one, whose
 joint modes (up to sqrt(K/J) ≈ 500–800 rad/s on tx40-elastic) need h ≲ 0.2 ms for accuracy."""
 DEFAULT_STEP_SIZE = 1e-3
-
-logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -368,18 +364,13 @@ def cached_fmu(sources: PlantSources, compiler: str) -> Path:
         When compilation fails.
     """
     cached = cache_directory() / "fmus" / f"{sources.model_identifier}-{sources.digest}.fmu"
-    if cached.exists():
-        problem = cache_problem(cached)
-        if problem is None:
-            return cached
-        logger.warning("cached FMU %s %s: rebuilding it", cached, problem)
-    cached.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=cached.parent) as scratch:
-        library = _compile(sources, compiler, Path(scratch))
-        archive = Path(scratch) / cached.name
-        _zip_fmu(sources, library, archive)
-        replace_with_record(archive, cached)
-    return cached
+
+    def build_into(scratch: Path) -> Path:
+        archive = scratch / cached.name
+        _zip_fmu(sources, _compile(sources, compiler, scratch), archive)
+        return archive
+
+    return cached_build(cached, build_into, what="cached FMU")
 
 
 def copy_atomically(source: Path, target: Path) -> Path:

@@ -9,6 +9,7 @@ observer builders.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import logging
@@ -16,7 +17,12 @@ import os
 import shutil
 import subprocess
 import tempfile
-from collections.abc import Sequence
+
+try:
+    import fcntl
+except ImportError:  # not a POSIX system: builds are not serialized
+    fcntl = None
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from filters.errors import ToolchainError
@@ -160,17 +166,63 @@ def build_library(
             "'apt-get install gcc', or set CC"
         )
     path = library_path(source, label=label, compiler=compiler, flags=flags)
-    if path.exists():
-        problem = cache_problem(path)
-        if problem is None:
-            return path
-        logger.warning("cached library %s %s: rebuilding it", path, problem)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=path.parent) as scratch:
-        target = Path(scratch) / path.name
-        compile_shared(source, target, compiler=compiler, flags=flags, what=label)
-        replace_with_record(target, path)
-    return path
+
+    def compile_into(scratch: Path) -> Path:
+        target = scratch / path.name
+        return compile_shared(source, target, compiler=compiler, flags=flags, what=label)
+
+    return cached_build(path, compile_into, what="cached library")
+
+
+def cached_build(cached: Path, build: Callable[[Path], Path], *, what: str) -> Path:
+    """The intact cached artefact ``cached``, built by ``build`` when absent or damaged.
+
+    Processes that need the same artefact at once (the workers of a campaign or of a test run)
+    build it once: the first takes a lock beside it (``flock`` where the system has it) and the
+    others wait, then find it built. The artefact is written in a scratch folder beside its
+    place and moved there with its integrity record (:func:`replace_with_record`), so an
+    interrupted build never leaves a file that is trusted.
+
+    Parameters
+    ----------
+    cached : pathlib.Path
+        Its place in the cache.
+    build : callable
+        ``build(scratch)`` writes the artefact in the folder ``scratch`` and returns its path.
+    what : str
+        What it is, for the log (``"cached library"``, ``"cached FMU"``).
+
+    Returns
+    -------
+    pathlib.Path
+        ``cached``, matching its record (:func:`cache_problem`).
+    """
+    if cached.exists() and cache_problem(cached) is None:
+        return cached
+    cached.parent.mkdir(parents=True, exist_ok=True)
+    with _build_lock(cached.with_name(cached.name + ".lock")):
+        if cached.exists():
+            problem = cache_problem(cached)
+            if problem is None:
+                return cached
+            logger.warning("%s %s %s: rebuilding it", what, cached, problem)
+        with tempfile.TemporaryDirectory(dir=cached.parent) as scratch:
+            replace_with_record(build(Path(scratch)), cached)
+    return cached
+
+
+@contextlib.contextmanager
+def _build_lock(lock: Path) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on the file ``lock`` (no lock where ``fcntl`` is missing)."""
+    if fcntl is None:
+        yield
+        return
+    with open(lock, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 INTEGRITY_SUFFIX = ".sha256"

@@ -1,8 +1,9 @@
-"""Shared fixtures: models are built once per test session; compiled code goes to a temp cache."""
+"""Shared fixtures: models built once per test session, one cache of compiled code per run."""
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 from hypothesis import settings
@@ -17,10 +18,19 @@ settings.load_profile("workbench")
 
 @pytest.fixture(scope="session", autouse=True)
 def compiled_cache(tmp_path_factory):
-    """Keep compiled libraries of the test run out of the user's cache (unless one is set)."""
+    """One cache of compiled libraries and FMUs for the whole test run, out of the user's cache.
+
+    With pytest-xdist (``-n``) every worker is a session of its own: they share the run's
+    temporary root, and the cache's lock (:func:`identification.toolchain.cached_build`) lets
+    one of them build each library while the others wait. A set ``IMPACT_WORKBENCH_CACHE`` is
+    kept (a warm cache across runs).
+    """
     if "IMPACT_WORKBENCH_CACHE" not in os.environ:
-        os.environ["IMPACT_WORKBENCH_CACHE"] = str(tmp_path_factory.mktemp("compiled"))
-    return os.environ["IMPACT_WORKBENCH_CACHE"]
+        root = tmp_path_factory.getbasetemp()
+        if "PYTEST_XDIST_WORKER" in os.environ:
+            root = root.parent
+        os.environ["IMPACT_WORKBENCH_CACHE"] = str(root / "compiled")
+    return Path(os.environ["IMPACT_WORKBENCH_CACHE"])
 
 
 @pytest.fixture(scope="session")

@@ -3,6 +3,7 @@ clear errors for bad shapes."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -72,8 +73,9 @@ def test_libraries_are_built_on_first_use_and_then_reused(tmp_path, monkeypatch)
     assert list(tmp_path.iterdir()) == []  # constructing builds nothing
     model.gravity(np.zeros(6))
     built = sorted(p.name for p in tmp_path.iterdir())
-    # the library and its integrity record (size and SHA-256, identification.toolchain)
-    assert len(built) == 2 and built[0].endswith(".so") and built[1] == built[0] + ".sha256"
+    # the library, its integrity record (size and SHA-256) and its build lock (toolchain)
+    assert len(built) == 3 and built[0].endswith(".so")
+    assert built[1:] == [built[0] + ".lock", built[0] + ".sha256"]
     DynamicModel(load_robot("tx40")).gravity(np.ones(6))
     assert sorted(p.name for p in tmp_path.iterdir()) == built
 
@@ -156,3 +158,28 @@ def test_a_damaged_cached_library_is_rebuilt_before_loading(tmp_path, monkeypatc
     twice = ctypes.CDLL(str(path)).twice
     twice.restype, twice.argtypes = ctypes.c_double, [ctypes.c_double]
     assert twice(1.5) == 3.0
+
+
+def test_concurrent_builds_of_one_library_compile_it_once(tmp_path):
+    """Two processes asking for the same library at once (a campaign's workers, a parallel test
+    run): one compiles, the other waits on the cache's lock and loads the result. Reference: a
+    compiler wrapper that logs each call and takes 1 s, so that the two requests overlap."""
+    log = tmp_path / "compiler-calls"
+    wrapper = tmp_path / "slow-cc"
+    wrapper.write_text(  # its --version (the cache key) is not a compilation
+        f'#!/bin/sh\n[ "$1" = --version ] || {{ echo call >> "{log}"; sleep 1; }}\nexec cc "$@"\n'
+    )
+    wrapper.chmod(0o755)
+    code = (
+        "from identification.toolchain import build_library\n"
+        "print(build_library('double three(void) { return 3.0; }', label='three',"
+        f" compiler='{wrapper}'))"
+    )
+    env = {**os.environ, "IMPACT_WORKBENCH_CACHE": str(tmp_path / "cache")}
+    children = [
+        subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
+    paths = {child.communicate(timeout=60)[0].strip() for child in children}
+    assert all(child.returncode == 0 for child in children)
+    assert len(paths) == 1 and log.read_text().splitlines() == ["call"]

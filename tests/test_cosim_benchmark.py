@@ -9,8 +9,7 @@ from workbench.bench.cosim import benchmark_cosim, format_cosim_benchmark
 from workbench.cli import main
 
 
-def test_cosim_benchmark_reports_every_figure(tmp_path_factory, monkeypatch, capsys):
-    monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
+def test_cosim_benchmark_reports_every_figure(capsys):
     result = benchmark_cosim(duration=0.2, repeats=1)
     assert result["steps"] == 200
     for key in ("closed_loop_steps_per_s", "fmu_do_step_us", "fmpy_simulate_fmu_steps_per_s"):

@@ -30,11 +30,9 @@ from workbench.simulation.trajectories import (
 
 
 @pytest.fixture(scope="session")
-def rigid_plant(tmp_path_factory):
+def rigid_plant():
     """The tx40 rigid plant, built once into a test cache, and its PID gains."""
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
-        fmu = build_plant_fmu(load_robot("tx40"))
+    fmu = build_plant_fmu(load_robot("tx40"))
     return fmu, gains_from_model(DynamicModel(load_robot("tx40"), evaluation="mapped"))
 
 
@@ -207,12 +205,10 @@ def test_quantization_rejects_negative_resolution():
         EncoderQuantization(joint=-1.0)
 
 
-def test_elastic_plant_tracks_t1_on_motor_encoders(tmp_path_factory):
+def test_elastic_plant_tracks_t1_on_motor_encoders():
     """tx40-elastic, PID on θ_meas (motor encoders, as on the paper's arm). Bound: max |q_ref − q|
     ≤ 1.5e-2 rad after 1 s (the joint deflection K⁻¹τ adds to the rigid 8e-3 rad)."""
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
-        fmu = build_plant_fmu(load_robot("tx40-elastic"), elastic=True)
+    fmu = build_plant_fmu(load_robot("tx40-elastic"), elastic=True)
     model = DynamicModel(load_robot("tx40-elastic"), elastic=True, evaluation="mapped")
     config = ClosedLoopConfig(
         trajectory=SinusoidalTrajectory(), gains=gains_from_model(model), duration=2.0

@@ -17,11 +17,9 @@ from workbench.simulation.trajectories import SinusoidalTrajectory
 
 
 @pytest.fixture(scope="session")
-def faulty_plant(tmp_path_factory):
+def faulty_plant():
     """The tx40 rigid plant with the fault-injection parameters, built once."""
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
-        fmu = build_plant_fmu(load_robot("tx40"), fault_injection=True)
+    fmu = build_plant_fmu(load_robot("tx40"), fault_injection=True)
     config = ClosedLoopConfig(
         trajectory=SinusoidalTrajectory(),
         gains=gains_from_model(DynamicModel(load_robot("tx40"), evaluation="mapped")),

@@ -17,15 +17,13 @@ from workbench.simulation.trajectories import SinusoidalTrajectory
 
 
 @pytest.fixture(scope="module")
-def plants(tmp_path_factory):
+def plants():
     """tx40 rigid plants, FMI 2.0 and 3.0, with the fault-injection parameters, and PID gains."""
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
-        robot = load_robot("tx40")
-        fmus = {
-            version: build_plant_fmu(robot, fault_injection=True, fmi_version=version)
-            for version in ("2.0", "3.0")
-        }
+    robot = load_robot("tx40")
+    fmus = {
+        version: build_plant_fmu(robot, fault_injection=True, fmi_version=version)
+        for version in ("2.0", "3.0")
+    }
     return fmus, gains_from_model(DynamicModel(robot, evaluation="mapped"))
 
 

@@ -26,15 +26,13 @@ TS = 1e-3
 
 
 @pytest.fixture(scope="module")
-def plants(tmp_path_factory):
+def plants():
     """The tx40 rigid plant as FMI 2.0 and FMI 3.0 FMUs, built once into the test cache."""
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
-        robot = load_robot("tx40")
-        return {
-            "2.0": build_plant_fmu(robot),
-            "3.0": build_plant_fmu(robot, fmi_version="3.0"),
-        }
+    robot = load_robot("tx40")
+    return {
+        "2.0": build_plant_fmu(robot),
+        "3.0": build_plant_fmu(robot, fmi_version="3.0"),
+    }
 
 
 def torque_sequence(n_steps: int, n: int) -> np.ndarray:

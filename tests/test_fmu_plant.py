@@ -23,14 +23,12 @@ TS = 1e-3
 
 
 @pytest.fixture(scope="session")
-def plant_fmus(tmp_path_factory):
+def plant_fmus():
     """The rigid and elastic tx40 plants, built once into a test cache."""
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
-        return {
-            "rigid": build_plant_fmu(load_robot("tx40")),
-            "elastic": build_plant_fmu(load_robot("tx40-elastic"), elastic=True),
-        }
+    return {
+        "rigid": build_plant_fmu(load_robot("tx40")),
+        "elastic": build_plant_fmu(load_robot("tx40-elastic"), elastic=True),
+    }
 
 
 def torque_sequence(n_steps: int, n: int) -> np.ndarray:

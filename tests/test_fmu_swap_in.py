@@ -72,9 +72,7 @@ def rename_and_drop_tau_ext(root) -> None:
 def plants(tmp_path_factory):
     """Our tx40 plant, the renamed one without tau_ext, and the mapping file."""
     folder = tmp_path_factory.mktemp("swap")
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
-        ours = build_plant_fmu(load_robot("tx40"))
+    ours = build_plant_fmu(load_robot("tx40"))
     theirs = folder / "external_arm.fmu"
     rewrite_fmu(ours, theirs, rename_and_drop_tau_ext)
     mapping = folder / "map.toml"
@@ -166,8 +164,7 @@ def test_not_a_zip_is_refused(tmp_path):
         check_fmu(tmp_path / "plain.fmu")
 
 
-def test_cli_builds_an_fmu(tmp_path, monkeypatch, capsys):
-    monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path / "cache"))
+def test_cli_builds_an_fmu(tmp_path, capsys):
     target = tmp_path / "out" / "tx40.fmu"
     assert main(["fmu", "build", "tx40", "-o", str(target)]) == 0
     assert capsys.readouterr().out.strip() == str(target)
@@ -179,11 +176,9 @@ def fmi3_plants(tmp_path_factory):
     """Our tx40 plant in FMI 3.0 with scalar variables, with array variables, and the array
     FMU rewritten without its tau_ext input (the master then adds τ_ext to τ_m)."""
     folder = tmp_path_factory.mktemp("fmi3")
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("IMPACT_WORKBENCH_CACHE", str(folder / "cache"))
-        robot = load_robot("tx40")
-        scalars = build_plant_fmu(robot, fmi_version="3.0")
-        arrays = build_plant_fmu(robot, fmi_version="3.0", array_variables=True)
+    robot = load_robot("tx40")
+    scalars = build_plant_fmu(robot, fmi_version="3.0")
+    arrays = build_plant_fmu(robot, fmi_version="3.0", array_variables=True)
     without = folder / "arrays_without_tau_ext.fmu"
     rewrite_fmu(arrays, without, _drop_array_tau_ext)
     return scalars, arrays, without
@@ -258,12 +253,11 @@ def test_fmi3_array_of_another_length_is_refused(fmi3_plants, tmp_path):
     assert any("whole array, of 6 elements, in order" in p for p in report.problems)
 
 
-def test_fmi3_array_elements_out_of_order_are_refused(tmp_path, monkeypatch):
+def test_fmi3_array_elements_out_of_order_are_refused(tmp_path):
     """A map that sends our tau_m[1], tau_m[2] to the array's elements 2, 1: fmu check and the
     driver refuse it (a block is driven from a whole array in order), naming the variables."""
     from fmus.driver import FMUDriver
 
-    monkeypatch.setenv("IMPACT_WORKBENCH_CACHE", str(tmp_path / "cache"))
     arrays = build_plant_fmu(load_robot("tx40"), fmi_version="3.0", array_variables=True)
     path = tmp_path / "swap.toml"
     path.write_text('[variables]\n"tau_m[1]" = "tau_m[2]"\n"tau_m[2]" = "tau_m[1]"\n')

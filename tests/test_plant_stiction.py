@@ -34,14 +34,11 @@ REST = {
 
 
 @pytest.fixture(scope="module")
-def build(tmp_path_factory):
-    """``build(robot, elastic=..., fmi_version=..., substeps=...)`` into a test cache."""
-    cache = tmp_path_factory.mktemp("stiction-cache")
+def build():
+    """``build(robot, elastic=..., fmi_version=..., substeps=...)`` into the run's cache."""
 
     def make(name: str, **options):
-        with pytest.MonkeyPatch.context() as patch:
-            patch.setenv("IMPACT_WORKBENCH_CACHE", str(cache))
-            return build_plant_fmu(load_robot(name), **options)
+        return build_plant_fmu(load_robot(name), **options)
 
     return make
 

@@ -164,11 +164,15 @@ def base_parameters_from_observations(
     normalized = observations / scale
     normalized[:, negligible] = 0.0
     rank, gap = rank_of(normalized, tolerance=tolerance)
+    # The greedy trials below test column subsets of the (m, n_s) matrix A = QR; A[:, S] and
+    # R[:, S] have the same pivoted-QR diagonal (Q has orthonormal columns), so the trials run
+    # on the (n_s, n_s) factor R instead of the m ≫ n_s rows.
+    triangular = scipy.linalg.qr(normalized, mode="r")[0][: normalized.shape[1]]
     kept: list[int] = []
     for column in range(normalized.shape[1]):
         if negligible[column]:
             continue
-        trial = normalized[:, [*kept, column]]
+        trial = triangular[:, [*kept, column]]
         if rank_of(trial, tolerance=tolerance)[0] == len(kept) + 1:
             kept.append(column)
         if len(kept) == rank:

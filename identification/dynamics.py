@@ -10,14 +10,20 @@ the elastic-joint equations (2)–(4) come from :mod:`identification.elastic_dyn
 
 from __future__ import annotations
 
+import hashlib
 import logging
+import pickle
 import re
+import threading
+from collections import OrderedDict
 from functools import cached_property
 from typing import Literal
 
+import casadi as ca
 import numpy as np
 
 from filters.errors import ConfigError, DimensionError, ModelKindError
+from identification.base_parameters import BaseParameters
 from identification.compiled import CompiledLibrary, MappedFunctions
 from identification.elastic_dynamics import ElasticJointDynamics
 from identification.model_functions import find_base_parameters, model_functions
@@ -28,6 +34,41 @@ from identification.toolchain import c_compiler
 logger = logging.getLogger(__name__)
 
 Evaluation = Literal["auto", "compiled", "mapped"]
+
+RECENT_MODELS = 16
+"""How many robots' symbolic models, base parameters and CasADi functions a process keeps."""
+
+_recent_parts: OrderedDict[str, tuple[SymbolicModel, BaseParameters, dict[str, ca.Function]]]
+_recent_parts = OrderedDict()
+_recent_parts_lock = threading.Lock()
+
+
+def _model_parts(
+    robot: Robot, *, elastic: bool, seed: int
+) -> tuple[SymbolicModel, BaseParameters, dict[str, ca.Function]]:
+    """The symbolic model, base parameters and CasADi functions of ``robot``, built once.
+
+    Building them takes 1–3 s (the base parameters' rank tests and CasADi's common-subexpression
+    pass); a study, a campaign or an identification builds the model of one robot many times.
+    They are kept for the :data:`RECENT_MODELS` last robots, keyed by the SHA-256 of the
+    robot's whole content (a robot changed in place is another key), the model kind and the
+    seed. All three are immutable (CasADi expressions and functions, a frozen dataclass whose
+    arrays are made read-only).
+    """
+    key = hashlib.sha256(pickle.dumps((robot, elastic, seed))).hexdigest()
+    with _recent_parts_lock:
+        if key in _recent_parts:
+            _recent_parts.move_to_end(key)
+            return _recent_parts[key]
+    symbolic = build_symbolic_model(robot, elastic=elastic)
+    base = find_base_parameters(symbolic, robot, seed=seed)
+    base.kept.flags.writeable = base.regrouping.flags.writeable = False
+    parts = (symbolic, base, model_functions(symbolic, base))
+    with _recent_parts_lock:
+        _recent_parts[key] = parts
+        while len(_recent_parts) > RECENT_MODELS:
+            _recent_parts.popitem(last=False)
+    return parts
 
 
 class DynamicModel(ElasticJointDynamics):
@@ -80,11 +121,9 @@ class DynamicModel(ElasticJointDynamics):
             raise ConfigError(f"robot {robot.name!r} has no elastic data (a [joint.elastic] table)")
         self.robot = robot
         self.elastic = elastic
-        self.symbolic: SymbolicModel = build_symbolic_model(robot, elastic=elastic)
+        self.symbolic, self.base, self.functions = _model_parts(robot, elastic=elastic, seed=seed)
         self.standard_values = robot.standard_parameters(elastic=elastic)
-        self.base = find_base_parameters(self.symbolic, robot, seed=seed)
         self.base_values = self.base.from_standard(self.standard_values)
-        self.functions = model_functions(self.symbolic, self.base)
         if evaluation == "auto":
             evaluation = "compiled" if c_compiler() else "mapped"
             if evaluation == "mapped":

@@ -183,3 +183,19 @@ def test_concurrent_builds_of_one_library_compile_it_once(tmp_path):
     paths = {child.communicate(timeout=60)[0].strip() for child in children}
     assert all(child.returncode == 0 for child in children)
     assert len(paths) == 1 and log.read_text().splitlines() == ["call"]
+
+
+def test_a_robot_model_is_built_once_per_process_and_rebuilt_when_the_robot_changes():
+    """The symbolic model, base parameters and CasADi functions of a robot are kept: a second
+    model of the same robot content shares them; a robot with one friction value changed
+    (Fv of axis 1, which the base parameters carry) gets its own."""
+    import dataclasses
+
+    first, second = DynamicModel(load_robot("puma560")), DynamicModel(load_robot("puma560"))
+    assert second.functions is first.functions and second.base is first.base
+    assert not first.base.regrouping.flags.writeable
+    robot = load_robot("puma560")
+    joints = (dataclasses.replace(robot.joints[0], Fv=robot.joints[0].Fv + 1.0), *robot.joints[1:])
+    changed = DynamicModel(dataclasses.replace(robot, joints=joints))
+    assert changed.functions is not first.functions
+    assert changed.base_values[list(changed.base_names).index("Fv1")] == robot.joints[0].Fv + 1.0

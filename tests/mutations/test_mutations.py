@@ -158,7 +158,9 @@ def _run_tests(tree: Path, tests: tuple[str, ...]) -> subprocess.CompletedProces
         **os.environ, "PYTHONPATH": str(tree), "PYTHONDONTWRITEBYTECODE": "1",
         "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
     }  # fmt: skip
-    command = [sys.executable, "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", "-m", ""]
+    command = [  # -n 0: one process (no pytest-xdist workers), the mutants run two at a time
+        sys.executable, "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", "-n", "0", "-m", "",
+    ]  # fmt: skip
     return subprocess.run(
         [*command, *tests], cwd=tree, env=env, capture_output=True, text=True, timeout=600
     )

@@ -5,8 +5,15 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+if "PYTEST_XDIST_WORKER" in os.environ:
+    # One BLAS thread per worker (and per child process it starts): the workers already use
+    # every core, and OpenBLAS threads spinning beside another worker slow both.
+    for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(variable, "1")
+
 import pytest
 from hypothesis import settings
+from threadpoolctl import threadpool_limits
 
 from identification import DynamicModel, load_robot
 
@@ -14,6 +21,9 @@ from identification import DynamicModel, load_robot
 # pass is not luck) and have no per-example deadline (the first example may compile a model).
 settings.register_profile("workbench", derandomize=True, deadline=None, database=None)
 settings.load_profile("workbench")
+
+if "PYTEST_XDIST_WORKER" in os.environ:
+    _one_blas_thread = threadpool_limits(limits=1)  # the libraries loaded before this file
 
 
 @pytest.fixture(scope="session", autouse=True)

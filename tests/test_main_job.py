@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 import json
 import re
 import shutil
@@ -48,12 +50,20 @@ def test_unknown_key_is_refused_with_its_path(tmp_path, capsys):
 
 
 @pytest.fixture(scope="module")
-def report_dir(tmp_path_factory):
+def small_run(tmp_path_factory):
+    """``workbench run`` of :data:`SMALL`, once for the module: its folder and its console."""
     folder = tmp_path_factory.mktemp("run")
     config = folder / "run.toml"
     config.write_text(SMALL)
-    assert main(["run", str(config), "--out", str(folder / "report"), "--quiet"]) == 0
-    return folder / "report"
+    console = io.StringIO()
+    with contextlib.redirect_stdout(console):
+        assert main(["run", str(config), "--out", str(folder / "report"), "--quiet"]) == 0
+    return folder / "report", console.getvalue()
+
+
+@pytest.fixture(scope="module")
+def report_dir(small_run):
+    return small_run[0]
 
 
 def test_report_is_self_contained_with_every_part(report_dir):
@@ -234,19 +244,16 @@ def test_report_renders_in_a_headless_browser(report_dir, tmp_path):
     assert layout["first_heading"] == "Verdicts", layout
 
 
-def test_run_prints_the_verdict_table_of_the_report(tmp_path, capsys):
+def test_run_prints_the_verdict_table_of_the_report(small_run):
     """The console ends with the report's opening table: the same sentence, detectors, rows."""
-    config = tmp_path / "run.toml"
-    config.write_text(SMALL)
-    assert main(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"]) == 0
-    out = capsys.readouterr().out
+    report, out = small_run
     assert "report:" in out
     context = next(line for line in out.splitlines() if line.startswith("Collision scenario"))
     assert "tx40" in context and "[T1, U1, D1]" in context
-    html = (tmp_path / "out" / "report.html").read_text()
+    html = (report / "report.html").read_text()
     assert html.index(">Verdicts</h2>") < html.index(">Findings</h2>")
     assert context.replace("·", "&middot;") in html or context in html
-    collision = pd.read_csv(tmp_path / "out" / "tables" / "collision.csv")
+    collision = pd.read_csv(report / "tables" / "collision.csv")
     table = out[out.index(context) :]  # the verdict table ends the output, after the findings
     assert out.index("Findings") < out.index(context)
     rows = [line.split() for line in table.splitlines() if re.match(r"^[1-6] ", line)][:6]
@@ -280,7 +287,12 @@ def test_report_with_an_identification_estimate_has_the_identification_part(tmp_
     config.write_text(
         SMALL.replace('uncertainties = ["U1"]', 'uncertainties = ["estimate"]')
         .replace("[study.collision]", '[study.collision]\nuncertainty = "estimate"')
-        .replace("[study]\n", f'[study]\nestimate = "{path}"\nobserver_gains = []\n', 1)
+        .replace(
+            "[study]\n",
+            f'[study]\nestimate = "{path}"\nobserver_gains = []\nobserver_kappas = []\n'
+            "observer_speeds = []\n",
+            1,
+        )
     )
     assert main(["run", str(config), "--out", str(tmp_path / "rep"), "--quiet"]) == 0
     html = (tmp_path / "rep" / "report.html").read_text()

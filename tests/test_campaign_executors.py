@@ -14,6 +14,9 @@ from workbench.campaign import campaign_from_file, run_campaign
 from workbench.campaign.executors import DaskExecutor, InProcessExecutor, ProcessExecutor
 from workbench.study.config import CollisionScenario
 
+# one pytest-xdist worker runs this module: its module fixtures are costly to build twice
+pytestmark = pytest.mark.xdist_group("test_campaign_executors")
+
 SMALL = """
 [study]
 duration = 1.0

@@ -10,6 +10,9 @@ from identification.observation import IdentificationError
 from workbench.identify.data import read_recording
 from workbench.identify.pipeline import IdentifyOptions, identify
 
+# one pytest-xdist worker runs this module: its module fixtures are costly to build twice
+pytestmark = pytest.mark.xdist_group("test_identify_pipeline")
+
 SMALL = {"harmonics": 3, "duration": 10.0, "max_iterations": 20}
 """Small but real: 3 harmonics at 0.1 Hz, 10 s of co-simulation, 20 IPOPT iterations."""
 

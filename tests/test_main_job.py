@@ -18,6 +18,9 @@ from reports.tables import format_number
 from workbench.cli import main
 from workbench.study.config import StudyConfig, default_config_text
 
+# one pytest-xdist worker runs this module: its module fixtures are costly to build twice
+pytestmark = pytest.mark.xdist_group("test_main_job")
+
 SMALL = """
 [study]
 trajectories = ["T1"]

@@ -23,6 +23,9 @@ from workbench.simulation.native_loop import NativeLoop
 from workbench.simulation.sensors import EncoderQuantization, TorqueNoise
 from workbench.simulation.trajectories import PAPER_TRAJECTORIES
 
+# one pytest-xdist worker runs this module: its module fixtures are costly to build twice
+pytestmark = pytest.mark.xdist_group("test_native_loop")
+
 
 @pytest.fixture(scope="module")
 def tx40(compiled_cache):

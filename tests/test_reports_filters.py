@@ -28,6 +28,9 @@ from reports.filters_report import build_filters_report
 from reports.filters_tables import DEFAULT_KAPPA, PAPER_TABLE_ONE, paper_t1, paper_values
 from workbench.cli import main
 
+# one pytest-xdist worker runs this module: its module fixtures are costly to build twice
+pytestmark = pytest.mark.xdist_group("test_reports_filters")
+
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 EXTERNAL = re.compile(r"""(?:src|href)\s*=\s*["']?\s*(?:https?:)?//""", re.IGNORECASE)
 CONFIG = (

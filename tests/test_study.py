@@ -12,6 +12,9 @@ from workbench.detection.observer import MomentumObserver
 from workbench.study.config import CollisionScenario, StudyConfig
 from workbench.study.run import run_study
 
+# one pytest-xdist worker runs this module: its module fixtures are costly to build twice
+pytestmark = pytest.mark.xdist_group("test_study")
+
 SMALL = """
 [study]
 trajectories = ["T1"]

@@ -17,7 +17,8 @@ import pytest
 from workbench.study.config import StudyConfig
 from workbench.study.run import run_study
 
-pytestmark = pytest.mark.slow
+# one pytest-xdist worker runs this module: its module fixtures are costly to build twice
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("test_study_keys")]
 
 BASE = {
     "robot": '"tx40"', "model": '"rigid"', "trajectories": '["T1"]', "uncertainties": '["U1"]',

@@ -2,9 +2,10 @@
 
 A detector FMU has, per axis j = 1…n, Real inputs ``q_meas[j]``, ``tau_m[j]`` (and
 ``theta_meas[j]`` when elastic), Real outputs ``r[j]``, ``threshold[j]``, Boolean outputs
-``alarm[j]`` and ``alarm``, and the parameters ``k`` (Real) and ``persistence`` (Integer). The
-binary is loaded, instantiated and stepped once at rest in a child process, so that a broken
-one is reported with its exit status rather than suffered.
+``alarm[j]`` and ``alarm``, and the parameters ``k`` (Real) and ``persistence`` (Integer). In an
+FMI 3.0 detector Real is Float64 and Integer Int32, and each Real block may be one array variable
+of dimension n (FMI 3.0, 2.4.7.4). The binary is loaded, instantiated and stepped once at rest in
+a child process, so that a broken one is reported with its exit status rather than suffered.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from fmus.detector_runner import detector_axes
 from fmus.fmu_file import read_checked_description
 
 PROBE = (
@@ -27,7 +29,7 @@ PROBE = (
 
 
 def is_detector_description(path: str | Path) -> bool:
-    """Whether an FMU declares the detector's outputs (``r[1]`` and ``alarm``).
+    """Whether an FMU declares the detector's outputs (``r[1]`` or an array ``r``, and ``alarm``).
 
     Parameters
     ----------
@@ -39,7 +41,7 @@ def is_detector_description(path: str | Path) -> bool:
     bool
     """
     names = {v.name for v in read_checked_description(path).modelVariables}
-    return "r[1]" in names and "alarm" in names
+    return ("r[1]" in names or "r" in names) and "alarm" in names
 
 
 def detector_problems(path: str | Path, *, load: bool = True) -> tuple[int, bool, list[str]]:
@@ -57,16 +59,23 @@ def detector_problems(path: str | Path, *, load: bool = True) -> tuple[int, bool
     tuple
         (axes, elastic, problems): the problems empty when the FMU can be the detector.
     """
-    variables = {v.name: v for v in read_checked_description(path).modelVariables}
-    n = sum(1 for name in variables if name.startswith("r["))
-    elastic = "theta_meas[1]" in variables
-    wanted = [("alarm", "output", "Boolean"), ("k", "parameter", "Real"),
-              ("persistence", "parameter", "Integer")]  # fmt: skip
-    blocks = [("q_meas", "input", "Real"), ("tau_m", "input", "Real"), ("r", "output", "Real"),
-              ("threshold", "output", "Real"), ("alarm", "output", "Boolean")]  # fmt: skip
+    description = read_checked_description(path)
+    variables = {v.name: v for v in description.modelVariables}
+    real, integer = ("Float64", "Int32") if description.fmiVersion == "3.0" else ("Real", "Integer")
+    n = detector_axes(variables)
+    elastic = "theta_meas[1]" in variables or "theta_meas" in variables
+    wanted = [("alarm", "output", "Boolean"), ("k", "parameter", real),
+              ("persistence", "parameter", integer)]  # fmt: skip
+    blocks = [("q_meas", "input", real), ("tau_m", "input", real), ("r", "output", real),
+              ("threshold", "output", real), ("alarm", "output", "Boolean")]  # fmt: skip
     if elastic:
-        blocks.append(("theta_meas", "input", "Real"))
-    wanted += [(f"{b}[{j}]", c, t) for b, c, t in blocks for j in range(1, n + 1)]
+        blocks.append(("theta_meas", "input", real))
+    for block, causality, kind in blocks:
+        array = variables.get(block) if block != "alarm" else None
+        if array is not None and array.dimensions:
+            wanted.append((block, causality, kind))
+        else:
+            wanted += [(f"{block}[{j}]", causality, kind) for j in range(1, n + 1)]
     problems = []
     for name, causality, kind in wanted:
         variable = variables.get(name)

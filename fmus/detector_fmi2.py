@@ -1,49 +1,45 @@
 """The detector FMU's FMI 2.0 co-simulation layer (FMI 2.0 standard, sections 2.1.6–2.1.8, 4.2).
 
-Value references: Real inputs ``q_meas[j]`` = j − 1, ``tau_m[j]`` = n + j − 1 and, elastic,
-``theta_meas[j]`` = 2n + j − 1; Real outputs ``r[j]`` = B + j − 1, ``threshold[j]`` = B + n + j − 1
-with B = (sides + 1)·n; the Real parameter ``k`` = B + 2n; Boolean outputs ``alarm[j]`` = j − 1
+Value references: the Real ones of :mod:`fmus.detector_io`; Boolean outputs ``alarm[j]`` = j − 1
 and ``alarm`` = n (any axis); the Integer parameter ``persistence`` = 0. ``fmi2DoStep`` at t_k
 takes the inputs set at t_k as sample k and computes its outputs (the detector has no
-continuous state: the step size only advances the time).
+continuous state: the step size only advances the time). The types, the common functions and
+the String accessors are the skeleton's (:mod:`fmus.fmi2_skeleton`).
 """
 
 from __future__ import annotations
 
-FMI2_LAYER = r"""
-#define N_IN ((SIDES + 1) * N_AXES)
-#define VR_R N_IN
-#define VR_THRESHOLD (N_IN + N_AXES)
-#define VR_K (N_IN + 2 * N_AXES)
-typedef struct {{
-  const fmi2CallbackFunctions* callbacks;
-  detector_t* d;
-  char name[128];
-  int mode;  /* 0 instantiated, 1 initialization, 2 step, 3 error */
-  double time, inputs[N_IN], r[N_AXES], threshold[N_AXES];
-  int alarm[N_AXES], any;
-}} Instance;
+from fmus.detector_io import DETECTOR_IO
+from fmus.fmi2_skeleton import FMI2_COMMON, empty_accessors
 
-static fmi2Status fail(Instance* p, fmi2Status status, const char* text) {{
+_INSTANCE = r"""
+typedef struct {
+  DetectorIO io;
+  const fmi2CallbackFunctions* callbacks;
+  char name[128];
+} Instance;
+
+static fmi2Status fail(Instance* p, fmi2Status status, const char* text) {
   if (p->callbacks && p->callbacks->logger)
     p->callbacks->logger(p->callbacks->componentEnvironment, p->name, status, "logStatusError",
                          "%s", text);
-  if (status >= fmi2Error) p->mode = 3;
+  if (status >= fmi2Error) p->io.mode = MODE_ERROR;
   return status;
-}}
+}
 
-FMI2_EXPORT const char* fmi2GetTypesPlatform(void) {{ return "default"; }}
-FMI2_EXPORT const char* fmi2GetVersion(void) {{ return "2.0"; }}
+"""
+
+_LIFE_CYCLE = r"""
 FMI2_EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
-                                           const fmi2String categories[]) {{
+                                           const fmi2String categories[]) {
   (void)c; (void)on; (void)n; (void)categories;
   return fmi2OK;
-}}
+}
 
 FMI2_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
                                           fmi2String fmuGUID, fmi2String location,
                                           const fmi2CallbackFunctions* functions,
-                                          fmi2Boolean visible, fmi2Boolean loggingOn) {{
+                                          fmi2Boolean visible, fmi2Boolean loggingOn) {
   Instance* p;
   (void)location; (void)visible; (void)loggingOn;
   if (!functions || !functions->allocateMemory || !functions->freeMemory) return NULL;
@@ -51,136 +47,107 @@ FMI2_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
   p = (Instance*)functions->allocateMemory(1, sizeof(Instance));
   if (!p) return NULL;
   p->callbacks = functions;
-  p->d = detector_new();
-  if (!p->d) {{ functions->freeMemory(p); return NULL; }}
+  if (!io_open(&p->io)) { functions->freeMemory(p); return NULL; }
   snprintf(p->name, sizeof p->name, "%s", instanceName ? instanceName : "detector");
   return p;
-}}
+}
 
-FMI2_EXPORT void fmi2FreeInstance(fmi2Component c) {{
+FMI2_EXPORT void fmi2FreeInstance(fmi2Component c) {
   Instance* p = (Instance*)c;
   if (!p) return;
-  detector_free(p->d);
+  io_close(&p->io);
   p->callbacks->freeMemory(p);
-}}
+}
 
 FMI2_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean a, fmi2Real b,
-                                           fmi2Real start, fmi2Boolean e, fmi2Real f) {{
+                                           fmi2Real start, fmi2Boolean e, fmi2Real f) {
   (void)a; (void)b; (void)e; (void)f;
-  ((Instance*)c)->time = start;
+  ((Instance*)c)->io.time = start;
   return fmi2OK;
-}}
+}
 
-FMI2_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) {{
-  ((Instance*)c)->mode = 1;
+FMI2_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+  ((Instance*)c)->io.mode = MODE_INITIALIZATION;
   return fmi2OK;
-}}
-FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {{
-  ((Instance*)c)->mode = 2;
+}
+FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+  ((Instance*)c)->io.mode = MODE_STEP;
   return fmi2OK;
-}}
-FMI2_EXPORT fmi2Status fmi2Terminate(fmi2Component c) {{ (void)c; return fmi2OK; }}
-FMI2_EXPORT fmi2Status fmi2Reset(fmi2Component c) {{
+}
+FMI2_EXPORT fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+FMI2_EXPORT fmi2Status fmi2Reset(fmi2Component c) {
   Instance* p = (Instance*)c;
-  detector_t* d = p->d;
-  const fmi2CallbackFunctions* callbacks = p->callbacks;
-  char name[128];
-  memcpy(name, p->name, sizeof name);
-  memset(p, 0, sizeof *p);
-  p->callbacks = callbacks; p->d = d;
-  memcpy(p->name, name, sizeof name);
-  detector_free(d);
-  p->d = detector_new();
-  return p->d ? fmi2OK : fmi2Fatal;
-}}
+  io_close(&p->io);
+  return io_open(&p->io) ? fmi2OK : fmi2Fatal;
+}
+"""
 
-static double* real_of(Instance* p, fmi2ValueReference vr) {{
-  if (vr < N_IN) return &p->inputs[vr];
-  if (vr < VR_THRESHOLD) return &p->r[vr - VR_R];
-  if (vr < VR_K) return &p->threshold[vr - VR_THRESHOLD];
-  return NULL;
-}}
-
+_VARIABLES = r"""
 FMI2_EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                   fmi2Real value[]) {{
+                                   fmi2Real value[]) {
   Instance* p = (Instance*)c;
   size_t i;
-  for (i = 0; i < nvr; ++i) {{
-    double* v = real_of(p, vr[i]);
-    if (vr[i] == VR_K) value[i] = p->d->k;
-    else if (v) value[i] = *v;
-    else return fail(p, fmi2Error, "fmi2GetReal: no Real variable of this value reference");
-  }}
+  for (i = 0; i < nvr; ++i)
+    if (io_get_real(&p->io, vr[i], &value[i]))
+      return fail(p, fmi2Error, "fmi2GetReal: no Real variable of this value reference");
   return fmi2OK;
-}}
+}
 
 FMI2_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                   const fmi2Real value[]) {{
+                                   const fmi2Real value[]) {
   Instance* p = (Instance*)c;
   size_t i;
-  for (i = 0; i < nvr; ++i) {{
-    if (vr[i] < N_IN) p->inputs[vr[i]] = value[i];
-    else if (vr[i] == VR_K && p->mode < 2 && value[i] > 0.0) detector_set_k(p->d, value[i]);
-    else return fail(p, fmi2Error, "fmi2SetReal: not an input, or k (> 0) after initialization");
-  }}
+  for (i = 0; i < nvr; ++i)
+    if (io_set_real(&p->io, vr[i], value[i]))
+      return fail(p, fmi2Error, "fmi2SetReal: not an input, or k (> 0) after initialization");
   return fmi2OK;
-}}
+}
 
 FMI2_EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                      fmi2Integer value[]) {{
+                                      fmi2Integer value[]) {
   Instance* p = (Instance*)c;
   size_t i;
-  for (i = 0; i < nvr; ++i) {{
+  for (i = 0; i < nvr; ++i) {
     if (vr[i] != 0) return fail(p, fmi2Error, "fmi2GetInteger: only persistence (0)");
-    value[i] = p->d->persistence;
-  }}
+    value[i] = p->io.d->persistence;
+  }
   return fmi2OK;
-}}
+}
 
 FMI2_EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                      const fmi2Integer value[]) {{
+                                      const fmi2Integer value[]) {
   Instance* p = (Instance*)c;
   size_t i;
-  for (i = 0; i < nvr; ++i) {{
-    if (vr[i] != 0 || p->mode >= 2 || value[i] < 1)
+  for (i = 0; i < nvr; ++i)
+    if (vr[i] != 0 || io_set_persistence(&p->io, value[i]))
       return fail(p, fmi2Error, "fmi2SetInteger: persistence (>= 1) before initialization only");
-    detector_set_persistence(p->d, value[i]);
-  }}
   return fmi2OK;
-}}
+}
 
 FMI2_EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                      fmi2Boolean value[]) {{
+                                      fmi2Boolean value[]) {
   Instance* p = (Instance*)c;
   size_t i;
-  for (i = 0; i < nvr; ++i) {{
-    if (vr[i] < N_AXES) value[i] = p->alarm[vr[i]];
-    else if (vr[i] == N_AXES) value[i] = p->any;
+  for (i = 0; i < nvr; ++i) {
+    if (vr[i] < N_AXES) value[i] = p->io.alarm[vr[i]];
+    else if (vr[i] == N_AXES) value[i] = p->io.any;
     else return fail(p, fmi2Error, "fmi2GetBoolean: no Boolean variable of this reference");
-  }}
+  }
   return fmi2OK;
-}}
+}
 
 FMI2_EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                      const fmi2Boolean value[]) {{
+                                      const fmi2Boolean value[]) {
   (void)vr; (void)value;
   return nvr ? fail((Instance*)c, fmi2Error, "fmi2SetBoolean: no Boolean input") : fmi2OK;
-}}
-FMI2_EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                     fmi2String value[]) {{
-  (void)vr; (void)value;
-  return nvr ? fail((Instance*)c, fmi2Error, "fmi2GetString: no String variable") : fmi2OK;
-}}
-FMI2_EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                     const fmi2String value[]) {{
-  (void)vr; (void)value;
-  return nvr ? fail((Instance*)c, fmi2Error, "fmi2SetString: no String variable") : fmi2OK;
-}}
+}
+"""
 
+_STEPPING = r"""
 #define UNSUPPORTED(name, args)                                     \
-  FMI2_EXPORT fmi2Status name args {{                                 \
+  FMI2_EXPORT fmi2Status name args {                                 \
     return fail((Instance*)c, fmi2Error, #name ": not supported"); \
-  }}
+  }
 UNSUPPORTED(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate* s))
 UNSUPPORTED(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate s))
 UNSUPPORTED(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate* s))
@@ -204,27 +171,22 @@ UNSUPPORTED(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind s, fmi2
 UNSUPPORTED(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String* v))
 
 FMI2_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s,
-                                         fmi2Real* value) {{
+                                         fmi2Real* value) {
   Instance* p = (Instance*)c;
   if (s != fmi2LastSuccessfulTime) return fail(p, fmi2Discard, "fmi2GetRealStatus: unknown");
-  *value = p->time;
+  *value = p->io.time;
   return fmi2OK;
-}}
+}
 
-FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean keep) {{
+FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean keep) {
   Instance* p = (Instance*)c;
-  int j, status;
   (void)keep;
-  if (p->mode != 2) return fail(p, fmi2Error, "fmi2DoStep: not initialized");
-  status = detector_step(p->d, p->inputs, p->inputs + N_AXES,
-                         SIDES == 2 ? p->inputs + 2 * N_AXES : NULL, p->r, p->threshold,
-                         p->alarm);
-  if (status) return fail(p, fmi2Discard, "fmi2DoStep: an input is not finite (step discarded)");
-  p->any = 0;
-  for (j = 0; j < N_AXES; ++j) p->any = p->any || p->alarm[j];
-  p->time = t + h;
-  return fmi2OK;
-}}
+  switch (io_step(&p->io, t, h)) {
+    case 1: return fail(p, fmi2Error, "fmi2DoStep: not initialized");
+    case 2: return fail(p, fmi2Discard, "fmi2DoStep: an input is not finite (step discarded)");
+    default: return fmi2OK;
+  }
+}
 """
 
 
@@ -234,6 +196,14 @@ def fmi2_layer() -> str:
     Returns
     -------
     str
-        The C source (braces unescaped).
+        The C source: :data:`fmus.detector_io.DETECTOR_IO`, then the FMI 2.0 functions.
     """
-    return FMI2_LAYER.format()
+    return (
+        DETECTOR_IO
+        + _INSTANCE
+        + FMI2_COMMON.format()
+        + _LIFE_CYCLE
+        + _VARIABLES
+        + empty_accessors("Instance", ("GetString", "SetString")).format()
+        + _STEPPING
+    )

@@ -1,7 +1,9 @@
-"""Run a detector FMU (:mod:`fmus.detector_fmu`) sample by sample through fmpy.
+"""Run a detector FMU (:mod:`fmus.detector_fmu`, FMI 2.0 or 3.0) sample by sample through fmpy.
 
-At each t_k the inputs q_meas[j], tau_m[j] (theta_meas[j]) are set, ``fmi2DoStep(t_k, ts)``
-computes sample k, and r[j], threshold[j], alarm[j] are read: the FMU's outputs of sample k.
+At each t_k the inputs q_meas[j], tau_m[j] (theta_meas[j]) are set, ``fmi2DoStep(t_k, ts)`` (or
+``fmi3DoStep``) computes sample k, and r[j], threshold[j], alarm[j] are read: the FMU's outputs
+of sample k. An FMI 3.0 detector may declare each block as n scalars ``r[j]`` or as one array
+variable ``r`` of dimension n (FMI 3.0, 2.4.7.4); both are read here.
 """
 
 from __future__ import annotations
@@ -12,9 +14,51 @@ import tempfile
 import numpy as np
 from fmpy import extract
 from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
 
 from fmus.errors import FMUStatusError
 from fmus.fmu_file import read_checked_description
+
+
+def detector_axes(variables) -> int:
+    """The axes of a detector FMU: its ``r[j]`` scalars, or the dimension of its array ``r``.
+
+    Parameters
+    ----------
+    variables : dict of str to fmpy.model_description.ModelVariable
+        The FMU's variables by name.
+
+    Returns
+    -------
+    int
+        n (0 when it declares no residual).
+    """
+    array = variables.get("r")
+    if array is not None and array.dimensions:
+        return int(array.dimensions[0].start)
+    return sum(1 for name in variables if name.startswith("r["))
+
+
+def block_references(variables, block: str, n: int) -> list[int]:
+    """Value references of a block: ``block[1]`` … ``block[n]``, or its array's one reference.
+
+    Parameters
+    ----------
+    variables : dict of str to fmpy.model_description.ModelVariable
+        The FMU's variables by name.
+    block : str
+        ``q_meas``, ``r``, ``alarm`` …
+    n : int
+        Axes.
+
+    Returns
+    -------
+    list of int
+    """
+    array = variables.get(block)
+    if array is not None and array.dimensions:
+        return [array.valueReference]
+    return [variables[f"{block}[{j}]"].valueReference for j in range(1, n + 1)]
 
 
 class DetectorFMU:
@@ -23,43 +67,72 @@ class DetectorFMU:
     Parameters
     ----------
     path : str or pathlib.Path
-        The FMU.
+        The FMU (FMI 2.0 or 3.0 co-simulation).
     ts : float, optional
         Communication step (s); default the FMU's default experiment step.
     k : float, optional
         The ``k`` parameter (default the FMU's start value).
     persistence : int, optional
         The ``persistence`` parameter (default the FMU's start value).
+
+    Attributes
+    ----------
+    persistence : int
+        The persistence in force, read back from the instance.
     """
 
     def __init__(self, path, *, ts: float | None = None, k: float | None = None,
                  persistence: int | None = None):  # fmt: skip
         description = read_checked_description(path)
         self.description = description
-        refs = {v.name: v.valueReference for v in description.modelVariables}
-        self.n = sum(1 for name in refs if name.startswith("r["))
-        self.elastic = "theta_meas[1]" in refs
+        self.fmi_version = description.fmiVersion
+        variables = {v.name: v for v in description.modelVariables}
+        self.n = detector_axes(variables)
+        self.elastic = "theta_meas[1]" in variables or "theta_meas" in variables
         blocks = ["q_meas", "tau_m"] + (["theta_meas"] if self.elastic else [])
-        self._inputs = [refs[f"{b}[{j}]"] for b in blocks for j in range(1, self.n + 1)]
-        self._outputs = [
-            refs[f"{b}[{j}]"] for b in ("r", "threshold") for j in range(1, self.n + 1)
-        ]
-        self._alarms = [refs[f"alarm[{j}]"] for j in range(1, self.n + 1)]
+        self._inputs = [r for b in blocks for r in block_references(variables, b, self.n)]
+        outputs = ("r", "threshold")
+        self._outputs = [r for b in outputs for r in block_references(variables, b, self.n)]
+        self._alarms = block_references(variables, "alarm", self.n)
         self.ts = float(ts or description.defaultExperiment.stepSize)
         self._folder = tempfile.mkdtemp(prefix="detector-fmu-")
         extract(str(path), self._folder)
-        self.fmu = FMU2Slave(guid=description.guid, unzipDirectory=self._folder,
-                             modelIdentifier=description.coSimulation.modelIdentifier,
-                             instanceName="detector")  # fmt: skip
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=0.0)
-        if k is not None:
-            self.fmu.setReal([refs["k"]], [float(k)])
-        if persistence is not None:
-            self.fmu.setInteger([refs["persistence"]], [int(persistence)])
-        self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
+        three = self.fmi_version == "3.0"
+        slave = FMU3Slave if three else FMU2Slave
+        token = description.instantiationToken if three else description.guid
+        self.fmu = slave(guid=token, unzipDirectory=self._folder,
+                         modelIdentifier=description.coSimulation.modelIdentifier,
+                         instanceName="detector")  # fmt: skip
+        self._set_real = self.fmu.setFloat64 if three else self.fmu.setReal
+        if three:  # nValues: the values behind the references (n per array variable)
+            self._get_real, self._get_boolean = self.fmu.getFloat64, self.fmu.getBoolean
+        else:
+            self._get_real = lambda refs, _: self.fmu.getReal(refs)
+            self._get_boolean = lambda refs, _: self.fmu.getBoolean(refs)
+        self._start(variables["k"].valueReference, k,
+                    variables["persistence"].valueReference, persistence)  # fmt: skip
+        self.persistence = self._read_persistence(variables["persistence"].valueReference)
         self._k = 0
+
+    def _read_persistence(self, reference: int) -> int:
+        getter = self.fmu.getInt32 if self.fmi_version == "3.0" else self.fmu.getInteger
+        return int(getter([reference])[0])
+
+    def _start(self, k_reference, k, persistence_reference, persistence) -> None:
+        three = self.fmi_version == "3.0"
+        self.fmu.instantiate()
+        if three:
+            self.fmu.enterInitializationMode(startTime=0.0)
+        else:
+            self.fmu.setupExperiment(startTime=0.0)
+        if k is not None:
+            self._set_real([k_reference], [float(k)])
+        if persistence is not None:
+            setter = self.fmu.setInt32 if three else self.fmu.setInteger
+            setter([persistence_reference], [int(persistence)])
+        if not three:
+            self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
 
     def run(self, q_meas, tau_m, theta_meas=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Step the FMU once per sample of a chunk.
@@ -79,23 +152,24 @@ class DetectorFMU:
         Raises
         ------
         FMUStatusError
-            When a step does not return fmi2OK.
+            When a step does not return OK.
         """
         arrays = [q_meas, tau_m] + ([theta_meas] if self.elastic else [])
         inputs = np.hstack([np.asarray(a, dtype=float) for a in arrays])
         count = inputs.shape[0]
         outputs = np.empty((count, 2 * self.n))
         alarms = np.empty((count, self.n), dtype=bool)
+        version = "fmi3" if self.fmi_version == "3.0" else "fmi2"
         for i in range(count):
-            self.fmu.setReal(self._inputs, inputs[i].tolist())
+            self._set_real(self._inputs, inputs[i].tolist())
             try:
                 self.fmu.doStep(self._k * self.ts, self.ts)
             except Exception as error:  # fmpy raises a bare exception on a failed status
                 raise FMUStatusError(
-                    f"detector FMU: fmi2DoStep at sample {self._k}: {error}"
+                    f"detector FMU: {version}DoStep at sample {self._k}: {error}"
                 ) from None
-            outputs[i] = self.fmu.getReal(self._outputs)
-            alarms[i] = self.fmu.getBoolean(self._alarms)
+            outputs[i] = self._get_real(self._outputs, 2 * self.n)
+            alarms[i] = self._get_boolean(self._alarms, self.n)
             self._k += 1
         return outputs[:, : self.n], outputs[:, self.n :], alarms
 

@@ -2,10 +2,14 @@
 co-simulation (FMI 2.0 standard, sections 2.1.6–2.1.8 and 4.2).
 
 A ``str.format`` template (braces doubled) joined to :mod:`fmus.wrapper_source`'s model part,
-whose ``Plant`` structure, value references and ``rk4_step`` it uses.
+whose ``Plant`` structure, value references and ``rk4_step`` it uses; the types, the common
+functions and the accessors of the types the plant has none of are the skeleton's
+(:mod:`fmus.fmi2_skeleton`).
 """
 
-FMI2_FUNCTIONS = r"""
+from fmus.fmi2_skeleton import FMI2_COMMON, empty_accessors
+
+_VARIABLE_ACCESS = r"""
 /* ---- variable access ---- */
 static double* real_variable(Plant* p, fmi2ValueReference vr, int* is_output_derivative) {{
   unsigned int block = vr / N_AXES, j = vr % N_AXES;
@@ -109,34 +113,9 @@ FMI2_EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference 
   return fmi2OK;
 }}
 
-FMI2_EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                      fmi2Boolean value[]) {{
-  (void)vr; (void)value;
-  return nvr ? fail((Plant*)c, fmi2Error, "fmi2GetBoolean: no Boolean variables") : fmi2OK;
-}}
+"""
 
-FMI2_EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                      const fmi2Boolean value[]) {{
-  (void)vr; (void)value;
-  return nvr ? fail((Plant*)c, fmi2Error, "fmi2SetBoolean: no Boolean variables") : fmi2OK;
-}}
-
-FMI2_EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                     fmi2String value[]) {{
-  (void)vr; (void)value;
-  return nvr ? fail((Plant*)c, fmi2Error, "fmi2GetString: no String variables") : fmi2OK;
-}}
-
-FMI2_EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                     const fmi2String value[]) {{
-  (void)vr; (void)value;
-  return nvr ? fail((Plant*)c, fmi2Error, "fmi2SetString: no String variables") : fmi2OK;
-}}
-
-/* ---- common functions (FMI 2.0, 2.1.6) ---- */
-FMI2_EXPORT const char* fmi2GetTypesPlatform(void) {{ return "default"; }}
-FMI2_EXPORT const char* fmi2GetVersion(void) {{ return "2.0"; }}
-
+_LIFE_CYCLE = r"""
 FMI2_EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn,
                                            size_t nCategories, const fmi2String categories[]) {{
   (void)nCategories; (void)categories;
@@ -355,3 +334,12 @@ FMI2_EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind
   return fail((Plant*)c, fmi2Discard, "fmi2GetStringStatus: no string status");
 }}
 """
+
+FMI2_FUNCTIONS = (
+    _VARIABLE_ACCESS
+    + empty_accessors("Plant", ("GetBoolean", "SetBoolean", "GetString", "SetString"))
+    + "\n"
+    + FMI2_COMMON
+    + _LIFE_CYCLE
+)
+"""Every FMI 2.0 function of the plant FMU (a template)."""

@@ -10,7 +10,7 @@ part's ``Plant`` structure, ``initial_state`` and ``rk4_step``, and ``fail`` fro
 access.
 """
 
-FMI3_LIFE_CYCLE = r"""/* ---- common functions (FMI 3.0, 2.3.1) ---- */
+_LIFE_CYCLE = r"""/* ---- common functions (FMI 3.0, 2.3.1) ---- */
 FMI3_EXPORT const char* fmi3GetVersion(void) {{ return "3.0"; }}
 
 FMI3_EXPORT fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn,
@@ -145,14 +145,9 @@ FMI3_EXPORT fmi3Status fmi3DeserializeFMUState(fmi3Instance instance,
 }}
 
 /* ---- co-simulation (FMI 3.0, 4.2.1): fmi3DoStep and its out-arguments ---- */
-static void step_results(fmi3Boolean* eventHandlingNeeded, fmi3Boolean* terminateSimulation,
-                         fmi3Boolean* earlyReturn, fmi3Float64* lastSuccessfulTime, double t) {{
-  if (eventHandlingNeeded) *eventHandlingNeeded = false;
-  if (terminateSimulation) *terminateSimulation = false;
-  if (earlyReturn) *earlyReturn = false;
-  if (lastSuccessfulTime) *lastSuccessfulTime = t;
-}}
+"""
 
+_DO_STEP = r"""
 FMI3_EXPORT fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
                                   fmi3Float64 communicationStepSize,
                                   fmi3Boolean noSetFMUStatePriorToCurrentPoint,
@@ -185,4 +180,17 @@ FMI3_EXPORT fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentComm
   return fmi3OK;
 }}
 """
+FMI3_STEP_RESULTS = r"""
+static void step_results(fmi3Boolean* eventHandlingNeeded, fmi3Boolean* terminateSimulation,
+                         fmi3Boolean* earlyReturn, fmi3Float64* lastSuccessfulTime, double t) {{
+  if (eventHandlingNeeded) *eventHandlingNeeded = false;
+  if (terminateSimulation) *terminateSimulation = false;
+  if (earlyReturn) *earlyReturn = false;
+  if (lastSuccessfulTime) *lastSuccessfulTime = t;
+}}
+
+"""
+"""``step_results``: the out-arguments of ``fmi3DoStep`` (4.2.1), set before any return."""
+
+FMI3_LIFE_CYCLE = _LIFE_CYCLE + FMI3_STEP_RESULTS.lstrip("\n") + _DO_STEP.lstrip("\n")
 """Common functions, instantiation and the life cycle, FMU state and ``fmi3DoStep``."""

@@ -76,7 +76,7 @@ FMI3_LOG = r"""static void log_message(Plant* p, fmi3Status status, const char* 
 
 """
 
-FMI3_VARIABLE_ACCESS = r"""
+_FAIL = r"""
 /* ---- FMI 3.0 value references beyond the Float64 blocks (fmus.fmi3_source.VR3_OFFSETS) ---- */
 #define ARRAY_VARIABLES {array_variables}
 #define VR3_TIME (VR_FAULT_TIME + 2)
@@ -89,19 +89,9 @@ static fmi3Status fail(Plant* p, fmi3Status status, const char* text) {{
   return status;
 }}
 
-/* Stubs of the functions this FMU does not provide (fmus.fmi3_stubs). */
-static fmi3Status unsupported(fmi3Instance instance, const char* function) {{
-  char text[160];
-  if (!instance) return fmi3Error;
-  snprintf(text, sizeof text, "%s: not provided by this co-simulation FMU", function);
-  return fail((Plant*)instance, fmi3Error, text);
-}}
+"""
 
-static fmi3Status no_variables(fmi3Instance instance, size_t nvr, const char* function) {{
-  return nvr ? unsupported(instance, function) : fmi3OK;
-}}
-
-/* ---- variable access (FMI 3.0, 2.2.6.2) ---- */
+_VARIABLE_ACCESS = r"""/* ---- variable access (FMI 3.0, 2.2.6.2) ---- */
 static double* float64_variable(Plant* p, fmi3ValueReference vr, int* is_output_derivative) {{
   unsigned int block = vr / N_AXES, j = vr % N_AXES;
   *is_output_derivative = 0;
@@ -242,6 +232,38 @@ FMI3_EXPORT fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueRefere
 }}
 
 """
+_UNSUPPORTED = r"""/* Stubs of the functions this FMU does not provide (fmus.fmi3_stubs). */
+static fmi3Status unsupported(fmi3Instance instance, const char* function) {{
+  char text[160];
+  if (!instance) return fmi3Error;
+  snprintf(text, sizeof text, "%s: not provided by this co-simulation FMU", function);
+  return fail((INSTANCE*)instance, fmi3Error, text);
+}}
+
+static fmi3Status no_variables(fmi3Instance instance, size_t nvr, const char* function) {{
+  return nvr ? unsupported(instance, function) : fmi3OK;
+}}
+
+"""
+
+
+def fmi3_unsupported(instance: str) -> str:
+    """``unsupported`` and ``no_variables``, the errors of the stubs (:mod:`fmus.fmi3_stubs`).
+
+    Parameters
+    ----------
+    instance : str
+        The C type of the layer's instance (``Plant``, ``Instance``), whose ``fail`` they call.
+
+    Returns
+    -------
+    str
+        A ``str.format`` template (braces doubled).
+    """
+    return _UNSUPPORTED.replace("INSTANCE", instance)
+
+
+FMI3_VARIABLE_ACCESS = _FAIL + fmi3_unsupported("Plant") + _VARIABLE_ACCESS
 """Value references beyond the Float64 blocks, errors and stubs, and variable access (2.2.6.2):
 the ``{array_variables}`` template of the functions that read and write the plant's variables."""
 

@@ -12,7 +12,7 @@ two other instantiation functions return NULL.
 
 from __future__ import annotations
 
-_TYPED = ("Float32", "Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64", "UInt64")
+_TYPED = ("Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
 _TYPED += ("Boolean", "String")
 
 _VR = "fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences"
@@ -92,6 +92,25 @@ _STATUS_STUBS = (
     ),
 )
 
+_STATE_STUBS = (
+    ("fmi3GetFMUState", "fmi3Instance instance, fmi3FMUState* FMUState"),
+    ("fmi3SetFMUState", "fmi3Instance instance, fmi3FMUState FMUState"),
+    ("fmi3FreeFMUState", "fmi3Instance instance, fmi3FMUState* FMUState"),
+    (
+        "fmi3SerializedFMUStateSize",
+        "fmi3Instance instance, fmi3FMUState FMUState, size_t* size",
+    ),
+    (
+        "fmi3SerializeFMUState",
+        "fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size",
+    ),
+    (
+        "fmi3DeserializeFMUState",
+        "fmi3Instance instance, const fmi3Byte serializedState[], size_t size, "
+        "fmi3FMUState* FMUState",
+    ),
+)
+
 _NO_VARIABLE_STUBS = (
     ("fmi3GetBinary", f"{_VR}, size_t valueSizes[], fmi3Binary values[], size_t nValues"),
     (
@@ -155,20 +174,42 @@ def _typed_accessors() -> list[tuple[str, str]]:
     return stubs
 
 
-def stub_names() -> tuple[str, ...]:
+PLANT_PROVIDED = (
+    "fmi3GetInt32",
+    "fmi3SetInt32",
+    *(name for name, _ in _STATE_STUBS),
+)
+"""The stubbable functions the plant FMU defines itself (its Int32 parameters, FMU state)."""
+
+
+def stub_names(provided: tuple[str, ...] = PLANT_PROVIDED) -> tuple[str, ...]:
     """Names of every stubbed function (for tests and documentation).
+
+    Parameters
+    ----------
+    provided : tuple of str
+        The functions the FMU defines itself (default: the plant FMU's).
 
     Returns
     -------
     tuple of str
         The FMI 3.0 function names that :func:`fmi3_stubs` defines.
     """
-    names = [name for name, _ in (*_STATUS_STUBS, *_NO_VARIABLE_STUBS, *_typed_accessors())]
+    kinds = (*_STATUS_STUBS, *_STATE_STUBS, *_NO_VARIABLE_STUBS, *_typed_accessors())
+    names = [name for name, _ in kinds if name not in provided]
     return (*names, "fmi3InstantiateModelExchange", "fmi3InstantiateScheduledExecution")
 
 
-def fmi3_stubs() -> str:
+def fmi3_stubs(provided: tuple[str, ...] = PLANT_PROVIDED) -> str:
     """The C definitions of the stubs (plain C, not a ``str.format`` template).
+
+    They call the FMU layer's ``unsupported`` and ``no_variables``
+    (:func:`fmus.fmi3_source.fmi3_unsupported`).
+
+    Parameters
+    ----------
+    provided : tuple of str
+        The functions the FMU defines itself, left out (default: the plant FMU's).
 
     Returns
     -------
@@ -176,12 +217,16 @@ def fmi3_stubs() -> str:
         C source defining each function of :func:`stub_names`; each returns an error status.
     """
     parts = ["\n/* ---- FMI 3.0 functions not provided: stubs (fmus.fmi3_stubs) ---- */"]
-    for name, parameters in _STATUS_STUBS:
+    for name, parameters in (*_STATUS_STUBS, *_STATE_STUBS):
+        if name in provided:
+            continue
         parts.append(
             f"FMI3_EXPORT fmi3Status {name}({parameters}) {{\n"
             f'  return unsupported(instance, "{name}");\n}}'
         )
     for name, parameters in (*_NO_VARIABLE_STUBS, *_typed_accessors()):
+        if name in provided:
+            continue
         parts.append(
             f"FMI3_EXPORT fmi3Status {name}({parameters}) {{\n"
             f'  return no_variables(instance, nValueReferences, "{name}");\n}}'

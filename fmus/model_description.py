@@ -36,6 +36,22 @@ ELASTIC_ONLY = ("theta", "thetad", "thetadd")
 DIRECT_FEEDTHROUGH = ("qdd", "thetadd")
 
 
+def unit_definitions(names: tuple[str, ...]) -> str:
+    """The ``<Unit>`` elements of ``<UnitDefinitions>`` (FMI 2.0, 2.2.2; FMI 3.0, 2.4.3).
+
+    Parameters
+    ----------
+    names : tuple of str
+        Unit names of :data:`UNITS`.
+
+    Returns
+    -------
+    str
+        One indented ``<Unit>`` element a line, with its SI base-unit exponents.
+    """
+    return "\n".join(f'    <Unit name="{name}"><BaseUnit {UNITS[name]}/></Unit>' for name in names)
+
+
 @dataclass(frozen=True)
 class Variable:
     """One scalar variable of the model description.
@@ -233,9 +249,7 @@ def model_description_xml(
         ``modelDescription.xml``.
     """
     variables = plant_variables(n, elastic=elastic, fault_injection=fault_injection)
-    units = "\n".join(
-        f'    <Unit name="{name}"><BaseUnit {base}/></Unit>' for name, base in UNITS.items()
-    )
+    units = unit_definitions(tuple(UNITS))
     body = "\n".join(v.xml() for v in variables).replace("{substeps}", str(substeps))
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="{model_identifier}" guid="{guid}"

@@ -16,9 +16,34 @@ from dataclasses import replace
 from xml.sax.saxutils import quoteattr
 
 from fmus.fmi3_source import VR3_OFFSETS
-from fmus.model_description import DIRECT_FEEDTHROUGH, UNITS, Variable, plant_variables
+from fmus.model_description import (
+    DIRECT_FEEDTHROUGH,
+    UNITS,
+    Variable,
+    plant_variables,
+    unit_definitions,
+)
 
 _TYPES3 = {"Real": "Float64", "Integer": "Int32"}
+
+
+def independent_time(reference: int) -> str:
+    """The independent variable ``time`` that every FMI 3.0 model description declares (2.4.7.4).
+
+    Parameters
+    ----------
+    reference : int
+        Its value reference.
+
+    Returns
+    -------
+    str
+        The indented ``<Float64>`` element.
+    """
+    return (
+        f'    <Float64 name="time" valueReference="{reference}" causality="independent"\n'
+        '      variability="continuous" unit="s" description="simulation time"/>'
+    )
 
 
 def plant_variables3(n: int, *, elastic: bool, fault_injection: bool = False) -> list[Variable]:
@@ -170,9 +195,7 @@ def model_description3_xml(
     if array_variables:
         variables, arrays = as_arrays(variables, n)
     time_reference = (9 if elastic else 6) * n + VR3_OFFSETS["time"]
-    units = "\n".join(
-        f'    <Unit name="{name}"><BaseUnit {base}/></Unit>' for name, base in UNITS.items()
-    )
+    units = unit_definitions(tuple(UNITS))
     body = "\n".join(_variable_xml(v, substeps, n if v.name in arrays else None) for v in variables)
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="3.0" modelName="{model_identifier}" instantiationToken="{guid}"
@@ -187,8 +210,7 @@ def model_description3_xml(
   </UnitDefinitions>
   <DefaultExperiment startTime="0" stopTime="10" stepSize="{step_size!r}"/>
   <ModelVariables>
-    <Float64 name="time" valueReference="{time_reference}" causality="independent"
-      variability="continuous" unit="s" description="simulation time"/>
+{independent_time(time_reference)}
 {body}
   </ModelVariables>
   <ModelStructure>

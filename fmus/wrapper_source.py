@@ -18,50 +18,13 @@ from __future__ import annotations
 from typing import Literal
 
 from filters.errors import ConfigError
+from fmus.fmi2_skeleton import FMI2_TYPES
 from fmus.fmi2_source import FMI2_FUNCTIONS
 from fmus.fmi3_source import FMI3_CALLBACKS, FMI3_FUNCTIONS, FMI3_LOG, FMI3_TYPES
 from fmus.fmi3_stubs import fmi3_stubs
 from fmus.integrator_source import MAX_STOPS_PER_AXIS, MODEL_SOURCE
 
 FMIVersion = Literal["2.0", "3.0"]
-_FMI2_TYPES = r"""
-/* ---- FMI 2.0 platform types and callbacks (FMI 2.0 standard, 2.1.2 and 2.1.5) ---- */
-#include <math.h>
-#include <stddef.h>
-#include <stdio.h>
-#include <string.h>
-
-typedef void* fmi2Component;
-typedef void* fmi2ComponentEnvironment;
-typedef void* fmi2FMUstate;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Integer;
-typedef int fmi2Boolean;
-typedef char fmi2Char;
-typedef const fmi2Char* fmi2String;
-typedef char fmi2Byte;
-typedef enum {{ fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending }} fmi2Status;
-typedef enum {{ fmi2ModelExchange, fmi2CoSimulation }} fmi2Type;
-typedef enum {{ fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated }}
-  fmi2StatusKind;
-typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String,
-                                   fmi2String, ...);
-typedef void* (*fmi2CallbackAllocateMemory)(size_t, size_t);
-typedef void (*fmi2CallbackFreeMemory)(void*);
-typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
-typedef struct {{
-  const fmi2CallbackLogger logger;
-  const fmi2CallbackAllocateMemory allocateMemory;
-  const fmi2CallbackFreeMemory freeMemory;
-  const fmi2StepFinished stepFinished;
-  const fmi2ComponentEnvironment componentEnvironment;
-}} fmi2CallbackFunctions;
-#define fmi2True 1
-#define fmi2False 0
-#define FMI2_EXPORT __attribute__((visibility("default")))
-"""
-
 _SIZES_AND_STATE = r"""
 /* ---- sizes and value references of this plant ---- */
 #define N_AXES {n}
@@ -207,7 +170,7 @@ def wrapper_source(
         ) + FMI3_FUNCTIONS
     elif fmi_version == "2.0":
         template = (
-            _FMI2_TYPES + _SIZES_AND_STATE + _FMI2_CALLBACKS + _WORKSPACE + _FMI2_LOG + MODEL_SOURCE
+            FMI2_TYPES + _SIZES_AND_STATE + _FMI2_CALLBACKS + _WORKSPACE + _FMI2_LOG + MODEL_SOURCE
         ) + FMI2_FUNCTIONS
     else:
         raise ConfigError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")

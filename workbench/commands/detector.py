@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from workbench.commands.fmu import add_fmi_options
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``detector`` sub-command.
@@ -22,13 +24,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="generate the detector's C library (--c-dir) and/or its FMU (-o)",
         description="Generate the online detector of a [detector] table: with --c-dir the C "
         "sources (CasADi's per-sample terms and the wrapper), detector.h, a Makefile and a "
-        "CMakeLists.txt building libdetector.a; with -o an FMI 2.0 co-simulation FMU (inputs "
+        "CMakeLists.txt building libdetector.a; with -o an FMI 2.0 (--fmi-version 3.0: FMI 3.0, "
+        "scalar or, with --array-variables, array variables) co-simulation FMU (inputs "
         "q_meas[j], tau_m[j]; outputs r[j], threshold[j], alarm[j], alarm; parameters k, "
         "persistence). --print-config prints the default [detector] table, commented.",
     )
     build.add_argument("config", nargs="?", help="TOML file with a [detector] table")
     build.add_argument("-o", "--output", help="write the detector FMU there")
     build.add_argument("--c-dir", help="write the C library's sources there")
+    add_fmi_options(build, blocks="q_meas, tau_m, r, threshold")
     build.add_argument("--print-config", action="store_true", help="print the default table")
     build.set_defaults(handler=run)
 
@@ -54,6 +58,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if not args.output and not args.c_dir:
         raise ConfigError("detector build: give -o detector.fmu, --c-dir DIR, or both")
+    if args.array_variables and args.fmi_version != "3.0":
+        raise ConfigError("detector build: --array-variables needs --fmi-version 3.0")
     from workbench.deploy.online import OnlineDetector
 
     config = DetectorConfig.from_file(args.config) if args.config else DetectorConfig()
@@ -67,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
     if args.output:
         from workbench.deploy.codegen import build_detector_fmu
 
-        path = build_detector_fmu(detector, args.output)
-        print(f"{detector.label}: FMU {path}")
+        path = build_detector_fmu(detector, args.output, fmi_version=args.fmi_version,
+                                  array_variables=args.array_variables)  # fmt: skip
+        print(f"{detector.label}: FMI {args.fmi_version} FMU {path}")
     return 0

@@ -6,6 +6,29 @@ import argparse
 import json
 
 
+def add_fmi_options(parser: argparse.ArgumentParser, *, blocks: str) -> None:
+    """``--fmi-version`` and ``--array-variables``, alike for every FMU the workbench builds.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The ``build`` parser.
+    blocks : str
+        Examples of the FMU's per-axis blocks, for the help text.
+    """
+    parser.add_argument(
+        "--fmi-version",
+        choices=("2.0", "3.0"),
+        default="2.0",
+        help="FMI version of the co-simulation FMU (default 2.0)",
+    )
+    parser.add_argument(
+        "--array-variables",
+        action="store_true",
+        help=f"FMI 3.0: each block ({blocks}) as one array variable instead of scalars",
+    )
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``fmu`` sub-command and its actions.
 
@@ -27,17 +50,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--elastic", action="store_true", help="elastic-joint plant (2)-(3)")
     build.add_argument("--substeps", type=int, help="RK4 steps per communication step")
     build.add_argument("-o", "--output", help="write the FMU here (default: print cache path)")
-    build.add_argument(
-        "--fmi-version",
-        choices=("2.0", "3.0"),
-        default="2.0",
-        help="FMI version of the co-simulation FMU (default 2.0)",
-    )
-    build.add_argument(
-        "--array-variables",
-        action="store_true",
-        help="FMI 3.0: each block (tau_m, q, ...) as one array variable instead of scalars",
-    )
+    add_fmi_options(build, blocks="tau_m, q, ...")
     build.add_argument("--quiet", action="store_true", help="no progress output")
     build.set_defaults(handler=run_build)
     check = actions.add_parser(

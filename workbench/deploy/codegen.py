@@ -26,6 +26,7 @@ from fmus.detector_source import (
     terms_source,
 )
 from fmus.detector_wrapper import wrapper_source
+from fmus.wrapper_source import FMIVersion
 from identification.compiled import CompiledLibrary, MappedFunctions
 from reports.files import write_text_atomic
 from workbench.deploy.online import DetectorParts, OnlineDetector
@@ -176,8 +177,10 @@ def write_c_library(detector: OnlineDetector, folder: str | Path) -> list[Path]:
     return [write_text_atomic(folder / name, text) for name, text in files.items()]
 
 
-def build_detector_fmu(detector: OnlineDetector, output: str | Path | None = None) -> Path:
-    """The detector's FMI 2.0 co-simulation FMU (:func:`fmus.detector_fmu.build_detector_fmu`).
+def build_detector_fmu(detector: OnlineDetector, output: str | Path | None = None, *,
+                       fmi_version: FMIVersion = "2.0",
+                       array_variables: bool = False) -> Path:  # fmt: skip
+    """The detector's co-simulation FMU (:func:`fmus.detector_fmu.build_detector_fmu`).
 
     Parameters
     ----------
@@ -185,13 +188,18 @@ def build_detector_fmu(detector: OnlineDetector, output: str | Path | None = Non
         The detector.
     output : str or pathlib.Path, optional
         Where to write it (default: the cached FMU only).
+    fmi_version : {"2.0", "3.0"}
+        FMI version of the FMU.
+    array_variables : bool
+        FMI 3.0 only: each per-axis block as one array variable.
 
     Returns
     -------
     pathlib.Path
         The FMU.
     """
-    return fmu_builder(detector_spec(detector), output)
+    return fmu_builder(detector_spec(detector), output, fmi_version=fmi_version,
+                       array_variables=array_variables)  # fmt: skip
 
 
 def fused_direct_terms(parts: DetectorParts, stream: DirectStream):

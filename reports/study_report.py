@@ -8,6 +8,8 @@ It renders tables and arrays it is given — it knows nothing of how they were c
   trajectory (Figs. 3 and 4) and the summary table;
 - the detection part: the residual of the collision run with the threshold and the collisions
   (Fig. 5), the verdicts, the adaptive-versus-static comparison, the Monte Carlo coverage;
+- with ``[study] detector_fmu``: that FMU's outputs in the collision run's loop against the
+  study's residual, per axis;
 - the configuration, the seed and the versions that produced it.
 
 Every figure is also written as ``figures/*.png`` (and ``*.svg`` for Figs. 1 and 5 and the
@@ -170,6 +172,21 @@ def _comparison_part(section: Section, save: _Saver, comparison: pd.DataFrame) -
     )
 
 
+def _detector_fmu_part(section: Section, table: pd.DataFrame, name: str) -> None:
+    section.paragraph(
+        f"The detector FMU {name} (study.detector_fmu) stepped in the collision run's own loop: "
+        "at every t_k the closed loop's encoders and motor torques are its inputs, and its r, "
+        "threshold and alarms are compared, per axis, with the study's direct residual (16) and "
+        "threshold on the same record, the study's alarms taken with the FMU's persistence. "
+        "Differences at the 1e-12 N·m level are those of generated C against the compiled "
+        "model; a threshold difference of the order of the threshold itself says the FMU was "
+        "built with other settings (k, κ, bounds, uncertainty) than the study."
+    )
+    section.table(
+        table, caption="Detector FMU against the study's residual (tables/detector_fmu.csv)"
+    )
+
+
 def build_study_report(
     out_dir: str | Path,
     *,
@@ -194,6 +211,8 @@ def build_study_report(
     progress: Progress | None = None,
     files: Mapping[str, Path] | None = None,
     effective_config: str | None = None,
+    detector_fmu: pd.DataFrame | None = None,
+    detector_fmu_name: str = "",
 ) -> Path:
     """Write the study report ``out_dir/report.html`` with its figures.
 
@@ -246,6 +265,11 @@ def build_study_report(
         The input files (robot file, plant FMU …) listed with their SHA-256.
     effective_config : str, optional
         The configuration as run, every key (defaults merged in).
+    detector_fmu : pandas.DataFrame, optional
+        Per axis, the detector FMU of the loop against the study's residual
+        (``tables/detector_fmu.csv``).
+    detector_fmu_name : str
+        That FMU's file name, for the text.
 
     Returns
     -------
@@ -277,6 +301,10 @@ def build_study_report(
         document.section("Uncertainty-induced errors"), save, summary, envelope_series
     )
     _detection_part(document.section("Detection"), save, collision, coverage, collision_series)
+    if detector_fmu is not None:
+        _detector_fmu_part(
+            document.section("Detector FMU in the loop"), detector_fmu, detector_fmu_name
+        )
     if comparison is not None:
         _comparison_part(
             document.section("Direct residual versus momentum observer"), save, comparison

@@ -2,6 +2,8 @@
 
 - the detector FMU's ``fmi2DoStep`` (µs per sample) beside the plant FMU's ``fmi2DoStep``,
   both called raw through ctypes in the same run (target: the detector ≤ 2× the plant);
+- the FMI 3.0 detector FMU's ``fmi3DoStep`` beside the FMI 3.0 plant FMU's, the same way
+  (same target);
 - the generated C library's ``detector_step`` (µs per sample), timed by a C program;
 - the Python chunked path (:meth:`OnlineDetector.run`) in samples per second (target: ≥ 100×
   real time at ts);
@@ -12,6 +14,9 @@
 
 from __future__ import annotations
 
+import ctypes
+import os
+import platform
 import subprocess
 import sys
 import tempfile
@@ -23,6 +28,7 @@ import numpy as np
 from fmus import build_plant_fmu
 from fmus.detector_runner import DetectorFMU
 from fmus.driver import FMUDriver
+from fmus.fmi3_slave import bind_calls3
 from identification.toolchain import c_compiler
 from workbench.bench.timing import median_seconds
 from workbench.deploy import DetectorConfig, OnlineDetector
@@ -73,6 +79,27 @@ def _fmu_step_costs(detector_fmu, plant_fmu, sample, n_steps: int, repeats: int)
 
     detector_cost = median_seconds(detector_steps, repeats) / n_steps
     instance.close()
+    return detector_cost, _plant_cost(plant_fmu, sample, n_steps, repeats)
+
+
+def _fmu3_step_costs(detector_fmu, plant_fmu, sample, n_steps: int, repeats: int):
+    """``fmi3DoStep`` of the FMI 3.0 detector and plant through cached pointers (µs, s/step)."""
+    instance = DetectorFMU(detector_fmu)
+    instance.run(*sample)
+    n = instance.n
+    _, _, do_step = bind_calls3(instance.fmu.dll, input_values=2 * n, output_values=2 * n)
+    component, ts = ctypes.c_void_p(instance.fmu.component), instance.ts
+
+    def detector_steps():
+        for k in range(n_steps):
+            do_step(component, k * ts, ts, 1)
+
+    detector_cost = median_seconds(detector_steps, repeats) / n_steps
+    instance.close()
+    return detector_cost, _plant_cost(plant_fmu, sample, n_steps, repeats)
+
+
+def _plant_cost(plant_fmu, sample, n_steps: int, repeats: int) -> float:
     with FMUDriver(plant_fmu, n_steps=n_steps) as driver:
         driver.inputs[:, : driver.n] = sample[1][0]
         driver.step(0)
@@ -82,8 +109,23 @@ def _fmu_step_costs(detector_fmu, plant_fmu, sample, n_steps: int, repeats: int)
             for k in range(n_steps):
                 do_step(plant, k * plant_ts, plant_ts, 1)
 
-        plant_cost = median_seconds(plant_steps, repeats) / n_steps
-    return detector_cost, plant_cost
+        return median_seconds(plant_steps, repeats) / n_steps
+
+
+def machine_name() -> str:
+    """This machine as the figures are stated with: cores and CPU model (``/proc/cpuinfo``).
+
+    Returns
+    -------
+    str
+    """
+    model = platform.processor() or platform.machine()
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+        model = next(line.split(":", 1)[1].strip() for line in lines if "model name" in line)
+    except (OSError, StopIteration):
+        pass
+    return f"{os.cpu_count()}-core {model}"
 
 
 def _c_library_cost(detector: OnlineDetector, n_steps: int) -> float | None:
@@ -165,6 +207,12 @@ def benchmark_detector(
     sample = (record.q_meas[:1], record.tau_m[:1])
     detector_fmu = build_detector_fmu(detector)
     fmu_cost, plant_cost = _fmu_step_costs(detector_fmu, plant_fmu, sample, n_steps, repeats)
+    model = detector.parts.model
+    fmu3_cost, plant3_cost = _fmu3_step_costs(
+        build_detector_fmu(detector, fmi_version="3.0"),
+        build_plant_fmu(model.robot, elastic=model.elastic, fmi_version="3.0"),
+        sample, n_steps, repeats,
+    )  # fmt: skip
     c_cost = _c_library_cost(detector, 50 * n_steps)
 
     def python_path():
@@ -175,12 +223,16 @@ def benchmark_detector(
     samples_per_second = record.timepts.size / median_seconds(python_path, repeats)
     real_time = samples_per_second * config.ts
     result = {
-        "machine": "2-core AMD EPYC",
+        "machine": machine_name(),
         "detector": detector.label,
         "detector_fmu_do_step_us": fmu_cost * 1e6,
         "plant_fmu_do_step_us": plant_cost * 1e6,
         "fmu_ratio": fmu_cost / plant_cost,
         "fmu_target_met": fmu_cost <= 2.0 * plant_cost,
+        "detector_fmu3_do_step_us": fmu3_cost * 1e6,
+        "plant_fmu3_do_step_us": plant3_cost * 1e6,
+        "fmu3_ratio": fmu3_cost / plant3_cost,
+        "fmu3_target_met": fmu3_cost <= 2.0 * plant3_cost,
         "c_library_step_us": c_cost,
         "c_library_ratio": None if c_cost is None else c_cost * 1e-6 / plant_cost,
         "c_library_target_met": None if c_cost is None else c_cost * 1e-6 <= 2.0 * plant_cost,
@@ -225,6 +277,9 @@ def format_detector_benchmark(result: dict) -> str:
         f"  detector FMU fmi2DoStep {result['detector_fmu_do_step_us']:.2f} µs/sample, plant FMU "
         f"fmi2DoStep {result['plant_fmu_do_step_us']:.2f} µs ({result['fmu_ratio']:.2f}x; "
         f"target <= 2x: {_met(result['fmu_target_met'])})",
+        f"  detector FMU fmi3DoStep {result['detector_fmu3_do_step_us']:.2f} µs/sample, plant "
+        f"FMU fmi3DoStep {result['plant_fmu3_do_step_us']:.2f} µs ({result['fmu3_ratio']:.2f}x; "
+        f"target <= 2x: {_met(result['fmu3_target_met'])})",
     ]
     if result["c_library_step_us"] is not None:
         lines.append(

@@ -130,7 +130,8 @@ BENCHMARKS = {
     "detector": Benchmark(
         "online detector: FMU and C library per sample beside the plant, Python, detect",
         "The detector FMU's fmi2DoStep and the generated C library's detector_step (µs per "
-        "sample) beside the plant FMU's fmi2DoStep in the same run (target <= 2x), the Python "
+        "sample) beside the plant FMU's fmi2DoStep in the same run (target <= 2x), the FMI 3.0 "
+        "detector FMU's fmi3DoStep beside the FMI 3.0 plant FMU's (target <= 2x), the Python "
         "chunked path in samples/s (target >= 100x real time), and workbench detect on a long "
         "log (default one hour at 1 kHz): its time and peak memory (target <= 1 GB).",
         (

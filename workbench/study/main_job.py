@@ -224,6 +224,8 @@ def _write_report(
         omega_c=DEFAULT_OMEGA_C,
         estimate=estimate,
         comparison=study.comparison,
+        detector_fmu=study.detector_fmu_table,
+        detector_fmu_name=Path(config.detector_fmu).name,
         config_text=config_text,
         seed=config.seed,
         settings={

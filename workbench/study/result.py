@@ -59,6 +59,9 @@ class StudyResult:
     detector_fmu : pandas.DataFrame or None
         r, thresholds and alarms of ``study.detector_fmu`` stepped in the collision run's loop
         (:mod:`workbench.study.detector_fmu`); None without one.
+    detector_fmu_table : pandas.DataFrame or None
+        Per axis, that FMU against the study's direct residual on the same record
+        (:func:`workbench.study.detector_fmu.detector_fmu_agreement`); None without one.
     cosimulation_seconds : float
         Wall time spent in the study's co-simulations, all of them summed (the free and the
         collision runs and the sweeps'): what the rest of the study is measured against.
@@ -76,6 +79,7 @@ class StudyResult:
     plant: Path | None = None
     robot: Robot | None = None
     detector_fmu: pd.DataFrame | None = None
+    detector_fmu_table: pd.DataFrame | None = None
     cosimulation_seconds: float = 0.0
 
     @property
@@ -151,4 +155,6 @@ class StudyResult:
             save_signals(self, out / "signals", every_run=signals == "all")
         if self.detector_fmu is not None:
             save_frame(self.detector_fmu, out / "signals" / "detector_fmu_collision.parquet")
+        if self.detector_fmu_table is not None:
+            save_frame(self.detector_fmu_table, folder / "detector_fmu.csv")
         return out

@@ -35,7 +35,7 @@ from workbench.study.configuration import (
     uncertainties_of,
     uncertainty_named,
 )
-from workbench.study.detector_fmu import with_detector_fmu
+from workbench.study.detector_fmu import detector_fmu_agreement, with_detector_fmu
 from workbench.study.findings import qualitative_findings
 from workbench.study.result import StudyResult
 from workbench.study.sizing import check_study_size
@@ -198,6 +198,7 @@ class _Study:
         self.cosimulation_seconds = 0.0
         self.done = 0
         self.detector_fmu_signals: pd.DataFrame | None = None
+        self.detector_fmu_table: pd.DataFrame | None = None
         self.total = 0
 
     def step(self, stage: str) -> None:
@@ -286,6 +287,7 @@ class _Study:
             robot=self.model.robot,
             cosimulation_seconds=self.cosimulation_seconds,
             detector_fmu=self.detector_fmu_signals,
+            detector_fmu_table=self.detector_fmu_table,
         )
 
     @property
@@ -313,8 +315,9 @@ class _Study:
         """The scenario's direct residual on the collision record, and its collision rows
         against its own collision-free run (reused from ``runs`` when the study has it)."""
         scenario = self.config.collision
+        persistence = 1
         if self.config.detector_fmu:
-            record, self.detector_fmu_signals = with_detector_fmu(
+            record, self.detector_fmu_signals, persistence = with_detector_fmu(
                 self.simulate, self.config, scenario.trajectory, self.collisions
             )
         else:
@@ -341,6 +344,10 @@ class _Study:
             free = detector.run(self.model, free_record, uncertainty, self.settings)
             free = free.analysis.residual
         hit = (run.analysis.residual, run.envelopes.threshold())
+        if self.detector_fmu_signals is not None:
+            self.detector_fmu_table = detector_fmu_agreement(
+                self.detector_fmu_signals, *hit, persistence
+            )
         table = collision_rows(detector, record.timepts, hit, free, self.collisions, skip=self.skip)
         return run, table
 

@@ -4,8 +4,10 @@ Every key is declared once (:func:`workbench.keys.setting`); the reader, its che
 commented default (``workbench detector build --print-config``) come from those declarations.
 The causal bounds v_max, a_max of A_d, A_dd are fixed before the first sample: ``"trajectory"``
 (the planned trajectory's, as the study's ``bounds_from = "reference"``), ``"limits"`` (the
-robot's velocity limits with the per-axis ``a_max``) or ``"axes"`` (the per-axis ``v_max``,
-``a_max`` lists).
+robot's velocity limits ``qd_max`` with the per-axis ``a_max``: robots carry no acceleration
+limits, and a robot without ``qd_max`` on a joint is refused, naming it) or ``"axes"`` (the
+per-axis ``v_max``, ``a_max`` lists). ``uncertainty`` names U1, U2, a ``[study.uncertainty.NAME]``
+table of the same file (the study's own definitions) or ``"estimate"`` (with ``estimate``).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 from filters.errors import ConfigError
 from workbench.detection.bounds import check_fixed_bounds
 from workbench.detection.observer import ObserverForm
+from workbench.detection.uncertainty import U1, U2, UConfiguration
 from workbench.keys import (
     commented_table,
     load_toml,
@@ -30,6 +33,7 @@ from workbench.keys import (
 )
 from workbench.simulation.sensors import DEFAULT_RESOLUTION
 from workbench.simulation.trajectories import PAPER_TRAJECTORIES
+from workbench.study.validation import read_extra_uncertainties
 
 DetectorKind = Literal["direct", "observer"]
 BoundsChoice = Literal["trajectory", "limits", "axes"]
@@ -44,6 +48,9 @@ class DetectorConfig:
     ----------
     source : str
         Where it was read from, for messages.
+    extra_uncertainties : tuple of UConfiguration
+        The ``[study.uncertainty.NAME]`` tables of the same file: more U-configurations by
+        name, as the study reads them.
     """
 
     robot: str = setting("tx40", "catalog name (workbench robots) or a robot file (TOML, URDF)")
@@ -53,7 +60,7 @@ class DetectorConfig:
     )  # fmt: skip
     estimate: str = setting("", "an identification estimate.json; else uncertainty below")
     uncertainty: str = setting(
-        "U1", "a U-configuration drawn as the study draws it", choices=("U1", "U2")
+        "U1", 'drawn as the study draws it: U1, U2, a [study.uncertainty.NAME], or "estimate"'
     )
     seed: int = setting(0, "the study's seed of the U-configuration's draw", minimum=0)
     differentiation: str = setting("D1", 'D1 (11), D2 (12), "backward", or a filters_file filter')
@@ -82,6 +89,7 @@ class DetectorConfig:
     persistence: int = setting(1, "samples beyond the threshold before an alarm", minimum=1)
     ts: float = setting(1e-3, "sampling time (s) of the encoders and torques", minimum=1e-6)
     source: str = "<default>"
+    extra_uncertainties: tuple[UConfiguration, ...] = ()
 
     @classmethod
     def from_mapping(cls, data: dict[str, Any], *, source: str = "<mapping>") -> DetectorConfig:
@@ -101,12 +109,16 @@ class DetectorConfig:
         Raises
         ------
         ConfigError
-            An unknown key, a value of the wrong type or range, per-axis lists that the bounds
-            need and lack: the message names the file, the key and the value.
+            An unknown key, a value of the wrong type or range, an uncertainty the file does not
+            define, per-axis lists that the bounds need and lack: the message names the file,
+            the key and the value.
         """
         table = data.get("detector", {})
         values = read_table(table, schema_of(cls), path="detector", source=source)
-        config = record_from_table(cls, values, source=source)
+        study = data.get("study", {})
+        tables = study.get("uncertainty", {}) if isinstance(study, dict) else {}
+        extras = read_extra_uncertainties(tables, source) if tables else ()
+        config = record_from_table(cls, values, source=source, extra_uncertainties=extras)
         config.check()
         return config
 
@@ -126,14 +138,37 @@ class DetectorConfig:
         return cls.from_mapping(load_toml(path), source=str(path))
 
     def check(self) -> None:
-        """Refuse bounds without the lists they need, and lists of bad values.
+        """Refuse unknown uncertainties, bounds without the lists they need, bad lists.
 
         Raises
         ------
         ConfigError
             Naming the file, the key and the value.
         """
+        known = {"U1", "U2", "estimate"} | {u.name for u in self.extra_uncertainties}
+        if self.uncertainty not in known:
+            raise ConfigError(
+                f"{self.source}: detector.uncertainty = {self.uncertainty!r} is not one of "
+                f"{', '.join(sorted(known))} (more by [study.uncertainty.NAME] tables with "
+                "max_percent, in the same file)"
+            )
+        if self.uncertainty == "estimate" and not self.estimate:
+            raise ConfigError(
+                f"{self.source}: detector.uncertainty = 'estimate' needs detector.estimate, an "
+                "identification estimate.json"
+            )
         check_fixed_bounds(self.source, "detector", "bounds", self.bounds, self.v_max, self.a_max)
+
+    def uncertainty_configuration(self) -> UConfiguration:
+        """The U-configuration that :attr:`uncertainty` names (not ``"estimate"``).
+
+        Returns
+        -------
+        UConfiguration
+            U1, U2 or one of :attr:`extra_uncertainties`.
+        """
+        known = {"U1": U1, "U2": U2} | {u.name: u for u in self.extra_uncertainties}
+        return known[self.uncertainty]
 
     def axis_values(self, key: str, n: int) -> np.ndarray:
         """A per-axis list, checked against the robot's axis count.

@@ -16,14 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from filters import DiscreteFilter
-from filters.errors import DimensionError
+from filters.errors import ConfigError, DimensionError
 from identification import DynamicModel, load_robot
 from workbench.deploy.config import DetectorConfig
 from workbench.detection.bounds import MotionBounds, trajectory_bounds
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.online import DirectStream
 from workbench.detection.online_observer import ObserverStream
-from workbench.detection.uncertainty import U1, U2, ParameterUncertainty
+from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.runs import robot_trajectory
 from workbench.study.configuration import draw_parameters, estimate_parameters
 from workbench.study.validation import filter_named
@@ -65,6 +65,41 @@ class DetectorParts:
         return f"direct-{fl2}{self.config.differentiation}"
 
 
+def velocity_limits(config: DetectorConfig, robot) -> np.ndarray:
+    """The robot's joint velocity limits ``qd_max``, the v_max of ``bounds = "limits"``.
+
+    Parameters
+    ----------
+    config : DetectorConfig
+        For messages.
+    robot : identification.Robot
+        The robot.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) rad/s.
+
+    Raises
+    ------
+    ConfigError
+        A joint without a velocity limit (a robot file may leave ``qd_max`` out): the message
+        names the robot, the joints and the field.
+    """
+    limits = np.asarray(robot.qd_max, dtype=float)
+    missing = [
+        joint.name for joint, v in zip(robot.joints, limits, strict=True) if not np.isfinite(v)
+    ]
+    if missing:
+        where = robot.source or config.robot
+        raise ConfigError(
+            f"{config.source}: detector.bounds = 'limits' takes v_max from the robot's qd_max, "
+            f"and {where} gives no qd_max for joint(s) {', '.join(map(repr, missing))}: add "
+            'qd_max there, or use bounds = "axes" (v_max, a_max lists) or "trajectory"'
+        )
+    return limits
+
+
 def causal_bounds(config: DetectorConfig, model: DynamicModel) -> MotionBounds:
     """v_max, a_max of the configuration's ``bounds`` (module docstring of the config).
 
@@ -88,7 +123,7 @@ def causal_bounds(config: DetectorConfig, model: DynamicModel) -> MotionBounds:
         q_ref = reference.sample(np.arange(steps) * config.ts).q
         joint = trajectory_bounds(q_ref, config.ts)
     elif config.bounds == "limits":
-        joint = (np.asarray(robot.qd_max, dtype=float), config.axis_values("a_max", n))
+        joint = (velocity_limits(config, robot), config.axis_values("a_max", n))
     else:
         joint = (config.axis_values("v_max", n), config.axis_values("a_max", n))
     return MotionBounds(joint, joint if model.elastic else None)
@@ -116,7 +151,7 @@ def detector_parts(config: DetectorConfig) -> DetectorParts:
     if config.estimate:
         uncertainty = estimate_parameters(config.estimate, model, "estimate")
     else:
-        uncertainty = draw_parameters({"U1": U1, "U2": U2}[config.uncertainty], model, config.seed)
+        uncertainty = draw_parameters(config.uncertainty_configuration(), model, config.seed)
     scheme = filter_named(config.differentiation, ts=config.ts, filters_file=config.filters_file)
     observer = None
     if config.kind == "observer":

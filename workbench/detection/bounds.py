@@ -195,8 +195,10 @@ def check_fixed_bounds(source: str, table: str, mode_key: str, mode: str, v_max,
     lists = {"v_max": v_max, "a_max": a_max}
     for key in {"limits": ("a_max",), "axes": ("v_max", "a_max")}.get(mode, ()):
         if not lists[key]:
+            why = " (v_max is the robot's qd_max; robots carry no acceleration limits)"
             raise ConfigError(
                 f"{source}: {table}.{mode_key} = {mode!r} needs {table}.{key}, one value per axis"
+                + (why if mode == "limits" else "")
             )
     for key, values in lists.items():
         if any(not (np.isfinite(v) and v > 0) for v in values):

@@ -16,7 +16,7 @@ and the out-arguments of ``fmi3DoStep`` are the plant FMU's (:mod:`fmus.fmi3_sou
 from __future__ import annotations
 
 from fmus.detector_io import DETECTOR_IO
-from fmus.fmi3_life_cycle_source import FMI3_STEP_RESULTS
+from fmus.fmi3_life_cycle_source import FMI3_INSTANTIATION, FMI3_STEP_RESULTS
 from fmus.fmi3_source import FMI3_TYPES, fmi3_unsupported
 from fmus.fmi3_stubs import fmi3_stubs
 
@@ -146,24 +146,10 @@ FMI3_EXPORT fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean lo
   return fmi3OK;
 }
 
-FMI3_EXPORT fmi3Instance fmi3InstantiateCoSimulation(
-    fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
-    fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
-    fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
-    size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
-    fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {
-  Instance* p;
-  (void)instanceName; (void)resourcePath; (void)visible; (void)earlyReturnAllowed;
-  (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables;
-  (void)intermediateUpdate;
-  if (!instantiationToken || strcmp(instantiationToken, GUID) != 0 || eventModeUsed) {
-    if (logMessage)
-      logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                 "fmi3InstantiateCoSimulation: needs this FMU's instantiationToken and "
-                 "eventModeUsed = false (the FMU has no Event Mode)");
-    return NULL;
-  }
-  p = (Instance*)calloc(1, sizeof(Instance));
+"""
+
+_AFTER_INSTANTIATION = r"""  Instance* p = (Instance*)calloc(1, sizeof(Instance));
+  (void)instanceName;
   if (!p) return NULL;
   if (!io_open(&p->io)) { free(p); return NULL; }
   p->log_callback = logMessage;
@@ -264,6 +250,8 @@ def fmi3_layer(*, array_variables: bool) -> str:
         + fmi3_unsupported("Instance").format()
         + _VARIABLES
         + _LIFE_CYCLE
+        + FMI3_INSTANTIATION.format().lstrip("\n")
+        + _AFTER_INSTANTIATION
         + FMI3_STEP_RESULTS.format()
         + _DO_STEP
         + fmi3_stubs(PROVIDED)

@@ -10,6 +10,26 @@ part's ``Plant`` structure, ``initial_state`` and ``rk4_step``, and ``fail`` fro
 access.
 """
 
+FMI3_INSTANTIATION = r"""
+FMI3_EXPORT fmi3Instance fmi3InstantiateCoSimulation(
+    fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
+    fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
+    fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
+    size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
+    fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {{
+  (void)resourcePath; (void)visible; (void)earlyReturnAllowed; (void)intermediateUpdate;
+  (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables;
+  if (!instantiationToken || strcmp(instantiationToken, GUID) != 0 || eventModeUsed) {{
+    if (logMessage)
+      logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                 "fmi3InstantiateCoSimulation: needs this FMU's instantiationToken and "
+                 "eventModeUsed = false (the FMU has no Event Mode)");
+    return NULL;
+  }}
+"""
+"""``fmi3InstantiateCoSimulation`` up to its instance's allocation (4.3.1): the token checked,
+no Event Mode (a template; the FMU's body follows and uses the arguments it needs)."""
+
 _LIFE_CYCLE = r"""/* ---- common functions (FMI 3.0, 2.3.1) ---- */
 FMI3_EXPORT const char* fmi3GetVersion(void) {{ return "3.0"; }}
 
@@ -30,23 +50,9 @@ static void reset_state(Plant* p) {{
   p->s.fault_status = fmi3OK;
 }}
 
-FMI3_EXPORT fmi3Instance fmi3InstantiateCoSimulation(
-    fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
-    fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
-    fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
-    size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
-    fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {{
-  Plant* p;
-  (void)resourcePath; (void)visible; (void)earlyReturnAllowed; (void)intermediateUpdate;
-  (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables;
-  if (!instantiationToken || strcmp(instantiationToken, GUID) != 0 || eventModeUsed) {{
-    if (logMessage)
-      logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                 "fmi3InstantiateCoSimulation: needs this FMU's instantiationToken and "
-                 "eventModeUsed = false (the FMU has no Event Mode)");
-    return NULL;
-  }}
-  p = (Plant*)calloc(1, sizeof(Plant));
+"""
+
+_AFTER_INSTANTIATION = r"""  Plant* p = (Plant*)calloc(1, sizeof(Plant));
   if (!p) return NULL;
   p->log_callback = logMessage;
   p->environment = instanceEnvironment;
@@ -192,5 +198,11 @@ static void step_results(fmi3Boolean* eventHandlingNeeded, fmi3Boolean* terminat
 """
 """``step_results``: the out-arguments of ``fmi3DoStep`` (4.2.1), set before any return."""
 
-FMI3_LIFE_CYCLE = _LIFE_CYCLE + FMI3_STEP_RESULTS.lstrip("\n") + _DO_STEP.lstrip("\n")
+FMI3_LIFE_CYCLE = (
+    _LIFE_CYCLE
+    + FMI3_INSTANTIATION.lstrip("\n")
+    + _AFTER_INSTANTIATION
+    + FMI3_STEP_RESULTS.lstrip("\n")
+    + _DO_STEP.lstrip("\n")
+)
 """Common functions, instantiation and the life cycle, FMU state and ``fmi3DoStep``."""

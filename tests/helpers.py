@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+from pathlib import Path
 
 import numpy as np
 
@@ -52,3 +53,35 @@ def read_only_folder(folder):
         if immutable:
             subprocess.run(["chattr", "-i", str(folder)], check=True)
         folder.chmod(0o755)
+
+
+MINIMAL_JOINT = """
+[[joint]]
+alpha = 0.0
+d = 0.1
+theta = 0.0
+r = 0.0
+XX = 0.02
+XY = 0.0
+XZ = 0.0
+YY = 0.02
+YZ = 0.0
+ZZ = 0.01
+MX = 0.05
+MY = 0.0
+MZ = 0.0
+M = 1.0
+Ia = 0.1
+Fv = 0.5
+Fs = 0.2
+q_min = -3.0
+q_max = 3.0
+"""
+
+
+def write_robot(tmp_path: Path, body: str, *, joints: int = 2, header: str | None = None) -> Path:
+    """A robot file ``arm.toml`` of ``joints − 1`` minimal joints and ``body`` (the last)."""
+    path = tmp_path / "arm.toml"
+    header = header if header is not None else 'name = "arm"\ngravity = [0.0, 0.0, -9.81]\n'
+    path.write_text(header + MINIMAL_JOINT * (joints - 1) + body)
+    return path

@@ -14,33 +14,11 @@ import pytest
 
 from filters.errors import ConfigError
 from identification import DynamicModel, load_robot
+from tests.helpers import MINIMAL_JOINT, write_robot
 from workbench.deploy import DetectorConfig, detector_parts
 from workbench.deploy.online import causal_bounds
 from workbench.study.config import StudyConfig
 from workbench.study.configuration import draw_parameters
-
-JOINT = """
-[[joint]]
-alpha = 0.0
-d = 0.1
-theta = 0.0
-r = 0.0
-XX = 0.02
-XY = 0.0
-XZ = 0.0
-YY = 0.02
-YZ = 0.0
-ZZ = 0.01
-MX = 0.05
-MY = 0.0
-MZ = 0.0
-M = 1.0
-Ia = 0.1
-Fv = 0.5
-Fs = 0.2
-q_min = -3.0
-q_max = 3.0
-"""
 
 
 def test_a_user_defined_uncertainty_of_the_study_is_drawn_as_the_study_draws_it(tx40_model):
@@ -86,9 +64,7 @@ def test_limits_take_the_robots_velocity_limits(tx40_model):
 
 
 def test_limits_on_a_robot_without_velocity_limits_name_the_joint(tmp_path):
-    robot = tmp_path / "arm.toml"
-    body = JOINT + JOINT.replace("q_max = 3.0", "q_max = 3.0\nqd_max = 2.0")
-    robot.write_text('name = "arm"\ngravity = [0.0, 0.0, -9.81]\n' + body)
+    robot = write_robot(tmp_path, MINIMAL_JOINT + "qd_max = 2.0\n")
     table = {"robot": str(robot), "bounds": "limits", "a_max": [1.0, 1.0]}
     config = DetectorConfig.from_mapping({"detector": table}, source="d.toml")
     model = DynamicModel(load_robot(str(robot)))

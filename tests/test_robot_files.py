@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,36 +10,7 @@ import pytest
 from filters.errors import ConfigError, WorkbenchError
 from identification import RobotFileError, catalog_names, catalog_path, load_robot
 from identification.geometry import inertial_from_com, transform_inertial
-
-MINIMAL_JOINT = """
-[[joint]]
-alpha = 0.0
-d = 0.1
-theta = 0.0
-r = 0.0
-XX = 0.02
-XY = 0.0
-XZ = 0.0
-YY = 0.02
-YZ = 0.0
-ZZ = 0.01
-MX = 0.05
-MY = 0.0
-MZ = 0.0
-M = 1.0
-Ia = 0.1
-Fv = 0.5
-Fs = 0.2
-q_min = -3.0
-q_max = 3.0
-"""
-
-
-def write_robot(tmp_path: Path, body: str, *, joints: int = 2, header: str | None = None) -> Path:
-    path = tmp_path / "arm.toml"
-    header = header if header is not None else 'name = "arm"\ngravity = [0.0, 0.0, -9.81]\n'
-    path.write_text(header + MINIMAL_JOINT * (joints - 1) + body)
-    return path
+from tests.helpers import MINIMAL_JOINT, write_robot
 
 
 def joint_with(replace: dict[str, str] | None = None, *, drop=(), extra: str = "") -> str:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
 from fmus.detector_source import DetectorSpec
-from fmus.model_description import unit_definitions
+from fmus.model_description import fmu_document, unit_definitions
 from fmus.model_description3 import independent_time
 
 _FMI2_TYPE = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}
@@ -129,38 +129,18 @@ def _fmi2_rows(spec: DetectorSpec) -> list[tuple[str, str]]:
     return rows
 
 
-def _description2(spec: DetectorSpec, identifier: str, guid: str) -> str:
+def _variables2(spec: DetectorSpec) -> tuple[str, str]:
     rows = _fmi2_rows(spec)
     outputs = [i + 1 for i, (causality, _) in enumerate(rows) if causality == "output"]
     inputs = " ".join(str(i + 1) for i, (causality, _) in enumerate(rows) if causality == "input")
     structure = "\n".join(f'      <Unknown index="{i}" dependencies="{inputs}"/>' for i in outputs)
     initial = "\n".join(f'      <Unknown index="{i}"/>' for i in outputs)
     body = "\n".join(row for _, row in rows)
-    text = f"online collision detector {spec.label}: residual, adaptive threshold, alarms"
-    return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="{identifier}" guid="{guid}"
-  description={quoteattr(text)} generationTool="impact-workbench"
-  variableNamingConvention="structured" numberOfEventIndicators="0">
-  <CoSimulation modelIdentifier="{identifier}" canHandleVariableCommunicationStepSize="true"
-    canGetAndSetFMUstate="false" canSerializeFMUstate="false"
-    providesDirectionalDerivative="false"/>
-  <UnitDefinitions>
-{unit_definitions(_UNIT_NAMES)}
-  </UnitDefinitions>
-  <DefaultExperiment startTime="0" stepSize="{spec.ts!r}"/>
-  <ModelVariables>
-{body}
-  </ModelVariables>
-  <ModelStructure>
-    <Outputs>
-{structure}
-    </Outputs>
-    <InitialUnknowns>
-{initial}
-    </InitialUnknowns>
-  </ModelStructure>
-</fmiModelDescription>
-"""
+    structure = (
+        f"    <Outputs>\n{structure}\n    </Outputs>\n    <InitialUnknowns>\n"
+        f"{initial}\n    </InitialUnknowns>"
+    )
+    return body, structure
 
 
 def _fmi3_rows(spec: DetectorSpec, arrays: bool) -> tuple[list[tuple[str, int, str]], int]:
@@ -182,36 +162,14 @@ def _fmi3_rows(spec: DetectorSpec, arrays: bool) -> tuple[list[tuple[str, int, s
     return rows, reference
 
 
-def _description3(spec: DetectorSpec, identifier: str, guid: str, arrays: bool) -> str:
+def _variables3(spec: DetectorSpec, arrays: bool) -> tuple[str, str]:
     rows, time_reference = _fmi3_rows(spec, arrays)
     inputs = " ".join(str(r) for causality, r, _ in rows if causality == "input")
     outputs = [r for causality, r, _ in rows if causality == "output"]
     structure = [f'    <Output valueReference="{r}" dependencies="{inputs}"/>' for r in outputs]
     structure += [f'    <InitialUnknown valueReference="{r}"/>' for r in outputs]
     body = "\n".join(row for *_, row in rows)
-    text = f"online collision detector {spec.label}: residual, adaptive threshold, alarms"
-    return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="{identifier}" instantiationToken="{guid}"
-  description={quoteattr(text)} generationTool="impact-workbench"
-  variableNamingConvention="structured">
-  <CoSimulation modelIdentifier="{identifier}" canHandleVariableCommunicationStepSize="true"
-    canGetAndSetFMUState="false" canSerializeFMUState="false"
-    providesDirectionalDerivatives="false" providesAdjointDerivatives="false"
-    hasEventMode="false" canReturnEarlyAfterIntermediateUpdate="false"
-    providesIntermediateUpdate="false"/>
-  <UnitDefinitions>
-{unit_definitions(_UNIT_NAMES)}
-  </UnitDefinitions>
-  <DefaultExperiment startTime="0" stepSize="{spec.ts!r}"/>
-  <ModelVariables>
-{independent_time(time_reference)}
-{body}
-  </ModelVariables>
-  <ModelStructure>
-{chr(10).join(structure)}
-  </ModelStructure>
-</fmiModelDescription>
-"""
+    return independent_time(time_reference) + "\n" + body, "\n".join(structure)
 
 
 def detector_description(
@@ -243,5 +201,17 @@ def detector_description(
         The XML text.
     """
     if fmi_version == "2.0":
-        return _description2(spec, identifier, guid)
-    return _description3(spec, identifier, guid, array_variables)
+        variables, structure = _variables2(spec)
+    else:
+        variables, structure = _variables3(spec, array_variables)
+    return fmu_document(
+        fmi_version=fmi_version,
+        identifier=identifier,
+        guid=guid,
+        description=f"online collision detector {spec.label}: residual, adaptive threshold, alarms",
+        fmu_state=False,
+        units=unit_definitions(_UNIT_NAMES),
+        experiment=f'startTime="0" stepSize="{spec.ts!r}"',
+        variables=variables,
+        structure=structure,
+    )

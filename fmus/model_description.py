@@ -36,6 +36,89 @@ ELASTIC_ONLY = ("theta", "thetad", "thetadd")
 DIRECT_FEEDTHROUGH = ("qdd", "thetadd")
 
 
+def fmu_document(
+    *,
+    fmi_version: str,
+    identifier: str,
+    guid: str,
+    description: str,
+    fmu_state: bool,
+    units: str,
+    experiment: str,
+    variables: str,
+    structure: str,
+) -> str:
+    """A co-simulation model description (FMI 2.0, section 2.2; FMI 3.0, section 2.4), as text.
+
+    The document every FMU of the project writes around its variables: the root element with
+    the structured naming convention, the co-simulation capabilities (no directional
+    derivatives, no Event Mode, no intermediate update), the units, the default experiment,
+    the variables and the model structure.
+
+    Parameters
+    ----------
+    fmi_version : {"2.0", "3.0"}
+        FMI version (FMI 3.0: ``guid`` is the instantiation token).
+    identifier : str
+        Model name and model identifier (the library's name).
+    guid : str
+        The GUID or instantiation token.
+    description : str
+        The model's description.
+    fmu_state : bool
+        Whether the FMU can get, set and serialize its state.
+    units : str
+        The ``<Unit>`` elements (:func:`unit_definitions`).
+    experiment : str
+        The attributes of ``<DefaultExperiment>``.
+    variables : str
+        The variable elements, indented.
+    structure : str
+        The elements of ``<ModelStructure>``, indented.
+
+    Returns
+    -------
+    str
+        ``modelDescription.xml``.
+    """
+    state = "true" if fmu_state else "false"
+    if fmi_version == "2.0":
+        head = f"""<fmiModelDescription fmiVersion="2.0" modelName="{identifier}" guid="{guid}"
+  description={quoteattr(description)} generationTool="impact-workbench"
+  variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="{identifier}" canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUstate="{state}" canSerializeFMUstate="{state}"
+    providesDirectionalDerivative="false"/>"""
+    else:
+        head = "\n".join([
+            f'<fmiModelDescription fmiVersion="3.0" modelName="{identifier}" '
+            f'instantiationToken="{guid}"',
+            f'  description={quoteattr(description)} generationTool="impact-workbench"',
+            '  variableNamingConvention="structured">',
+            f'  <CoSimulation modelIdentifier="{identifier}" '
+            'canHandleVariableCommunicationStepSize="true"',
+            f'    canGetAndSetFMUState="{state}" canSerializeFMUState="{state}" '
+            'providesDirectionalDerivatives="false"',
+            '    providesAdjointDerivatives="false" hasEventMode="false"',
+            '    canReturnEarlyAfterIntermediateUpdate="false" '
+            'providesIntermediateUpdate="false"/>',
+        ])  # fmt: skip
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+{head}
+  <UnitDefinitions>
+{units}
+  </UnitDefinitions>
+  <DefaultExperiment {experiment}/>
+  <ModelVariables>
+{variables}
+  </ModelVariables>
+  <ModelStructure>
+{structure}
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
 def unit_definitions(names: tuple[str, ...]) -> str:
     """The ``<Unit>`` elements of ``<UnitDefinitions>`` (FMI 2.0, 2.2.2; FMI 3.0, 2.4.3).
 
@@ -251,22 +334,14 @@ def model_description_xml(
     variables = plant_variables(n, elastic=elastic, fault_injection=fault_injection)
     units = unit_definitions(tuple(UNITS))
     body = "\n".join(v.xml() for v in variables).replace("{substeps}", str(substeps))
-    return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="{model_identifier}" guid="{guid}"
-  description={quoteattr(description)} generationTool="impact-workbench"
-  variableNamingConvention="structured" numberOfEventIndicators="0">
-  <CoSimulation modelIdentifier="{model_identifier}" canHandleVariableCommunicationStepSize="true"
-    canGetAndSetFMUstate="true" canSerializeFMUstate="true"
-    providesDirectionalDerivative="false"/>
-  <UnitDefinitions>
-{units}
-  </UnitDefinitions>
-  <DefaultExperiment startTime="0" stopTime="10" stepSize="{step_size!r}"/>
-  <ModelVariables>
-{body}
-  </ModelVariables>
-  <ModelStructure>
-{_structure(variables)}
-  </ModelStructure>
-</fmiModelDescription>
-"""
+    return fmu_document(
+        fmi_version="2.0",
+        identifier=model_identifier,
+        guid=guid,
+        description=description,
+        fmu_state=True,
+        units=units,
+        experiment=f'startTime="0" stopTime="10" stepSize="{step_size!r}"',
+        variables=body,
+        structure=_structure(variables),
+    )

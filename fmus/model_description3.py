@@ -20,6 +20,7 @@ from fmus.model_description import (
     DIRECT_FEEDTHROUGH,
     UNITS,
     Variable,
+    fmu_document,
     plant_variables,
     unit_definitions,
 )
@@ -197,24 +198,14 @@ def model_description3_xml(
     time_reference = (9 if elastic else 6) * n + VR3_OFFSETS["time"]
     units = unit_definitions(tuple(UNITS))
     body = "\n".join(_variable_xml(v, substeps, n if v.name in arrays else None) for v in variables)
-    return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="{model_identifier}" instantiationToken="{guid}"
-  description={quoteattr(description)} generationTool="impact-workbench"
-  variableNamingConvention="structured">
-  <CoSimulation modelIdentifier="{model_identifier}" canHandleVariableCommunicationStepSize="true"
-    canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false"
-    providesAdjointDerivatives="false" hasEventMode="false"
-    canReturnEarlyAfterIntermediateUpdate="false" providesIntermediateUpdate="false"/>
-  <UnitDefinitions>
-{units}
-  </UnitDefinitions>
-  <DefaultExperiment startTime="0" stopTime="10" stepSize="{step_size!r}"/>
-  <ModelVariables>
-{independent_time(time_reference)}
-{body}
-  </ModelVariables>
-  <ModelStructure>
-{_structure(variables)}
-  </ModelStructure>
-</fmiModelDescription>
-"""
+    return fmu_document(
+        fmi_version="3.0",
+        identifier=model_identifier,
+        guid=guid,
+        description=description,
+        fmu_state=True,
+        units=units,
+        experiment=f'startTime="0" stopTime="10" stepSize="{step_size!r}"',
+        variables=independent_time(time_reference) + "\n" + body,
+        structure=_structure(variables),
+    )

@@ -85,3 +85,24 @@ def write_robot(tmp_path: Path, body: str, *, joints: int = 2, header: str | Non
     header = header if header is not None else 'name = "arm"\ngravity = [0.0, 0.0, -9.81]\n'
     path.write_text(header + MINIMAL_JOINT * (joints - 1) + body)
     return path
+
+
+def assert_detector_fmu_matches(fmu, parts, inputs, *, atol: float) -> None:
+    """A detector FMU against the Python online detector on the same inputs, with the FMU's own
+    k and persistence and with k = 4, persistence = 3 set on both: r and the threshold within
+    ``atol`` (N·m), the alarms identical, and axis 3 flagged in samples 800–1000 (where the
+    records of these tests hold their collision)."""
+    from fmus.detector_runner import DetectorFMU
+    from workbench.deploy import OnlineDetector
+
+    for k, persistence in ((None, None), (4.0, 3)):
+        expected = OnlineDetector(parts, k=k, persistence=persistence).run(*inputs)
+        instance = DetectorFMU(fmu, k=k, persistence=persistence)
+        try:
+            r, threshold, alarm = instance.run(*inputs)
+        finally:
+            instance.close()
+        np.testing.assert_allclose(r, expected.residual, rtol=0, atol=atol)
+        np.testing.assert_allclose(threshold, expected.threshold, rtol=0, atol=atol)
+        np.testing.assert_array_equal(alarm, expected.alarm)
+        assert alarm[800:1000, 2].any(), "the collision on axis 3 is flagged"

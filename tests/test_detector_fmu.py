@@ -14,7 +14,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from fmus import build_plant_fmu
-from fmus.detector_runner import DetectorFMU
+from tests.helpers import assert_detector_fmu_matches
 from workbench.cli import main
 from workbench.deploy import DetectorConfig, OnlineDetector, detector_parts
 from workbench.deploy.cosim import cosimulate_with_detector
@@ -53,17 +53,7 @@ def test_detector_fmu_is_valid_and_equals_the_python_detector(records, tmp_path,
     record = records[elastic]
     inputs = [record.q_meas, record.tau_m] + ([record.theta_meas] if elastic else [])
     parts = detector_parts(DetectorConfig.from_file(config))
-    for k, persistence in ((None, None), (4.0, 3)):
-        python = OnlineDetector(parts, k=k, persistence=persistence).run(*inputs)
-        instance = DetectorFMU(fmu, k=k, persistence=persistence)
-        try:
-            r, threshold, alarm = instance.run(*inputs)
-        finally:
-            instance.close()
-        np.testing.assert_allclose(r, python.residual, rtol=0, atol=TOLERANCE)
-        np.testing.assert_allclose(threshold, python.threshold, rtol=0, atol=TOLERANCE)
-        np.testing.assert_array_equal(alarm, python.alarm)
-        assert alarm[800:1000, 2].any(), "the collision on axis 3 is flagged"
+    assert_detector_fmu_matches(fmu, parts, inputs, atol=TOLERANCE)
 
 
 def test_fmu_check_refuses_a_detector_fmu_that_lacks_a_variable(tmp_path, capsys):

@@ -19,9 +19,10 @@ from fmpy.validation import validate_fmu
 from filters.errors import ConfigError
 from fmus import build_plant_fmu
 from fmus.detector_fmu import build_detector_fmu
-from fmus.detector_runner import DetectorFMU
+from tests.helpers import assert_detector_fmu_matches
+from workbench.bench.detector import benchmark_detector, format_detector_benchmark
 from workbench.cli import main
-from workbench.deploy import DetectorConfig, OnlineDetector
+from workbench.deploy import DetectorConfig, OnlineDetector, detector_parts
 from workbench.deploy.codegen import detector_spec
 from workbench.simulation.runs import SimulationSettings, simulate_trajectory
 from workbench.simulation.sensors import ExternalTorque
@@ -67,19 +68,8 @@ def test_fmi3_detector_is_valid_and_equals_the_python_detector(built, record, ca
     assert ("r" in names) == (layout == "arrays") and ("r[6]" in names) == (layout == "scalars")
     assert main(["fmu", "check", str(fmu)]) == 0
     assert "usable as the detector" in capsys.readouterr().out
-    detector = OnlineDetector.from_config(DetectorConfig.from_file(config))
-    for k, persistence in ((None, None), (4.0, 3)):
-        python = OnlineDetector(detector.parts, k=k, persistence=persistence)
-        expected = python.run(record.q_meas, record.tau_m)
-        instance = DetectorFMU(fmu, k=k, persistence=persistence)
-        try:
-            r, threshold, alarm = instance.run(record.q_meas, record.tau_m)
-        finally:
-            instance.close()
-        np.testing.assert_allclose(r, expected.residual, rtol=0, atol=TOLERANCE)
-        np.testing.assert_allclose(threshold, expected.threshold, rtol=0, atol=TOLERANCE)
-        np.testing.assert_array_equal(alarm, expected.alarm)
-        assert alarm[800:1000, 2].any(), "the collision on axis 3 is flagged"
+    parts = detector_parts(DetectorConfig.from_file(config))
+    assert_detector_fmu_matches(fmu, parts, [record.q_meas, record.tau_m], atol=TOLERANCE)
 
 
 def test_fmi3_plant_and_fmi3_detector_in_the_study_loop(built, tx40_model, tmp_path):
@@ -137,3 +127,15 @@ def test_workbench_run_reports_the_detector_fmu(built, tmp_path):
     assert len(table) == 6 and (table["max_abs_r_diff_Nm"] <= TOLERANCE).all()
     page = (out / "report.html").read_text()
     assert "Detector FMU in the loop" in page and "tables/detector_fmu.csv" in page
+
+
+@pytest.mark.slow
+def test_bench_detector_reports_the_fmi3_step_with_its_target():
+    """The benchmark's figures, not timed here: the FMI 3.0 detector's step beside the FMI 3.0
+    plant's, its ratio and whether the target (≤ 2× the plant) is met."""
+    result = benchmark_detector(n_steps=200, repeats=1, log_seconds=0)
+    assert result["detector_fmu3_do_step_us"] > 0 and result["plant_fmu3_do_step_us"] > 0
+    ratio = result["detector_fmu3_do_step_us"] / result["plant_fmu3_do_step_us"]
+    assert result["fmu3_ratio"] == pytest.approx(ratio, rel=1e-12)
+    assert result["fmu3_target_met"] == (ratio <= 2.0)
+    assert "fmi3DoStep" in format_detector_benchmark(result)

@@ -68,48 +68,37 @@ def _record(detector: OnlineDetector, duration: float):
     return fmu, simulate_trajectory(fmu, model, "T1", settings)
 
 
-def _fmu_step_costs(detector_fmu, plant_fmu, sample, n_steps: int, repeats: int):
-    instance = DetectorFMU(detector_fmu)
-    instance.run(*sample)
-    raw, component, ts = instance.fmu.fmi2DoStep, instance.fmu.component, instance.ts
+def _step_cost(do_step, component, ts: float, n_steps: int, repeats: int) -> float:
+    """Seconds per ``do_step(component, t_k, ts, 1)``, the median of ``repeats`` loops."""
 
-    def detector_steps():
-        for k in range(n_steps):
-            raw(component, k * ts, ts, 1)
-
-    detector_cost = median_seconds(detector_steps, repeats) / n_steps
-    instance.close()
-    return detector_cost, _plant_cost(plant_fmu, sample, n_steps, repeats)
-
-
-def _fmu3_step_costs(detector_fmu, plant_fmu, sample, n_steps: int, repeats: int):
-    """``fmi3DoStep`` of the FMI 3.0 detector and plant through cached pointers (µs, s/step)."""
-    instance = DetectorFMU(detector_fmu)
-    instance.run(*sample)
-    n = instance.n
-    _, _, do_step = bind_calls3(instance.fmu.dll, input_values=2 * n, output_values=2 * n)
-    component, ts = ctypes.c_void_p(instance.fmu.component), instance.ts
-
-    def detector_steps():
+    def steps():
         for k in range(n_steps):
             do_step(component, k * ts, ts, 1)
 
-    detector_cost = median_seconds(detector_steps, repeats) / n_steps
+    return median_seconds(steps, repeats) / n_steps
+
+
+def _fmu_step_costs(detector_fmu, plant_fmu, sample, n_steps: int, repeats: int):
+    """``fmi2DoStep`` (or ``fmi3DoStep``) of the detector and the plant FMU, s per step.
+
+    The FMI 2.0 detector's through fmpy's ctypes function, the FMI 3.0 one's through a cached
+    pointer (:func:`fmus.fmi3_slave.bind_calls3`), the plant's through its driver's.
+    """
+    instance = DetectorFMU(detector_fmu)
+    instance.run(*sample)
+    if instance.fmi_version == "3.0":
+        values = 2 * instance.n
+        _, _, do_step = bind_calls3(instance.fmu.dll, input_values=values, output_values=values)
+        component = ctypes.c_void_p(instance.fmu.component)
+    else:
+        do_step, component = instance.fmu.fmi2DoStep, instance.fmu.component
+    detector_cost = _step_cost(do_step, component, instance.ts, n_steps, repeats)
     instance.close()
-    return detector_cost, _plant_cost(plant_fmu, sample, n_steps, repeats)
-
-
-def _plant_cost(plant_fmu, sample, n_steps: int, repeats: int) -> float:
     with FMUDriver(plant_fmu, n_steps=n_steps) as driver:
         driver.inputs[:, : driver.n] = sample[1][0]
         driver.step(0)
-        do_step, plant, plant_ts = driver._do_step, driver._component, driver.ts
-
-        def plant_steps():
-            for k in range(n_steps):
-                do_step(plant, k * plant_ts, plant_ts, 1)
-
-        return median_seconds(plant_steps, repeats) / n_steps
+        plant_cost = _step_cost(driver._do_step, driver._component, driver.ts, n_steps, repeats)
+    return detector_cost, plant_cost
 
 
 def machine_name() -> str:
@@ -208,7 +197,7 @@ def benchmark_detector(
     detector_fmu = build_detector_fmu(detector)
     fmu_cost, plant_cost = _fmu_step_costs(detector_fmu, plant_fmu, sample, n_steps, repeats)
     model = detector.parts.model
-    fmu3_cost, plant3_cost = _fmu3_step_costs(
+    fmu3_cost, plant3_cost = _fmu_step_costs(
         build_detector_fmu(detector, fmi_version="3.0"),
         build_plant_fmu(model.robot, elastic=model.elastic, fmi_version="3.0"),
         sample, n_steps, repeats,

@@ -19,6 +19,7 @@ from fmpy.validation import validate_fmu
 from filters.errors import ConfigError
 from fmus import build_plant_fmu
 from fmus.detector_fmu import build_detector_fmu
+from fmus.detector_runner import DetectorFMU
 from tests.helpers import assert_detector_fmu_matches
 from workbench.bench.detector import benchmark_detector, format_detector_benchmark
 from workbench.cli import main
@@ -139,3 +140,30 @@ def test_bench_detector_reports_the_fmi3_step_with_its_target():
     assert result["fmu3_ratio"] == pytest.approx(ratio, rel=1e-12)
     assert result["fmu3_target_met"] == (ratio <= 2.0)
     assert "fmi3DoStep" in format_detector_benchmark(result)
+
+
+@pytest.mark.slow
+def test_fmi3_elastic_observer_with_array_variables_equals_python(tmp_path):
+    """The elastic observer (three input blocks, theta_meas too) as FMI 3.0 array variables,
+    on 400 seeded samples (the equality holds for any inputs; a collision is not needed here)."""
+    config = tmp_path / "detector.toml"
+    config.write_text('[detector]\nrobot = "tx40-elastic"\nmodel = "elastic"\nkind = "observer"\n'
+                      "duration = 1.2\nkappa = 2e-5\n")  # fmt: skip
+    fmu = tmp_path / "elastic.fmu"
+    command = ["detector", "build", str(config), "-o", str(fmu), "--fmi-version", "3.0"]
+    assert main([*command, "--array-variables"]) == 0
+    assert validate_fmu(str(fmu)) == []
+    assert read_model_description(str(fmu)).modelVariables[3].name == "theta_meas"
+    rng = np.random.default_rng(7)
+    time = np.arange(400)[:, None] * 1e-3
+    q = 0.3 * np.sin(2 * np.pi * 0.5 * time + rng.uniform(0, 1, 6))
+    inputs = [q, rng.normal(0.0, 2.0, (400, 6)), q + rng.normal(0.0, 1e-4, (400, 6))]
+    expected = OnlineDetector.from_config(DetectorConfig.from_file(config)).run(*inputs)
+    instance = DetectorFMU(fmu)
+    try:
+        r, threshold, alarm = instance.run(*inputs)
+    finally:
+        instance.close()
+    np.testing.assert_allclose(r, expected.residual, rtol=0, atol=TOLERANCE)
+    np.testing.assert_allclose(threshold, expected.threshold, rtol=0, atol=TOLERANCE)
+    np.testing.assert_array_equal(alarm, expected.alarm)

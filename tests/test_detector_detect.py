@@ -132,12 +132,15 @@ def test_a_bad_log_is_refused_before_anything_is_written(log, tmp_path, capsys, 
     assert not out.exists() and not (tmp_path / "out.failed").exists()
 
 
-def test_detect_with_the_detector_fmu_gives_the_same_alarms(log, tmp_path):
-    """``--detector detector.fmu`` (the FMU built from the same table) lists the same episodes
-    as the Python detector (reference: the run above; tolerance 1e-9 N·m on the peaks)."""
+@pytest.mark.parametrize("fmi", [[], ["--fmi-version", "3.0", "--array-variables"]],
+                         ids=["FMI 2.0", "FMI 3.0 arrays"])  # fmt: skip
+def test_detect_with_the_detector_fmu_gives_the_same_alarms(log, tmp_path, fmi):
+    """``--detector detector.fmu`` (the FMU built from the same table, FMI 2.0 or 3.0) lists the
+    same episodes as the Python detector (reference: the run above; tolerance 1e-9 N·m on the
+    peaks)."""
     folder, _ = log
     fmu = tmp_path / "detector.fmu"
-    assert main(["detector", "build", str(folder / "detector.toml"), "-o", str(fmu)]) == 0
+    assert main(["detector", "build", str(folder / "detector.toml"), "-o", str(fmu), *fmi]) == 0
     for name, detector in (("python", folder / "detector.toml"), ("fmu", fmu)):
         args = ["detect", str(folder / "log.csv"), "--detector", str(detector)]
         assert main([*args, "--out", str(tmp_path / name)]) == 0

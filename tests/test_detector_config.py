@@ -64,11 +64,15 @@ def test_limits_take_the_robots_velocity_limits(tx40_model):
 
 
 def test_limits_on_a_robot_without_velocity_limits_name_the_joint(tmp_path):
+    """The detector and the study alike (the same causal choice)."""
     robot = write_robot(tmp_path, MINIMAL_JOINT + "qd_max = 2.0\n")
     table = {"robot": str(robot), "bounds": "limits", "a_max": [1.0, 1.0]}
     config = DetectorConfig.from_mapping({"detector": table}, source="d.toml")
     model = DynamicModel(load_robot(str(robot)))
-    with pytest.raises(ConfigError, match=r"d.toml: detector.bounds = 'limits' takes v_max from "
-                                          r"the robot's qd_max, and .*arm.toml gives no qd_max "
-                                          r"for joint\(s\) '1': add qd_max"):  # fmt: skip
+    message = (r"{}: {} = 'limits' takes v_max from the robot's qd_max, and .*arm.toml gives no "
+               r"qd_max for joint\(s\) '1': add qd_max")  # fmt: skip
+    with pytest.raises(ConfigError, match=message.format("d.toml", "detector.bounds")):
         causal_bounds(config, model)
+    study = {"robot": str(robot), "bounds_from": "limits", "a_max": [1.0, 1.0]}
+    with pytest.raises(ConfigError, match=message.format("s.toml", "study.bounds_from")):
+        StudyConfig.from_mapping({"study": study}, source="s.toml").analysis()

@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from filters import DiscreteFilter
-from filters.errors import ConfigError, DimensionError
+from filters.errors import DimensionError
 from identification import DynamicModel, load_robot
 from workbench.deploy.config import DetectorConfig
-from workbench.detection.bounds import MotionBounds, trajectory_bounds
+from workbench.detection.bounds import MotionBounds, trajectory_bounds, velocity_limits
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.online import DirectStream
 from workbench.detection.online_observer import ObserverStream
@@ -65,41 +65,6 @@ class DetectorParts:
         return f"direct-{fl2}{self.config.differentiation}"
 
 
-def velocity_limits(config: DetectorConfig, robot) -> np.ndarray:
-    """The robot's joint velocity limits ``qd_max``, the v_max of ``bounds = "limits"``.
-
-    Parameters
-    ----------
-    config : DetectorConfig
-        For messages.
-    robot : identification.Robot
-        The robot.
-
-    Returns
-    -------
-    numpy.ndarray
-        (n,) rad/s.
-
-    Raises
-    ------
-    ConfigError
-        A joint without a velocity limit (a robot file may leave ``qd_max`` out): the message
-        names the robot, the joints and the field.
-    """
-    limits = np.asarray(robot.qd_max, dtype=float)
-    missing = [
-        joint.name for joint, v in zip(robot.joints, limits, strict=True) if not np.isfinite(v)
-    ]
-    if missing:
-        where = robot.source or config.robot
-        raise ConfigError(
-            f"{config.source}: detector.bounds = 'limits' takes v_max from the robot's qd_max, "
-            f"and {where} gives no qd_max for joint(s) {', '.join(map(repr, missing))}: add "
-            'qd_max there, or use bounds = "axes" (v_max, a_max lists) or "trajectory"'
-        )
-    return limits
-
-
 def causal_bounds(config: DetectorConfig, model: DynamicModel) -> MotionBounds:
     """v_max, a_max of the configuration's ``bounds`` (module docstring of the config).
 
@@ -123,7 +88,9 @@ def causal_bounds(config: DetectorConfig, model: DynamicModel) -> MotionBounds:
         q_ref = reference.sample(np.arange(steps) * config.ts).q
         joint = trajectory_bounds(q_ref, config.ts)
     elif config.bounds == "limits":
-        joint = (velocity_limits(config, robot), config.axis_values("a_max", n))
+        limits = velocity_limits(robot, source=config.source, key="detector.bounds",
+                                 robot_name=config.robot)  # fmt: skip
+        joint = (limits, config.axis_values("a_max", n))
     else:
         joint = (config.axis_values("v_max", n), config.axis_values("a_max", n))
     return MotionBounds(joint, joint if model.elastic else None)

@@ -168,6 +168,43 @@ def estimated_bounds(
     return MotionBounds.of(record, joint, motor_states, settings)
 
 
+def velocity_limits(robot, *, source: str, key: str, robot_name: str) -> np.ndarray:
+    """The robot's joint velocity limits ``qd_max``: v_max of the ``"limits"`` bounds.
+
+    Parameters
+    ----------
+    robot : identification.Robot
+        The robot.
+    source : str
+        The configuration file, named in the error.
+    key : str
+        The key that chose ``"limits"`` (``"detector.bounds"``, ``"study.bounds_from"``).
+    robot_name : str
+        The robot as the configuration names it, when it has no file.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) rad/s.
+
+    Raises
+    ------
+    ConfigError
+        A joint without a velocity limit (a robot file may leave ``qd_max`` out): the message
+        names the file, the key, the robot, the joints and the field.
+    """
+    limits = np.asarray(robot.qd_max, dtype=float)
+    missing = [j.name for j, v in zip(robot.joints, limits, strict=True) if not np.isfinite(v)]
+    if missing:
+        where = robot.source or robot_name
+        raise ConfigError(
+            f"{source}: {key} = 'limits' takes v_max from the robot's qd_max, and {where} gives "
+            f"no qd_max for joint(s) {', '.join(map(repr, missing))}: add qd_max there, or use "
+            '"axes" (v_max, a_max lists) or the trajectory\'s bounds'
+        )
+    return limits
+
+
 def check_fixed_bounds(source: str, table: str, mode_key: str, mode: str, v_max, a_max) -> None:
     """Refuse fixed motion bounds without the per-axis lists they need, or with bad values.
 

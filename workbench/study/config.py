@@ -18,7 +18,7 @@ from typing import Any, Literal, get_args
 from filters import DiscreteFilter, load_filter_config
 from filters.errors import ConfigError
 from identification import load_robot
-from workbench.detection.bounds import check_fixed_bounds
+from workbench.detection.bounds import check_fixed_bounds, velocity_limits
 from workbench.detection.observer import MomentumObserver, ObserverForm
 from workbench.detection.settings import AnalysisSettings, BoundsSource, settle_samples
 from workbench.detection.uncertainty import U1, U2, UConfiguration
@@ -270,7 +270,10 @@ class StudyConfig:
         """
         v_max = self.v_max
         if self.bounds_from == "limits":  # the robot's velocity limits, causal like the axes'
-            v_max = tuple(float(v) for v in load_robot(self.robot, tip=self.tip or None).qd_max)
+            robot = load_robot(self.robot, tip=self.tip or None)
+            limits = velocity_limits(robot, source=self.source, key="study.bounds_from",
+                                     robot_name=self.robot)  # fmt: skip
+            v_max = tuple(float(v) for v in limits)
         return AnalysisSettings(
             ts=self.ts,
             settle_samples=settle_samples(self.settle_time, self.ts),

@@ -68,7 +68,7 @@ def test_fmi3_detector_is_valid_and_equals_the_python_detector(built, record, ca
     assert names["alarm"].type == "Boolean" and names["persistence"].type == "Int32"
     assert ("r" in names) == (layout == "arrays") and ("r[6]" in names) == (layout == "scalars")
     assert main(["fmu", "check", str(fmu)]) == 0
-    assert "usable as the detector" in capsys.readouterr().out
+    assert "FMI 3.0 detector FMU, 6 axes, rigid" in capsys.readouterr().out
     parts = detector_parts(DetectorConfig.from_file(config))
     assert_detector_fmu_matches(fmu, parts, [record.q_meas, record.tau_m], atol=TOLERANCE)
 

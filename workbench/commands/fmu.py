@@ -157,11 +157,13 @@ def _check_detector(path: str) -> int:
     """``fmu check`` of a detector FMU (:mod:`fmus.detector_check`): exit status 0 when usable."""
     from fmus.detector_check import detector_problems
     from fmus.errors import FMUFileError
+    from fmus.fmu_file import read_checked_description
 
     n, elastic, problems = detector_problems(path)
     kind = "elastic (motor encoders too)" if elastic else "rigid"
     if problems:
         raise FMUFileError(f"FMU {path}: not usable as a detector: {'; '.join(problems)}")
-    print(f"{path}: detector FMU, {n} axes, {kind}: inputs, outputs, k and persistence "
-          "present; it loads and steps: usable as the detector")  # fmt: skip
+    version = read_checked_description(path).fmiVersion
+    print(f"{path}: FMI {version} detector FMU, {n} axes, {kind}: inputs, outputs, k and "
+          "persistence present; it loads and steps: usable as the detector")  # fmt: skip
     return 0

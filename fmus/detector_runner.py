@@ -8,15 +8,17 @@ variable ``r`` of dimension n (FMI 3.0, 2.4.7.4); both are read here.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import tempfile
 
 import numpy as np
 from fmpy import extract
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
-from fmus.errors import FMUStatusError
+from fmus.errors import FMUStatusError, status_name
 from fmus.fmu_file import read_checked_description
 
 
@@ -75,6 +77,11 @@ class DetectorFMU:
     persistence : int, optional
         The ``persistence`` parameter (default the FMU's start value).
 
+    Raises
+    ------
+    FMUStatusError
+        When the FMU refuses k or the persistence (k ≤ 0, persistence < 1), naming both.
+
     Attributes
     ----------
     persistence : int
@@ -109,8 +116,19 @@ class DetectorFMU:
         else:
             self._get_real = lambda refs, _: self.fmu.getReal(refs)
             self._get_boolean = lambda refs, _: self.fmu.getBoolean(refs)
-        self._start(variables["k"].valueReference, k,
-                    variables["persistence"].valueReference, persistence)  # fmt: skip
+        try:
+            self._start(variables["k"].valueReference, k,
+                        variables["persistence"].valueReference, persistence)  # fmt: skip
+        except FMICallException as error:
+            with contextlib.suppress(FMICallException):  # Error state: freeing is allowed
+                self.fmu.freeInstance()
+            shutil.rmtree(self._folder, ignore_errors=True)
+            raise FMUStatusError(
+                f"detector FMU {path}: {error.function} returned {status_name(error.status)} "
+                f"while initializing with k = {k!r}, persistence = {persistence!r} (k > 0 and "
+                "persistence >= 1, set before initialization)",
+                call=error.function, status=status_name(error.status), time=0.0, step=0,
+            ) from None  # fmt: skip
         self.persistence = self._read_persistence(variables["persistence"].valueReference)
         self._k = 0
 
@@ -152,7 +170,7 @@ class DetectorFMU:
         Raises
         ------
         FMUStatusError
-            When a step does not return OK.
+            When a step does not return OK (an input not finite: the step is discarded).
         """
         arrays = [q_meas, tau_m] + ([theta_meas] if self.elastic else [])
         inputs = np.hstack([np.asarray(a, dtype=float) for a in arrays])
@@ -164,10 +182,14 @@ class DetectorFMU:
             self._set_real(self._inputs, inputs[i].tolist())
             try:
                 self.fmu.doStep(self._k * self.ts, self.ts)
-            except Exception as error:  # fmpy raises a bare exception on a failed status
+            except FMICallException as error:
                 raise FMUStatusError(
-                    f"detector FMU: {version}DoStep at sample {self._k}: {error}"
-                ) from None
+                    f"detector FMU: {version}DoStep at sample {self._k} (t = "
+                    f"{self._k * self.ts:.6g} s) returned {status_name(error.status)}: an input "
+                    "is not finite",
+                    call=f"{version}DoStep", status=status_name(error.status),
+                    time=self._k * self.ts, step=self._k,
+                ) from None  # fmt: skip
             outputs[i] = self._get_real(self._outputs, 2 * self.n)
             alarms[i] = self._get_boolean(self._alarms, self.n)
             self._k += 1

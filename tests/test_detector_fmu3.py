@@ -20,6 +20,7 @@ from filters.errors import ConfigError
 from fmus import build_plant_fmu
 from fmus.detector_fmu import build_detector_fmu
 from fmus.detector_runner import DetectorFMU
+from fmus.errors import FMUStatusError
 from tests.helpers import assert_detector_fmu_matches
 from workbench.bench.detector import benchmark_detector, format_detector_benchmark
 from workbench.cli import main
@@ -167,3 +168,22 @@ def test_fmi3_elastic_observer_with_array_variables_equals_python(tmp_path):
     np.testing.assert_allclose(r, expected.residual, rtol=0, atol=TOLERANCE)
     np.testing.assert_allclose(threshold, expected.threshold, rtol=0, atol=TOLERANCE)
     np.testing.assert_array_equal(alarm, expected.alarm)
+
+
+def test_bad_parameters_and_inputs_surface_as_typed_faults(built):
+    """k ≤ 0 is refused at initialization, naming k; a NaN input discards the step it is set
+    for, naming the call, the status and the sample."""
+    fmu = built[1]["arrays"]
+    with pytest.raises(FMUStatusError, match=r"fmi3SetFloat64 returned Error while initializing "
+                                             r"with k = -1.0"):  # fmt: skip
+        DetectorFMU(fmu, k=-1.0)
+    instance = DetectorFMU(fmu)
+    q, tau = np.zeros((3, 6)), np.zeros((3, 6))
+    q[2, 4] = np.nan
+    try:
+        with pytest.raises(FMUStatusError) as caught:
+            instance.run(q, tau)
+    finally:
+        instance.close()
+    assert (caught.value.call, caught.value.status, caught.value.step) == ("fmi3DoStep",
+                                                                          "Discard", 2)  # fmt: skip

@@ -19,11 +19,11 @@ from filters import DiscreteFilter
 from filters.errors import DimensionError
 from identification import DynamicModel, load_robot
 from workbench.deploy.config import DetectorConfig
-from workbench.detection.bounds import MotionBounds, trajectory_bounds
+from workbench.detection.bounds import MotionBounds, trajectory_bounds, velocity_limits
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.online import DirectStream
 from workbench.detection.online_observer import ObserverStream
-from workbench.detection.uncertainty import U1, U2, ParameterUncertainty
+from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.runs import robot_trajectory
 from workbench.study.configuration import draw_parameters, estimate_parameters
 from workbench.study.validation import filter_named
@@ -88,7 +88,9 @@ def causal_bounds(config: DetectorConfig, model: DynamicModel) -> MotionBounds:
         q_ref = reference.sample(np.arange(steps) * config.ts).q
         joint = trajectory_bounds(q_ref, config.ts)
     elif config.bounds == "limits":
-        joint = (np.asarray(robot.qd_max, dtype=float), config.axis_values("a_max", n))
+        limits = velocity_limits(robot, source=config.source, key="detector.bounds",
+                                 robot_name=config.robot)  # fmt: skip
+        joint = (limits, config.axis_values("a_max", n))
     else:
         joint = (config.axis_values("v_max", n), config.axis_values("a_max", n))
     return MotionBounds(joint, joint if model.elastic else None)
@@ -116,7 +118,7 @@ def detector_parts(config: DetectorConfig) -> DetectorParts:
     if config.estimate:
         uncertainty = estimate_parameters(config.estimate, model, "estimate")
     else:
-        uncertainty = draw_parameters({"U1": U1, "U2": U2}[config.uncertainty], model, config.seed)
+        uncertainty = draw_parameters(config.uncertainty_configuration(), model, config.seed)
     scheme = filter_named(config.differentiation, ts=config.ts, filters_file=config.filters_file)
     observer = None
     if config.kind == "observer":

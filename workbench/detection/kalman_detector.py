@@ -1,0 +1,268 @@
+"""The stochastic detector: the Kalman estimate of τ_ext against k σ_τ̂ and what it cannot see.
+
+:class:`KalmanResidual` is the third :class:`~workbench.detection.detector.Detector`, beside the
+direct residual and the momentum observer, on the same inputs as the observer (q*, its velocity
+estimate q̇*, τ_m). Its residual is τ̂_ext (:mod:`workbench.detection.kalman`), its threshold the
+filter's band plus the errors it cannot represent (:mod:`workbench.detection.kalman_analysis`).
+Its lag is the steady-state filter's step response (:class:`KalmanLag`).
+
+Rigid models only: an elastic-joint robot is refused with a ModelKindError (the link-side model
+would need the motor states and the stiffness in the filter; not built yet).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from filters import DiscreteFilter, derivative_bounds, quantization_variance
+from filters.errors import ModelKindError
+from identification import DynamicModel
+from workbench.detection.bounds import MotionBounds, estimated_bounds
+from workbench.detection.detector import Detector, DetectorOutput
+from workbench.detection.kalman import KalmanDesign, steady_state
+from workbench.detection.kalman_analysis import kalman_envelopes, kalman_estimate, kalman_signals
+from workbench.detection.settings import AnalysisSettings
+from workbench.detection.uncertainty import ParameterUncertainty
+from workbench.simulation.recording import Recording
+
+if TYPE_CHECKING:
+    from workbench.detection.runs import DetectorRun
+
+STEP_RESPONSE_SAMPLES = 4000
+"""Samples of the steady-state step response kept by :class:`KalmanLag` (4 s at 1 kHz)."""
+
+
+@dataclass(frozen=True, eq=False)
+class KalmanLag:
+    """How τ̂ answers a step of τ_ext: the steady-state filter's step response on one axis.
+
+    With the gain K of the algebraic Riccati equation at M̂⁻¹, the estimation error obeys
+    e_k+1 = (I − K H) F e_k − (I − K H) G Δτ, so that τ̂ = τ_ext + e_τ follows a step F by
+    F·s_k, s the response of the closed loop (I − K H) F to a unit step entering as τ_ext.
+
+    Parameters
+    ----------
+    response : numpy.ndarray
+        (S, n) the fraction of a unit step of τ_ext,j reached by τ̂_j after k samples.
+    ts : float
+        Sampling time (s).
+    """
+
+    response: np.ndarray
+    ts: float
+
+    @classmethod
+    def of(cls, design: KalmanDesign, minv: np.ndarray, input_covariance: np.ndarray,
+           measurement_variance: np.ndarray) -> KalmanLag:  # fmt: skip
+        """The step response of the steady-state filter at one M̂⁻¹ and Σ_u.
+
+        Parameters
+        ----------
+        design : KalmanDesign
+            Model and intensity.
+        minv, input_covariance : numpy.ndarray
+            (n, n) M̂⁻¹ and Σ_u of the nominal point.
+        measurement_variance : numpy.ndarray
+            (n,) κ²/12.
+
+        Returns
+        -------
+        KalmanLag
+        """
+        n = minv.shape[0]
+        _, gain, _ = steady_state(design, minv, input_covariance, measurement_variance)
+        f = design.transition(minv)
+        a = np.eye(f.shape[0])
+        a[:, :n] -= gain
+        closed = a @ f
+        error = np.zeros((f.shape[0], n))
+        response = np.empty((STEP_RESPONSE_SAMPLES, n))
+        # τ_ext jumps by 1 at sample 0, unseen by the estimate: e = x − x̂ starts at [0, 0, 1].
+        error[2 * n : 3 * n] = np.eye(n)
+        for k in range(STEP_RESPONSE_SAMPLES):
+            response[k] = 1.0 - np.diag(error[2 * n : 3 * n])
+            error = closed @ error
+        return cls(response, design.ts)
+
+    def step_fraction(self, duration: float) -> np.ndarray:
+        """The largest part of a step τ̂ reaches within ``duration`` (per axis).
+
+        Parameters
+        ----------
+        duration : float
+            Time since the step (s).
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) fractions.
+        """
+        last = min(round(duration / self.ts), self.response.shape[0] - 1)
+        return np.max(self.response[: last + 1], axis=0)
+
+    def step_delay(self, amplitude, threshold) -> np.ndarray:
+        """When the step response of amplitude F first reaches the threshold h (inf if never).
+
+        Parameters
+        ----------
+        amplitude : float
+            Step amplitude F (N·m).
+        threshold : float
+            Threshold h (N·m).
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) delays (s).
+        """
+        ratio = abs(float(threshold)) / max(abs(float(amplitude)), 1e-300)
+        reached = self.response >= ratio
+        first = np.argmax(reached, axis=0).astype(float) * self.ts
+        return np.where(reached.any(axis=0), first, np.inf)
+
+
+@dataclass(frozen=True)
+class KalmanResidual(Detector):
+    """The Kalman detector (module docstring) of one design, with the velocity filter ``scheme``.
+
+    Its run gives τ̂_ext, its error split with the truth and its threshold parts; its bounds are
+    those of the estimated motion, taken on a collision record from the collision-free one (as
+    the observer's); its coverage rows are
+    :func:`workbench.detection.kalman_coverage.kalman_coverage_rows`.
+
+    Parameters
+    ----------
+    design : KalmanDesign
+        Intensity q_τ, model, gain and T.
+    scheme : filters.DiscreteFilter
+        Velocity estimates q̇* = G q* of ĥ and of the reversal zone.
+    differentiation : str
+        The filter's name in the tables.
+    """
+
+    design: KalmanDesign
+    scheme: DiscreteFilter
+    differentiation: str
+    family = "kalman"
+    formulation = "rigid"
+    bounds_from_free_run = True
+    error_symbol = "δτ̂"
+
+    @property
+    def label(self) -> str:
+        """``kalman-rw-Q100`` (:attr:`KalmanDesign.label`)."""
+        return self.design.label
+
+    @cached_property
+    def _lags(self) -> dict:
+        return {}
+
+    @property
+    def lag(self) -> KalmanLag | None:
+        """The steady-state step response at the mean M̂⁻¹ and Σ_u of the last record run.
+
+        The tables read it right after the runs it describes (the collision record's, in the
+        collision and comparison tables); None before any run.
+        """
+        return self._lags.get("lag")
+
+    def run_label(self, trajectory: str, uncertainty: str) -> str:
+        return f"{trajectory}_{uncertainty}_{self.differentiation}_{self.label}"
+
+    def bounds(
+        self, model: DynamicModel, record: Recording, settings: AnalysisSettings
+    ) -> MotionBounds:
+        return estimated_bounds(record, self.scheme, settings, motor=False)
+
+    def check_model(self, model: DynamicModel) -> None:
+        """Refuse an elastic-joint model.
+
+        Parameters
+        ----------
+        model : identification.DynamicModel
+            The model to run on.
+
+        Raises
+        ------
+        ModelKindError
+            When the model is elastic.
+        """
+        if model.elastic:
+            raise ModelKindError(
+                f"{self.label}: the Kalman detector runs on rigid models only; the model of "
+                f"{model.robot.name!r} is elastic (use the direct residual or the observer, or "
+                "study.model = 'rigid')"
+            )
+
+    def run(
+        self,
+        model: DynamicModel,
+        record: Recording,
+        uncertainty: ParameterUncertainty,
+        settings: AnalysisSettings,
+        *,
+        bounds: MotionBounds | None = None,
+        with_truth: bool = True,
+    ) -> DetectorOutput:
+        self.check_model(model)
+        bounds = bounds or self.bounds(model, record, settings)
+        v_max, a_max = bounds.joint
+        envelope = kalman_envelope_bounds(self.scheme, v_max, a_max, settings)
+        signals = kalman_signals(
+            model, record, uncertainty, self.scheme, kappa=settings.kappa,
+            bound_d=envelope.total_d,
+        )  # fmt: skip
+        analysis = kalman_estimate(
+            model, record, signals, uncertainty, self.design, with_truth=with_truth
+        )
+        window = settings.window
+        self._lags["lag"] = KalmanLag.of(
+            self.design, signals.minv[window].mean(axis=0),
+            signals.input_covariance[window].mean(axis=0), signals.measurement_variance,
+        )  # fmt: skip
+        env = kalman_envelopes(
+            model, analysis, signals, uncertainty, self.scheme, v_max=v_max, a_max=a_max,
+            kappa=settings.kappa, k=settings.k,
+        )  # fmt: skip
+        return DetectorOutput(analysis, env)
+
+    def coverage(
+        self, model: DynamicModel, record: Recording, run: DetectorRun, settings: AnalysisSettings
+    ) -> list[dict]:
+        from workbench.detection.kalman_coverage import kalman_coverage_rows
+
+        head = {
+            "trajectory": run.trajectory,
+            "uncertainty": run.uncertainty,
+            "differentiation": run.differentiation,
+            "formulation": run.formulation,
+            "detector": self.label,
+        }
+        rows = kalman_coverage_rows(model, record, run, self.design, self.scheme, settings)
+        return [head | row for row in rows]
+
+
+def kalman_envelope_bounds(scheme: DiscreteFilter, v_max, a_max, settings: AnalysisSettings):
+    """b_d = A_d + kσ_d of the velocity estimate at the motion bounds (rad/s).
+
+    Parameters
+    ----------
+    scheme : filters.DiscreteFilter
+        The velocity filter.
+    v_max, a_max : numpy.ndarray
+        (n,) motion bounds.
+    settings : AnalysisSettings
+        κ and k.
+
+    Returns
+    -------
+    filters.DerivativeBounds
+    """
+    return derivative_bounds(
+        scheme, v_max=v_max, a_max=a_max,
+        noise_variance=quantization_variance(settings.kappa), k=settings.k,
+    )  # fmt: skip

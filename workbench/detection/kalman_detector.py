@@ -88,24 +88,25 @@ class KalmanLag:
             error = closed @ error
         return cls(response, design.ts)
 
-    def step_fraction(self, duration: float) -> np.ndarray:
-        """The largest part of a step τ̂ reaches within ``duration`` (per axis).
+    def step_fraction(self, duration) -> np.ndarray:
+        """The largest part of a step τ̂ surely reaches within ``duration``: the slowest axis's.
 
         Parameters
         ----------
-        duration : float
+        duration : float or array_like
             Time since the step (s).
 
         Returns
         -------
         numpy.ndarray
-            (n,) fractions.
+            One fraction per duration, at least 1-D (as the observer's lag answers).
         """
-        last = min(round(duration / self.ts), self.response.shape[0] - 1)
-        return np.max(self.response[: last + 1], axis=0)
+        reached = np.maximum.accumulate(self.response, axis=0).min(axis=1)
+        samples = np.rint(np.atleast_1d(np.asarray(duration, dtype=float)) / self.ts)
+        return reached[np.minimum(samples.astype(int), reached.size - 1)]
 
     def step_delay(self, amplitude, threshold) -> np.ndarray:
-        """When the step response of amplitude F first reaches the threshold h (inf if never).
+        """When the step response of amplitude F first reaches h on the slowest axis (inf: never).
 
         Parameters
         ----------
@@ -117,12 +118,12 @@ class KalmanLag:
         Returns
         -------
         numpy.ndarray
-            (n,) delays (s).
+            (1,) delay (s).
         """
         ratio = abs(float(threshold)) / max(abs(float(amplitude)), 1e-300)
-        reached = self.response >= ratio
-        first = np.argmax(reached, axis=0).astype(float) * self.ts
-        return np.where(reached.any(axis=0), first, np.inf)
+        reached = np.maximum.accumulate(self.response, axis=0).min(axis=1) >= ratio
+        delay = float(np.argmax(reached)) * self.ts if reached.any() else np.inf
+        return np.array([delay])
 
 
 @dataclass(frozen=True)

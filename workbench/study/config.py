@@ -19,6 +19,7 @@ from filters import DiscreteFilter, load_filter_config
 from filters.errors import ConfigError
 from identification import load_robot
 from workbench.detection.bounds import check_fixed_bounds
+from workbench.detection.kalman import KalmanDesign, KalmanGain, KalmanModel
 from workbench.detection.observer import MomentumObserver, ObserverForm
 from workbench.detection.settings import AnalysisSettings, BoundsSource, settle_samples
 from workbench.detection.uncertainty import U1, U2, UConfiguration
@@ -143,6 +144,15 @@ class StudyConfig:
     )
     observer_form: ObserverForm = setting(
         "exact", "the observer's discrete form", choices=get_args(ObserverForm)
+    )
+    kalman_intensities: tuple[float, ...] = setting(
+        (), "q_tau ((N.m)^2/s; (N.m/s)^2/s integrated) of the Kalman detectors compared"
+    )
+    kalman_model: KalmanModel = setting(
+        "random-walk", "how the Kalman filter's tau_ext evolves", choices=get_args(KalmanModel)
+    )
+    kalman_gain: KalmanGain = setting(
+        "time-varying", "the Kalman filter's gain", choices=get_args(KalmanGain)
     )
     collision: CollisionScenario = table(
         CollisionScenario, "the collision scenario: an external torque on each axis in turn"
@@ -344,6 +354,22 @@ class StudyConfig:
         """
         return MomentumObserver(float(gain), ts=self.ts, form=self.observer_form)
 
+    def kalman(self, intensity: float) -> KalmanDesign:
+        """The Kalman detector's design of random-walk intensity q_τ at the study's ts.
+
+        Parameters
+        ----------
+        intensity : float
+            q_τ ((N·m)²/s, or (N·m/s)²/s for the integrated random walk).
+
+        Returns
+        -------
+        KalmanDesign
+        """
+        return KalmanDesign(
+            float(intensity), ts=self.ts, model=self.kalman_model, gain=self.kalman_gain
+        )
+
     def check_observer_settings(self) -> None:
         """Refuse observer gains, sweep values, speed and deadline out of range.
 
@@ -367,6 +393,13 @@ class StudyConfig:
             self.observer_gains, ts=self.ts, form=self.observer_form,
             path="study.observer_gains", source=self.source,
         )  # fmt: skip
+        check_positive_values(self.kalman_intensities, "study.kalman_intensities", self.source)
+        if self.kalman_intensities and self.model == "elastic":
+            raise ConfigError(
+                f"{self.source}: study.kalman_intensities = {list(self.kalman_intensities)} with "
+                "study.model = 'elastic': the Kalman detector runs on rigid models only; drop "
+                "the key or use model = 'rigid'"
+            )
 
     def filter_named(self, name: str) -> DiscreteFilter:
         """One differentiation filter by name (e.g. the collision scenario's).

@@ -14,6 +14,8 @@ from identification.compatibility import check_estimate_for
 from identification.estimate import Estimate
 from workbench.detection.detector import Detector
 from workbench.detection.detectors import ElasticResidual, MomentumResidual, RigidResidual
+from workbench.detection.kalman import KalmanDesign
+from workbench.detection.kalman_detector import KalmanResidual
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.runs import DetectorRun
 from workbench.detection.uncertainty import (
@@ -68,6 +70,27 @@ def observer_detectors(
     list of MomentumResidual
     """
     return [MomentumResidual(observer, scheme, name, elastic) for observer in observers]
+
+
+def kalman_detectors(
+    designs: list[KalmanDesign], scheme: DiscreteFilter, name: str
+) -> list[KalmanResidual]:
+    """One Kalman detector per design, all with the velocity filter ``scheme``.
+
+    Parameters
+    ----------
+    designs : list of KalmanDesign
+        Intensities, model and gain.
+    scheme : filters.DiscreteFilter
+        The velocity filter of ĥ and of the reversal zone.
+    name : str
+        Its name in the tables.
+
+    Returns
+    -------
+    list of KalmanResidual
+    """
+    return [KalmanResidual(design, scheme, name) for design in designs]
 
 
 def draw_parameters(

@@ -30,6 +30,7 @@ from workbench.study.collision import HeadToHead, Scenario, collision_rows, head
 from workbench.study.config import StudyConfig
 from workbench.study.configuration import (
     direct_detector,
+    kalman_detectors,
     observer_detectors,
     summary_rows,
     uncertainties_of,
@@ -194,6 +195,9 @@ class _Study:
         self.observers = observer_detectors(
             observers, self.scheme[1], name, elastic=self.model.elastic
         )
+        self.observers += kalman_detectors(
+            [config.kalman(q) for q in config.kalman_intensities], self.scheme[1], name
+        )
         self.records: dict[str, ClosedLoopResult] = {}
         self.cosimulation_seconds = 0.0
         self.done = 0
@@ -251,7 +255,7 @@ class _Study:
         summary = pd.DataFrame(rows)
         collision_run, collision_table = self.collision_study(runs)
         compared = None
-        if config.observer_gains:
+        if self.observers:
             compared = self.head_to_head(collision_run)
             collision_table = pd.concat(
                 [collision_table, *compared.collision_rows], ignore_index=True
@@ -293,8 +297,8 @@ class _Study:
         return self.settings.settle_samples
 
     def observer_runs(self) -> list[DetectorRun]:
-        """Every observer on every trajectory and uncertainty, each trajectory's motion bounds
-        shared by its runs."""
+        """Every observer and Kalman detector on every trajectory and uncertainty, each
+        trajectory's motion bounds shared by its runs."""
         runs, observers = [], self.observers
         for trajectory in self.config.trajectories if observers else ():
             record = self.records[trajectory]

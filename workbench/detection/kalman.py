@@ -283,6 +283,8 @@ def kalman_gains(
     measurement_variance: np.ndarray,
     *,
     keep_covariance: bool = False,
+    nominal: tuple[np.ndarray, np.ndarray] | None = None,
+    initial: np.ndarray | None = None,
 ) -> KalmanGains:
     """The covariance pass: K_k, P_k and S_k along the record (module docstring).
 
@@ -298,6 +300,11 @@ def kalman_gains(
         (n,) κ²/12 (rad²).
     keep_covariance : bool
         Also keep every P_k (memory N (b n)²).
+    nominal : tuple of numpy.ndarray, optional
+        (M̂⁻¹, Σ_u) of the steady-state gain; default their means over the samples.
+    initial : numpy.ndarray, optional
+        P of sample 0, for a chunk that continues another (its sample 0 being the previous
+        chunk's last); default P_0 (:meth:`KalmanDesign.initial_covariance`).
 
     Returns
     -------
@@ -310,13 +317,15 @@ def kalman_gains(
     diagonal = np.empty((count, size))
     innovation = np.empty((count, n, n))
     kept = np.empty((count, size, size)) if keep_covariance else None
-    p = design.initial_covariance(n, r)
+    p = design.initial_covariance(n, r) if initial is None else initial
     diagonal[0], innovation[0] = np.diag(p), np.diag(r)
     if kept is not None:
         kept[0] = p
     steady = None
     if design.gain == "steady-state":
-        steady = steady_state(design, minv.mean(axis=0), input_covariance.mean(axis=0), r)
+        if nominal is None:
+            nominal = (minv.mean(axis=0), input_covariance.mean(axis=0))
+        steady = steady_state(design, *nominal, r)
     for k in range(1, count):
         if steady is not None:
             s, gain, p = steady
@@ -355,6 +364,8 @@ def kalman_states(
     minv: np.ndarray,
     acceleration: np.ndarray,
     measurements: np.ndarray,
+    *,
+    initial: np.ndarray | None = None,
 ) -> KalmanStates:
     """The state pass: x̂_k for each column of free accelerations and measurements.
 
@@ -371,6 +382,8 @@ def kalman_states(
         (N, n, D) free accelerations a_k = M̂⁻¹(τ_m,k − ĥ_k) (rad/s²).
     measurements : numpy.ndarray
         (N, n) or (N, n, D) encoder positions y_k (rad).
+    initial : numpy.ndarray, optional
+        (b n, D) x̂ of sample 0, for a chunk that continues another; default [y_0, 0 …].
 
     Returns
     -------
@@ -384,7 +397,10 @@ def kalman_states(
     out = np.zeros((count, design.blocks * n, columns))
     innovations = np.zeros((count, n, columns))
     x = out[0]
-    x[:n] = y[0]
+    if initial is None:
+        x[:n] = y[0]
+    else:
+        x[:] = initial
     for k in range(1, count):
         m = minv[k - 1]
         drive = acceleration[k - 1] + m @ x[2 * n : 3 * n]

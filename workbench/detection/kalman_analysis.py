@@ -133,6 +133,56 @@ def input_covariance(
     return out
 
 
+def signals_on(
+    model: DynamicModel,
+    q: np.ndarray,
+    qd: np.ndarray,
+    tau_m: np.ndarray,
+    uncertainty: ParameterUncertainty,
+    zone: np.ndarray,
+    *,
+    kappa: float,
+) -> KalmanSignals:
+    """M̂⁻¹, a*, Σ_u sample by sample on given q*, q̇*, τ_m and reversal zone (any chunk).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid model.
+    q, qd, tau_m : numpy.ndarray
+        (N, n) encoder positions (rad), velocity estimates (rad/s), motor torques (N·m).
+    uncertainty : ParameterUncertainty
+        χ* and Σ_χ*.
+    zone : numpy.ndarray
+        (N, n) the reversal zone.
+    kappa : float
+        Encoder resolution κ (rad).
+
+    Returns
+    -------
+    KalmanSignals
+    """
+    chi_star = uncertainty.estimate
+    mass = model.mass_matrix(q, chi_star)
+    acceleration = free_acceleration(model, q, qd, tau_m, chi_star, mass)
+    parametric = input_covariance(model, (q, qd, acceleration), uncertainty.covariance)
+    sigma_p = np.sqrt(np.maximum(np.einsum("kii->ki", parametric), 0.0))
+    level, std = coulomb_constants(model, uncertainty)
+    coulomb = std**2 + (2.0 * level) ** 2 / 3.0 * zone  # uniform within ±2|F_s*| in the zone
+    total = parametric.copy()
+    total[:, np.arange(model.n), np.arange(model.n)] += coulomb
+    return KalmanSignals(
+        q=q,
+        qd=qd,
+        minv=np.linalg.inv(mass),
+        acceleration=acceleration,
+        sigma_p=sigma_p,
+        input_covariance=total,
+        zone=zone,
+        measurement_variance=np.full(model.n, quantization_variance(kappa)),
+    )
+
+
 def kalman_signals(
     model: DynamicModel,
     record: Recording,
@@ -164,29 +214,27 @@ def kalman_signals(
     KalmanSignals
     """
     states = estimate_velocities(record, scheme, elastic=False)
-    tau_m = np.asarray(record.tau_m, dtype=float)
-    chi_star = uncertainty.estimate
-    mass = model.mass_matrix(states.q, chi_star)
-    acceleration = free_acceleration(model, states.q, states.qd, tau_m, chi_star, mass)
-    parametric = input_covariance(
-        model, (states.q, states.qd, acceleration), uncertainty.covariance
-    )
-    sigma_p = np.sqrt(np.maximum(np.einsum("kii->ki", parametric), 0.0))
-    level, std = coulomb_constants(model, uncertainty)
     zone = reversal_zone(states.qd, bound_d, filter_memory(scheme))
-    coulomb = std**2 + (2.0 * level) ** 2 / 3.0 * zone  # uniform within ±2|F_s*| in the zone
-    total = parametric.copy()
-    total[:, np.arange(model.n), np.arange(model.n)] += coulomb
-    return KalmanSignals(
-        q=states.q,
-        qd=states.qd,
-        minv=np.linalg.inv(mass),
-        acceleration=acceleration,
-        sigma_p=sigma_p,
-        input_covariance=total,
-        zone=zone,
-        measurement_variance=np.full(model.n, quantization_variance(kappa)),
-    )
+    tau_m = np.asarray(record.tau_m, dtype=float)
+    return signals_on(model, states.q, states.qd, tau_m, uncertainty, zone, kappa=kappa)
+
+
+def nominal_point(signals: KalmanSignals, window: slice) -> tuple[np.ndarray, np.ndarray]:
+    """The steady-state design's M̂⁻¹ and Σ_u: their means over the settled samples.
+
+    Parameters
+    ----------
+    signals : KalmanSignals
+        Along the record.
+    window : slice
+        The settled samples.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (n, n) each.
+    """
+    return signals.minv[window].mean(axis=0), signals.input_covariance[window].mean(axis=0)
 
 
 @dataclass(frozen=True)
@@ -288,6 +336,7 @@ def kalman_estimate(
     *,
     with_truth: bool = True,
     keep_covariance: bool = False,
+    nominal: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> KalmanAnalysis:
     """Run the Kalman filter on a record and, with the truth, split its error.
 
@@ -307,6 +356,9 @@ def kalman_estimate(
         Compute the error split.
     keep_covariance : bool
         Keep every P_k in the gains (the NEES needs them).
+    nominal : tuple of numpy.ndarray, optional
+        M̂⁻¹ and Σ_u of the steady-state gain (:func:`nominal_point`); default their means over
+        the record.
 
     Returns
     -------
@@ -315,7 +367,7 @@ def kalman_estimate(
     n = model.n
     gains = kalman_gains(
         design, signals.minv, signals.input_covariance, signals.measurement_variance,
-        keep_covariance=keep_covariance,
+        keep_covariance=keep_covariance, nominal=nominal,
     )  # fmt: skip
     columns = signals.acceleration[..., None]
     if with_truth:

@@ -30,7 +30,7 @@ from filters import DiscreteFilter
 from identification import DynamicModel
 from workbench.detection.coverage import DRAW_CHUNK, nominal_rate
 from workbench.detection.kalman import KalmanDesign, kalman_gains, kalman_states
-from workbench.detection.kalman_analysis import free_acceleration, kalman_signals
+from workbench.detection.kalman_analysis import free_acceleration, kalman_signals, nominal_point
 from workbench.detection.kalman_detector import kalman_envelope_bounds
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import derived_seed
@@ -126,7 +126,7 @@ def kalman_coverage_rows(
     )
     gains = kalman_gains(
         design, signals.minv, signals.input_covariance, signals.measurement_variance,
-        keep_covariance=True,
+        keep_covariance=True, nominal=nominal_point(signals, settings.window),
     )  # fmt: skip
     rng = np.random.default_rng(derived_seed(settings.seed, f"coverage-{run.label}"))
     draws = settings.monte_carlo_draws

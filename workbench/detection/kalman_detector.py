@@ -24,7 +24,12 @@ from identification import DynamicModel
 from workbench.detection.bounds import MotionBounds, estimated_bounds
 from workbench.detection.detector import Detector, DetectorOutput
 from workbench.detection.kalman import KalmanDesign, steady_state
-from workbench.detection.kalman_analysis import kalman_envelopes, kalman_estimate, kalman_signals
+from workbench.detection.kalman_analysis import (
+    kalman_envelopes,
+    kalman_estimate,
+    kalman_signals,
+    nominal_point,
+)
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.recording import Recording
@@ -217,14 +222,12 @@ class KalmanResidual(Detector):
             model, record, uncertainty, self.scheme, kappa=settings.kappa,
             bound_d=envelope.total_d,
         )  # fmt: skip
+        nominal = nominal_point(signals, settings.window)
         analysis = kalman_estimate(
-            model, record, signals, uncertainty, self.design, with_truth=with_truth
-        )
-        window = settings.window
-        self._lags["lag"] = KalmanLag.of(
-            self.design, signals.minv[window].mean(axis=0),
-            signals.input_covariance[window].mean(axis=0), signals.measurement_variance,
+            model, record, signals, uncertainty, self.design, with_truth=with_truth,
+            nominal=nominal,
         )  # fmt: skip
+        self._lags["lag"] = KalmanLag.of(self.design, *nominal, signals.measurement_variance)
         env = kalman_envelopes(
             model, analysis, signals, uncertainty, self.scheme, v_max=v_max, a_max=a_max,
             kappa=settings.kappa, k=settings.k,

@@ -51,6 +51,9 @@ CHANGES = {
     "observer_speeds": ({}, {"observer_speeds": "[2.0]"}),
     "detection_deadline": ({}, {"detection_deadline": "0.01"}),
     "observer_form": ({}, {"observer_form": '"euler"'}),
+    "kalman_intensities": ({}, {"kalman_intensities": "[100.0]"}),
+    "kalman_model": ({"kalman_intensities": "[1e4]"}, {"kalman_model": '"integrated"'}),
+    "kalman_gain": ({"kalman_intensities": "[100.0]"}, {"kalman_gain": '"steady-state"'}),
     "collision.trajectory": ({"trajectories": T12}, {"collision.trajectory": '"T2"'}),
     "collision.uncertainty": ({"uncertainties": U12}, {"collision.uncertainty": '"U2"'}),
     "collision.differentiation": (

@@ -183,6 +183,9 @@ STUDY_ONLY = frozenset(
         "observer_kappas",
         "observer_speeds",
         "detection_deadline",
+        "kalman_intensities",
+        "kalman_model",
+        "kalman_gain",
         "collision",
         "tip",
     }

@@ -113,6 +113,13 @@ BENCHMARKS = {
         "envelopes on 10 s of co-simulated T1 data (median of repeats).",
         (REPEATS,),
     ),
+    "kalman": Benchmark(
+        "Kalman detector's filter and threshold on 10 s at 1 kHz, beside the observer",
+        "The Kalman detector's estimate and threshold with the time-varying and the steady-state "
+        "gain on 10 s of co-simulated T1 data (median of repeats), and the momentum observer "
+        "with its envelopes on the same data in the same run (target >= 100x real time).",
+        (REPEATS,),
+    ),
     "scale": Benchmark(
         "study time and peak memory against the length of its data (10, 60, 300 s)",
         "A study of T1, U1, D1 and one observer on 10 s, 60 s and 300 s of data, each in its "

@@ -44,6 +44,8 @@ import numpy as np
 import scipy.linalg
 
 from filters.errors import ConfigError
+from workbench.detection import kalman_kernel
+from workbench.detection.envelopes import sample_chunks
 
 KalmanModel = Literal["random-walk", "integrated"]
 KalmanGain = Literal["time-varying", "steady-state"]
@@ -113,75 +115,62 @@ class KalmanDesign:
         return 3 if self.model == "random-walk" else 4
 
     def transition(self, minv: np.ndarray) -> np.ndarray:
-        """F_k of the module docstring for one M̂⁻¹.
+        """F_k of the module docstring, for one M̂⁻¹ or a stack of them.
 
         Parameters
         ----------
         minv : numpy.ndarray
-            (n, n) M̂(q*_k)⁻¹.
+            (n, n) or (N, n, n) M̂(q*_k)⁻¹.
 
         Returns
         -------
         numpy.ndarray
-            (b n, b n) state transition.
+            (b n, b n) or (N, b n, b n) state transitions.
         """
-        n, t = minv.shape[0], self.ts
+        n, t = minv.shape[-1], self.ts
         eye = np.eye(n)
-        f = np.eye(self.blocks * n)
-        f[:n, n : 2 * n] = t * eye
-        f[:n, 2 * n : 3 * n] = t * t / 2 * minv
-        f[n : 2 * n, 2 * n : 3 * n] = t * minv
+        size = self.blocks * n
+        f = np.broadcast_to(np.eye(size), (*minv.shape[:-2], size, size)).copy()
+        f[..., :n, n : 2 * n] = t * eye
+        f[..., :n, 2 * n : 3 * n] = t * t / 2 * minv
+        f[..., n : 2 * n, 2 * n : 3 * n] = t * minv
         if self.blocks == 4:
-            f[:n, 3 * n :] = t**3 / 6 * minv
-            f[n : 2 * n, 3 * n :] = t * t / 2 * minv
-            f[2 * n : 3 * n, 3 * n :] = t * eye
+            f[..., :n, 3 * n :] = t**3 / 6 * minv
+            f[..., n : 2 * n, 3 * n :] = t * t / 2 * minv
+            f[..., 2 * n : 3 * n, 3 * n :] = t * eye
         return f
 
-    def input_matrix(self, minv: np.ndarray) -> np.ndarray:
-        """G_k: how a torque held over the step enters the state, [T²/2; T] M̂⁻¹ (and zeros).
-
-        Parameters
-        ----------
-        minv : numpy.ndarray
-            (n, n) M̂⁻¹.
-
-        Returns
-        -------
-        numpy.ndarray
-            (b n, n).
-        """
-        n, t = minv.shape[0], self.ts
-        g = np.zeros((self.blocks * n, n))
-        g[:n] = t * t / 2 * minv
-        g[n : 2 * n] = t * minv
-        return g
-
     def process_noise(self, minv: np.ndarray, input_covariance: np.ndarray) -> np.ndarray:
-        """Q_k = G_k Σ_u,k G_kᵀ + the random walk's block (module docstring).
+        """Q_k = G_k Σ_u,k G_kᵀ + the random walk's block, G_k = [T²/2; T] M̂⁻¹ (and zeros).
 
         Parameters
         ----------
         minv : numpy.ndarray
-            (n, n) M̂⁻¹.
+            (n, n) or (N, n, n) M̂⁻¹.
         input_covariance : numpy.ndarray
-            (n, n) Σ_u,k (N·m)².
+            Σ_u,k (N·m)², shaped as ``minv``.
 
         Returns
         -------
         numpy.ndarray
-            (b n, b n).
+            (b n, b n) or (N, b n, b n).
         """
-        n, t, q = minv.shape[0], self.ts, self.intensity
-        g = self.input_matrix(minv)
-        noise = g @ input_covariance @ g.T
+        n, t, q = minv.shape[-1], self.ts, self.intensity
+        size = self.blocks * n
+        w = minv @ input_covariance @ np.swapaxes(minv, -1, -2)
+        noise = np.zeros((*minv.shape[:-2], size, size))
+        c = (t * t / 2, t)
+        for i in range(2):
+            for j in range(2):
+                noise[..., i * n : (i + 1) * n, j * n : (j + 1) * n] = c[i] * c[j] * w
         eye = np.eye(n)
         if self.blocks == 3:
-            noise[2 * n :, 2 * n :] += q * t * eye
+            noise[..., 2 * n :, 2 * n :] += q * t * eye
         else:
-            noise[2 * n : 3 * n, 2 * n : 3 * n] += q * t**3 / 3 * eye
-            noise[2 * n : 3 * n, 3 * n :] += q * t * t / 2 * eye
-            noise[3 * n :, 2 * n : 3 * n] += q * t * t / 2 * eye
-            noise[3 * n :, 3 * n :] += q * t * eye
+            noise[..., 2 * n : 3 * n, 2 * n : 3 * n] += q * t**3 / 3 * eye
+            noise[..., 2 * n : 3 * n, 3 * n :] += q * t * t / 2 * eye
+            noise[..., 3 * n :, 2 * n : 3 * n] += q * t * t / 2 * eye
+            noise[..., 3 * n :, 3 * n :] += q * t * eye
         return noise
 
     def initial_covariance(self, n: int, measurement_variance: np.ndarray) -> np.ndarray:
@@ -237,12 +226,14 @@ class KalmanGains:
 
 
 def _update(prior: np.ndarray, r: np.ndarray, n: int):
-    """S, K and the Joseph-form posterior of a prior covariance (measurement H = [I 0 …])."""
+    """S, K and the Joseph-form posterior of a prior covariance (measurement H = [I 0 …]).
+
+    With A = I − K H: A P⁻ = P⁻ − K P⁻[:n], (A P⁻) Aᵀ = X − X[:, :n] Kᵀ, plus K R Kᵀ.
+    """
     s = prior[:n, :n] + np.diag(r)
-    gain = np.linalg.solve(s, prior[:n, :]).T
-    a = np.eye(prior.shape[0])
-    a[:, :n] -= gain
-    posterior = a @ prior @ a.T + (gain * r) @ gain.T
+    gain = prior[:, :n] @ np.linalg.inv(s)
+    x = prior - gain @ prior[:n]
+    posterior = x - x[:, :n] @ gain.T + (gain * r) @ gain.T
     return s, gain, 0.5 * (posterior + posterior.T)
 
 
@@ -326,16 +317,31 @@ def kalman_gains(
         if nominal is None:
             nominal = (minv.mean(axis=0), input_covariance.mean(axis=0))
         steady = steady_state(design, *nominal, r)
-    for k in range(1, count):
-        if steady is not None:
-            s, gain, p = steady
-        else:
-            f = design.transition(minv[k - 1])
-            prior = f @ p @ f.T + design.process_noise(minv[k - 1], input_covariance[k - 1])
-            s, gain, p = _update(prior, r, n)
-        gains[k], diagonal[k], innovation[k] = gain, np.diag(p), s
+    if steady is not None:
+        s, gain, p = steady
+        gains[1:], diagonal[1:], innovation[1:] = gain, np.diag(p), s
         if kept is not None:
-            kept[k] = p
+            kept[1:] = p
+        return KalmanGains(gains, diagonal, kept, innovation, design)
+    compiled = kalman_kernel.available()
+    p = np.array(p, dtype=float)
+    for chunk in sample_chunks(count - 1):  # the transitions and noises of k − 1 = chunk
+        transitions = design.transition(minv[chunk])
+        noises = design.process_noise(minv[chunk], input_covariance[chunk])
+        if compiled:
+            rows = slice(chunk.start, chunk.stop + 1)
+            kalman_kernel.covariance_pass(
+                transitions, noises, r, p, gains[rows], diagonal[rows], innovation[rows],
+                None if kept is None else kept[rows],
+            )  # fmt: skip
+            continue
+        for f, q, k in zip(
+            transitions, noises, range(chunk.start + 1, chunk.stop + 1), strict=True
+        ):
+            s, gain, p = _update(f @ p @ f.T + q, r, n)
+            gains[k], diagonal[k], innovation[k] = gain, p.diagonal(), s
+            if kept is not None:
+                kept[k] = p
     return KalmanGains(gains, diagonal, kept, innovation, design)
 
 
@@ -401,6 +407,11 @@ def kalman_states(
         x[:n] = y[0]
     else:
         x[:] = initial
+    if kalman_kernel.available():
+        kalman_kernel.state_pass(
+            minv, acceleration, y, gains.gains, out, innovations, blocks=design.blocks, ts=t
+        )
+        return KalmanStates(out, innovations)
     for k in range(1, count):
         m = minv[k - 1]
         drive = acceleration[k - 1] + m @ x[2 * n : 3 * n]

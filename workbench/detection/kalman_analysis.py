@@ -129,7 +129,11 @@ def input_covariance(
     for chunk in sample_chunks(count):
         phi = model.regressor(*(state[chunk] for state in states))
         phi[:, :, coulomb] = 0.0
-        out[chunk] = np.einsum("kib,bc,kjc->kij", phi, covariance, phi, optimize=True)
+        diagonal = np.diag(covariance)
+        if np.array_equal(covariance, np.diag(diagonal)):  # U-configurations
+            out[chunk] = (phi * diagonal) @ np.swapaxes(phi, 1, 2)
+        else:
+            out[chunk] = phi @ covariance @ np.swapaxes(phi, 1, 2)
     return out
 
 

@@ -172,8 +172,10 @@ class KalmanResidual(Detector):
         """The steady-state step response at the mean M̂⁻¹ and Σ_u of the last record run.
 
         The tables read it right after the runs it describes (the collision record's, in the
-        collision and comparison tables); None before any run.
+        collision and comparison tables); computed on first use; None before any run.
         """
+        if "lag" not in self._lags and "nominal" in self._lags:
+            self._lags["lag"] = KalmanLag.of(self.design, *self._lags["nominal"])
         return self._lags.get("lag")
 
     def run_label(self, trajectory: str, uncertainty: str) -> str:
@@ -227,7 +229,8 @@ class KalmanResidual(Detector):
             model, record, signals, uncertainty, self.design, with_truth=with_truth,
             nominal=nominal,
         )  # fmt: skip
-        self._lags["lag"] = KalmanLag.of(self.design, *nominal, signals.measurement_variance)
+        self._lags.clear()
+        self._lags["nominal"] = (*nominal, signals.measurement_variance)
         env = kalman_envelopes(
             model, analysis, signals, uncertainty, self.scheme, v_max=v_max, a_max=a_max,
             kappa=settings.kappa, k=settings.k,

@@ -18,7 +18,11 @@ import scipy.linalg
 import scipy.stats
 
 from filters import filter_by_name
-from filters.errors import ModelKindError
+from filters.errors import ConfigError, ModelKindError
+from workbench.deploy.codegen import detector_spec
+from workbench.deploy.config import DetectorConfig
+from workbench.deploy.online import OnlineDetector
+from workbench.detection import kalman_kernel
 from workbench.detection.kalman import (
     KalmanDesign,
     KalmanDesignError,
@@ -296,3 +300,74 @@ def test_elastic_models_are_refused():
     detector = KalmanResidual(KalmanDesign(1.0), filter_by_name("D1"), "D1")
     with pytest.raises(ModelKindError, match="tx40-elastic"):
         detector.check_model(model)
+
+
+@pytest.mark.parametrize("design", DESIGNS[:2], ids=lambda d: d.label)
+def test_compiled_passes_equal_the_numpy_passes(design, monkeypatch):
+    """The C kernels' covariance and state passes equal the numpy loops to 1e-10 (relative; the
+    same equations with sums in another order, through 5000 steps of a recursion whose
+    covariance spans eight decades: the measured gap is below 1e-11 of each array's largest
+    value)."""
+    rng = np.random.default_rng(8)
+    count, n = 5000, 3  # past one sample chunk, so that chunks join
+    minv = np.array([np.linalg.inv(_spd(rng, n, 0.5)) for _ in range(count)])
+    sigma_u = np.array([_spd(rng, n, 0.01) for _ in range(count)])
+    acceleration = rng.normal(size=(count, n, 2))
+    y = np.cumsum(rng.normal(scale=1e-3, size=(count, n)), axis=0)
+    r = np.full(n, 1e-8)
+
+    def passes():
+        gains = kalman_gains(design, minv, sigma_u, r, keep_covariance=True)
+        return gains, kalman_states(gains, minv, acceleration, y)
+
+    compiled = passes()
+    monkeypatch.setattr(kalman_kernel, "available", lambda: False)
+    reference = passes()
+    pairs = [
+        (compiled[0].gains, reference[0].gains),
+        (compiled[0].state_covariance, reference[0].state_covariance),
+        (compiled[1].states, reference[1].states),
+    ]
+    for actual, desired in pairs:  # relative to each array's scale
+        np.testing.assert_allclose(actual, desired, rtol=0, atol=1e-10 * np.abs(desired).max())
+
+
+def test_deployed_detector_equals_the_offline_detector(tx40_model):
+    """``[detector] kind = "kalman"``: the online detector's τ̂ and threshold on the T1 record,
+    in chunks of 250, equal the offline detector's with the same χ*, bounds and κ, to 1e-9."""
+    config = DetectorConfig.from_mapping(
+        {"detector": {"kind": "kalman", "intensity": 100.0, "kappa": KAPPA, "duration": 2.0}},
+        source="<test>",
+    )
+    online = OnlineDetector.from_config(config)
+    record = _t1_record(tx40_model, exact_encoders=False)
+    parts = online.parts
+    chunks = [
+        online.run(record.q_meas[c : c + 250], record.tau_m[c : c + 250])
+        for c in range(0, record.timepts.size, 250)
+    ]
+    detector = KalmanResidual(parts.kalman, parts.scheme, "D1")
+    offline = detector.run(
+        parts.model, record, parts.uncertainty, _settings(), bounds=parts.bounds, with_truth=False
+    )
+    assert online.label == detector.label == "kalman-rw-Q100"
+    np.testing.assert_allclose(
+        np.concatenate([c.residual for c in chunks]), offline.analysis.residual, atol=1e-9
+    )
+    np.testing.assert_allclose(
+        np.concatenate([c.threshold for c in chunks]), offline.envelopes.threshold(), atol=1e-9
+    )
+
+
+def test_deployed_kalman_refusals():
+    """An elastic Kalman detector is refused naming the key; so is its C library or FMU."""
+    with pytest.raises(ConfigError, match=r"detector\.kind = 'kalman'"):
+        DetectorConfig.from_mapping(
+            {"detector": {"kind": "kalman", "robot": "tx40-elastic", "model": "elastic"}},
+            source="<test>",
+        )
+    online = OnlineDetector.from_config(
+        DetectorConfig.from_mapping({"detector": {"kind": "kalman"}}, source="<test>")
+    )
+    with pytest.raises(ConfigError, match="workbench detect"):
+        detector_spec(online)

@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from filters.discrete import steady_state
+from filters.errors import ConfigError
 from fmus.detector_fmu import build_detector_fmu as fmu_builder
 from fmus.detector_source import (
     CMAKE,
@@ -122,6 +123,12 @@ def detector_spec(detector: OnlineDetector) -> DetectorSpec:
     DetectorSpec
     """
     parts, stream = detector.parts, detector.stream
+    if parts.kalman is not None:
+        raise ConfigError(
+            f"{parts.config.source}: detector.kind = 'kalman': the generated C library and the "
+            "detector FMU hold the direct residual and the observer only; run the Kalman "
+            "detector with workbench detect"
+        )
     model, scheme = parts.model, parts.scheme
     unit = steady_state(scheme, np.ones(1))[:, 0]
     if parts.observer is None:

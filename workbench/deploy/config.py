@@ -18,6 +18,7 @@ import numpy as np
 
 from filters.errors import ConfigError
 from workbench.detection.bounds import check_fixed_bounds
+from workbench.detection.kalman import KalmanModel
 from workbench.detection.observer import ObserverForm
 from workbench.keys import (
     commented_table,
@@ -31,7 +32,7 @@ from workbench.keys import (
 from workbench.simulation.sensors import DEFAULT_RESOLUTION
 from workbench.simulation.trajectories import PAPER_TRAJECTORIES
 
-DetectorKind = Literal["direct", "observer"]
+DetectorKind = Literal["direct", "observer", "kalman"]
 BoundsChoice = Literal["trajectory", "limits", "axes"]
 
 
@@ -59,11 +60,19 @@ class DetectorConfig:
     differentiation: str = setting("D1", 'D1 (11), D2 (12), "backward", or a filters_file filter')
     filters_file: str = setting("", "a TOML file with [filters.NAME] num = [...], den = [...]")
     kind: DetectorKind = setting(
-        "direct", "direct residual (16) or momentum observer", choices=get_args(DetectorKind)
+        "direct",
+        "direct residual (16), momentum observer or Kalman filter of tau_ext",
+        choices=get_args(DetectorKind),
     )
     gain: float = setting(30.0, "K_O (1/s) of the observer", positive=True)
     observer_form: ObserverForm = setting(
         "exact", "the observer's discrete form", choices=get_args(ObserverForm)
+    )
+    intensity: float = setting(
+        100.0, "q_tau of the Kalman filter's random walk ((N.m)^2/s)", positive=True
+    )
+    kalman_model: KalmanModel = setting(
+        "random-walk", "how the Kalman filter's tau_ext evolves", choices=get_args(KalmanModel)
     )
     k: float = setting(3.0, "coverage factor of the envelopes (99.7 %)", positive=True)
     kappa: float = setting(DEFAULT_RESOLUTION, "encoder resolution (rad)", positive=True)
@@ -134,6 +143,11 @@ class DetectorConfig:
             Naming the file, the key and the value.
         """
         check_fixed_bounds(self.source, "detector", "bounds", self.bounds, self.v_max, self.a_max)
+        if self.kind == "kalman" and self.model == "elastic":
+            raise ConfigError(
+                f"{self.source}: detector.kind = 'kalman' with detector.model = 'elastic': the "
+                "Kalman detector runs on rigid models only; use kind = 'direct' or 'observer'"
+            )
 
     def axis_values(self, key: str, n: int) -> np.ndarray:
         """A per-axis list, checked against the robot's axis count.

@@ -1,8 +1,9 @@
 """The online detector: a streaming object a controller steps once per sample.
 
 :class:`OnlineDetector` wraps the causal residual streams of :mod:`workbench.detection.online`
-(direct residual, rigid or elastic fl2) and :mod:`workbench.detection.online_observer` (the
-momentum observer) and adds the alarm: axis j is in alarm once |r_j| has been beyond its
+(direct residual, rigid or elastic fl2), :mod:`workbench.detection.online_observer` (the
+momentum observer) and :mod:`workbench.detection.online_kalman` (the Kalman detector, rigid,
+time-varying gain) and adds the alarm: axis j is in alarm once |r_j| has been beyond its
 threshold for ``persistence`` consecutive samples. :func:`detector_parts` resolves a
 :class:`~workbench.deploy.config.DetectorConfig` into the model, χ* and Σ_χ*, the filter, the
 observer and the bounds — the same objects the offline study builds from the same names.
@@ -20,8 +21,10 @@ from filters.errors import DimensionError
 from identification import DynamicModel, load_robot
 from workbench.deploy.config import DetectorConfig
 from workbench.detection.bounds import MotionBounds, trajectory_bounds
+from workbench.detection.kalman import KalmanDesign
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.online import DirectStream
+from workbench.detection.online_kalman import KalmanStream
 from workbench.detection.online_observer import ObserverStream
 from workbench.detection.uncertainty import U1, U2, ParameterUncertainty
 from workbench.simulation.runs import robot_trajectory
@@ -47,6 +50,8 @@ class DetectorParts:
         The causal v_max, a_max.
     observer : MomentumObserver or None
         The observer (``kind = "observer"``).
+    kalman : KalmanDesign or None
+        The Kalman filter's design (``kind = "kalman"``; time-varying gain).
     """
 
     config: DetectorConfig
@@ -55,10 +60,14 @@ class DetectorParts:
     scheme: DiscreteFilter
     bounds: MotionBounds
     observer: MomentumObserver | None
+    kalman: KalmanDesign | None = None
 
     @property
     def label(self) -> str:
-        """``direct-D1``, ``direct-fl2-D1`` or ``observer-K30``, as in the study's tables."""
+        """``direct-D1``, ``direct-fl2-D1``, ``observer-K30`` or ``kalman-rw-Q100``, as in the
+        study's tables."""
+        if self.kalman is not None:
+            return self.kalman.label
         if self.observer is not None:
             return self.observer.label
         fl2 = "fl2-" if self.model.elastic else ""
@@ -121,8 +130,11 @@ def detector_parts(config: DetectorConfig) -> DetectorParts:
     observer = None
     if config.kind == "observer":
         observer = MomentumObserver(config.gain, ts=config.ts, form=config.observer_form)
+    kalman = None
+    if config.kind == "kalman":
+        kalman = KalmanDesign(config.intensity, ts=config.ts, model=config.kalman_model)
     bounds = causal_bounds(config, model)
-    return DetectorParts(config, model, uncertainty, scheme, bounds, observer)
+    return DetectorParts(config, model, uncertainty, scheme, bounds, observer, kalman)
 
 
 @dataclass(frozen=True)
@@ -168,7 +180,11 @@ class OnlineDetector:
         self.k = float(config.k if k is None else k)
         self.persistence = int(config.persistence if persistence is None else persistence)
         common = {"bounds": parts.bounds, "kappa": config.kappa, "k": self.k}
-        if parts.observer is None:
+        if parts.kalman is not None:
+            self.stream = KalmanStream(
+                parts.model, parts.uncertainty, parts.scheme, parts.kalman, **common
+            )
+        elif parts.observer is None:
             self.stream = DirectStream(parts.model, parts.uncertainty, parts.scheme, **common)
             if fused:
                 from workbench.deploy.codegen import fused_direct_terms

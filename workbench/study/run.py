@@ -38,6 +38,7 @@ from workbench.study.configuration import (
 )
 from workbench.study.detector_fmu import with_detector_fmu
 from workbench.study.findings import qualitative_findings
+from workbench.study.kalman_verdicts import comparison_lines, consistency_lines
 from workbench.study.result import StudyResult
 from workbench.study.sizing import check_study_size
 from workbench.study.verdicts import favourable_verdicts, static_verdicts
@@ -274,6 +275,8 @@ class _Study:
                 *compared.verdicts,
                 *favourable_verdicts(summary),
                 *static_verdicts(collision_table),
+                *comparison_lines(compared.table),
+                *consistency_lines(coverage),
             )
         self.step("findings")
         return StudyResult(

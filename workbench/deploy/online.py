@@ -64,8 +64,7 @@ class DetectorParts:
 
     @property
     def label(self) -> str:
-        """``direct-D1``, ``direct-fl2-D1``, ``observer-K30`` or ``kalman-rw-Q100``, as in the
-        study's tables."""
+        """``direct-D1``, ``direct-fl2-D1``, ``observer-K30``, ``kalman-rw-Q100`` (the study's)."""
         if self.kalman is not None:
             return self.kalman.label
         if self.observer is not None:

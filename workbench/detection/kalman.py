@@ -221,7 +221,18 @@ class KalmanGains:
     design: KalmanDesign
 
     def torque_sigma(self, n: int) -> np.ndarray:
-        """(N, n) sqrt(P_ττ): the filter's own standard deviation of the τ_ext estimate."""
+        """sqrt(P_ττ): the filter's own standard deviation of the τ_ext estimate.
+
+        Parameters
+        ----------
+        n : int
+            Number of axes.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n) N·m.
+        """
         return np.sqrt(self.covariance_diagonal[:, 2 * n : 3 * n])
 
 
@@ -361,7 +372,18 @@ class KalmanStates:
     innovations: np.ndarray
 
     def torque(self, n: int) -> np.ndarray:
-        """(N, n, D) the τ_ext estimates."""
+        """The τ_ext estimates.
+
+        Parameters
+        ----------
+        n : int
+            Number of axes.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n, D) N·m.
+        """
         return self.states[:, 2 * n : 3 * n]
 
 

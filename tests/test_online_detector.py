@@ -128,8 +128,8 @@ def test_alarm_persistence_counts_consecutive_samples(records):
 
 def test_detector_table_refusals():
     """Bad [detector] values are refused naming the file, the key and the value."""
-    with pytest.raises(ConfigError, match=r"test.toml: detector.kind = 'kalman'"):
-        _config('kind = "kalman"\n')
+    with pytest.raises(ConfigError, match=r"test.toml: detector.kind = 'luenberger'"):
+        _config('kind = "luenberger"\n')
     with pytest.raises(ConfigError, match=r"detector.bounds = 'axes' needs detector.v_max"):
         _config('bounds = "axes"\na_max = [1.0]\n')
     with pytest.raises(ConfigError, match=r"detector.persistence = 0 must be ≥ 1"):

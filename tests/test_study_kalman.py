@@ -61,15 +61,17 @@ def test_kalman_coverage_columns(study):
 
 def test_kalman_findings_state_the_table(study):
     """The finding at the study's settings counts the axes where the Kalman detector's minimum
-    detectable amplitude is below the best clean direct residual's, as the table has it."""
+    detectable amplitude is below the best direct residual's, both without false alarms on the
+    collision-free run, as the table has it."""
     table = study.comparison[study.comparison["sweep"] == "none"]
     clean = table[table["false_alarms_free"] == 0]
     direct = clean[clean["detector"].str.startswith("direct-")].groupby("axis")["min_detectable"]
-    mine = table[table["detector"] == LABEL].set_index("axis")["min_detectable"]
+    mine = clean[clean["detector"] == LABEL].set_index("axis")["min_detectable"]
     best = direct.min()
-    below = int(np.count_nonzero(mine[best.index] < best))
+    shared = mine.index.intersection(best.index)
+    below = int(np.count_nonzero(mine[shared] < best[shared]))
     line = next(f for f in study.findings if f.startswith(f"{LABEL}: at the study's settings"))
-    assert f"below the best direct residual on {below} of {len(best)} axes" in line
+    assert f"below the best direct residual on {below} of {len(shared)} axes" in line
     assert any(f.startswith(f"{LABEL}: τ_ext outside ±kσ_τ̂") for f in study.findings)
 
 

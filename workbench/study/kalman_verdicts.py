@@ -2,8 +2,8 @@
 
 Per Kalman detector (``kalman-…``) and per setting of the comparison (the study's own, then each
 swept κ and speed): on how many axes its minimum detectable amplitude is below the best direct
-residual's and the best observer's (each family's best on the axis among the detectors without a
-false alarm on the collision-free run), the median ratio, its median detection delay against
+residual's and the best observer's, the median ratio (on the axes where it and that family's
+best are without a false alarm on the collision-free run, as the other verdicts rank), its median detection delay against
 theirs and its false alarms; then its consistency measured on the coverage's Monte Carlo runs.
 """
 
@@ -26,7 +26,7 @@ def _family_best(rows: pd.DataFrame, prefix: str) -> pd.Series:
 def _versus(mine: pd.Series, best: pd.Series, name: str) -> str:
     shared = mine.index.intersection(best.index)
     if not len(shared):
-        return f"no {name} without false alarms to compare with"
+        return f"no axis where it and a {name} are both free of false alarms"
     ratio = (mine[shared] / best[shared]).to_numpy(dtype=float)
     below = int(np.count_nonzero(ratio < 1.0))
     return (
@@ -66,7 +66,8 @@ def comparison_lines(table: pd.DataFrame) -> tuple[str, ...]:
         for label, mine in rows[rows["detector"].str.startswith("kalman-")].groupby(
             "detector", sort=False
         ):
-            amplitudes = mine.set_index("axis")["min_detectable"]
+            clean = mine[mine["false_alarms_free"] == 0]
+            amplitudes = clean.set_index("axis")["min_detectable"]
             others = rows[~rows["detector"].str.startswith("kalman-")]
             lines.append(
                 f"{label}: {_setting(rows)}, minimum detectable amplitude "

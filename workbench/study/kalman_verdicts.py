@@ -3,8 +3,9 @@
 Per Kalman detector (``kalman-…``) and per setting of the comparison (the study's own, then each
 swept κ and speed): on how many axes its minimum detectable amplitude is below the best direct
 residual's and the best observer's, the median ratio (on the axes where it and that family's
-best are without a false alarm on the collision-free run, as the other verdicts rank), its median detection delay against
-theirs and its false alarms; then its consistency measured on the coverage's Monte Carlo runs.
+best are without a false alarm on the collision-free run, as the other verdicts rank), its
+median detection delay against theirs and its false alarms; then its consistency measured on
+the coverage's Monte Carlo runs.
 """
 
 from __future__ import annotations

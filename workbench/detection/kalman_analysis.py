@@ -418,11 +418,13 @@ def kalman_envelopes(
     a_max: np.ndarray,
     kappa: float,
     k: float,
+    memory: int = 0,
 ) -> Envelopes:
     """The Kalman detector's threshold parts (module docstring) as :class:`Envelopes`.
 
     ``parametric`` is k σ_p, ``differentiation`` the filter's band k σ_τ̂ plus the velocity
-    estimate's term, ``coulomb`` k σ_Fs + 2|F_s*| in the reversal zone.
+    estimate's term, ``coulomb`` k σ_Fs + 2|F_s*| in the reversal zone widened by ``memory``
+    samples (the filter's own memory of the zone's Coulomb error).
 
     Parameters
     ----------
@@ -442,6 +444,9 @@ def kalman_envelopes(
         Encoder resolution κ (rad).
     k : float
         Coverage factor.
+    memory : int
+        Samples the filter remembers the zone's error beyond the velocity filter's memory
+        (:func:`workbench.detection.kalman_detector.coulomb_memory`).
 
     Returns
     -------
@@ -454,12 +459,13 @@ def kalman_envelopes(
         model, analysis.states, uncertainty.estimate, bounds.total_d, np.zeros(model.n)
     )
     level, std = coulomb_constants(model, uncertainty)
+    zone = reversal_zone(analysis.states.qd, bounds.total_d, filter_memory(scheme) + memory)
     return Envelopes(
         timepts=analysis.timepts,
         k=k,
         sigma_p=signals.sigma_p,
         parametric=k * signals.sigma_p,
         differentiation=k * analysis.sigma + velocity,
-        coulomb=k * std + 2.0 * level * signals.zone,
+        coulomb=k * std + 2.0 * level * zone,
         derivative_bounds=bounds,
     )

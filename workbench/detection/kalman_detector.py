@@ -93,6 +93,23 @@ class KalmanLag:
             error = closed @ error
         return cls(response, design.ts)
 
+    def settling_samples(self, tolerance: float = 0.01) -> int:
+        """Samples after which every axis's response stays within ``tolerance`` of 1.
+
+        Parameters
+        ----------
+        tolerance : float
+            Share of the step still missing (or overshooting).
+
+        Returns
+        -------
+        int
+            The settling time in samples (the response's length when it never settles).
+        """
+        outside = np.any(np.abs(1.0 - self.response) > tolerance, axis=1)
+        last = np.nonzero(outside)[0]
+        return int(last[-1] + 1) if last.size else 0
+
     def step_fraction(self, duration) -> np.ndarray:
         """The largest part of a step τ̂ surely reaches within ``duration``: the slowest axis's.
 
@@ -129,6 +146,32 @@ class KalmanLag:
         reached = np.maximum.accumulate(self.response, axis=0).min(axis=1) >= ratio
         delay = float(np.argmax(reached)) * self.ts if reached.any() else np.inf
         return np.array([delay])
+
+
+def coulomb_memory(design: KalmanDesign, minv: np.ndarray, measurement_variance) -> int:
+    """How long τ̂ remembers a Coulomb error of the reversal zone: the slowest filter's settling.
+
+    The steady-state filter at M̂⁻¹ of the first sample with no input noise (Σ_u = 0: the least
+    process noise, the lowest bandwidth, the longest memory) settles within 1 % in this many
+    samples; the threshold's Coulomb part keeps 2|F̂_s| that long after the zone. Causal: the
+    online form takes the same first sample.
+
+    Parameters
+    ----------
+    design : KalmanDesign
+        Model and intensity.
+    minv : numpy.ndarray
+        (n, n) M̂⁻¹ of the first sample.
+    measurement_variance : numpy.ndarray
+        (n,) κ²/12.
+
+    Returns
+    -------
+    int
+        Samples.
+    """
+    none = np.zeros_like(minv)
+    return KalmanLag.of(design, minv, none, measurement_variance).settling_samples()
 
 
 @dataclass(frozen=True)
@@ -231,9 +274,10 @@ class KalmanResidual(Detector):
         )  # fmt: skip
         self._lags.clear()
         self._lags["nominal"] = (*nominal, signals.measurement_variance)
+        memory = coulomb_memory(self.design, signals.minv[0], signals.measurement_variance)
         env = kalman_envelopes(
             model, analysis, signals, uncertainty, self.scheme, v_max=v_max, a_max=a_max,
-            kappa=settings.kappa, k=settings.k,
+            kappa=settings.kappa, k=settings.k, memory=memory,
         )  # fmt: skip
         return DetectorOutput(analysis, env)
 

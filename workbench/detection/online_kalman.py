@@ -24,7 +24,7 @@ from workbench.detection.envelopes import (
 )
 from workbench.detection.kalman import KalmanDesign, kalman_gains, kalman_states
 from workbench.detection.kalman_analysis import KalmanSignals, signals_on
-from workbench.detection.kalman_detector import KalmanResidual
+from workbench.detection.kalman_detector import KalmanResidual, coulomb_memory
 from workbench.detection.online import DerivativeStream, ReversalZone, StreamOutput
 from workbench.detection.residuals import EstimatedStates
 
@@ -82,13 +82,15 @@ class KalmanStream:
         ).total_d
         self.coulomb_level, self.coulomb_std = coulomb_constants(model, uncertainty)
         self.filter = DerivativeStream(scheme, accelerations=False)
-        self.zone = ReversalZone(self.velocity_bound, filter_memory(scheme))
+        self.memory = filter_memory(scheme)
+        self.zone = ReversalZone(self.velocity_bound, self.memory)
         self.reset()
 
     def reset(self) -> None:
         """Back to the state before the first sample."""
         self.filter.reset()
         self.zone.reset()
+        self._threshold_zone: ReversalZone | None = None  # its width known at the first sample
         self._previous: KalmanSignals | None = None
         self._state: np.ndarray | None = None
         self._covariance: np.ndarray | None = None
@@ -113,6 +115,10 @@ class KalmanStream:
             model, q, qd, np.asarray(tau_m, dtype=float), self.uncertainty, self.zone.run(qd),
             kappa=self.kappa,
         )  # fmt: skip
+        if self._threshold_zone is None:
+            extra = coulomb_memory(self.design, current.minv[0], current.measurement_variance)
+            self._threshold_zone = ReversalZone(self.velocity_bound, self.memory + extra)
+        threshold_zone = self._threshold_zone.run(qd)
         joined = _joined(self._previous, current)
         gains = kalman_gains(
             self.design, joined.minv, joined.input_covariance, joined.measurement_variance,
@@ -131,7 +137,7 @@ class KalmanStream:
             self.uncertainty.estimate, self.velocity_bound, np.zeros(n),
         )  # fmt: skip
         band = self.k * sigma + velocity
-        coulomb = self.k * self.coulomb_std + 2.0 * self.coulomb_level * current.zone
+        coulomb = self.k * self.coulomb_std + 2.0 * self.coulomb_level * threshold_zone
         parametric = self.k * current.sigma_p
         return StreamOutput(
             residual=states[skip:, 2 * n : 3 * n],

@@ -40,6 +40,9 @@ if TYPE_CHECKING:
 STEP_RESPONSE_SAMPLES = 4000
 """Samples of the steady-state step response kept by :class:`KalmanLag` (4 s at 1 kHz)."""
 
+STEP_BLOCK = 64
+"""Samples of the step response computed one by one; the rest by powers of the closed loop."""
+
 
 @dataclass(frozen=True, eq=False)
 class KalmanLag:
@@ -84,13 +87,19 @@ class KalmanLag:
         a = np.eye(f.shape[0])
         a[:, :n] -= gain
         closed = a @ f
-        error = np.zeros((f.shape[0], n))
-        response = np.empty((STEP_RESPONSE_SAMPLES, n))
-        # τ_ext jumps by 1 at sample 0, unseen by the estimate: e = x − x̂ starts at [0, 0, 1].
-        error[2 * n : 3 * n] = np.eye(n)
-        for k in range(STEP_RESPONSE_SAMPLES):
-            response[k] = 1.0 - np.diag(error[2 * n : 3 * n])
-            error = closed @ error
+        # τ_ext jumps by 1 at sample 0, unseen by the estimate: e = x − x̂ starts at [0, 0, 1];
+        # e_k = A^k e_0, a block of BLOCK powers at a time.
+        block = np.empty((STEP_BLOCK, f.shape[0], n))
+        block[0] = 0.0
+        block[0, 2 * n : 3 * n] = np.eye(n)
+        for k in range(1, STEP_BLOCK):
+            block[k] = closed @ block[k - 1]
+        jump = np.linalg.matrix_power(closed, STEP_BLOCK)
+        parts = []
+        for _ in range(-(-STEP_RESPONSE_SAMPLES // STEP_BLOCK)):
+            parts.append(1.0 - np.diagonal(block[:, 2 * n : 3 * n], axis1=1, axis2=2))
+            block = jump @ block
+        response = np.concatenate(parts)[:STEP_RESPONSE_SAMPLES]
         return cls(response, design.ts)
 
     def settling_samples(self, tolerance: float = 0.01) -> int:

@@ -93,7 +93,11 @@ def _uncertainty_part(section: Section, save: _Saver, summary, series_list) -> N
         "larger one. Rows and figures labelled observer-K… are the generalized-momentum "
         "observer's errors δr^p = Φ_O δχ and δr^d against its own envelopes, on the same data; "
         "its eps_max is its discretization error, which also holds the plant's Coulomb friction "
-        "jumping within a step at velocity reversals, so it is not the ε of (20)–(21)."
+        "jumping within a step at velocity reversals, so it is not the ε of (20)–(21). Rows "
+        "and figures labelled kalman-… are the Kalman detector's estimate of τ_ext: its "
+        "parametric error against k σ_p and, as its differentiation part, the effect of the "
+        "velocity estimate in the model against the filter's band k σ_τ̂ plus that effect's "
+        "bound; its eps_max is the filter's own error with the true model."
     )
     section.table(
         summary, caption="Summary per configuration and axis (tables/summary.csv)", per="detector"

@@ -18,7 +18,7 @@ import scipy.linalg
 import scipy.stats
 
 from filters import filter_by_name
-from filters.errors import ConfigError, ModelKindError
+from filters.errors import ConfigError, DimensionError, ModelKindError
 from workbench.deploy.codegen import detector_spec
 from workbench.deploy.config import DetectorConfig
 from workbench.deploy.online import OnlineDetector
@@ -371,3 +371,20 @@ def test_deployed_kalman_refusals():
     )
     with pytest.raises(ConfigError, match="workbench detect"):
         detector_spec(online)
+
+
+def test_records_it_cannot_run_on_are_refused(tx40_model):
+    """A record without encoders, with τ_m of the wrong width, or at another sampling time than
+    the design's is refused before any work, naming the signal or both times."""
+    record = _t1_record(tx40_model, exact_encoders=False)
+    detector = KalmanResidual(KalmanDesign(1.0), filter_by_name("D1"), "D1")
+    uncertainty = _exact(tx40_model)
+    with pytest.raises(DimensionError, match="q_meas"):
+        detector.run(tx40_model, SimpleNamespace(**{**vars(record), "q_meas": None}),
+                     uncertainty, _settings())  # fmt: skip
+    with pytest.raises(DimensionError, match="tau_m has shape"):
+        detector.run(tx40_model, SimpleNamespace(**{**vars(record), "tau_m": record.tau_m[:, :5]}),
+                     uncertainty, _settings())  # fmt: skip
+    slow = KalmanResidual(KalmanDesign(1.0, ts=2e-3), filter_by_name("D1"), "D1")
+    with pytest.raises(ConfigError, match=r"0\.001 s but kalman-rw-Q1's ts is 0\.002 s"):
+        slow.run(tx40_model, record, uncertainty, _settings())

@@ -12,6 +12,7 @@ would need the motor states and the stiffness in the filter; not built yet).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -19,7 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from filters import DiscreteFilter, derivative_bounds, quantization_variance
-from filters.errors import ModelKindError
+from filters.errors import ConfigError, DimensionError, ModelKindError
 from identification import DynamicModel
 from workbench.detection.bounds import MotionBounds, estimated_bounds
 from workbench.detection.detector import Detector, DetectorOutput
@@ -269,6 +270,7 @@ class KalmanResidual(Detector):
         with_truth: bool = True,
     ) -> DetectorOutput:
         self.check_model(model)
+        check_kalman_inputs(model, record, self.design, self.scheme, with_truth=with_truth)
         bounds = bounds or self.bounds(model, record, settings)
         v_max, a_max = bounds.joint
         envelope = kalman_envelope_bounds(self.scheme, v_max, a_max, settings)
@@ -304,6 +306,55 @@ class KalmanResidual(Detector):
         }
         rows = kalman_coverage_rows(model, record, run, self.design, self.scheme, settings)
         return [head | row for row in rows]
+
+
+def check_kalman_inputs(
+    model: DynamicModel,
+    record: Recording,
+    design: KalmanDesign,
+    scheme: DiscreteFilter,
+    *,
+    with_truth: bool,
+) -> None:
+    """Refuse a record the Kalman detector cannot run on, before any work.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid model.
+    record : Recording
+        The signals to check.
+    design : KalmanDesign
+        Its sampling time must be the record's and the velocity filter's.
+    scheme : filters.DiscreteFilter
+        The velocity filter.
+    with_truth : bool
+        Also require the plant's ``q``, ``qd``, ``tau_ext``.
+
+    Raises
+    ------
+    DimensionError
+        A signal the run needs is missing, or ``q_meas`` or ``tau_m`` is not (N, n).
+    ConfigError
+        The record, the velocity filter and the design do not share one sampling time.
+    """
+    needed = ["timepts", "q_meas", "tau_m"] + (["q", "qd", "tau_ext"] if with_truth else [])
+    missing = [name for name in needed if getattr(record, name, None) is None]
+    if missing:
+        raise DimensionError(
+            f"{design.label}: the record has no {', '.join(missing)} (needed: {', '.join(needed)})"
+        )
+    timepts = np.asarray(record.timepts, dtype=float)
+    for name in ("q_meas", "tau_m"):
+        shape = np.shape(getattr(record, name))
+        if shape != (timepts.size, model.n):
+            raise DimensionError(f"{name} has shape {shape}, expected ({timepts.size}, {model.n})")
+    step = float(timepts[1] - timepts[0]) if timepts.size > 1 else design.ts
+    for what, ts in (("the record's time step", step), (f"filter {scheme.name}'s ts", scheme.ts)):
+        if not math.isclose(ts, design.ts, rel_tol=1e-6):
+            raise ConfigError(
+                f"{what} is {ts:g} s but {design.label}'s ts is {design.ts:g} s: they must agree"
+            )
 
 
 def kalman_envelope_bounds(scheme: DiscreteFilter, v_max, a_max, settings: AnalysisSettings):

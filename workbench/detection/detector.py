@@ -1,11 +1,11 @@
 """The detector strategy: one object per way of turning a record into a residual and a threshold.
 
 Every detector of the workbench is a :class:`Detector`
-(:mod:`workbench.detection.detectors`): on a record and with χ* it gives its analysis (the
-residual and, in simulation, its error terms) and its
+(:mod:`workbench.detection.detectors`, :mod:`workbench.detection.kalman_detector`): on a record
+and with χ* it gives its analysis (the residual and, in simulation, its error terms) and its
 :class:`~workbench.detection.envelopes.Envelopes`; it has its ``label`` (``direct-D1``,
-``direct-fl1-D1``, ``observer-K30``), the coverage rows of its envelopes, and the lag it puts
-between a collision and its residual. A detector added later is one more class, never one more
+``direct-fl1-D1``, ``observer-K30``, ``kalman-rw-Q1``), the coverage rows of its envelopes, and
+the lag it puts between a collision and its residual. A detector added later is one more class, never one more
 dispatch in the study.
 """
 
@@ -19,6 +19,7 @@ import numpy as np
 from identification import DynamicModel
 from workbench.detection.bounds import MotionBounds
 from workbench.detection.envelopes import Envelopes
+from workbench.detection.kalman_analysis import KalmanAnalysis
 from workbench.detection.momentum import ObserverAnalysis
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.residuals import ResidualAnalysis
@@ -36,7 +37,7 @@ class DetectorOutput:
 
     Parameters
     ----------
-    analysis : ResidualAnalysis or ObserverAnalysis
+    analysis : ResidualAnalysis or ObserverAnalysis or KalmanAnalysis
         The residual and, with the truth, its error terms.
     envelopes : Envelopes
         The envelopes of those errors; their sum is the adaptive threshold.
@@ -44,7 +45,7 @@ class DetectorOutput:
         K*(δq − δθ) of the elastic formulations (zero for fl2), with the truth; else None.
     """
 
-    analysis: ResidualAnalysis | ObserverAnalysis
+    analysis: ResidualAnalysis | ObserverAnalysis | KalmanAnalysis
     envelopes: Envelopes
     position_error: np.ndarray | None = None
 

@@ -11,6 +11,7 @@ from identification import DynamicModel
 from workbench.detection.bounds import MotionBounds
 from workbench.detection.detector import Detector, DetectorOutput
 from workbench.detection.envelopes import Envelopes
+from workbench.detection.kalman_analysis import KalmanAnalysis
 from workbench.detection.momentum import ObserverAnalysis
 from workbench.detection.residuals import ResidualAnalysis
 from workbench.detection.settings import AnalysisSettings
@@ -43,7 +44,7 @@ class DetectorRun:
     output: DetectorOutput
 
     @property
-    def analysis(self) -> ResidualAnalysis | ObserverAnalysis:
+    def analysis(self) -> ResidualAnalysis | ObserverAnalysis | KalmanAnalysis:
         """The residual and its error terms."""
         return self.output.analysis
 

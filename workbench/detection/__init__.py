@@ -2,9 +2,10 @@
 
 The public face: a :class:`Detector` (:class:`RigidResidual`, :class:`ElasticResidual`,
 :class:`MomentumResidual`, :class:`KalmanResidual` of a :class:`KalmanDesign`) runs on a record
-with χ* (a :class:`ParameterUncertainty`) and :class:`AnalysisSettings` and gives a :class:`DetectorOutput` (its analysis and
-:class:`Envelopes`); :func:`run_detector` keeps it with its labels as a :class:`DetectorRun`;
-:func:`detect` gives the verdicts on scheduled :class:`Collision` s.
+with χ* (a :class:`ParameterUncertainty`) and :class:`AnalysisSettings` and gives a
+:class:`DetectorOutput` (its analysis and :class:`Envelopes`); :func:`run_detector` keeps it
+with its labels as a :class:`DetectorRun`; :func:`detect` gives the verdicts on scheduled
+:class:`Collision` s.
 """
 
 from workbench.detection.bounds import MotionBounds

@@ -5,8 +5,8 @@ Every detector of the workbench is a :class:`Detector`
 and with χ* it gives its analysis (the residual and, in simulation, its error terms) and its
 :class:`~workbench.detection.envelopes.Envelopes`; it has its ``label`` (``direct-D1``,
 ``direct-fl1-D1``, ``observer-K30``, ``kalman-rw-Q1``), the coverage rows of its envelopes, and
-the lag it puts between a collision and its residual. A detector added later is one more class, never one more
-dispatch in the study.
+the lag it puts between a collision and its residual. A detector added later is one more class,
+never one more dispatch in the study.
 """
 
 from __future__ import annotations

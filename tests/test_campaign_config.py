@@ -76,7 +76,9 @@ def test_bad_values_are_refused_with_the_key(table, message):
         campaign(table)
 
 
-@pytest.mark.parametrize("key", ["observer_gains", "observer_kappas", "detection_deadline"])
+@pytest.mark.parametrize(
+    "key", ["observer_gains", "observer_kappas", "detection_deadline", "kalman_intensities"]
+)
 def test_study_keys_campaigns_do_not_use_are_refused(key):
     with pytest.raises(ConfigError, match=rf"study\.{key} is not used by campaigns"):
         campaign({}, study=STUDY | {key: [30.0] if key != "detection_deadline" else 0.1})

@@ -158,11 +158,10 @@ def head_to_head(
         )  # fmt: skip
 
     main = compare(scenario.records, settings)
-    swept, sweep_verdicts = comparison_sweeps(
-        simulate, sweeps, compare, simulation, settings, scenario.collisions
-    )
     main_table = main.table.assign(kappa=simulation.kappa, speed=simulation.speed, sweep="none")
     timepts = scenario.records[1].timepts
+    # Before the sweeps: a detector whose lag comes from its last record (the Kalman detector's
+    # step response) then still describes this one.
     rows = tuple(
         collision_rows(
             run.detector,
@@ -174,6 +173,9 @@ def head_to_head(
         )
         for run in main.runs
         if run.detector.label != scenario.scenario_detector.label
+    )
+    swept, sweep_verdicts = comparison_sweeps(
+        simulate, sweeps, compare, simulation, settings, scenario.collisions
     )
     table = pd.concat([main_table, *swept], ignore_index=True)
     return HeadToHead(table, (*main.verdicts, *sweep_verdicts), rows)

@@ -31,6 +31,9 @@ from workbench.simulation.sensors import ExternalTorque
 from workbench.study.config import StudyConfig
 from workbench.study.run import run_study
 
+# one pytest-xdist worker runs this module: its module fixtures are costly to build twice
+pytestmark = pytest.mark.xdist_group("test_detector_fmu3")
+
 TOLERANCE = 1e-9
 LAYOUTS = {"scalars": [], "arrays": ["--array-variables"]}
 

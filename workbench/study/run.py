@@ -30,6 +30,7 @@ from workbench.study.collision import HeadToHead, Scenario, collision_rows, head
 from workbench.study.config import StudyConfig
 from workbench.study.configuration import (
     direct_detector,
+    kalman_detectors,
     observer_detectors,
     summary_rows,
     uncertainties_of,
@@ -37,6 +38,7 @@ from workbench.study.configuration import (
 )
 from workbench.study.detector_fmu import detector_fmu_agreement, with_detector_fmu
 from workbench.study.findings import qualitative_findings
+from workbench.study.kalman_verdicts import comparison_lines, consistency_lines
 from workbench.study.result import StudyResult
 from workbench.study.sizing import check_study_size
 from workbench.study.verdicts import favourable_verdicts, static_verdicts
@@ -194,6 +196,9 @@ class _Study:
         self.observers = observer_detectors(
             observers, self.scheme[1], name, elastic=self.model.elastic
         )
+        self.observers += kalman_detectors(
+            [config.kalman(q) for q in config.kalman_intensities], self.scheme[1], name
+        )
         self.records: dict[str, ClosedLoopResult] = {}
         self.cosimulation_seconds = 0.0
         self.done = 0
@@ -252,7 +257,7 @@ class _Study:
         summary = pd.DataFrame(rows)
         collision_run, collision_table = self.collision_study(runs)
         compared = None
-        if config.observer_gains:
+        if self.observers:
             compared = self.head_to_head(collision_run)
             collision_table = pd.concat(
                 [collision_table, *compared.collision_rows], ignore_index=True
@@ -271,6 +276,8 @@ class _Study:
                 *compared.verdicts,
                 *favourable_verdicts(summary),
                 *static_verdicts(collision_table),
+                *comparison_lines(compared.table),
+                *consistency_lines(coverage),
             )
         self.step("findings")
         return StudyResult(
@@ -295,8 +302,8 @@ class _Study:
         return self.settings.settle_samples
 
     def observer_runs(self) -> list[DetectorRun]:
-        """Every observer on every trajectory and uncertainty, each trajectory's motion bounds
-        shared by its runs."""
+        """Every observer and Kalman detector on every trajectory and uncertainty, each
+        trajectory's motion bounds shared by its runs."""
         runs, observers = [], self.observers
         for trajectory in self.config.trajectories if observers else ():
             record = self.records[trajectory]

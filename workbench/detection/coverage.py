@@ -260,10 +260,7 @@ def coverage_rows(
     )
     return [
         {
-            "trajectory": run.trajectory,
-            "uncertainty": run.uncertainty,
-            "differentiation": run.differentiation,
-            "formulation": run.formulation,
+            **run.head(),
             "axis": j + 1,
             **_rates_row(settings.monte_carlo_draws, settings.k, rates, outside_d, j),
         }

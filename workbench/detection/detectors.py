@@ -252,12 +252,7 @@ class MomentumResidual(Detector):
     def coverage(
         self, model: DynamicModel, record: Recording, run: DetectorRun, settings: AnalysisSettings
     ) -> list[dict]:
-        head = {
-            "trajectory": run.trajectory,
-            "uncertainty": run.uncertainty,
-            "differentiation": run.differentiation,
-            "formulation": run.formulation,
-        }
+        head = run.head()
         rows = observer_coverage_rows(
             model, record, run.parameters, self.observer, settings,
             computed=(run.analysis, run.envelopes), label=run.label,

@@ -297,13 +297,7 @@ class KalmanResidual(Detector):
     ) -> list[dict]:
         from workbench.detection.kalman_coverage import kalman_coverage_rows
 
-        head = {
-            "trajectory": run.trajectory,
-            "uncertainty": run.uncertainty,
-            "differentiation": run.differentiation,
-            "formulation": run.formulation,
-            "detector": self.label,
-        }
+        head = run.head() | {"detector": self.label}
         rows = kalman_coverage_rows(model, record, run, self.design, self.scheme, settings)
         return [head | row for row in rows]
 

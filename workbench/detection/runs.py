@@ -73,6 +73,21 @@ class DetectorRun:
         """The run's label (:meth:`Detector.run_label`), e.g. ``"T1_U1_D1_observer-K30"``."""
         return self.detector.run_label(self.trajectory, self.uncertainty)
 
+    def head(self) -> dict[str, str]:
+        """The columns that open every row of the run's tables.
+
+        Returns
+        -------
+        dict
+            ``trajectory``, ``uncertainty``, ``differentiation``, ``formulation``.
+        """
+        return {
+            "trajectory": self.trajectory,
+            "uncertainty": self.uncertainty,
+            "differentiation": self.differentiation,
+            "formulation": self.formulation,
+        }
+
     def signals(self) -> pd.DataFrame:
         """Residual, error terms and envelopes in one table (design.md column names).
 

@@ -98,11 +98,6 @@ STUDY_KEYS = [
     ("repeated Kalman intensity", "kalman_intensities = [1.0, 1.0]", "study.kalman_intensities"),
     ("unknown Kalman model", "kalman_model = 'wiener'", "study.kalman_model"),
     ("unknown Kalman gain", "kalman_gain = 'fixed'", "study.kalman_gain"),
-    (
-        "Kalman on elastic joints",
-        "robot = 'tx40-elastic'\nmodel = 'elastic'\nkalman_intensities = [1.0]",
-        "rigid models",
-    ),
     ("negative sweep speed", "observer_speeds = [-1.0]", "study.observer_speeds"),
     ("zero speed", "speed = 0.0", "study.speed"),
     ("zero deadline", "detection_deadline = 0.0", "study.detection_deadline"),

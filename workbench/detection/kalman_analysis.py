@@ -29,6 +29,7 @@ import pandas as pd
 
 from filters import DiscreteFilter, derivative_bounds, quantization_variance
 from identification import DynamicModel
+from workbench.detection.elastic_envelopes import side_coulomb_constants
 from workbench.detection.envelopes import (
     Envelopes,
     coulomb_constants,
@@ -66,6 +67,8 @@ class KalmanSignals:
         (N, n) the reversal zone.
     measurement_variance : numpy.ndarray
         (n,) κ²/12 (rad²).
+    theta : numpy.ndarray or None
+        (N, n) motor encoders θ* (rad) of an elastic model's link-side form, else None.
     """
 
     q: np.ndarray
@@ -76,45 +79,107 @@ class KalmanSignals:
     input_covariance: np.ndarray
     zone: np.ndarray
     measurement_variance: np.ndarray
+    theta: np.ndarray | None = None
 
 
-def free_acceleration(model, q, qd, tau_m, params, mass=None) -> np.ndarray:
+def free_acceleration(model, q, qd, tau_m, params, mass=None, theta=None) -> np.ndarray:
     """a = M_χ(q)⁻¹ (τ_m − h_χ(q, q̇)): the model's acceleration without external torque.
+
+    For an elastic model, the link equation (2): a = M_χ(q)⁻¹ (K_χ (θ − q) − C q̇ − G − τ_fa),
+    driven by the spring torque of the encoders, not by τ_m (the link-side form).
 
     Parameters
     ----------
     model : identification.DynamicModel
-        The rigid model.
+        The rigid or elastic model.
     q, qd, tau_m : numpy.ndarray
-        (N, n) positions (rad), velocities (rad/s), motor torques (N·m).
+        (N, n) positions (rad), velocities (rad/s), motor torques (N·m; unused if elastic).
     params : numpy.ndarray
         (n_b,) the parameters χ of h and M.
     mass : numpy.ndarray, optional
         (N, n, n) M_χ(q), when already evaluated.
+    theta : numpy.ndarray, optional
+        (N, n) motor positions after the reduction (rad); required for an elastic model.
 
     Returns
     -------
     numpy.ndarray
         (N, n) rad/s².
     """
-    bias = model.inverse_dynamics(q, qd, np.zeros_like(qd), params)
+    rest = np.zeros_like(qd)
+    if model.elastic:
+        drive = -model.link_torque(q, qd, rest, theta, params)
+        # The spring torque is not held over a step as τ_m is: its mean over [t_k, t_k+1] by
+        # the trapezoid, causal since θ*_k+1, q*_k+1 arrive with the measurement y_k+1.
+        drive[:-1] = 0.5 * (drive[:-1] + drive[1:])
+    else:
+        drive = tau_m - model.inverse_dynamics(q, qd, rest, params)
     mass = model.mass_matrix(q, params) if mass is None else mass
-    return np.linalg.solve(mass, (tau_m - bias)[..., None])[..., 0]
+    return np.linalg.solve(mass, drive[..., None])[..., 0]
 
 
-def input_covariance(
-    model: DynamicModel,
-    states: tuple[np.ndarray, np.ndarray, np.ndarray],
-    covariance: np.ndarray,
-) -> np.ndarray:
-    """φ Σ_χ* φᵀ along (q, q̇, q̈), Coulomb columns left out, chunk by chunk.
+def link_stiffness(model: DynamicModel, params: np.ndarray) -> np.ndarray:
+    """The diagonal stiffness K_χ of an elastic model's (2): ∂τ_link/∂(q − θ) (N·m/rad).
 
     Parameters
     ----------
     model : identification.DynamicModel
-        The rigid model.
+        The elastic model.
+    params : numpy.ndarray
+        (n_b,) base parameters χ.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) K_j.
+    """
+    n = model.n
+    rest = np.zeros((n, n))
+    spring = model.link_torque(rest, rest, rest, np.eye(n), params)
+    return -np.diag(spring - model.link_torque(rest, rest, rest, rest, params))
+
+
+def link_coulomb_constants(
+    model: DynamicModel, uncertainty: ParameterUncertainty
+) -> tuple[np.ndarray, np.ndarray]:
+    """|F_s*| and σ_Fs per axis of the torque the filter models (N·m).
+
+    Rigid: :func:`workbench.detection.envelopes.coulomb_constants`. Elastic: the joint side
+    F_sa of (2) alone, since the link-side form does not use the motor equation (3).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid or elastic model.
+    uncertainty : ParameterUncertainty
+        χ* and Σ_χ*.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (|F_s*|, σ_Fs), each (n,).
+    """
+    if model.elastic:
+        return side_coulomb_constants(model, uncertainty, "a")
+    return coulomb_constants(model, uncertainty)
+
+
+def input_covariance(
+    model: DynamicModel,
+    states: tuple[np.ndarray, ...],
+    covariance: np.ndarray,
+) -> np.ndarray:
+    """φ Σ_χ* φᵀ along (q, q̇, q̈), Coulomb columns left out, chunk by chunk.
+
+    For an elastic model φ is the link rows of (6) (those of (2)), along (q, q̇, q̈, θ): the
+    motor velocities do not enter them and are taken zero.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid or elastic model.
     states : tuple of numpy.ndarray
-        q, q̇, q̈, each (N, n).
+        q, q̇, q̈ (and θ, elastic), each (N, n).
     covariance : numpy.ndarray
         (n_b, n_b) Σ_χ*.
 
@@ -127,7 +192,12 @@ def input_covariance(
     count, n = np.shape(states[0])
     out = np.empty((count, n, n))
     for chunk in sample_chunks(count):
-        phi = model.regressor(*(state[chunk] for state in states))
+        parts = [state[chunk] for state in states]
+        if model.elastic:
+            rest = np.zeros_like(parts[0])
+            phi = model.regressor(*parts, rest, rest)[:, :n]
+        else:
+            phi = model.regressor(*parts)
         phi[:, :, coulomb] = 0.0
         diagonal = np.diag(covariance)
         if np.array_equal(covariance, np.diag(diagonal)):  # U-configurations
@@ -146,13 +216,17 @@ def signals_on(
     zone: np.ndarray,
     *,
     kappa: float,
+    theta: np.ndarray | None = None,
 ) -> KalmanSignals:
     """M̂⁻¹, a*, Σ_u sample by sample on given q*, q̇*, τ_m and reversal zone (any chunk).
+
+    For an elastic model (link-side form) a* is driven by K̂ (θ* − q*) and Σ_u adds the
+    encoders' quantization through the spring, 2 K̂² κ²/12 (both encoders, independent).
 
     Parameters
     ----------
     model : identification.DynamicModel
-        The rigid model.
+        The rigid or elastic model.
     q, qd, tau_m : numpy.ndarray
         (N, n) encoder positions (rad), velocity estimates (rad/s), motor torques (N·m).
     uncertainty : ParameterUncertainty
@@ -161,6 +235,8 @@ def signals_on(
         (N, n) the reversal zone.
     kappa : float
         Encoder resolution κ (rad).
+    theta : numpy.ndarray, optional
+        (N, n) motor encoders θ* (rad); required for an elastic model.
 
     Returns
     -------
@@ -168,11 +244,16 @@ def signals_on(
     """
     chi_star = uncertainty.estimate
     mass = model.mass_matrix(q, chi_star)
-    acceleration = free_acceleration(model, q, qd, tau_m, chi_star, mass)
-    parametric = input_covariance(model, (q, qd, acceleration), uncertainty.covariance)
+    acceleration = free_acceleration(model, q, qd, tau_m, chi_star, mass, theta)
+    states = (q, qd, acceleration) + ((theta,) if model.elastic else ())
+    parametric = input_covariance(model, states, uncertainty.covariance)
     sigma_p = np.sqrt(np.maximum(np.einsum("kii->ki", parametric), 0.0))
-    level, std = coulomb_constants(model, uncertainty)
+    level, std = link_coulomb_constants(model, uncertainty)
     coulomb = std**2 + (2.0 * level) ** 2 / 3.0 * zone  # uniform within ±2|F_s*| in the zone
+    if model.elastic:
+        coulomb = coulomb + 2.0 * link_stiffness(model, chi_star) ** 2 * quantization_variance(
+            kappa
+        )
     total = parametric.copy()
     total[:, np.arange(model.n), np.arange(model.n)] += coulomb
     return KalmanSignals(
@@ -184,6 +265,7 @@ def signals_on(
         input_covariance=total,
         zone=zone,
         measurement_variance=np.full(model.n, quantization_variance(kappa)),
+        theta=theta,
     )
 
 
@@ -201,9 +283,9 @@ def kalman_signals(
     Parameters
     ----------
     model : identification.DynamicModel
-        The rigid model.
+        The rigid or elastic model.
     record : Recording
-        ``q_meas`` and ``tau_m``.
+        ``q_meas`` and ``tau_m`` (and ``theta_meas``, elastic).
     uncertainty : ParameterUncertainty
         χ* and Σ_χ*.
     scheme : filters.DiscreteFilter
@@ -220,7 +302,10 @@ def kalman_signals(
     states = estimate_velocities(record, scheme, elastic=False)
     zone = reversal_zone(states.qd, bound_d, filter_memory(scheme))
     tau_m = np.asarray(record.tau_m, dtype=float)
-    return signals_on(model, states.q, states.qd, tau_m, uncertainty, zone, kappa=kappa)
+    theta = np.asarray(record.theta_meas, dtype=float) if model.elastic else None
+    return signals_on(
+        model, states.q, states.qd, tau_m, uncertainty, zone, kappa=kappa, theta=theta
+    )
 
 
 def nominal_point(signals: KalmanSignals, window: slice) -> tuple[np.ndarray, np.ndarray]:
@@ -320,12 +405,13 @@ def _truth_columns(model, record, signals, uncertainty) -> np.ndarray:
     true, true_nc = model.base_values, without_coulomb(model.base_values, names)
     tau_m = np.asarray(record.tau_m, dtype=float)
     q_true, qd_true = np.asarray(record.q), np.asarray(record.qd)
-    q, qd = signals.q, signals.qd
+    q, qd, theta = signals.q, signals.qd, signals.theta
+    theta_true = np.asarray(record.theta) if model.elastic else None
     columns = [
-        free_acceleration(model, q, qd, tau_m, star_nc),
-        free_acceleration(model, q, qd_true, tau_m, star_nc),
-        free_acceleration(model, q_true, qd_true, tau_m, true_nc),
-        free_acceleration(model, q_true, qd_true, tau_m, true),
+        free_acceleration(model, q, qd, tau_m, star_nc, theta=theta),
+        free_acceleration(model, q, qd_true, tau_m, star_nc, theta=theta),
+        free_acceleration(model, q_true, qd_true, tau_m, true_nc, theta=theta_true),
+        free_acceleration(model, q_true, qd_true, tau_m, true, theta=theta_true),
     ]
     # Each column's a enters with the design's M̂⁻¹ on τ_ext; its own M only shapes a.
     return np.stack(columns, axis=-1)
@@ -458,7 +544,7 @@ def kalman_envelopes(
     velocity = differentiation_halfwidth(
         model, analysis.states, uncertainty.estimate, bounds.total_d, np.zeros(model.n)
     )
-    level, std = coulomb_constants(model, uncertainty)
+    level, std = link_coulomb_constants(model, uncertainty)
     zone = reversal_zone(analysis.states.qd, bounds.total_d, filter_memory(scheme) + memory)
     return Envelopes(
         timepts=analysis.timepts,

@@ -76,7 +76,11 @@ def _draw_columns(model, record, signals, chi_draws) -> np.ndarray:
     """Free accelerations (N, n, D) of each drawn χ* on the measured motion."""
     tau_m = np.asarray(record.tau_m, dtype=float)
     return np.stack(
-        [free_acceleration(model, signals.q, signals.qd, tau_m, chi) for chi in chi_draws], axis=-1
+        [
+            free_acceleration(model, signals.q, signals.qd, tau_m, chi, theta=signals.theta)
+            for chi in chi_draws
+        ],
+        axis=-1,
     )
 
 

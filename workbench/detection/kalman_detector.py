@@ -6,8 +6,10 @@ estimate q̇*, τ_m). Its residual is τ̂_ext (:mod:`workbench.detection.kalman
 filter's band plus the errors it cannot represent (:mod:`workbench.detection.kalman_analysis`).
 Its lag is the steady-state filter's step response (:class:`KalmanLag`).
 
-Rigid models only: an elastic-joint robot is refused with a ModelKindError (the link-side model
-would need the motor states and the stiffness in the filter; not built yet).
+Elastic-joint robots run in the link-side form: the link equation (2), driven by the spring
+torque K̂ (θ* − q*) of both encoders and τ_ext, in place of the rigid model (1) driven by τ_m
+(docs/kalman.md, *Elastic joints*); the filter, its state [q, q̇, τ_ext] and its measurement (the
+link encoders) are unchanged.
 """
 
 from __future__ import annotations
@@ -201,13 +203,23 @@ class KalmanResidual(Detector):
         Velocity estimates q̇* = G q* of ĥ and of the reversal zone.
     differentiation : str
         The filter's name in the tables.
+    elastic : bool
+        The link-side form of an elastic-joint model (formulation ``"link-side"``): the free
+        acceleration a* = M̂⁻¹(K̂ (θ* − q*) − Ĉ q̇* − Ĝ − τ̂_fa) of (2) with the motor encoders θ*;
+        Σ_u = φ Σ_χ* φᵀ of the link rows of (6) (the stiffness column included), the joint-side
+        Coulomb terms (F_sa; the motor side's F_sm does not enter (2)) and the encoders'
+        quantization through the spring, 2 K̂² κ²/12 (white, taken independent of the link
+        encoder's measurement noise κ²/12). Why link-side and not the total momentum (4): (4)
+        holds J_mot θ̈, which needs a second derivative of θ* or the momentum as a measurement
+        (differentiated, correlated, not κ²/12); the link side keeps the state, the measurement
+        and the exact error split of the rigid filter.
     """
 
     design: KalmanDesign
     scheme: DiscreteFilter
     differentiation: str
+    elastic: bool = False
     family = "kalman"
-    formulation = "rigid"
     bounds_from_free_run = True
     error_symbol = "δτ̂"
 
@@ -215,6 +227,11 @@ class KalmanResidual(Detector):
     def label(self) -> str:
         """``kalman-rw-Q100`` (:attr:`KalmanDesign.label`)."""
         return self.design.label
+
+    @property
+    def formulation(self) -> str:
+        """``"link-side"`` for elastic joints, else ``"rigid"``."""
+        return "link-side" if self.elastic else "rigid"
 
     @cached_property
     def _lags(self) -> dict:
@@ -232,7 +249,10 @@ class KalmanResidual(Detector):
         return self._lags.get("lag")
 
     def run_label(self, trajectory: str, uncertainty: str) -> str:
-        return f"{trajectory}_{uncertainty}_{self.differentiation}_{self.label}"
+        label = f"{trajectory}_{uncertainty}_{self.differentiation}"
+        if self.elastic:
+            label = f"{label}_{self.formulation}"
+        return f"{label}_{self.label}"
 
     def bounds(
         self, model: DynamicModel, record: Recording, settings: AnalysisSettings
@@ -240,7 +260,7 @@ class KalmanResidual(Detector):
         return estimated_bounds(record, self.scheme, settings, motor=False)
 
     def check_model(self, model: DynamicModel) -> None:
-        """Refuse an elastic-joint model.
+        """Refuse a model of the other kind than the detector's form.
 
         Parameters
         ----------
@@ -250,13 +270,13 @@ class KalmanResidual(Detector):
         Raises
         ------
         ModelKindError
-            When the model is elastic.
+            When the model is elastic and the detector rigid, or the other way round.
         """
-        if model.elastic:
+        if model.elastic != self.elastic:
+            kind = "elastic" if model.elastic else "rigid"
             raise ModelKindError(
-                f"{self.label}: the Kalman detector runs on rigid models only; the model of "
-                f"{model.robot.name!r} is elastic (use the direct residual or the observer, or "
-                "study.model = 'rigid')"
+                f"{self.label}: the detector's form is {self.formulation!r} but the model of "
+                f"{model.robot.name!r} is {kind} (build it with elastic={model.elastic})"
             )
 
     def run(
@@ -315,7 +335,7 @@ def check_kalman_inputs(
     Parameters
     ----------
     model : identification.DynamicModel
-        The rigid model.
+        The rigid or elastic model.
     record : Recording
         The signals to check.
     design : KalmanDesign
@@ -323,23 +343,26 @@ def check_kalman_inputs(
     scheme : filters.DiscreteFilter
         The velocity filter.
     with_truth : bool
-        Also require the plant's ``q``, ``qd``, ``tau_ext``.
+        Also require the plant's ``q``, ``qd``, ``tau_ext`` (and ``theta``, elastic).
 
     Raises
     ------
     DimensionError
-        A signal the run needs is missing, or ``q_meas`` or ``tau_m`` is not (N, n).
+        A signal the run needs is missing (``theta_meas`` of an elastic model), or ``q_meas``,
+        ``tau_m`` (or ``theta_meas``) is not (N, n).
     ConfigError
         The record, the velocity filter and the design do not share one sampling time.
     """
     needed = ["timepts", "q_meas", "tau_m"] + (["q", "qd", "tau_ext"] if with_truth else [])
+    if model.elastic:
+        needed += ["theta_meas"] + (["theta"] if with_truth else [])
     missing = [name for name in needed if getattr(record, name, None) is None]
     if missing:
         raise DimensionError(
             f"{design.label}: the record has no {', '.join(missing)} (needed: {', '.join(needed)})"
         )
     timepts = np.asarray(record.timepts, dtype=float)
-    for name in ("q_meas", "tau_m"):
+    for name in ("q_meas", "tau_m") + (("theta_meas",) if model.elastic else ()):
         shape = np.shape(getattr(record, name))
         if shape != (timepts.size, model.n):
             raise DimensionError(f"{name} has shape {shape}, expected ({timepts.size}, {model.n})")

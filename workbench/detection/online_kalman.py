@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from filters import derivative_bounds, quantization_variance
-from filters.errors import ConfigError
+from filters.errors import ConfigError, ModelKindError
 from workbench.detection.bounds import MotionBounds
 from workbench.detection.envelopes import (
     coulomb_constants,
@@ -63,13 +63,19 @@ class KalmanStream:
     Raises
     ------
     ModelKindError
-        For an elastic model.
+        For an elastic model (the link-side form is offline only).
     ConfigError
         A steady-state design without its nominal point.
     """
 
     def __init__(self, model, uncertainty, scheme, design: KalmanDesign, *,
                  bounds: MotionBounds, kappa: float, k: float, nominal=None):  # fmt: skip
+        if model.elastic:
+            raise ModelKindError(
+                f"{design.label}: the streaming Kalman detector runs on rigid models only; the "
+                f"model of {model.robot.name!r} is elastic (its link-side form is offline only: "
+                "study.kalman_intensities)"
+            )
         KalmanResidual(design, scheme, scheme.name).check_model(model)
         if design.gain == "steady-state" and nominal is None:
             raise ConfigError(f"{design.label}: a steady-state stream needs its nominal point")

@@ -397,12 +397,6 @@ class StudyConfig:
             path="study.observer_gains", source=self.source,
         )  # fmt: skip
         check_positive_values(self.kalman_intensities, "study.kalman_intensities", self.source)
-        if self.kalman_intensities and self.model == "elastic":
-            raise ConfigError(
-                f"{self.source}: study.kalman_intensities = {list(self.kalman_intensities)} with "
-                "study.model = 'elastic': the Kalman detector runs on rigid models only; drop "
-                "the key or use model = 'rigid'"
-            )
 
     def filter_named(self, name: str) -> DiscreteFilter:
         """One differentiation filter by name (e.g. the collision scenario's).

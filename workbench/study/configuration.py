@@ -73,7 +73,7 @@ def observer_detectors(
 
 
 def kalman_detectors(
-    designs: list[KalmanDesign], scheme: DiscreteFilter, name: str
+    designs: list[KalmanDesign], scheme: DiscreteFilter, name: str, *, elastic: bool = False
 ) -> list[KalmanResidual]:
     """One Kalman detector per design, all with the velocity filter ``scheme``.
 
@@ -85,12 +85,14 @@ def kalman_detectors(
         The velocity filter of ĥ and of the reversal zone.
     name : str
         Its name in the tables.
+    elastic : bool
+        The link-side form of an elastic-joint model.
 
     Returns
     -------
     list of KalmanResidual
     """
-    return [KalmanResidual(design, scheme, name) for design in designs]
+    return [KalmanResidual(design, scheme, name, elastic) for design in designs]
 
 
 def draw_parameters(

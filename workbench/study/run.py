@@ -197,8 +197,9 @@ class _Study:
             observers, self.scheme[1], name, elastic=self.model.elastic
         )
         self.observers += kalman_detectors(
-            [config.kalman(q) for q in config.kalman_intensities], self.scheme[1], name
-        )
+            [config.kalman(q) for q in config.kalman_intensities], self.scheme[1], name,
+            elastic=self.model.elastic,
+        )  # fmt: skip
         self.records: dict[str, ClosedLoopResult] = {}
         self.cosimulation_seconds = 0.0
         self.done = 0

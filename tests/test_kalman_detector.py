@@ -388,3 +388,122 @@ def test_records_it_cannot_run_on_are_refused(tx40_model):
     slow = KalmanResidual(KalmanDesign(1.0, ts=2e-3), filter_by_name("D1"), "D1")
     with pytest.raises(ConfigError, match=r"0\.001 s but kalman-rw-Q1's ts is 0\.002 s"):
         slow.run(tx40_model, record, uncertainty, _settings())
+
+
+def _elastic_record(model, q, tau_ext, *, exact_encoders: bool):
+    """A record obeying the link equation (2) exactly: θ = q + K⁻¹(M q̈ + C q̇ + G + τ_fa − τ_ext)
+    with q̈, q̇ by central differences of q, K from the robot's standard parameters, and τ_m zero
+    (the link-side form does not read it)."""
+    qd = np.gradient(q, TS, axis=0)
+    qdd = np.gradient(qd, TS, axis=0)
+    stiffness = _stiffness(model)
+    mass = model.mass_matrix(q)
+    link = (mass @ qdd[..., None])[..., 0] + (model.coriolis_matrix(q, qd) @ qd[..., None])[..., 0]
+    theta = q + (link + model.gravity(q) + model.friction(qd) - tau_ext) / stiffness
+    quantize = (lambda x: x) if exact_encoders else (lambda x: np.round(x / KAPPA) * KAPPA)
+    return SimpleNamespace(
+        timepts=np.arange(q.shape[0]) * TS, q=q, qd=qd, tau_ext=tau_ext, theta=theta,
+        q_meas=quantize(q), theta_meas=quantize(theta), tau_m=np.zeros_like(q),
+    )  # fmt: skip
+
+
+def _stiffness(model) -> np.ndarray:
+    values = dict(zip(model.standard_names, model.standard_values, strict=True))
+    return np.array([values[f"K{j}"] for j in range(1, model.n + 1)])
+
+
+@pytest.mark.parametrize("design", DESIGNS[2:], ids=lambda d: d.label)
+def test_elastic_step_follows_the_stated_dynamics(elastic_model, design):
+    """Link-side form, ideal model, noise-free encoders, the TX40 held at a pose off zero: after a
+    1 N·m step of τ_ext on axis 4, τ̂ follows the steady-state filter's stated step response
+    (KalmanLag at the record's M̂⁻¹ and Σ_u) to 1e-9 N·m, through the trapezoid of the spring
+    torque over each step (half the step one sample early: ½ s_k+1 + ½ s_k), and reaches
+    1 N·m within 2 % by 0.2 s."""
+    n, count, onset = 6, 600, 100
+    q = np.broadcast_to(np.array([0.3, -0.4, 0.5, 0.2, -0.3, 0.1]), (count, n)).copy()
+    tau_ext = np.zeros_like(q)
+    tau_ext[onset:, 3] = 1.0
+    record = _elastic_record(elastic_model, q, tau_ext, exact_encoders=True)
+    detector = KalmanResidual(design, filter_by_name("D1"), "D1", elastic=True)
+    output = detector.run(
+        elastic_model, record, _exact(elastic_model), _settings(), with_truth=False
+    )
+    response = np.r_[0.0, detector.lag.response[:, 3]]  # s_-1 = 0
+    expected = 0.5 * response[1 : count - onset + 2] + 0.5 * response[: count - onset + 1]
+    np.testing.assert_allclose(output.analysis.residual[onset - 1 :, 3], expected, atol=1e-9)
+    assert abs(output.analysis.residual[onset + 200, 3] - 1.0) < 0.02
+
+
+def test_elastic_filter_equals_the_textbook_recursion(elastic_model):
+    """Link-side form on a quantized elastic T1-like record with U1's χ*: the free acceleration
+    equals M̂⁻¹(K̂(θ* − q*) − Ĉq̇* − Ĝ − τ̂_fa) composed here from the model's M, C, G, τ_fa and
+    the robot's K, averaged over each step by the trapezoid (1e-10 relative), Σ_u's diagonal
+    holds 2 K̂² κ²/12 of the spring (1e-10 relative over the parametric and Coulomb parts), and
+    τ̂ equals the plain-numpy Kalman filter on those inputs to 1e-10 N·m."""
+    count, n = 300, elastic_model.n
+    t = np.arange(count) * TS
+    q = 0.2 * np.sin(OMEGA * t[:, None])
+    record = _elastic_record(elastic_model, q, np.zeros_like(q), exact_encoders=False)
+    scheme, design = filter_by_name("D1"), KalmanDesign(100.0)
+    uncertainty = draw_uncertainty(U1, elastic_model.base_names, elastic_model.base_values, seed=1)
+    bound_d = np.full(n, 0.05)
+    signals = kalman_signals(
+        elastic_model, record, uncertainty, scheme, kappa=KAPPA, bound_d=bound_d
+    )
+    chi = uncertainty.estimate
+    qs, qds, thetas = signals.q, signals.qd, np.asarray(record.theta_meas)
+    stiffness = np.diag(
+        -elastic_model.link_torque(  # K̂ of χ*: U1 perturbs it too
+            np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.eye(n), chi
+        )
+        + elastic_model.link_torque(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), chi)
+    )
+    damping = (elastic_model.coriolis_matrix(qs, qds, chi) @ qds[..., None])[..., 0]
+    drive = stiffness * (thetas - qs) - damping - elastic_model.gravity(qs, chi)
+    drive -= elastic_model.friction(qds, chi)
+    drive[:-1] = 0.5 * (drive[:-1] + drive[1:])
+    mass = elastic_model.mass_matrix(qs, chi)
+    np.testing.assert_allclose(
+        signals.acceleration, np.linalg.solve(mass, drive[..., None])[..., 0], rtol=1e-10,
+        atol=1e-10 * np.abs(signals.acceleration).max(),
+    )  # fmt: skip
+    np.testing.assert_allclose(stiffness, _stiffness(elastic_model), rtol=0.5)  # U1: σ = 5 %, 10σ
+    spring = 2.0 * stiffness**2 * KAPPA**2 / 12
+    rest = np.einsum("kii->ki", signals.input_covariance) - signals.sigma_p**2
+    assert np.all(rest >= spring * (1 - 1e-10))
+    gains = kalman_gains(
+        design, signals.minv, signals.input_covariance, signals.measurement_variance
+    )
+    states = kalman_states(gains, signals.minv, signals.acceleration[..., None], signals.q)
+    torque, _ = _reference_filter(
+        design, signals.minv, signals.input_covariance, signals.acceleration, signals.q,
+        np.full(n, KAPPA**2 / 12),
+    )  # fmt: skip
+    np.testing.assert_allclose(states.torque(n)[..., 0], torque, rtol=1e-10, atol=1e-10)
+
+
+def test_elastic_ideal_detector_follows_the_collision(elastic_model):
+    """Link-side form, exact parameters and encoders, T1 (2 s): 100 ms after a 1 N·m step on
+    axis 4, the filter's own error τ̂(C) − τ_ext stays below 0.05 N·m on every axis (the rigid
+    case's tolerance: the held spring torque's trapezoid against the smooth motion, and the
+    Coulomb zone's process noise)."""
+    t = np.arange(0.0, 2.0, TS)
+    q = 0.2 * np.sin(OMEGA * t[:, None])
+    tau_ext = np.zeros_like(q)
+    tau_ext[(t >= 1.0) & (t < 1.5), 3] = 1.0
+    record = _elastic_record(elastic_model, q, tau_ext, exact_encoders=True)
+    detector = KalmanResidual(KalmanDesign(100.0), filter_by_name("D1"), "D1", elastic=True)
+    output = detector.run(elastic_model, record, _exact(elastic_model), _settings())
+    assert np.abs(output.analysis.filter_error[1100:1500]).max() < 0.05
+
+
+def test_elastic_stream_is_refused(elastic_model):
+    """The streaming form refuses an elastic model with a ModelKindError saying the link-side
+    form is offline only; a rigid detector refuses an elastic model naming both forms."""
+    scheme = filter_by_name("D1")
+    bounds = SimpleNamespace(joint=(np.ones(6), np.ones(6)))
+    with pytest.raises(ModelKindError, match="offline only"):
+        KalmanStream(elastic_model, _exact(elastic_model), scheme, KalmanDesign(1.0),
+                     bounds=bounds, kappa=KAPPA, k=3.0)  # fmt: skip
+    with pytest.raises(ModelKindError, match="'rigid' but the model of 'tx40-elastic'"):
+        KalmanResidual(KalmanDesign(1.0), scheme, "D1").check_model(elastic_model)

@@ -1,5 +1,6 @@
 """The Kalman detector in the study: its rows in every table, its findings stated from them, and
-its bars in the head-to-head figure, on a small study (tx40, T1, U1, D1, 2 s, one swept κ).
+its bars in the head-to-head figure, on a small study (tx40, T1, U1, D1, 2 s, one swept κ); and its
+link-side rows on the same small study of tx40-elastic.
 
 References: the study's own tables (a finding's counts recomputed here from the comparison
 table), and the consistency columns' ranges (rates in [0, 1], the state NEES's expectation
@@ -81,3 +82,40 @@ def test_head_to_head_figure_has_the_kalman_bars(study):
     figure = comparison_figure(study.comparison)
     labels = [text.get_text() for legend in figure.legends for text in legend.get_texts()]
     assert LABEL in labels and "direct-D1" in labels and "observer-K30" in labels
+
+
+ELASTIC_CONFIG = """[study]
+robot = "tx40-elastic"
+model = "elastic"
+trajectories = ["T1"]
+uncertainties = ["U1"]
+differentiations = ["D1"]
+duration = 2.0
+monte_carlo_draws = 10
+observer_gains = [30.0]
+observer_kappas = []
+observer_speeds = []
+kalman_intensities = [100.0]
+[study.collision]
+first = 0.3
+spacing = 0.25
+duration = 0.05
+"""
+
+
+@pytest.fixture(scope="module")
+def elastic_study(compiled_cache):
+    return run_study(StudyConfig.from_text(ELASTIC_CONFIG, source="<elastic kalman study>"))
+
+
+def test_elastic_study_has_the_link_side_rows(elastic_study):
+    """tx40-elastic: six link-side Kalman rows in the summary, coverage and collision tables,
+    no false alarm on the collision-free run (the summary's count), coverage rates in [0, 1]."""
+    for table in (elastic_study.summary, elastic_study.coverage, elastic_study.collision):
+        rows = table[table["detector"] == LABEL]
+        assert sorted(rows["axis"]) == list(range(1, 7))
+    summary = elastic_study.summary[elastic_study.summary["detector"] == LABEL]
+    assert (summary["formulation"] == "link-side").all()
+    assert (summary["false_alarm_samples"] == 0).all()
+    coverage = elastic_study.coverage[elastic_study.coverage["detector"] == LABEL]
+    assert coverage["outside_threshold_rate"].between(0.0, 1.0).all()

@@ -29,18 +29,21 @@ import pandas as pd
 
 from filters import DiscreteFilter, derivative_bounds, quantization_variance
 from identification import DynamicModel
-from workbench.detection.elastic_envelopes import side_coulomb_constants
 from workbench.detection.envelopes import (
     Envelopes,
-    coulomb_constants,
     differentiation_halfwidth,
     filter_memory,
     reversal_zone,
-    sample_chunks,
 )
 from workbench.detection.kalman import KalmanDesign, KalmanGains, kalman_gains, kalman_states
+from workbench.detection.kalman_model import (
+    free_acceleration,
+    input_covariance,
+    link_coulomb_constants,
+    link_stiffness,
+)
 from workbench.detection.momentum import estimate_velocities
-from workbench.detection.residuals import EstimatedStates, coulomb_indices, without_coulomb
+from workbench.detection.residuals import EstimatedStates, without_coulomb
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.recording import Recording, frame_from_blocks
 
@@ -80,131 +83,6 @@ class KalmanSignals:
     zone: np.ndarray
     measurement_variance: np.ndarray
     theta: np.ndarray | None = None
-
-
-def free_acceleration(model, q, qd, tau_m, params, mass=None, theta=None) -> np.ndarray:
-    """a = M_χ(q)⁻¹ (τ_m − h_χ(q, q̇)): the model's acceleration without external torque.
-
-    For an elastic model, the link equation (2): a = M_χ(q)⁻¹ (K_χ (θ − q) − C q̇ − G − τ_fa),
-    driven by the spring torque of the encoders, not by τ_m (the link-side form).
-
-    Parameters
-    ----------
-    model : identification.DynamicModel
-        The rigid or elastic model.
-    q, qd, tau_m : numpy.ndarray
-        (N, n) positions (rad), velocities (rad/s), motor torques (N·m; unused if elastic).
-    params : numpy.ndarray
-        (n_b,) the parameters χ of h and M.
-    mass : numpy.ndarray, optional
-        (N, n, n) M_χ(q), when already evaluated.
-    theta : numpy.ndarray, optional
-        (N, n) motor positions after the reduction (rad); required for an elastic model.
-
-    Returns
-    -------
-    numpy.ndarray
-        (N, n) rad/s².
-    """
-    rest = np.zeros_like(qd)
-    if model.elastic:
-        drive = -model.link_torque(q, qd, rest, theta, params)
-        # The spring torque is not held over a step as τ_m is: its mean over [t_k, t_k+1] by
-        # the trapezoid, causal since θ*_k+1, q*_k+1 arrive with the measurement y_k+1.
-        drive[:-1] = 0.5 * (drive[:-1] + drive[1:])
-    else:
-        drive = tau_m - model.inverse_dynamics(q, qd, rest, params)
-    mass = model.mass_matrix(q, params) if mass is None else mass
-    return np.linalg.solve(mass, drive[..., None])[..., 0]
-
-
-def link_stiffness(model: DynamicModel, params: np.ndarray) -> np.ndarray:
-    """The diagonal stiffness K_χ of an elastic model's (2): ∂τ_link/∂(q − θ) (N·m/rad).
-
-    Parameters
-    ----------
-    model : identification.DynamicModel
-        The elastic model.
-    params : numpy.ndarray
-        (n_b,) base parameters χ.
-
-    Returns
-    -------
-    numpy.ndarray
-        (n,) K_j.
-    """
-    n = model.n
-    rest = np.zeros((n, n))
-    spring = model.link_torque(rest, rest, rest, np.eye(n), params)
-    return -np.diag(spring - model.link_torque(rest, rest, rest, rest, params))
-
-
-def link_coulomb_constants(
-    model: DynamicModel, uncertainty: ParameterUncertainty
-) -> tuple[np.ndarray, np.ndarray]:
-    """|F_s*| and σ_Fs per axis of the torque the filter models (N·m).
-
-    Rigid: :func:`workbench.detection.envelopes.coulomb_constants`. Elastic: the joint side
-    F_sa of (2) alone, since the link-side form does not use the motor equation (3).
-
-    Parameters
-    ----------
-    model : identification.DynamicModel
-        The rigid or elastic model.
-    uncertainty : ParameterUncertainty
-        χ* and Σ_χ*.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        (|F_s*|, σ_Fs), each (n,).
-    """
-    if model.elastic:
-        return side_coulomb_constants(model, uncertainty, "a")
-    return coulomb_constants(model, uncertainty)
-
-
-def input_covariance(
-    model: DynamicModel,
-    states: tuple[np.ndarray, ...],
-    covariance: np.ndarray,
-) -> np.ndarray:
-    """φ Σ_χ* φᵀ along (q, q̇, q̈), Coulomb columns left out, chunk by chunk.
-
-    For an elastic model φ is the link rows of (6) (those of (2)), along (q, q̇, q̈, θ): the
-    motor velocities do not enter them and are taken zero.
-
-    Parameters
-    ----------
-    model : identification.DynamicModel
-        The rigid or elastic model.
-    states : tuple of numpy.ndarray
-        q, q̇, q̈ (and θ, elastic), each (N, n).
-    covariance : numpy.ndarray
-        (n_b, n_b) Σ_χ*.
-
-    Returns
-    -------
-    numpy.ndarray
-        (N, n, n) (N·m)².
-    """
-    coulomb = coulomb_indices(model.base_names)
-    count, n = np.shape(states[0])
-    out = np.empty((count, n, n))
-    for chunk in sample_chunks(count):
-        parts = [state[chunk] for state in states]
-        if model.elastic:
-            rest = np.zeros_like(parts[0])
-            phi = model.regressor(*parts, rest, rest)[:, :n]
-        else:
-            phi = model.regressor(*parts)
-        phi[:, :, coulomb] = 0.0
-        diagonal = np.diag(covariance)
-        if np.array_equal(covariance, np.diag(diagonal)):  # U-configurations
-            out[chunk] = (phi * diagonal) @ np.swapaxes(phi, 1, 2)
-        else:
-            out[chunk] = phi @ covariance @ np.swapaxes(phi, 1, 2)
-    return out
 
 
 def signals_on(

@@ -30,8 +30,9 @@ from filters import DiscreteFilter
 from identification import DynamicModel
 from workbench.detection.coverage import DRAW_CHUNK, nominal_rate
 from workbench.detection.kalman import KalmanDesign, kalman_gains, kalman_states
-from workbench.detection.kalman_analysis import free_acceleration, kalman_signals, nominal_point
+from workbench.detection.kalman_analysis import kalman_signals, nominal_point
 from workbench.detection.kalman_detector import kalman_envelope_bounds
+from workbench.detection.kalman_model import free_acceleration
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import derived_seed
 from workbench.simulation.recording import Recording

@@ -1,0 +1,143 @@
+"""The model terms of the Kalman filter: the rigid model (1), or the link side (2) if elastic.
+
+Rigid: the free acceleration a = M̂⁻¹(τ_m − ĥ) of (1), with τ_m held over each step as the plant
+holds it. Elastic (the link-side form, docs/kalman.md): a = M̂⁻¹(K̂ (θ* − q*) − Ĉ q̇* − Ĝ − τ̂_fa)
+of (2), the spring torque of both encoders in place of τ_m, averaged over each step by the
+trapezoid; its input noise holds φ Σ_χ* φᵀ of the link rows of (6) and the joint-side Coulomb
+terms only, the motor equation (3) being unused.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from identification import DynamicModel
+from workbench.detection.elastic_envelopes import side_coulomb_constants
+from workbench.detection.envelopes import coulomb_constants, sample_chunks
+from workbench.detection.residuals import coulomb_indices
+from workbench.detection.uncertainty import ParameterUncertainty
+
+
+def free_acceleration(model, q, qd, tau_m, params, mass=None, theta=None) -> np.ndarray:
+    """a = M_χ(q)⁻¹ (τ_m − h_χ(q, q̇)): the model's acceleration without external torque.
+
+    For an elastic model, the link equation (2): a = M_χ(q)⁻¹ (K_χ (θ − q) − C q̇ − G − τ_fa),
+    driven by the spring torque of the encoders, not by τ_m (the link-side form).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid or elastic model.
+    q, qd, tau_m : numpy.ndarray
+        (N, n) positions (rad), velocities (rad/s), motor torques (N·m; unused if elastic).
+    params : numpy.ndarray
+        (n_b,) the parameters χ of h and M.
+    mass : numpy.ndarray, optional
+        (N, n, n) M_χ(q), when already evaluated.
+    theta : numpy.ndarray, optional
+        (N, n) motor positions after the reduction (rad); required for an elastic model.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n) rad/s².
+    """
+    rest = np.zeros_like(qd)
+    if model.elastic:
+        drive = -model.link_torque(q, qd, rest, theta, params)
+        # The spring torque is not held over a step as τ_m is: its mean over [t_k, t_k+1] by
+        # the trapezoid, causal since θ*_k+1, q*_k+1 arrive with the measurement y_k+1.
+        drive[:-1] = 0.5 * (drive[:-1] + drive[1:])
+    else:
+        drive = tau_m - model.inverse_dynamics(q, qd, rest, params)
+    mass = model.mass_matrix(q, params) if mass is None else mass
+    return np.linalg.solve(mass, drive[..., None])[..., 0]
+
+
+def link_stiffness(model: DynamicModel, params: np.ndarray) -> np.ndarray:
+    """The diagonal stiffness K_χ of an elastic model's (2): ∂τ_link/∂(q − θ) (N·m/rad).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The elastic model.
+    params : numpy.ndarray
+        (n_b,) base parameters χ.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) K_j.
+    """
+    n = model.n
+    rest = np.zeros((n, n))
+    spring = model.link_torque(rest, rest, rest, np.eye(n), params)
+    return -np.diag(spring - model.link_torque(rest, rest, rest, rest, params))
+
+
+def link_coulomb_constants(
+    model: DynamicModel, uncertainty: ParameterUncertainty
+) -> tuple[np.ndarray, np.ndarray]:
+    """|F_s*| and σ_Fs per axis of the torque the filter models (N·m).
+
+    Rigid: :func:`workbench.detection.envelopes.coulomb_constants`. Elastic: the joint side
+    F_sa of (2) alone, since the link-side form does not use the motor equation (3).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid or elastic model.
+    uncertainty : ParameterUncertainty
+        χ* and Σ_χ*.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (|F_s*|, σ_Fs), each (n,).
+    """
+    if model.elastic:
+        return side_coulomb_constants(model, uncertainty, "a")
+    return coulomb_constants(model, uncertainty)
+
+
+def input_covariance(
+    model: DynamicModel,
+    states: tuple[np.ndarray, ...],
+    covariance: np.ndarray,
+) -> np.ndarray:
+    """φ Σ_χ* φᵀ along (q, q̇, q̈), Coulomb columns left out, chunk by chunk.
+
+    For an elastic model φ is the link rows of (6) (those of (2)), along (q, q̇, q̈, θ): the
+    motor velocities do not enter them and are taken zero.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid or elastic model.
+    states : tuple of numpy.ndarray
+        q, q̇, q̈ (and θ, elastic), each (N, n).
+    covariance : numpy.ndarray
+        (n_b, n_b) Σ_χ*.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n, n) (N·m)².
+    """
+    coulomb = coulomb_indices(model.base_names)
+    count, n = np.shape(states[0])
+    out = np.empty((count, n, n))
+    for chunk in sample_chunks(count):
+        parts = [state[chunk] for state in states]
+        if model.elastic:
+            rest = np.zeros_like(parts[0])
+            phi = model.regressor(*parts, rest, rest)[:, :n]
+        else:
+            phi = model.regressor(*parts)
+        phi[:, :, coulomb] = 0.0
+        diagonal = np.diag(covariance)
+        if np.array_equal(covariance, np.diag(diagonal)):  # U-configurations
+            out[chunk] = (phi * diagonal) @ np.swapaxes(phi, 1, 2)
+        else:
+            out[chunk] = phi @ covariance @ np.swapaxes(phi, 1, 2)
+    return out

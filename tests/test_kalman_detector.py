@@ -30,7 +30,7 @@ from workbench.detection.kalman import (
     kalman_states,
     steady_state,
 )
-from workbench.detection.kalman_analysis import kalman_signals, nominal_point
+from workbench.detection.kalman_analysis import kalman_estimate, kalman_signals, nominal_point
 from workbench.detection.kalman_detector import KalmanLag, KalmanResidual, kalman_envelope_bounds
 from workbench.detection.online_kalman import KalmanStream
 from workbench.detection.runs import run_detector
@@ -437,9 +437,9 @@ def test_elastic_step_follows_the_stated_dynamics(elastic_model, design):
 def test_elastic_filter_equals_the_textbook_recursion(elastic_model):
     """Link-side form on a quantized elastic T1-like record with U1's χ*: the free acceleration
     equals M̂⁻¹(K̂(θ* − q*) − Ĉq̇* − Ĝ − τ̂_fa) composed here from the model's M, C, G, τ_fa and
-    the robot's K, averaged over each step by the trapezoid (1e-10 relative), Σ_u's diagonal
-    holds 2 K̂² κ²/12 of the spring (1e-10 relative over the parametric and Coulomb parts), and
-    τ̂ equals the plain-numpy Kalman filter on those inputs to 1e-10 N·m."""
+    K̂ (1e-10 relative), Σ_u's diagonal holds 2 K̂² κ²/12 of the spring (1e-10 relative over the
+    parametric and Coulomb parts), and τ̂ equals the plain-numpy Kalman filter driven by the
+    trapezoid of those accelerations over each step to 1e-10 N·m."""
     count, n = 300, elastic_model.n
     t = np.arange(count) * TS
     q = 0.2 * np.sin(OMEGA * t[:, None])
@@ -461,25 +461,26 @@ def test_elastic_filter_equals_the_textbook_recursion(elastic_model):
     damping = (elastic_model.coriolis_matrix(qs, qds, chi) @ qds[..., None])[..., 0]
     drive = stiffness * (thetas - qs) - damping - elastic_model.gravity(qs, chi)
     drive -= elastic_model.friction(qds, chi)
-    drive[:-1] = 0.5 * (drive[:-1] + drive[1:])
     mass = elastic_model.mass_matrix(qs, chi)
+    acceleration = np.linalg.solve(mass, drive[..., None])[..., 0]
     np.testing.assert_allclose(
-        signals.acceleration, np.linalg.solve(mass, drive[..., None])[..., 0], rtol=1e-10,
-        atol=1e-10 * np.abs(signals.acceleration).max(),
+        signals.acceleration, acceleration, rtol=1e-10,
+        atol=1e-10 * np.abs(acceleration).max(),
     )  # fmt: skip
+    step_input = acceleration.copy()
+    step_input[:-1] = 0.5 * (acceleration[:-1] + acceleration[1:])
     np.testing.assert_allclose(stiffness, _stiffness(elastic_model), rtol=0.5)  # U1: σ = 5 %, 10σ
     spring = 2.0 * stiffness**2 * KAPPA**2 / 12
     rest = np.einsum("kii->ki", signals.input_covariance) - signals.sigma_p**2
     assert np.all(rest >= spring * (1 - 1e-10))
-    gains = kalman_gains(
-        design, signals.minv, signals.input_covariance, signals.measurement_variance
+    analysis = kalman_estimate(
+        elastic_model, record, signals, uncertainty, design, with_truth=False
     )
-    states = kalman_states(gains, signals.minv, signals.acceleration[..., None], signals.q)
     torque, _ = _reference_filter(
-        design, signals.minv, signals.input_covariance, signals.acceleration, signals.q,
+        design, signals.minv, signals.input_covariance, step_input, signals.q,
         np.full(n, KAPPA**2 / 12),
     )  # fmt: skip
-    np.testing.assert_allclose(states.torque(n)[..., 0], torque, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(analysis.residual, torque, rtol=1e-10, atol=1e-10)
 
 
 def test_elastic_ideal_detector_follows_the_collision(elastic_model):
@@ -497,13 +498,32 @@ def test_elastic_ideal_detector_follows_the_collision(elastic_model):
     assert np.abs(output.analysis.filter_error[1100:1500]).max() < 0.05
 
 
-def test_elastic_stream_is_refused(elastic_model):
-    """The streaming form refuses an elastic model with a ModelKindError saying the link-side
-    form is offline only; a rigid detector refuses an elastic model naming both forms."""
-    scheme = filter_by_name("D1")
-    bounds = SimpleNamespace(joint=(np.ones(6), np.ones(6)))
-    with pytest.raises(ModelKindError, match="offline only"):
-        KalmanStream(elastic_model, _exact(elastic_model), scheme, KalmanDesign(1.0),
-                     bounds=bounds, kappa=KAPPA, k=3.0)  # fmt: skip
+def test_elastic_stream_equals_the_offline_detector(elastic_model):
+    """Link-side KalmanStream in chunks of 333 samples gives the offline detector's τ̂ and
+    threshold on a quantized elastic T1-like record with U1's χ*, to 1e-9 N·m (the spring
+    torque's trapezoid spans the chunks' joints); a chunk without θ* is refused."""
+    t = np.arange(0.0, 1.0, TS)
+    q = 0.2 * np.sin(OMEGA * t[:, None])
+    record = _elastic_record(elastic_model, q, np.zeros_like(q), exact_encoders=False)
+    scheme, design, settings = filter_by_name("D1"), KalmanDesign(100.0), _settings()
+    uncertainty = draw_uncertainty(U1, elastic_model.base_names, elastic_model.base_values, seed=1)
+    detector = KalmanResidual(design, scheme, "D1", elastic=True)
+    bounds = detector.bounds(elastic_model, record, settings)
+    output = detector.run(elastic_model, record, uncertainty, settings, bounds=bounds)
+    stream = KalmanStream(
+        elastic_model, uncertainty, scheme, design, bounds=bounds, kappa=KAPPA, k=3.0
+    )
+    parts = [
+        stream.run(
+            record.q_meas[c : c + 333], record.tau_m[c : c + 333], record.theta_meas[c : c + 333]
+        )
+        for c in range(0, t.size, 333)
+    ]
+    residual = np.concatenate([p.residual for p in parts])
+    threshold = np.concatenate([p.threshold for p in parts])
+    np.testing.assert_allclose(residual, output.analysis.residual, atol=1e-9)
+    np.testing.assert_allclose(threshold, output.envelopes.threshold(), atol=1e-9)
+    with pytest.raises(DimensionError, match="theta_meas"):
+        stream.run(record.q_meas[:10], record.tau_m[:10])
     with pytest.raises(ModelKindError, match="'rigid' but the model of 'tx40-elastic'"):
-        KalmanResidual(KalmanDesign(1.0), scheme, "D1").check_model(elastic_model)
+        KalmanResidual(design, scheme, "D1").check_model(elastic_model)

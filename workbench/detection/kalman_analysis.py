@@ -41,6 +41,7 @@ from workbench.detection.kalman_model import (
     input_covariance,
     link_coulomb_constants,
     link_stiffness,
+    step_inputs,
 )
 from workbench.detection.momentum import estimate_velocities
 from workbench.detection.residuals import EstimatedStates, without_coulomb
@@ -61,7 +62,8 @@ class KalmanSignals:
     minv : numpy.ndarray
         (N, n, n) M̂(q*)⁻¹ with χ*.
     acceleration : numpy.ndarray
-        (N, n) free acceleration a* = M̂⁻¹(τ_m − ĥ(q*, q̇*)) (rad/s²).
+        (N, n) free acceleration a* = M̂⁻¹(τ_m − ĥ(q*, q̇*)) at the samples (rad/s²; the link
+        side's of (2) if elastic, the filter's step input then its trapezoid).
     sigma_p : numpy.ndarray
         (N, n) σ_p: the parametric part of Σ_u's diagonal, square-rooted (N·m).
     input_covariance : numpy.ndarray
@@ -341,7 +343,7 @@ def kalman_estimate(
     if with_truth:
         truth = _truth_columns(model, record, signals, uncertainty)
         columns = np.concatenate([columns, truth], axis=-1)
-    passed = kalman_states(gains, signals.minv, columns, signals.q)
+    passed = kalman_states(gains, signals.minv, step_inputs(model, columns), signals.q)
     torque = passed.torque(n)
     innovations = passed.innovations[..., 0]
     s_diag = np.einsum("kii->ki", gains.innovation_covariance)

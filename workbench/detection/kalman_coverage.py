@@ -32,7 +32,7 @@ from workbench.detection.coverage import DRAW_CHUNK, nominal_rate
 from workbench.detection.kalman import KalmanDesign, kalman_gains, kalman_states
 from workbench.detection.kalman_analysis import kalman_signals, nominal_point
 from workbench.detection.kalman_detector import kalman_envelope_bounds
-from workbench.detection.kalman_model import free_acceleration
+from workbench.detection.kalman_model import free_acceleration, step_inputs
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import derived_seed
 from workbench.simulation.recording import Recording
@@ -145,7 +145,7 @@ def kalman_coverage_rows(
     sums = dict.fromkeys(("band", "threshold", "nees_tau", "nees", "inside"), 0.0)
     for start in range(0, draws, DRAW_CHUNK):
         chis = model.base_values + deltas[start : start + DRAW_CHUNK]
-        columns = _draw_columns(model, record, signals, chis)
+        columns = step_inputs(model, _draw_columns(model, record, signals, chis))
         states = kalman_states(gains, signals.minv, columns, signals.q).states[skip:]
         error = truth[:, :, None] - states
         tau_error = error[:, 2 * n : 3 * n]

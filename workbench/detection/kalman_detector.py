@@ -205,7 +205,8 @@ class KalmanResidual(Detector):
         The filter's name in the tables.
     elastic : bool
         The link-side form of an elastic-joint model (formulation ``"link-side"``): the free
-        acceleration a* = M̂⁻¹(K̂ (θ* − q*) − Ĉ q̇* − Ĝ − τ̂_fa) of (2) with the motor encoders θ*;
+        acceleration a* = M̂⁻¹(K̂ (θ* − q*) − Ĉ q̇* − Ĝ − τ̂_fa) of (2) with the motor encoders θ*
+        (the filter's input over a step its trapezoid, the spring torque not being held);
         Σ_u = φ Σ_χ* φᵀ of the link rows of (6) (the stiffness column included), the joint-side
         Coulomb terms (F_sa; the motor side's F_sm does not enter (2)) and the encoders'
         quantization through the spring, 2 K̂² κ²/12 (white, taken independent of the link

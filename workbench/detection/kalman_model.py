@@ -2,9 +2,9 @@
 
 Rigid: the free acceleration a = M̂⁻¹(τ_m − ĥ) of (1), with τ_m held over each step as the plant
 holds it. Elastic (the link-side form, docs/kalman.md): a = M̂⁻¹(K̂ (θ* − q*) − Ĉ q̇* − Ĝ − τ̂_fa)
-of (2), the spring torque of both encoders in place of τ_m, averaged over each step by the
-trapezoid; its input noise holds φ Σ_χ* φᵀ of the link rows of (6) and the joint-side Coulomb
-terms only, the motor equation (3) being unused.
+of (2), the spring torque of both encoders in place of τ_m, the filter's input over each step
+its trapezoid (:func:`step_inputs`); its input noise holds φ Σ_χ* φᵀ of the link rows of (6)
+and the joint-side Coulomb terms only, the motor equation (3) being unused.
 """
 
 from __future__ import annotations
@@ -45,13 +45,37 @@ def free_acceleration(model, q, qd, tau_m, params, mass=None, theta=None) -> np.
     rest = np.zeros_like(qd)
     if model.elastic:
         drive = -model.link_torque(q, qd, rest, theta, params)
-        # The spring torque is not held over a step as τ_m is: its mean over [t_k, t_k+1] by
-        # the trapezoid, causal since θ*_k+1, q*_k+1 arrive with the measurement y_k+1.
-        drive[:-1] = 0.5 * (drive[:-1] + drive[1:])
     else:
         drive = tau_m - model.inverse_dynamics(q, qd, rest, params)
     mass = model.mass_matrix(q, params) if mass is None else mass
     return np.linalg.solve(mass, drive[..., None])[..., 0]
+
+
+def step_inputs(model: DynamicModel, acceleration: np.ndarray) -> np.ndarray:
+    """The filter's input over each step [t_k, t_k+1] from the free accelerations at the samples.
+
+    Rigid: a_k itself, τ_m being held over the step by the plant. Elastic: the trapezoid
+    (a_k + a_k+1)/2, since the spring torque is not held (it follows the joint's fast
+    oscillation); causal, as θ*_k+1 and q*_k+1 arrive with the measurement y_k+1 that closes
+    the step. The last sample keeps its own a (no step follows it).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid or elastic model.
+    acceleration : numpy.ndarray
+        (N, n, ...) free accelerations at the samples (rad/s²).
+
+    Returns
+    -------
+    numpy.ndarray
+        The same shape: the input of each step.
+    """
+    if not model.elastic:
+        return acceleration
+    inputs = np.array(acceleration, dtype=float)
+    inputs[:-1] = 0.5 * (inputs[:-1] + inputs[1:])
+    return inputs
 
 
 def link_stiffness(model: DynamicModel, params: np.ndarray) -> np.ndarray:

@@ -15,16 +15,13 @@ from __future__ import annotations
 import numpy as np
 
 from filters import derivative_bounds, quantization_variance
-from filters.errors import ConfigError, ModelKindError
+from filters.errors import ConfigError, DimensionError
 from workbench.detection.bounds import MotionBounds
-from workbench.detection.envelopes import (
-    coulomb_constants,
-    differentiation_halfwidth,
-    filter_memory,
-)
+from workbench.detection.envelopes import differentiation_halfwidth, filter_memory
 from workbench.detection.kalman import KalmanDesign, kalman_gains, kalman_states
 from workbench.detection.kalman_analysis import KalmanSignals, signals_on
 from workbench.detection.kalman_detector import KalmanResidual, coulomb_memory
+from workbench.detection.kalman_model import link_coulomb_constants, step_inputs
 from workbench.detection.online import DerivativeStream, ReversalZone, StreamOutput
 from workbench.detection.residuals import EstimatedStates
 
@@ -44,7 +41,8 @@ class KalmanStream:
     Parameters
     ----------
     model : identification.DynamicModel
-        The rigid model.
+        The rigid model, or an elastic one (the link-side form: each chunk also needs the motor
+        encoders θ*).
     uncertainty : ParameterUncertainty
         χ* and Σ_χ*.
     scheme : filters.DiscreteFilter
@@ -62,21 +60,13 @@ class KalmanStream:
 
     Raises
     ------
-    ModelKindError
-        For an elastic model (the link-side form is offline only).
     ConfigError
         A steady-state design without its nominal point.
     """
 
     def __init__(self, model, uncertainty, scheme, design: KalmanDesign, *,
                  bounds: MotionBounds, kappa: float, k: float, nominal=None):  # fmt: skip
-        if model.elastic:
-            raise ModelKindError(
-                f"{design.label}: the streaming Kalman detector runs on rigid models only; the "
-                f"model of {model.robot.name!r} is elastic (its link-side form is offline only: "
-                "study.kalman_intensities)"
-            )
-        KalmanResidual(design, scheme, scheme.name).check_model(model)
+        KalmanResidual(design, scheme, scheme.name, model.elastic).check_model(model)
         if design.gain == "steady-state" and nominal is None:
             raise ConfigError(f"{design.label}: a steady-state stream needs its nominal point")
         self.model, self.uncertainty, self.design, self.k = model, uncertainty, design, k
@@ -86,7 +76,7 @@ class KalmanStream:
         self.velocity_bound = derivative_bounds(
             scheme, v_max=v_max, a_max=a_max, noise_variance=noise, k=k
         ).total_d
-        self.coulomb_level, self.coulomb_std = coulomb_constants(model, uncertainty)
+        self.coulomb_level, self.coulomb_std = link_coulomb_constants(model, uncertainty)
         self.filter = DerivativeStream(scheme, accelerations=False)
         self.memory = filter_memory(scheme)
         self.zone = ReversalZone(self.velocity_bound, self.memory)
@@ -101,25 +91,37 @@ class KalmanStream:
         self._state: np.ndarray | None = None
         self._covariance: np.ndarray | None = None
 
-    def run(self, q_meas: np.ndarray, tau_m: np.ndarray) -> StreamOutput:
+    def run(
+        self, q_meas: np.ndarray, tau_m: np.ndarray, theta_meas: np.ndarray | None = None
+    ) -> StreamOutput:
         """Estimate and threshold on a chunk of encoder positions and motor torques.
 
         Parameters
         ----------
         q_meas, tau_m : numpy.ndarray
             (N, n) positions (rad) and motor torques (N·m).
+        theta_meas : numpy.ndarray, optional
+            (N, n) motor encoders θ* (rad); required for an elastic model.
 
         Returns
         -------
         StreamOutput
             ``residual`` τ̂_ext; ``differentiation`` k σ_τ̂ plus the velocity term.
+
+        Raises
+        ------
+        DimensionError
+            An elastic model's chunk without ``theta_meas``.
         """
         model, n = self.model, self.model.n
+        if model.elastic and theta_meas is None:
+            raise DimensionError(f"{self.design.label}: an elastic model's chunk needs theta_meas")
+        theta = None if theta_meas is None else np.asarray(theta_meas, dtype=float)
         q = np.asarray(q_meas, dtype=float)
         qd, _ = self.filter.run(q)
         current = signals_on(
             model, q, qd, np.asarray(tau_m, dtype=float), self.uncertainty, self.zone.run(qd),
-            kappa=self.kappa,
+            kappa=self.kappa, theta=theta if model.elastic else None,
         )  # fmt: skip
         if self._threshold_zone is None:
             extra = coulomb_memory(self.design, current.minv[0], current.measurement_variance)
@@ -132,7 +134,11 @@ class KalmanStream:
         )  # fmt: skip
         initial = None if self._state is None else self._state[:, None]
         states = kalman_states(
-            gains, joined.minv, joined.acceleration[..., None], joined.q, initial=initial
+            gains,
+            joined.minv,
+            step_inputs(model, joined.acceleration[..., None]),
+            joined.q,
+            initial=initial,
         ).states[..., 0]
         skip = 0 if self._previous is None else 1
         self._previous, self._state = current, states[-1]

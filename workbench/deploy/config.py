@@ -170,9 +170,9 @@ class DetectorConfig:
         if self.kind == "kalman" and self.model == "elastic":
             raise ConfigError(
                 f"{self.source}: detector.kind = 'kalman' with detector.model = 'elastic': the "
-                "streaming Kalman detector runs on rigid models only (its link-side form for "
-                "elastic joints is offline: study.kalman_intensities); use kind = 'direct' or "
-                "'observer'"
+                "deployed Kalman detector runs on rigid models only (its link-side form for "
+                "elastic joints runs in the study: study.kalman_intensities); use kind = "
+                "'direct' or 'observer'"
             )
 
     def uncertainty_configuration(self) -> UConfiguration:

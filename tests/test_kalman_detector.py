@@ -360,12 +360,7 @@ def test_deployed_detector_equals_the_offline_detector(tx40_model):
 
 
 def test_deployed_kalman_refusals():
-    """An elastic Kalman detector is refused naming the key; so is its C library or FMU."""
-    with pytest.raises(ConfigError, match=r"detector\.kind = 'kalman'"):
-        DetectorConfig.from_mapping(
-            {"detector": {"kind": "kalman", "robot": "tx40-elastic", "model": "elastic"}},
-            source="<test>",
-        )
+    """The Kalman detector's C library or FMU is refused, pointing to ``workbench detect``."""
     online = OnlineDetector.from_config(
         DetectorConfig.from_mapping({"detector": {"kind": "kalman"}}, source="<test>")
     )
@@ -527,3 +522,41 @@ def test_elastic_stream_equals_the_offline_detector(elastic_model):
         stream.run(record.q_meas[:10], record.tau_m[:10])
     with pytest.raises(ModelKindError, match="'rigid' but the model of 'tx40-elastic'"):
         KalmanResidual(design, scheme, "D1").check_model(elastic_model)
+
+
+def test_deployed_elastic_detector_equals_the_offline_detector(elastic_model):
+    """``[detector] kind = "kalman"`` on tx40-elastic (the link-side form, motor encoders as a
+    third input): τ̂ and threshold in chunks of 250 equal the offline detector's with the same
+    χ*, bounds and κ on a quantized elastic record, to 1e-9 N·m; a chunk without the motor
+    encoders is refused."""
+    from filters.errors import DimensionError
+
+    config = DetectorConfig.from_mapping(
+        {"detector": {"kind": "kalman", "robot": "tx40-elastic", "model": "elastic",
+                      "intensity": 100.0, "kappa": KAPPA, "duration": 0.6}},
+        source="<test>",
+    )  # fmt: skip
+    online = OnlineDetector.from_config(config)
+    parts = online.parts
+    count, n = 600, elastic_model.n
+    timepts = np.arange(count) * 1e-3
+    q = 0.3 * np.sin(2 * np.pi * 0.5 * timepts)[:, None] * np.linspace(1.0, 0.5, n)
+    record = _elastic_record(elastic_model, q, np.zeros_like(q), exact_encoders=False)
+    chunks = [
+        online.run(record.q_meas[c : c + 250], record.tau_m[c : c + 250],
+                   record.theta_meas[c : c + 250])
+        for c in range(0, count, 250)
+    ]  # fmt: skip
+    detector = KalmanResidual(parts.kalman, parts.scheme, "D1", elastic=True)
+    offline = detector.run(
+        parts.model, record, parts.uncertainty, _settings(), bounds=parts.bounds, with_truth=False
+    )
+    assert online.label == detector.label
+    np.testing.assert_allclose(
+        np.concatenate([c.residual for c in chunks]), offline.analysis.residual, atol=1e-9
+    )
+    np.testing.assert_allclose(
+        np.concatenate([c.threshold for c in chunks]), offline.envelopes.threshold(), atol=1e-9
+    )
+    with pytest.raises(DimensionError, match="theta_meas"):
+        online.run(record.q_meas[:10], record.tau_m[:10])

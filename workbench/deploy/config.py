@@ -167,13 +167,6 @@ class DetectorConfig:
                 "identification estimate.json"
             )
         check_fixed_bounds(self.source, "detector", "bounds", self.bounds, self.v_max, self.a_max)
-        if self.kind == "kalman" and self.model == "elastic":
-            raise ConfigError(
-                f"{self.source}: detector.kind = 'kalman' with detector.model = 'elastic': the "
-                "deployed Kalman detector runs on rigid models only (its link-side form for "
-                "elastic joints runs in the study: study.kalman_intensities); use kind = "
-                "'direct' or 'observer'"
-            )
 
     def uncertainty_configuration(self) -> UConfiguration:
         """The U-configuration that :attr:`uncertainty` names (not ``"estimate"``).

@@ -2,11 +2,12 @@
 
 :class:`OnlineDetector` wraps the causal residual streams of :mod:`workbench.detection.online`
 (direct residual, rigid or elastic fl2), :mod:`workbench.detection.online_observer` (the
-momentum observer) and :mod:`workbench.detection.online_kalman` (the Kalman detector, rigid,
-time-varying gain) and adds the alarm: axis j is in alarm once |r_j| has been beyond its
-threshold for ``persistence`` consecutive samples. :func:`detector_parts` resolves a
-:class:`~workbench.deploy.config.DetectorConfig` into the model, χ* and Σ_χ*, the filter, the
-observer and the bounds — the same objects the offline study builds from the same names.
+momentum observer) and :mod:`workbench.detection.online_kalman` (the Kalman detector, rigid or
+elastic in its link-side form, time-varying gain) and adds the alarm: axis j is in alarm once
+|r_j| has been beyond its threshold for ``persistence`` consecutive samples.
+:func:`detector_parts` resolves a :class:`~workbench.deploy.config.DetectorConfig` into the
+model, χ* and Σ_χ*, the filter, the observer and the bounds — the same objects the offline study
+builds from the same names.
 """
 
 from __future__ import annotations

@@ -237,7 +237,7 @@ CASES = {
     "t repeated": (
         from_frame(changed(t=(8, 7 * TS))),
         RIGID,
-        ["column t must increase strictly", "row 8 (line 10) it repeats"],
+        ["column t must increase strictly", "row 8 (line 10) it repeats 0.007 after 0.007"],
     ),
     "t not uniform": (from_frame(jittered), RIGID, ["column t is not uniformly sampled"]),
     "NaN cell": (

@@ -264,7 +264,7 @@ def _check_time(t: np.ndarray, path: Path, offset: int = 0) -> None:
         how = "repeats" if steps[k - 1] == 0 else "goes back to"
         raise DataFileError(
             f"{path}: column t must increase strictly: at {_where(path, offset + k)} it {how} "
-            f"{t[k]!r} after {t[k - 1]!r} ({back.size} such rows)"
+            f"{float(t[k])!r} after {float(t[k - 1])!r} ({back.size} such rows)"
         )
     step = float(np.median(steps))
     low, high = PLAUSIBLE_TS
@@ -281,7 +281,8 @@ def _check_time(t: np.ndarray, path: Path, offset: int = 0) -> None:
         k = int(irregular[0]) + 1
         raise DataFileError(
             f"{path}: column t is not uniformly sampled: {irregular.size} steps differ from "
-            f"{step:g} s, the first at {_where(path, offset + k)} ({t[k]!r} after {t[k - 1]!r})"
+            f"{step:g} s, the first at {_where(path, offset + k)} ({float(t[k])!r} after "
+            f"{float(t[k - 1])!r})"
         )
 
 

@@ -56,6 +56,8 @@ class DetectorSpec:
         Default coverage factor.
     persistence : int
         Default samples beyond the threshold before an alarm.
+    settle : int
+        Samples after a reset without alarms (the filters settle).
     observer : dict or None
         ``a``, ``g``, ``c0``, ``c1`` (n,), ``zoh`` (bool), ``lag`` (s), ``width`` (columns of
         L) for the observer.
@@ -79,6 +81,7 @@ class DetectorSpec:
     memory: int
     k: float
     persistence: int
+    settle: int
     observer: dict | None = None
 
     @property
@@ -216,6 +219,7 @@ def constants_source(spec: DetectorSpec) -> str:
         f"#define SZ_W {f.sz_w()}",
         f"#define DEFAULT_K {spec.k!r}",
         f"#define DEFAULT_PERSISTENCE {int(spec.persistence)}",
+        f"#define SETTLE_SAMPLES {int(spec.settle)}",
         f"#define VELOCITY_LAG {float(observer['lag'])!r}",
     ]
     taps = max(len(spec.numerator), len(spec.denominator))

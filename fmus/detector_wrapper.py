@@ -24,6 +24,7 @@ WRAPPER = r"""#include <math.h>
 struct detector {{
   double k;
   int persistence, started;
+  long long samples;
   double taps[SIDES][PASSES][N_AXES][ORDER_ALLOC];
   long long since[N_VEL];
   int beyond[N_AXES];
@@ -207,8 +208,9 @@ int detector_step({api}detector_t* d, const double* q_meas, const double* tau_m,
 #endif
   for (j = 0; j < N_AXES; ++j) {{
     d->beyond[j] = fabs(r[j]) > threshold[j] ? d->beyond[j] + 1 : 0;
-    alarm[j] = d->beyond[j] >= d->persistence;
+    alarm[j] = d->beyond[j] >= d->persistence && d->samples >= SETTLE_SAMPLES;
   }}
+  d->samples += 1;
   d->started = 1;
   return 0;
 }}

@@ -100,7 +100,8 @@ def test_fmi3_plant_and_fmi3_detector_in_the_study_loop(built, tx40_model, tmp_p
     assert (table["max_abs_r_diff_Nm"] <= TOLERANCE).all()
     assert (table["alarm_agreement"] == 1.0).all()
     beyond = np.abs(r) > threshold
-    runs_of_two = beyond[1:] & beyond[:-1]
+    runs_of_two = beyond[1:] & beyond[:-1]  # row i: sample i + 1
+    runs_of_two[:199] = False  # settle_time 0.2 s: no alarm before sample 200
     np.testing.assert_array_equal(table["fmu_alarm_samples"], runs_of_two.sum(axis=0))
     result.save(tmp_path / "out", tables="tables")
     assert (tmp_path / "out" / "tables" / "detector_fmu.csv").is_file()

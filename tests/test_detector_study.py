@@ -42,7 +42,9 @@ def test_detector_fmu_in_the_study_loop_equals_the_studys_residual(detector_fmu,
     np.testing.assert_allclose(r, run.analysis.residual, rtol=0, atol=1e-9)
     np.testing.assert_allclose(threshold, run.envelopes.threshold(), rtol=0, atol=1e-9)
     alarm = signals[[f"alarm{j}" for j in range(1, 7)]].to_numpy()
-    np.testing.assert_array_equal(alarm, np.abs(r) > threshold)
+    expected = np.abs(r) > threshold
+    expected[:200] = False  # the detector's settle_time, 0.2 s: no alarm while filters settle
+    np.testing.assert_array_equal(alarm, expected)
     result.save(tmp_path / "out")
     assert (tmp_path / "out" / "signals" / "detector_fmu_collision.parquet").is_file()
 

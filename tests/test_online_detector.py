@@ -119,11 +119,32 @@ def test_alarm_persistence_counts_consecutive_samples(records):
         run = 0
         for i in range(r.shape[0]):
             run = run + 1 if abs(r[i, j]) > th[i, j] else 0
-            expected[i, j] = run >= 3
+            expected[i, j] = run >= 3 and i >= 200  # settle_time 0.2 s: no alarm before
     np.testing.assert_array_equal(alarm, expected)
     settled = slice(200, 600)  # the study's settle time: the filters' start-up is left out
     assert alarm[602:640, 1].all() and not alarm[settled, 1].any()
     assert not alarm[895:905, 0].any()
+
+
+def test_no_alarm_while_the_filters_settle(records):
+    """settle_time (default 0.2 s, the study's): a 40-sample collision at 50–90 samples after
+    the reset raises no alarm; with settle_time = 0 it does, and both detectors give the same
+    r and threshold. After a reset the window starts again."""
+    record = records[False]
+    tau = record.tau_m.copy()
+    tau[50:90, 1] += 50.0
+    settled = OnlineDetector.from_config(_config('kind = "direct"\n'))
+    eager = OnlineDetector.from_config(_config('kind = "direct"\nsettle_time = 0.0\n'))
+    first, second = (
+        settled.run(record.q_meas[:300], tau[:300]),
+        eager.run(record.q_meas[:300], tau[:300]),
+    )
+    np.testing.assert_array_equal(first.residual, second.residual)
+    assert settled.settle == 200 and eager.settle == 0
+    assert not first.alarm[:200].any() and second.alarm[50:90, 1].all()
+    settled.reset()
+    again = settled.run(record.q_meas[:100], tau[:100])
+    assert not again.alarm.any()
 
 
 def test_detector_table_refusals():

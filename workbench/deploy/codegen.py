@@ -151,7 +151,8 @@ def detector_spec(detector: OnlineDetector) -> DetectorSpec:
         n=model.n, elastic=model.elastic, ts=parts.config.ts, function=function,
         numerator=scheme.numerator, denominator=scheme.denominator, unit_state=tuple(unit),
         **stacked, coulomb_level=levels[0], coulomb_std=levels[1], memory=stream.memory,
-        k=detector.k, persistence=detector.persistence, observer=observer,
+        k=detector.k, persistence=detector.persistence, settle=detector.settle,
+        observer=observer,
     )  # fmt: skip
 
 

@@ -96,6 +96,9 @@ class DetectorConfig:
     speed: float = setting(1.0, "its speed factor", positive=True)
     duration: float = setting(10.0, "s of it, at ts", positive=True)
     persistence: int = setting(1, "samples beyond the threshold before an alarm", minimum=1)
+    settle_time: float = setting(
+        0.2, "s after a reset without alarms while the filters settle (the study's)", minimum=0.0
+    )
     ts: float = setting(1e-3, "sampling time (s) of the encoders and torques", minimum=1e-6)
     source: str = "<default>"
     extra_uncertainties: tuple[UConfiguration, ...] = ()

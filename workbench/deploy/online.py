@@ -27,6 +27,7 @@ from workbench.detection.observer import MomentumObserver
 from workbench.detection.online import DirectStream
 from workbench.detection.online_kalman import KalmanStream
 from workbench.detection.online_observer import ObserverStream
+from workbench.detection.settings import settle_samples
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.runs import robot_trajectory
 from workbench.study.configuration import draw_parameters, estimate_parameters
@@ -181,6 +182,7 @@ class OnlineDetector:
         config = parts.config
         self.k = float(config.k if k is None else k)
         self.persistence = int(config.persistence if persistence is None else persistence)
+        self.settle = settle_samples(config.settle_time, config.ts)
         common = {"bounds": parts.bounds, "kappa": config.kappa, "k": self.k}
         if parts.kalman is not None:
             self.stream = KalmanStream(
@@ -239,6 +241,7 @@ class OnlineDetector:
         """Back to the state before the first sample (filters at rest, no alarm)."""
         self.stream.reset()
         self._beyond = np.zeros(self.n, dtype=np.int64)
+        self._samples = 0
 
     def run(self, q_meas, tau_m, theta_meas=None) -> DetectorSamples:
         """The next chunk of samples.
@@ -299,10 +302,14 @@ class OnlineDetector:
         return array
 
     def _alarm(self, out) -> np.ndarray:
-        """Run lengths of |r| > threshold per axis, carried between chunks, ≥ persistence."""
+        """Run lengths of |r| > threshold per axis, carried between chunks, ≥ persistence;
+        none in the first :attr:`settle` samples after a reset (the runs count from the
+        start all the same)."""
         beyond = np.abs(out.residual) > out.threshold
         index = np.arange(beyond.shape[0])[:, None]
         last_within = np.maximum.accumulate(np.where(beyond, -1 - self._beyond, index), axis=0)
         count = index - last_within
         self._beyond = count[-1]
-        return count >= self.persistence
+        settled = self._samples + index >= self.settle
+        self._samples += beyond.shape[0]
+        return (count >= self.persistence) & settled

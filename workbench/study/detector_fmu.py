@@ -95,8 +95,9 @@ def persistent_alarms(beyond: np.ndarray, persistence: int) -> np.ndarray:
 
 
 def detector_fmu_agreement(
-    signals: pd.DataFrame, residual: np.ndarray, threshold: np.ndarray, persistence: int
-) -> pd.DataFrame:
+    signals: pd.DataFrame, residual: np.ndarray, threshold: np.ndarray, persistence: int, *,
+    settle: int = 0,
+) -> pd.DataFrame:  # fmt: skip
     """Per axis, the detector FMU of the loop against the study's direct residual (16).
 
     Parameters
@@ -107,6 +108,9 @@ def detector_fmu_agreement(
         (N, n) the study's r and threshold on the same record (N·m).
     persistence : int
         The FMU's persistence, applied to the study's |r| > threshold for its alarms.
+    settle : int, optional
+        The study's settle samples, in which its alarms are not raised (as the detector's own
+        ``settle_time`` holds its alarms after a reset: the same 0.2 s by default).
 
     Returns
     -------
@@ -122,6 +126,7 @@ def detector_fmu_agreement(
     bound = signals[[f"threshold{j}" for j in axes]].to_numpy()
     alarm = signals[[f"alarm{j}" for j in axes]].to_numpy(dtype=bool)
     expected = persistent_alarms(np.abs(residual) > threshold, persistence)
+    expected[:settle] = False
     time = signals["t"].to_numpy()
     first = [time[np.argmax(a)] if a.any() else np.nan for a in alarm.T]
     return pd.DataFrame({

@@ -354,7 +354,7 @@ class _Study:
         hit = (run.analysis.residual, run.envelopes.threshold())
         if self.detector_fmu_signals is not None:
             self.detector_fmu_table = detector_fmu_agreement(
-                self.detector_fmu_signals, *hit, persistence
+                self.detector_fmu_signals, *hit, persistence, settle=self.skip
             )
         table = collision_rows(detector, record.timepts, hit, free, self.collisions, skip=self.skip)
         return run, table

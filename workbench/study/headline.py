@@ -17,9 +17,10 @@ from workbench.study.config import StudyConfig
 from workbench.study.verdicts import best_per_axis
 
 LEGEND = (
-    "collision: its amplitude (N·m), where the axes' differ; thr: the threshold at the collision "
-    "(N·m); min: the smallest collision flagged on every sample of its window, the minimum "
-    "detectable amplitude (N·m); hit: detected, with the delay; "
+    "collision: its amplitude (N·m), where the axes' differ; thr: the threshold at the "
+    "collision's first sample (N·m); min: the minimum detectable amplitude (N·m), the "
+    "threshold's median over the collision's window (divided by the lag's reach within it for "
+    "the observer and the Kalman filter); hit: detected, with the delay; "
     "FA: false alarms outside the collisions; best: of the detectors without a false alarm on "
     "the collision-free run, the one with the smallest min (of all of them where each has one): "
     "the smallest collision it is sure to see, as the findings rank them."

@@ -246,7 +246,7 @@ def build_study_report(
     estimate : pandas.DataFrame, optional
         The parameter table of the estimate used, when one was.
     comparison : pandas.DataFrame, optional
-        Direct residual versus momentum observer per axis and detector.
+        The detectors (direct residual, momentum observer, Kalman filter) per axis.
     config_text : str, optional
         The configuration, shown verbatim (escaped).
     seed : int, optional
@@ -310,9 +310,7 @@ def build_study_report(
             document.section("Detector FMU in the loop"), detector_fmu, detector_fmu_name
         )
     if comparison is not None:
-        _comparison_part(
-            document.section("Direct residual versus momentum observer"), save, comparison
-        )
+        _comparison_part(document.section("Detectors compared"), save, comparison)
     add_provenance(
         document, config_text=config_text, seed=seed, settings=settings, versions=versions,
         files=files, effective_config=effective_config,

@@ -77,7 +77,7 @@ def test_report_is_self_contained_with_every_part(report_dir):
         "Noise-variance gains (Table I)",
         "Uncertainty-induced errors",
         "Detection",
-        "Direct residual versus momentum observer",
+        "Detectors compared",
         "Provenance",
     ):
         assert f">{heading}</h2>" in html, heading  # a section, not the page title

@@ -34,6 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--c-dir", help="write the C library's sources there")
     add_fmi_options(build, blocks="q_meas, tau_m, r, threshold")
     build.add_argument("--print-config", action="store_true", help="print the default table")
+    build.add_argument("--quiet", action="store_true", help="no progress output")
     build.set_defaults(handler=run)
 
 
@@ -60,20 +61,21 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("detector build: give -o detector.fmu, --c-dir DIR, or both")
     if args.array_variables and args.fmi_version != "3.0":
         raise ConfigError("detector build: --array-variables needs --fmi-version 3.0")
+    from workbench.deploy.codegen import build_detector_fmu, write_c_library
     from workbench.deploy.online import OnlineDetector
+    from workbench.progress import working
 
     config = DetectorConfig.from_file(args.config) if args.config else DetectorConfig()
-    detector = OnlineDetector.from_config(config)
+    with working("detector build: resolving the [detector] table", quiet=args.quiet):
+        detector = OnlineDetector.from_config(config)
     if args.c_dir:
-        from workbench.deploy.codegen import write_c_library
-
-        written = write_c_library(detector, args.c_dir)
+        with working("detector build: generating the C library", quiet=args.quiet):
+            written = write_c_library(detector, args.c_dir)
         names = ", ".join(path.name for path in written)
         print(f"{detector.label}: C library sources in {args.c_dir}/ ({names}); run make there")
     if args.output:
-        from workbench.deploy.codegen import build_detector_fmu
-
-        path = build_detector_fmu(detector, args.output, fmi_version=args.fmi_version,
-                                  array_variables=args.array_variables)  # fmt: skip
+        with working("detector build: generating and compiling the FMU", quiet=args.quiet):
+            path = build_detector_fmu(detector, args.output, fmi_version=args.fmi_version,
+                                      array_variables=args.array_variables)  # fmt: skip
         print(f"{detector.label}: FMI {args.fmi_version} FMU {path}")
     return 0

@@ -423,7 +423,7 @@ def test_elastic_step_follows_the_stated_dynamics(elastic_model, design):
     output = detector.run(
         elastic_model, record, _exact(elastic_model), _settings(), with_truth=False
     )
-    response = np.r_[0.0, detector.lag.response[:, 3]]  # s_-1 = 0
+    response = np.r_[0.0, output.lag.response[:, 3]]  # s_-1 = 0
     expected = 0.5 * response[1 : count - onset + 2] + 0.5 * response[: count - onset + 1]
     np.testing.assert_allclose(output.analysis.residual[onset - 1 :, 3], expected, atol=1e-9)
     assert abs(output.analysis.residual[onset + 200, 3] - 1.0) < 0.02

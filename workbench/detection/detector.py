@@ -4,9 +4,10 @@ Every detector of the workbench is a :class:`Detector`
 (:mod:`workbench.detection.detectors`, :mod:`workbench.detection.kalman_detector`): on a record
 and with χ* it gives its analysis (the residual and, in simulation, its error terms) and its
 :class:`~workbench.detection.envelopes.Envelopes`; it has its ``label`` (``direct-D1``,
-``direct-fl1-D1``, ``observer-K30``, ``kalman-rw-Q1``), the coverage rows of its envelopes, and
-the lag it puts between a collision and its residual. A detector added later is one more class,
-never one more dispatch in the study.
+``direct-fl1-D1``, ``observer-K30``, ``kalman-rw-Q1``) and the coverage rows of its envelopes;
+each run also says the lag it puts between a collision and its residual
+(:attr:`DetectorOutput.lag`). A detector added later is one more class, never one more dispatch
+in the study.
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ from workbench.detection.bounds import MotionBounds
 from workbench.detection.envelopes import Envelopes
 from workbench.detection.kalman_analysis import KalmanAnalysis
 from workbench.detection.momentum import ObserverAnalysis
-from workbench.detection.observer import MomentumObserver
 from workbench.detection.residuals import ResidualAnalysis
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
@@ -29,6 +29,42 @@ from workbench.simulation.recording import Recording
 
 if TYPE_CHECKING:
     from workbench.detection.runs import DetectorRun
+
+
+class Lag(Protocol):
+    """How a residual follows a step of τ_ext.
+
+    The observer's first-order lag (:class:`~workbench.detection.observer.MomentumObserver`),
+    the Kalman filter's step response (:class:`~workbench.detection.kalman_detector.KalmanLag`).
+    """
+
+    def step_fraction(self, duration) -> np.ndarray:
+        """The part of a unit step of τ_ext the residual has surely reached after ``duration``.
+
+        Parameters
+        ----------
+        duration : float or array_like
+            Time since the step (s).
+
+        Returns
+        -------
+        numpy.ndarray
+            At least 1-D fractions in [0, 1].
+        """
+
+    def step_delay(self, amplitude, threshold) -> np.ndarray:
+        """When the residual's answer to a step of ``amplitude`` first reaches ``threshold``.
+
+        Parameters
+        ----------
+        amplitude, threshold : float or array_like
+            F and h (N·m).
+
+        Returns
+        -------
+        numpy.ndarray
+            Delays (s), inf where it never does.
+        """
 
 
 @dataclass(frozen=True)
@@ -43,11 +79,16 @@ class DetectorOutput:
         The envelopes of those errors; their sum is the adaptive threshold.
     position_error : numpy.ndarray or None
         K*(δq − δθ) of the elastic formulations (zero for fl2), with the truth; else None.
+    lag : Lag or None
+        How the residual follows a step of τ_ext on this record (``step_fraction``,
+        ``step_delay``): the observer's first-order lag, the Kalman filter's steady-state step
+        response at this record's nominal point; None where r follows τ_ext (direct residual).
     """
 
     analysis: ResidualAnalysis | ObserverAnalysis | KalmanAnalysis
     envelopes: Envelopes
     position_error: np.ndarray | None = None
+    lag: Lag | None = None
 
 
 class Detector(Protocol):
@@ -67,8 +108,6 @@ class Detector(Protocol):
         Name of the filter of its velocity (and acceleration) estimates.
     formulation : str
         ``"rigid"``, ``"fl1"``, ``"fl2"`` or ``"total-momentum"``.
-    lag : MomentumObserver or None
-        The first-order lag between τ_ext and the residual (None: the residual follows τ_ext).
     bounds_from_free_run : bool
         Whether its thresholds on a collision record take the motion bounds of the
         collision-free record (the observer's, in the study's comparison), or the record's own.
@@ -80,7 +119,6 @@ class Detector(Protocol):
     family: str
     differentiation: str
     formulation: str
-    lag: MomentumObserver | None
     bounds_from_free_run: bool
     error_symbol: str
 

@@ -49,7 +49,6 @@ class DirectResidual(Detector):
     scheme: DiscreteFilter
     differentiation: str
     family = "direct"
-    lag = None
     bounds_from_free_run = False
     error_symbol = "δτ"
 
@@ -204,11 +203,6 @@ class MomentumResidual(Detector):
         """``"total-momentum"`` for elastic joints, else ``"rigid"``."""
         return "total-momentum" if self.elastic else "rigid"
 
-    @property
-    def lag(self) -> MomentumObserver:
-        """The observer itself: r follows τ_ext through its first-order lag."""
-        return self.observer
-
     def run_label(self, trajectory: str, uncertainty: str) -> str:
         label = f"{trajectory}_{uncertainty}_{self.differentiation}"
         if self.elastic:
@@ -247,7 +241,7 @@ class MomentumResidual(Detector):
             timepts=record.timepts, kappa=settings.kappa, k=settings.k,
             v_max=bounds.joint[0], a_max=bounds.joint[1], **motor,
         )  # fmt: skip
-        return DetectorOutput(analysis, env)
+        return DetectorOutput(analysis, env, lag=self.observer)  # r: τ_ext through the lag
 
     def coverage(
         self, model: DynamicModel, record: Recording, run: DetectorRun, settings: AnalysisSettings

@@ -4,7 +4,8 @@
 direct residual and the momentum observer, on the same inputs as the observer (q*, its velocity
 estimate q̇*, τ_m). Its residual is τ̂_ext (:mod:`workbench.detection.kalman`), its threshold the
 filter's band plus the errors it cannot represent (:mod:`workbench.detection.kalman_analysis`).
-Its lag is the steady-state filter's step response (:class:`KalmanLag`).
+A run's lag (:attr:`DetectorOutput.lag`) is the steady-state filter's step response at that
+record's nominal point (:class:`KalmanLag`).
 
 Elastic-joint robots run in the link-side form: the link equation (2), driven by the spring
 torque K̂ (θ* − q*) of both encoders and τ_ext, in place of the rigid model (1) driven by τ_m
@@ -16,7 +17,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -234,21 +234,6 @@ class KalmanResidual(Detector):
         """``"link-side"`` for elastic joints, else ``"rigid"``."""
         return "link-side" if self.elastic else "rigid"
 
-    @cached_property
-    def _lags(self) -> dict:
-        return {}
-
-    @property
-    def lag(self) -> KalmanLag | None:
-        """The steady-state step response at the mean M̂⁻¹ and Σ_u of the last record run.
-
-        The tables read it right after the runs it describes (the collision record's, in the
-        collision and comparison tables); computed on first use; None before any run.
-        """
-        if "lag" not in self._lags and "nominal" in self._lags:
-            self._lags["lag"] = KalmanLag.of(self.design, *self._lags["nominal"])
-        return self._lags.get("lag")
-
     def run_label(self, trajectory: str, uncertainty: str) -> str:
         label = f"{trajectory}_{uncertainty}_{self.differentiation}"
         if self.elastic:
@@ -304,14 +289,13 @@ class KalmanResidual(Detector):
             model, record, signals, uncertainty, self.design, with_truth=with_truth,
             nominal=nominal,
         )  # fmt: skip
-        self._lags.clear()
-        self._lags["nominal"] = (*nominal, signals.measurement_variance)
         memory = coulomb_memory(self.design, signals.minv[0], signals.measurement_variance)
         env = kalman_envelopes(
             model, analysis, signals, uncertainty, self.scheme, v_max=v_max, a_max=a_max,
             kappa=settings.kappa, k=settings.k, memory=memory,
         )  # fmt: skip
-        return DetectorOutput(analysis, env)
+        lag = KalmanLag.of(self.design, *nominal, signals.measurement_variance)
+        return DetectorOutput(analysis, env, lag=lag)
 
     def coverage(
         self, model: DynamicModel, record: Recording, run: DetectorRun, settings: AnalysisSettings

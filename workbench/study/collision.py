@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from identification import DynamicModel
-from workbench.detection.detector import Detector
+from workbench.detection.detector import Detector, Lag
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.detection.verdicts import Collision, detect, static_thresholds
@@ -49,6 +49,7 @@ def collision_rows(
     collisions: Sequence[Collision],
     *,
     skip: int,
+    lag: Lag | None,
 ) -> pd.DataFrame:
     """The collision table of one detector: its adaptive and its best static verdict.
 
@@ -57,10 +58,7 @@ def collision_rows(
     Parameters
     ----------
     detector : Detector
-        Its label is the ``detector`` column; with a lag (K_O of an observer) its minimum
-        detectable amplitudes (adaptive and static) are the thresholds over the lag's reach by
-        the collision's end, h/(1 − e^{−K_O d})
-        (:meth:`workbench.detection.observer.MomentumObserver.step_fraction`).
+        Its label is the ``detector`` column.
     timepts : numpy.ndarray
         (N,) time of the collision record (s).
     hit : tuple of numpy.ndarray
@@ -71,6 +69,11 @@ def collision_rows(
         The scenario's collisions.
     skip : int
         Samples of the initial transient left out.
+    lag : Lag or None
+        The collision run's lag (:attr:`~workbench.detection.detector.DetectorOutput.lag`):
+        with one, the minimum detectable amplitudes (adaptive and static) are the thresholds
+        over the lag's reach by the collision's end, h/(1 − e^{−K_O d}) for the observer
+        (:meth:`workbench.detection.observer.MomentumObserver.step_fraction`).
 
     Returns
     -------
@@ -81,8 +84,8 @@ def collision_rows(
     verdict = detect(timepts, residual, threshold, collisions, static=static, skip=skip)
     table = verdict.to_frame()
     table["detector"] = detector.label
-    if detector.lag is not None:
-        reach = detector.lag.step_fraction(np.array([c.duration for c in collisions]))
+    if lag is not None:
+        reach = lag.step_fraction(np.array([c.duration for c in collisions]))
         for column in ("min_detectable", "static_min_detectable"):
             table[column] = table[column] / reach
     table["static_to_adaptive"] = table["static_min_detectable"] / table["min_detectable"]
@@ -160,8 +163,6 @@ def head_to_head(
     main = compare(scenario.records, settings)
     main_table = main.table.assign(kappa=simulation.kappa, speed=simulation.speed, sweep="none")
     timepts = scenario.records[1].timepts
-    # Before the sweeps: a detector whose lag comes from its last record (the Kalman detector's
-    # step response) then still describes this one.
     rows = tuple(
         collision_rows(
             run.detector,
@@ -170,6 +171,7 @@ def head_to_head(
             run.free_residual,
             scenario.collisions,
             skip=settings.settle_samples,
+            lag=run.lag,
         )
         for run in main.runs
         if run.detector.label != scenario.scenario_detector.label

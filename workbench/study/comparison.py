@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from identification import DynamicModel
-from workbench.detection.detector import Detector
+from workbench.detection.detector import Detector, Lag
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.detection.verdicts import Collision, count_excursions, detect
@@ -41,6 +41,8 @@ class PairedRun:
         (N, n) residual and adaptive threshold on the collision-free record (N·m).
     collision_residual, collision_threshold : numpy.ndarray
         The same on the collision record.
+    lag : Lag or None
+        The lag of its collision run (:attr:`~workbench.detection.detector.DetectorOutput.lag`).
     """
 
     detector: Detector
@@ -48,6 +50,7 @@ class PairedRun:
     free_threshold: np.ndarray
     collision_residual: np.ndarray
     collision_threshold: np.ndarray
+    lag: Lag | None
 
 
 @dataclass(frozen=True)
@@ -110,7 +113,7 @@ def paired_runs(
         ]
         free, hit = (output.analysis.residual for output in outputs)
         free_threshold, hit_threshold = (output.envelopes.threshold() for output in outputs)
-        runs.append(PairedRun(detector, free, free_threshold, hit, hit_threshold))
+        runs.append(PairedRun(detector, free, free_threshold, hit, hit_threshold, outputs[1].lag))
     return runs
 
 
@@ -150,7 +153,7 @@ def comparison_rows(
     verdict = detect(
         timepts, run.collision_residual, run.collision_threshold, collisions, skip=skip
     )
-    lag = run.detector.lag
+    lag = run.lag
     rows = []
     for collision, row in zip(collisions, verdict.table.to_dict("records"), strict=True):
         j = collision.axis - 1

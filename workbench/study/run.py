@@ -356,7 +356,10 @@ class _Study:
             self.detector_fmu_table = detector_fmu_agreement(
                 self.detector_fmu_signals, *hit, persistence, settle=self.skip
             )
-        table = collision_rows(detector, record.timepts, hit, free, self.collisions, skip=self.skip)
+        table = collision_rows(
+            detector, record.timepts, hit, free, self.collisions, skip=self.skip,
+            lag=run.output.lag,
+        )  # fmt: skip
         return run, table
 
     def scenario_uncertainty(self):

@@ -13,6 +13,31 @@ import numpy as np
 from identification.robot import DHRow
 
 
+def exact_cos_sin(angle: float) -> tuple[float, float]:
+    """cos and sin of ``angle``, exactly 0 and ±1 at the multiples of π/2.
+
+    A table's α = π/2 gives ``np.cos`` = 6.1e-17, not 0: a zero that is not one leaves every
+    product with it in the symbolic model and its generated code (a rounding-level term each,
+    numerically meaningless, which costs time at every evaluation).
+
+    Parameters
+    ----------
+    angle : float
+        Angle (rad).
+
+    Returns
+    -------
+    tuple of float
+        (cos, sin), each set to exactly 0 when below 1e-15 in magnitude (the other then ±1).
+    """
+    c, s = float(np.cos(angle)), float(np.sin(angle))
+    if abs(c) < 1e-15:
+        return 0.0, float(np.sign(s))
+    if abs(s) < 1e-15:
+        return float(np.sign(c)), 0.0
+    return c, s
+
+
 def rotation_about_x(angle: float) -> np.ndarray:
     """Rotation by ``angle`` about the x axis.
 
@@ -26,7 +51,7 @@ def rotation_about_x(angle: float) -> np.ndarray:
     numpy.ndarray
         (3, 3) rotation matrix.
     """
-    c, s = np.cos(angle), np.sin(angle)
+    c, s = exact_cos_sin(angle)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
@@ -43,7 +68,7 @@ def rotation_about_z(angle: float) -> np.ndarray:
     numpy.ndarray
         (3, 3) rotation matrix.
     """
-    c, s = np.cos(angle), np.sin(angle)
+    c, s = exact_cos_sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
@@ -61,7 +86,7 @@ def rotation_from_rpy(rpy: Sequence[float]) -> np.ndarray:
         (3, 3) rotation matrix.
     """
     roll, pitch, yaw = rpy
-    cp, sp = np.cos(pitch), np.sin(pitch)
+    cp, sp = exact_cos_sin(pitch)
     about_y = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
     return rotation_about_z(yaw) @ about_y @ rotation_about_x(roll)
 

@@ -3,24 +3,28 @@
 For one robot and N random samples measured in the same run: µs per sample of the base
 regressor, of M and of the inverse dynamics, evaluated by the project's compiled batch call, by
 CasADi's ``Function.map`` and by a Python loop over Pinocchio (``computeJointTorqueRegressor``,
-``crba``, ``rnea``), with the ratios. Each figure is the median of several repeats after one
-warm-up (compilation is excluded: it is cached on disk).
+``crba``, ``rnea``), with the ratios. The three are timed in rounds, one run of each per round
+after one warm-up (compilation is excluded: it is cached on disk): each time is the median over
+the rounds, each ratio the median of the rounds' ratios, so that a slow spell of the machine
+falls on both sides of a ratio.
 """
 
 from __future__ import annotations
+
+import statistics
 
 import numpy as np
 
 from identification import DynamicModel, load_robot
 from workbench.bench.pinocchio_peer import PinocchioPeer, UrdfPinocchioPeer
-from workbench.bench.timing import median_seconds
+from workbench.bench.timing import interleaved_seconds
 
 REGRESSOR_TARGET_RATIO = 12.0
 """The compiled base regressor, written into a preallocated array, against the Pinocchio loop."""
 
 
 def benchmark_dynamics(
-    robot_name: str = "tx40", *, n_samples: int = 10_000, repeats: int = 5, seed: int = 0
+    robot_name: str = "tx40", *, n_samples: int = 10_000, repeats: int = 9, seed: int = 0
 ) -> dict:
     """Measure the dynamic model's evaluation speed against Pinocchio.
 
@@ -32,7 +36,7 @@ def benchmark_dynamics(
     n_samples : int
         Samples per evaluation (N).
     repeats : int
-        Timed repeats; the median is reported.
+        Timing rounds (module docstring).
     seed : int
         Seed of the random states.
 
@@ -78,12 +82,25 @@ def benchmark_dynamics(
             ),
         },
     }
+    timed = {
+        quantity: interleaved_seconds(
+            {method: cases[method][quantity] for method in cases}, repeats
+        )
+        for quantity in cases["compiled"]
+    }
     per_sample = {
         method: {
-            quantity: 1e6 * median_seconds(work, repeats) / n_samples
-            for quantity, work in quantities.items()
+            quantity: 1e6 * statistics.median(durations[method]) / n_samples
+            for quantity, durations in timed.items()
         }
-        for method, quantities in cases.items()
+        for method in cases
+    }
+    ratios = {  # the median of the rounds' ratios: each round's pair timed side by side
+        quantity: statistics.median(
+            pin / compiled
+            for pin, compiled in zip(durations["pin_loop"], durations["compiled"], strict=True)
+        )
+        for quantity, durations in timed.items()
     }
     check = slice(0, min(n_samples, 200))
     tau = compiled.inverse_dynamics(q[check], qd[check], qdd[check])
@@ -95,16 +112,10 @@ def benchmark_dynamics(
         "n_samples": n_samples,
         "repeats": repeats,
         "us_per_sample": per_sample,
-        "ratio_pin_loop_over_compiled": {
-            quantity: per_sample["pin_loop"][quantity] / per_sample["compiled"][quantity]
-            for quantity in per_sample["compiled"]
-        },
+        "ratio_pin_loop_over_compiled": ratios,
         "max_abs_difference": {"inverse_dynamics_vs_pin": float(np.max(np.abs(tau - tau_peer)))},
         "regressor_target_ratio": REGRESSOR_TARGET_RATIO,
-        "met": {
-            "regressor": per_sample["pin_loop"]["regressor"] / per_sample["compiled"]["regressor"]
-            >= REGRESSOR_TARGET_RATIO
-        },
+        "met": {"regressor": ratios["regressor"] >= REGRESSOR_TARGET_RATIO},
     }
 
 
@@ -123,7 +134,7 @@ def format_dynamics_benchmark(result: dict) -> str:
     """
     lines = [
         f"dynamics of {result['robot']}: µs per sample, N = {result['n_samples']}, "
-        f"median of {result['repeats']}",
+        f"median of {result['repeats']} rounds",
         f"{'quantity':<18}{'compiled':>10}{'casadi map':>12}{'pin loop':>10}{'pin/compiled':>14}",
     ]
     per_sample = result["us_per_sample"]

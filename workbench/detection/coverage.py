@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from identification import DynamicModel
+from workbench.detection import excursion_kernel
 from workbench.detection.elastic import formulation_rows
 from workbench.detection.envelopes import parametric_sigma, sample_chunks
 from workbench.detection.momentum import true_velocities
@@ -198,31 +199,36 @@ def chunked_excursion_rates(
     counts, ever, samples = None, None, 0
     for phi, online, true_states in chunks:
         m, n = phi.shape[:2]
-        if counts is None:
-            counts = {name: np.zeros(n) for name in ("online", "true")}
-            ever = {name: np.zeros((draws, n), dtype=bool) for name in ("online", "true")}
+        if counts is None:  # row 0: the online envelope, row 1: the one at the true states
+            counts = np.zeros((2, n), dtype=np.int64)
+            ever = np.zeros((2, n, draws), dtype=np.uint8)
         samples += m
         # One product per block of draws, (m n, n_b)(n_b, d), in single precision: its rounding
         # (~1e-7 relative) moves a sample across an envelope far less often than once per run.
         stacked = phi.reshape(m * n, -1).astype(np.float32)
-        envelopes = {
-            "online": np.asarray(online, dtype=np.float32)[:, :, None],
-            "true": np.asarray(true_states, dtype=np.float32)[:, :, None],
-        }
+        envelopes = [np.ascontiguousarray(e, dtype=np.float32) for e in (online, true_states)]
         first = 0
         for block in blocks:
-            errors = stacked @ block
-            np.abs(errors, out=errors)
-            errors = errors.reshape(m, n, block.shape[1])
-            for name, envelope in envelopes.items():
-                outside = errors > envelope
-                counts[name] += np.count_nonzero(outside, axis=(0, 2))
-                ever[name][first : first + block.shape[1]] |= outside.any(axis=0).T
+            errors = (stacked @ block).reshape(m, n, block.shape[1])
+            _count(errors, *envelopes, counts, ever, first)
             first += block.shape[1]
     return {
-        name: np.stack([counts[name] / (draws * samples), ever[name].mean(axis=0)])
-        for name in ("online", "true")
+        name: np.stack([counts[row] / (draws * samples), ever[row].mean(axis=1)])
+        for row, name in enumerate(("online", "true"))
     }
+
+
+def _count(errors, online, truth, counts, ever, first) -> None:
+    """:func:`workbench.detection.excursion_kernel.count_excursions`, in numpy without a C
+    compiler (the same comparisons of the same numbers)."""
+    if excursion_kernel.available():
+        excursion_kernel.count_excursions(errors, online, truth, counts, ever, first)
+        return
+    np.abs(errors, out=errors)
+    for row, envelope in enumerate((online, truth)):
+        outside = errors > envelope[:, :, None]
+        counts[row] += np.count_nonzero(outside, axis=(0, 2))
+        ever[row][:, first : first + errors.shape[2]] |= outside.any(axis=0)
 
 
 def coverage_rows(

@@ -1,0 +1,77 @@
+"""The Monte Carlo excursion counts of the envelopes' coverage.
+
+References: (1) the compiled counting kernel against the numpy passes it replaces, on the same
+single-precision errors: identical counts and flags (tolerance none), ties and NaN included;
+(2) :func:`chunked_excursion_rates` against a direct double-precision computation written here
+(every draw's errors φ δχ over the whole record, compared with both envelopes): the rates agree
+to two (sample, draw) pairs per axis — the single-precision product may move a pair lying within
+1e-7 relative of an envelope across it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from workbench.detection import coverage, excursion_kernel
+
+pytestmark = pytest.mark.skipif(not excursion_kernel.available(), reason="no C compiler")
+
+
+def _block(rng, m=301, n=4, d=37):
+    errors = rng.standard_normal((m, n, d)).astype(np.float32)
+    online = np.abs(rng.standard_normal((m, n))).astype(np.float32) * 1.5
+    truth = np.abs(rng.standard_normal((m, n))).astype(np.float32) * 1.5
+    errors[0, 0, :] = online[0, 0]  # equal to the envelope: not outside
+    errors[1, 1, :] = -truth[1, 1]
+    errors[2, 2, 3] = np.nan  # not outside either envelope
+    return errors, online, truth
+
+
+def test_kernel_counts_equal_the_numpy_passes(monkeypatch):
+    draws, results = 80, []
+    for compiled in (True, False):
+        monkeypatch.setattr(excursion_kernel, "available", lambda compiled=compiled: compiled)
+        counts = np.zeros((2, 4), dtype=np.int64)
+        ever = np.zeros((2, 4, draws), dtype=np.uint8)
+        block_rng = np.random.default_rng(5)
+        for first in (0, 37):  # two blocks of draws, the second at an offset
+            errors, online, truth = _block(block_rng)
+            coverage._count(errors, online, truth, counts, ever, first)
+        results.append((counts, ever))
+    (counts, ever), (counts_np, ever_np) = results
+    np.testing.assert_array_equal(counts, counts_np)
+    np.testing.assert_array_equal(ever, ever_np)
+    assert ever[:, :, 74:].sum() == 0  # draws no block reached stay unflagged
+    assert counts.sum() > 0
+
+
+def test_rates_against_a_direct_double_precision_count():
+    rng = np.random.default_rng(3)
+    samples, n, n_b, draws, seed = 5000, 3, 7, 120, 42
+    phi = rng.standard_normal((samples, n, n_b))
+    root = rng.standard_normal((n_b, n_b))
+    covariance = root @ root.T / n_b
+    online = np.abs(rng.standard_normal((samples, n))) * 2.0
+    truth = np.abs(rng.standard_normal((samples, n))) * 2.0
+
+    def chunks():
+        for start in range(0, samples, 1500):  # chunks that do not divide the record
+            window = slice(start, start + 1500)
+            yield phi[window], online[window], truth[window]
+
+    rates = coverage.chunked_excursion_rates(chunks(), covariance, draws=draws, seed=seed)
+
+    # the same seeded draws: δχ = F z with Σ = F Fᵀ from the eigendecomposition, z in the order
+    # of the stream
+    values, vectors = np.linalg.eigh(covariance)
+    factor = vectors * np.sqrt(np.maximum(values, 0.0))
+    delta = np.random.default_rng(seed).standard_normal((draws, n_b)) @ factor.T
+    errors = np.abs(np.einsum("knb,db->knd", phi, delta))  # (samples, n, draws), float64
+    for name, envelope in (("online", online), ("true", truth)):
+        outside = errors > envelope[:, :, None]
+        fraction = outside.sum(axis=(0, 2)) / (draws * samples)
+        ever = outside.any(axis=0).mean(axis=1)
+        np.testing.assert_allclose(rates[name][0], fraction, rtol=0, atol=2 / (draws * samples))
+        np.testing.assert_allclose(rates[name][1], ever, rtol=0, atol=1 / draws)
+        assert fraction.min() > 0.05 and fraction.max() < 0.95  # both outcomes are exercised

@@ -5,8 +5,9 @@ Two evaluators share one interface, ``evaluate(name, inputs, n_samples) -> outpu
 - :class:`CompiledLibrary` generates C for a set of CasADi functions, adds a small batch loop per
   function, compiles it with the system C compiler into a shared library cached on disk by the
   hash of its source (:mod:`identification.toolchain`), and calls it through ctypes on numpy
-  buffers (preallocated outputs). This is the fast path: CasADi's Python boundary, not the
-  arithmetic, dominates vectorized evaluation.
+  buffers (preallocated outputs), its samples split over :func:`evaluation_threads` threads.
+  This is the fast path: CasADi's Python boundary, not the arithmetic, dominates vectorized
+  evaluation.
 - :class:`MappedFunctions` evaluates with CasADi's ``Function.map`` (no compiler needed).
 
 Every input is either batched, shape ``(N, size)``, or shared by all samples, shape ``(size,)``.
@@ -16,6 +17,7 @@ Every output comes back as ``(N, size)`` in CasADi's column-major order of the o
 from __future__ import annotations
 
 import ctypes
+import os
 from collections.abc import Sequence
 from functools import cached_property
 from pathlib import Path
@@ -23,17 +25,53 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from filters.errors import DimensionError, ToolchainError
+from filters.errors import ConfigError, DimensionError, ToolchainError
 from identification.toolchain import (
     build_library,
     library_path,
 )
 
+MAX_THREADS = 8
+"""Most threads a batch call splits its samples over."""
+
+THREADS_VARIABLE = "IMPACT_WORKBENCH_THREADS"
+"""Environment variable that sets the threads of a batch call (default: the usable cores, at
+most :data:`MAX_THREADS`)."""
+
+MIN_SAMPLES_PER_THREAD = 1024
+"""A batch call takes another thread only for this many more samples (a thread costs tens of
+µs to start; a sample of the regressor, about half a µs)."""
+
+SAMPLES_PER_TAKE = 128
+"""Consecutive samples a thread of a batch call takes at a time."""
+
+_PREAMBLE = f"""#include <stdlib.h>
+#include <pthread.h>
+#define MAX_THREADS {MAX_THREADS}
+#define CHUNK {SAMPLES_PER_TAKE}
+"""
+
 _BATCH_TEMPLATE = """
-CASADI_SYMBOL_EXPORT int {name}_batch(casadi_int n_samples, const casadi_real** inputs,
-                                      const casadi_int* in_strides, casadi_real** outputs,
-                                      const casadi_int* out_strides) {{
-  casadi_int sz_arg, sz_res, sz_iw, sz_w, i, k;
+typedef struct {{
+  casadi_int n_samples, next, failed;  /* next: first sample not yet taken (atomic) */
+  const casadi_real** inputs;
+  const casadi_int* in_strides;
+  casadi_real** outputs;
+  const casadi_int* out_strides;
+}} {name}_shared;
+
+typedef struct {{
+  {name}_shared* shared;
+  int status;
+}} {name}_worker;
+
+/* Takes CHUNK consecutive samples at a time until none is left, so that a thread the system
+ * runs late only leaves its share to the others. status: 0, -1 (no memory) or 1 + the first
+ * sample it failed at. */
+static void* {name}_samples(void* data) {{
+  {name}_worker* worker = ({name}_worker*)data;
+  {name}_shared* shared = worker->shared;
+  casadi_int sz_arg, sz_res, sz_iw, sz_w, i, k, first, last;
   int status = 0;
   {name}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
   const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg + 1));
@@ -41,15 +79,77 @@ CASADI_SYMBOL_EXPORT int {name}_batch(casadi_int n_samples, const casadi_real** 
   casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw + 1));
   casadi_real* w = malloc(sizeof(casadi_real) * (sz_w + 1));
   if (!arg || !res || !iw || !w) status = -1;
-  for (k = 0; k < n_samples && status == 0; ++k) {{
-    for (i = 0; i < {n_in}; ++i) arg[i] = inputs[i] + k * in_strides[i];
-    for (i = 0; i < {n_out}; ++i) res[i] = outputs[i] + k * out_strides[i];
-    if ({name}(arg, res, iw, w, 0)) status = (int)(k + 1);
+  while (status == 0 && !__atomic_load_n(&shared->failed, __ATOMIC_RELAXED)) {{
+    first = __atomic_fetch_add(&shared->next, CHUNK, __ATOMIC_RELAXED);
+    if (first >= shared->n_samples) break;
+    last = first + CHUNK < shared->n_samples ? first + CHUNK : shared->n_samples;
+    for (k = first; k < last && status == 0; ++k) {{
+      for (i = 0; i < {n_in}; ++i) arg[i] = shared->inputs[i] + k * shared->in_strides[i];
+      for (i = 0; i < {n_out}; ++i) res[i] = shared->outputs[i] + k * shared->out_strides[i];
+      if ({name}(arg, res, iw, w, 0)) status = (int)(k + 1);
+    }}
   }}
+  if (status) __atomic_store_n(&shared->failed, 1, __ATOMIC_RELAXED);
   free(arg); free(res); free(iw); free(w);
+  worker->status = status;
+  return NULL;
+}}
+
+CASADI_SYMBOL_EXPORT int {name}_batch(casadi_int n_samples, const casadi_real** inputs,
+                                      const casadi_int* in_strides, casadi_real** outputs,
+                                      const casadi_int* out_strides, casadi_int threads) {{
+  {name}_shared shared = {{n_samples, 0, 0, inputs, in_strides, outputs, out_strides}};
+  {name}_worker workers[MAX_THREADS];
+  pthread_t ids[MAX_THREADS];
+  int started[MAX_THREADS], status = 0;
+  casadi_int t;
+  if (threads < 1) threads = 1;
+  if (threads > MAX_THREADS) threads = MAX_THREADS;
+  for (t = 0; t < threads; ++t) {{
+    workers[t].shared = &shared;
+    workers[t].status = 0;
+    started[t] = t > 0 && pthread_create(&ids[t], NULL, {name}_samples, &workers[t]) == 0;
+  }}
+  {name}_samples(&workers[0]);
+  for (t = 1; t < threads; ++t)
+    if (started[t]) pthread_join(ids[t], NULL);
+  for (t = 0; t < threads; ++t) {{  /* an allocation failure, else the first failed sample */
+    if (workers[t].status < 0) return -1;
+    if (workers[t].status > 0 && (status == 0 || workers[t].status < status))
+      status = workers[t].status;
+  }}
   return status;
 }}
 """
+
+
+def evaluation_threads() -> int:
+    """Threads a batch call splits its samples over.
+
+    Each sample is evaluated alone by the same code whatever the thread, so the numbers do not
+    depend on this count.
+
+    Returns
+    -------
+    int
+        ``$IMPACT_WORKBENCH_THREADS`` when set (1 … :data:`MAX_THREADS`), else the cores this
+        process may use, at most :data:`MAX_THREADS`.
+
+    Raises
+    ------
+    ConfigError
+        When the variable is set to something else than a whole number ≥ 1.
+    """
+    configured = os.environ.get(THREADS_VARIABLE)
+    if configured is None:
+        return min(len(os.sched_getaffinity(0)), MAX_THREADS)
+    try:
+        threads = int(configured)
+    except ValueError:
+        threads = 0
+    if threads < 1:
+        raise ConfigError(f"${THREADS_VARIABLE} = {configured!r}: expected a whole number ≥ 1")
+    return min(threads, MAX_THREADS)
 
 
 def _check_inputs(function: ca.Function, inputs: Sequence[np.ndarray], n_samples: int):
@@ -185,7 +285,7 @@ class CompiledLibrary:
         generator = ca.CodeGenerator(f"{self._label}.c", {"with_header": False})
         for function in self._functions.values():
             generator.add(function)
-        parts = ["#include <stdlib.h>\n", generator.dump()]
+        parts = [_PREAMBLE, generator.dump()]
         for name, function in self._functions.items():
             parts.append(
                 _BATCH_TEMPLATE.format(name=name, n_in=function.n_in(), n_out=function.n_out())
@@ -229,6 +329,7 @@ class CompiledLibrary:
                 ctypes.c_void_p,
                 ctypes.c_void_p,
                 ctypes.c_void_p,
+                ctypes.c_longlong,
             ]
             self._entry_points[name] = entry
         return self._entry_points[name]
@@ -278,8 +379,9 @@ class CompiledLibrary:
         )
         out_pointers = (ctypes.c_void_p * len(outputs))(*[o.ctypes.data for o in outputs])
         out_strides = (ctypes.c_longlong * len(outputs))(*[o.shape[1] for o in outputs])
+        threads = max(1, min(evaluation_threads(), n_samples // MIN_SAMPLES_PER_THREAD))
         status = self._entry_point(name)(
-            n_samples, in_pointers, in_strides, out_pointers, out_strides
+            n_samples, in_pointers, in_strides, out_pointers, out_strides, threads
         )
         if status != 0:
             raise ToolchainError(f"compiled {name} failed at sample {status - 1}")

@@ -29,7 +29,7 @@ from filters.errors import ToolchainError
 
 logger = logging.getLogger(__name__)
 
-COMPILE_FLAGS = ("-O2", "-shared", "-fPIC", "-std=c99")
+COMPILE_FLAGS = ("-O2", "-shared", "-fPIC", "-std=c99", "-pthread")
 
 
 def cache_directory() -> Path:

@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 
-from filters.errors import DimensionError, ModelKindError
+from filters.errors import ConfigError, DimensionError, ModelKindError
 from identification import DynamicModel, load_robot
-from identification.compiled import CompiledLibrary
+from identification.compiled import CompiledLibrary, evaluation_threads
 from tests.helpers import random_states
 
 
@@ -199,3 +199,24 @@ def test_a_robot_model_is_built_once_per_process_and_rebuilt_when_the_robot_chan
     changed = DynamicModel(dataclasses.replace(robot, joints=joints))
     assert changed.functions is not first.functions
     assert changed.base_values[list(changed.base_names).index("Fv1")] == robot.joints[0].Fv + 1.0
+
+
+@pytest.mark.parametrize("threads", ["1", "3"])
+def test_the_thread_count_does_not_change_a_number(tx40_model, monkeypatch, threads):
+    """A batch call split over threads evaluates each sample alone by the same code: its outputs
+    equal a one-thread call's bit for bit (tolerance none), with spans that do not divide N."""
+    q, qd, qdd = random_states(tx40_model.robot, 3 * 1024 + 7, seed=51)
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "1")
+    reference = [tx40_model.regressor(q, qd, qdd), tx40_model.coriolis_matrix(q, qd)]
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", threads)
+    assert evaluation_threads() == int(threads)
+    split = [tx40_model.regressor(q, qd, qdd), tx40_model.coriolis_matrix(q, qd)]
+    for ours, theirs in zip(split, reference, strict=True):
+        np.testing.assert_array_equal(ours, theirs)
+
+
+@pytest.mark.parametrize("value", ["0", "two", "-1"])
+def test_a_bad_thread_count_is_refused_by_name(monkeypatch, value):
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", value)
+    with pytest.raises(ConfigError, match=rf"IMPACT_WORKBENCH_THREADS = '{value}'"):
+        evaluation_threads()

@@ -75,3 +75,18 @@ def test_rates_against_a_direct_double_precision_count():
         np.testing.assert_allclose(rates[name][0], fraction, rtol=0, atol=2 / (draws * samples))
         np.testing.assert_allclose(rates[name][1], ever, rtol=0, atol=1 / draws)
         assert fraction.min() > 0.05 and fraction.max() < 0.95  # both outcomes are exercised
+
+
+def test_rates_do_not_depend_on_the_thread_count(monkeypatch):
+    """The blocks of draws on one thread or on three: the same rates (tolerance none)."""
+    rng = np.random.default_rng(8)
+    phi = rng.standard_normal((2000, 2, 5))
+    covariance = np.diag(rng.uniform(0.5, 2.0, 5))
+    online, truth = (np.abs(rng.standard_normal((2000, 2))) * 2 for _ in range(2))
+    results = []
+    for threads in ("1", "3"):
+        monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", threads)
+        chunks = ((phi[c], online[c], truth[c]) for c in (slice(0, 700), slice(700, None)))
+        results.append(coverage.chunked_excursion_rates(chunks, covariance, draws=170, seed=4))
+    for name in ("online", "true"):
+        np.testing.assert_array_equal(results[0][name], results[1][name])

@@ -18,11 +18,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from identification import DynamicModel
+from identification.compiled import evaluation_threads
 from workbench.detection import excursion_kernel
 from workbench.detection.elastic import formulation_rows
 from workbench.detection.envelopes import parametric_sigma, sample_chunks
@@ -169,8 +172,10 @@ def chunked_excursion_rates(
 ) -> dict[str, np.ndarray]:
     """:func:`excursion_rates` over consecutive chunks of samples, the draws shared by all.
 
-    Only a chunk's regressor and its errors for a block of draws are held at a time, so the
-    memory does not grow with the length of the run.
+    Only a chunk's regressor and its errors for a block of draws per thread are held at a time,
+    so the memory does not grow with the length of the run. The blocks of draws share
+    :func:`identification.compiled.evaluation_threads` threads; the rates do not depend on how
+    many (integer counts, disjoint flags).
 
     Parameters
     ----------
@@ -196,26 +201,36 @@ def chunked_excursion_rates(
         count = min(DRAW_CHUNK, draws - start)
         delta = rng.standard_normal((count, len(covariance))) @ factor.T
         blocks.append(np.ascontiguousarray(delta.T, dtype=np.float32))
+    starts = np.cumsum([0] + [block.shape[1] for block in blocks[:-1]])
     counts, ever, samples = None, None, 0
-    for phi, online, true_states in chunks:
-        m, n = phi.shape[:2]
-        if counts is None:  # row 0: the online envelope, row 1: the one at the true states
-            counts = np.zeros((2, n), dtype=np.int64)
-            ever = np.zeros((2, n, draws), dtype=np.uint8)
-        samples += m
-        # One product per block of draws, (m n, n_b)(n_b, d), in single precision: its rounding
-        # (~1e-7 relative) moves a sample across an envelope far less often than once per run.
-        stacked = phi.reshape(m * n, -1).astype(np.float32)
-        envelopes = [np.ascontiguousarray(e, dtype=np.float32) for e in (online, true_states)]
-        first = 0
-        for block in blocks:
-            errors = (stacked @ block).reshape(m, n, block.shape[1])
-            _count(errors, *envelopes, counts, ever, first)
-            first += block.shape[1]
+    with ThreadPoolExecutor(min(evaluation_threads(), len(blocks))) as pool:
+        for phi, online, true_states in chunks:
+            m, n = phi.shape[:2]
+            if counts is None:  # row 0: the online envelope, row 1: the one at the true states
+                counts = np.zeros((2, n), dtype=np.int64)
+                ever = np.zeros((2, n, draws), dtype=np.uint8)
+            samples += m
+            # One product per block of draws, (m n, n_b)(n_b, d), in single precision: its
+            # rounding (~1e-7 relative) moves a sample across an envelope far less often than
+            # once per run.
+            stacked = phi.reshape(m * n, -1).astype(np.float32)
+            envelopes = [np.ascontiguousarray(e, dtype=np.float32) for e in (online, true_states)]
+            work = partial(_block_counts, stacked, envelopes=envelopes, ever=ever)
+            counts += sum(pool.map(work, blocks, starts))
     return {
         name: np.stack([counts[row] / (draws * samples), ever[row].mean(axis=1)])
         for row, name in enumerate(("online", "true"))
     }
+
+
+def _block_counts(stacked, block, first, *, envelopes, ever) -> np.ndarray:
+    """One block of draws on one of the pool's threads: its errors φ δχ (the same one-thread
+    BLAS product as in turn), its flags in its own draws' place; returns its (2, n) counts."""
+    m, n = envelopes[0].shape
+    errors = (stacked @ block).reshape(m, n, block.shape[1])
+    counts = np.zeros((2, n), dtype=np.int64)
+    _count(errors, *envelopes, counts, ever, first)
+    return counts
 
 
 def _count(errors, online, truth, counts, ever, first) -> None:

@@ -22,6 +22,7 @@ acceleration. Functions are compiled on first use through :mod:`identification.c
 from __future__ import annotations
 
 import hashlib
+import threading
 from collections import OrderedDict
 from functools import cached_property
 
@@ -78,6 +79,7 @@ class MomentumModel:
         self._recent: dict[str, OrderedDict[bytes, list[np.ndarray]]] = {
             name: OrderedDict() for name in RECENT_CALLS
         }
+        self._recent_lock = threading.Lock()  # analyses on several threads share the model
 
     @property
     def n(self) -> int:
@@ -146,15 +148,17 @@ class MomentumModel:
         """Evaluate, or return the read-only outputs of the same call among the last
         :data:`RECENT_CALLS` (a study evaluates the same states for every observer gain)."""
         key, recent = _digest(name, inputs), self._recent[name]
-        if key in recent:
-            recent.move_to_end(key)
-            return recent[key]
+        with self._recent_lock:
+            if key in recent:
+                recent.move_to_end(key)
+                return recent[key]
         outputs = self._evaluated(name, inputs, count)
         for output in outputs:
             output.flags.writeable = False
-        recent[key] = outputs
-        while len(recent) > RECENT_CALLS[name] or _size(recent) > RECENT_BYTES:
-            recent.popitem(last=False)
+        with self._recent_lock:
+            recent[key] = outputs
+            while len(recent) > RECENT_CALLS[name] or _size(recent) > RECENT_BYTES:
+                recent.popitem(last=False)
         return outputs
 
     def _evaluated(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:

@@ -61,7 +61,9 @@ def small_config(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def small_study(small_config):
-    return run_study(small_config)
+    with pytest.MonkeyPatch.context() as patch:  # the same config on one thread: the last test
+        patch.setenv("IMPACT_WORKBENCH_THREADS", "3")
+        return run_study(small_config)
 
 
 def test_summary_has_every_configuration_and_axis(small_study):
@@ -163,11 +165,16 @@ def test_coverage_reports_online_and_true_state_rates(small_study, tx40_model):
     assert coverage[["outside_d_rate", "outside_d_any"]].notna().all().all()
 
 
-def test_the_same_config_gives_the_same_numbers(small_config, small_study):
+def test_the_same_config_gives_the_same_numbers(small_config, small_study, monkeypatch):
+    """Run again, on one thread where the fixture had three: every table equal (tolerance
+    none), the comparison and its sweeps included."""
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "1")
     again = run_study(small_config)
     pd.testing.assert_frame_equal(again.summary, small_study.summary)
     pd.testing.assert_frame_equal(again.collision, small_study.collision)
     pd.testing.assert_frame_equal(again.coverage, small_study.coverage)
+    pd.testing.assert_frame_equal(again.head_to_head.table, small_study.head_to_head.table)
+    assert set(again.head_to_head.table["sweep"]) == {"none", "kappa", "speed"}
 
 
 def test_results_are_written_and_read_back(tmp_path, small_study):

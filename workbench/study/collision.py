@@ -5,19 +5,50 @@ detectors head to head at the study's settings and at each swept encoder resolut
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 from identification import DynamicModel
+from identification.compiled import evaluation_threads
 from workbench.detection.detector import Detector, Lag
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.detection.verdicts import Collision, detect, static_thresholds
 from workbench.simulation.recording import Recording
 from workbench.simulation.runs import SimulationSettings
-from workbench.study.comparison import Simulate, compare_detectors, comparison_sweeps
+from workbench.study.comparison import (
+    Simulate,
+    compare_detectors,
+    sweep_tables,
+    swept_scenarios,
+)
+
+
+def analysis_threads(model: DynamicModel, jobs: int) -> int:
+    """Threads for ``jobs`` independent analyses of ``model``.
+
+    Their heavy parts (compiled evaluations, BLAS, the C kernels) release the interpreter, so two
+    analyses on two cores take little more than one. CasADi's own evaluation (a model without
+    compiled functions) runs on one thread.
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The model the analyses evaluate.
+    jobs : int
+        Number of analyses.
+
+    Returns
+    -------
+    int
+        At least 1, at most ``jobs`` and :func:`identification.compiled.evaluation_threads`.
+    """
+    if model.evaluation != "compiled":
+        return 1
+    return max(1, min(jobs, evaluation_threads()))
 
 
 @dataclass(frozen=True)
@@ -154,13 +185,19 @@ def head_to_head(
     HeadToHead
     """
 
-    def compare(records, swept_settings):
+    def compare(job: tuple[tuple[Recording, Recording], AnalysisSettings]):
+        records, swept_settings = job
         return compare_detectors(
             scenario.detectors, scenario.model, records, scenario.uncertainty, swept_settings,
             scenario.collisions, deadline=deadline,
         )  # fmt: skip
 
-    main = compare(scenario.records, settings)
+    # Every co-simulation first, one after another; then the comparisons, which share nothing
+    # but their inputs, on the pool's threads (the numbers do not depend on the thread count).
+    scenarios = swept_scenarios(simulate, sweeps, simulation, settings, scenario.collisions)
+    jobs = [(scenario.records, settings), *((point.records, point.settings) for point in scenarios)]
+    with ThreadPoolExecutor(analysis_threads(scenario.model, len(jobs))) as pool:
+        main, *swept_comparisons = pool.map(compare, jobs)
     main_table = main.table.assign(kappa=simulation.kappa, speed=simulation.speed, sweep="none")
     timepts = scenario.records[1].timepts
     rows = tuple(
@@ -176,8 +213,6 @@ def head_to_head(
         for run in main.runs
         if run.detector.label != scenario.scenario_detector.label
     )
-    swept, sweep_verdicts = comparison_sweeps(
-        simulate, sweeps, compare, simulation, settings, scenario.collisions
-    )
+    swept, sweep_verdicts = sweep_tables(scenarios, swept_comparisons)
     table = pd.concat([main_table, *swept], ignore_index=True)
     return HeadToHead(table, (*main.verdicts, *sweep_verdicts), rows)

@@ -7,8 +7,8 @@ one parameter estimate χ* with its covariance and the detectors, and returns a
 axis, the median adaptive threshold on the free run, the minimum detectable amplitude (median
 threshold over the collision window, as :mod:`workbench.detection.verdicts`), the measured
 detection delay beside the lag's prediction t_d = −ln(1 − h/F)/K_O (h the threshold at the
-onset), false alarms, and verdicts stated from those numbers. :func:`comparison_sweeps` repeats
-it at further encoder resolutions and trajectory speeds.
+onset), false alarms, and verdicts stated from those numbers. :func:`swept_scenarios` and
+:func:`sweep_tables` repeat it at further encoder resolutions and trajectory speeds.
 """
 
 from __future__ import annotations
@@ -242,15 +242,39 @@ SWEEPS = {
 Simulate = Callable[[SimulationSettings, Sequence[Collision]], Recording]
 
 
-def comparison_sweeps(
+@dataclass(frozen=True)
+class SweptScenario:
+    """The scenario's records at one swept value (:func:`swept_scenarios`).
+
+    Parameters
+    ----------
+    setting : str
+        ``"kappa"`` or ``"speed"``.
+    value : float
+        The swept value.
+    simulation : SimulationSettings
+        The study's simulation settings with that value.
+    settings : AnalysisSettings
+        The study's analysis settings at that κ.
+    records : tuple of Recording
+        (collision-free, collision) records at that value.
+    """
+
+    setting: str
+    value: float
+    simulation: SimulationSettings
+    settings: AnalysisSettings
+    records: tuple[Recording, Recording]
+
+
+def swept_scenarios(
     simulate: Simulate,
     sweeps: dict[str, Sequence[float]],
-    compare: Callable[[tuple[Recording, Recording], AnalysisSettings], DetectorComparison],
     simulation: SimulationSettings,
     settings: AnalysisSettings,
     collisions: Sequence[Collision],
-) -> tuple[list[pd.DataFrame], tuple[str, ...]]:
-    """The comparison repeated at each swept value, one setting changed at a time.
+) -> list[SweptScenario]:
+    """The scenario co-simulated at each swept value, one setting changed at a time.
 
     A value equal to the study's own is skipped.
 
@@ -262,14 +286,41 @@ def comparison_sweeps(
     sweeps : dict
         ``"kappa"`` and ``"speed"`` → the values to run (``observer_kappas``,
         ``observer_speeds``).
-    compare : callable
-        ``compare(records, settings)``: :func:`compare_detectors` with the study's detectors.
     simulation : SimulationSettings
         The study's own simulation settings.
     settings : AnalysisSettings
         The study's own analysis settings.
     collisions : sequence of Collision
         The scenario's collisions.
+
+    Returns
+    -------
+    list of SweptScenario
+        In the order of :data:`SWEEPS`, then of the values.
+    """
+    scenarios = []
+    for setting in SWEEPS:
+        for value in sweeps[setting]:
+            if float(value) == getattr(simulation, setting):
+                continue  # the study's own setting: its comparison is there already
+            swept = replace(simulation, **{setting: float(value)})
+            records = (simulate(swept, ()), simulate(swept, collisions))
+            swept_settings = replace(settings, kappa=swept.kappa)
+            scenarios.append(SweptScenario(setting, float(value), swept, swept_settings, records))
+    return scenarios
+
+
+def sweep_tables(
+    scenarios: Sequence[SweptScenario], comparisons: Sequence[DetectorComparison]
+) -> tuple[list[pd.DataFrame], tuple[str, ...]]:
+    """The comparison tables of the swept values, and a verdict per value.
+
+    Parameters
+    ----------
+    scenarios : sequence of SweptScenario
+        :func:`swept_scenarios`.
+    comparisons : sequence of DetectorComparison
+        :func:`compare_detectors` on each scenario's records, in the same order.
 
     Returns
     -------
@@ -280,15 +331,9 @@ def comparison_sweeps(
         axes.
     """
     tables, verdicts = [], []
-    for setting, describe in SWEEPS.items():
-        for value in sweeps[setting]:
-            if float(value) == getattr(simulation, setting):
-                continue  # the study's own setting: its comparison is there already
-            swept = replace(simulation, **{setting: float(value)})
-            swept_settings = replace(settings, kappa=swept.kappa)
-            records = (simulate(swept, ()), simulate(swept, collisions))
-            table = compare(records, swept_settings).table
-            table = table.assign(kappa=swept.kappa, speed=swept.speed)
-            tables.append(table.assign(sweep=setting))
-            verdicts.append(setting_verdict(describe.format(value), table))
+    for scenario, comparison in zip(scenarios, comparisons, strict=True):
+        swept = scenario.simulation
+        table = comparison.table.assign(kappa=swept.kappa, speed=swept.speed)
+        tables.append(table.assign(sweep=scenario.setting))
+        verdicts.append(setting_verdict(SWEEPS[scenario.setting].format(scenario.value), table))
     return tables, tuple(verdicts)

@@ -31,14 +31,12 @@ def best_per_axis(table: pd.DataFrame, column: str, alarms: str) -> pd.DataFrame
         One row per axis, with a boolean column ``clean`` (False where every detector had
         alarms).
     """
-    rows = []
-    for _, group in table.groupby("axis"):
-        clean = group[group[alarms] == 0]
-        pool = clean if len(clean) else group
-        row = pool.loc[pool[column].idxmin()].copy()
-        row["clean"] = bool(len(clean))
-        rows.append(row)
-    return pd.DataFrame(rows)
+    quiet = table[alarms] == 0
+    clean_axes = table.loc[quiet, "axis"].unique()
+    pool = table[quiet | ~table["axis"].isin(clean_axes)]  # a clean axis ranks its clean rows
+    best = table.loc[pool.groupby("axis")[column].idxmin().to_numpy()].copy()
+    best["clean"] = best["axis"].isin(clean_axes)
+    return best
 
 
 def ranking(best: pd.DataFrame) -> str:

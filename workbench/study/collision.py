@@ -20,8 +20,10 @@ from workbench.detection.verdicts import Collision, detect, static_thresholds
 from workbench.simulation.recording import Recording
 from workbench.simulation.runs import SimulationSettings
 from workbench.study.comparison import (
+    PairedRun,
     Simulate,
-    compare_detectors,
+    comparison_of,
+    paired_run,
     sweep_tables,
     swept_scenarios,
 )
@@ -185,19 +187,31 @@ def head_to_head(
     HeadToHead
     """
 
-    def compare(job: tuple[tuple[Recording, Recording], AnalysisSettings]):
-        records, swept_settings = job
-        return compare_detectors(
-            scenario.detectors, scenario.model, records, scenario.uncertainty, swept_settings,
-            scenario.collisions, deadline=deadline,
-        )  # fmt: skip
-
-    # Every co-simulation first, one after another; then the comparisons, which share nothing
-    # but their inputs, on the pool's threads (the numbers do not depend on the thread count).
+    # Every co-simulation first, one after another (so that their times are their own); then
+    # every detector on every scenario's records, which share nothing but their inputs, on the
+    # pool's threads (the numbers do not depend on the thread count), each comparison's table
+    # and verdicts from its runs.
     scenarios = swept_scenarios(simulate, sweeps, simulation, settings, scenario.collisions)
     jobs = [(scenario.records, settings), *((point.records, point.settings) for point in scenarios)]
-    with ThreadPoolExecutor(analysis_threads(scenario.model, len(jobs))) as pool:
-        main, *swept_comparisons = pool.map(compare, jobs)
+
+    def run_pair(pair: tuple[int, Detector]) -> PairedRun:
+        records, job_settings = jobs[pair[0]]
+        return paired_run(pair[1], scenario.model, records, scenario.uncertainty, job_settings)
+
+    pairs = [(job, detector) for job in range(len(jobs)) for detector in scenario.detectors]
+    with ThreadPoolExecutor(analysis_threads(scenario.model, len(pairs))) as pool:
+        runs = list(pool.map(run_pair, pairs))
+    width = len(scenario.detectors)
+    main, *swept_comparisons = (
+        comparison_of(
+            runs[width * job : width * (job + 1)],
+            records,
+            job_settings,
+            scenario.collisions,
+            deadline=deadline,
+        )
+        for job, (records, job_settings) in enumerate(jobs)
+    )
     main_table = main.table.assign(kappa=simulation.kappa, speed=simulation.speed, sweep="none")
     timepts = scenario.records[1].timepts
     rows = tuple(

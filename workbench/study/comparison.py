@@ -71,14 +71,14 @@ class DetectorComparison:
     runs: tuple[PairedRun, ...]
 
 
-def paired_runs(
-    detectors: Sequence[Detector],
+def paired_run(
+    detector: Detector,
     model: DynamicModel,
     records: tuple[Recording, Recording],
     uncertainty: ParameterUncertainty,
     settings: AnalysisSettings,
-) -> list[PairedRun]:
-    """Residuals and adaptive thresholds of every detector on both records.
+) -> PairedRun:
+    """Residual and adaptive threshold of one detector on both records.
 
     A detector whose ``bounds_from_free_run`` is set (the observer) bounds the motion of both
     records by the collision-free record's estimated motion; the direct residual bounds each
@@ -86,8 +86,8 @@ def paired_runs(
 
     Parameters
     ----------
-    detectors : sequence of Detector
-        In the order of the table.
+    detector : Detector
+        The detector.
     model : identification.DynamicModel
         The study's model.
     records : tuple of Recording
@@ -99,22 +99,19 @@ def paired_runs(
 
     Returns
     -------
-    list of PairedRun
+    PairedRun
     """
     free_record, collision_record = records
-    runs = []
-    for detector in detectors:
-        bounds = None
-        if detector.bounds_from_free_run:
-            bounds = detector.bounds(model, free_record, settings)
-        outputs = [
-            detector.run(model, record, uncertainty, settings, bounds=bounds, with_truth=False)
-            for record in (free_record, collision_record)
-        ]
-        free, hit = (output.analysis.residual for output in outputs)
-        free_threshold, hit_threshold = (output.envelopes.threshold() for output in outputs)
-        runs.append(PairedRun(detector, free, free_threshold, hit, hit_threshold, outputs[1].lag))
-    return runs
+    bounds = None
+    if detector.bounds_from_free_run:
+        bounds = detector.bounds(model, free_record, settings)
+    outputs = [
+        detector.run(model, record, uncertainty, settings, bounds=bounds, with_truth=False)
+        for record in (free_record, collision_record)
+    ]
+    free, hit = (output.analysis.residual for output in outputs)
+    free_threshold, hit_threshold = (output.envelopes.threshold() for output in outputs)
+    return PairedRun(detector, free, free_threshold, hit, hit_threshold, outputs[1].lag)
 
 
 def comparison_rows(
@@ -218,7 +215,37 @@ def compare_detectors(
     -------
     DetectorComparison
     """
-    runs = paired_runs(detectors, model, records, uncertainty, settings)
+    runs = [paired_run(d, model, records, uncertainty, settings) for d in detectors]
+    return comparison_of(runs, records, settings, collisions, deadline=deadline)
+
+
+def comparison_of(
+    runs: Sequence[PairedRun],
+    records: tuple[Recording, Recording],
+    settings: AnalysisSettings,
+    collisions: Sequence[Collision],
+    *,
+    deadline: float,
+) -> DetectorComparison:
+    """The comparison table and its verdicts from every detector's :func:`paired_run`.
+
+    Parameters
+    ----------
+    runs : sequence of PairedRun
+        The direct residuals, then the observers, on ``records``.
+    records : tuple of Recording
+        (collision-free, collision) records of the scenario's trajectory.
+    settings : AnalysisSettings
+        The study's analysis settings.
+    collisions : sequence of Collision
+        The scenario's collisions, as scheduled on the collision record.
+    deadline : float
+        The detection deadline (s) of ``min_detectable_by_deadline``.
+
+    Returns
+    -------
+    DetectorComparison
+    """
     timepts = np.asarray(records[1].timepts)
     skip = settings.settle_samples
     table = pd.DataFrame(
@@ -228,7 +255,7 @@ def compare_detectors(
             for row in comparison_rows(run, timepts, collisions, skip, deadline=deadline)
         ]
     )
-    direct = tuple(d.label for d in detectors if d.family == "direct")
+    direct = tuple(run.detector.label for run in runs if run.detector.family == "direct")
     verdicts = comparison_verdicts(table, direct)
     return DetectorComparison(table=table, verdicts=verdicts, runs=tuple(runs))
 

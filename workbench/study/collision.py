@@ -5,20 +5,19 @@ detectors head to head at the study's settings and at each swept encoder resolut
 from __future__ import annotations
 
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 from identification import DynamicModel
-from identification.compiled import evaluation_threads
 from workbench.detection.detector import Detector, Lag
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.detection.verdicts import Collision, detect, static_thresholds
 from workbench.simulation.recording import Recording
 from workbench.simulation.runs import SimulationSettings
+from workbench.study.analysis_pool import analysis_pool
 from workbench.study.comparison import (
     PairedRun,
     Simulate,
@@ -27,30 +26,6 @@ from workbench.study.comparison import (
     sweep_tables,
     swept_scenarios,
 )
-
-
-def analysis_threads(model: DynamicModel, jobs: int) -> int:
-    """Threads for ``jobs`` independent analyses of ``model``.
-
-    Their heavy parts (compiled evaluations, BLAS, the C kernels) release the interpreter, so two
-    analyses on two cores take little more than one. CasADi's own evaluation (a model without
-    compiled functions) runs on one thread.
-
-    Parameters
-    ----------
-    model : identification.DynamicModel
-        The model the analyses evaluate.
-    jobs : int
-        Number of analyses.
-
-    Returns
-    -------
-    int
-        At least 1, at most ``jobs`` and :func:`identification.compiled.evaluation_threads`.
-    """
-    if model.evaluation != "compiled":
-        return 1
-    return max(1, min(jobs, evaluation_threads()))
 
 
 @dataclass(frozen=True)
@@ -199,7 +174,7 @@ def head_to_head(
         return paired_run(pair[1], scenario.model, records, scenario.uncertainty, job_settings)
 
     pairs = [(job, detector) for job in range(len(jobs)) for detector in scenario.detectors]
-    with ThreadPoolExecutor(analysis_threads(scenario.model, len(pairs))) as pool:
+    with analysis_pool(scenario.model, len(pairs)) as pool:
         runs = list(pool.map(run_pair, pairs))
     width = len(scenario.detectors)
     main, *swept_comparisons = (

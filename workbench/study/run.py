@@ -26,6 +26,7 @@ from workbench.detection.verdicts import Collision, paper_collisions
 from workbench.simulation.recording import ClosedLoopResult
 from workbench.simulation.runs import plant_for, simulate_trajectory
 from workbench.simulation.sensors import ExternalTorque
+from workbench.study.analysis_pool import analysis_pool
 from workbench.study.collision import HeadToHead, Scenario, collision_rows, head_to_head
 from workbench.study.config import StudyConfig
 from workbench.study.configuration import (
@@ -245,13 +246,15 @@ class _Study:
         for trajectory in config.trajectories:
             self.records[trajectory] = self.simulate(trajectory)
             self.step(f"co-simulation {trajectory}")
-        runs = []
-        for t, u, detector in combos:
+
+        def analyse(combo) -> DetectorRun:
+            t, u, detector = combo
             uncertainty = self.uncertainties[u]
-            runs.append(
-                run_detector(detector, model, self.records[t], uncertainty, settings, labels=(t, u))
+            return run_detector(
+                detector, model, self.records[t], uncertainty, settings, labels=(t, u)
             )
-            self.step(f"analysis {runs[-1].label}")
+
+        runs = self.analysed(analyse, combos)
         observed = self.observer_runs()
         direct_rows = [row for run in runs for row in summary_rows(run, self.skip)]
         rows = direct_rows + [row for run in observed for row in summary_rows(run, self.skip)]
@@ -264,11 +267,16 @@ class _Study:
                 [collision_table, *compared.collision_rows], ignore_index=True
             )
         self.step("collision scenario")
+
+        def cover(run: DetectorRun) -> list[dict]:
+            return run.detector.coverage(model, self.records[run.trajectory], run, settings)
+
+        every = (*runs, *observed)
         coverage_rows = []
-        for run in (*runs, *observed):
-            record = self.records[run.trajectory]
-            coverage_rows += run.detector.coverage(model, record, run, settings)
-            self.step(f"Monte Carlo coverage {run.label}")
+        with analysis_pool(model, len(every)) as pool:
+            for run, rows in zip(every, pool.map(cover, every), strict=True):
+                coverage_rows += rows
+                self.step(f"Monte Carlo coverage {run.label}")
         coverage = pd.DataFrame(coverage_rows)
         findings = qualitative_findings(pd.DataFrame(direct_rows))
         if compared is not None:
@@ -305,18 +313,32 @@ class _Study:
     def observer_runs(self) -> list[DetectorRun]:
         """Every observer and Kalman detector on every trajectory and uncertainty, each
         trajectory's motion bounds shared by its runs."""
-        runs, observers = [], self.observers
+        observers, jobs = self.observers, []
         for trajectory in self.config.trajectories if observers else ():
             record = self.records[trajectory]
             bounds = observers[0].bounds(self.model, record, self.settings)
             for name, uncertainty in self.uncertainties.items():
-                for observer in observers:
-                    run = run_detector(
-                        observer, self.model, record, uncertainty, self.settings,
-                        labels=(trajectory, name), bounds=bounds,
-                    )  # fmt: skip
-                    runs.append(run)
-                    self.step(f"analysis {run.label}")
+                jobs += [
+                    (observer, record, uncertainty, trajectory, name, bounds)
+                    for observer in observers
+                ]
+
+        def analyse(job) -> DetectorRun:
+            observer, record, uncertainty, trajectory, name, bounds = job
+            return run_detector(
+                observer, self.model, record, uncertainty, self.settings,
+                labels=(trajectory, name), bounds=bounds,
+            )  # fmt: skip
+
+        return self.analysed(analyse, jobs)
+
+    def analysed(self, analyse, jobs: list) -> list[DetectorRun]:
+        """``analyse`` of every job on the analysis pool, in the jobs' order, a step each."""
+        runs = []
+        with analysis_pool(self.model, len(jobs)) as pool:
+            for run in pool.map(analyse, jobs):
+                runs.append(run)
+                self.step(f"analysis {run.label}")
         return runs
 
     def collision_study(self, runs: list[DetectorRun]) -> tuple[DetectorRun, pd.DataFrame]:

@@ -184,7 +184,7 @@ def format_campaign_benchmark(result: dict) -> str:
     str
         The summary lines.
     """
-    mark = {True: "met", False: "MISSED"}
+    mark = {True: "met", False: "not met"}
     return "\n".join(
         [
             f"campaign of {result['runs']} runs ({result['simulated_s_per_run']:g} s simulated "

@@ -140,7 +140,7 @@ def format_cosim_benchmark(result: dict) -> str:
         The summary lines.
     """
     targets = result["targets"]
-    mark = {True: "met", False: "MISSED"}
+    mark = {True: "met", False: "not met"}
     return "\n".join(
         [
             f"co-simulation of {result['robot']} (rigid), {result['steps']} steps of "

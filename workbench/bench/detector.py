@@ -245,7 +245,7 @@ def benchmark_detector(
 
 
 def _met(flag) -> str:
-    return "n/a" if flag is None else ("met" if flag else "NOT met")
+    return "n/a" if flag is None else ("met" if flag else "not met")
 
 
 def format_detector_benchmark(result: dict) -> str:

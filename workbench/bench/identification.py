@@ -108,7 +108,7 @@ def format_identification_benchmark(result: dict) -> str:
     str
         The summary lines.
     """
-    met = "met" if result["targets"]["estimation_under_1_s"] else "MISSED"
+    met = "met" if result["targets"]["estimation_under_1_s"] else "not met"
     return "\n".join(
         [
             f"identification of {result['robot']}: {result['rows']} rows x "

@@ -110,7 +110,7 @@ def format_kalman_benchmark(result: dict) -> str:
     str
         The summary, three lines.
     """
-    mark = {True: "met", False: "NOT met"}
+    mark = {True: "met", False: "not met"}
     lines = [
         f"Kalman detector (q_τ = {result['intensity']:g}) of {result['robot']} on "
         f"{result['samples']} samples, {result['machine']}:"

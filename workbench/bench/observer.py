@@ -103,7 +103,9 @@ def format_observer_benchmark(result: dict) -> str:
     return (
         f"momentum observer (K_O = {result['gain']:g} s⁻¹) of {result['robot']} on "
         f"{result['samples']} samples: residual and envelopes {result['observer_ms']:.1f} ms "
-        f"(target ≤ {result['target_ms']:.0f} ms); residual alone {result['residual_ms']:.1f} ms; "
+        f"(target ≤ {result['target_ms']:.0f} ms: "
+        f"{'met' if result['observer_ms'] <= result['target_ms'] else 'not met'}); "
+        f"residual alone {result['residual_ms']:.1f} ms; "
         f"direct residual and envelopes {result['direct_ms']:.1f} ms\n"
         f"  observer regressor Φ_O (all {result['samples']}×n×n_b): compiled pass "
         f"{result['phi_compiled_ms']:.1f} ms, numpy with scipy.signal.lfilter "

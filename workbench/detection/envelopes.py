@@ -32,6 +32,7 @@ from filters import (
     quantization_variance,
 )
 from identification import DynamicModel
+from workbench.detection.chunks import sample_chunks
 from workbench.detection.residuals import EstimatedStates, coulomb_indices, without_coulomb
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.recording import frame_from_blocks
@@ -143,28 +144,6 @@ def parametric_sigma(regressor: np.ndarray, covariance: np.ndarray) -> np.ndarra
     return np.sqrt(np.maximum(variance, 0.0)).reshape(regressor.shape[:2])
 
 
-SAMPLE_CHUNK = 4096
-"""Samples whose regressor is evaluated at once where only a per-sample reduction of it is kept
-(σ_p, the Monte Carlo excursions): the memory then stays that of a chunk, whatever the length."""
-
-
-def sample_chunks(count: int) -> list[slice]:
-    """Consecutive slices of at most :data:`SAMPLE_CHUNK` samples covering ``0 … count − 1``.
-
-    Parameters
-    ----------
-    count : int
-        Number of samples N.
-
-    Returns
-    -------
-    list of slice
-        The chunks, in order.
-    """
-    starts = range(0, count, SAMPLE_CHUNK)
-    return [slice(start, min(count, start + SAMPLE_CHUNK)) for start in starts]
-
-
 def regressor_sigma(
     model: DynamicModel, states: tuple[np.ndarray, ...], covariance: np.ndarray
 ) -> np.ndarray:
@@ -225,11 +204,14 @@ def differentiation_halfwidth(
     numpy.ndarray
         (N, n) half-width (N·m).
     """
-    mass = model.mass_matrix(states.q, params)
-    damping = model.coriolis_matrix(states.q, states.qd, params)
     viscous = model.friction(np.eye(model.n), without_coulomb(params, model.base_names))
-    damping = damping + viscous.T[None, :, :]
-    return np.abs(mass) @ bound_dd + np.abs(damping) @ bound_d
+    halfwidth = np.empty(np.shape(states.q))
+    for chunk in sample_chunks(len(halfwidth)):
+        mass = model.mass_matrix(states.q[chunk], params)
+        damping = model.coriolis_matrix(states.q[chunk], states.qd[chunk], params)
+        damping = damping + viscous.T[None, :, :]
+        halfwidth[chunk] = np.abs(mass) @ bound_dd + np.abs(damping) @ bound_d
+    return halfwidth
 
 
 def envelopes(

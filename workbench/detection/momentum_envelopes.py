@@ -280,18 +280,20 @@ def observer_envelopes(
     star = uncertainty.estimate
     keep = _uncertain_columns(model, uncertainty)
     covariance = uncertainty.covariance[np.ix_(keep, keep)]
-    sigma_p, jacobians = np.empty(states.q.shape), ([], [])
-    for window, phi, chunk_terms in observer_phi_chunks(model, observer, states, star, keep):
-        sigma_p[window] = parametric_sigma(phi, covariance)
-        jacobians[0].append(chunk_terms[2])
-        jacobians[1].append(chunk_terms[3])
-    terms = (None, None, np.concatenate(jacobians[0]), np.concatenate(jacobians[1]))
-    momentum_jacobian = np.abs(terms[2])
-    differentiation = _worst_case(observer, "p", momentum_jacobian @ velocity_bound) + _worst_case(
-        observer, "u", np.abs(_input_jacobian(model, terms, star)) @ velocity_bound
-    )
     zone = reversal_zone(np.hstack(zone_states), velocity_bound, filter_memory(scheme))
-    coulomb = _coulomb_bound(model, observer, uncertainty, terms, zone, velocity_lag(scheme), k)
+    jump = _jump_scale(model, uncertainty, velocity_lag(scheme)) * zone[:, : model.n]
+    sigma_p = np.empty(states.q.shape)
+    momentum_part, input_part, jump_part = (np.empty(states.q.shape) for _ in range(3))
+    for window, phi, terms in observer_phi_chunks(model, observer, states, star, keep):
+        sigma_p[window] = parametric_sigma(phi, covariance)
+        momentum_jacobian = np.abs(terms[2])
+        momentum_part[window] = momentum_jacobian @ velocity_bound
+        input_part[window] = np.abs(_input_jacobian(model, terms, star)) @ velocity_bound
+        jump_part[window] = _jump_bound(momentum_jacobian, jump[window])
+    differentiation = _worst_case(observer, "p", momentum_part) + _worst_case(
+        observer, "u", input_part
+    )
+    coulomb = _coulomb_bound(model, observer, uncertainty, zone, jump_part, k)
     return Envelopes(
         timepts=np.asarray(timepts),
         k=k,
@@ -303,13 +305,23 @@ def observer_envelopes(
     )
 
 
-def _coulomb_bound(model, observer, uncertainty, terms, zone, lag, k) -> np.ndarray:
+def _jump_scale(model, uncertainty, lag) -> np.ndarray:
+    """2|F̂_s| τ_g per joint: the velocity error of a reversal's friction jump, times M̂_jj."""
+    return 2.0 * _coulomb_levels(model, uncertainty.estimate)[: model.n] * lag
+
+
+def _jump_bound(momentum_jacobian: np.ndarray, jump: np.ndarray) -> np.ndarray:
+    """|∂p/∂v| δq̇ on a chunk, with δq̇_j = ``jump``_j / M̂_jj (zero on the motor side)."""
+    n = jump.shape[1]
+    diagonal = np.diagonal(momentum_jacobian[:, :, :n], axis1=1, axis2=2)
+    velocity = np.zeros(momentum_jacobian.shape[::2])
+    velocity[:, :n] = jump / np.maximum(diagonal, 1e-12)
+    return np.einsum("kij,kj->ki", momentum_jacobian, velocity)
+
+
+def _coulomb_bound(model, observer, uncertainty, zone, jump_part, k) -> np.ndarray:
     n = model.n
     levels = _coulomb_levels(model, uncertainty.estimate)
     input_bound = k * _coulomb_std(model, uncertainty) + 2.0 * levels * zone
     joint_input = input_bound[:, :n] + (input_bound[:, n:] if model.elastic else 0.0)
-    diagonal = np.abs(np.diagonal(terms[2][:, :, :n], axis1=1, axis2=2))
-    jump = np.zeros_like(input_bound)
-    jump[:, :n] = 2.0 * levels[:n] * lag * zone[:, :n] / np.maximum(diagonal, 1e-12)
-    momentum_bound = np.einsum("kij,kj->ki", np.abs(terms[2]), jump)
-    return _worst_case(observer, "u", joint_input) + _worst_case(observer, "p", momentum_bound)
+    return _worst_case(observer, "u", joint_input) + _worst_case(observer, "p", jump_part)

@@ -21,6 +21,7 @@ import pandas as pd
 
 from filters import DiscreteFilter, acceleration_from_position, velocity_from_position
 from identification import DynamicModel
+from workbench.detection.chunks import sample_chunks
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.recording import Recording, frame_from_blocks
 
@@ -223,13 +224,13 @@ def _error_terms(model, record, states, chi_star, chi, names) -> dict[str, np.nd
     exact = model.inverse_dynamics(states.q, states.qd, states.qdd, star) - model.inverse_dynamics(
         q, qd, qdd, true
     )
-    parametric = model.regressor(q, qd, qdd) @ (star - true)
     dqd, dqdd = states.qd - qd, states.qdd - qdd
-    differentiation = (
-        np.einsum("kij,kj->ki", model.mass_matrix(states.q, star), dqdd)
-        + np.einsum("kij,kj->ki", model.coriolis_matrix(states.q, states.qd, star), dqd)
-        + model.friction(dqd, star)
-    )
+    parametric, differentiation = np.empty_like(exact), np.empty_like(exact)
+    for chunk in sample_chunks(len(exact)):
+        parametric[chunk] = model.regressor(q[chunk], qd[chunk], qdd[chunk]) @ (star - true)
+        differentiation[chunk] = _differentiation_error(
+            model, states, chunk, star, dqd[chunk], dqdd[chunk]
+        )
     coulomb = (model.friction(states.qd, chi_star) - model.friction(states.qd, star)) - (
         model.friction(qd, chi) - model.friction(qd, true)
     )
@@ -240,3 +241,13 @@ def _error_terms(model, record, states, chi_star, chi, names) -> dict[str, np.nd
         "gap": np.abs(exact - parametric - differentiation),
         "coulomb": coulomb,
     }
+
+
+def _differentiation_error(model, states, chunk, star, dqd, dqdd) -> np.ndarray:
+    """δτ^d (21) on a chunk of samples: M*(q*) δq̈ + C*(q*, q̇*) δq̇ + F_v* δq̇."""
+    q, qd = states.q[chunk], states.qd[chunk]
+    return (
+        np.einsum("kij,kj->ki", model.mass_matrix(q, star), dqdd)
+        + np.einsum("kij,kj->ki", model.coriolis_matrix(q, qd, star), dqd)
+        + model.friction(dqd, star)
+    )

@@ -107,14 +107,20 @@ def paired_runs(
         bounds = None
         if detector.bounds_from_free_run:
             bounds = detector.bounds(model, free_record, settings)
-        outputs = [
-            detector.run(model, record, uncertainty, settings, bounds=bounds, with_truth=False)
-            for record in (free_record, collision_record)
-        ]
-        free, hit = (output.analysis.residual for output in outputs)
-        free_threshold, hit_threshold = (output.envelopes.threshold() for output in outputs)
-        runs.append(PairedRun(detector, free, free_threshold, hit, hit_threshold, outputs[1].lag))
+        free, free_threshold, _ = _residual_and_threshold(
+            detector, model, free_record, uncertainty, settings, bounds
+        )
+        hit, hit_threshold, lag = _residual_and_threshold(
+            detector, model, collision_record, uncertainty, settings, bounds
+        )
+        runs.append(PairedRun(detector, free, free_threshold, hit, hit_threshold, lag))
     return runs
+
+
+def _residual_and_threshold(detector, model, record, uncertainty, settings, bounds):
+    """r, the adaptive threshold and the lag of one run; the rest of its output is let go."""
+    output = detector.run(model, record, uncertainty, settings, bounds=bounds, with_truth=False)
+    return output.analysis.residual, output.envelopes.threshold(), output.lag
 
 
 def comparison_rows(

@@ -1,0 +1,29 @@
+"""Samples in chunks: per-sample work whose intermediate arrays grow with the record.
+
+A regressor (N, n, n_b), a mass or Coriolis matrix (N, n, n) of a whole record would take memory
+in proportion to its length; evaluated a chunk at a time, only a chunk's is held, and every
+per-sample result is the same as in one pass.
+"""
+
+from __future__ import annotations
+
+SAMPLE_CHUNK = 4096
+"""Samples whose regressor is evaluated at once where only a per-sample reduction of it is kept
+(σ_p, the Monte Carlo excursions): the memory then stays that of a chunk, whatever the length."""
+
+
+def sample_chunks(count: int) -> list[slice]:
+    """Consecutive slices of at most :data:`SAMPLE_CHUNK` samples covering ``0 … count − 1``.
+
+    Parameters
+    ----------
+    count : int
+        Number of samples N.
+
+    Returns
+    -------
+    list of slice
+        The chunks, in order.
+    """
+    starts = range(0, count, SAMPLE_CHUNK)
+    return [slice(start, min(count, start + SAMPLE_CHUNK)) for start in starts]

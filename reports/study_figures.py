@@ -195,16 +195,19 @@ def error_figure(series: EnvelopeSeries, part: str) -> Figure:
     n = errors.shape[1]
     figure, axes = new_figure(nrows=n, size=(9.0, 0.8 + 1.7 * n), sharex=True)
     for j, ax in enumerate(axes[:, 0]):
+        # each signal at its own kept samples: a flat run keeps one, not two
         t, error = minmax_decimate(series.timepts, errors[:, j])
-        _, width = minmax_decimate(series.timepts, widths[:, j])
-        _, coulomb = minmax_decimate(series.timepts, widths[:, j] + series.coulomb_envelope[:, j])
-        _, threshold = minmax_decimate(series.timepts, series.threshold[:, j])
+        t_width, width = minmax_decimate(series.timepts, widths[:, j])
+        t_coulomb, coulomb = minmax_decimate(
+            series.timepts, widths[:, j] + series.coulomb_envelope[:, j]
+        )
+        t_threshold, threshold = minmax_decimate(series.timepts, series.threshold[:, j])
         top = HEADROOM * max(float(np.max(np.abs(error))), float(np.max(width)), 1e-9)
         plus = "+ Coulomb envelope"
-        ax.fill_between(t, -coulomb, coulomb, color="C2", alpha=0.18, lw=0, label=plus)
-        ax.fill_between(t, -width, width, color="C1", alpha=0.4, lw=0, label=own)
-        ax.plot(t, threshold, color="0.25", lw=0.7, ls="--", label="total threshold")
-        ax.plot(t, -threshold, color="0.25", lw=0.7, ls="--")
+        ax.fill_between(t_coulomb, -coulomb, coulomb, color="C2", alpha=0.18, lw=0, label=plus)
+        ax.fill_between(t_width, -width, width, color="C1", alpha=0.4, lw=0, label=own)
+        ax.plot(t_threshold, threshold, color="0.25", lw=0.7, ls="--", label="total threshold")
+        ax.plot(t_threshold, -threshold, color="0.25", lw=0.7, ls="--")
         ax.plot(t, error, color="C0", lw=0.7, label=f"{symbol} (actual)")
         ax.set_ylim(-top, top)
         ax.set_ylabel(f"axis {j + 1} (N·m)")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, is_dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -17,6 +17,12 @@ from workbench.detection.residuals import ResidualAnalysis
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.recording import Recording
+
+RECORD_SIGNALS = (
+    "timepts", "q_meas", "theta_meas", "tau_m", "q_ref", "q", "qd", "qdd", "theta", "thetad",
+    "thetadd", "tau_ext",
+)  # fmt: skip
+"""The arrays of a :class:`Recording` (a run may hold some of them as they are)."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +94,38 @@ class DetectorRun:
             "formulation": self.formulation,
         }
 
+    def narrowed(self, record: Recording, *, detection: bool = False) -> DetectorRun:
+        """This run with its per-sample results in float32, as its signals are written.
+
+        Once the tables that need full precision are made (the summary and the coverage rows;
+        the collision rows of the scenario), what a study keeps of a run is for its figures
+        and its signals, which :func:`workbench.study.outputs.compact_signals` writes in
+        float32 anyway: half the memory per second of data. Time stays float64, and so do the
+        record's own arrays that the run holds (its q*), which are shared, not copies.
+
+        Parameters
+        ----------
+        record : Recording
+            The record the run was made on.
+        detection : bool
+            Keep r and the envelopes in float64 too (the collision run: its verdicts are
+            compared sample by sample).
+
+        Returns
+        -------
+        DetectorRun
+        """
+        shared = [a for a in (getattr(record, n, None) for n in RECORD_SIGNALS) if a is not None]
+        samples = len(self.analysis.timepts)
+        keep = ("residual",) if detection else ()
+        output = replace(
+            self.output,
+            analysis=_narrowed(self.analysis, samples, shared, keep),
+            envelopes=self.envelopes if detection else _narrowed(self.envelopes, samples, []),
+            position_error=_narrowed_array(self.position_error, samples, shared),
+        )
+        return replace(self, output=output)
+
     def signals(self) -> pd.DataFrame:
         """Residual, error terms and envelopes in one table (design.md column names).
 
@@ -136,3 +174,28 @@ def run_detector(
     """
     output = detector.run(model, record, uncertainty, settings, bounds=bounds)
     return DetectorRun(*labels, detector=detector, parameters=uncertainty, output=output)
+
+
+def _narrowed_array(value, samples: int, shared: list[np.ndarray]):
+    """``value`` in float32 if it is a float64 per-sample array (N, …) not among ``shared``."""
+    if not isinstance(value, np.ndarray) or value.dtype != np.float64:
+        return value
+    if value.ndim < 2 or value.shape[0] != samples:
+        return value
+    if any(np.may_share_memory(value, other) for other in shared):
+        return value
+    return value.astype(np.float32)
+
+
+def _narrowed(result, samples: int, shared: list[np.ndarray], keep: tuple[str, ...] = ()):
+    """A result record with its per-sample arrays (and its ``states``') narrowed."""
+    changes = {}
+    for field in fields(result):
+        value = getattr(result, field.name)
+        if field.name in keep:
+            continue
+        if field.name == "states" and is_dataclass(value):
+            changes["states"] = _narrowed(value, samples, shared)
+        else:
+            changes[field.name] = _narrowed_array(value, samples, shared)
+    return replace(result, **changes)

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from filters.errors import ConfigError, ModelKindError
@@ -196,6 +197,9 @@ class _Study:
         self.observers = observer_detectors(
             observers, self.scheme[1], name, elastic=self.model.elastic
         )
+        self.scenario_detector = direct_detector(
+            self.scheme[1], name, config.residual_formulations()[0]
+        )
         self.observers += kalman_detectors(
             [config.kalman(q) for q in config.kalman_intensities], self.scheme[1], name,
             elastic=self.model.elastic,
@@ -205,6 +209,9 @@ class _Study:
         self.done = 0
         self.detector_fmu_signals: pd.DataFrame | None = None
         self.detector_fmu_table: pd.DataFrame | None = None
+        self.summary_rows: list[dict] = []
+        self.coverage_rows: list[dict] = []
+        self.scenario_free_residual: np.ndarray | None = None
         self.total = 0
 
     def step(self, stage: str) -> None:
@@ -245,18 +252,15 @@ class _Study:
         for trajectory in config.trajectories:
             self.records[trajectory] = self.simulate(trajectory)
             self.step(f"co-simulation {trajectory}")
-        runs = []
-        for t, u, detector in combos:
-            uncertainty = self.uncertainties[u]
-            runs.append(
-                run_detector(detector, model, self.records[t], uncertainty, settings, labels=(t, u))
-            )
-            self.step(f"analysis {runs[-1].label}")
-        observed = self.observer_runs()
-        direct_rows = [row for run in runs for row in summary_rows(run, self.skip)]
-        rows = direct_rows + [row for run in observed for row in summary_rows(run, self.skip)]
-        summary = pd.DataFrame(rows)
-        collision_run, collision_table = self.collision_study(runs)
+        runs = [
+            self.kept(run_detector(detector, model, self.records[t], self.uncertainties[u],
+                                   settings, labels=(t, u)))
+            for t, u, detector in combos
+        ]  # fmt: skip
+        direct_rows = list(self.summary_rows)
+        observed = [self.kept(run) for run in self.observer_runs()]
+        summary = pd.DataFrame(self.summary_rows)
+        collision_run, collision_table = self.collision_study()
         compared = None
         if self.observers:
             compared = self.head_to_head(collision_run)
@@ -264,12 +268,7 @@ class _Study:
                 [collision_table, *compared.collision_rows], ignore_index=True
             )
         self.step("collision scenario")
-        coverage_rows = []
-        for run in (*runs, *observed):
-            record = self.records[run.trajectory]
-            coverage_rows += run.detector.coverage(model, record, run, settings)
-            self.step(f"Monte Carlo coverage {run.label}")
-        coverage = pd.DataFrame(coverage_rows)
+        coverage = pd.DataFrame(self.coverage_rows)
         findings = qualitative_findings(pd.DataFrame(direct_rows))
         if compared is not None:
             findings = (
@@ -302,26 +301,39 @@ class _Study:
     def skip(self) -> int:
         return self.settings.settle_samples
 
-    def observer_runs(self) -> list[DetectorRun]:
+    def kept(self, run: DetectorRun) -> DetectorRun:
+        """What the study keeps of a collision-free run once its summary and coverage rows are
+        made: the run narrowed (:meth:`DetectorRun.narrowed`), and the scenario detector's
+        residual in full for the collision rows' static thresholds."""
+        self.step(f"analysis {run.label}")
+        record = self.records[run.trajectory]
+        self.summary_rows += summary_rows(run, self.skip)
+        self.coverage_rows += run.detector.coverage(self.model, record, run, self.settings)
+        self.step(f"Monte Carlo coverage {run.label}")
+        scenario = self.config.collision
+        if (run.trajectory, run.uncertainty, run.detector.label) == (
+            scenario.trajectory, scenario.uncertainty, self.scenario_detector.label,
+        ):  # fmt: skip
+            self.scenario_free_residual = run.analysis.residual
+        return run.narrowed(record)
+
+    def observer_runs(self) -> Iterator[DetectorRun]:
         """Every observer and Kalman detector on every trajectory and uncertainty, each
         trajectory's motion bounds shared by its runs."""
-        runs, observers = [], self.observers
+        observers = self.observers
         for trajectory in self.config.trajectories if observers else ():
             record = self.records[trajectory]
             bounds = observers[0].bounds(self.model, record, self.settings)
             for name, uncertainty in self.uncertainties.items():
                 for observer in observers:
-                    run = run_detector(
+                    yield run_detector(
                         observer, self.model, record, uncertainty, self.settings,
                         labels=(trajectory, name), bounds=bounds,
                     )  # fmt: skip
-                    runs.append(run)
-                    self.step(f"analysis {run.label}")
-        return runs
 
-    def collision_study(self, runs: list[DetectorRun]) -> tuple[DetectorRun, pd.DataFrame]:
+    def collision_study(self) -> tuple[DetectorRun, pd.DataFrame]:
         """The scenario's direct residual on the collision record, and its collision rows
-        against its own collision-free run (reused from ``runs`` when the study has it)."""
+        against its own collision-free run (the study's own when it has it)."""
         scenario = self.config.collision
         persistence = 1
         if self.config.detector_fmu:
@@ -334,19 +346,10 @@ class _Study:
             self.records[scenario.trajectory] = self.simulate(scenario.trajectory)
         self.records[f"{scenario.trajectory}_collision"] = record
         uncertainty = self.scenario_uncertainty()
-        name, scheme = self.scheme
-        detector = direct_detector(scheme, name, self.config.residual_formulations()[0])
+        detector = self.scenario_detector
         labels = (f"{scenario.trajectory}-collision", scenario.uncertainty)
         run = run_detector(detector, self.model, record, uncertainty, self.settings, labels=labels)
-        free = next(
-            (
-                r.analysis.residual
-                for r in runs
-                if (r.trajectory, r.uncertainty, r.detector.label)
-                == (scenario.trajectory, scenario.uncertainty, detector.label)
-            ),
-            None,
-        )
+        free, self.scenario_free_residual = self.scenario_free_residual, None
         if free is None:
             free_record = self.records[scenario.trajectory]
             free = detector.run(self.model, free_record, uncertainty, self.settings)
@@ -360,7 +363,7 @@ class _Study:
             detector, record.timepts, hit, free, self.collisions, skip=self.skip,
             lag=run.output.lag,
         )  # fmt: skip
-        return run, table
+        return run.narrowed(record, detection=True), table
 
     def scenario_uncertainty(self):
         """χ* of the collision scenario (drawn anew when the study does not list it)."""

@@ -66,15 +66,26 @@ def absolute_filter(b0: float, b1: float, a: float) -> tuple[list[float], list[f
     return [abs(b0), abs(a * b0 + b1) - abs(a) * abs(b0)], [1.0, -abs(a)]
 
 
-def _worst_case(observer: MomentumObserver, part: str, bound: np.ndarray) -> np.ndarray:
-    """Σ |h_m| X_{k−m} of F_p (``part="p"``) or F_u (``"u"``), per axis, for X (N, n) ≥ 0."""
-    c = observer.coefficients(bound.shape[1])
-    out = np.empty_like(bound)
-    for j in range(bound.shape[1]):
-        b0, b1 = (c.g[j], -c.g[j]) if part == "p" else (c.c0[j], c.c1[j])
-        num, den = absolute_filter(b0, b1, c.a[j])
-        out[:, j] = scipy.signal.lfilter(num, den, bound[:, j])
-    return out
+class _WorstCase:
+    """Σ |h_m| X_{k−m} of F_p (``part="p"``) or F_u (``"u"``), per axis, for X (N, n) ≥ 0,
+    chunk after chunk of samples: each axis's filter state is carried to the next chunk, so
+    the rows equal those of one pass over the whole record."""
+
+    def __init__(self, observer: MomentumObserver, part: str, n: int):
+        c = observer.coefficients(n)
+        self.filters = [
+            absolute_filter(*((c.g[j], -c.g[j]) if part == "p" else (c.c0[j], c.c1[j])), c.a[j])
+            for j in range(n)
+        ]
+        self.states = [np.zeros(1) for _ in range(n)]
+
+    def __call__(self, bound: np.ndarray) -> np.ndarray:
+        out = np.empty_like(bound)
+        for j, (num, den) in enumerate(self.filters):
+            out[:, j], self.states[j] = scipy.signal.lfilter(
+                num, den, bound[:, j], zi=self.states[j]
+            )
+        return out
 
 
 def velocity_lag(scheme: DiscreteFilter, *, samples: int = 400) -> float:
@@ -281,19 +292,17 @@ def observer_envelopes(
     keep = _uncertain_columns(model, uncertainty)
     covariance = uncertainty.covariance[np.ix_(keep, keep)]
     zone = reversal_zone(np.hstack(zone_states), velocity_bound, filter_memory(scheme))
-    jump = _jump_scale(model, uncertainty, velocity_lag(scheme)) * zone[:, : model.n]
-    sigma_p = np.empty(states.q.shape)
-    momentum_part, input_part, jump_part = (np.empty(states.q.shape) for _ in range(3))
+    coulomb_part = _CoulombPart(model, observer, uncertainty, velocity_lag(scheme), k)
+    worst_p, worst_u = (_WorstCase(observer, part, model.n) for part in ("p", "u"))
+    sigma_p, differentiation, coulomb = (np.empty(states.q.shape) for _ in range(3))
     for window, phi, terms in observer_phi_chunks(model, observer, states, star, keep):
         sigma_p[window] = parametric_sigma(phi, covariance)
         momentum_jacobian = np.abs(terms[2])
-        momentum_part[window] = momentum_jacobian @ velocity_bound
-        input_part[window] = np.abs(_input_jacobian(model, terms, star)) @ velocity_bound
-        jump_part[window] = _jump_bound(momentum_jacobian, jump[window])
-    differentiation = _worst_case(observer, "p", momentum_part) + _worst_case(
-        observer, "u", input_part
-    )
-    coulomb = _coulomb_bound(model, observer, uncertainty, zone, jump_part, k)
+        input_jacobian = np.abs(_input_jacobian(model, terms, star))
+        differentiation[window] = worst_p(momentum_jacobian @ velocity_bound) + worst_u(
+            input_jacobian @ velocity_bound
+        )
+        coulomb[window] = coulomb_part(momentum_jacobian, zone[window])
     return Envelopes(
         timepts=np.asarray(timepts),
         k=k,
@@ -305,23 +314,23 @@ def observer_envelopes(
     )
 
 
-def _jump_scale(model, uncertainty, lag) -> np.ndarray:
-    """2|F̂_s| τ_g per joint: the velocity error of a reversal's friction jump, times M̂_jj."""
-    return 2.0 * _coulomb_levels(model, uncertainty.estimate)[: model.n] * lag
+class _CoulombPart:
+    """The Coulomb envelope chunk by chunk (module docstring): |F_u|[kσ_Fs + 2|F̂_s| z] plus
+    |F_p|[|∂p/∂v| δq̇] with δq̇_j = 2|F̂_s| τ_g z_j / M̂_jj (zero on the motor side)."""
 
+    def __init__(self, model, observer, uncertainty, lag, k):
+        self.n, self.elastic = model.n, model.elastic
+        self.levels = _coulomb_levels(model, uncertainty.estimate)
+        self.std = k * _coulomb_std(model, uncertainty)
+        self.jump = 2.0 * self.levels[: model.n] * lag
+        self.worst_u, self.worst_p = (_WorstCase(observer, part, model.n) for part in "up")
 
-def _jump_bound(momentum_jacobian: np.ndarray, jump: np.ndarray) -> np.ndarray:
-    """|∂p/∂v| δq̇ on a chunk, with δq̇_j = ``jump``_j / M̂_jj (zero on the motor side)."""
-    n = jump.shape[1]
-    diagonal = np.diagonal(momentum_jacobian[:, :, :n], axis1=1, axis2=2)
-    velocity = np.zeros(momentum_jacobian.shape[::2])
-    velocity[:, :n] = jump / np.maximum(diagonal, 1e-12)
-    return np.einsum("kij,kj->ki", momentum_jacobian, velocity)
-
-
-def _coulomb_bound(model, observer, uncertainty, zone, jump_part, k) -> np.ndarray:
-    n = model.n
-    levels = _coulomb_levels(model, uncertainty.estimate)
-    input_bound = k * _coulomb_std(model, uncertainty) + 2.0 * levels * zone
-    joint_input = input_bound[:, :n] + (input_bound[:, n:] if model.elastic else 0.0)
-    return _worst_case(observer, "u", joint_input) + _worst_case(observer, "p", jump_part)
+    def __call__(self, momentum_jacobian: np.ndarray, zone: np.ndarray) -> np.ndarray:
+        n = self.n
+        input_bound = self.std + 2.0 * self.levels * zone
+        joint_input = input_bound[:, :n] + (input_bound[:, n:] if self.elastic else 0.0)
+        diagonal = np.diagonal(momentum_jacobian[:, :, :n], axis1=1, axis2=2)
+        velocity = np.zeros_like(input_bound)
+        velocity[:, :n] = self.jump * zone[:, :n] / np.maximum(diagonal, 1e-12)
+        momentum_bound = np.einsum("kij,kj->ki", momentum_jacobian, velocity)
+        return self.worst_u(joint_input) + self.worst_p(momentum_bound)

@@ -17,7 +17,7 @@ from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.detection.verdicts import Collision, detect, static_thresholds
 from workbench.simulation.recording import Recording
 from workbench.simulation.runs import SimulationSettings
-from workbench.study.comparison import Simulate, compare_detectors, comparison_sweeps
+from workbench.study.comparison import PairedRun, Simulate, compare_detectors, comparison_sweeps
 
 
 @dataclass(frozen=True)
@@ -154,30 +154,29 @@ def head_to_head(
     HeadToHead
     """
 
-    def compare(records, swept_settings):
+    def compare(records, swept_settings, each_run=None):
         return compare_detectors(
             scenario.detectors, scenario.model, records, scenario.uncertainty, swept_settings,
-            scenario.collisions, deadline=deadline,
+            scenario.collisions, deadline=deadline, each_run=each_run,
         )  # fmt: skip
 
-    main = compare(scenario.records, settings)
-    main_table = main.table.assign(kappa=simulation.kappa, speed=simulation.speed, sweep="none")
+    rows = []
     timepts = scenario.records[1].timepts
-    rows = tuple(
-        collision_rows(
-            run.detector,
-            timepts,
-            (run.collision_residual, run.collision_threshold),
-            run.free_residual,
-            scenario.collisions,
-            skip=settings.settle_samples,
-            lag=run.lag,
-        )
-        for run in main.runs
-        if run.detector.label != scenario.scenario_detector.label
-    )
+
+    def with_collision_rows(run: PairedRun) -> None:
+        if run.detector.label == scenario.scenario_detector.label:
+            return  # its collision rows are the study's own
+        hit = (run.collision_residual, run.collision_threshold)
+        table = collision_rows(
+            run.detector, timepts, hit, run.free_residual, scenario.collisions,
+            skip=settings.settle_samples, lag=run.lag,
+        )  # fmt: skip
+        rows.append(table)
+
+    main = compare(scenario.records, settings, with_collision_rows)
+    main_table = main.table.assign(kappa=simulation.kappa, speed=simulation.speed, sweep="none")
     swept, sweep_verdicts = comparison_sweeps(
         simulate, sweeps, compare, simulation, settings, scenario.collisions
     )
     table = pd.concat([main_table, *swept], ignore_index=True)
-    return HeadToHead(table, (*main.verdicts, *sweep_verdicts), rows)
+    return HeadToHead(table, (*main.verdicts, *sweep_verdicts), tuple(rows))

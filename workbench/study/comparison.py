@@ -13,7 +13,7 @@ it at further encoder resolutions and trajectory speeds.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -55,7 +55,7 @@ class PairedRun:
 
 @dataclass(frozen=True)
 class DetectorComparison:
-    """The comparison table, its verdicts and the runs behind them.
+    """The comparison table and its verdicts.
 
     Parameters
     ----------
@@ -63,12 +63,10 @@ class DetectorComparison:
         One row per detector and axis (:func:`comparison_rows`).
     verdicts : tuple of str
         Where each detector is favourable, stated from the table.
-    runs : tuple of PairedRun
     """
 
     table: pd.DataFrame
     verdicts: tuple[str, ...]
-    runs: tuple[PairedRun, ...]
 
 
 def paired_runs(
@@ -77,8 +75,8 @@ def paired_runs(
     records: tuple[Recording, Recording],
     uncertainty: ParameterUncertainty,
     settings: AnalysisSettings,
-) -> list[PairedRun]:
-    """Residuals and adaptive thresholds of every detector on both records.
+) -> Iterator[PairedRun]:
+    """Residuals and adaptive thresholds of every detector on both records, one at a time.
 
     A detector whose ``bounds_from_free_run`` is set (the observer) bounds the motion of both
     records by the collision-free record's estimated motion; the direct residual bounds each
@@ -97,24 +95,27 @@ def paired_runs(
     settings : AnalysisSettings
         The study's analysis settings.
 
-    Returns
-    -------
-    list of PairedRun
+    Yields
+    ------
+    PairedRun
+        One per detector, in order (each can be let go before the next is made).
     """
-    free_record, collision_record = records
-    runs = []
     for detector in detectors:
-        bounds = None
-        if detector.bounds_from_free_run:
-            bounds = detector.bounds(model, free_record, settings)
-        free, free_threshold, _ = _residual_and_threshold(
-            detector, model, free_record, uncertainty, settings, bounds
-        )
-        hit, hit_threshold, lag = _residual_and_threshold(
-            detector, model, collision_record, uncertainty, settings, bounds
-        )
-        runs.append(PairedRun(detector, free, free_threshold, hit, hit_threshold, lag))
-    return runs
+        yield _paired_run(detector, model, records, uncertainty, settings)
+
+
+def _paired_run(detector, model, records, uncertainty, settings) -> PairedRun:
+    free_record, collision_record = records
+    bounds = None
+    if detector.bounds_from_free_run:
+        bounds = detector.bounds(model, free_record, settings)
+    free, free_threshold, _ = _residual_and_threshold(
+        detector, model, free_record, uncertainty, settings, bounds
+    )
+    hit, hit_threshold, lag = _residual_and_threshold(
+        detector, model, collision_record, uncertainty, settings, bounds
+    )
+    return PairedRun(detector, free, free_threshold, hit, hit_threshold, lag)
 
 
 def _residual_and_threshold(detector, model, record, uncertainty, settings, bounds):
@@ -200,8 +201,12 @@ def compare_detectors(
     collisions: Sequence[Collision],
     *,
     deadline: float,
+    each_run: Callable[[PairedRun], None] | None = None,
 ) -> DetectorComparison:
     """Run every detector on the same records and χ*, and compare them (module docstring).
+
+    Each detector's paired run is reduced to its rows as soon as it is made, so that only one
+    detector's residuals and thresholds are held at a time.
 
     Parameters
     ----------
@@ -219,24 +224,26 @@ def compare_detectors(
         The scenario's collisions, as scheduled on the collision record.
     deadline : float
         The detection deadline (s) of ``min_detectable_by_deadline``.
+    each_run : callable, optional
+        ``each_run(paired_run)`` after each detector's rows (the collision table's rows of the
+        study's comparison).
 
     Returns
     -------
     DetectorComparison
     """
-    runs = paired_runs(detectors, model, records, uncertainty, settings)
     timepts = np.asarray(records[1].timepts)
     skip = settings.settle_samples
-    table = pd.DataFrame(
-        [
-            row
-            for run in runs
-            for row in comparison_rows(run, timepts, collisions, skip, deadline=deadline)
-        ]
-    )
+    rows = []
+    for run in paired_runs(detectors, model, records, uncertainty, settings):
+        rows += comparison_rows(run, timepts, collisions, skip, deadline=deadline)
+        if each_run is not None:
+            each_run(run)
+        del run  # its arrays go before the next detector's are made
+    table = pd.DataFrame(rows)
     direct = tuple(d.label for d in detectors if d.family == "direct")
     verdicts = comparison_verdicts(table, direct)
-    return DetectorComparison(table=table, verdicts=verdicts, runs=tuple(runs))
+    return DetectorComparison(table=table, verdicts=verdicts)
 
 
 SWEEPS = {

@@ -163,6 +163,42 @@ def test_coverage_reports_online_and_true_state_rates(small_study, tx40_model):
     assert coverage[["outside_d_rate", "outside_d_any"]].notna().all().all()
 
 
+def test_a_study_keeps_its_runs_narrowed_and_its_collision_run_in_full(small_study, tx40_model):
+    """Reference: the same runs made again on the study's records (run_detector, full float64).
+
+    Tolerance: none. A collision-free run keeps float32 copies of its per-sample results,
+    equal to the fresh run's rounded to float32 (what ``--signals`` writes), and shares the
+    record's q* instead of copying it; the collision run keeps r and the envelopes of its
+    threshold in float64, equal to the fresh run's to the last bit."""
+    from workbench.detection.runs import run_detector
+
+    config = small_study.config
+    settings = config.analysis()
+    kept = next(run for run in small_study.runs if run.label == "T1_U2_D1")
+    record = small_study.records["T1"]
+    fresh = run_detector(
+        kept.detector, tx40_model, record, kept.parameters, settings,
+        labels=("T1", "U2"),
+    )  # fmt: skip
+    for name in ("residual", "parametric_error", "differentiation_error", "gap"):
+        value = getattr(kept.analysis, name)
+        assert value.dtype == np.float32, name
+        np.testing.assert_array_equal(value, getattr(fresh.analysis, name).astype(np.float32))
+    np.testing.assert_array_equal(
+        kept.envelopes.differentiation, fresh.envelopes.differentiation.astype(np.float32)
+    )
+    assert kept.analysis.timepts.dtype == np.float64
+    assert np.shares_memory(kept.analysis.states.q, record.q_meas)
+    collision = small_study.collision_run
+    again = run_detector(
+        collision.detector, tx40_model, small_study.records["T1_collision"],
+        collision.parameters, settings, labels=("T1-collision", "U1"),
+    )  # fmt: skip
+    np.testing.assert_array_equal(collision.analysis.residual, again.analysis.residual)
+    np.testing.assert_array_equal(collision.envelopes.threshold(), again.envelopes.threshold())
+    assert collision.analysis.parametric_error.dtype == np.float32
+
+
 def test_the_same_config_gives_the_same_numbers(small_config, small_study):
     again = run_study(small_config)
     pd.testing.assert_frame_equal(again.summary, small_study.summary)

@@ -108,8 +108,8 @@ class DetectorRun:
         record : Recording
             The record the run was made on.
         detection : bool
-            Keep r and the envelopes in float64 too (the collision run: its verdicts are
-            compared sample by sample).
+            Keep r and the envelopes that make the threshold in float64 (the collision run:
+            its verdicts are compared sample by sample).
 
         Returns
         -------
@@ -118,10 +118,11 @@ class DetectorRun:
         shared = [a for a in (getattr(record, n, None) for n in RECORD_SIGNALS) if a is not None]
         samples = len(self.analysis.timepts)
         keep = ("residual",) if detection else ()
+        threshold = ("parametric", "differentiation", "coulomb", "position") if detection else ()
         output = replace(
             self.output,
             analysis=_narrowed(self.analysis, samples, shared, keep),
-            envelopes=self.envelopes if detection else _narrowed(self.envelopes, samples, []),
+            envelopes=_narrowed(self.envelopes, samples, [], threshold),
             position_error=_narrowed_array(self.position_error, samples, shared),
         )
         return replace(self, output=output)

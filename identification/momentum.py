@@ -37,10 +37,11 @@ RECENT_CALLS = {"momentum_values": 8, "momentum_terms": 8}
 observer's residual evaluates p and β at six sets of states, its envelopes the terms at one (chunk
 by chunk: the chunks of a 10 s record are kept whole and serve every gain)."""
 
-RECENT_BYTES = {"momentum_values": 16 * 2**20, "momentum_terms": 64 * 2**20}
+RECENT_BYTES = {"momentum_values": 16 * 2**20, "momentum_terms": 128 * 2**20}
 """At most this much is kept per function (the oldest evaluations go first; a longer one is not
 kept), so that long records cost time, not memory: the terms of a 10 s record at 1 kHz of a
-6-axis arm take 53 MB (three chunks), its p and β 1 MB per evaluation."""
+6-axis arm take 53 MB (three chunks), so that those of a run's estimated states and those of the
+true states of its coverage are both kept for every gain; its p and β take 1 MB per evaluation."""
 
 
 def _digest(name: str, inputs: list[np.ndarray]) -> bytes:

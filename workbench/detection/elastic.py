@@ -23,6 +23,7 @@ import numpy as np
 
 from filters import DiscreteFilter
 from identification import DynamicModel
+from workbench.detection.chunks import sample_chunks
 from workbench.detection.residuals import (
     EstimatedStates,
     ResidualAnalysis,
@@ -184,14 +185,16 @@ def _error_terms(model, star, truth, chi_star, formulation):
     chi = model.base_values
     star_nc, true_nc = without_coulomb(chi_star, names), without_coulomb(chi, names)
     exact = _torque(model, star, star_nc, formulation) - _torque(model, truth, true_nc, formulation)
-    parametric = formulation_rows(model, truth, formulation) @ (star_nc - true_nc)
     q, qd = star[0], star[1]
     dqd, dqdd = star[1] - truth[1], star[2] - truth[2]
-    differentiation = (
-        np.einsum("kij,kj->ki", model.mass_matrix(q, star_nc), dqdd)
-        + np.einsum("kij,kj->ki", model.coriolis_matrix(q, qd, star_nc), dqd)
-        + dqd * viscous_levels(model, chi_star, motor=False)
-    )
+    parametric, link = np.empty_like(exact), np.empty_like(exact)
+    for chunk in sample_chunks(len(exact)):
+        rows = formulation_rows(model, [state[chunk] for state in truth], formulation)
+        parametric[chunk] = rows @ (star_nc - true_nc)
+        link[chunk] = np.einsum(
+            "kij,kj->ki", model.mass_matrix(q[chunk], star_nc), dqdd[chunk]
+        ) + np.einsum("kij,kj->ki", model.coriolis_matrix(q[chunk], qd[chunk], star_nc), dqd[chunk])
+    differentiation = link + dqd * viscous_levels(model, chi_star, motor=False)
     inertia, stiffness = model.drive_constants(chi_star)
     if formulation == "fl1":
         position = stiffness * ((star[0] - star[3]) - (truth[0] - truth[3]))

@@ -12,6 +12,7 @@ import numpy as np
 
 from filters import DiscreteFilter, derivative_bounds, quantization_variance
 from identification import DynamicModel
+from workbench.detection.chunks import sample_chunks
 from workbench.detection.elastic import (
     ElasticStates,
     Formulation,
@@ -85,9 +86,12 @@ def elastic_envelopes(
     )
     chi_star = uncertainty.estimate
     names = model.base_names
-    phi = formulation_rows(model, states.model_states(), formulation)
-    phi[:, :, coulomb_indices(names)] = 0.0
-    sigma_p = parametric_sigma(phi, uncertainty.covariance)
+    model_states = states.model_states()
+    sigma_p = np.empty(np.shape(model_states[0]))
+    for chunk in sample_chunks(len(sigma_p)):
+        phi = formulation_rows(model, [state[chunk] for state in model_states], formulation)
+        phi[:, :, coulomb_indices(names)] = 0.0
+        sigma_p[chunk] = parametric_sigma(phi, uncertainty.covariance)
     joint = states.joint
     differentiation = link_halfwidth(model, joint.q, joint.qd, chi_star, bounds_q)
     inertia, stiffness = model.drive_constants(chi_star)
@@ -140,10 +144,13 @@ def link_halfwidth(model: DynamicModel, q, qd, chi_star, bounds_q) -> np.ndarray
         (N, n) half-width (N·m).
     """
     nc = without_coulomb(chi_star, model.base_names)
-    damping = model.coriolis_matrix(q, qd, nc) + np.diag(
-        viscous_levels(model, chi_star, motor=False)
-    )
-    return np.abs(model.mass_matrix(q, nc)) @ bounds_q.total_dd + np.abs(damping) @ bounds_q.total_d
+    viscous = np.diag(viscous_levels(model, chi_star, motor=False))
+    halfwidth = np.empty(np.shape(q))
+    for chunk in sample_chunks(len(halfwidth)):
+        damping = model.coriolis_matrix(q[chunk], qd[chunk], nc) + viscous
+        mass = model.mass_matrix(q[chunk], nc)
+        halfwidth[chunk] = np.abs(mass) @ bounds_q.total_dd + np.abs(damping) @ bounds_q.total_d
+    return halfwidth
 
 
 def side_coulomb_constants(

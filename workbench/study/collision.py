@@ -19,9 +19,9 @@ from workbench.simulation.recording import Recording
 from workbench.simulation.runs import SimulationSettings
 from workbench.study.analysis_pool import analysis_pool
 from workbench.study.comparison import (
-    PairedRun,
     Simulate,
     comparison_of,
+    comparison_rows,
     paired_run,
     sweep_tables,
     swept_scenarios,
@@ -164,44 +164,43 @@ def head_to_head(
 
     # Every co-simulation first, one after another (so that their times are their own); then
     # every detector on every scenario's records, which share nothing but their inputs, on the
-    # pool's threads (the numbers do not depend on the thread count), each comparison's table
-    # and verdicts from its runs.
+    # pool's threads (the numbers do not depend on the thread count), each reduced to its rows
+    # as soon as it is made; each comparison's table and verdicts from its rows.
     scenarios = swept_scenarios(simulate, sweeps, simulation, settings, scenario.collisions)
     jobs = [(scenario.records, settings), *((point.records, point.settings) for point in scenarios)]
 
-    def run_pair(pair: tuple[int, Detector]) -> PairedRun:
-        records, job_settings = jobs[pair[0]]
-        return paired_run(pair[1], scenario.model, records, scenario.uncertainty, job_settings)
+    skip = settings.settle_samples
+
+    def reduced(pair: tuple[int, Detector]) -> tuple[list[dict], pd.DataFrame | None]:
+        """One detector on one scenario's records, reduced to its comparison rows (and, on the
+        study's own records, its collision rows) before the next is made on this thread."""
+        job, detector = pair
+        records, job_settings = jobs[job]
+        run = paired_run(detector, scenario.model, records, scenario.uncertainty, job_settings)
+        timepts = np.asarray(records[1].timepts)
+        rows = comparison_rows(run, timepts, scenario.collisions, skip, deadline=deadline)
+        if job > 0 or detector.label == scenario.scenario_detector.label:
+            return rows, None  # a swept value's, or the scenario detector's (the study's own)
+        hit = (run.collision_residual, run.collision_threshold)
+        table = collision_rows(
+            detector, timepts, hit, run.free_residual, scenario.collisions, skip=skip,
+            lag=run.lag,
+        )  # fmt: skip
+        return rows, table
 
     pairs = [(job, detector) for job in range(len(jobs)) for detector in scenario.detectors]
     with analysis_pool(scenario.model, len(pairs)) as pool:
-        runs = list(pool.map(run_pair, pairs))
+        results = list(pool.map(reduced, pairs))
     width = len(scenario.detectors)
     main, *swept_comparisons = (
         comparison_of(
-            runs[width * job : width * (job + 1)],
-            records,
-            job_settings,
-            scenario.collisions,
-            deadline=deadline,
+            [row for rows, _ in results[width * job : width * (job + 1)] for row in rows],
+            scenario.detectors,
         )
-        for job, (records, job_settings) in enumerate(jobs)
+        for job in range(len(jobs))
     )
     main_table = main.table.assign(kappa=simulation.kappa, speed=simulation.speed, sweep="none")
-    timepts = scenario.records[1].timepts
-    rows = tuple(
-        collision_rows(
-            run.detector,
-            timepts,
-            (run.collision_residual, run.collision_threshold),
-            run.free_residual,
-            scenario.collisions,
-            skip=settings.settle_samples,
-            lag=run.lag,
-        )
-        for run in main.runs
-        if run.detector.label != scenario.scenario_detector.label
-    )
+    rows = tuple(table for _, table in results[:width] if table is not None)
     swept, sweep_verdicts = sweep_tables(scenarios, swept_comparisons)
     table = pd.concat([main_table, *swept], ignore_index=True)
     return HeadToHead(table, (*main.verdicts, *sweep_verdicts), rows)

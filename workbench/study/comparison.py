@@ -13,7 +13,7 @@ onset), false alarms, and verdicts stated from those numbers. :func:`swept_scena
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -55,7 +55,7 @@ class PairedRun:
 
 @dataclass(frozen=True)
 class DetectorComparison:
-    """The comparison table, its verdicts and the runs behind them.
+    """The comparison table and its verdicts.
 
     Parameters
     ----------
@@ -63,12 +63,45 @@ class DetectorComparison:
         One row per detector and axis (:func:`comparison_rows`).
     verdicts : tuple of str
         Where each detector is favourable, stated from the table.
-    runs : tuple of PairedRun
     """
 
     table: pd.DataFrame
     verdicts: tuple[str, ...]
-    runs: tuple[PairedRun, ...]
+
+
+def paired_runs(
+    detectors: Sequence[Detector],
+    model: DynamicModel,
+    records: tuple[Recording, Recording],
+    uncertainty: ParameterUncertainty,
+    settings: AnalysisSettings,
+) -> Iterator[PairedRun]:
+    """Residuals and adaptive thresholds of every detector on both records, one at a time.
+
+    A detector whose ``bounds_from_free_run`` is set (the observer) bounds the motion of both
+    records by the collision-free record's estimated motion; the direct residual bounds each
+    record by its own.
+
+    Parameters
+    ----------
+    detectors : sequence of Detector
+        In the order of the table.
+    model : identification.DynamicModel
+        The study's model.
+    records : tuple of Recording
+        (collision-free, collision) records of the scenario's trajectory.
+    uncertainty : ParameterUncertainty
+        χ* and Σ_χ*.
+    settings : AnalysisSettings
+        The study's analysis settings.
+
+    Yields
+    ------
+    PairedRun
+        One per detector, in order (each can be let go before the next is made).
+    """
+    for detector in detectors:
+        yield paired_run(detector, model, records, uncertainty, settings)
 
 
 def paired_run(
@@ -78,11 +111,7 @@ def paired_run(
     uncertainty: ParameterUncertainty,
     settings: AnalysisSettings,
 ) -> PairedRun:
-    """Residual and adaptive threshold of one detector on both records.
-
-    A detector whose ``bounds_from_free_run`` is set (the observer) bounds the motion of both
-    records by the collision-free record's estimated motion; the direct residual bounds each
-    record by its own.
+    """Residual and adaptive threshold of one detector on both records (:func:`paired_runs`).
 
     Parameters
     ----------
@@ -105,13 +134,19 @@ def paired_run(
     bounds = None
     if detector.bounds_from_free_run:
         bounds = detector.bounds(model, free_record, settings)
-    outputs = [
-        detector.run(model, record, uncertainty, settings, bounds=bounds, with_truth=False)
-        for record in (free_record, collision_record)
-    ]
-    free, hit = (output.analysis.residual for output in outputs)
-    free_threshold, hit_threshold = (output.envelopes.threshold() for output in outputs)
-    return PairedRun(detector, free, free_threshold, hit, hit_threshold, outputs[1].lag)
+    free, free_threshold, _ = _residual_and_threshold(
+        detector, model, free_record, uncertainty, settings, bounds
+    )
+    hit, hit_threshold, lag = _residual_and_threshold(
+        detector, model, collision_record, uncertainty, settings, bounds
+    )
+    return PairedRun(detector, free, free_threshold, hit, hit_threshold, lag)
+
+
+def _residual_and_threshold(detector, model, record, uncertainty, settings, bounds):
+    """r, the adaptive threshold and the lag of one run; the rest of its output is let go."""
+    output = detector.run(model, record, uncertainty, settings, bounds=bounds, with_truth=False)
+    return output.analysis.residual, output.envelopes.threshold(), output.lag
 
 
 def comparison_rows(
@@ -191,8 +226,12 @@ def compare_detectors(
     collisions: Sequence[Collision],
     *,
     deadline: float,
+    each_run: Callable[[PairedRun], None] | None = None,
 ) -> DetectorComparison:
     """Run every detector on the same records and χ*, and compare them (module docstring).
+
+    Each detector's paired run is reduced to its rows as soon as it is made, so that only one
+    detector's residuals and thresholds are held at a time.
 
     Parameters
     ----------
@@ -210,37 +249,9 @@ def compare_detectors(
         The scenario's collisions, as scheduled on the collision record.
     deadline : float
         The detection deadline (s) of ``min_detectable_by_deadline``.
-
-    Returns
-    -------
-    DetectorComparison
-    """
-    runs = [paired_run(d, model, records, uncertainty, settings) for d in detectors]
-    return comparison_of(runs, records, settings, collisions, deadline=deadline)
-
-
-def comparison_of(
-    runs: Sequence[PairedRun],
-    records: tuple[Recording, Recording],
-    settings: AnalysisSettings,
-    collisions: Sequence[Collision],
-    *,
-    deadline: float,
-) -> DetectorComparison:
-    """The comparison table and its verdicts from every detector's :func:`paired_run`.
-
-    Parameters
-    ----------
-    runs : sequence of PairedRun
-        The direct residuals, then the observers, on ``records``.
-    records : tuple of Recording
-        (collision-free, collision) records of the scenario's trajectory.
-    settings : AnalysisSettings
-        The study's analysis settings.
-    collisions : sequence of Collision
-        The scenario's collisions, as scheduled on the collision record.
-    deadline : float
-        The detection deadline (s) of ``min_detectable_by_deadline``.
+    each_run : callable, optional
+        ``each_run(paired_run)`` after each detector's rows (the collision table's rows of the
+        study's comparison).
 
     Returns
     -------
@@ -248,16 +259,33 @@ def comparison_of(
     """
     timepts = np.asarray(records[1].timepts)
     skip = settings.settle_samples
-    table = pd.DataFrame(
-        [
-            row
-            for run in runs
-            for row in comparison_rows(run, timepts, collisions, skip, deadline=deadline)
-        ]
-    )
-    direct = tuple(run.detector.label for run in runs if run.detector.family == "direct")
+    rows = []
+    for run in paired_runs(detectors, model, records, uncertainty, settings):
+        rows += comparison_rows(run, timepts, collisions, skip, deadline=deadline)
+        if each_run is not None:
+            each_run(run)
+        del run  # its arrays go before the next detector's are made
+    return comparison_of(rows, detectors)
+
+
+def comparison_of(rows: list[dict], detectors: Sequence[Detector]) -> DetectorComparison:
+    """The comparison table and its verdicts from every detector's :func:`comparison_rows`.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The rows of the direct residuals, then of the observers, on one scenario's records.
+    detectors : sequence of Detector
+        The detectors compared (the direct ones are the verdicts' reference).
+
+    Returns
+    -------
+    DetectorComparison
+    """
+    table = pd.DataFrame(rows)
+    direct = tuple(d.label for d in detectors if d.family == "direct")
     verdicts = comparison_verdicts(table, direct)
-    return DetectorComparison(table=table, verdicts=verdicts, runs=tuple(runs))
+    return DetectorComparison(table=table, verdicts=verdicts)
 
 
 SWEEPS = {

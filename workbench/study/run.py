@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from filters.errors import ConfigError, ModelKindError
@@ -197,6 +198,9 @@ class _Study:
         self.observers = observer_detectors(
             observers, self.scheme[1], name, elastic=self.model.elastic
         )
+        self.scenario_detector = direct_detector(
+            self.scheme[1], name, config.residual_formulations()[0]
+        )
         self.observers += kalman_detectors(
             [config.kalman(q) for q in config.kalman_intensities], self.scheme[1], name,
             elastic=self.model.elastic,
@@ -206,6 +210,9 @@ class _Study:
         self.done = 0
         self.detector_fmu_signals: pd.DataFrame | None = None
         self.detector_fmu_table: pd.DataFrame | None = None
+        self.summary_rows: list[dict] = []
+        self.coverage_rows: list[dict] = []
+        self.scenario_free_residual: np.ndarray | None = None
         self.total = 0
 
     def step(self, stage: str) -> None:
@@ -228,7 +235,7 @@ class _Study:
         return record
 
     def run(self) -> StudyResult:
-        config, model, settings = self.config, self.model, self.settings
+        config = self.config
         combos = [
             (t, u, direct_detector(self.filters[d], d, f))
             for t in config.trajectories
@@ -246,20 +253,11 @@ class _Study:
         for trajectory in config.trajectories:
             self.records[trajectory] = self.simulate(trajectory)
             self.step(f"co-simulation {trajectory}")
-
-        def analyse(combo) -> DetectorRun:
-            t, u, detector = combo
-            uncertainty = self.uncertainties[u]
-            return run_detector(
-                detector, model, self.records[t], uncertainty, settings, labels=(t, u)
-            )
-
-        runs = self.analysed(analyse, combos)
+        runs = self.analysed([(detector, t, u, None) for t, u, detector in combos])
+        direct_rows = list(self.summary_rows)
         observed = self.observer_runs()
-        direct_rows = [row for run in runs for row in summary_rows(run, self.skip)]
-        rows = direct_rows + [row for run in observed for row in summary_rows(run, self.skip)]
-        summary = pd.DataFrame(rows)
-        collision_run, collision_table = self.collision_study(runs)
+        summary = pd.DataFrame(self.summary_rows)
+        collision_run, collision_table = self.collision_study()
         compared = None
         if self.observers:
             compared = self.head_to_head(collision_run)
@@ -267,17 +265,7 @@ class _Study:
                 [collision_table, *compared.collision_rows], ignore_index=True
             )
         self.step("collision scenario")
-
-        def cover(run: DetectorRun) -> list[dict]:
-            return run.detector.coverage(model, self.records[run.trajectory], run, settings)
-
-        every = (*runs, *observed)
-        coverage_rows = []
-        with analysis_pool(model, len(every)) as pool:
-            for run, rows in zip(every, pool.map(cover, every), strict=True):
-                coverage_rows += rows
-                self.step(f"Monte Carlo coverage {run.label}")
-        coverage = pd.DataFrame(coverage_rows)
+        coverage = pd.DataFrame(self.coverage_rows)
         findings = qualitative_findings(pd.DataFrame(direct_rows))
         if compared is not None:
             findings = (
@@ -317,33 +305,47 @@ class _Study:
         for trajectory in self.config.trajectories if observers else ():
             record = self.records[trajectory]
             bounds = observers[0].bounds(self.model, record, self.settings)
-            for name, uncertainty in self.uncertainties.items():
-                jobs += [
-                    (observer, record, uncertainty, trajectory, name, bounds)
-                    for observer in observers
-                ]
+            for name in self.uncertainties:
+                jobs += [(observer, trajectory, name, bounds) for observer in observers]
+        return self.analysed(jobs)
 
-        def analyse(job) -> DetectorRun:
-            observer, record, uncertainty, trajectory, name, bounds = job
-            return run_detector(
-                observer, self.model, record, uncertainty, self.settings,
-                labels=(trajectory, name), bounds=bounds,
-            )  # fmt: skip
-
-        return self.analysed(analyse, jobs)
-
-    def analysed(self, analyse, jobs: list) -> list[DetectorRun]:
-        """``analyse`` of every job on the analysis pool, in the jobs' order, a step each."""
+    def analysed(self, jobs: list) -> list[DetectorRun]:
+        """Every job ``(detector, trajectory, uncertainty, bounds)`` made and reduced on the
+        analysis pool (:meth:`made`), its rows kept in the jobs' order, two steps each."""
         runs = []
         with analysis_pool(self.model, len(jobs)) as pool:
-            for run in pool.map(analyse, jobs):
-                runs.append(run)
+            for run, summary, coverage, residual in pool.map(self.made, jobs):
                 self.step(f"analysis {run.label}")
+                self.summary_rows += summary
+                self.coverage_rows += coverage
+                self.step(f"Monte Carlo coverage {run.label}")
+                if residual is not None:
+                    self.scenario_free_residual = residual
+                runs.append(run)
         return runs
 
-    def collision_study(self, runs: list[DetectorRun]) -> tuple[DetectorRun, pd.DataFrame]:
+    def made(self, job: tuple) -> tuple[DetectorRun, list[dict], list[dict], np.ndarray | None]:
+        """One collision-free run, reduced to what the study keeps once its summary and
+        coverage rows are made: the run narrowed (:meth:`DetectorRun.narrowed`), and the
+        scenario detector's residual in full for the collision rows' static thresholds."""
+        detector, trajectory, name, bounds = job
+        record = self.records[trajectory]
+        run = run_detector(
+            detector, self.model, record, self.uncertainties[name], self.settings,
+            labels=(trajectory, name), bounds=bounds,
+        )  # fmt: skip
+        summary = summary_rows(run, self.skip)
+        coverage = run.detector.coverage(self.model, record, run, self.settings)
+        scenario, residual = self.config.collision, None
+        if (trajectory, name, detector.label) == (
+            scenario.trajectory, scenario.uncertainty, self.scenario_detector.label,
+        ):  # fmt: skip
+            residual = run.analysis.residual
+        return run.narrowed(record), summary, coverage, residual
+
+    def collision_study(self) -> tuple[DetectorRun, pd.DataFrame]:
         """The scenario's direct residual on the collision record, and its collision rows
-        against its own collision-free run (reused from ``runs`` when the study has it)."""
+        against its own collision-free run (the study's own when it has it)."""
         scenario = self.config.collision
         persistence = 1
         if self.config.detector_fmu:
@@ -356,19 +358,10 @@ class _Study:
             self.records[scenario.trajectory] = self.simulate(scenario.trajectory)
         self.records[f"{scenario.trajectory}_collision"] = record
         uncertainty = self.scenario_uncertainty()
-        name, scheme = self.scheme
-        detector = direct_detector(scheme, name, self.config.residual_formulations()[0])
+        detector = self.scenario_detector
         labels = (f"{scenario.trajectory}-collision", scenario.uncertainty)
         run = run_detector(detector, self.model, record, uncertainty, self.settings, labels=labels)
-        free = next(
-            (
-                r.analysis.residual
-                for r in runs
-                if (r.trajectory, r.uncertainty, r.detector.label)
-                == (scenario.trajectory, scenario.uncertainty, detector.label)
-            ),
-            None,
-        )
+        free, self.scenario_free_residual = self.scenario_free_residual, None
         if free is None:
             free_record = self.records[scenario.trajectory]
             free = detector.run(self.model, free_record, uncertainty, self.settings)
@@ -382,7 +375,7 @@ class _Study:
             detector, record.timepts, hit, free, self.collisions, skip=self.skip,
             lag=run.output.lag,
         )  # fmt: skip
-        return run, table
+        return run.narrowed(record, detection=True), table
 
     def scenario_uncertainty(self):
         """χ* of the collision scenario (drawn anew when the study does not list it)."""

@@ -379,7 +379,9 @@ class CompiledLibrary:
         )
         out_pointers = (ctypes.c_void_p * len(outputs))(*[o.ctypes.data for o in outputs])
         out_strides = (ctypes.c_longlong * len(outputs))(*[o.shape[1] for o in outputs])
-        threads = max(1, min(evaluation_threads(), n_samples // MIN_SAMPLES_PER_THREAD))
+        threads = 1
+        if n_samples >= 2 * MIN_SAMPLES_PER_THREAD:  # (a single sample asks nothing more)
+            threads = min(evaluation_threads(), n_samples // MIN_SAMPLES_PER_THREAD)
         status = self._entry_point(name)(
             n_samples, in_pointers, in_strides, out_pointers, out_strides, threads
         )

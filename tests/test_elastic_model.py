@@ -111,6 +111,7 @@ def _without_coulomb(model):
     return params
 
 
+@pytest.mark.slow  # 48 000 single-sample model calls of RK4 (about 25 s)
 def test_elastic_motion_tends_to_rigid_motion_as_stiffness_grows(elastic_model, tx40_model):
     """Same torque, same start: the elastic trajectory approaches the rigid one as K grows, the
     gap shrinking at least 30× for each 100× in stiffness (deflections scale as 1/K).

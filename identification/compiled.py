@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import ctypes
 import os
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from functools import cached_property
 from pathlib import Path
 
@@ -123,6 +125,30 @@ CASADI_SYMBOL_EXPORT int {name}_batch(casadi_int n_samples, const casadi_real** 
 """
 
 
+_one_thread_users = 0
+_one_thread_lock = threading.Lock()
+
+
+@contextmanager
+def one_thread() -> Iterator[None]:
+    """A context in which :func:`evaluation_threads` is 1, for whatever runs in the process.
+
+    For work that is parallel across runs already (a campaign's executors): a thread per run.
+
+    Yields
+    ------
+    None
+    """
+    global _one_thread_users
+    with _one_thread_lock:
+        _one_thread_users += 1
+    try:
+        yield
+    finally:
+        with _one_thread_lock:
+            _one_thread_users -= 1
+
+
 def evaluation_threads() -> int:
     """Threads a batch call splits its samples over.
 
@@ -132,14 +158,17 @@ def evaluation_threads() -> int:
     Returns
     -------
     int
-        ``$IMPACT_WORKBENCH_THREADS`` when set (1 … :data:`MAX_THREADS`), else the cores this
-        process may use, at most :data:`MAX_THREADS`.
+        1 inside :func:`one_thread`; else ``$IMPACT_WORKBENCH_THREADS`` when set
+        (1 … :data:`MAX_THREADS`), else the cores this process may use, at most
+        :data:`MAX_THREADS`.
 
     Raises
     ------
     ConfigError
         When the variable is set to something else than a whole number ≥ 1.
     """
+    if _one_thread_users:
+        return 1
     configured = os.environ.get(THREADS_VARIABLE)
     if configured is None:
         return min(len(os.sched_getaffinity(0)), MAX_THREADS)

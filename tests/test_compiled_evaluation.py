@@ -12,7 +12,7 @@ import pytest
 
 from filters.errors import ConfigError, DimensionError, ModelKindError
 from identification import DynamicModel, load_robot
-from identification.compiled import CompiledLibrary, evaluation_threads
+from identification.compiled import CompiledLibrary, evaluation_threads, one_thread
 from tests.helpers import random_states
 
 
@@ -220,3 +220,14 @@ def test_a_bad_thread_count_is_refused_by_name(monkeypatch, value):
     monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", value)
     with pytest.raises(ConfigError, match=rf"IMPACT_WORKBENCH_THREADS = '{value}'"):
         evaluation_threads()
+
+
+def test_one_thread_holds_while_any_user_is_inside(monkeypatch):
+    """A campaign run's context: 1 thread however many the variable asks, until the last user
+    leaves it."""
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "3")
+    with one_thread():
+        with one_thread():
+            assert evaluation_threads() == 1
+        assert evaluation_threads() == 1
+    assert evaluation_threads() == 3

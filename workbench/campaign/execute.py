@@ -2,7 +2,8 @@
 
 Each run is a pure function of its inputs and seed (:class:`workbench.campaign.spec.CampaignRun`),
 computed on one BLAS thread like the study, so that a campaign run and the study with the same
-inputs give the same rows to the last bit.
+inputs give the same rows to the last bit, and on one thread of the workbench's own
+(:func:`identification.compiled.one_thread`): the executors run the runs in parallel.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 
 from fmus import VariableMap
 from identification import DynamicModel, Robot, load_robot
+from identification.compiled import one_thread
 from workbench.blas import fixed_blas_threads
 from workbench.campaign.runs import CampaignRun, PlantSpec, RunRows
 from workbench.detection.runs import run_detector
@@ -92,7 +94,7 @@ def execute_run(run: CampaignRun, plants: dict[PlantSpec, tuple]) -> RunRows:
         coverage), each prefixed with :meth:`CampaignRun.inputs`.
     """
     _, model = robot_model(run.plant.robot, run.plant.model)
-    with fixed_blas_threads():
+    with fixed_blas_threads(), one_thread():  # parallelism is across runs
         return _execute(run, model, plants[run.plant])
 
 

@@ -252,13 +252,14 @@ class _Study:
         for trajectory in config.trajectories:
             self.records[trajectory] = self.simulate(trajectory)
             self.step(f"co-simulation {trajectory}")
-        runs = [
-            self.kept(run_detector(detector, model, self.records[t], self.uncertainties[u],
-                                   settings, labels=(t, u)))
-            for t, u, detector in combos
-        ]  # fmt: skip
+        runs = []
+        for t, u, detector in combos:  # each run narrowed before the next is made
+            record, uncertainty = self.records[t], self.uncertainties[u]
+            made = run_detector(detector, model, record, uncertainty, settings, labels=(t, u))
+            runs.append(self.kept(made))
+            del made
         direct_rows = list(self.summary_rows)
-        observed = [self.kept(run) for run in self.observer_runs()]
+        observed = list(self.observer_runs())
         summary = pd.DataFrame(self.summary_rows)
         collision_run, collision_table = self.collision_study()
         compared = None
@@ -319,17 +320,17 @@ class _Study:
 
     def observer_runs(self) -> Iterator[DetectorRun]:
         """Every observer and Kalman detector on every trajectory and uncertainty, each
-        trajectory's motion bounds shared by its runs."""
+        trajectory's motion bounds shared by its runs, each run kept (:meth:`kept`)."""
         observers = self.observers
         for trajectory in self.config.trajectories if observers else ():
             record = self.records[trajectory]
             bounds = observers[0].bounds(self.model, record, self.settings)
             for name, uncertainty in self.uncertainties.items():
                 for observer in observers:
-                    yield run_detector(
+                    yield self.kept(run_detector(
                         observer, self.model, record, uncertainty, self.settings,
                         labels=(trajectory, name), bounds=bounds,
-                    )  # fmt: skip
+                    ))  # fmt: skip
 
     def collision_study(self) -> tuple[DetectorRun, pd.DataFrame]:
         """The scenario's direct residual on the collision record, and its collision rows

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from typing import TYPE_CHECKING
 
@@ -32,6 +31,7 @@ from workbench.detection.envelopes import parametric_sigma, sample_chunks
 from workbench.detection.momentum import true_velocities
 from workbench.detection.momentum_envelopes import observer_phi_chunks
 from workbench.detection.observer import MomentumObserver
+from workbench.detection.parallel import ordered_map
 from workbench.detection.residuals import coulomb_indices
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty, derived_seed
@@ -203,29 +203,30 @@ def chunked_excursion_rates(
         blocks.append(np.ascontiguousarray(delta.T, dtype=np.float32))
     starts = np.cumsum([0] + [block.shape[1] for block in blocks[:-1]])
     counts, ever, samples = None, None, 0
-    with ThreadPoolExecutor(min(evaluation_threads(), len(blocks))) as pool:
-        for phi, online, true_states in chunks:
-            m, n = phi.shape[:2]
-            if counts is None:  # row 0: the online envelope, row 1: the one at the true states
-                counts = np.zeros((2, n), dtype=np.int64)
-                ever = np.zeros((2, n, draws), dtype=np.uint8)
-            samples += m
-            # One product per block of draws, (m n, n_b)(n_b, d), in single precision: its
-            # rounding (~1e-7 relative) moves a sample across an envelope far less often than
-            # once per run.
-            stacked = phi.reshape(m * n, -1).astype(np.float32)
-            envelopes = [np.ascontiguousarray(e, dtype=np.float32) for e in (online, true_states)]
-            work = partial(_block_counts, stacked, envelopes=envelopes, ever=ever)
-            counts += sum(pool.map(work, blocks, starts))
+    threads = min(evaluation_threads(), len(blocks))
+    for phi, online, true_states in chunks:
+        m, n = phi.shape[:2]
+        if counts is None:  # row 0: the online envelope, row 1: the one at the true states
+            counts = np.zeros((2, n), dtype=np.int64)
+            ever = np.zeros((2, n, draws), dtype=np.uint8)
+        samples += m
+        # One product per block of draws, (m n, n_b)(n_b, d), in single precision: its
+        # rounding (~1e-7 relative) moves a sample across an envelope far less often than
+        # once per run.
+        stacked = phi.reshape(m * n, -1).astype(np.float32)
+        envelopes = [np.ascontiguousarray(e, dtype=np.float32) for e in (online, true_states)]
+        work = partial(_block_counts, stacked, envelopes=envelopes, ever=ever)
+        counts += sum(ordered_map(work, list(zip(blocks, starts, strict=True)), threads))
     return {
         name: np.stack([counts[row] / (draws * samples), ever[row].mean(axis=1)])
         for row, name in enumerate(("online", "true"))
     }
 
 
-def _block_counts(stacked, block, first, *, envelopes, ever) -> np.ndarray:
+def _block_counts(stacked, block_and_first, *, envelopes, ever) -> np.ndarray:
     """One block of draws on one of the pool's threads: its errors φ δχ (the same one-thread
     BLAS product as in turn), its flags in its own draws' place; returns its (2, n) counts."""
+    block, first = block_and_first
     m, n = envelopes[0].shape
     errors = (stacked @ block).reshape(m, n, block.shape[1])
     counts = np.zeros((2, n), dtype=np.int64)

@@ -9,10 +9,11 @@ tables on one thread and on three are equal, a test).
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable, Iterator, Sequence
 
 from identification import DynamicModel
 from identification.compiled import evaluation_threads
+from workbench.detection.parallel import Job, Result, ordered_map
 
 
 def analysis_threads(model: DynamicModel, jobs: int) -> int:
@@ -39,19 +40,23 @@ def analysis_threads(model: DynamicModel, jobs: int) -> int:
     return max(1, min(jobs, evaluation_threads()))
 
 
-def analysis_pool(model: DynamicModel, jobs: int) -> ThreadPoolExecutor:
-    """A pool of :func:`analysis_threads` threads for ``jobs`` analyses of ``model``.
+def analysed_in_order(
+    model: DynamicModel, work: Callable[[Job], Result], jobs: Sequence[Job]
+) -> Iterator[Result]:
+    """``work`` of every job on :func:`analysis_threads` threads, in the jobs' order.
 
     Parameters
     ----------
     model : identification.DynamicModel
         The model the analyses evaluate.
-    jobs : int
-        Number of analyses.
+    work : callable
+        ``work(job) -> result``, one analysis.
+    jobs : sequence
+        The analyses' inputs.
 
-    Returns
-    -------
-    concurrent.futures.ThreadPoolExecutor
-        To use as a context (its threads are joined on leaving it).
+    Yields
+    ------
+    object
+        Each job's result (:func:`workbench.detection.parallel.ordered_map`).
     """
-    return ThreadPoolExecutor(analysis_threads(model, jobs))
+    yield from ordered_map(work, jobs, analysis_threads(model, len(jobs)))

@@ -17,7 +17,7 @@ from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.detection.verdicts import Collision, detect, static_thresholds
 from workbench.simulation.recording import Recording
 from workbench.simulation.runs import SimulationSettings
-from workbench.study.analysis_pool import analysis_pool
+from workbench.study.analysis_pool import analysed_in_order
 from workbench.study.comparison import (
     Simulate,
     comparison_of,
@@ -189,8 +189,7 @@ def head_to_head(
         return rows, table
 
     pairs = [(job, detector) for job in range(len(jobs)) for detector in scenario.detectors]
-    with analysis_pool(scenario.model, len(pairs)) as pool:
-        results = list(pool.map(reduced, pairs))
+    results = list(analysed_in_order(scenario.model, reduced, pairs))
     width = len(scenario.detectors)
     main, *swept_comparisons = (
         comparison_of(

@@ -27,7 +27,7 @@ from workbench.detection.verdicts import Collision, paper_collisions
 from workbench.simulation.recording import ClosedLoopResult
 from workbench.simulation.runs import plant_for, simulate_trajectory
 from workbench.simulation.sensors import ExternalTorque
-from workbench.study.analysis_pool import analysis_pool
+from workbench.study.analysis_pool import analysed_in_order
 from workbench.study.collision import HeadToHead, Scenario, collision_rows, head_to_head
 from workbench.study.config import StudyConfig
 from workbench.study.configuration import (
@@ -313,15 +313,14 @@ class _Study:
         """Every job ``(detector, trajectory, uncertainty, bounds)`` made and reduced on the
         analysis pool (:meth:`made`), its rows kept in the jobs' order, two steps each."""
         runs = []
-        with analysis_pool(self.model, len(jobs)) as pool:
-            for run, summary, coverage, residual in pool.map(self.made, jobs):
-                self.step(f"analysis {run.label}")
-                self.summary_rows += summary
-                self.coverage_rows += coverage
-                self.step(f"Monte Carlo coverage {run.label}")
-                if residual is not None:
-                    self.scenario_free_residual = residual
-                runs.append(run)
+        for run, summary, coverage, residual in analysed_in_order(self.model, self.made, jobs):
+            self.step(f"analysis {run.label}")
+            self.summary_rows += summary
+            self.coverage_rows += coverage
+            self.step(f"Monte Carlo coverage {run.label}")
+            if residual is not None:
+                self.scenario_free_residual = residual
+            runs.append(run)
         return runs
 
     def made(self, job: tuple) -> tuple[DetectorRun, list[dict], list[dict], np.ndarray | None]:

@@ -52,16 +52,16 @@ class Mutant:
 MUTANTS = (
     Mutant(
         "δτ^d without its Coriolis term (21)", RESIDUALS,
-        '        + np.einsum("kij,kj->ki", '
-        'model.coriolis_matrix(states.q, states.qd, star), dqd)\n',
+        '        + np.einsum("kij,kj->ki", model.coriolis_matrix(q, qd, star), dqd)\n',
         "",
         (f"{T_RESIDUALS}::test_differentiation_error_is_equation_21",
          f"{T_RESIDUALS}::test_approximation_gap_is_its_measured_size"),
     ),
     Mutant(
-        "δτ^d with M* at the true states instead of q*", RESIDUALS,
-        'np.einsum("kij,kj->ki", model.mass_matrix(states.q, star), dqdd)',
-        'np.einsum("kij,kj->ki", model.mass_matrix(q, star), dqdd)',
+        "δτ^d with M*, C* at the true positions instead of q*", RESIDUALS,
+        "            model, states, chunk, star, dqd[chunk], dqdd[chunk]\n",
+        "            model, EstimatedStates(q, states.qd, states.qdd, states.scheme), chunk, star,"
+        " dqd[chunk], dqdd[chunk]\n",
         (f"{T_RESIDUALS}::test_differentiation_error_is_equation_21",),
     ),
     Mutant(

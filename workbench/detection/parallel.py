@@ -1,17 +1,28 @@
 """Independent pieces of work on a few threads, their results in the order of the work.
 
 The heavy parts of the workbench's analyses (compiled evaluations, BLAS products, the C kernels)
-release the interpreter, so pieces that share nothing but their inputs run side by side. On one
-thread the work runs in the calling thread itself: a pool thread would allocate from its own
-malloc arena, whose freed blocks the main thread does not reuse (measured: a study's peak RSS per
-second of data beyond the recorded signals 2.1 MB with one pool thread, 1.6 MB without).
+release the interpreter, so pieces that share nothing but their inputs run side by side.
+
+glibc's malloc gives each thread an arena of its own, and the blocks freed in one are not reused
+by the others: a study's peak RSS per second of data beyond the recorded signals was 2.9 MB on
+two pool threads, 1.6 MB in the calling thread alone (``workbench bench scale``). So on one thread
+the work runs in the calling thread itself, and before a pool starts the process is held to one
+arena (``mallopt(M_ARENA_MAX, 1)``; measured: 2.0 MB/s on two threads, in the same time). The
+large arrays are a few per analysis, so the threads hardly ever wait on the arena's lock.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import functools
+import sys
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from typing import TypeVar
+
+M_ARENA_MAX = -8
+"""glibc's ``mallopt`` parameter number of the arena count (``malloc.h``)."""
 
 Job = TypeVar("Job")
 Result = TypeVar("Result")
@@ -39,5 +50,27 @@ def ordered_map(
     if threads <= 1:
         yield from map(work, jobs)
         return
+    one_malloc_arena()
     with ThreadPoolExecutor(threads) as pool:
         yield from pool.map(work, jobs)
+
+
+@functools.cache
+def one_malloc_arena() -> bool:
+    """Hold glibc's malloc to one arena for the rest of the process (module docstring).
+
+    Returns
+    -------
+    bool
+        Whether it was set (False off Linux, or with another C library).
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        mallopt = libc.mallopt
+        libc.gnu_get_libc_version  # noqa: B018  (glibc only: musl has no such arenas)
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return bool(mallopt(M_ARENA_MAX, 1))

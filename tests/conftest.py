@@ -8,11 +8,9 @@ from pathlib import Path
 if "PYTEST_XDIST_WORKER" in os.environ:
     # One BLAS thread per worker (and per child process it starts): the workers already use
     # every core, and OpenBLAS threads spinning beside another worker slow both.
-    # The same for the workbench's own threads (analyses, compiled batch evaluations); the tests
-    # of those threads set their count themselves.
-    for variable in (
-        "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "IMPACT_WORKBENCH_THREADS"
-    ):  # fmt: skip
+    # (The workbench's own threads are left as they are: they take their samples and analyses
+    # as they come, so a worker left alone at the end of the run gets both cores.)
+    for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(variable, "1")
 
 import pytest

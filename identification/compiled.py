@@ -41,8 +41,8 @@ THREADS_VARIABLE = "IMPACT_WORKBENCH_THREADS"
 most :data:`MAX_THREADS`)."""
 
 MIN_SAMPLES_PER_THREAD = 1024
-"""A batch call takes another thread only for this many more samples (a thread costs tens of
-µs to start; a sample of the regressor, about half a µs)."""
+"""A batch call takes another thread only for this many more samples (starting a thread costs
+far more than one sample of the regressor, about half a µs on the 2-core reference machine)."""
 
 SAMPLES_PER_TAKE = 128
 """Consecutive samples a thread of a batch call takes at a time."""

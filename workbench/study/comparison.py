@@ -13,7 +13,7 @@ onset), false alarms, and verdicts stated from those numbers. :func:`swept_scena
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -69,41 +69,6 @@ class DetectorComparison:
     verdicts: tuple[str, ...]
 
 
-def paired_runs(
-    detectors: Sequence[Detector],
-    model: DynamicModel,
-    records: tuple[Recording, Recording],
-    uncertainty: ParameterUncertainty,
-    settings: AnalysisSettings,
-) -> Iterator[PairedRun]:
-    """Residuals and adaptive thresholds of every detector on both records, one at a time.
-
-    A detector whose ``bounds_from_free_run`` is set (the observer) bounds the motion of both
-    records by the collision-free record's estimated motion; the direct residual bounds each
-    record by its own.
-
-    Parameters
-    ----------
-    detectors : sequence of Detector
-        In the order of the table.
-    model : identification.DynamicModel
-        The study's model.
-    records : tuple of Recording
-        (collision-free, collision) records of the scenario's trajectory.
-    uncertainty : ParameterUncertainty
-        χ* and Σ_χ*.
-    settings : AnalysisSettings
-        The study's analysis settings.
-
-    Yields
-    ------
-    PairedRun
-        One per detector, in order (each can be let go before the next is made).
-    """
-    for detector in detectors:
-        yield paired_run(detector, model, records, uncertainty, settings)
-
-
 def paired_run(
     detector: Detector,
     model: DynamicModel,
@@ -111,7 +76,11 @@ def paired_run(
     uncertainty: ParameterUncertainty,
     settings: AnalysisSettings,
 ) -> PairedRun:
-    """Residual and adaptive threshold of one detector on both records (:func:`paired_runs`).
+    """Residual and adaptive threshold of one detector on both records.
+
+    A detector whose ``bounds_from_free_run`` is set (the observer) bounds the motion of both
+    records by the collision-free record's estimated motion; the direct residual bounds each
+    record by its own. Only r, the threshold and the lag of each run are kept.
 
     Parameters
     ----------
@@ -226,7 +195,6 @@ def compare_detectors(
     collisions: Sequence[Collision],
     *,
     deadline: float,
-    each_run: Callable[[PairedRun], None] | None = None,
 ) -> DetectorComparison:
     """Run every detector on the same records and χ*, and compare them (module docstring).
 
@@ -249,9 +217,6 @@ def compare_detectors(
         The scenario's collisions, as scheduled on the collision record.
     deadline : float
         The detection deadline (s) of ``min_detectable_by_deadline``.
-    each_run : callable, optional
-        ``each_run(paired_run)`` after each detector's rows (the collision table's rows of the
-        study's comparison).
 
     Returns
     -------
@@ -260,10 +225,9 @@ def compare_detectors(
     timepts = np.asarray(records[1].timepts)
     skip = settings.settle_samples
     rows = []
-    for run in paired_runs(detectors, model, records, uncertainty, settings):
+    for detector in detectors:
+        run = paired_run(detector, model, records, uncertainty, settings)
         rows += comparison_rows(run, timepts, collisions, skip, deadline=deadline)
-        if each_run is not None:
-            each_run(run)
         del run  # its arrays go before the next detector's are made
     return comparison_of(rows, detectors)
 

@@ -10,6 +10,7 @@ as the paper writes D1 (11) and D2 (12). Its causal application to sampled signa
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -262,8 +263,13 @@ def steady_state(filt: DiscreteFilter, first: np.ndarray) -> np.ndarray:
     ndarray, shape (m,) + first.shape
         The state x = (I − A)⁻¹ B·first, the ``"hold"`` start of the filter.
     """
+    return np.multiply.outer(_hold_unit(filt), first)
+
+
+@functools.lru_cache(maxsize=64)
+def _hold_unit(filt: DiscreteFilter) -> np.ndarray:
+    """(I − A)⁻¹ B of :func:`state_space`, read-only (every record filtered again needs it)."""
     matrix, gain, _, _ = state_space(filt)
-    if matrix.shape[0] == 0:
-        return np.zeros((0, *first.shape))
-    unit = np.linalg.solve(np.eye(matrix.shape[0]) - matrix, gain)
-    return np.multiply.outer(unit, first)
+    unit = np.linalg.solve(np.eye(matrix.shape[0]) - matrix, gain) if len(matrix) else gain
+    unit.flags.writeable = False
+    return unit

@@ -9,6 +9,7 @@ need no truncation.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 
@@ -46,6 +47,7 @@ def impulse_response(filt: DiscreteFilter, n_samples: int, *, passes: int = 1) -
     return apply_filter(filt, impulse, passes=passes, initial="zero")
 
 
+@functools.lru_cache(maxsize=64)
 def impulse_response_energy(filt: DiscreteFilter, *, passes: int = 1) -> float:
     """Return Σ_k g[k]², the energy of the impulse response of G^passes, exactly.
 
@@ -62,7 +64,8 @@ def impulse_response_energy(filt: DiscreteFilter, *, passes: int = 1) -> float:
     Returns
     -------
     float
-        The energy in the filter's squared units (e.g. 1/s² for a differentiator).
+        The energy in the filter's squared units (e.g. 1/s² for a differentiator); remembered
+        per filter and ``passes`` (every envelope of a study needs those of its filters).
     """
     matrix, gain, output, direct = state_space(filt.power(check_passes(passes)))
     if matrix.shape[0] == 0:

@@ -21,7 +21,7 @@ acceleration. Functions are compiled on first use through :mod:`identification.c
 
 from __future__ import annotations
 
-import hashlib
+import itertools
 import threading
 from collections import OrderedDict
 from functools import cached_property
@@ -34,29 +34,31 @@ from identification.compiled import CompiledLibrary, MappedFunctions
 from identification.dynamics import DynamicModel
 
 RECENT_CALLS = {"momentum_values": 8, "momentum_terms": 8}
-"""Evaluations a :class:`MomentumModel` keeps per function, by the digest of their inputs: an
+"""Evaluations a :class:`MomentumModel` keeps per function, with a copy of their inputs: an
 observer's residual evaluates p and β at six sets of states, its envelopes the terms at one (chunk
 by chunk: the chunks of a 10 s record are kept whole and serve every gain)."""
 
 RECENT_BYTES = {"momentum_values": 16 * 2**20, "momentum_terms": 128 * 2**20}
 """At most this much is kept per function (the oldest evaluations go first; a longer one is not
 kept), so that long records cost time, not memory: the terms of a 10 s record at 1 kHz of a
-6-axis arm take 53 MB (three chunks), so that those of a run's estimated states and those of the
-true states of its coverage are both kept for every gain; its p and β take 1 MB per evaluation."""
+6-axis arm take 53 MB (one chunk), so that those of a run's estimated states and those of the
+true states of its coverage are both kept for every gain; its p and β take 1 MB per evaluation,
+and the copy of its inputs as much again."""
 
 
-def _digest(name: str, inputs: list[np.ndarray]) -> bytes:
-    """BLAKE2b of a call: the function's name and each input's shape and bytes."""
-    digest = hashlib.blake2b(name.encode(), digest_size=16)
-    for array in inputs:
-        array = np.ascontiguousarray(array, dtype=float)
-        digest.update(repr(array.shape).encode())
-        digest.update(array.data)
-    return digest.digest()
+Call = tuple[list[np.ndarray], list[np.ndarray]]
+"""A kept evaluation: a copy of its inputs, and its read-only outputs."""
 
 
-def _size(recent: OrderedDict[bytes, list[np.ndarray]]) -> int:
-    return sum(output.nbytes for outputs in recent.values() for output in outputs)
+def _same_inputs(kept: list[np.ndarray], inputs: list[np.ndarray]) -> bool:
+    """Whether a kept call had exactly these inputs (shapes and every value)."""
+    return all(
+        a.shape == b.shape and np.array_equal(a, b) for a, b in zip(kept, inputs, strict=True)
+    )
+
+
+def _size(recent: OrderedDict[int, Call]) -> int:
+    return sum(array.nbytes for call in recent.values() for arrays in call for array in arrays)
 
 
 class MomentumModel:
@@ -77,9 +79,10 @@ class MomentumModel:
     def __init__(self, model: DynamicModel):
         self.model = model
         self._evaluator: CompiledLibrary | MappedFunctions | None = None
-        self._recent: dict[str, OrderedDict[bytes, list[np.ndarray]]] = {
+        self._recent: dict[str, OrderedDict[int, Call]] = {
             name: OrderedDict() for name in RECENT_CALLS
         }
+        self._calls = itertools.count()
         self._recent_lock = threading.Lock()  # analyses on several threads share the model
 
     @property
@@ -147,17 +150,22 @@ class MomentumModel:
 
     def _evaluate(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:
         """Evaluate, or return the read-only outputs of the same call among the last
-        :data:`RECENT_CALLS` (a study evaluates the same states for every observer gain)."""
-        key, recent = _digest(name, inputs), self._recent[name]
+        :data:`RECENT_CALLS` (a study evaluates the same states for every observer gain).
+
+        A call is the same when its inputs are equal value for value (compared with the
+        copies kept, so that a caller changing its arrays afterwards changes nothing)."""
+        inputs = [np.ascontiguousarray(array, dtype=float) for array in inputs]
+        recent = self._recent[name]
         with self._recent_lock:
-            if key in recent:
-                recent.move_to_end(key)
-                return recent[key]
+            for key, (kept, outputs) in recent.items():
+                if _same_inputs(kept, inputs):
+                    recent.move_to_end(key)
+                    return outputs
         outputs = self._evaluated(name, inputs, count)
         for output in outputs:
             output.flags.writeable = False
         with self._recent_lock:
-            recent[key] = outputs
+            recent[next(self._calls)] = ([array.copy() for array in inputs], outputs)
             while len(recent) > RECENT_CALLS[name] or _size(recent) > RECENT_BYTES[name]:
                 recent.popitem(last=False)
         return outputs

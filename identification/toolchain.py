@@ -54,10 +54,16 @@ def c_compiler() -> str | None:
     Returns
     -------
     str or None
-        The first of ``$CC``, ``cc``, ``gcc`` found on the ``PATH``.
+        The first of ``$CC``, ``cc``, ``gcc`` found on the ``PATH``; looked up once per value
+        of ``$CC`` and ``$PATH`` (the analyses ask before every compiled kernel call).
     """
-    for candidate in (os.environ.get("CC"), "cc", "gcc"):
-        if candidate and shutil.which(candidate):
+    return _first_compiler(os.environ.get("CC"), os.environ.get("PATH"))
+
+
+@functools.lru_cache(maxsize=16)
+def _first_compiler(compiler: str | None, path: str | None) -> str | None:
+    for candidate in (compiler, "cc", "gcc"):
+        if candidate and shutil.which(candidate, path=path):
             return candidate
     return None
 

@@ -7,9 +7,14 @@ per-sample result is the same as in one pass.
 
 from __future__ import annotations
 
-SAMPLE_CHUNK = 4096
+SAMPLE_CHUNK = 10240
 """Samples whose regressor is evaluated at once where only a per-sample reduction of it is kept
-(σ_p, the Monte Carlo excursions): the memory then stays that of a chunk, whatever the length."""
+(σ_p, the Monte Carlo excursions): the memory then stays that of a chunk, whatever the length.
+
+A chunk costs the interpreter a few milliseconds per detector on top of its compiled and BLAS
+work, so a 10 s record at 1 kHz is one chunk: the default study took 10–17 % less time than
+in chunks of 4096 samples (one and two threads), and a chunk's largest arrays, the observer's
+momentum terms of a 6-axis arm, take 54 MB."""
 
 
 def sample_chunks(count: int) -> list[slice]:

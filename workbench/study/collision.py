@@ -4,7 +4,7 @@ detectors head to head at the study's settings and at each swept encoder resolut
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,11 +14,13 @@ from identification import DynamicModel
 from workbench.detection.detector import Detector, Lag
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
-from workbench.detection.verdicts import Collision, detect, static_thresholds
+from workbench.detection.verdicts import Collision, detect
 from workbench.simulation.recording import Recording
 from workbench.simulation.runs import SimulationSettings
 from workbench.study.analysis_pool import analysed_in_order
 from workbench.study.comparison import (
+    FreeRun,
+    PairedRun,
     Simulate,
     comparison_of,
     comparison_rows,
@@ -53,7 +55,7 @@ def collision_rows(
     detector: Detector,
     timepts: np.ndarray,
     hit: tuple[np.ndarray, np.ndarray],
-    free_residual: np.ndarray,
+    free: FreeRun,
     collisions: Sequence[Collision],
     *,
     skip: int,
@@ -61,7 +63,7 @@ def collision_rows(
 ) -> pd.DataFrame:
     """The collision table of one detector: its adaptive and its best static verdict.
 
-    The best static threshold comes from the detector's collision-free residual.
+    The best static threshold comes from the detector's collision-free run.
 
     Parameters
     ----------
@@ -71,8 +73,8 @@ def collision_rows(
         (N,) time of the collision record (s).
     hit : tuple of numpy.ndarray
         (residual, adaptive threshold), each (N, n), on the collision record.
-    free_residual : numpy.ndarray
-        (M, n) the same detector's residual on the collision-free record.
+    free : FreeRun
+        The same detector's collision-free run, reduced (its static thresholds are read).
     collisions : sequence of Collision
         The scenario's collisions.
     skip : int
@@ -88,7 +90,7 @@ def collision_rows(
     pandas.DataFrame
     """
     residual, threshold = hit
-    static = static_thresholds(free_residual, skip=skip)
+    static = free.static_threshold
     verdict = detect(timepts, residual, threshold, collisions, static=static, skip=skip)
     table = verdict.to_frame()
     table["detector"] = detector.label
@@ -113,8 +115,12 @@ class Scenario:
         The study's model.
     detectors : tuple of Detector
         The direct residuals (every filter and formulation), then the observers.
-    scenario_detector : Detector
-        The scenario's own direct residual (its collision rows are the study's already).
+    scenario_run : PairedRun
+        The scenario's own direct residual on both records, already made by the study (its
+        collision rows are the study's already).
+    free_runs : mapping of str to FreeRun
+        The study's own collision-free runs on the scenario's record and χ*, reduced, by
+        detector label (those not listed are made here).
     records : tuple of Recording
         (collision-free, collision) records of the scenario's trajectory.
     uncertainty : ParameterUncertainty
@@ -125,7 +131,8 @@ class Scenario:
 
     model: DynamicModel
     detectors: tuple[Detector, ...]
-    scenario_detector: Detector
+    scenario_run: PairedRun
+    free_runs: Mapping[str, FreeRun]
     records: tuple[Recording, Recording]
     uncertainty: ParameterUncertainty
     collisions: tuple[Collision, ...]
@@ -176,30 +183,34 @@ def head_to_head(
         study's own records, its collision rows) before the next is made on this thread."""
         job, detector = pair
         records, job_settings = jobs[job]
-        run = paired_run(detector, scenario.model, records, scenario.uncertainty, job_settings)
+        own = job == 0 and detector.label == scenario.scenario_run.detector.label
+        if own:
+            run = scenario.scenario_run
+        else:
+            free = scenario.free_runs.get(detector.label) if job == 0 else None
+            run = paired_run(
+                detector, scenario.model, records, scenario.uncertainty, job_settings, free=free
+            )
         timepts = np.asarray(records[1].timepts)
         rows = comparison_rows(run, timepts, scenario.collisions, skip, deadline=deadline)
-        if job > 0 or detector.label == scenario.scenario_detector.label:
+        if job > 0 or own:
             return rows, None  # a swept value's, or the scenario detector's (the study's own)
         hit = (run.collision_residual, run.collision_threshold)
         table = collision_rows(
-            detector, timepts, hit, run.free_residual, scenario.collisions, skip=skip,
-            lag=run.lag,
-        )  # fmt: skip
+            detector, timepts, hit, run.free, scenario.collisions, skip=skip, lag=run.lag
+        )
         return rows, table
 
     pairs = [(job, detector) for job in range(len(jobs)) for detector in scenario.detectors]
     results = list(analysed_in_order(scenario.model, reduced, pairs))
     width = len(scenario.detectors)
-    main, *swept_comparisons = (
-        comparison_of(
-            [row for rows, _ in results[width * job : width * (job + 1)] for row in rows],
-            scenario.detectors,
-        )
+    main_rows, *swept_rows = (
+        [row for rows, _ in results[width * job : width * (job + 1)] for row in rows]
         for job in range(len(jobs))
     )
+    main = comparison_of(main_rows, scenario.detectors)
     main_table = main.table.assign(kappa=simulation.kappa, speed=simulation.speed, sweep="none")
     rows = tuple(table for _, table in results[:width] if table is not None)
-    swept, sweep_verdicts = sweep_tables(scenarios, swept_comparisons)
+    swept, sweep_verdicts = sweep_tables(scenarios, swept_rows)
     table = pd.concat([main_table, *swept], ignore_index=True)
     return HeadToHead(table, (*main.verdicts, *sweep_verdicts), rows)

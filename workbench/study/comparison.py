@@ -23,10 +23,55 @@ from identification import DynamicModel
 from workbench.detection.detector import Detector, Lag
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
-from workbench.detection.verdicts import Collision, count_excursions, detect
+from workbench.detection.verdicts import Collision, count_excursions, detect, static_thresholds
 from workbench.simulation.recording import Recording
 from workbench.simulation.runs import SimulationSettings
 from workbench.study.verdicts import comparison_verdicts, setting_verdict
+
+
+@dataclass(frozen=True)
+class FreeRun:
+    """A detector's run on the collision-free record, reduced to what the comparison and the
+    collision tables read of it (each after the first ``skip`` samples).
+
+    Parameters
+    ----------
+    threshold_median : numpy.ndarray
+        (n,) median adaptive threshold per axis (N·m).
+    false_alarms : numpy.ndarray
+        (n,) excursions of |r| above the adaptive threshold per axis
+        (:func:`workbench.detection.verdicts.count_excursions`).
+    static_threshold : numpy.ndarray
+        (n,) the best static threshold max |r| per axis
+        (:func:`workbench.detection.verdicts.static_thresholds`).
+    """
+
+    threshold_median: np.ndarray
+    false_alarms: np.ndarray
+    static_threshold: np.ndarray
+
+    @classmethod
+    def of(cls, residual: np.ndarray, threshold: np.ndarray, skip: int) -> FreeRun:
+        """Reduce a collision-free run.
+
+        Parameters
+        ----------
+        residual, threshold : numpy.ndarray
+            (N, n) r and the adaptive threshold on the collision-free record (N·m).
+        skip : int
+            Samples of the initial transient left out.
+
+        Returns
+        -------
+        FreeRun
+        """
+        residual, threshold = residual[skip:], threshold[skip:]
+        alarms = np.abs(residual) > threshold
+        return cls(
+            threshold_median=np.median(threshold, axis=0),
+            false_alarms=np.array([count_excursions(axis) for axis in alarms.T], dtype=int),
+            static_threshold=static_thresholds(residual),
+        )
 
 
 @dataclass(frozen=True)
@@ -37,17 +82,16 @@ class PairedRun:
     ----------
     detector : Detector
         The detector.
-    free_residual, free_threshold : numpy.ndarray
-        (N, n) residual and adaptive threshold on the collision-free record (N·m).
+    free : FreeRun
+        Its collision-free run, reduced.
     collision_residual, collision_threshold : numpy.ndarray
-        The same on the collision record.
+        (N, n) residual and adaptive threshold on the collision record (N·m).
     lag : Lag or None
         The lag of its collision run (:attr:`~workbench.detection.detector.DetectorOutput.lag`).
     """
 
     detector: Detector
-    free_residual: np.ndarray
-    free_threshold: np.ndarray
+    free: FreeRun
     collision_residual: np.ndarray
     collision_threshold: np.ndarray
     lag: Lag | None
@@ -75,12 +119,15 @@ def paired_run(
     records: tuple[Recording, Recording],
     uncertainty: ParameterUncertainty,
     settings: AnalysisSettings,
+    *,
+    free: FreeRun | None = None,
 ) -> PairedRun:
     """Residual and adaptive threshold of one detector on both records.
 
     A detector whose ``bounds_from_free_run`` is set (the observer) bounds the motion of both
     records by the collision-free record's estimated motion; the direct residual bounds each
-    record by its own. Only r, the threshold and the lag of each run are kept.
+    record by its own. The collision-free run is reduced to its :class:`FreeRun` at once; of
+    the collision run, r, the threshold and the lag are kept.
 
     Parameters
     ----------
@@ -94,6 +141,9 @@ def paired_run(
         χ* and Σ_χ*.
     settings : AnalysisSettings
         The study's analysis settings.
+    free : FreeRun, optional
+        The same detector's collision-free run on the same record, χ* and settings, already
+        reduced (a study has it from its own runs); made here when not given.
 
     Returns
     -------
@@ -103,13 +153,16 @@ def paired_run(
     bounds = None
     if detector.bounds_from_free_run:
         bounds = detector.bounds(model, free_record, settings)
-    free, free_threshold, _ = _residual_and_threshold(
-        detector, model, free_record, uncertainty, settings, bounds
-    )
+    if free is None:
+        residual, threshold, _ = _residual_and_threshold(
+            detector, model, free_record, uncertainty, settings, bounds
+        )
+        free = FreeRun.of(residual, threshold, settings.settle_samples)
+        del residual, threshold
     hit, hit_threshold, lag = _residual_and_threshold(
         detector, model, collision_record, uncertainty, settings, bounds
     )
-    return PairedRun(detector, free, free_threshold, hit, hit_threshold, lag)
+    return PairedRun(detector, free, hit, hit_threshold, lag)
 
 
 def _residual_and_threshold(detector, model, record, uncertainty, settings, bounds):
@@ -158,7 +211,6 @@ def comparison_rows(
     rows = []
     for collision, row in zip(collisions, verdict.table.to_dict("records"), strict=True):
         j = collision.axis - 1
-        free_alarm = np.abs(run.free_residual[skip:, j]) > run.free_threshold[skip:, j]
         threshold = row["min_detectable"]
         window = min(deadline, collision.duration)
         smallest, by_deadline, predicted = threshold, threshold, np.nan  # direct: no lag
@@ -170,7 +222,7 @@ def comparison_rows(
             {
                 "detector": run.detector.label,
                 "axis": collision.axis,
-                "threshold_median": float(np.median(run.free_threshold[skip:, j])),
+                "threshold_median": float(run.free.threshold_median[j]),
                 "amplitude": collision.amplitude,
                 "threshold_window_median": threshold,
                 "min_detectable": smallest,
@@ -179,7 +231,7 @@ def comparison_rows(
                 "detected": row["detected"],
                 "delay_s": row["delay_s"],
                 "predicted_delay_s": predicted,
-                "false_alarms_free": count_excursions(free_alarm),
+                "false_alarms_free": int(run.free.false_alarms[j]),
                 "false_alarms": row["false_alarms"],
             }
         )
@@ -330,7 +382,7 @@ def swept_scenarios(
 
 
 def sweep_tables(
-    scenarios: Sequence[SweptScenario], comparisons: Sequence[DetectorComparison]
+    scenarios: Sequence[SweptScenario], rows: Sequence[list[dict]]
 ) -> tuple[list[pd.DataFrame], tuple[str, ...]]:
     """The comparison tables of the swept values, and a verdict per value.
 
@@ -338,8 +390,9 @@ def sweep_tables(
     ----------
     scenarios : sequence of SweptScenario
         :func:`swept_scenarios`.
-    comparisons : sequence of DetectorComparison
-        :func:`compare_detectors` on each scenario's records, in the same order.
+    rows : sequence of list of dict
+        Each scenario's :func:`comparison_rows` of every detector, in the same order (a swept
+        value's verdict is its own, so the full verdicts of :func:`comparison_of` are not made).
 
     Returns
     -------
@@ -350,9 +403,9 @@ def sweep_tables(
         axes.
     """
     tables, verdicts = [], []
-    for scenario, comparison in zip(scenarios, comparisons, strict=True):
+    for scenario, scenario_rows in zip(scenarios, rows, strict=True):
         swept = scenario.simulation
-        table = comparison.table.assign(kappa=swept.kappa, speed=swept.speed)
+        table = pd.DataFrame(scenario_rows).assign(kappa=swept.kappa, speed=swept.speed)
         tables.append(table.assign(sweep=scenario.setting))
         verdicts.append(setting_verdict(SWEEPS[scenario.setting].format(scenario.value), table))
     return tables, tuple(verdicts)

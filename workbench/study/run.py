@@ -15,7 +15,6 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from filters.errors import ConfigError, ModelKindError
@@ -29,6 +28,7 @@ from workbench.simulation.runs import plant_for, simulate_trajectory
 from workbench.simulation.sensors import ExternalTorque
 from workbench.study.analysis_pool import analysed_in_order
 from workbench.study.collision import HeadToHead, Scenario, collision_rows, head_to_head
+from workbench.study.comparison import FreeRun, PairedRun
 from workbench.study.config import StudyConfig
 from workbench.study.configuration import (
     direct_detector,
@@ -212,7 +212,7 @@ class _Study:
         self.detector_fmu_table: pd.DataFrame | None = None
         self.summary_rows: list[dict] = []
         self.coverage_rows: list[dict] = []
-        self.scenario_free_residual: np.ndarray | None = None
+        self.free_runs: dict[str, FreeRun] = {}  # the scenario's record and χ*, by detector
         self.total = 0
 
     def step(self, stage: str) -> None:
@@ -257,10 +257,10 @@ class _Study:
         direct_rows = list(self.summary_rows)
         observed = self.observer_runs()
         summary = pd.DataFrame(self.summary_rows)
-        collision_run, collision_table = self.collision_study()
+        collision_run, collision_table, scenario_run = self.collision_study()
         compared = None
         if self.observers:
-            compared = self.head_to_head(collision_run)
+            compared = self.head_to_head(collision_run, scenario_run)
             collision_table = pd.concat(
                 [collision_table, *compared.collision_rows], ignore_index=True
             )
@@ -313,20 +313,21 @@ class _Study:
         """Every job ``(detector, trajectory, uncertainty, bounds)`` made and reduced on the
         analysis pool (:meth:`made`), its rows kept in the jobs' order, two steps each."""
         runs = []
-        for run, summary, coverage, residual in analysed_in_order(self.model, self.made, jobs):
+        for run, summary, coverage, free in analysed_in_order(self.model, self.made, jobs):
             self.step(f"analysis {run.label}")
             self.summary_rows += summary
             self.coverage_rows += coverage
             self.step(f"Monte Carlo coverage {run.label}")
-            if residual is not None:
-                self.scenario_free_residual = residual
+            if free is not None:
+                self.free_runs[run.detector.label] = free
             runs.append(run)
         return runs
 
-    def made(self, job: tuple) -> tuple[DetectorRun, list[dict], list[dict], np.ndarray | None]:
+    def made(self, job: tuple) -> tuple[DetectorRun, list[dict], list[dict], FreeRun | None]:
         """One collision-free run, reduced to what the study keeps once its summary and
-        coverage rows are made: the run narrowed (:meth:`DetectorRun.narrowed`), and the
-        scenario detector's residual in full for the collision rows' static thresholds."""
+        coverage rows are made: the run narrowed (:meth:`DetectorRun.narrowed`), and, on the
+        collision scenario's record and χ*, its :class:`FreeRun` for the collision and the
+        comparison rows."""
         detector, trajectory, name, bounds = job
         record = self.records[trajectory]
         run = run_detector(
@@ -335,16 +336,15 @@ class _Study:
         )  # fmt: skip
         summary = summary_rows(run, self.skip)
         coverage = run.detector.coverage(self.model, record, run, self.settings)
-        scenario, residual = self.config.collision, None
-        if (trajectory, name, detector.label) == (
-            scenario.trajectory, scenario.uncertainty, self.scenario_detector.label,
-        ):  # fmt: skip
-            residual = run.analysis.residual
-        return run.narrowed(record), summary, coverage, residual
+        scenario, free = self.config.collision, None
+        if (trajectory, name) == (scenario.trajectory, scenario.uncertainty):
+            free = FreeRun.of(run.analysis.residual, run.envelopes.threshold(), self.skip)
+        return run.narrowed(record), summary, coverage, free
 
-    def collision_study(self) -> tuple[DetectorRun, pd.DataFrame]:
-        """The scenario's direct residual on the collision record, and its collision rows
-        against its own collision-free run (the study's own when it has it)."""
+    def collision_study(self) -> tuple[DetectorRun, pd.DataFrame, PairedRun]:
+        """The scenario's direct residual on the collision record, its collision rows against
+        its own collision-free run (the study's own when it has it), and the two runs paired
+        for the head to head."""
         scenario = self.config.collision
         persistence = 1
         if self.config.detector_fmu:
@@ -360,11 +360,12 @@ class _Study:
         detector = self.scenario_detector
         labels = (f"{scenario.trajectory}-collision", scenario.uncertainty)
         run = run_detector(detector, self.model, record, uncertainty, self.settings, labels=labels)
-        free, self.scenario_free_residual = self.scenario_free_residual, None
+        free = self.free_runs.get(detector.label)
         if free is None:
-            free_record = self.records[scenario.trajectory]
-            free = detector.run(self.model, free_record, uncertainty, self.settings)
-            free = free.analysis.residual
+            output = detector.run(self.model, self.records[scenario.trajectory], uncertainty,
+                                  self.settings, with_truth=False)  # fmt: skip
+            free = FreeRun.of(output.analysis.residual, output.envelopes.threshold(), self.skip)
+            del output
         hit = (run.analysis.residual, run.envelopes.threshold())
         if self.detector_fmu_signals is not None:
             self.detector_fmu_table = detector_fmu_agreement(
@@ -374,16 +375,18 @@ class _Study:
             detector, record.timepts, hit, free, self.collisions, skip=self.skip,
             lag=run.output.lag,
         )  # fmt: skip
-        return run.narrowed(record, detection=True), table
+        paired = PairedRun(detector, free, *hit, run.output.lag)
+        return run.narrowed(record, detection=True), table, paired
 
     def scenario_uncertainty(self):
         """χ* of the collision scenario (drawn anew when the study does not list it)."""
         name = self.config.collision.uncertainty
         return self.uncertainties.get(name) or uncertainty_named(self.config, self.model, name)
 
-    def head_to_head(self, collision_run: DetectorRun) -> HeadToHead:
+    def head_to_head(self, collision_run: DetectorRun, scenario_run: PairedRun) -> HeadToHead:
         """Every direct residual (each filter and formulation) and every observer compared on
-        the collision scenario, at the study's settings and at each swept value."""
+        the collision scenario, at the study's settings and at each swept value (the study's
+        own runs on the scenario's records reused)."""
         config = self.config
         trajectory = config.collision.trajectory
         direct = [
@@ -394,7 +397,8 @@ class _Study:
         scenario = Scenario(
             model=self.model,
             detectors=(*direct, *self.observers),
-            scenario_detector=collision_run.detector,
+            scenario_run=scenario_run,
+            free_runs=self.free_runs,
             records=(self.records[trajectory], self.records[f"{trajectory}_collision"]),
             uncertainty=collision_run.parameters,
             collisions=tuple(self.collisions),

@@ -164,10 +164,15 @@ class MomentumModel:
         outputs = self._evaluated(name, inputs, count)
         for output in outputs:
             output.flags.writeable = False
-        with self._recent_lock:
-            recent[next(self._calls)] = ([array.copy() for array in inputs], outputs)
-            while len(recent) > RECENT_CALLS[name] or _size(recent) > RECENT_BYTES[name]:
+        call = ([array.copy() for array in inputs], outputs)
+        size = sum(array.nbytes for arrays in call for array in arrays)
+        with self._recent_lock:  # room made first, so that the cap is never passed
+            while recent and (
+                len(recent) >= RECENT_CALLS[name] or _size(recent) + size > RECENT_BYTES[name]
+            ):
                 recent.popitem(last=False)
+            if size <= RECENT_BYTES[name]:
+                recent[next(self._calls)] = call
         return outputs
 
     def _evaluated(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:

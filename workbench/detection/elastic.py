@@ -169,7 +169,6 @@ def elastic_residual(
     analysis = ResidualAnalysis(
         timepts=np.asarray(record.timepts),
         residual=residual,
-        estimated_torque=tau_star,
         exact_error=terms["exact"],
         parametric_error=terms["parametric"],
         differentiation_error=terms["differentiation"],

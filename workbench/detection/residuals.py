@@ -119,8 +119,6 @@ class ResidualAnalysis:
         (N,) time (s).
     residual : numpy.ndarray
         r = τ* − τ_m (16).
-    estimated_torque : numpy.ndarray
-        τ* (17).
     exact_error : numpy.ndarray or None
         δτ (20); None without the truth (so are the next four).
     parametric_error : numpy.ndarray or None
@@ -137,7 +135,6 @@ class ResidualAnalysis:
 
     timepts: np.ndarray
     residual: np.ndarray
-    estimated_torque: np.ndarray
     exact_error: np.ndarray | None
     parametric_error: np.ndarray | None
     differentiation_error: np.ndarray | None
@@ -195,7 +192,7 @@ def rigid_residual(
     Returns
     -------
     ResidualAnalysis
-        The residual, τ* and, with the truth, the error terms.
+        The residual r = τ* − τ_m and, with the truth, the error terms.
     """
     names = model.base_names
     chi_star = uncertainty.estimate
@@ -208,7 +205,6 @@ def rigid_residual(
     return ResidualAnalysis(
         timepts=np.asarray(record.timepts),
         residual=residual,
-        estimated_torque=tau_star,
         exact_error=terms["exact"],
         parametric_error=terms["parametric"],
         differentiation_error=terms["differentiation"],

@@ -14,6 +14,7 @@ from workbench.detection.envelopes import Envelopes
 from workbench.detection.kalman_analysis import KalmanAnalysis
 from workbench.detection.momentum import ObserverAnalysis
 from workbench.detection.residuals import ResidualAnalysis
+from workbench.detection.scratch import on_disk
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.recording import Recording
@@ -95,21 +96,23 @@ class DetectorRun:
         }
 
     def narrowed(self, record: Recording, *, detection: bool = False) -> DetectorRun:
-        """This run with its per-sample results in float32, as its signals are written.
+        """This run with its per-sample results in float32, as its signals are written, and
+        kept in scratch files (:mod:`workbench.detection.scratch`).
 
         Once the tables that need full precision are made (the summary and the coverage rows;
         the collision rows of the scenario), what a study keeps of a run is for its figures
         and its signals, which :func:`workbench.study.outputs.compact_signals` writes in
-        float32 anyway: half the memory per second of data. Time stays float64, and so do the
-        record's own arrays that the run holds (its q*), which are shared, not copies.
+        float32 anyway: half the size, and none of it in memory until it is read. Time stays
+        float64 and in memory, and so do the record's own arrays that the run holds (its q*),
+        which are shared, not copies.
 
         Parameters
         ----------
         record : Recording
             The record the run was made on.
         detection : bool
-            Keep r and the envelopes that make the threshold in float64 (the collision run:
-            its verdicts are compared sample by sample).
+            Keep r and the envelopes that make the threshold in float64, on disk too (the
+            collision run: its verdicts are compared sample by sample).
 
         Returns
         -------
@@ -177,26 +180,27 @@ def run_detector(
     return DetectorRun(*labels, detector=detector, parameters=uncertainty, output=output)
 
 
-def _narrowed_array(value, samples: int, shared: list[np.ndarray]):
-    """``value`` in float32 if it is a float64 per-sample array (N, …) not among ``shared``."""
+def _narrowed_array(value, samples: int, shared: list[np.ndarray], dtype=np.float32):
+    """``value`` in ``dtype``, kept on disk (:func:`~workbench.detection.scratch.on_disk`), if it
+    is a float64 per-sample array (N, …) not among ``shared``; else ``value`` itself."""
     if not isinstance(value, np.ndarray) or value.dtype != np.float64:
         return value
     if value.ndim < 2 or value.shape[0] != samples:
         return value
     if any(np.may_share_memory(value, other) for other in shared):
         return value
-    return value.astype(np.float32)
+    return on_disk(value, dtype)
 
 
 def _narrowed(result, samples: int, shared: list[np.ndarray], keep: tuple[str, ...] = ()):
-    """A result record with its per-sample arrays (and its ``states``') narrowed."""
+    """A result record with its per-sample arrays (and its ``states``') narrowed; those named
+    in ``keep`` stay float64."""
     changes = {}
     for field in fields(result):
         value = getattr(result, field.name)
-        if field.name in keep:
-            continue
         if field.name == "states" and is_dataclass(value):
             changes["states"] = _narrowed(value, samples, shared)
         else:
-            changes[field.name] = _narrowed_array(value, samples, shared)
+            dtype = np.float64 if field.name in keep else np.float32
+            changes[field.name] = _narrowed_array(value, samples, shared, dtype)
     return replace(result, **changes)

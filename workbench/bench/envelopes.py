@@ -4,7 +4,9 @@ Measured in one run on tx40: both envelopes (parametric ±kσ_p with its regress
 differentiation worst case with M*, C*) on 10 s at 1 kHz of co-simulated T1 data, median of
 several repeats; the residual analysis beside; and the whole default study (its co-simulations,
 8 configurations, the collision scenario with the comparison sweeps, the Monte Carlo coverage),
-timed once, beside the time of its own co-simulations in the same run. Targets: ≤ 50 ms for the
+each time beside the time of its own co-simulations in the same study, three times: the study
+with the median of the three ratios is reported (a slow spell of the machine then falls on both
+sides of a ratio, and one such spell does not make the figure). Targets: ≤ 50 ms for the
 envelopes; the whole study ≤ 3 times its co-simulations (the analyses, the comparison and the
 Monte Carlo together no more than twice the plant's time).
 """
@@ -29,7 +31,13 @@ CAMPAIGN_TARGET_RATIO = 3.0
 """The whole default study may take at most this many times its own co-simulations."""
 
 
-def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
+STUDY_REPEATS = 3
+"""Times the whole default study is run; the median of its ratios is reported."""
+
+
+def benchmark_envelopes(
+    *, repeats: int = 7, campaign: bool = True, study_repeats: int = STUDY_REPEATS
+) -> dict:
     """Measure the envelopes on 10 s at 1 kHz and (optionally) the default campaign.
 
     Parameters
@@ -37,14 +45,17 @@ def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
     repeats : int
         Timed repeats of the envelopes and of the residual analysis; the median is reported.
     campaign : bool
-        Also time the whole default study, once.
+        Also time the whole default study.
+    study_repeats : int
+        Times the study is run; the run with the median ratio is reported.
 
     Returns
     -------
     dict
         ``robot, samples, envelopes_ms, residual_analysis_ms, envelopes_target_ms`` and, with
         ``campaign``, ``campaign_s`` (the whole study), ``cosimulation_s`` (its co-simulations),
-        ``campaign_over_cosimulation``, the numbers of configurations and observer runs,
+        ``campaign_over_cosimulation`` (of the run with the median ratio), ``campaign_ratios``
+        (every run's), the numbers of configurations and observer runs,
         ``campaign_target_ratio`` and ``met`` (target by target).
     """
     config = StudyConfig()
@@ -77,14 +88,22 @@ def benchmark_envelopes(*, repeats: int = 7, campaign: bool = True) -> dict:
         "envelopes_target_ms": 50.0,
     }
     if campaign:
-        start = time.perf_counter()
-        study = run_study(config)
-        result["campaign_s"] = time.perf_counter() - start
-        families = [run.detector.family for run in study.runs]
+        timed = []
+        for _ in range(max(1, study_repeats)):
+            start = time.perf_counter()
+            study = run_study(config)
+            seconds = time.perf_counter() - start
+            families = [run.detector.family for run in study.runs]
+            cosimulation = study.cosimulation_seconds
+            del study  # one study's results in memory at a time
+            timed.append((seconds / cosimulation, seconds, cosimulation, families))
+        ratio, seconds, cosimulation, families = sorted(timed)[len(timed) // 2]
         result["campaign_configurations"] = families.count("direct")
         result["campaign_observer_runs"] = families.count("observer")
-        result["cosimulation_s"] = study.cosimulation_seconds
-        result["campaign_over_cosimulation"] = result["campaign_s"] / study.cosimulation_seconds
+        result["campaign_s"] = seconds
+        result["cosimulation_s"] = cosimulation
+        result["campaign_over_cosimulation"] = ratio
+        result["campaign_ratios"] = [run[0] for run in timed]
         result["campaign_target_ratio"] = CAMPAIGN_TARGET_RATIO
     result["met"] = {"envelopes": result["envelopes_ms"] <= result["envelopes_target_ms"]}
     if campaign:
@@ -117,8 +136,9 @@ def format_envelopes_benchmark(result: dict) -> str:
             f"{result['campaign_observer_runs']} observer runs, collision scenario, comparison "
             f"with its sweeps, Monte Carlo): {result['campaign_s']:.1f} s, "
             f"{result['campaign_over_cosimulation']:.2f} times its co-simulations' "
-            f"{result['cosimulation_s']:.1f} s (target ≤ {result['campaign_target_ratio']:g}×: "
-            f"{_verdict(met['campaign'])})"
+            f"{result['cosimulation_s']:.1f} s, the median of "
+            f"{'/'.join(f'{r:.2f}' for r in result['campaign_ratios'])} "
+            f"(target ≤ {result['campaign_target_ratio']:g}×: {_verdict(met['campaign'])})"
         )
     return "\n".join(lines)
 

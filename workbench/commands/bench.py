@@ -104,7 +104,8 @@ BENCHMARKS = {
     "envelopes": Benchmark(
         "time of both envelopes on 10 s at 1 kHz, and of the default campaign",
         "Parametric and differentiation envelopes on 10 s of co-simulated T1 data (median of "
-        "repeats), and the whole default study timed once.",
+        "repeats), and the whole default study run three times beside its own co-simulations "
+        "(the median ratio reported).",
         (REPEATS, Option("--no-campaign", "campaign", "skip the campaign", const=False)),
     ),
     "observer": Benchmark(

@@ -96,11 +96,12 @@ class DetectorRun:
         }
 
     def narrowed(self, record: Recording, *, detection: bool = False) -> DetectorRun:
-        """This run with its per-sample results in float32, as its signals are written, and
-        kept in scratch files (:mod:`workbench.detection.scratch`).
+        """This run with its per-sample results in float32 and kept in scratch files.
 
-        Once the tables that need full precision are made (the summary and the coverage rows;
-        the collision rows of the scenario), what a study keeps of a run is for its figures
+        Float32 is what its signals are written in; the scratch files are those of
+        :mod:`workbench.detection.scratch`. Once the tables that need full precision are made
+        (the summary and the coverage rows; the collision rows of the scenario), what a study
+        keeps of a run is for its figures
         and its signals, which :func:`workbench.study.outputs.compact_signals` writes in
         float32 anyway: half the size, and none of it in memory until it is read. Time stays
         float64 and in memory, and so do the record's own arrays that the run holds (its q*),

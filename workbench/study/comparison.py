@@ -31,8 +31,10 @@ from workbench.study.verdicts import comparison_verdicts, setting_verdict
 
 @dataclass(frozen=True)
 class FreeRun:
-    """A detector's run on the collision-free record, reduced to what the comparison and the
-    collision tables read of it (each after the first ``skip`` samples).
+    """A detector's run on the collision-free record, reduced for the comparison tables.
+
+    What the comparison and the collision tables read of it, each after the first ``skip``
+    samples.
 
     Parameters
     ----------

@@ -192,6 +192,9 @@ def test_a_study_keeps_its_runs_narrowed_and_its_collision_run_in_full(small_stu
     )
     assert kept.analysis.timepts.dtype == np.float64
     assert np.shares_memory(kept.analysis.states.q, record.q_meas)
+    # kept in scratch files, not in memory (workbench.detection.scratch)
+    assert isinstance(kept.analysis.residual, np.memmap)
+    assert isinstance(kept.envelopes.differentiation, np.memmap)
     collision = small_study.collision_run
     again = run_detector(
         collision.detector, tx40_model, small_study.records["T1_collision"],
@@ -200,6 +203,8 @@ def test_a_study_keeps_its_runs_narrowed_and_its_collision_run_in_full(small_stu
     np.testing.assert_array_equal(collision.analysis.residual, again.analysis.residual)
     np.testing.assert_array_equal(collision.envelopes.threshold(), again.envelopes.threshold())
     assert collision.analysis.parametric_error.dtype == np.float32
+    assert isinstance(collision.analysis.residual, np.memmap)
+    assert collision.analysis.residual.dtype == np.float64
 
 
 def test_the_same_config_gives_the_same_numbers(small_config, small_study, monkeypatch):

@@ -78,11 +78,13 @@ def test_config_reads_every_key(tmp_path):
     config = tmp_path / "full.toml"
     config.write_text(
         "[identify]\nrobot = 'tx40-elastic'\nelastic = true\nkappa = 1e-5\nseed = 4\n"
-        "data = 'record.csv'\n[identify.conditioning]\nposition_cutoff = false\n"
+        "data = 'record.csv'\ncross_validation = false\n"
+        "[identify.conditioning]\nposition_cutoff = false\n"
         "derivative = 'D1'\n"
     )
     options = load_identify_config(config)
     assert options.elastic and options.seed == 4 and options.kappa == 1e-5
+    assert options.cross_validation is False
     assert options.data == tmp_path / "record.csv"  # relative to the configuration file
     assert options.conditioning.position_cutoff is None
     assert options.conditioning.derivative == "D1"

@@ -113,8 +113,11 @@ def test_covariance_consistency_over_seeded_repetitions(compiled_cache):
     Σ δχᵀ Σ⁻¹ δχ inside χ²(4 × 52)'s two-sided 99.9 % band [147, 282]
     (:func:`assert_chi2_consistent`). An unbiased estimate whose σ is 20 % too large or too
     small on every parameter gives 144 or 300 and fails; the synthetic test of
-    test_identification_estimation (20 runs) resolves 10 %."""
-    assert_chi2_consistent([identify(IdentifyOptions(seed=seed)).estimate for seed in range(4)])
+    test_identification_estimation (20 runs) resolves 10 %. The cross-validation, which does
+    not enter the estimate, is skipped."""
+    runs = [identify(IdentifyOptions(seed=seed, cross_validation=False)) for seed in range(4)]
+    assert all(run.validation is None for run in runs)
+    assert_chi2_consistent([run.estimate for run in runs])
 
 
 @pytest.mark.slow

@@ -76,7 +76,8 @@ class IdentifyOptions:
     lowered where the coupled loop would be too fast for the sampling on the excitation
     (:func:`workbench.simulation.controller.gains_for_motion`). Without
     ``validation_data`` (and without ``data``) a second trajectory, ``seed + 1``, is
-    co-simulated for the cross-validation.
+    co-simulated for the cross-validation, unless ``cross_validation`` is false (half the
+    time: its excitation is optimized too).
 
     Parameters
     ----------
@@ -115,6 +116,9 @@ class IdentifyOptions:
         None, "recorded data (CSV/Parquet) instead of the co-simulation", kind=str
     )
     validation_data: Path | None = setting(None, "recorded validation data", kind=str)
+    cross_validation: bool = setting(
+        True, "without validation_data, co-simulate a second trajectory to validate the estimate"
+    )
     conditioning: Conditioning = field(default_factory=Conditioning)
 
 
@@ -239,7 +243,7 @@ def _read(path: Path, robot, options: IdentifyOptions) -> Recording:
 def _validation(robot, model, options, progress, recording, *, ts) -> ObservationProblem | None:
     """The cross-validation problem: the validation file's ``recording``, or a second
     co-simulated trajectory; its sampling time must be the identification data's ``ts``."""
-    if recording is None and options.data is not None:
+    if recording is None and (options.data is not None or not options.cross_validation):
         return None
     if recording is None:
         _, recording = _simulated(robot, model, options, options.seed + 1, progress, "validation ")

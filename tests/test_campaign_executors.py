@@ -75,6 +75,7 @@ def test_local_processes_give_the_same_rows(campaign, reference, tmp_path):
     assert_same_tables(result, reference)
 
 
+@pytest.mark.slow  # an end-to-end study (or cluster) of its own: 11–14 s
 def test_dask_local_cluster_gives_the_same_rows(campaign, reference, tmp_path):
     """Through a scheduler address, as on a real cluster (the FMU shipped as file contents)."""
     from dask.distributed import LocalCluster

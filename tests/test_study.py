@@ -289,6 +289,7 @@ def test_collisions_must_fit_in_the_run():
         run_study(config)
 
 
+@pytest.mark.slow  # an end-to-end study (or cluster) of its own: 11–14 s
 def test_elastic_study_runs_both_formulations():
     """tx40-elastic, fl1 (22) and fl2 (23): the position term K*(δq − δθ) of fl1 stays within its
     bound K*(κ_q + κ_θ)/2 (worst case of two quantizations, no sample may leave it), fl2 has none,

@@ -27,15 +27,18 @@ def test_an_array_on_disk_has_the_converted_values_and_is_file_backed(monkeypatc
 def test_without_a_scratch_folder_the_array_stays_in_memory_with_a_warning(
     tmp_path, monkeypatch, caplog
 ):
-    """A temporary folder that does not exist: the values in memory (tolerance none), and a
-    warning that says why."""
+    """A temporary folder that does not exist: the values in memory (tolerance none), and one
+    warning that says why, however many arrays."""
     monkeypatch.setattr(scratch.tempfile, "tempdir", str(tmp_path / "missing"))
     values = np.arange(12.0).reshape(6, 2)
+    scratch._warn_once.cache_clear()
     with caplog.at_level(logging.WARNING, logger=scratch.__name__):
         kept = scratch.on_disk(values)
+        again = scratch.on_disk(values)
     assert not isinstance(kept, np.memmap)
     np.testing.assert_array_equal(kept, values.astype(np.float32))
-    assert "no scratch file" in caplog.text
+    np.testing.assert_array_equal(again, kept)
+    assert caplog.text.count("no scratch file") == 1  # once, not once per array
 
 
 def test_an_empty_array_is_returned_converted():

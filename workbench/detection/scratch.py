@@ -12,6 +12,7 @@ are read.
 
 from __future__ import annotations
 
+import functools
 import logging
 import tempfile
 
@@ -37,7 +38,8 @@ def on_disk(array: np.ndarray, dtype: np.dtype | type = np.float32) -> np.ndarra
     numpy.ndarray
         The values, memory-mapped from the file copy-on-write (an in-place change stays in
         memory, the file is never written again). Where no scratch file can be written (no
-        space, no temporary folder), the converted array in memory, with a warning.
+        space, no temporary folder), the converted array in memory, with a warning (once per
+        reason).
     """
     dtype = np.dtype(dtype)
     if array.size == 0:
@@ -49,5 +51,11 @@ def on_disk(array: np.ndarray, dtype: np.dtype | type = np.float32) -> np.ndarra
             handle.flush()
             return np.memmap(handle, dtype=dtype, mode="c", shape=array.shape)
     except OSError as error:
-        logger.warning("per-sample results kept in memory: no scratch file (%s)", error)
+        _warn_once(f"{error.strerror or error} in {tempfile.gettempdir()}")
         return array.astype(dtype)
+
+
+@functools.cache
+def _warn_once(reason: str) -> None:
+    """One warning per reason, not one per array."""
+    logger.warning("per-sample results kept in memory: no scratch file (%s)", reason)

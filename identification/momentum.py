@@ -40,10 +40,10 @@ by chunk: the chunks of a 10 s record are kept whole and serve every gain)."""
 
 RECENT_BYTES = {"momentum_values": 16 * 2**20, "momentum_terms": 128 * 2**20}
 """At most this much is kept per function (the oldest evaluations go first; a longer one is not
-kept), so that long records cost time, not memory: the terms of a 10 s record at 1 kHz of a
-6-axis arm take 53 MB (one chunk), so that those of a run's estimated states and those of the
-true states of its coverage are both kept for every gain; its p and β take 1 MB per evaluation,
-and the copy of its inputs as much again."""
+kept, and does not push the others out), so that long records cost time, not memory: the terms
+of a 10 s record at 1 kHz of a 6-axis arm take 53 MB (one chunk), so that those of a run's
+estimated states and those of the true states of its coverage are both kept for every gain; its
+p and β take 1 MB per evaluation, and the copy of its inputs as much again."""
 
 
 Call = tuple[list[np.ndarray], list[np.ndarray]]
@@ -164,15 +164,16 @@ class MomentumModel:
         outputs = self._evaluated(name, inputs, count)
         for output in outputs:
             output.flags.writeable = False
+        size = sum(array.nbytes for arrays in (inputs, outputs) for array in arrays)
+        if size > RECENT_BYTES[name]:
+            return outputs  # too large to keep: the calls kept stay
         call = ([array.copy() for array in inputs], outputs)
-        size = sum(array.nbytes for arrays in call for array in arrays)
         with self._recent_lock:  # room made first, so that the cap is never passed
             while recent and (
                 len(recent) >= RECENT_CALLS[name] or _size(recent) + size > RECENT_BYTES[name]
             ):
                 recent.popitem(last=False)
-            if size <= RECENT_BYTES[name]:
-                recent[next(self._calls)] = call
+            recent[next(self._calls)] = call
         return outputs
 
     def _evaluated(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:

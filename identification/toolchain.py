@@ -60,6 +60,20 @@ def c_compiler() -> str | None:
     return _first_compiler(os.environ.get("CC"), os.environ.get("PATH"))
 
 
+def compiler_available() -> bool:
+    """Whether a C compiler is there to build the compiled kernels.
+
+    The kernels' modules take it as their ``available`` (each a name of its own, so that a test
+    can take one kernel's numpy path alone).
+
+    Returns
+    -------
+    bool
+        True when :func:`c_compiler` finds one.
+    """
+    return c_compiler() is not None
+
+
 @functools.lru_cache(maxsize=16)
 def _first_compiler(compiler: str | None, path: str | None) -> str | None:
     for candidate in (compiler, "cc", "gcc"):

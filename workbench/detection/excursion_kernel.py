@@ -16,7 +16,7 @@ import functools
 
 import numpy as np
 
-from identification.toolchain import COMPILE_FLAGS, build_library, c_compiler
+from identification.toolchain import COMPILE_FLAGS, build_library, compiler_available
 
 KERNEL_FLAGS = ("-O3", *(flag for flag in COMPILE_FLAGS if not flag.startswith("-O")))
 """-O3: the loop over the draws is vectorized (at -O2 it is not; 4× slower, measured)."""
@@ -55,15 +55,9 @@ void excursion_counts(long long m, long long n, long long d, const float* restri
 """
 
 
-def available() -> bool:
-    """Whether a C compiler is there to build the kernel.
-
-    Returns
-    -------
-    bool
-        True when :func:`identification.toolchain.c_compiler` finds one.
-    """
-    return c_compiler() is not None
+available = compiler_available
+"""Whether a C compiler is there to build the kernel
+(:func:`identification.toolchain.compiler_available`)."""
 
 
 @functools.cache

@@ -16,7 +16,7 @@ import functools
 import numpy as np
 
 from filters.errors import DimensionError, ToolchainError
-from identification.toolchain import build_library, c_compiler
+from identification.toolchain import build_library, compiler_available
 
 SOURCE = r"""
 #include <stdlib.h>
@@ -150,15 +150,9 @@ void kalman_states(long long count, long long n, long long blocks, long long col
 """
 
 
-def available() -> bool:
-    """Whether a C compiler is there to build the kernels.
-
-    Returns
-    -------
-    bool
-        True when :func:`identification.toolchain.c_compiler` finds one.
-    """
-    return c_compiler() is not None
+available = compiler_available
+"""Whether a C compiler is there to build the kernel
+(:func:`identification.toolchain.compiler_available`)."""
 
 
 @functools.cache

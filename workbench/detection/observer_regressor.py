@@ -19,7 +19,7 @@ import functools
 import numpy as np
 
 from filters.errors import DimensionError
-from identification.toolchain import build_library, c_compiler
+from identification.toolchain import build_library, compiler_available
 
 SOURCE = r"""
 /* Observer regressor: phi[k,i,c] = a[i] phi[k-1,i,c] + g[i] (yp[k,i,col] - yp[k-1,i,col])
@@ -56,15 +56,9 @@ int observer_filtered_regressor(long long n_samples, long long n_axes, long long
 """
 
 
-def available() -> bool:
-    """Whether a C compiler is there to build the kernel.
-
-    Returns
-    -------
-    bool
-        True when :func:`identification.compiled.c_compiler` finds one.
-    """
-    return c_compiler() is not None
+available = compiler_available
+"""Whether a C compiler is there to build the kernel
+(:func:`identification.toolchain.compiler_available`)."""
 
 
 @functools.cache

@@ -208,9 +208,11 @@ def test_a_study_keeps_its_runs_narrowed_and_its_collision_run_in_full(small_stu
 
 
 def test_the_same_config_gives_the_same_numbers(small_config, small_study, monkeypatch):
-    """Run again, on one thread where the fixture had three, and in chunks of 900 samples where
-    the fixture's 4 s records were one chunk each (the observer's filters carried across chunk
-    boundaries): every table equal (tolerance none), the comparison and its sweeps included."""
+    """Run again, on one thread where the fixture had three (and co-simulated each record when
+    asked for, where the fixture's were co-simulated ahead on a thread of their own), and in
+    chunks of 900 samples where the fixture's 4 s records were one chunk each (the observer's
+    filters carried across chunk boundaries): every table equal (tolerance none), the
+    comparison and its sweeps included."""
     monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "1")
     monkeypatch.setattr(chunks, "SAMPLE_CHUNK", 900)
     assert len(chunks.sample_chunks(len(small_study.records["T1"].timepts))) == 5

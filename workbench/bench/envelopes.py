@@ -4,9 +4,12 @@ Measured in one run on tx40: both envelopes (parametric ±kσ_p with its regress
 differentiation worst case with M*, C*) on 10 s at 1 kHz of co-simulated T1 data, median of
 several repeats; the residual analysis beside; and the whole default study (its co-simulations,
 8 configurations, the collision scenario with the comparison sweeps, the Monte Carlo coverage),
-each time beside the time of its own co-simulations in the same study, three times: the study
-with the median of the three ratios is reported (a slow spell of the machine then falls on both
-sides of a ratio, and one such spell does not make the figure). Targets: ≤ 50 ms for the
+each time beside the time of its own co-simulations, three times: the study with the median of
+the three ratios is reported (a slow spell of the machine then falls on both sides of a ratio,
+and one such spell does not make the figure). The study makes its co-simulations beside its
+analyses (:mod:`workbench.study.cosimulations`); the ratio is taken to the same co-simulations
+made again right after it, one after another with nothing beside them (their wall time alone),
+and the study's own count of their time is reported beside. Targets: ≤ 50 ms for the
 envelopes; the whole study ≤ 3 times its co-simulations (the analyses, the comparison and the
 Monte Carlo together no more than twice the plant's time).
 """
@@ -25,7 +28,7 @@ from workbench.detection.residuals import rigid_residual
 from workbench.detection.uncertainty import U1, draw_uncertainty
 from workbench.simulation.runs import simulate_trajectory
 from workbench.study.config import StudyConfig
-from workbench.study.run import run_study
+from workbench.study.run import cosimulations_alone, run_study
 
 CAMPAIGN_TARGET_RATIO = 3.0
 """The whole default study may take at most this many times its own co-simulations."""
@@ -53,8 +56,10 @@ def benchmark_envelopes(
     -------
     dict
         ``robot, samples, envelopes_ms, residual_analysis_ms, envelopes_target_ms`` and, with
-        ``campaign``, ``campaign_s`` (the whole study), ``cosimulation_s`` (its co-simulations),
-        ``campaign_over_cosimulation`` (of the run with the median ratio), ``campaign_ratios``
+        ``campaign``, ``campaign_s`` (the whole study), ``cosimulation_s`` (its co-simulations
+        made again alone, the ratio's yardstick), ``cosimulation_in_study_s`` (their time as the
+        study counts it, beside its analyses), ``campaign_over_cosimulation`` (of the run with
+        the median ratio), ``campaign_ratios``
         (every run's), the numbers of configurations and observer runs,
         ``campaign_target_ratio`` and ``met`` (target by target).
     """
@@ -94,14 +99,16 @@ def benchmark_envelopes(
             study = run_study(config)
             seconds = time.perf_counter() - start
             families = [run.detector.family for run in study.runs]
-            cosimulation = study.cosimulation_seconds
+            in_study = study.cosimulation_seconds
             del study  # one study's results in memory at a time
-            timed.append((seconds / cosimulation, seconds, cosimulation, families))
-        ratio, seconds, cosimulation, families = sorted(timed)[len(timed) // 2]
+            alone = cosimulations_alone(config)
+            timed.append((seconds / alone, seconds, alone, in_study, families))
+        ratio, seconds, cosimulation, in_study, families = sorted(timed)[len(timed) // 2]
         result["campaign_configurations"] = families.count("direct")
         result["campaign_observer_runs"] = families.count("observer")
         result["campaign_s"] = seconds
         result["cosimulation_s"] = cosimulation
+        result["cosimulation_in_study_s"] = in_study
         result["campaign_over_cosimulation"] = ratio
         result["campaign_ratios"] = [run[0] for run in timed]
         result["campaign_target_ratio"] = CAMPAIGN_TARGET_RATIO
@@ -136,7 +143,8 @@ def format_envelopes_benchmark(result: dict) -> str:
             f"{result['campaign_observer_runs']} observer runs, collision scenario, comparison "
             f"with its sweeps, Monte Carlo): {result['campaign_s']:.1f} s, "
             f"{result['campaign_over_cosimulation']:.2f} times its co-simulations' "
-            f"{result['cosimulation_s']:.1f} s, the median of "
+            f"{result['cosimulation_s']:.1f} s alone ({result['cosimulation_in_study_s']:.1f} s "
+            f"beside its analyses), the median of "
             f"{'/'.join(f'{r:.2f}' for r in result['campaign_ratios'])} "
             f"(target ≤ {result['campaign_target_ratio']:g}×: {_verdict(met['campaign'])})"
         )

@@ -169,10 +169,11 @@ def head_to_head(
     HeadToHead
     """
 
-    # Every co-simulation first, one after another (so that their times are their own); then
-    # every detector on every scenario's records, which share nothing but their inputs, on the
-    # pool's threads (the numbers do not depend on the thread count), each reduced to its rows
-    # as soon as it is made; each comparison's table and verdicts from its rows.
+    # Every co-simulation first (the study's made ahead, beside its analyses:
+    # workbench.study.cosimulations); then every detector on every scenario's records, which
+    # share nothing but their inputs, on the pool's threads (the numbers do not depend on the
+    # thread count), each reduced to its rows as soon as it is made; each comparison's table
+    # and verdicts from its rows.
     scenarios = swept_scenarios(simulate, sweeps, simulation, settings, scenario.collisions)
     jobs = [(scenario.records, settings), *((point.records, point.settings) for point in scenarios)]
 

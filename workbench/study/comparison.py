@@ -340,6 +340,35 @@ class SweptScenario:
     records: tuple[Recording, Recording]
 
 
+def swept_simulations(
+    sweeps: dict[str, Sequence[float]], simulation: SimulationSettings
+) -> list[tuple[str, float, SimulationSettings]]:
+    """The simulation settings of each swept value, one setting changed at a time.
+
+    A value equal to the study's own is skipped (its comparison is the study's own).
+
+    Parameters
+    ----------
+    sweeps : dict
+        ``"kappa"`` and ``"speed"`` → the values to run (``observer_kappas``,
+        ``observer_speeds``).
+    simulation : SimulationSettings
+        The study's own simulation settings.
+
+    Returns
+    -------
+    list of (str, float, SimulationSettings)
+        The setting, its value and the settings with it, in the order of :data:`SWEEPS`, then
+        of the values.
+    """
+    return [
+        (setting, float(value), replace(simulation, **{setting: float(value)}))
+        for setting in SWEEPS
+        for value in sweeps[setting]
+        if float(value) != getattr(simulation, setting)
+    ]
+
+
 def swept_scenarios(
     simulate: Simulate,
     sweeps: dict[str, Sequence[float]],
@@ -347,9 +376,7 @@ def swept_scenarios(
     settings: AnalysisSettings,
     collisions: Sequence[Collision],
 ) -> list[SweptScenario]:
-    """The scenario co-simulated at each swept value, one setting changed at a time.
-
-    A value equal to the study's own is skipped.
+    """The scenario co-simulated at each swept value (:func:`swept_simulations`).
 
     Parameters
     ----------
@@ -357,8 +384,7 @@ def swept_scenarios(
         ``simulate(simulation, collisions)`` co-simulates the scenario's trajectory (the closed
         loop feeds back the quantized encoder, so κ changes the motion too).
     sweeps : dict
-        ``"kappa"`` and ``"speed"`` → the values to run (``observer_kappas``,
-        ``observer_speeds``).
+        ``"kappa"`` and ``"speed"`` → the values to run.
     simulation : SimulationSettings
         The study's own simulation settings.
     settings : AnalysisSettings
@@ -369,17 +395,14 @@ def swept_scenarios(
     Returns
     -------
     list of SweptScenario
-        In the order of :data:`SWEEPS`, then of the values.
+        In the order of :func:`swept_simulations`; each co-simulated collision-free, then with
+        the collisions.
     """
     scenarios = []
-    for setting in SWEEPS:
-        for value in sweeps[setting]:
-            if float(value) == getattr(simulation, setting):
-                continue  # the study's own setting: its comparison is there already
-            swept = replace(simulation, **{setting: float(value)})
-            records = (simulate(swept, ()), simulate(swept, collisions))
-            swept_settings = replace(settings, kappa=swept.kappa)
-            scenarios.append(SweptScenario(setting, float(value), swept, swept_settings, records))
+    for setting, value, swept in swept_simulations(sweeps, simulation):
+        records = (simulate(swept, ()), simulate(swept, collisions))
+        swept_settings = replace(settings, kappa=swept.kappa)
+        scenarios.append(SweptScenario(setting, value, swept, swept_settings, records))
     return scenarios
 
 

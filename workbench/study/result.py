@@ -63,8 +63,10 @@ class StudyResult:
         Per axis, that FMU against the study's direct residual on the same record
         (:func:`workbench.study.detector_fmu.detector_fmu_agreement`); None without one.
     cosimulation_seconds : float
-        Wall time spent in the study's co-simulations, all of them summed (the free and the
-        collision runs and the sweeps'): what the rest of the study is measured against.
+        Time spent in the study's co-simulations, all of them summed (the free and the
+        collision runs and the sweeps'): each one's processor time on the thread that ran it,
+        which alone in the process is its wall time (:mod:`workbench.study.cosimulations`);
+        what the rest of the study is measured against.
     """
 
     summary: pd.DataFrame

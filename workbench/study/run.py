@@ -10,6 +10,7 @@ drawn once (one δχ kept for every simulation of that configuration, paper-note
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -26,9 +27,9 @@ from workbench.detection.verdicts import Collision, paper_collisions
 from workbench.simulation.recording import ClosedLoopResult
 from workbench.simulation.runs import plant_for, simulate_trajectory
 from workbench.simulation.sensors import ExternalTorque
-from workbench.study.analysis_pool import analysed_in_order
+from workbench.study.analysis_pool import analysed_in_order, analysis_threads
 from workbench.study.collision import HeadToHead, Scenario, collision_rows, head_to_head
-from workbench.study.comparison import FreeRun, PairedRun
+from workbench.study.comparison import FreeRun, PairedRun, swept_simulations
 from workbench.study.config import StudyConfig
 from workbench.study.configuration import (
     direct_detector,
@@ -38,6 +39,7 @@ from workbench.study.configuration import (
     uncertainties_of,
     uncertainty_named,
 )
+from workbench.study.cosimulations import Cosimulations
 from workbench.study.detector_fmu import detector_fmu_agreement, with_detector_fmu
 from workbench.study.findings import qualitative_findings
 from workbench.study.kalman_verdicts import comparison_lines, consistency_lines
@@ -176,6 +178,30 @@ def run_study(
         return _Study(config or StudyConfig(), progress).run()
 
 
+def cosimulations_alone(config: StudyConfig | None = None) -> float:
+    """Wall time of the study's co-simulations made one after another with nothing beside them
+    (the yardstick of ``workbench bench envelopes``; the study itself makes them beside its
+    analyses).
+
+    Parameters
+    ----------
+    config : StudyConfig, optional
+        Default: the paper's study on the default robot.
+
+    Returns
+    -------
+    float
+        Seconds, every co-simulation of :meth:`_Study.cosimulation_keys` summed.
+    """
+    study = _Study(config or StudyConfig(), None)
+    seconds = 0.0
+    for key in study.cosimulation_keys():
+        start = time.perf_counter()
+        study.cosimulate(key)
+        seconds += time.perf_counter() - start
+    return seconds
+
+
 class _Study:
     """One run of the study: its model, settings, records and progress counter."""
 
@@ -206,7 +232,11 @@ class _Study:
             elastic=self.model.elastic,
         )  # fmt: skip
         self.records: dict[str, ClosedLoopResult] = {}
-        self.cosimulation_seconds = 0.0
+        self.records_lock = threading.Lock()
+        self.announced: set[str] = set()
+        self.cosimulations = Cosimulations(
+            self.cosimulate, ahead=analysis_threads(self.model, 2) > 1
+        )
         self.done = 0
         self.detector_fmu_signals: pd.DataFrame | None = None
         self.detector_fmu_table: pd.DataFrame | None = None
@@ -223,18 +253,48 @@ class _Study:
     def simulate(
         self, trajectory: str, collisions=(), simulation=None, monitor=None
     ) -> ClosedLoopResult:
-        """Co-simulate ``trajectory`` with these collisions (at the study's settings)."""
+        """``trajectory`` with these collisions (at the study's settings), co-simulated ahead
+        (:meth:`cosimulation_keys`) or now."""
+        key = (trajectory, tuple(collisions), simulation or self.simulation, monitor)
+        return self.cosimulations.record(key)
+
+    def cosimulate(self, key: tuple) -> ClosedLoopResult:
+        """Co-simulate one key of :meth:`simulate`."""
+        trajectory, collisions, simulation, monitor = key
         fmu, mapping = self.plant
         external = [ExternalTorque(c.axis, c.amplitude, c.start, c.duration) for c in collisions]
-        start = time.perf_counter()
-        record = simulate_trajectory(
-            fmu, self.model, trajectory, simulation or self.simulation, external, mapping=mapping,
-            monitor=monitor,
-        )  # fmt: skip
-        self.cosimulation_seconds += time.perf_counter() - start
-        return record
+        return simulate_trajectory(
+            fmu, self.model, trajectory, simulation, external, mapping=mapping, monitor=monitor
+        )
+
+    def cosimulation_keys(self) -> list[tuple]:
+        """Every co-simulation of the study, in the order it asks for them: each trajectory's,
+        the collision scenario's (its trajectory's own too when the study does not list it) and
+        each swept value's, collision-free then with the collisions. A collision scenario
+        with a detector FMU in its loop is left out: it is co-simulated as the FMU steps."""
+        config, no_collision = self.config, ()
+        trajectory, collisions = config.collision.trajectory, tuple(self.collisions)
+        keys = [(name, no_collision, self.simulation, None) for name in config.trajectories]
+        if not config.detector_fmu:
+            keys.append((trajectory, collisions, self.simulation, None))
+        if trajectory not in config.trajectories:
+            keys.append((trajectory, no_collision, self.simulation, None))
+        if self.observers:
+            sweeps = {"kappa": config.observer_kappas, "speed": config.observer_speeds}
+            for _, _, swept in swept_simulations(sweeps, self.simulation):
+                keys += [
+                    (trajectory, no_collision, swept, None),
+                    (trajectory, collisions, swept, None),
+                ]
+        return keys
 
     def run(self) -> StudyResult:
+        try:
+            return self._run()
+        finally:
+            self.cosimulations.close()
+
+    def _run(self) -> StudyResult:
         config = self.config
         combos = [
             (t, u, direct_detector(self.filters[d], d, f))
@@ -250,9 +310,9 @@ class _Study:
         # each (with observers), a coverage per run, the findings
         self.total = len(config.trajectories) + 2 * runs_in_all + 2
         self.total += 2 * swept * bool(self.observers)
-        for trajectory in config.trajectories:
-            self.records[trajectory] = self.simulate(trajectory)
-            self.step(f"co-simulation {trajectory}")
+        # Every co-simulation ahead; the analyses of a trajectory start once its record is there,
+        # beside the co-simulations of the next trajectories (:meth:`recorded`).
+        self.cosimulations.ahead(self.cosimulation_keys())
         runs = self.analysed([(detector, t, u, None) for t, u, detector in combos])
         direct_rows = list(self.summary_rows)
         observed = self.observer_runs()
@@ -289,7 +349,7 @@ class _Study:
             head_to_head=compared,
             plant=Path(self.plant[0]),
             robot=self.model.robot,
-            cosimulation_seconds=self.cosimulation_seconds,
+            cosimulation_seconds=self.cosimulations.seconds,
             detector_fmu=self.detector_fmu_signals,
             detector_fmu_table=self.detector_fmu_table,
         )
@@ -309,11 +369,31 @@ class _Study:
                 jobs += [(observer, trajectory, name, bounds) for observer in observers]
         return self.analysed(jobs)
 
+    def recorded(self, trajectory: str) -> ClosedLoopResult:
+        """The collision-free record of ``trajectory``, waited for on its first use (from any
+        of the analysis threads)."""
+        record = self.records.get(trajectory)
+        if record is None:
+            with self.records_lock:
+                if trajectory not in self.records:
+                    self.records[trajectory] = self.simulate(trajectory)
+                record = self.records[trajectory]
+        return record
+
+    def announce(self, trajectory: str) -> None:
+        """The progress step of ``trajectory``'s co-simulation, once, before its first analysis
+        (in the calling thread, as every step)."""
+        if trajectory not in self.announced:
+            self.announced.add(trajectory)
+            self.step(f"co-simulation {trajectory}")
+
     def analysed(self, jobs: list) -> list[DetectorRun]:
         """Every job ``(detector, trajectory, uncertainty, bounds)`` made and reduced on the
         analysis pool (:meth:`made`), its rows kept in the jobs' order, two steps each."""
         runs = []
-        for run, summary, coverage, free in analysed_in_order(self.model, self.made, jobs):
+        made = analysed_in_order(self.model, self.made, jobs)
+        for (_, trajectory, *_), (run, summary, coverage, free) in zip(jobs, made, strict=True):
+            self.announce(trajectory)
             self.step(f"analysis {run.label}")
             self.summary_rows += summary
             self.coverage_rows += coverage
@@ -329,7 +409,7 @@ class _Study:
         collision scenario's record and χ*, its :class:`FreeRun` for the collision and the
         comparison rows."""
         detector, trajectory, name, bounds = job
-        record = self.records[trajectory]
+        record = self.recorded(trajectory)
         run = run_detector(
             detector, self.model, record, self.uncertainties[name], self.settings,
             labels=(trajectory, name), bounds=bounds,

@@ -1,0 +1,92 @@
+"""A study's co-simulations on a thread of their own, run ahead of the analyses that need them.
+
+A study's co-simulations depend on its configuration alone: the collision scenario's and the
+swept values' records are known before the first analysis starts. The closed loop's heavy part
+(the plant's steps in the native loop) releases the interpreter, so one thread co-simulating
+the records still to come beside the analysis pool keeps both cores busy where the study used to
+co-simulate with one core idle (the collision scenario, then each swept value, before their
+analyses). Each record is the same as when co-simulated in turn: the plant is instantiated per
+co-simulation and the records are co-simulated one after another, in the order asked for.
+
+A co-simulation's time is the processor time of the thread that ran it
+(:func:`time.thread_time`): alone in the process that is its wall time (measured: within 1 %
+over the default study's eleven co-simulations), and beside the analyses it does not count the
+time the cores gave to them.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Hashable, Iterable
+from concurrent.futures import Future, ThreadPoolExecutor
+
+from workbench.simulation.recording import ClosedLoopResult
+
+Cosimulate = Callable[[Hashable], ClosedLoopResult]
+
+
+class Cosimulations:
+    """Records co-simulated by ``cosimulate(key)``, ahead on a thread or when asked for.
+
+    Parameters
+    ----------
+    cosimulate : callable
+        ``cosimulate(key) -> ClosedLoopResult``, the record of one co-simulation.
+    ahead : bool
+        Whether :meth:`ahead` co-simulates on a thread of its own (False: every record when
+        asked for, in the calling thread).
+    """
+
+    def __init__(self, cosimulate: Cosimulate, *, ahead: bool):
+        self._cosimulate = cosimulate
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="cosimulation") if ahead else None
+        self._pending: dict[Hashable, Future] = {}
+        self.seconds = 0.0
+        """Processor time of the co-simulations returned so far (s)."""
+
+    def _timed(self, key: Hashable) -> tuple[ClosedLoopResult, float]:
+        start = time.thread_time()
+        record = self._cosimulate(key)
+        return record, time.thread_time() - start
+
+    def ahead(self, keys: Iterable[Hashable]) -> None:
+        """Start co-simulating ``keys``, in this order, on the co-simulation thread.
+
+        Parameters
+        ----------
+        keys : iterable of hashable
+            The co-simulations :meth:`record` will ask for; a key already pending is skipped.
+        """
+        if self._pool is None:
+            return
+        for key in keys:
+            if key not in self._pending:
+                self._pending[key] = self._pool.submit(self._timed, key)
+
+    def record(self, key: Hashable) -> ClosedLoopResult:
+        """The record of ``key``: the one co-simulated ahead, else co-simulated now.
+
+        Parameters
+        ----------
+        key : hashable
+            What to co-simulate.
+
+        Returns
+        -------
+        ClosedLoopResult
+
+        Raises
+        ------
+        Exception
+            The co-simulation's own error (an :class:`fmus.FMUFault` holds the steps done).
+        """
+        pending = self._pending.pop(key, None)
+        record, seconds = pending.result() if pending is not None else self._timed(key)
+        self.seconds += seconds
+        return record
+
+    def close(self) -> None:
+        """Drop the co-simulations not started; wait for the one running."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+        self._pending.clear()

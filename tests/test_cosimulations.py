@@ -14,7 +14,7 @@ from identification import load_robot
 from workbench.simulation.runs import SimulationSettings, simulate_trajectory
 from workbench.simulation.sensors import ExternalTorque
 from workbench.study.config import StudyConfig
-from workbench.study.cosimulations import Cosimulations
+from workbench.study.cosimulations import AHEAD_SAMPLES, Cosimulations, runs_ahead
 from workbench.study.run import _Study, cosimulations_alone
 
 SETTINGS = SimulationSettings(duration=0.5, ts=1e-3, speed=1.0, kappa=1e-5)
@@ -117,3 +117,8 @@ def test_the_study_asks_for_each_cosimulation_once_in_the_order_it_uses_them():
         ("T2", False, 2e-5), ("T2", True, 2e-5),
     ]  # fmt: skip
     assert cosimulations_alone(config) > 0.0
+
+
+def test_records_longer_than_a_minute_or_one_thread_are_made_when_asked():
+    assert runs_ahead(2, AHEAD_SAMPLES) and not runs_ahead(2, AHEAD_SAMPLES + 1)
+    assert not runs_ahead(1, 1000)

@@ -164,8 +164,8 @@ def simulate_closed_loop(
         :class:`ClosedLoopResult` of the steps completed before.
     """
     timepts = config.timepts()
-    reference = config.trajectory.sample(timepts)
-    q0 = reference.q[0]
+    q_ref = config.trajectory.sample(timepts).q  # the loop follows q alone
+    q0 = q_ref[0]
     start = {f"q0[{j + 1}]": float(value) for j, value in enumerate(q0)}
     start = _existing_parameters(fmu, start, mapping) | dict(parameters or {})
     with FMUDriver(
@@ -173,7 +173,7 @@ def simulate_closed_loop(
     ) as driver:
         if driver.n != config.gains.n:
             raise DimensionError(f"gains for {config.gains.n} axes, the plant has {driver.n}")
-        loop = _Loop(driver, config, reference.q)
+        loop = _Loop(driver, config, q_ref)
         try:
             loop.run(progress, monitor)
         except FMUFault as error:

@@ -6,7 +6,9 @@ swept values' records are known before the first analysis starts. The closed loo
 the records still to come beside the analysis pool keeps both cores busy where the study used to
 co-simulate with one core idle (the collision scenario, then each swept value, before their
 analyses). Each record is the same as when co-simulated in turn: the plant is instantiated per
-co-simulation and the records are co-simulated one after another, in the order asked for.
+co-simulation and the records are co-simulated one after another, in the order asked for. On
+one analysis thread, or for records longer than :data:`AHEAD_SAMPLES`, each record is
+co-simulated when asked for.
 
 A co-simulation's time is the processor time of the thread that ran it
 (:func:`time.thread_time`): alone in the process that is its wall time (measured: within 1 %
@@ -20,9 +22,38 @@ import time
 from collections.abc import Callable, Hashable, Iterable
 from concurrent.futures import Future, ThreadPoolExecutor
 
+from workbench.detection.parallel import one_malloc_arena
 from workbench.simulation.recording import ClosedLoopResult
 
 Cosimulate = Callable[[Hashable], ClosedLoopResult]
+
+AHEAD_SAMPLES = 60_000
+"""Longest record, in samples, co-simulated ahead beside the analyses (a minute at 1 kHz).
+
+A co-simulation's working memory beyond its record, about 0.4 MB per second of data at 1 kHz
+(the plant's inputs and outputs and the reference: 128 MB beside the 98 MB record of 300 s,
+measured with tracemalloc), would add to the analyses' peak; and on records that long the
+analyses keep both cores busy on their own (``workbench bench scale``, 300 s: 0.048 s per
+second of data ahead against 0.049 s without), so longer records are co-simulated when asked
+for."""
+
+
+def runs_ahead(threads: int, samples: int) -> bool:
+    """Whether a study's co-simulations run ahead of its analyses.
+
+    Parameters
+    ----------
+    threads : int
+        The analysis threads (:func:`workbench.study.analysis_pool.analysis_threads`).
+    samples : int
+        Samples of each record.
+
+    Returns
+    -------
+    bool
+        With more than one analysis thread and records of at most :data:`AHEAD_SAMPLES`.
+    """
+    return threads > 1 and samples <= AHEAD_SAMPLES
 
 
 class Cosimulations:
@@ -39,7 +70,10 @@ class Cosimulations:
 
     def __init__(self, cosimulate: Cosimulate, *, ahead: bool):
         self._cosimulate = cosimulate
-        self._pool = ThreadPoolExecutor(1, thread_name_prefix="cosimulation") if ahead else None
+        self._pool = None
+        if ahead:
+            one_malloc_arena()  # the thread's blocks in the arena the analyses reuse
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="cosimulation")
         self._pending: dict[Hashable, Future] = {}
         self.seconds = 0.0
         """Processor time of the co-simulations returned so far (s)."""

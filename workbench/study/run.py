@@ -39,7 +39,7 @@ from workbench.study.configuration import (
     uncertainties_of,
     uncertainty_named,
 )
-from workbench.study.cosimulations import Cosimulations
+from workbench.study.cosimulations import Cosimulations, runs_ahead
 from workbench.study.detector_fmu import detector_fmu_agreement, with_detector_fmu
 from workbench.study.findings import qualitative_findings
 from workbench.study.kalman_verdicts import comparison_lines, consistency_lines
@@ -234,9 +234,9 @@ class _Study:
         self.records: dict[str, ClosedLoopResult] = {}
         self.records_lock = threading.Lock()
         self.announced: set[str] = set()
-        self.cosimulations = Cosimulations(
-            self.cosimulate, ahead=analysis_threads(self.model, 2) > 1
-        )
+        samples = round(self.simulation.duration / self.simulation.ts)
+        ahead = runs_ahead(analysis_threads(self.model, 2), samples)
+        self.cosimulations = Cosimulations(self.cosimulate, ahead=ahead)
         self.done = 0
         self.detector_fmu_signals: pd.DataFrame | None = None
         self.detector_fmu_table: pd.DataFrame | None = None

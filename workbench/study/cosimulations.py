@@ -18,6 +18,7 @@ time the cores gave to them.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Hashable, Iterable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -75,8 +76,14 @@ class Cosimulations:
             one_malloc_arena()  # the thread's blocks in the arena the analyses reuse
             self._pool = ThreadPoolExecutor(1, thread_name_prefix="cosimulation")
         self._pending: dict[Hashable, Future] = {}
+        self._lock = threading.Lock()  # records may be asked for from several threads
         self.seconds = 0.0
         """Processor time of the co-simulations returned so far (s)."""
+
+    @property
+    def running_ahead(self) -> bool:
+        """Whether :meth:`ahead` co-simulates on a thread of its own."""
+        return self._pool is not None
 
     def _timed(self, key: Hashable) -> tuple[ClosedLoopResult, float]:
         start = time.thread_time()
@@ -114,9 +121,11 @@ class Cosimulations:
         Exception
             The co-simulation's own error (an :class:`fmus.FMUFault` holds the steps done).
         """
-        pending = self._pending.pop(key, None)
+        with self._lock:
+            pending = self._pending.pop(key, None)
         record, seconds = pending.result() if pending is not None else self._timed(key)
-        self.seconds += seconds
+        with self._lock:
+            self.seconds += seconds
         return record
 
     def close(self) -> None:

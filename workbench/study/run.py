@@ -13,6 +13,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -179,9 +180,10 @@ def run_study(
 
 
 def cosimulations_alone(config: StudyConfig | None = None) -> float:
-    """Wall time of the study's co-simulations made one after another with nothing beside them
-    (the yardstick of ``workbench bench envelopes``; the study itself makes them beside its
-    analyses).
+    """Wall time of the study's co-simulations, made one after another with nothing beside them.
+
+    The yardstick of ``workbench bench envelopes``: the study itself makes them beside its
+    analyses.
 
     Parameters
     ----------
@@ -315,9 +317,9 @@ class _Study:
         self.cosimulations.ahead(self.cosimulation_keys())
         runs = self.analysed([(detector, t, u, None) for t, u, detector in combos])
         direct_rows = list(self.summary_rows)
-        observed = self.observer_runs()
+        observed, collided = self.beside(self.observer_runs, self.collision_study)
+        collision_run, collision_table, scenario_run = collided
         summary = pd.DataFrame(self.summary_rows)
-        collision_run, collision_table, scenario_run = self.collision_study()
         compared = None
         if self.observers:
             compared = self.head_to_head(collision_run, scenario_run)
@@ -368,6 +370,16 @@ class _Study:
             for name in self.uncertainties:
                 jobs += [(observer, trajectory, name, bounds) for observer in observers]
         return self.analysed(jobs)
+
+    def beside(self, main: Callable, side: Callable) -> tuple:
+        """``main()`` and ``side()``, the side on a thread of its own where the co-simulations
+        run ahead (the collision scenario's runs beside the observer runs, which need nothing
+        of each other: both cores busy where the pool's last runs left one idle)."""
+        if not self.cosimulations.running_ahead:
+            return main(), side()
+        with ThreadPoolExecutor(1, thread_name_prefix="beside") as pool:
+            later = pool.submit(side)
+            return main(), later.result()
 
     def recorded(self, trajectory: str) -> ClosedLoopResult:
         """The collision-free record of ``trajectory``, waited for on its first use (from any

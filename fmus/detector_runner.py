@@ -19,6 +19,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from fmus.errors import FMUStatusError, status_name
+from fmus.fmi_calls import LOADING
 from fmus.fmu_file import read_checked_description
 
 
@@ -107,9 +108,10 @@ class DetectorFMU:
         three = self.fmi_version == "3.0"
         slave = FMU3Slave if three else FMU2Slave
         token = description.instantiationToken if three else description.guid
-        self.fmu = slave(guid=token, unzipDirectory=self._folder,
-                         modelIdentifier=description.coSimulation.modelIdentifier,
-                         instanceName="detector")  # fmt: skip
+        with LOADING:  # fmpy changes the working directory while it loads the library
+            self.fmu = slave(guid=token, unzipDirectory=self._folder,
+                             modelIdentifier=description.coSimulation.modelIdentifier,
+                             instanceName="detector")  # fmt: skip
         self._set_real = self.fmu.setFloat64 if three else self.fmu.setReal
         if three:  # nValues: the values behind the references (n per array variable)
             self._get_real, self._get_boolean = self.fmu.getFloat64, self.fmu.getBoolean

@@ -22,7 +22,7 @@ from fmpy import extract
 from fmpy.fmi1 import FMICallException
 
 from fmus.errors import FMUFault, FMUFileError, FMUNonFiniteError, FMUStatusError, status_name
-from fmus.fmi_calls import fmi_calls
+from fmus.fmi_calls import LOADING, fmi_calls
 from fmus.fmu_file import binary_name, read_checked_description
 from fmus.native_step import TERMINATE_SIMULATION, Stepper
 from fmus.plant_interface import PlantInterface, plant_interface
@@ -141,12 +141,13 @@ class FMUDriver:
             self.description, start_values, mapping, types=self._calls.start_types, path=self.path
         )
         try:
-            self._fmu = self._calls.slave(
-                guid=self.description.guid,
-                modelIdentifier=self.description.coSimulation.modelIdentifier,
-                unzipDirectory=str(self._unzip),
-                instanceName="plant",
-            )
+            with LOADING:
+                self._fmu = self._calls.slave(
+                    guid=self.description.guid,
+                    modelIdentifier=self.description.coSimulation.modelIdentifier,
+                    unzipDirectory=str(self._unzip),
+                    instanceName="plant",
+                )
         except Exception as error:  # fmpy: bare Exception (dlopen), AttributeError (symbol)
             raise FMUFileError(
                 f"FMU {self.path}: cannot load its binary {binary_name(self.description)}: "

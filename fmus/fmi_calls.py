@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import logging
+import threading
 from collections.abc import Callable
 
 from fmpy.fmi2 import FMU2Slave
@@ -29,6 +30,12 @@ _SET_GET = ctypes.CFUNCTYPE(
 _DO_STEP = ctypes.CFUNCTYPE(
     ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int
 )
+
+LOADING = threading.Lock()
+"""Held while fmpy loads an FMU's library: fmpy changes the process's working directory to the
+FMU's binaries folder for the load and back after it, so two loads at once on two threads (a
+study's co-simulation thread and a detector FMU stepped in its collision run) could leave the
+process in the other FMU's extracted folder, deleted since."""
 
 SETTERS2 = {"Real": float, "Integer": int, "Boolean": int}
 """FMI 2.0 variable types a start value may be given for, with their Python conversion."""
@@ -197,7 +204,11 @@ class Fmi2Calls:
             if fmu.component is not None and worst_status < 4:
                 if worst_status < 3:
                     fmu.terminate()
-                fmu.freeInstance()
+                # the call itself: fmpy's freeInstance() also unloads the library, which would
+                # then be unloaded twice (a second dlclose of a freed handle; with other threads
+                # allocating meanwhile, a segmentation fault)
+                fmu.fmi2FreeInstance(fmu.component)
+                fmu.component = None
         except Exception as error:  # fmpy raises FMICallException for Error/Fatal
             logger.warning("FMU %s: terminating failed: %s", name, error)
         fmu.freeLibrary()

@@ -23,7 +23,7 @@ import os
 import shutil
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from filters.errors import OutputError
@@ -167,6 +167,36 @@ def config_sha256(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
+_PUBLISHING_CHECKS: list[Callable[[], None]] = []
+"""Checks run before a staged folder is moved into place (:func:`publishing_check`)."""
+
+
+@contextlib.contextmanager
+def publishing_check(check: Callable[[], None]) -> Iterator[None]:
+    """While the block runs, call ``check()`` before any staged folder is moved into place.
+
+    An exception ``check`` raises fails the folder as one of the writing block would (it is kept
+    as ``NAME.failed/``). For a signal whose exception was raised where Python only reports it
+    and goes on (in a finalizer or a weak-reference callback): the command line records every
+    signal, and its check raises the recorded one, so an interrupted run is never published as
+    complete.
+
+    Parameters
+    ----------
+    check : callable
+        ``check()``, raising to refuse the publication.
+
+    Yields
+    ------
+    None
+    """
+    _PUBLISHING_CHECKS.append(check)
+    try:
+        yield
+    finally:
+        _PUBLISHING_CHECKS.remove(check)
+
+
 @contextlib.contextmanager
 def staged_output_folder(target: str | Path, *, kind: str, config_text: str) -> Iterator[Path]:
     """Give a staging folder to write into; move it to ``target`` when the block ends well.
@@ -204,6 +234,8 @@ def staged_output_folder(target: str | Path, *, kind: str, config_text: str) -> 
     identity = {"kind": kind, "run_id": run_id, "config_hash": config_sha256(config_text)}
     try:
         yield staging
+        for check in list(_PUBLISHING_CHECKS):
+            check()
         _finish(staging, folder, identity)
     except OSError as error:
         # A full or read-only disk: keeping a part would only fill it more.

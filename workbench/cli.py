@@ -80,28 +80,78 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
+    from reports.folders import publishing_check
+
+    signals = _Signals()
     in_main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _terminate) if in_main_thread else None
+    previous, previous_hook = {}, sys.unraisablehook
+    if in_main_thread:
+        previous = {number: signal.signal(number, signals.handle) for number in _STATUS}
+        sys.unraisablehook = signals.unraisable
     try:
-        return int(args.handler(args) or 0)
+        with publishing_check(signals.raise_recorded):
+            status = int(args.handler(args) or 0)
+        signals.raise_recorded()  # one that arrived where its exception was only reported
+        return status
     except WorkbenchError as error:
         print(f"workbench {args.command}: error: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"workbench {args.command}: interrupted", file=sys.stderr)
-        return 130
-    except Terminated:
-        print(f"workbench {args.command}: terminated (SIGTERM)", file=sys.stderr)
-        return 143
+    except (KeyboardInterrupt, Terminated) as error:
+        number = signal.SIGTERM if isinstance(error, Terminated) else signal.SIGINT
+        what = "terminated (SIGTERM)" if number == signal.SIGTERM else "interrupted"
+        print(f"workbench {args.command}: {what}", file=sys.stderr)
+        return _STATUS[number]
     finally:
-        if in_main_thread:
-            signal.signal(signal.SIGTERM, previous)
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+        sys.unraisablehook = previous_hook
 
 
 class Terminated(BaseException):
     """SIGTERM arrived: unwinds the command like Ctrl-C, so that it keeps what it wrote."""
 
 
-def _terminate(signum: int, frame: object) -> None:
-    """The SIGTERM handler of :func:`main`."""
-    raise Terminated
+_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143}
+"""The signals :func:`main` handles and its exit status for each (128 + the number)."""
+
+
+_AGAIN_AFTER_S = 0.05
+"""Delay before a signal whose exception a finalizer swallowed is raised again (s)."""
+
+
+class _Signals:
+    """The SIGINT and SIGTERM handler of :func:`main`, which records what it raised.
+
+    Python reports an exception raised in a finalizer or a weak-reference callback and goes on;
+    a signal handled there would be lost. Such a signal's exception is not reported: the signal
+    is raised again a moment later (:func:`signal.raise_signal`, from a timer thread), so that
+    its exception unwinds the command outside the finalizer; and the recorded signal is raised where
+    the command would publish its output folder (:func:`reports.folders.publishing_check`) and
+    when it returns.
+    """
+
+    def __init__(self):
+        self.received: int | None = None
+        self._report = sys.unraisablehook
+
+    def unraisable(self, unraisable) -> None:
+        """``sys.unraisablehook``: a signal's exception raised in a finalizer raises the signal
+        again; anything else is reported as before."""
+        if isinstance(unraisable.exc_value, (KeyboardInterrupt, Terminated)) and self.received:
+            # raised from another thread a moment later, once this finalizer is done (raised
+            # here, the handler would run inside this hook); the main thread handles it
+            threading.Timer(_AGAIN_AFTER_S, signal.raise_signal, (self.received,)).start()
+            return
+        self._report(unraisable)
+
+    def handle(self, number: int, frame: object) -> None:
+        """Record ``number`` and raise its exception (KeyboardInterrupt or Terminated)."""
+        self.received = number
+        self.raise_recorded()
+
+    def raise_recorded(self) -> None:
+        """Raise the exception of the signal received, if one was."""
+        if self.received == signal.SIGTERM:
+            raise Terminated
+        if self.received == signal.SIGINT:
+            raise KeyboardInterrupt

@@ -196,6 +196,7 @@ def cosimulations_alone(config: StudyConfig | None = None) -> float:
         Seconds, every co-simulation of :meth:`_Study.cosimulation_keys` summed.
     """
     study = _Study(config or StudyConfig(), None)
+    study.cosimulations.close()  # nothing ahead: each co-simulation alone, in this thread
     seconds = 0.0
     for key in study.cosimulation_keys():
         start = time.perf_counter()

@@ -1,0 +1,66 @@
+"""A signal whose exception Python would only report: raised while a weak-reference callback
+runs (a finalizer), where an exception does not unwind the program. The command must still stop
+as interrupted, without a traceback, keeping its folder as failed (:class:`workbench.cli._Signals`,
+:func:`reports.folders.publishing_check`)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from reports.folders import MANIFEST
+
+REPOSITORY = Path(__file__).resolve().parents[1]
+
+# `workbench report filters`, with the signal sent to itself from inside a weak-reference
+# callback when its first figure is saved (the callback runs when the last reference to an
+# object goes: Python reports an exception raised there and goes on).
+CHILD = """
+import os, sys, time, weakref
+import reports.filters_report as report
+from workbench.cli import main
+
+number = int(sys.argv[1])
+saved = report.save_figure
+
+class Held:
+    pass
+
+def callback(_):
+    os.kill(os.getpid(), number)
+    time.sleep(0.5)  # the handler runs here, inside the callback
+
+held = [Held()]
+reference = weakref.ref(held[0], callback)
+
+def save_figure(*args, **kwargs):
+    held.clear()  # the callback runs now
+    return saved(*args, **kwargs)
+
+report.save_figure = save_figure
+sys.exit(main(["report", "filters", "--out", "out"]))
+"""
+
+
+@pytest.mark.parametrize(
+    ("number", "status", "said"),
+    [(signal.SIGTERM, 143, "terminated (SIGTERM)"), (signal.SIGINT, 130, "interrupted")],
+    ids=["TERM", "INT"],
+)
+def test_signal_in_a_weakref_callback_still_stops_the_command(tmp_path, number, status, said):
+    done = subprocess.run(
+        [sys.executable, "-c", CHILD, str(int(number))], cwd=tmp_path, capture_output=True,
+        text=True, timeout=300, env=dict(os.environ, PYTHONPATH=str(REPOSITORY)), check=False,
+    )  # fmt: skip
+    assert done.returncode == status, done.stderr
+    assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
+    assert f"workbench report: {said}" in done.stderr
+    assert not (tmp_path / "out").exists()
+    failed = json.loads((tmp_path / "out.failed" / MANIFEST).read_text(encoding="utf-8"))
+    assert failed["status"] == "failed"

@@ -168,32 +168,34 @@ def config_sha256(text: str) -> str:
 
 
 _PUBLISHING_CHECKS: list[Callable[[], None]] = []
-"""Checks run before a staged folder is moved into place (:func:`publishing_check`)."""
+"""Checks run before a staged folder is moved into place (:func:`add_publishing_check`)."""
 
 
-@contextlib.contextmanager
-def publishing_check(check: Callable[[], None]) -> Iterator[None]:
-    """While the block runs, call ``check()`` before any staged folder is moved into place.
+def add_publishing_check(check: Callable[[], None]) -> None:
+    """Call ``check()`` before any staged folder is moved into place, until it is removed.
 
     An exception ``check`` raises fails the folder as one of the writing block would (it is kept
     as ``NAME.failed/``). For a signal whose exception was raised where Python only reports it
-    and goes on (in a finalizer or a weak-reference callback): the command line records every
-    signal, and its check raises the recorded one, so an interrupted run is never published as
-    complete.
+    and goes on (in a finalizer or a weak-reference callback): the command line adds a check
+    that raises the signal's exception, so an interrupted run is never published as complete.
 
     Parameters
     ----------
     check : callable
         ``check()``, raising to refuse the publication.
-
-    Yields
-    ------
-    None
     """
     _PUBLISHING_CHECKS.append(check)
-    try:
-        yield
-    finally:
+
+
+def remove_publishing_check(check: Callable[[], None]) -> None:
+    """Remove a check of :func:`add_publishing_check` (nothing if it is not there).
+
+    Parameters
+    ----------
+    check : callable
+        The check added.
+    """
+    if check in _PUBLISHING_CHECKS:
         _PUBLISHING_CHECKS.remove(check)
 
 

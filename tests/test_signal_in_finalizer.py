@@ -1,7 +1,7 @@
 """A signal whose exception Python would only report: raised while a weak-reference callback
 runs (a finalizer), where an exception does not unwind the program. The command must still stop
 as interrupted, without a traceback, keeping its folder as failed (:class:`workbench.cli._Signals`,
-:func:`reports.folders.publishing_check`)."""
+:func:`reports.folders.add_publishing_check`)."""
 
 from __future__ import annotations
 
@@ -64,3 +64,27 @@ def test_signal_in_a_weakref_callback_still_stops_the_command(tmp_path, number, 
     assert not (tmp_path / "out").exists()
     failed = json.loads((tmp_path / "out.failed" / MANIFEST).read_text(encoding="utf-8"))
     assert failed["status"] == "failed"
+
+
+def test_a_publishing_check_that_raises_keeps_the_folder_as_failed(tmp_path):
+    """The backstop: a block that ended well is not published while a check raises (the
+    command line's check raises a recorded signal); once removed, the next run is published."""
+    from reports.folders import add_publishing_check, remove_publishing_check, staged_output_folder
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    add_publishing_check(interrupted)
+    try:
+        with (
+            pytest.raises(KeyboardInterrupt),
+            staged_output_folder(tmp_path / "out", kind="test", config_text="") as staging,
+        ):
+            (staging / "done.txt").write_text("written\n")
+    finally:
+        remove_publishing_check(interrupted)
+    assert not (tmp_path / "out").exists()
+    assert (tmp_path / "out.failed" / "done.txt").is_file()
+    with staged_output_folder(tmp_path / "out", kind="test", config_text="") as staging:
+        (staging / "done.txt").write_text("written\n")
+    assert json.loads((tmp_path / "out" / MANIFEST).read_text())["status"] == "complete"

@@ -80,8 +80,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
-    from reports.folders import publishing_check
-
     signals = _Signals()
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous, previous_hook = {}, sys.unraisablehook
@@ -89,8 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         previous = {number: signal.signal(number, signals.handle) for number in _STATUS}
         sys.unraisablehook = signals.unraisable
     try:
-        with publishing_check(signals.raise_recorded):
-            status = int(args.handler(args) or 0)
+        status = int(args.handler(args) or 0)
         signals.raise_recorded()  # one that arrived where its exception was only reported
         return status
     except WorkbenchError as error:
@@ -105,6 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for number, handler in previous.items():
             signal.signal(number, handler)
         sys.unraisablehook = previous_hook
+        signals.forget()
 
 
 class Terminated(BaseException):
@@ -125,14 +123,16 @@ class _Signals:
     Python reports an exception raised in a finalizer or a weak-reference callback and goes on;
     a signal handled there would be lost. Such a signal's exception is not reported: the signal
     is raised again a moment later (:func:`signal.raise_signal`, from a timer thread), so that
-    its exception unwinds the command outside the finalizer; and the recorded signal is raised where
-    the command would publish its output folder (:func:`reports.folders.publishing_check`) and
-    when it returns.
+    its exception unwinds the command outside the finalizer; and the recorded signal is raised
+    where the command would publish its output folder
+    (:func:`reports.folders.add_publishing_check`) and when it returns.
     """
 
     def __init__(self):
         self.received: int | None = None
         self._report = sys.unraisablehook
+        self._folders = None
+        self._again: threading.Timer | None = None
 
     def unraisable(self, unraisable) -> None:
         """``sys.unraisablehook``: a signal's exception raised in a finalizer raises the signal
@@ -140,14 +140,32 @@ class _Signals:
         if isinstance(unraisable.exc_value, (KeyboardInterrupt, Terminated)) and self.received:
             # raised from another thread a moment later, once this finalizer is done (raised
             # here, the handler would run inside this hook); the main thread handles it
-            threading.Timer(_AGAIN_AFTER_S, signal.raise_signal, (self.received,)).start()
+            self._again = threading.Timer(_AGAIN_AFTER_S, signal.raise_signal, (self.received,))
+            self._again.daemon = True
+            self._again.start()
             return
         self._report(unraisable)
 
     def handle(self, number: int, frame: object) -> None:
-        """Record ``number`` and raise its exception (KeyboardInterrupt or Terminated)."""
+        """Record ``number`` and raise its exception (KeyboardInterrupt or Terminated).
+
+        A command writing a staged folder has imported :mod:`reports.folders`: the recorded
+        signal then refuses its publication too (imported only then: it is not light).
+        """
         self.received = number
+        folders = sys.modules.get("reports.folders")
+        if folders is not None and self._folders is None:
+            self._folders = folders
+            folders.add_publishing_check(self.raise_recorded)
         self.raise_recorded()
+
+    def forget(self) -> None:
+        """Cancel a signal not raised again yet; remove the publishing check, if one was added."""
+        if self._again is not None:
+            self._again.cancel()
+        if self._folders is not None:
+            self._folders.remove_publishing_check(self.raise_recorded)
+            self._folders = None
 
     def raise_recorded(self) -> None:
         """Raise the exception of the signal received, if one was."""

@@ -48,6 +48,7 @@ sys.exit(main(["report", "filters", "--out", "out"]))
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("number", "status", "said"),
     [(signal.SIGTERM, 143, "terminated (SIGTERM)"), (signal.SIGINT, 130, "interrupted")],

@@ -19,7 +19,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from fmus.errors import FMUStatusError, status_name
-from fmus.fmi_calls import LOADING
+from fmus.fmi_calls import loading
 from fmus.fmu_file import read_checked_description
 
 
@@ -108,7 +108,7 @@ class DetectorFMU:
         three = self.fmi_version == "3.0"
         slave = FMU3Slave if three else FMU2Slave
         token = description.instantiationToken if three else description.guid
-        with LOADING:  # fmpy changes the working directory while it loads the library
+        with loading():  # fmpy changes the working directory while it loads the library
             self.fmu = slave(guid=token, unzipDirectory=self._folder,
                              modelIdentifier=description.coSimulation.modelIdentifier,
                              instanceName="detector")  # fmt: skip

@@ -22,7 +22,7 @@ from fmpy import extract
 from fmpy.fmi1 import FMICallException
 
 from fmus.errors import FMUFault, FMUFileError, FMUNonFiniteError, FMUStatusError, status_name
-from fmus.fmi_calls import LOADING, fmi_calls
+from fmus.fmi_calls import fmi_calls, loading
 from fmus.fmu_file import binary_name, read_checked_description
 from fmus.native_step import TERMINATE_SIMULATION, Stepper
 from fmus.plant_interface import PlantInterface, plant_interface
@@ -94,6 +94,7 @@ class FMUDriver:
         try:
             self._instantiate(start_values or {}, mapping or VariableMap())
         except FMICallException as error:
+            self._worst_status = max(self._worst_status, error.status)  # no terminate after it
             self.close()
             raise FMUStatusError(
                 f"FMU {self.path.name}: {error.function} returned {status_name(error.status)} "
@@ -141,7 +142,7 @@ class FMUDriver:
             self.description, start_values, mapping, types=self._calls.start_types, path=self.path
         )
         try:
-            with LOADING:
+            with loading():
                 self._fmu = self._calls.slave(
                     guid=self.description.guid,
                     modelIdentifier=self.description.coSimulation.modelIdentifier,

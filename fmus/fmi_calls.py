@@ -10,10 +10,12 @@ their names in errors, the compiled stepper (:mod:`fmus.native_step`), FMU state
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import logging
+import os
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
@@ -31,11 +33,28 @@ _DO_STEP = ctypes.CFUNCTYPE(
     ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int
 )
 
-LOADING = threading.Lock()
-"""Held while fmpy loads an FMU's library: fmpy changes the process's working directory to the
-FMU's binaries folder for the load and back after it, so two loads at once on two threads (a
-study's co-simulation thread and a detector FMU stepped in its collision run) could leave the
-process in the other FMU's extracted folder, deleted since."""
+_LOADING = threading.Lock()
+
+
+@contextlib.contextmanager
+def loading() -> Iterator[None]:
+    """Load an FMU's library in the block, one load at a time, the working directory kept.
+
+    fmpy changes the process's working directory to the FMU's binaries folder for the load and
+    back after it (not when the load fails): two loads at once on two threads could leave the
+    process in the other FMU's extracted folder, deleted since.
+
+    Yields
+    ------
+    None
+    """
+    with _LOADING:
+        folder = os.getcwd()
+        try:
+            yield
+        finally:
+            os.chdir(folder)
+
 
 SETTERS2 = {"Real": float, "Integer": int, "Boolean": int}
 """FMI 2.0 variable types a start value may be given for, with their Python conversion."""
@@ -200,17 +219,21 @@ class Fmi2Calls:
         name : str
             The FMU file's name, for the log.
         """
+        if fmu.component is not None and worst_status < 3:
+            try:
+                fmu.terminate()
+            except Exception as error:  # fmpy raises FMICallException for Discard/Error/Fatal
+                worst_status = max(worst_status, getattr(error, "status", 3))
+                logger.warning("FMU %s: terminating failed: %s", name, error)
         try:
             if fmu.component is not None and worst_status < 4:
-                if worst_status < 3:
-                    fmu.terminate()
                 # the call itself: fmpy's freeInstance() also unloads the library, which would
                 # then be unloaded twice (a second dlclose of a freed handle; with other threads
                 # allocating meanwhile, a segmentation fault)
                 fmu.fmi2FreeInstance(fmu.component)
                 fmu.component = None
-        except Exception as error:  # fmpy raises FMICallException for Error/Fatal
-            logger.warning("FMU %s: terminating failed: %s", name, error)
+        except Exception as error:
+            logger.warning("FMU %s: freeing the instance failed: %s", name, error)
         fmu.freeLibrary()
 
 

@@ -84,7 +84,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous, previous_hook = {}, sys.unraisablehook
     if in_main_thread:
-        previous = {number: signal.signal(number, signals.handle) for number in _STATUS}
+        # a signal ignored since the start (``trap '' INT`` of a background job) stays ignored
+        handled = [n for n in _STATUS if signal.getsignal(n) is not signal.SIG_IGN]
+        previous = {number: signal.signal(number, signals.handle) for number in handled}
         sys.unraisablehook = signals.unraisable
     try:
         status = int(args.handler(args) or 0)
@@ -99,10 +101,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"workbench {args.command}: {what}", file=sys.stderr)
         return _STATUS[number]
     finally:
+        signals.forget()  # first: a signal raised again later would meet the handlers put back
         for number, handler in previous.items():
-            signal.signal(number, handler)
-        sys.unraisablehook = previous_hook
-        signals.forget()
+            signal.signal(number, signal.SIG_DFL if handler is None else handler)
+        if in_main_thread:
+            sys.unraisablehook = previous_hook
 
 
 class Terminated(BaseException):
@@ -122,7 +125,8 @@ class _Signals:
 
     Python reports an exception raised in a finalizer or a weak-reference callback and goes on;
     a signal handled there would be lost. Such a signal's exception is not reported: the signal
-    is raised again a moment later (:func:`signal.raise_signal`, from a timer thread), so that
+    is sent again a moment later to the main thread (:func:`signal.pthread_kill`, from a timer
+    thread), so that
     its exception unwinds the command outside the finalizer; and the recorded signal is raised
     where the command would publish its output folder
     (:func:`reports.folders.add_publishing_check`) and when it returns.
@@ -140,7 +144,10 @@ class _Signals:
         if isinstance(unraisable.exc_value, (KeyboardInterrupt, Terminated)) and self.received:
             # raised from another thread a moment later, once this finalizer is done (raised
             # here, the handler would run inside this hook); the main thread handles it
-            self._again = threading.Timer(_AGAIN_AFTER_S, signal.raise_signal, (self.received,))
+            main = threading.main_thread().ident  # to the main thread: wakes a wait there
+            self._again = threading.Timer(
+                _AGAIN_AFTER_S, signal.pthread_kill, (main, self.received)
+            )
             self._again.daemon = True
             self._again.start()
             return

@@ -9,6 +9,7 @@ drawn once (one δχ kept for every simulation of that configuration, paper-note
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
@@ -237,8 +238,12 @@ class _Study:
         self.records: dict[str, ClosedLoopResult] = {}
         self.records_lock = threading.Lock()
         self.announced: set[str] = set()
+        self.failed: dict[str, Exception] = {}
         samples = round(self.simulation.duration / self.simulation.ts)
-        ahead = runs_ahead(analysis_threads(self.model, 2), samples)
+        # A detector FMU stepped in the collision run's loop runs a second plant instance: not
+        # beside the co-simulation thread's (an external FMU may hold state per process).
+        threads = analysis_threads(self.model, 2)
+        ahead = runs_ahead(threads, samples) and not config.detector_fmu
         self.cosimulations = Cosimulations(self.cosimulate, ahead=ahead)
         self.done = 0
         self.detector_fmu_signals: pd.DataFrame | None = None
@@ -316,6 +321,9 @@ class _Study:
         # Every co-simulation ahead; the analyses of a trajectory start once its record is there,
         # beside the co-simulations of the next trajectories (:meth:`recorded`).
         self.cosimulations.ahead(self.cosimulation_keys())
+        if not self.cosimulations.running_ahead:  # each record made in turn, in this thread
+            for trajectory in config.trajectories:
+                self.recorded(trajectory)
         runs = self.analysed([(detector, t, u, None) for t, u, detector in combos])
         direct_rows = list(self.summary_rows)
         observed, collided = self.beside(self.observer_runs, self.collision_study)
@@ -388,8 +396,14 @@ class _Study:
         record = self.records.get(trajectory)
         if record is None:
             with self.records_lock:
+                if trajectory in self.failed:  # the first caller's error, not a second attempt
+                    raise self.failed[trajectory]
                 if trajectory not in self.records:
-                    self.records[trajectory] = self.simulate(trajectory)
+                    try:
+                        self.records[trajectory] = self.simulate(trajectory)
+                    except Exception as error:
+                        self.failed[trajectory] = error
+                        raise
                 record = self.records[trajectory]
         return record
 
@@ -404,16 +418,18 @@ class _Study:
         """Every job ``(detector, trajectory, uncertainty, bounds)`` made and reduced on the
         analysis pool (:meth:`made`), its rows kept in the jobs' order, two steps each."""
         runs = []
-        made = analysed_in_order(self.model, self.made, jobs)
-        for (_, trajectory, *_), (run, summary, coverage, free) in zip(jobs, made, strict=True):
-            self.announce(trajectory)
-            self.step(f"analysis {run.label}")
-            self.summary_rows += summary
-            self.coverage_rows += coverage
-            self.step(f"Monte Carlo coverage {run.label}")
-            if free is not None:
-                self.free_runs[run.detector.label] = free
-            runs.append(run)
+        # closed on any error here: the pool's queued jobs are then cancelled, not left to run
+        with contextlib.closing(analysed_in_order(self.model, self.made, jobs)) as made:
+            for (_, trajectory, *_), result in zip(jobs, made, strict=True):
+                run, summary, coverage, free = result
+                self.announce(trajectory)
+                self.step(f"analysis {run.label}")
+                self.summary_rows += summary
+                self.coverage_rows += coverage
+                self.step(f"Monte Carlo coverage {run.label}")
+                if free is not None:
+                    self.free_runs[run.detector.label] = free
+                runs.append(run)
         return runs
 
     def made(self, job: tuple) -> tuple[DetectorRun, list[dict], list[dict], FreeRun | None]:

@@ -7,8 +7,9 @@ the records still to come beside the analysis pool keeps both cores busy where t
 co-simulate with one core idle (the collision scenario, then each swept value, before their
 analyses). Each record is the same as when co-simulated in turn: the plant is instantiated per
 co-simulation and the records are co-simulated one after another, in the order asked for. On
-one analysis thread, or for records longer than :data:`AHEAD_SAMPLES`, each record is
-co-simulated when asked for.
+one analysis thread, for records longer than :data:`AHEAD_SAMPLES`, or with a detector FMU
+stepped in the collision run's loop (a second plant instance: not beside the thread's), each
+record is co-simulated when asked for.
 
 A co-simulation's time is the processor time of the thread that ran it
 (:func:`time.thread_time`): alone in the process that is its wall time (measured: within 1 %

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import shutil
 import tempfile
+from pathlib import Path
 
 import numpy as np
 from fmpy import extract
@@ -19,7 +20,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from fmus.errors import FMUStatusError, status_name
-from fmus.fmi_calls import loading
+from fmus.fmi_calls import fmi_calls, loading
 from fmus.fmu_file import read_checked_description
 
 
@@ -93,6 +94,7 @@ class DetectorFMU:
                  persistence: int | None = None):  # fmt: skip
         description = read_checked_description(path)
         self.description = description
+        self.name = Path(path).name
         self.fmi_version = description.fmiVersion
         variables = {v.name: v for v in description.modelVariables}
         self.n = detector_axes(variables)
@@ -103,6 +105,7 @@ class DetectorFMU:
         self._outputs = [r for b in outputs for r in block_references(variables, b, self.n)]
         self._alarms = block_references(variables, "alarm", self.n)
         self.ts = float(ts or description.defaultExperiment.stepSize)
+        self._worst_status = 0  # the worst status a call returned: what closing may call
         self._folder = tempfile.mkdtemp(prefix="detector-fmu-")
         extract(str(path), self._folder)
         three = self.fmi_version == "3.0"
@@ -185,6 +188,7 @@ class DetectorFMU:
             try:
                 self.fmu.doStep(self._k * self.ts, self.ts)
             except FMICallException as error:
+                self._worst_status = max(self._worst_status, int(error.status))
                 raise FMUStatusError(
                     f"detector FMU: {version}DoStep at sample {self._k} (t = "
                     f"{self._k * self.ts:.6g} s) returned {status_name(error.status)}: an input "
@@ -198,7 +202,11 @@ class DetectorFMU:
         return outputs[:, : self.n], outputs[:, self.n :], alarms
 
     def close(self) -> None:
-        """Terminate and free the instance, remove the extracted files."""
-        self.fmu.terminate()
-        self.fmu.freeInstance()
-        shutil.rmtree(self._folder, ignore_errors=True)
+        """Terminate and free the instance as its standard's state machine allows, unload the
+        library once and remove the extracted files, whatever a call returns (a failing call is
+        logged: :meth:`fmus.fmi_calls.Fmi2Calls.close`)."""
+        try:
+            calls = fmi_calls(self.description)
+            calls.close(self.fmu, self._worst_status, name=self.name)
+        finally:
+            shutil.rmtree(self._folder, ignore_errors=True)

@@ -169,13 +169,17 @@ def close_fmu3(fmu: FMU3Slave, worst_status: int) -> None:
         The worst ``fmi3Status`` any call returned: ``fmi3Terminate`` only below Error,
         ``fmi3FreeInstance`` only below Fatal.
     """
+    if fmu.component is not None and worst_status < 3:
+        try:
+            fmu.terminate()
+        except Exception as error:  # fmpy raises FMICallException for Error/Fatal
+            worst_status = max(worst_status, getattr(error, "status", 3))
+            logger.warning("FMU %s: terminating failed: %s", fmu.modelIdentifier, error)
     try:
         if fmu.component is not None and worst_status < 4:
-            if worst_status < 3:
-                fmu.terminate()
-            fmu.fmi3FreeInstance(fmu.component)
-    except Exception as error:  # fmpy raises FMICallException for Error/Fatal
-        logger.warning("FMU %s: terminating failed: %s", fmu.modelIdentifier, error)
+            fmu.fmi3FreeInstance(fmu.component)  # freed even when terminating failed
+    except Exception as error:
+        logger.warning("FMU %s: freeing the instance failed: %s", fmu.modelIdentifier, error)
     fmu.component = None
     fmu.freeLibrary()
 

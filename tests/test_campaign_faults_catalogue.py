@@ -484,19 +484,32 @@ def test_a_killed_in_process_campaign_resumes_to_the_same_tables(reference, tmp_
     assert_same_tables(out, reference["four"])
 
 
+INTERRUPTS = {
+    "ctrl-c": (signal.SIGINT, 130, "interrupted", "KeyboardInterrupt"),
+    "sigterm": (signal.SIGTERM, 143, "terminated (SIGTERM)", "Terminated"),
+}
+
+
 @pytest.mark.slow
-def test_ctrl_c_keeps_the_finished_runs_marks_the_folder_and_resumes(reference, tmp_path, capsys):
+@pytest.mark.parametrize("interrupt", INTERRUPTS)
+def test_an_interrupt_keeps_the_finished_runs_marks_the_folder_and_resumes(
+    reference, tmp_path, capsys, interrupt
+):
+    """Ctrl-C or SIGTERM: the command says once what it kept (not again as the command line's
+    own interruption line), exits 130 or 143, and the resumed campaign completes."""
+    number, status, what, error = INTERRUPTS[interrupt]
     config = write_config(tmp_path, FOUR_RUNS, "four.toml")
     out = tmp_path / "out"
     campaign = start_campaign(config, out)
     wait_for_run_files(out, 1, campaign)
-    campaign.send_signal(signal.SIGINT)
+    campaign.send_signal(number)
     _, stderr = campaign.communicate(timeout=60)
-    assert campaign.returncode == 130, stderr
+    assert campaign.returncode == status, stderr
     assert "Traceback" not in stderr
-    assert "interrupted: the finished runs are kept" in stderr
+    assert f"{what}: the finished runs are kept" in stderr
+    assert stderr.count(what) == 1, stderr
     state = manifest(out)
-    assert state["state"] == "interrupted" and state["error"].startswith("KeyboardInterrupt")
+    assert state["state"] == "interrupted" and state["error"].startswith(error)
     kept = len(list((out / "runs").glob("*.json")))
     assert 1 <= kept < 4
     assert len(pd.read_csv(out / "summary.csv")) == kept * 6  # the finished runs' rows

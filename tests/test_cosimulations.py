@@ -8,6 +8,7 @@ import threading
 import numpy as np
 import pytest
 
+from filters.errors import ConfigError
 from fmus.build import build_plant_fmu
 from fmus.errors import FMUStatusError
 from identification import load_robot
@@ -122,3 +123,32 @@ def test_the_study_asks_for_each_cosimulation_once_in_the_order_it_uses_them():
 def test_records_longer_than_a_minute_or_one_thread_are_made_when_asked():
     assert runs_ahead(2, AHEAD_SAMPLES) and not runs_ahead(2, AHEAD_SAMPLES + 1)
     assert not runs_ahead(1, 1000)
+
+
+def test_an_error_beside_the_observer_runs_is_not_lost_when_they_fail_too(monkeypatch):
+    """Both parts of ``beside`` fail: the main part's error is raised, the side's named in its
+    notes (reference: the two errors raised here)."""
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "2")
+    config = StudyConfig.from_text(
+        "[study]\nduration = 0.4\ntrajectories = ['T1']\nuncertainties = ['U1']\n"
+        "differentiations = ['D1']\n[study.collision]\nfirst = 0.1\nspacing = 0.05\n"
+        "duration = 0.02\n",
+        source="test",
+    )
+    study = _Study(config, None)
+    try:
+        assert study.cosimulations.running_ahead
+
+        def side():
+            raise ConfigError("the collision scenario's uncertainty U9 is unknown")
+
+        def main():
+            raise RuntimeError("an observer run failed")
+
+        with pytest.raises(RuntimeError, match="an observer run failed") as caught:
+            study.beside(main, side)
+        assert caught.value.__notes__ == [
+            "meanwhile, beside it: ConfigError: the collision scenario's uncertainty U9 is unknown"
+        ]
+    finally:
+        study.cosimulations.close()

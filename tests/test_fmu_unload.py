@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import _ctypes
 import ctypes
+import logging
 from pathlib import Path
 
 import pytest
+from fmpy.fmi1 import FMICallException
 
 from fmus.build import build_plant_fmu
 from fmus.driver import FMUDriver
@@ -29,6 +31,40 @@ def test_closing_the_driver_unloads_the_plant_library_once(fmi_version):
     library = Path(driver._fmu.dll._name)
     ours = ctypes.CDLL(str(library))  # one more reference to the same loaded library
     driver.close()
+    assert mapped(library), "the driver dropped our reference too (unloaded twice)"
+    _ctypes.dlclose(ours._handle)
+    assert not mapped(library)
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_a_failing_terminate_still_frees_and_unloads_once(fmi_version, caplog):
+    """An external plant may refuse ``Terminate`` (made to report Error here, as fmpy raises it
+    for such a status): the instance is still freed (FMI 2.0, 2.1.6; FMI 3.0, 2.2.6.4) and the
+    library unloaded once."""
+    plant = build_plant_fmu(load_robot("tx40"), fmi_version=fmi_version)
+    driver = FMUDriver(plant, n_steps=10)
+    fmu = driver._fmu
+    terminate = fmu.terminate
+
+    def refused():
+        terminate()
+        raise FMICallException(function="Terminate", status=3)
+
+    fmu.terminate = refused
+    free_name = "fmi3FreeInstance" if fmi_version == "3.0" else "fmi2FreeInstance"
+    free, freed = getattr(fmu, free_name), []
+
+    def counted(component):
+        freed.append(component)
+        return free(component)
+
+    setattr(fmu, free_name, counted)
+    library = Path(fmu.dll._name)
+    ours = ctypes.CDLL(str(library))
+    with caplog.at_level(logging.WARNING):
+        driver.close()
+    assert "terminating failed" in caplog.text
+    assert len(freed) == 1, "the instance was not freed"
     assert mapped(library), "the driver dropped our reference too (unloaded twice)"
     _ctypes.dlclose(ours._handle)
     assert not mapped(library)

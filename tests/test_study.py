@@ -357,3 +357,20 @@ def test_collision_amplitudes_default_to_the_axes_torque_range():
     assert [c.amplitude for c in scenario_collisions(given, panda)] == [0.5] * 7
     tx40 = [c.amplitude for c in scenario_collisions(StudyConfig(), load_robot("tx40"))]
     assert tx40 == [1.0] * 6
+
+
+def test_progress_counts_the_steps_the_study_makes():
+    """Every step is announced against one total, and the last step reaches it: swept values
+    equal to the study's own κ and speed are not run, so not counted (reference: the steps
+    counted as they arrive)."""
+    config = StudyConfig(
+        trajectories=("T1",), uncertainties=("U1",), differentiations=("D1",),
+        duration=0.4, monte_carlo_draws=2, observer_gains=(30.0,),
+        observer_kappas=(StudyConfig().kappa, 2.4e-5), observer_speeds=(1.0, 2.0),
+        collision=CollisionScenario(first=0.1, spacing=0.05, duration=0.02),
+    )  # fmt: skip
+    steps = []
+    run_study(config, progress=lambda stage, done, total: steps.append((stage, done, total)))
+    assert [done for _, done, _ in steps] == list(range(1, len(steps) + 1))
+    assert {total for *_, total in steps} == {len(steps)}
+    assert sum("comparison:" in stage for stage, *_ in steps) == 4  # κ 2.4e-5, speed ×2: 2 each

@@ -16,6 +16,7 @@ import threading
 from collections.abc import Sequence
 
 from filters.errors import WorkbenchError
+from workbench.interrupts import STATUS, Terminated, signal_of
 
 COMMAND_MODULES = (
     "run",
@@ -85,35 +86,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous, previous_hook = {}, sys.unraisablehook
     if in_main_thread:
         # a signal ignored since the start (``trap '' INT`` of a background job) stays ignored
-        handled = [n for n in _STATUS if signal.getsignal(n) is not signal.SIG_IGN]
+        handled = [n for n in STATUS if signal.getsignal(n) is not signal.SIG_IGN]
         previous = {number: signal.signal(number, signals.handle) for number in handled}
         sys.unraisablehook = signals.unraisable
     try:
         status = int(args.handler(args) or 0)
-        signals.raise_recorded()  # one that arrived where its exception was only reported
+        if signals.received is None or status != STATUS[signals.received]:
+            signals.raise_recorded()  # one whose exception was only reported, not handled
         return status
     except WorkbenchError as error:
         print(f"workbench {args.command}: error: {error}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, Terminated) as error:
-        number = signal.SIGTERM if isinstance(error, Terminated) else signal.SIGINT
+        number = signal_of(error)
         what = "terminated (SIGTERM)" if number == signal.SIGTERM else "interrupted"
         print(f"workbench {args.command}: {what}", file=sys.stderr)
-        return _STATUS[number]
+        return STATUS[number]
     finally:
         signals.forget()  # first: a signal raised again later would meet the handlers put back
         for number, handler in previous.items():
             signal.signal(number, signal.SIG_DFL if handler is None else handler)
         if in_main_thread:
             sys.unraisablehook = previous_hook
-
-
-class Terminated(BaseException):
-    """SIGTERM arrived: unwinds the command like Ctrl-C, so that it keeps what it wrote."""
-
-
-_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143}
-"""The signals :func:`main` handles and its exit status for each (128 + the number)."""
 
 
 _AGAIN_AFTER_S = 0.05

@@ -7,6 +7,7 @@ import argparse
 import logging
 import sys
 
+from workbench.interrupts import Terminated, exit_status
 from workbench.progress import ProgressBar
 
 
@@ -125,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        Exit status: 0, 1 when a run failed, 130 when interrupted (Ctrl-C).
+        Exit status: 0, 1 when a run failed, 130 when interrupted (Ctrl-C), 143 on SIGTERM.
 
     Raises
     ------
@@ -166,17 +167,18 @@ def run(args: argparse.Namespace) -> int:
         result = run_campaign(
             campaign, out=args.out, executor=executor, progress=progress, resume=args.resume
         )
-    except KeyboardInterrupt:
-        result = None
+    except (KeyboardInterrupt, Terminated) as error:
+        result, interrupt = None, error
     finally:
         bar.close()
     if result is None:
+        what = "terminated (SIGTERM)" if isinstance(interrupt, Terminated) else "interrupted"
         print(
-            f"interrupted: the finished runs are kept in {args.out}/runs/; rerun the same "
+            f"{what}: the finished runs are kept in {args.out}/runs/; rerun the same "
             "command to resume",
             file=sys.stderr,
         )
-        return 130
+        return exit_status(interrupt)
     for path, reason in result.set_aside:
         print(f"set aside corrupt run file {path} ({reason}); its run was recomputed")
     print(

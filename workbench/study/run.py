@@ -288,8 +288,7 @@ class _Study:
         if trajectory not in config.trajectories:
             keys.append((trajectory, no_collision, self.simulation, None))
         if self.observers:
-            sweeps = {"kappa": config.observer_kappas, "speed": config.observer_speeds}
-            for _, _, swept in swept_simulations(sweeps, self.simulation):
+            for _, _, swept in swept_simulations(self.sweeps, self.simulation):
                 keys += [
                     (trajectory, no_collision, swept, None),
                     (trajectory, collisions, swept, None),
@@ -313,11 +312,11 @@ class _Study:
         ]
         observed_runs = len(config.trajectories) * len(self.uncertainties) * len(self.observers)
         runs_in_all = len(combos) + observed_runs
-        swept = len(config.observer_kappas) + len(config.observer_speeds)
+        swept = len(swept_simulations(self.sweeps, self.simulation)) if self.observers else 0
         # co-simulations, analyses, the collision scenario and its sweeps' two co-simulations
-        # each (with observers), a coverage per run, the findings
-        self.total = len(config.trajectories) + 2 * runs_in_all + 2
-        self.total += 2 * swept * bool(self.observers)
+        # each (with observers; a value equal to the study's own is not run), a coverage per
+        # run, the findings
+        self.total = len(config.trajectories) + 2 * runs_in_all + 2 + 2 * swept
         # Every co-simulation ahead; the analyses of a trajectory start once its record is there,
         # beside the co-simulations of the next trajectories (:meth:`recorded`).
         self.cosimulations.ahead(self.cosimulation_keys())
@@ -366,6 +365,11 @@ class _Study:
         )
 
     @property
+    def sweeps(self) -> dict[str, tuple[float, ...]]:
+        """The head to head's swept values, by setting."""
+        return {"kappa": self.config.observer_kappas, "speed": self.config.observer_speeds}
+
+    @property
     def skip(self) -> int:
         return self.settings.settle_samples
 
@@ -388,7 +392,13 @@ class _Study:
             return main(), side()
         with ThreadPoolExecutor(1, thread_name_prefix="beside") as pool:
             later = pool.submit(side)
-            return main(), later.result()
+            try:
+                first = main()
+            except BaseException as error:  # the side's own error, if any, is not lost
+                if (also := later.exception()) is not None:
+                    error.add_note(f"meanwhile, beside it: {type(also).__name__}: {also}")
+                raise
+            return first, later.result()
 
     def recorded(self, trajectory: str) -> ClosedLoopResult:
         """The collision-free record of ``trajectory``, waited for on its first use (from any
@@ -522,6 +532,6 @@ class _Study:
         return head_to_head(
             scenario, self.settings, self.simulation,
             simulate=simulate,
-            sweeps={"kappa": config.observer_kappas, "speed": config.observer_speeds},
+            sweeps=self.sweeps,
             deadline=config.detection_deadline,
         )  # fmt: skip

@@ -14,8 +14,9 @@ from fmus.errors import FMUStatusError
 from identification import load_robot
 from workbench.simulation.runs import SimulationSettings, simulate_trajectory
 from workbench.simulation.sensors import ExternalTorque
+from workbench.study.analysis_pool import LONG_RECORD_SAMPLES, analysis_threads
 from workbench.study.config import StudyConfig
-from workbench.study.cosimulations import AHEAD_SAMPLES, Cosimulations, runs_ahead
+from workbench.study.cosimulations import Cosimulations
 from workbench.study.run import _Study, cosimulations_alone
 
 SETTINGS = SimulationSettings(duration=0.5, ts=1e-3, speed=1.0, kappa=1e-5)
@@ -120,9 +121,23 @@ def test_the_study_asks_for_each_cosimulation_once_in_the_order_it_uses_them():
     assert cosimulations_alone(config) > 0.0
 
 
-def test_records_longer_than_a_minute_or_one_thread_are_made_when_asked():
-    assert runs_ahead(2, AHEAD_SAMPLES) and not runs_ahead(2, AHEAD_SAMPLES + 1)
-    assert not runs_ahead(1, 1000)
+def test_records_longer_than_a_minute_are_analysed_on_one_thread_and_made_when_asked(
+    monkeypatch, tx40_model
+):
+    """Above LONG_RECORD_SAMPLES the analyses run one after another and nothing is co-simulated
+    ahead; up to it, on two threads where two are allowed, with the co-simulations ahead."""
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "2")
+    assert analysis_threads(tx40_model, 5, LONG_RECORD_SAMPLES) == 2
+    assert analysis_threads(tx40_model, 5, LONG_RECORD_SAMPLES + 1) == 1
+    assert analysis_threads(tx40_model, 1, 1000) == 1
+    for duration, ahead in ((60.0, True), (60.5, False)):
+        study = _Study(StudyConfig(duration=duration), None)
+        study.cosimulations.close()
+        assert study.cosimulations.running_ahead is ahead, duration
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "1")
+    study = _Study(StudyConfig(), None)
+    study.cosimulations.close()
+    assert not study.cosimulations.running_ahead
 
 
 def test_an_error_beside_the_observer_runs_is_not_lost_when_they_fail_too(monkeypatch):

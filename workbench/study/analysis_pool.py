@@ -15,13 +15,25 @@ from identification import DynamicModel
 from identification.compiled import evaluation_threads
 from workbench.detection.parallel import Job, Result, ordered_map
 
+LONG_RECORD_SAMPLES = 60_000
+"""Longest record, in samples, whose analyses share the pool's threads (a minute at 1 kHz).
 
-def analysis_threads(model: DynamicModel, jobs: int) -> int:
-    """Threads for ``jobs`` independent analyses of ``model``.
+On longer records each compiled batch call is long enough to keep the cores busy on its own
+(:func:`identification.compiled.evaluation_threads`), and two analyses side by side hold two
+sets of whole-record arrays whose frees fragment glibc's heap. ``workbench bench scale``'s
+300 s study, three runs of each in one series on the 2-core machine of the README: 15.1–16.1 s
+and a peak RSS of 853–869 MB on one analysis thread, 16.2–18.9 s and 837–1167 MB on two. So
+the analyses of a longer record run one after another, and its co-simulations are made when
+asked for (:mod:`workbench.study.cosimulations`)."""
+
+
+def analysis_threads(model: DynamicModel, jobs: int, samples: int) -> int:
+    """Threads for ``jobs`` independent analyses of ``model`` on records of ``samples``.
 
     Their heavy parts (compiled evaluations, BLAS, the C kernels) release the interpreter, so two
     analyses on two cores take little more than one. CasADi's own evaluation (a model without
-    compiled functions) runs on one thread.
+    compiled functions) runs on one thread, as do the analyses of records longer than
+    :data:`LONG_RECORD_SAMPLES`.
 
     Parameters
     ----------
@@ -29,19 +41,21 @@ def analysis_threads(model: DynamicModel, jobs: int) -> int:
         The model the analyses evaluate.
     jobs : int
         Number of analyses.
+    samples : int
+        Samples of the longest record analysed.
 
     Returns
     -------
     int
         At least 1, at most ``jobs`` and :func:`identification.compiled.evaluation_threads`.
     """
-    if model.evaluation != "compiled":
+    if model.evaluation != "compiled" or samples > LONG_RECORD_SAMPLES:
         return 1
     return max(1, min(jobs, evaluation_threads()))
 
 
 def analysed_in_order(
-    model: DynamicModel, work: Callable[[Job], Result], jobs: Sequence[Job]
+    model: DynamicModel, work: Callable[[Job], Result], jobs: Sequence[Job], *, samples: int
 ) -> Iterator[Result]:
     """``work`` of every job on :func:`analysis_threads` threads, in the jobs' order.
 
@@ -53,10 +67,12 @@ def analysed_in_order(
         ``work(job) -> result``, one analysis.
     jobs : sequence
         The analyses' inputs.
+    samples : int
+        Samples of the longest record analysed.
 
     Yields
     ------
     object
         Each job's result (:func:`workbench.detection.parallel.ordered_map`).
     """
-    yield from ordered_map(work, jobs, analysis_threads(model, len(jobs)))
+    yield from ordered_map(work, jobs, analysis_threads(model, len(jobs), samples))

@@ -203,7 +203,8 @@ def head_to_head(
         return rows, table
 
     pairs = [(job, detector) for job in range(len(jobs)) for detector in scenario.detectors]
-    results = list(analysed_in_order(scenario.model, reduced, pairs))
+    samples = max(len(records[0].timepts) for records, _ in jobs)
+    results = list(analysed_in_order(scenario.model, reduced, pairs, samples=samples))
     width = len(scenario.detectors)
     main_rows, *swept_rows = (
         [row for rows, _ in results[width * job : width * (job + 1)] for row in rows]

@@ -7,9 +7,13 @@ the records still to come beside the analysis pool keeps both cores busy where t
 co-simulate with one core idle (the collision scenario, then each swept value, before their
 analyses). Each record is the same as when co-simulated in turn: the plant is instantiated per
 co-simulation and the records are co-simulated one after another, in the order asked for. On
-one analysis thread, for records longer than :data:`AHEAD_SAMPLES`, or with a detector FMU
+one analysis thread (records longer than
+:data:`workbench.study.analysis_pool.LONG_RECORD_SAMPLES` among others), or with a detector FMU
 stepped in the collision run's loop (a second plant instance: not beside the thread's), each
-record is co-simulated when asked for.
+record is co-simulated when asked for: a co-simulation's working memory beyond its record,
+about 0.4 MB per second of data at 1 kHz (the plant's inputs and outputs and the reference:
+128 MB beside the 98 MB record of 300 s, measured with tracemalloc), would otherwise add to the
+analyses' peak.
 
 A co-simulation's time is the processor time of the thread that ran it
 (:func:`time.thread_time`): alone in the process that is its wall time (measured: within 1 %
@@ -28,34 +32,6 @@ from workbench.detection.parallel import one_malloc_arena
 from workbench.simulation.recording import ClosedLoopResult
 
 Cosimulate = Callable[[Hashable], ClosedLoopResult]
-
-AHEAD_SAMPLES = 60_000
-"""Longest record, in samples, co-simulated ahead beside the analyses (a minute at 1 kHz).
-
-A co-simulation's working memory beyond its record, about 0.4 MB per second of data at 1 kHz
-(the plant's inputs and outputs and the reference: 128 MB beside the 98 MB record of 300 s,
-measured with tracemalloc), would add to the analyses' peak; and on records that long the
-analyses keep both cores busy on their own (``workbench bench scale``, 300 s: 0.048 s per
-second of data ahead against 0.049 s without), so longer records are co-simulated when asked
-for."""
-
-
-def runs_ahead(threads: int, samples: int) -> bool:
-    """Whether a study's co-simulations run ahead of its analyses.
-
-    Parameters
-    ----------
-    threads : int
-        The analysis threads (:func:`workbench.study.analysis_pool.analysis_threads`).
-    samples : int
-        Samples of each record.
-
-    Returns
-    -------
-    bool
-        With more than one analysis thread and records of at most :data:`AHEAD_SAMPLES`.
-    """
-    return threads > 1 and samples <= AHEAD_SAMPLES
 
 
 class Cosimulations:

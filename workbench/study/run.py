@@ -41,7 +41,7 @@ from workbench.study.configuration import (
     uncertainties_of,
     uncertainty_named,
 )
-from workbench.study.cosimulations import Cosimulations, runs_ahead
+from workbench.study.cosimulations import Cosimulations
 from workbench.study.detector_fmu import detector_fmu_agreement, with_detector_fmu
 from workbench.study.findings import qualitative_findings
 from workbench.study.kalman_verdicts import comparison_lines, consistency_lines
@@ -239,11 +239,12 @@ class _Study:
         self.records_lock = threading.Lock()
         self.announced: set[str] = set()
         self.failed: dict[str, Exception] = {}
-        samples = round(self.simulation.duration / self.simulation.ts)
-        # A detector FMU stepped in the collision run's loop runs a second plant instance: not
-        # beside the co-simulation thread's (an external FMU may hold state per process).
-        threads = analysis_threads(self.model, 2)
-        ahead = runs_ahead(threads, samples) and not config.detector_fmu
+        self.samples = round(self.simulation.duration / self.simulation.ts)
+        # Ahead where the analyses share threads. A detector FMU stepped in the collision run's
+        # loop runs a second plant instance: not beside the co-simulation thread's (an external
+        # FMU may hold state per process).
+        threads = analysis_threads(self.model, 2, self.samples)
+        ahead = threads > 1 and not config.detector_fmu
         self.cosimulations = Cosimulations(self.cosimulate, ahead=ahead)
         self.done = 0
         self.detector_fmu_signals: pd.DataFrame | None = None
@@ -429,7 +430,8 @@ class _Study:
         analysis pool (:meth:`made`), its rows kept in the jobs' order, two steps each."""
         runs = []
         # closed on any error here: the pool's queued jobs are then cancelled, not left to run
-        with contextlib.closing(analysed_in_order(self.model, self.made, jobs)) as made:
+        made = analysed_in_order(self.model, self.made, jobs, samples=self.samples)
+        with contextlib.closing(made):
             for (_, trajectory, *_), result in zip(jobs, made, strict=True):
                 run, summary, coverage, free = result
                 self.announce(trajectory)

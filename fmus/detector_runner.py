@@ -202,9 +202,11 @@ class DetectorFMU:
         return outputs[:, : self.n], outputs[:, self.n :], alarms
 
     def close(self) -> None:
-        """Terminate and free the instance as its standard's state machine allows, unload the
-        library once and remove the extracted files, whatever a call returns (a failing call is
-        logged: :meth:`fmus.fmi_calls.Fmi2Calls.close`)."""
+        """Terminate, free and unload as the standard allows; remove the extracted files.
+
+        Whatever a call returns: a failing call is logged (:meth:`fmus.fmi_calls.Fmi2Calls.close`),
+        the instance still freed and the library unloaded once.
+        """
         try:
             calls = fmi_calls(self.description)
             calls.close(self.fmu, self._worst_status, name=self.name)

@@ -37,6 +37,7 @@ STAGES = {
     "workbench.commands": 5,
     "workbench.bench": 5,
     "workbench.progress": 5,
+    "workbench.interrupts": 5,
 }
 """Stage of ``workbench/`` → its rank: a module imports from its own stage or lower ranks only;
 the study and the identification (rank 3) do not import each other; the top (rank 5: the CLI,

@@ -150,17 +150,30 @@ def minmax_decimate(timepts: np.ndarray, values: np.ndarray, buckets: int = PLOT
     starts = minmax_indices(len(values), buckets)
     if len(starts) == len(values):
         return timepts, values
-    low = np.minimum.reduceat(values, starts)
-    high = np.maximum.reduceat(values, starts)
-    picked = []
-    for i, start in enumerate(starts):
-        stop = starts[i + 1] if i + 1 < len(starts) else len(values)
-        chunk = values[start:stop]
-        first = start + int(np.argmax(chunk == low[i]))
-        second = start + int(np.argmax(chunk == high[i]))
-        picked += sorted({first, second})
-    index = np.asarray(picked)
+    bucket = np.repeat(np.arange(len(starts)), np.diff(starts, append=len(values)))
+    first_low = _first_in_bucket(values == np.minimum.reduceat(values, starts)[bucket], bucket,
+                                 starts)  # fmt: skip
+    first_high = _first_in_bucket(values == np.maximum.reduceat(values, starts)[bucket], bucket,
+                                  starts)  # fmt: skip
+    pairs = np.sort(np.column_stack([first_low, first_high]), axis=1)
+    kept = np.ones(pairs.shape, dtype=bool)
+    kept[:, 1] = pairs[:, 1] != pairs[:, 0]  # a flat run keeps one sample, not two
+    index = pairs[kept]
     return timepts[index], values[index]
+
+
+def _first_in_bucket(hits: np.ndarray, bucket: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Per bucket, the first sample where ``hits`` holds (its first sample where none does: a
+    bucket holding a NaN, whose minimum and maximum are NaN)."""
+    where = np.flatnonzero(hits)
+    found = np.searchsorted(bucket[where], np.arange(len(starts)))
+    inside = found < len(where)
+    first = starts.copy()
+    first[inside] = np.where(
+        bucket[where[found[inside]]] == np.flatnonzero(inside), where[found[inside]],
+        starts[inside],
+    )  # fmt: skip
+    return first
 
 
 def _mark_clipped(ax: Axes, timepts: np.ndarray, values: np.ndarray, top: float, label: str):

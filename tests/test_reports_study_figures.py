@@ -4,8 +4,11 @@ construction."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pandas as pd
+import pytest
 
 from reports.comparison_figure import comparison_figure
 from reports.study_figures import (
@@ -33,6 +36,37 @@ def test_minmax_decimation_keeps_every_spike():
     assert len(kept) <= 3000 and np.all(np.diff(t) > 0)
     for index in spikes:
         assert timepts[index] in t and values[index] in kept
+
+
+def _first_min_and_max_per_bucket(timepts, values, buckets):
+    """The reference: in each bucket, the first sample of its minimum and of its maximum (one
+    sample when they coincide; its first sample where NaN makes both NaN), in time order."""
+    edges = [*np.linspace(0, len(values), buckets + 1).astype(int)[:-1], len(values)]
+    index = []
+    for start, stop in itertools.pairwise(edges):
+        chunk = values[start:stop]
+        low, high = np.min(chunk), np.max(chunk)
+        first = [start + int(np.argmax(chunk == low)), start + int(np.argmax(chunk == high))]
+        index += sorted(set(first))
+    return timepts[index], values[index]
+
+
+@pytest.mark.parametrize("signal", ["noise", "ties", "flat", "steps", "with NaN"])
+def test_minmax_decimation_picks_the_first_minimum_and_maximum_of_each_bucket(signal):
+    """Against a loop over the buckets written here: the same samples, exactly."""
+    rng = np.random.default_rng(5)
+    timepts = np.arange(12_345) * TS
+    values = {
+        "noise": rng.normal(size=timepts.size),
+        "ties": np.round(rng.normal(size=timepts.size)),
+        "flat": np.ones(timepts.size),
+        "steps": np.repeat(rng.normal(size=timepts.size // 7 + 1), 7)[: timepts.size],
+        "with NaN": np.where(rng.random(timepts.size) < 1e-3, np.nan, 1.0),
+    }[signal]
+    t, kept = minmax_decimate(timepts, values, buckets=1500)
+    t_ref, kept_ref = _first_min_and_max_per_bucket(timepts, values, 1500)
+    np.testing.assert_array_equal(t, t_ref)
+    np.testing.assert_array_equal(kept, kept_ref)
 
 
 def _collision_series(n: int = 2) -> CollisionSeries:

@@ -8,7 +8,6 @@ variable ``r`` of dimension n (FMI 3.0, 2.4.7.4); both are read here.
 
 from __future__ import annotations
 
-import contextlib
 import shutil
 import tempfile
 from pathlib import Path
@@ -107,6 +106,28 @@ class DetectorFMU:
         self.ts = float(ts or description.defaultExperiment.stepSize)
         self._worst_status = 0  # the worst status a call returned: what closing may call
         self._folder = tempfile.mkdtemp(prefix="detector-fmu-")
+        self.fmu = None
+        try:  # whatever fails here, what was made is freed and the extracted files removed
+            self._load(path, description)
+            self._start(variables["k"].valueReference, k,
+                        variables["persistence"].valueReference, persistence)  # fmt: skip
+            self.persistence = self._read_persistence(variables["persistence"].valueReference)
+        except BaseException as error:
+            fault = isinstance(error, FMICallException)
+            if fault:
+                self._worst_status = max(self._worst_status, int(error.status))
+            self.close()
+            if not fault:
+                raise
+            raise FMUStatusError(
+                f"detector FMU {path}: {error.function} returned {status_name(error.status)} "
+                f"while initializing with k = {k!r}, persistence = {persistence!r} (k > 0 and "
+                "persistence >= 1, set before initialization)",
+                call=error.function, status=status_name(error.status), time=0.0, step=0,
+            ) from None  # fmt: skip
+        self._k = 0
+
+    def _load(self, path, description) -> None:
         extract(str(path), self._folder)
         three = self.fmi_version == "3.0"
         slave = FMU3Slave if three else FMU2Slave
@@ -121,21 +142,6 @@ class DetectorFMU:
         else:
             self._get_real = lambda refs, _: self.fmu.getReal(refs)
             self._get_boolean = lambda refs, _: self.fmu.getBoolean(refs)
-        try:
-            self._start(variables["k"].valueReference, k,
-                        variables["persistence"].valueReference, persistence)  # fmt: skip
-        except FMICallException as error:
-            with contextlib.suppress(FMICallException):  # Error state: freeing is allowed
-                self.fmu.freeInstance()
-            shutil.rmtree(self._folder, ignore_errors=True)
-            raise FMUStatusError(
-                f"detector FMU {path}: {error.function} returned {status_name(error.status)} "
-                f"while initializing with k = {k!r}, persistence = {persistence!r} (k > 0 and "
-                "persistence >= 1, set before initialization)",
-                call=error.function, status=status_name(error.status), time=0.0, step=0,
-            ) from None  # fmt: skip
-        self.persistence = self._read_persistence(variables["persistence"].valueReference)
-        self._k = 0
 
     def _read_persistence(self, reference: int) -> int:
         getter = self.fmu.getInt32 if self.fmi_version == "3.0" else self.fmu.getInteger
@@ -175,7 +181,8 @@ class DetectorFMU:
         Raises
         ------
         FMUStatusError
-            When a step does not return OK (an input not finite: the step is discarded).
+            When a call of a step does not return OK (``DoStep`` with an input not finite: the
+            step is discarded), naming the call, its status and the sample.
         """
         arrays = [q_meas, tau_m] + ([theta_meas] if self.elastic else [])
         inputs = np.hstack([np.asarray(a, dtype=float) for a in arrays])
@@ -184,31 +191,35 @@ class DetectorFMU:
         alarms = np.empty((count, self.n), dtype=bool)
         version = "fmi3" if self.fmi_version == "3.0" else "fmi2"
         for i in range(count):
-            self._set_real(self._inputs, inputs[i].tolist())
             try:
+                self._set_real(self._inputs, inputs[i].tolist())
                 self.fmu.doStep(self._k * self.ts, self.ts)
+                outputs[i] = self._get_real(self._outputs, 2 * self.n)
+                alarms[i] = self._get_boolean(self._alarms, self.n)
             except FMICallException as error:
                 self._worst_status = max(self._worst_status, int(error.status))
+                step = error.function.endswith("DoStep")
                 raise FMUStatusError(
-                    f"detector FMU: {version}DoStep at sample {self._k} (t = "
-                    f"{self._k * self.ts:.6g} s) returned {status_name(error.status)}: an input "
-                    "is not finite",
-                    call=f"{version}DoStep", status=status_name(error.status),
-                    time=self._k * self.ts, step=self._k,
+                    f"detector FMU: {error.function if not step else version + 'DoStep'} at "
+                    f"sample {self._k} (t = {self._k * self.ts:.6g} s) returned "
+                    f"{status_name(error.status)}"
+                    + (": an input is not finite" if step else ""),
+                    call=f"{version}DoStep" if step else error.function,
+                    status=status_name(error.status), time=self._k * self.ts, step=self._k,
                 ) from None  # fmt: skip
-            outputs[i] = self._get_real(self._outputs, 2 * self.n)
-            alarms[i] = self._get_boolean(self._alarms, self.n)
             self._k += 1
         return outputs[:, : self.n], outputs[:, self.n :], alarms
 
     def close(self) -> None:
         """Terminate, free and unload as the standard allows; remove the extracted files.
 
-        Whatever a call returns: a failing call is logged (:meth:`fmus.fmi_calls.Fmi2Calls.close`),
-        the instance still freed and the library unloaded once.
+        Terminate below Error, free below Fatal (a failed terminate included), the library
+        unloaded once; a failing call is logged (:meth:`fmus.fmi_calls.Fmi2Calls.close`). A
+        second close does nothing more.
         """
+        fmu, self.fmu = self.fmu, None
         try:
-            calls = fmi_calls(self.description)
-            calls.close(self.fmu, self._worst_status, name=self.name)
+            if fmu is not None:
+                fmi_calls(self.description).close(fmu, self._worst_status, name=self.name)
         finally:
             shutil.rmtree(self._folder, ignore_errors=True)

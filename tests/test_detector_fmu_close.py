@@ -13,6 +13,7 @@ from __future__ import annotations
 import _ctypes
 import ctypes
 import logging
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -44,14 +45,37 @@ def detector_fmu(request, tmp_path_factory) -> Path:
 
 
 def closed_once(instance: DetectorFMU) -> None:
-    """Close ``instance`` and require its library unloaded once and its folder removed."""
-    library = Path(instance.fmu.dll._name)
+    """Close ``instance`` twice and require its instance freed once, its library unloaded once
+    and its folder removed."""
+    fmu = instance.fmu
+    free_name = "fmi3FreeInstance" if instance.fmi_version == "3.0" else "fmi2FreeInstance"
+    free, freed = getattr(fmu, free_name), []
+
+    def counted(component):
+        freed.append(component)
+        return free(component)
+
+    setattr(fmu, free_name, counted)
+    library = Path(fmu.dll._name)
     ours = ctypes.CDLL(str(library))
     instance.close()
+    instance.close()
+    assert len(freed) == 1, "the instance was not freed once"
     assert mapped(library), "the detector's library was unloaded twice (our reference too)"
     _ctypes.dlclose(ours._handle)
-    assert not mapped(library), "the detector's library was left loaded (instance not freed)"
+    assert not mapped(library), "the detector's library was left loaded"
     assert not Path(instance._folder).exists(), "the extracted files were left behind"
+
+
+def extracted_folders() -> set[Path]:
+    return set(Path(tempfile.gettempdir()).glob("detector-fmu-*"))
+
+
+def test_a_refused_initialization_leaves_nothing_behind(detector_fmu):
+    before = extracted_folders()
+    with pytest.raises(FMUStatusError, match=r"while initializing with k = -1\.0"):
+        DetectorFMU(detector_fmu, k=-1.0)
+    assert extracted_folders() - before == set(), "the extracted files were left behind"
 
 
 def test_closing_after_a_faulted_step(detector_fmu):

@@ -91,8 +91,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.unraisablehook = signals.unraisable
     try:
         status = int(args.handler(args) or 0)
-        if signals.received is None or status != STATUS[signals.received]:
-            signals.raise_recorded()  # one whose exception was only reported, not handled
+        if signals.received is not None and status != STATUS[signals.received]:
+            # its exception was only reported (a finalizer), or caught without its exit status
+            signals.raise_recorded()
         return status
     except WorkbenchError as error:
         print(f"workbench {args.command}: error: {error}", file=sys.stderr)

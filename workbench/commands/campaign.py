@@ -163,15 +163,16 @@ def run(args: argparse.Namespace) -> int:
         stage = f"{state.done}/{state.total} runs, {state.failed} failed, ETA "
         bar(stage + _duration(state.remaining), state.done, state.total)
 
+    interrupt = None
     try:
         result = run_campaign(
             campaign, out=args.out, executor=executor, progress=progress, resume=args.resume
         )
     except (KeyboardInterrupt, Terminated) as error:
-        result, interrupt = None, error
+        interrupt = error
     finally:
         bar.close()
-    if result is None:
+    if interrupt is not None:
         what = "terminated (SIGTERM)" if isinstance(interrupt, Terminated) else "interrupted"
         print(
             f"{what}: the finished runs are kept in {args.out}/runs/; rerun the same "

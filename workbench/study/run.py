@@ -396,7 +396,7 @@ class _Study:
             try:
                 first = main()
             except BaseException as error:  # the side's own error, if any, is not lost
-                if (also := later.exception()) is not None:
+                if (also := later.exception()) is not None and also is not error:
                     error.add_note(f"meanwhile, beside it: {type(also).__name__}: {also}")
                 raise
             return first, later.result()

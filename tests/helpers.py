@@ -106,3 +106,36 @@ def assert_detector_fmu_matches(fmu, parts, inputs, *, atol: float) -> None:
         np.testing.assert_allclose(threshold, expected.threshold, rtol=0, atol=atol)
         np.testing.assert_array_equal(alarm, expected.alarm)
         assert alarm[800:1000, 2].any(), "the collision on axis 3 is flagged"
+
+
+def mapped(library: Path) -> bool:
+    """Whether the shared library ``library`` is mapped into this process (``/proc/self/maps``)."""
+    return str(library) in Path("/proc/self/maps").read_text()
+
+
+def count_frees(fmu, fmi_version: str) -> list:
+    """Record every ``fmi2FreeInstance`` / ``fmi3FreeInstance`` call of an fmpy instance (the
+    real call still made); returns the list the freed components are appended to."""
+    name = "fmi3FreeInstance" if fmi_version == "3.0" else "fmi2FreeInstance"
+    free, freed = getattr(fmu, name), []
+
+    def counted(component):
+        freed.append(component)
+        return free(component)
+
+    setattr(fmu, name, counted)
+    return freed
+
+
+def refuse_terminate(fmu) -> None:
+    """Make an fmpy instance's terminate report Error after the real call, as fmpy raises it
+    for an FMU that refuses ``Terminate``."""
+    from fmpy.fmi1 import FMICallException
+
+    terminate = fmu.terminate
+
+    def refused():
+        terminate()
+        raise FMICallException(function="Terminate", status=3)
+
+    fmu.terminate = refused

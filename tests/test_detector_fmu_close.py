@@ -18,18 +18,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy.fmi1 import FMICallException
 
 from fmus.detector_runner import DetectorFMU
 from fmus.errors import FMUStatusError
+from tests.helpers import count_frees, mapped, refuse_terminate
 from workbench.cli import main
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="Linux maps")
-
-
-def mapped(library: Path) -> bool:
-    """Whether ``library`` is mapped into this process."""
-    return str(library) in Path("/proc/self/maps").read_text()
 
 
 @pytest.fixture(scope="module", params=["2.0", "3.0"])
@@ -48,14 +43,7 @@ def closed_once(instance: DetectorFMU) -> None:
     """Close ``instance`` twice and require its instance freed once, its library unloaded once
     and its folder removed."""
     fmu = instance.fmu
-    free_name = "fmi3FreeInstance" if instance.fmi_version == "3.0" else "fmi2FreeInstance"
-    free, freed = getattr(fmu, free_name), []
-
-    def counted(component):
-        freed.append(component)
-        return free(component)
-
-    setattr(fmu, free_name, counted)
+    freed = count_frees(fmu, instance.fmi_version)
     library = Path(fmu.dll._name)
     ours = ctypes.CDLL(str(library))
     instance.close()
@@ -92,13 +80,7 @@ def test_closing_when_terminate_fails(detector_fmu, caplog):
     close logs it and still frees, unloads and removes."""
     instance = DetectorFMU(detector_fmu)
     instance.run(np.zeros((2, 6)), np.zeros((2, 6)))
-    terminate = instance.fmu.terminate
-
-    def refused():
-        terminate()
-        raise FMICallException(function="fmi2Terminate", status=3)
-
-    instance.fmu.terminate = refused
+    refuse_terminate(instance.fmu)
     with caplog.at_level(logging.WARNING):
         closed_once(instance)
     assert "terminating failed" in caplog.text

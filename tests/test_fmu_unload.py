@@ -12,16 +12,11 @@ import logging
 from pathlib import Path
 
 import pytest
-from fmpy.fmi1 import FMICallException
 
 from fmus.build import build_plant_fmu
 from fmus.driver import FMUDriver
 from identification import load_robot
-
-
-def mapped(library: Path) -> bool:
-    """Whether ``library`` is mapped into this process (``/proc/self/maps``)."""
-    return str(library) in Path("/proc/self/maps").read_text()
+from tests.helpers import count_frees, mapped, refuse_terminate
 
 
 @pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
@@ -44,21 +39,8 @@ def test_a_failing_terminate_still_frees_and_unloads_once(fmi_version, caplog):
     plant = build_plant_fmu(load_robot("tx40"), fmi_version=fmi_version)
     driver = FMUDriver(plant, n_steps=10)
     fmu = driver._fmu
-    terminate = fmu.terminate
-
-    def refused():
-        terminate()
-        raise FMICallException(function="Terminate", status=3)
-
-    fmu.terminate = refused
-    free_name = "fmi3FreeInstance" if fmi_version == "3.0" else "fmi2FreeInstance"
-    free, freed = getattr(fmu, free_name), []
-
-    def counted(component):
-        freed.append(component)
-        return free(component)
-
-    setattr(fmu, free_name, counted)
+    refuse_terminate(fmu)
+    freed = count_frees(fmu, fmi_version)
     library = Path(fmu.dll._name)
     ours = ctypes.CDLL(str(library))
     with caplog.at_level(logging.WARNING):

@@ -16,7 +16,7 @@ import threading
 from collections.abc import Sequence
 
 from filters.errors import WorkbenchError
-from workbench.interrupts import STATUS, Terminated, signal_of
+from workbench.interrupts import STATUS, Terminated, described, exit_status
 
 COMMAND_MODULES = (
     "run",
@@ -99,10 +99,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"workbench {args.command}: error: {error}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, Terminated) as error:
-        number = signal_of(error)
-        what = "terminated (SIGTERM)" if number == signal.SIGTERM else "interrupted"
-        print(f"workbench {args.command}: {what}", file=sys.stderr)
-        return STATUS[number]
+        print(f"workbench {args.command}: {described(error)}", file=sys.stderr)
+        return exit_status(error)
     finally:
         signals.forget()  # first: a signal raised again later would meet the handlers put back
         for number, handler in previous.items():

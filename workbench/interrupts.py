@@ -32,6 +32,20 @@ def signal_of(interrupt: BaseException) -> signal.Signals:
     return signal.SIGTERM if isinstance(interrupt, Terminated) else signal.SIGINT
 
 
+def described(interrupt: BaseException) -> str:
+    """How a command ended by ``interrupt`` says so: "interrupted", "terminated (SIGTERM)".
+
+    Parameters
+    ----------
+    interrupt : KeyboardInterrupt or Terminated
+
+    Returns
+    -------
+    str
+    """
+    return "terminated (SIGTERM)" if isinstance(interrupt, Terminated) else "interrupted"
+
+
 def exit_status(interrupt: BaseException) -> int:
     """The exit status of a command ended by ``interrupt`` (130 Ctrl-C, 143 SIGTERM).
 
@@ -46,4 +60,4 @@ def exit_status(interrupt: BaseException) -> int:
     return STATUS[signal_of(interrupt)]
 
 
-__all__ = ["STATUS", "Terminated", "exit_status", "signal_of"]
+__all__ = ["STATUS", "Terminated", "described", "exit_status", "signal_of"]

@@ -7,7 +7,7 @@ import argparse
 import logging
 import sys
 
-from workbench.interrupts import Terminated, exit_status
+from workbench.interrupts import Terminated, described, exit_status
 from workbench.progress import ProgressBar
 
 
@@ -173,10 +173,9 @@ def run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     if interrupt is not None:
-        what = "terminated (SIGTERM)" if isinstance(interrupt, Terminated) else "interrupted"
         print(
-            f"{what}: the finished runs are kept in {args.out}/runs/; rerun the same "
-            "command to resume",
+            f"{described(interrupt)}: the finished runs are kept in {args.out}/runs/; rerun "
+            "the same command to resume",
             file=sys.stderr,
         )
         return exit_status(interrupt)

@@ -189,23 +189,20 @@ class DetectorFMU:
         count = inputs.shape[0]
         outputs = np.empty((count, 2 * self.n))
         alarms = np.empty((count, self.n), dtype=bool)
-        version = "fmi3" if self.fmi_version == "3.0" else "fmi2"
         for i in range(count):
             try:
                 self._set_real(self._inputs, inputs[i].tolist())
                 self.fmu.doStep(self._k * self.ts, self.ts)
                 outputs[i] = self._get_real(self._outputs, 2 * self.n)
                 alarms[i] = self._get_boolean(self._alarms, self.n)
-            except FMICallException as error:
+            except FMICallException as error:  # its function: the C name, fmi2DoStep …
                 self._worst_status = max(self._worst_status, int(error.status))
-                step = error.function.endswith("DoStep")
+                why = ": an input is not finite" if error.function.endswith("DoStep") else ""
                 raise FMUStatusError(
-                    f"detector FMU: {error.function if not step else version + 'DoStep'} at "
-                    f"sample {self._k} (t = {self._k * self.ts:.6g} s) returned "
-                    f"{status_name(error.status)}"
-                    + (": an input is not finite" if step else ""),
-                    call=f"{version}DoStep" if step else error.function,
-                    status=status_name(error.status), time=self._k * self.ts, step=self._k,
+                    f"detector FMU: {error.function} at sample {self._k} (t = "
+                    f"{self._k * self.ts:.6g} s) returned {status_name(error.status)}{why}",
+                    call=error.function, status=status_name(error.status),
+                    time=self._k * self.ts, step=self._k,
                 ) from None  # fmt: skip
             self._k += 1
         return outputs[:, : self.n], outputs[:, self.n :], alarms

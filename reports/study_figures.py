@@ -151,11 +151,11 @@ def minmax_decimate(timepts: np.ndarray, values: np.ndarray, buckets: int = PLOT
     if len(starts) == len(values):
         return timepts, values
     bucket = np.repeat(np.arange(len(starts)), np.diff(starts, append=len(values)))
-    first_low = _first_in_bucket(values == np.minimum.reduceat(values, starts)[bucket], bucket,
-                                 starts)  # fmt: skip
-    first_high = _first_in_bucket(values == np.maximum.reduceat(values, starts)[bucket], bucket,
-                                  starts)  # fmt: skip
-    pairs = np.sort(np.column_stack([first_low, first_high]), axis=1)
+    firsts = [
+        _first_in_bucket(values == extreme.reduceat(values, starts)[bucket], bucket, starts)
+        for extreme in (np.minimum, np.maximum)
+    ]
+    pairs = np.sort(np.column_stack(firsts), axis=1)
     kept = np.ones(pairs.shape, dtype=bool)
     kept[:, 1] = pairs[:, 1] != pairs[:, 0]  # a flat run keeps one sample, not two
     index = pairs[kept]
@@ -166,14 +166,11 @@ def _first_in_bucket(hits: np.ndarray, bucket: np.ndarray, starts: np.ndarray) -
     """Per bucket, the first sample where ``hits`` holds (its first sample where none does: a
     bucket holding a NaN, whose minimum and maximum are NaN)."""
     where = np.flatnonzero(hits)
-    found = np.searchsorted(bucket[where], np.arange(len(starts)))
-    inside = found < len(where)
-    first = starts.copy()
-    first[inside] = np.where(
-        bucket[where[found[inside]]] == np.flatnonzero(inside), where[found[inside]],
-        starts[inside],
-    )  # fmt: skip
-    return first
+    if not where.size:
+        return starts.copy()
+    wanted = np.arange(len(starts))
+    found = where[np.minimum(np.searchsorted(bucket[where], wanted), where.size - 1)]
+    return np.where(bucket[found] == wanted, found, starts)
 
 
 def _mark_clipped(ax: Axes, timepts: np.ndarray, values: np.ndarray, top: float, label: str):

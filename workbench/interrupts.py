@@ -18,20 +18,6 @@ STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143}
 """The signals a command handles and its exit status for each (128 + the number)."""
 
 
-def signal_of(interrupt: BaseException) -> signal.Signals:
-    """The signal behind ``interrupt``: SIGTERM for :class:`Terminated`, else SIGINT.
-
-    Parameters
-    ----------
-    interrupt : KeyboardInterrupt or Terminated
-
-    Returns
-    -------
-    signal.Signals
-    """
-    return signal.SIGTERM if isinstance(interrupt, Terminated) else signal.SIGINT
-
-
 def described(interrupt: BaseException) -> str:
     """How a command ended by ``interrupt`` says so: "interrupted", "terminated (SIGTERM)".
 
@@ -57,7 +43,7 @@ def exit_status(interrupt: BaseException) -> int:
     -------
     int
     """
-    return STATUS[signal_of(interrupt)]
+    return STATUS[signal.SIGTERM if isinstance(interrupt, Terminated) else signal.SIGINT]
 
 
-__all__ = ["STATUS", "Terminated", "described", "exit_status", "signal_of"]
+__all__ = ["STATUS", "Terminated", "described", "exit_status"]

@@ -55,15 +55,12 @@ def closed_once(instance: DetectorFMU) -> None:
     assert not Path(instance._folder).exists(), "the extracted files were left behind"
 
 
-def extracted_folders() -> set[Path]:
-    return set(Path(tempfile.gettempdir()).glob("detector-fmu-*"))
-
-
-def test_a_refused_initialization_leaves_nothing_behind(detector_fmu):
-    before = extracted_folders()
+def test_a_refused_initialization_leaves_nothing_behind(detector_fmu, tmp_path, monkeypatch):
+    # A temporary folder of this test's own: the other test workers extract detectors too.
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     with pytest.raises(FMUStatusError, match=r"while initializing with k = -1\.0"):
         DetectorFMU(detector_fmu, k=-1.0)
-    assert extracted_folders() - before == set(), "the extracted files were left behind"
+    assert list(tmp_path.glob("detector-fmu-*")) == [], "the extracted files were left behind"
 
 
 def test_closing_after_a_faulted_step(detector_fmu):

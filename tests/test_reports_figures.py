@@ -107,6 +107,28 @@ def test_saved_files_are_valid_png_and_svg(tmp_path, responses):
         save_figure(bode_figure(responses), tmp_path, "../escape")
 
 
+def test_a_held_layout_gives_matplotlibs_own_png(responses):
+    """Reference: ``savefig`` with the constrained-layout engine left on (matplotlib lays the
+    figure out in its own extra draw). The held layout must give the same bytes, keep the
+    engine for later draws, and lay the figure out at the PNG's resolution."""
+    import io
+
+    timepts = np.linspace(0.0, 2.0, 400)
+    panels = [
+        Panel({"r": 1e-4 * np.sin(j * timepts)}, ylabel=f"r{j} (N·m)", title=f"axis {j}")
+        for j in range(1, 7)
+    ]
+    for dpi in (72, 150):
+        figure = panels_figure(timepts, panels, title="six panels")
+        buffer = io.BytesIO()
+        figure.savefig(buffer, format="png", dpi=dpi)
+        reference = buffer.getvalue()
+        figure = panels_figure(timepts, panels, title="six panels")
+        engine = figure.get_layout_engine()
+        assert figure_bytes(figure, dpi=dpi) == reference, f"another PNG at {dpi} dpi"
+        assert figure.get_layout_engine() is engine
+
+
 def test_figures_stay_out_of_pyplot(responses):
     """The reports never use pyplot (python-control imports it, so only its registry can be
     checked at run time): building figures leaves pyplot's figure list as it was."""

@@ -4,17 +4,25 @@ The paper's H_1(s) and H_2(s) (Section II-C, used in (14), (15)) are the bilinea
 equivalents of G_1(z) and G_2(z): H(s) = G(z) with z = (1 + sT_s/2)/(1 − sT_s/2). Hence
 H(jω) = G(e^{jΩT_s}) with Ω = (2/T_s)·atan(ωT_s/2) (frequency warping); the exact response of the
 sampled filter, G(e^{jωT_s}), is given beside it.
+
+python-control (and the matplotlib.pyplot it imports, about a second) is imported when an H(s)
+is made: the study's default bounds use G(e^{jωT_s}) alone, and a process that never asks for
+H(s) (a campaign's worker, ``workbench detect``) does not pay for it.
 """
 
 from __future__ import annotations
 
-import control
+from typing import TYPE_CHECKING
+
 import numpy as np
 import numpy.typing as npt
 from numpy.polynomial import polynomial as poly
 
 from filters.discrete import DiscreteFilter, check_sampling_time
 from filters.errors import ConfigError
+
+if TYPE_CHECKING:
+    import control
 
 _ROUNDING_FACTOR = 64.0 * np.finfo(float).eps
 
@@ -124,6 +132,8 @@ def continuous_from_discrete(filt: DiscreteFilter) -> control.TransferFunction:
     if num.size == 0:
         raise ConfigError(f"filter {filt.name!r}: bilinear equivalent has a zero numerator")
     scale = den[-1]
+    import control
+
     return control.TransferFunction(num[::-1] / scale, den[::-1] / scale, name=filt.name)
 
 

@@ -84,7 +84,8 @@ def figure_bytes(figure: Figure, *, fmt: Literal["png", "svg"] = "png", dpi: int
     fmt : {"png", "svg"}, optional
         The encoding.
     dpi : int, optional
-        Resolution of a PNG, dots per inch.
+        Resolution of a PNG, dots per inch, and the one the layout is computed at (an SVG's
+        too: see :func:`layout_held`).
 
     Returns
     -------
@@ -112,8 +113,9 @@ def layout_held(figure: Figure, dpi: int) -> Iterator[None]:
     ``savefig`` of a figure with a layout engine first draws the whole figure without output
     to lay it out, then draws it again to render it, and does both for each encoding. Here
     the engine runs alone (no draw) and once for all the encodings in the block, and each
-    encoding draws once. The reports' PNGs come out the same, byte for byte, in about a
-    tenth less time.
+    encoding draws once. The reports' PNGs come out the same, byte for byte. An SVG is laid
+    out at the PNG's resolution, where ``savefig`` alone lays it out at 72 dpi: its text
+    extents are measured in other pixels, and its positions move by a fraction of a point.
 
     Parameters
     ----------

@@ -3,6 +3,7 @@ headless without pyplot, saved as valid PNG and SVG files."""
 
 from __future__ import annotations
 
+import io
 import re
 import sys
 import xml.etree.ElementTree as ElementTree
@@ -107,26 +108,40 @@ def test_saved_files_are_valid_png_and_svg(tmp_path, responses):
         save_figure(bode_figure(responses), tmp_path, "../escape")
 
 
-def test_a_held_layout_gives_matplotlibs_own_png(responses):
+def test_a_held_layout_gives_matplotlibs_own_png(responses, tmp_path):
     """Reference: ``savefig`` with the constrained-layout engine left on (matplotlib lays the
-    figure out in its own extra draw). The held layout must give the same bytes, keep the
-    engine for later draws, and lay the figure out at the PNG's resolution."""
-    import io
-
+    figure out in a draw of its own). The held layout must give the same bytes, lay the figure
+    out once per save (PNG and SVG alike), at the PNG's resolution, and keep the engine for
+    later draws."""
     timepts = np.linspace(0.0, 2.0, 400)
     panels = [
         Panel({"r": 1e-4 * np.sin(j * timepts)}, ylabel=f"r{j} (N·m)", title=f"axis {j}")
         for j in range(1, 7)
     ]
+
+    def counted(figure):
+        """The figure, its engine, and the list that its engine's runs append to."""
+        engine, runs = figure.get_layout_engine(), []
+        run = engine.execute
+
+        def execute(laid_out):
+            runs.append(laid_out.dpi)
+            return run(laid_out)
+
+        engine.execute = execute
+        return figure, engine, runs
+
     for dpi in (72, 150):
-        figure = panels_figure(timepts, panels, title="six panels")
         buffer = io.BytesIO()
-        figure.savefig(buffer, format="png", dpi=dpi)
-        reference = buffer.getvalue()
-        figure = panels_figure(timepts, panels, title="six panels")
-        engine = figure.get_layout_engine()
-        assert figure_bytes(figure, dpi=dpi) == reference, f"another PNG at {dpi} dpi"
+        panels_figure(timepts, panels, title="six panels").savefig(buffer, format="png", dpi=dpi)
+        figure, engine, runs = counted(panels_figure(timepts, panels, title="six panels"))
+        assert figure_bytes(figure, dpi=dpi) == buffer.getvalue(), f"another PNG at {dpi} dpi"
+        assert runs == [dpi], "not laid out once, at the PNG's resolution"
         assert figure.get_layout_engine() is engine
+    figure, engine, runs = counted(bode_figure(responses, omega_c=OMEGA_C))
+    saved = save_figure(figure, tmp_path, "bode")
+    assert saved.svg_path is not None and runs == [150], "PNG and SVG not of one layout"
+    assert figure.get_layout_engine() is engine
 
 
 def test_figures_stay_out_of_pyplot(responses):

@@ -177,10 +177,60 @@ def save_figure(
         If ``name`` is not a plain file stem.
     """
     stem = check_file_stem(name, what="figure name")
-    folder = Path(out_dir) / "figures"
+    return write_figure_files(out_dir, stem, *encoded_files(figure, dpi=dpi, svg=svg))
+
+
+def encoded_files(
+    figure: Figure, *, dpi: int = 150, svg: bool = True
+) -> tuple[bytes, bytes | None]:
+    """Return the figure's PNG and SVG, both of one layout (:func:`layout_held`).
+
+    Parameters
+    ----------
+    figure : Figure
+        The figure.
+    dpi : int, optional
+        Resolution of the PNG.
+    svg : bool, optional
+        Also encode the SVG.
+
+    Returns
+    -------
+    png : bytes
+    svg : bytes or None
+        None when not asked for.
+    """
     with layout_held(figure, dpi):
-        png = _encoded(figure, "png", dpi)
-        vector = _encoded(figure, "svg", dpi) if svg else None
+        return _encoded(figure, "png", dpi), _encoded(figure, "svg", dpi) if svg else None
+
+
+def write_figure_files(
+    out_dir: str | Path, name: str, png: bytes, svg: bytes | None
+) -> SavedFigure:
+    """Write encoded figure files as ``out_dir/figures/NAME.png`` (and ``.svg``) atomically.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The report folder.
+    name : str
+        The file stem (letters, digits, ``_ . -``).
+    png : bytes
+        The PNG.
+    svg : bytes or None
+        The SVG, or None for none.
+
+    Returns
+    -------
+    SavedFigure
+
+    Raises
+    ------
+    ConfigError
+        If ``name`` is not a plain file stem.
+    """
+    stem = check_file_stem(name, what="figure name")
+    folder = Path(out_dir) / "figures"
     png_path = write_bytes_atomic(folder / f"{stem}.png", png)
-    svg_path = None if vector is None else write_bytes_atomic(folder / f"{stem}.svg", vector)
+    svg_path = None if svg is None else write_bytes_atomic(folder / f"{stem}.svg", svg)
     return SavedFigure(name=stem, png_path=png_path, svg_path=svg_path, png=png)

@@ -20,13 +20,14 @@ it computes itself (Table I's noise gains, the estimate).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import pandas as pd
 
 from filters import DiscreteFilter, frequency_response
-from reports.canvas import SavedFigure, save_figure
+from reports.canvas import SavedFigure, write_figure_files
 from reports.comparison_figure import comparison_figure
 from reports.figures import bode_figure
 from reports.files import write_table_csv
@@ -35,6 +36,7 @@ from reports.filters_tables import noise_gains_frame
 from reports.html import HtmlDocument, Section, write_html
 from reports.identification_report import add_identification_section
 from reports.provenance import add_provenance
+from reports.rendering import FigureJob, drawn_figures
 from reports.study_figures import (
     CollisionSeries,
     EnvelopeSeries,
@@ -55,16 +57,25 @@ PAPER_REFERENCE = (
 """The paper whose equations (1)…(25) the report cites."""
 
 
-class _Saver:
-    """Saves the report's figures into ``folder`` and reports each one to ``progress``."""
+class _Figures:
+    """The report's figures, drawn before its page is made (:func:`drawn_figures`), each
+    written to ``folder/figures/`` as soon as it is drawn and reported to ``progress``."""
 
-    def __init__(self, folder: Path, progress: Progress | None, total: int):
-        self.folder, self.progress, self.total, self.done = folder, progress, total, 0
+    def __init__(self, folder: Path, progress: Progress | None, jobs: list[FigureJob]):
+        self.folder, self.progress, self.jobs = folder, progress, jobs
+        self.total, self.done = len(jobs) + 1, 0  # and the page
+        self.saved: dict[str, SavedFigure] = {}
 
-    def __call__(self, figure, name: str, *, svg: bool = True) -> SavedFigure:
-        saved = save_figure(figure, self.folder, name, svg=svg)
+    def draw(self, workers: int) -> None:
+        drawn_figures(self.jobs, workers=workers, done=self.write)
+
+    def write(self, index: int, files: tuple[bytes, bytes | None]) -> None:
+        name = self.jobs[index].name
+        self.saved[name] = write_figure_files(self.folder, name, *files)
         self.tick(f"report: figure {name}")
-        return saved
+
+    def __getitem__(self, name: str) -> SavedFigure:
+        return self.saved[name]
 
     def tick(self, stage: str) -> None:
         self.done += 1
@@ -72,16 +83,41 @@ class _Saver:
             self.progress(stage, self.done, self.total)
 
 
-def _differentiation_part(document: HtmlDocument, save: _Saver, filters, omega_c: float):
+def _figure_jobs(
+    filters: Sequence[DiscreteFilter],
+    omega_c: float,
+    envelope_series: Sequence[EnvelopeSeries],
+    collision_series: CollisionSeries | None,
+    comparison: pd.DataFrame | None,
+) -> list[FigureJob]:
+    """The report's figures in the page's order (the SVG only where it stays small)."""
     responses = [frequency_response(filt) for filt in filters]
-    bode = save(bode_figure(responses, omega_c=omega_c), "bode")
-    add_bode_section(document, bode.png, filters, omega_c=omega_c)
+    jobs = [FigureJob("bode", functools.partial(bode_figure, omega_c=omega_c), (responses,))]
+    for series in envelope_series:
+        jobs += [
+            FigureJob(f"errors_{series.label}_{part}", error_figure, (series, part), svg=False)
+            for part in ("p", "d")
+        ]
+    if collision_series is not None:
+        jobs += [
+            FigureJob("residual_collision", collision_zoom_figure, (collision_series,)),
+            FigureJob(
+                "residual_collision_run", collision_run_figure, (collision_series,), svg=False
+            ),
+        ]
+    if comparison is not None:
+        jobs.append(FigureJob("comparison", comparison_figure, (comparison,)))
+    return jobs
+
+
+def _differentiation_part(document: HtmlDocument, figures: _Figures, filters, omega_c: float):
+    add_bode_section(document, figures["bode"].png, filters, omega_c=omega_c)
     gains = noise_gains_frame(filters)
-    write_table_csv(gains, save.folder, "noise_gains")
+    write_table_csv(gains, figures.folder, "noise_gains")
     add_gains_section(document, gains)
 
 
-def _uncertainty_part(section: Section, save: _Saver, summary, series_list) -> None:
+def _uncertainty_part(section: Section, figures: _Figures, summary, series_list) -> None:
     section.paragraph(
         "For each configuration [T, U, D] and axis: the actual parametric error δτ^p = φ δχ and "
         "differentiation error δτ^d of (21) (in simulation the truth is known) against the "
@@ -107,7 +143,7 @@ def _uncertainty_part(section: Section, save: _Saver, summary, series_list) -> N
     for series in series_list:
         for part in ("p", "d"):
             name = f"errors_{series.label}_{part}"
-            saved = save(error_figure(series, part), name, svg=False)
+            saved = figures[name]
             section.figure(
                 saved.png,
                 caption=f"{series.label}, {series.error_symbol}^{part} and its envelope "
@@ -115,7 +151,7 @@ def _uncertainty_part(section: Section, save: _Saver, summary, series_list) -> N
             )
 
 
-def _detection_part(section: Section, save: _Saver, collision, coverage, series) -> None:
+def _detection_part(section: Section, figures: _Figures, collision, coverage, series) -> None:
     section.paragraph(
         "The collision scenario: an external torque on each axis in turn. The adaptive threshold "
         "is the sum of the envelopes; the static one is the best constant per axis without false "
@@ -124,7 +160,7 @@ def _detection_part(section: Section, save: _Saver, collision, coverage, series)
         "alarms."
     )
     if series is not None:
-        saved = save(collision_zoom_figure(series), "residual_collision")
+        saved = figures["residual_collision"]
         section.figure(
             saved.png,
             caption="Fig. 5: per axis, |r| around its collision (shaded) against the adaptive "
@@ -132,7 +168,7 @@ def _detection_part(section: Section, save: _Saver, collision, coverage, series)
             "beyond the threshold during the collision, triangles the spikes above the range "
             "(figures/residual_collision.png)",
         )
-        whole = save(collision_run_figure(series), "residual_collision_run", svg=False)
+        whole = figures["residual_collision_run"]
         section.figure(
             whole.png,
             caption="The whole collision run: the peak |r| of every 1500th of the run against "
@@ -153,7 +189,7 @@ def _detection_part(section: Section, save: _Saver, collision, coverage, series)
     )
 
 
-def _comparison_part(section: Section, save: _Saver, comparison: pd.DataFrame) -> None:
+def _comparison_part(section: Section, figures: _Figures, comparison: pd.DataFrame) -> None:
     section.paragraph(
         "The same co-simulated data and χ* through the direct residual (16) with each "
         "differentiation filter and through the generalized-momentum observer (De Luca et al. "
@@ -165,7 +201,7 @@ def _comparison_part(section: Section, save: _Saver, comparison: pd.DataFrame) -
         'collision amplitude and "not detected" where a detector missed the collision). '
         "Verdicts rank, per axis, only the detectors without false alarms there."
     )
-    saved = save(comparison_figure(comparison), "comparison")
+    saved = figures["comparison"]
     section.figure(
         saved.png,
         caption="Threshold, minimum detectable amplitude, detection delay and false alarms per "
@@ -217,6 +253,7 @@ def build_study_report(
     effective_config: str | None = None,
     detector_fmu: pd.DataFrame | None = None,
     detector_fmu_name: str = "",
+    figure_workers: int = 1,
 ) -> Path:
     """Write the study report ``out_dir/report.html`` with its figures.
 
@@ -274,6 +311,11 @@ def build_study_report(
         (``tables/detector_fmu.csv``).
     detector_fmu_name : str
         That FMU's file name, for the text.
+    figure_workers : int, optional
+        Processes drawing the figures, this one included (:func:`reports.rendering.drawn_figures`:
+        more than one starts spawned workers, which re-import the main script of a program
+        that has one; a script calling this with more than one keeps its work under
+        ``if __name__ == "__main__":``).
 
     Returns
     -------
@@ -281,8 +323,9 @@ def build_study_report(
         ``out_dir/report.html``.
     """
     folder = Path(out_dir)
-    figures = 1 + 2 * len(envelope_series) + 2 * (collision_series is not None)
-    save = _Saver(folder, progress, figures + (comparison is not None) + 1)
+    jobs = _figure_jobs(filters, omega_c, envelope_series, collision_series, comparison)
+    figures = _Figures(folder, progress, jobs)
+    figures.draw(figure_workers)
     document = HtmlDocument(
         "Uncertainty-induced errors of collision detection: study report",
         lead="Residual r = τ* − τ_m of the inverse dynamic model (16), its parametric and "
@@ -298,23 +341,23 @@ def build_study_report(
         )
         part.paragraph(verdict_context).paragraph(verdict_legend)
     document.section("Findings").grouped_items(findings)
-    _differentiation_part(document, save, list(filters), omega_c)
+    _differentiation_part(document, figures, list(filters), omega_c)
     if estimate is not None:
         add_identification_section(document, folder, estimate, {"parameters": len(estimate)})
     _uncertainty_part(
-        document.section("Uncertainty-induced errors"), save, summary, envelope_series
+        document.section("Uncertainty-induced errors"), figures, summary, envelope_series
     )
-    _detection_part(document.section("Detection"), save, collision, coverage, collision_series)
+    _detection_part(document.section("Detection"), figures, collision, coverage, collision_series)
     if detector_fmu is not None:
         _detector_fmu_part(
             document.section("Detector FMU in the loop"), detector_fmu, detector_fmu_name
         )
     if comparison is not None:
-        _comparison_part(document.section("Detectors compared"), save, comparison)
+        _comparison_part(document.section("Detectors compared"), figures, comparison)
     add_provenance(
         document, config_text=config_text, seed=seed, settings=settings, versions=versions,
         files=files, effective_config=effective_config,
     )  # fmt: skip
     page = write_html(document, folder / "report.html")
-    save.tick("report: report.html")
+    figures.tick("report: report.html")
     return page

@@ -10,6 +10,7 @@ with a manifest of status ``"failed"``.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -512,8 +513,9 @@ def test_second_run_replaces_the_folder_whole(tmp_path, monkeypatch, capsys):
 # --- interruptions: real processes killed -----------------------------------------------------
 
 
-def start_run(folder: Path, out: str) -> subprocess.Popen:
-    """``python -m workbench run study.toml --out OUT`` in ``folder``, in the background."""
+def start_run(folder: Path, out: str, *, own_group: bool = False) -> subprocess.Popen:
+    """``python -m workbench run study.toml --out OUT`` in ``folder``, in the background (with
+    ``own_group``, in a process group of its own, as a terminal runs a command)."""
     environment = dict(os.environ, PYTHONPATH=str(REPOSITORY))
     return subprocess.Popen(
         [sys.executable, "-m", "workbench", "run", "study.toml", "--out", out, "--quiet"],
@@ -522,6 +524,7 @@ def start_run(folder: Path, out: str) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        start_new_session=own_group,
     )
 
 
@@ -586,6 +589,58 @@ def test_interrupted_run_keeps_what_it_wrote_marked_failed(tmp_path, signum, sta
     assert failed["status"] == "failed"
     assert "tables/summary.csv" in failed["files"]
     assert not list(tmp_path.glob(".out.partial-*"))
+
+
+def children(pid: int) -> set[int]:
+    """The processes whose parent is ``pid`` (Linux ``/proc``)."""
+    found = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        with contextlib.suppress(OSError):
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(fields[1]) == pid:
+                found.add(int(stat.parent.name))
+    return found
+
+
+def alive(pid: int) -> bool:
+    """``pid`` runs (a zombie, dead but not yet reaped, does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("signum", "status", "to_group"),
+    [(signal.SIGTERM, 143, False), (signal.SIGINT, 130, True)],
+    ids=["TERM", "Ctrl-C to the group"],
+)
+def test_an_interrupted_report_stops_its_figure_worker(tmp_path, signum, status, to_group):
+    """A report of 11 figures is drawn with a worker process (``reports.rendering``). Signalled
+    while it draws (SIGTERM to the command; SIGINT to the whole process group, as Ctrl-C in a
+    terminal), the command exits with the signal's status and no traceback, keeps what it
+    wrote as OUT.failed, and leaves no worker behind."""
+    study = SHORT_STUDY.replace("['T1']", "['T1', 'T2']").replace("['U1']", "['U1', 'U2']")
+    (tmp_path / "study.toml").write_text(study, encoding="utf-8")
+    run = start_run(tmp_path, "out", own_group=to_group)
+    wait_for(lambda: report_being_drawn(tmp_path, "out") or run.poll() is not None)
+    workers = children(run.pid)
+    assert workers, "no worker process beside the report"
+    if to_group:
+        os.killpg(run.pid, signum)
+    else:
+        run.send_signal(signum)
+    returned, err = finish(run)
+    assert returned == status, err
+    assert "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+    assert manifest_of(tmp_path / "out.failed")["status"] == "failed"
+    assert not list(tmp_path.glob(".out.partial-*"))
+    deadline = time.monotonic() + 10.0  # the pool's helper process ends once its pipe closes
+    while any(alive(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(alive(pid) for pid in workers), "a worker outlived the command"
 
 
 # --- found by an independent review: more files and folders -----------------------------------

@@ -58,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
     ConfigError
         When the configuration cannot be read or is invalid.
     """
+    from identification.compiled import evaluation_threads
     from workbench.keys import read_text_file
     from workbench.study.config import default_config_text
     from workbench.study.findings import findings_text
@@ -73,8 +74,9 @@ def run(args: argparse.Namespace) -> int:
     bar = ProgressBar(quiet=args.quiet)
     try:
         result = run_main_job(
-            text, source=source, folder=folder, out_dir=args.out, progress=bar, signals=args.signals
-        )
+            text, source=source, folder=folder, out_dir=args.out, progress=bar,
+            signals=args.signals, figure_workers=evaluation_threads(),
+        )  # fmt: skip
     finally:
         bar.close()
     print(findings_text(result.study.finding_groups()))

@@ -114,6 +114,7 @@ def run_main_job(
     out_dir: str | Path = "workbench-report",
     progress: Progress | None = None,
     signals: SignalChoice = "collision",
+    figure_workers: int = 1,
 ) -> MainJobResult:
     """Run the study of a configuration and write the report.
 
@@ -138,6 +139,10 @@ def run_main_job(
         ``progress(stage, done, total)`` after each step of the study, and for the report.
     signals : {"collision", "all", "none"}, optional
         Which signals go to ``signals/`` (:meth:`~workbench.study.run.StudyResult.save`).
+    figure_workers : int, optional
+        Processes drawing the report's figures, this one included
+        (:func:`reports.study_report.build_study_report`); ``workbench run`` draws on every
+        core the study computes on.
 
     Returns
     -------
@@ -155,7 +160,7 @@ def run_main_job(
         if progress is not None:
             progress("writing the tables and signals", 0, 1)
         study.save(staging, tables="tables", signals=signals)
-        _write_report(study, staging, config_text=text, progress=progress)
+        _write_report(study, staging, config_text=text, progress=progress, workers=figure_workers)
     out = Path(out_dir)
     return MainJobResult(study=study, report=out / "report.html", out_dir=out)
 
@@ -204,7 +209,12 @@ def effective_config_text(config: StudyConfig) -> str:
 
 
 def _write_report(
-    study: StudyResult, folder: Path, *, config_text: str, progress: Progress | None
+    study: StudyResult,
+    folder: Path,
+    *,
+    config_text: str,
+    progress: Progress | None,
+    workers: int,
 ) -> Path:
     """Write ``report.html`` of a study, its figures and tables into ``folder``."""
     config = study.config
@@ -244,4 +254,5 @@ def _write_report(
         verdict_note=verdicts.note,
         verdict_legend=LEGEND,
         progress=progress,
+        figure_workers=workers,
     )

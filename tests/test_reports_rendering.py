@@ -7,6 +7,10 @@ from __future__ import annotations
 import functools
 import multiprocessing
 import os
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +19,7 @@ from reports.rendering import POOLED_FIGURES, FigureJob, drawn_figures
 from reports.series import time_series_figure
 
 TIMEPTS = np.linspace(0.0, 1.0, 200)
+REPOSITORY = Path(__file__).resolve().parents[1]
 
 
 def jobs(count: int) -> list[FigureJob]:
@@ -67,6 +72,74 @@ def test_a_workers_error_is_raised_here_and_the_workers_stop():
     with pytest.raises(DimensionError, match="one value per time point"):
         drawn_figures([*jobs(POOLED_FIGURES), bad], workers=2)
     assert multiprocessing.active_children() == []
+
+
+def test_a_worker_that_dies_fails_the_drawing_with_the_figures_name():
+    """A worker killed while it draws (``os._exit`` in the worker: the kill of an
+    out-of-memory killer) gives an OutputError naming the figures in its hands, not a hang or
+    a bare BrokenProcessPool."""
+    from filters.errors import OutputError
+
+    dying = FigureJob("dying", _dies_in_a_worker, ())
+    with pytest.raises(OutputError, match=r"worker process died with the figures .*'dying'"):
+        drawn_figures([*jobs(POOLED_FIGURES), dying], workers=2)
+    assert multiprocessing.active_children() == []
+
+
+def test_a_worker_ends_when_its_parent_is_killed(tmp_path):
+    """A parent killed with SIGKILL while its worker draws a figure of a minute: the worker
+    ends within seconds (it watches its parent), where it would have gone on drawing."""
+    script = tmp_path / "parent.py"
+    script.write_text(  # a script that draws with workers keeps its work under the guard
+        "from tests.test_reports_rendering import jobs, slow_job\n"
+        "from reports.rendering import drawn_figures\n"
+        "if __name__ == '__main__':\n"
+        "    drawn_figures([*jobs(8), slow_job()], workers=2)\n"
+    )
+    environment = dict(os.environ, PYTHONPATH=str(REPOSITORY))
+    parent = subprocess.Popen([sys.executable, str(script)], env=environment, cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 60.0
+        while not (tmp_path / "slow-started").exists() and time.monotonic() < deadline:
+            assert parent.poll() is None, "the parent ended first"
+            time.sleep(0.1)
+        worker = int((tmp_path / "slow-started").read_text())
+        parent.kill()
+        parent.wait()
+        deadline = time.monotonic() + 10.0
+        while _alive(worker) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _alive(worker), "the worker outlived its killed parent"
+    finally:
+        parent.kill()
+        parent.wait()
+
+
+def slow_job() -> FigureJob:
+    """A job that marks its start in the working folder with its process id, then takes a
+    minute."""
+    return FigureJob("slow", _slow, (str(Path.cwd() / "slow-started"),))
+
+
+def _slow(marker: str):
+    Path(marker).write_text(str(os.getpid()))
+    time.sleep(60.0)
+    return _titled_by_its_process(0)
+
+
+def _alive(pid: int) -> bool:
+    """``pid`` runs (a zombie does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _dies_in_a_worker():
+    """End the process at once when it is a worker; draw when it is not."""
+    if multiprocessing.parent_process() is not None:
+        os._exit(3)
+    return _titled_by_its_process(0)
 
 
 def _titled_by_its_process(index: int):

@@ -616,11 +616,14 @@ def alive(pid: int) -> bool:
     [(signal.SIGTERM, 143, False), (signal.SIGINT, 130, True)],
     ids=["TERM", "Ctrl-C to the group"],
 )
-def test_an_interrupted_report_stops_its_figure_worker(tmp_path, signum, status, to_group):
+def test_an_interrupted_report_stops_its_figure_worker(
+    tmp_path, monkeypatch, signum, status, to_group
+):
     """A report of 11 figures is drawn with a worker process (``reports.rendering``). Signalled
     while it draws (SIGTERM to the command; SIGINT to the whole process group, as Ctrl-C in a
     terminal), the command exits with the signal's status and no traceback, keeps what it
     wrote as OUT.failed, and leaves no worker behind."""
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "2")  # a worker whatever the machine
     study = SHORT_STUDY.replace("['T1']", "['T1', 'T2']").replace("['U1']", "['U1', 'U2']")
     (tmp_path / "study.toml").write_text(study, encoding="utf-8")
     run = start_run(tmp_path, "out", own_group=to_group)

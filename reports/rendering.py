@@ -64,8 +64,8 @@ class FigureJob:
     name : str
         The file stem.
     draw : callable
-        A module-level function returning a :class:`matplotlib.figure.Figure` (a worker
-        imports it by name).
+        A module-level function returning a :class:`matplotlib.figure.Figure`, or a
+        :func:`functools.partial` of one (a worker imports it by name).
     args : tuple
         Its arguments (picklable: a worker gets a copy).
     svg : bool

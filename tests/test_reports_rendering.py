@@ -46,6 +46,7 @@ def test_a_worker_draws_the_same_files_in_the_same_order():
     assert multiprocessing.active_children() == [], "a worker was left running"
 
 
+@pytest.mark.slow
 def test_the_worker_takes_its_share_and_a_short_list_stays_here():
     """Each figure's title names the process that drew it. With a worker, some figures come
     from another process; below :data:`POOLED_FIGURES`, none does."""
@@ -62,6 +63,7 @@ def test_the_worker_takes_its_share_and_a_short_list_stays_here():
     assert all(png == _png(here) for png, _ in short)
 
 
+@pytest.mark.slow
 def test_a_workers_error_is_raised_here_and_the_workers_stop():
     """A figure that cannot be drawn (a series of the wrong length, drawn by the worker: jobs
     are taken from the back) raises its DimensionError here; no worker is left."""
@@ -74,6 +76,7 @@ def test_a_workers_error_is_raised_here_and_the_workers_stop():
     assert multiprocessing.active_children() == []
 
 
+@pytest.mark.slow
 def test_a_worker_that_dies_fails_the_drawing_with_the_figures_name():
     """A worker killed while it draws (``os._exit`` in the worker: the kill of an
     out-of-memory killer) gives an OutputError naming the figures in its hands, not a hang or
@@ -86,6 +89,7 @@ def test_a_worker_that_dies_fails_the_drawing_with_the_figures_name():
     assert multiprocessing.active_children() == []
 
 
+@pytest.mark.slow
 def test_a_worker_ends_when_its_parent_is_killed(tmp_path):
     """A parent killed with SIGKILL while its worker draws a figure of a minute: the worker
     ends within seconds (it watches its parent), where it would have gone on drawing."""

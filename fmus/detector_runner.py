@@ -8,8 +8,6 @@ variable ``r`` of dimension n (FMI 3.0, 2.4.7.4); both are read here.
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +17,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from fmus.errors import FMUStatusError, status_name
+from fmus.extraction import extraction_folder
 from fmus.fmi_calls import fmi_calls, loading
 from fmus.fmu_file import read_checked_description
 
@@ -105,7 +104,7 @@ class DetectorFMU:
         self._alarms = block_references(variables, "alarm", self.n)
         self.ts = float(ts or description.defaultExperiment.stepSize)
         self._worst_status = 0  # the worst status a call returned: what closing may call
-        self._folder = tempfile.mkdtemp(prefix="detector-fmu-")
+        self._folder, self._remove_folder = extraction_folder(self, "detector-fmu-")
         self.fmu = None
         try:  # whatever fails here, what was made is freed and the extracted files removed
             self._load(path, description)
@@ -219,4 +218,4 @@ class DetectorFMU:
             if fmu is not None:
                 fmi_calls(self.description).close(fmu, self._worst_status, name=self.name)
         finally:
-            shutil.rmtree(self._folder, ignore_errors=True)
+            self._remove_folder()

@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import ctypes
 import logging
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +20,7 @@ from fmpy import extract
 from fmpy.fmi1 import FMICallException
 
 from fmus.errors import FMUFault, FMUFileError, FMUNonFiniteError, FMUStatusError, status_name
+from fmus.extraction import extraction_folder
 from fmus.fmi_calls import fmi_calls, loading
 from fmus.fmu_file import binary_name, read_checked_description
 from fmus.native_step import TERMINATE_SIMULATION, Stepper
@@ -89,7 +88,8 @@ class FMUDriver:
         self._scratch = np.zeros(self.n)
         self._checked = 0
         self._worst_status = 0
-        self._unzip = Path(tempfile.mkdtemp(prefix="fmu-"))
+        folder, self._remove_unzip = extraction_folder(self, "fmu-")
+        self._unzip = Path(folder)
         self._fmu = None
         try:
             self._instantiate(start_values or {}, mapping or VariableMap())
@@ -430,7 +430,7 @@ class FMUDriver:
         if self._fmu is not None:
             self._calls.close(self._fmu, self._worst_status, name=self.path.name)
             self._fmu = None
-        shutil.rmtree(self._unzip, ignore_errors=True)
+        self._remove_unzip()
 
     def __enter__(self) -> FMUDriver:
         return self

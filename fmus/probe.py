@@ -16,6 +16,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 from fmus.errors import FMUFileError
@@ -77,16 +78,19 @@ _STEPPED: set[tuple[str, str]] = set()
 
 
 def _run_child(request: dict, timeout: float) -> str | None:
+    # The child extracts the FMU into a temporary folder of this process's own, removed here
+    # even when the child is killed (by the binary, or at the timeout) before it cleans up.
     try:
-        done = subprocess.run(
-            [sys.executable, "-m", "fmus.probe"],
-            input=json.dumps(request),
-            capture_output=True,
-            text=True,
-            timeout=timeout,
-            env=_child_environment(),
-            check=False,
-        )
+        with tempfile.TemporaryDirectory(prefix="fmu-probe-") as scratch:
+            done = subprocess.run(
+                [sys.executable, "-m", "fmus.probe"],
+                input=json.dumps(request),
+                capture_output=True,
+                text=True,
+                timeout=timeout,
+                env=_child_environment() | {"TMPDIR": scratch},
+                check=False,
+            )
     except subprocess.TimeoutExpired:
         return (
             f"loading its binary, instantiating it and taking one step did not finish within "

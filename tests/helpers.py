@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -139,3 +140,10 @@ def refuse_terminate(fmu) -> None:
         raise FMICallException(function="Terminate", status=3)
 
     fmu.terminate = refused
+
+
+def interruptible() -> None:
+    """``preexec_fn`` of a child that a test interrupts: SIGINT back to its default before the
+    child starts, so that Python installs its ``KeyboardInterrupt`` handler even when the test
+    run itself was started with SIGINT ignored (a shell's background job, ``nohup``)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -25,7 +25,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from tests.helpers import read_only_folder
+from tests.helpers import interruptible, read_only_folder
 from workbench.campaign import campaign_from_mapping, run_campaign
 from workbench.campaign.store import MANIFEST
 from workbench.cli import main
@@ -371,6 +371,7 @@ def start_campaign(config: Path, out: Path, *extra: str) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=interruptible,
     )  # fmt: skip
 
 

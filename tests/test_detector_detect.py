@@ -8,6 +8,8 @@ the co-simulation (axis 2, 15 N·m from 1.5 s for 0.3 s) for the detection itsel
 
 from __future__ import annotations
 
+import tempfile
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -134,16 +136,20 @@ def test_a_bad_log_is_refused_before_anything_is_written(log, tmp_path, capsys, 
 
 @pytest.mark.parametrize("fmi", [[], ["--fmi-version", "3.0", "--array-variables"]],
                          ids=["FMI 2.0", "FMI 3.0 arrays"])  # fmt: skip
-def test_detect_with_the_detector_fmu_gives_the_same_alarms(log, tmp_path, fmi):
+def test_detect_with_the_detector_fmu_gives_the_same_alarms(log, tmp_path, fmi, monkeypatch):
     """``--detector detector.fmu`` (the FMU built from the same table, FMI 2.0 or 3.0) lists the
     same episodes as the Python detector (reference: the run above; tolerance 1e-9 N·m on the
-    peaks)."""
+    peaks), and removes the FMU's extracted files when it ends."""
     folder, _ = log
     fmu = tmp_path / "detector.fmu"
     assert main(["detector", "build", str(folder / "detector.toml"), "-o", str(fmu), *fmi]) == 0
+    extracted = tmp_path / "extracted"  # a temporary folder of this test's own
+    extracted.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(extracted))
     for name, detector in (("python", folder / "detector.toml"), ("fmu", fmu)):
         args = ["detect", str(folder / "log.csv"), "--detector", str(detector)]
         assert main([*args, "--out", str(tmp_path / name)]) == 0
+    assert list(extracted.iterdir()) == [], "the detector FMU's extracted files were left"
     python = pd.read_csv(tmp_path / "python" / "alarms.csv")
     from_fmu = pd.read_csv(tmp_path / "fmu" / "alarms.csv")
     assert list(from_fmu.axis) == list(python.axis) and len(python) > 0

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import _ctypes
 import ctypes
+import gc
 import logging
 import tempfile
 from pathlib import Path
@@ -81,3 +82,14 @@ def test_closing_when_terminate_fails(detector_fmu, caplog):
     with caplog.at_level(logging.WARNING):
         closed_once(instance)
     assert "terminating failed" in caplog.text
+
+
+def test_an_instance_never_closed_removes_its_files_when_collected(detector_fmu):
+    """The extracted files go with the instance (:func:`fmus.extraction.extraction_folder`):
+    when it is collected, and at the latest at the interpreter's exit."""
+    instance = DetectorFMU(detector_fmu)
+    folder = Path(instance._folder)
+    assert (folder / "modelDescription.xml").exists()
+    del instance
+    gc.collect()
+    assert not folder.exists(), "an instance never closed left its extracted files"

@@ -475,8 +475,15 @@ def run_cli(argv: list[str], capsys) -> tuple[int, str]:
     return status, capsys.readouterr().err
 
 
-def run_child(argv: list[str]) -> tuple[int, str]:
-    env = os.environ | {"PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+def run_child(argv: list[str], scratch: Path) -> tuple[int, str]:
+    """``python -m workbench ARGV`` in a child whose temporary folder is ``scratch``, required
+    empty when the child ends: a broken FMU refused, even one that crashed the process probing
+    it (:mod:`fmus.probe`), leaves no extracted files behind."""
+    scratch.mkdir()
+    env = os.environ | {
+        "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+        "TMPDIR": str(scratch),
+    }
     done = subprocess.run(
         [sys.executable, "-m", "workbench", *argv],
         capture_output=True,
@@ -485,6 +492,7 @@ def run_child(argv: list[str]) -> tuple[int, str]:
         env=env,
         check=False,
     )
+    assert list(scratch.iterdir()) == [], "the child left temporary files behind"
     return done.returncode, done.stderr
 
 
@@ -501,7 +509,7 @@ def test_bad_input_is_one_typed_line(case, base, tmp_path, capsys):
     """Exit status 2 (a WorkbenchError), no traceback, one line naming the file and the
     variable or field. Reference: the CLI's contract (workbench.cli.main)."""
     argv = case.make(base, tmp_path)
-    status, err = run_child(argv) if case.child else run_cli(argv, capsys)
+    status, err = run_child(argv, tmp_path / "scratch") if case.child else run_cli(argv, capsys)
     assert status == 2, err
     assert "Traceback" not in err
     lines = [line for line in err.splitlines() if line.startswith("workbench ")]
@@ -732,7 +740,9 @@ def test_study_refuses_a_broken_external_plant(plant, names, base, tmp_path):
     exit status 2, no traceback, the file and the variable named; never a dead process."""
     config = tmp_path / "study.toml"
     config.write_text(STUDY.format(plant=plant(base, tmp_path)))
-    status, err = run_child(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"])
+    status, err = run_child(
+        ["run", str(config), "--out", str(tmp_path / "out"), "--quiet"], tmp_path / "scratch"
+    )
     assert status == 2, err
     assert "Traceback" not in err
     for name in names:
@@ -764,7 +774,9 @@ def test_study_step_failing_halfway_names_the_fmu_time_and_values(base, tmp_path
     of the variables at that step (the 1e+300 external torque among them)."""
     config = tmp_path / "study.toml"
     config.write_text(DIVERGING.format(fmu=base))
-    status, err = run_child(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"])
+    status, err = run_child(
+        ["run", str(config), "--out", str(tmp_path / "out"), "--quiet"], tmp_path / "scratch"
+    )
     assert status == 2, err
     assert "Traceback" not in err
     line = next(line for line in err.splitlines() if line.startswith("workbench run: error"))

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from reports.folders import MANIFEST
+from tests.helpers import interruptible
 
 REPOSITORY = Path(__file__).resolve().parents[1]
 
@@ -58,6 +59,7 @@ def test_signal_in_a_weakref_callback_still_stops_the_command(tmp_path, number, 
     done = subprocess.run(
         [sys.executable, "-c", CHILD, str(int(number))], cwd=tmp_path, capture_output=True,
         text=True, timeout=300, env=dict(os.environ, PYTHONPATH=str(REPOSITORY)), check=False,
+        preexec_fn=interruptible,
     )  # fmt: skip
     assert done.returncode == status, done.stderr
     assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr

@@ -27,6 +27,7 @@ from identification import DynamicModel, load_robot
 from identification.catalog import catalog_path
 from identification.estimate import Estimate
 from reports.folders import MANIFEST
+from tests.helpers import interruptible
 from workbench.cli import main
 
 REPOSITORY = Path(__file__).resolve().parents[1]
@@ -525,6 +526,7 @@ def start_run(folder: Path, out: str, *, own_group: bool = False) -> subprocess.
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=own_group,
+        preexec_fn=interruptible,
     )
 
 

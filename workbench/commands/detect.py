@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -54,16 +55,18 @@ def run(args: argparse.Namespace) -> int:
     if args.chunk < 1:
         raise ConfigError(f"--chunk {args.chunk}: must be at least 1 row")
     check_output_folder(args.out)
-    if args.detector and args.detector.endswith(".fmu"):
-        from workbench.deploy.cosim import FMUDetector
+    with contextlib.ExitStack() as stack:
+        if args.detector and args.detector.endswith(".fmu"):
+            from workbench.deploy.cosim import FMUDetector
 
-        text, detector = f"detector FMU {args.detector}", FMUDetector(args.detector)
-    else:
-        text = read_text_file(args.detector) if args.detector else ""
-        config = DetectorConfig.from_file(args.detector) if args.detector else DetectorConfig()
-        detector = OnlineDetector.from_config(config)
-    with staged_output_folder(args.out, kind="detect", config_text=text) as staging:
-        result = monitor_log(detector, args.recording, staging, chunk=args.chunk)
+            text = f"detector FMU {args.detector}"  # freed and its files removed at the end
+            detector = stack.enter_context(contextlib.closing(FMUDetector(args.detector)))
+        else:
+            text = read_text_file(args.detector) if args.detector else ""
+            config = DetectorConfig.from_file(args.detector) if args.detector else DetectorConfig()
+            detector = OnlineDetector.from_config(config)
+        with staged_output_folder(args.out, kind="detect", config_text=text) as staging:
+            result = monitor_log(detector, args.recording, staging, chunk=args.chunk)
     print(result.summary())
     print(f"results in {args.out}/ (alarms.csv, signals.parquet)")
     return 0

@@ -90,7 +90,8 @@ def cosimulate_with_detector(
 
 
 class FMUDetector:
-    """A detector FMU behind the interface of :class:`OnlineDetector` (``run``, ``reset``).
+    """A detector FMU behind the interface of :class:`OnlineDetector` (``run``, ``reset``), to
+    be closed after use (:meth:`close`).
 
     Parameters
     ----------
@@ -126,5 +127,5 @@ class FMUDetector:
         return DetectorSamples(*self._instance.run(q_meas, tau_m, theta_meas))
 
     def close(self) -> None:
-        """Free the instance."""
+        """Free the instance and remove its extracted files."""
         self._instance.close()

@@ -1,7 +1,9 @@
 """Rendering of results (tables and arrays) into figures and an HTML report.
 
 Knows matplotlib and HTML, not how the results were computed; among the project's packages it
-imports only :mod:`filters`. matplotlib is imported when a figure is built, not at import.
+imports only :mod:`filters`. matplotlib is imported when a figure is built, not at import, and
+the public names below when first used: importing ``reports`` or one of its modules (the
+output folders of every command) stays cheap.
 
 - :mod:`reports.html`: :class:`HtmlDocument` and its sections (text, tables, embedded figures).
 - :mod:`reports.tables`: number formatting and HTML tables of DataFrames.
@@ -13,14 +15,37 @@ imports only :mod:`filters`. matplotlib is imported when a figure is built, not 
 - :mod:`reports.filters_tables`, :mod:`reports.filters_report`: the Bode / noise-variance report.
 """
 
-from reports.canvas import SavedFigure, figure_bytes, new_figure, save_figure
-from reports.figures import bode_figure
-from reports.files import write_bytes_atomic, write_table_csv, write_text_atomic
-from reports.filters_report import build_filters_report
-from reports.html import HtmlDocument, Section, write_html
-from reports.provenance import add_provenance, package_versions
-from reports.series import Band, Panel, Span, panels_figure, time_series_figure
-from reports.tables import format_number, table_html
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "add_provenance": "reports.provenance",
+    "Band": "reports.series",
+    "bode_figure": "reports.figures",
+    "build_filters_report": "reports.filters_report",
+    "figure_bytes": "reports.canvas",
+    "format_number": "reports.tables",
+    "HtmlDocument": "reports.html",
+    "new_figure": "reports.canvas",
+    "package_versions": "reports.provenance",
+    "Panel": "reports.series",
+    "panels_figure": "reports.series",
+    "save_figure": "reports.canvas",
+    "SavedFigure": "reports.canvas",
+    "Section": "reports.html",
+    "Span": "reports.series",
+    "table_html": "reports.tables",
+    "time_series_figure": "reports.series",
+    "write_bytes_atomic": "reports.files",
+    "write_html": "reports.html",
+    "write_table_csv": "reports.files",
+    "write_text_atomic": "reports.files",
+}
+"""Public name → the module that defines it, imported on first use (PEP 562): a figure
+worker or a command that writes a result folder does not import the whole package, scipy.signal
+included."""
 
 __all__ = [
     "Band",
@@ -45,3 +70,38 @@ __all__ = [
     "write_table_csv",
     "write_text_atomic",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name's module on first use (PEP 562).
+
+    Parameters
+    ----------
+    name : str
+        A name of :data:`__all__`.
+
+    Returns
+    -------
+    object
+        The name's value.
+
+    Raises
+    ------
+    AttributeError
+        For a name the package does not export.
+    """
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'reports' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """The public names, for ``dir(reports)`` and completion.
+
+    Returns
+    -------
+    list of str
+    """
+    return sorted(__all__)

@@ -90,8 +90,9 @@ def cosimulate_with_detector(
 
 
 class FMUDetector:
-    """A detector FMU behind the interface of :class:`OnlineDetector` (``run``, ``reset``), to
-    be closed after use (:meth:`close`).
+    """A detector FMU behind the interface of :class:`OnlineDetector` (``run``, ``reset``).
+
+    Closed after use (:meth:`close`): that frees the instance and removes its extracted files.
 
     Parameters
     ----------

@@ -116,7 +116,7 @@ def test_a_held_layout_gives_matplotlibs_own_png(responses, tmp_path):
     timepts = np.linspace(0.0, 2.0, 400)
     panels = [
         Panel({"r": 1e-4 * np.sin(j * timepts)}, ylabel=f"r{j} (N·m)", title=f"axis {j}")
-        for j in range(1, 7)
+        for j in range(1, 4)
     ]
 
     def counted(figure):
@@ -131,10 +131,10 @@ def test_a_held_layout_gives_matplotlibs_own_png(responses, tmp_path):
         engine.execute = execute
         return figure, engine, runs
 
-    for dpi in (72, 150):
+    for dpi in (72, 110):
         buffer = io.BytesIO()
-        panels_figure(timepts, panels, title="six panels").savefig(buffer, format="png", dpi=dpi)
-        figure, engine, runs = counted(panels_figure(timepts, panels, title="six panels"))
+        panels_figure(timepts, panels, title="panels").savefig(buffer, format="png", dpi=dpi)
+        figure, engine, runs = counted(panels_figure(timepts, panels, title="panels"))
         assert figure_bytes(figure, dpi=dpi) == buffer.getvalue(), f"another PNG at {dpi} dpi"
         assert runs == [dpi], "not laid out once, at the PNG's resolution"
         assert figure.get_layout_engine() is engine

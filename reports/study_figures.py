@@ -184,6 +184,103 @@ def _mark_clipped(ax: Axes, timepts: np.ndarray, values: np.ndarray, top: float,
         ax.plot(timepts[below], np.full(below.sum(), -top), label=label, **marks)
 
 
+Trace = tuple[np.ndarray, np.ndarray]
+"""One decimated curve: its time points (s) and values."""
+
+
+@dataclass(frozen=True, eq=False)
+class ErrorTraces:
+    """What one of Figs. 3–4 draws, min–max decimated (:func:`minmax_decimate`).
+
+    At most ``2 * PLOT_POINTS`` points per curve whatever the run's length, so that a figure
+    drawn in a worker process (:mod:`reports.rendering`) is sent kilobytes, not the run.
+
+    Parameters
+    ----------
+    title : str
+        The figure's title.
+    symbol : str
+        The error's symbol, e.g. ``"δτ^p"``.
+    envelope : str
+        The legend of its own envelope.
+    axes : tuple of tuple of Trace
+        Per axis, four curves: the error, its own envelope's half width, that plus the Coulomb
+        envelope, and the total threshold.
+    """
+
+    title: str
+    symbol: str
+    envelope: str
+    axes: tuple[tuple[Trace, Trace, Trace, Trace], ...]
+
+
+def error_traces(series: EnvelopeSeries, part: str) -> ErrorTraces:
+    """The curves of Fig. 3 (``part = "p"``) or Fig. 4 (``"d"``), decimated for drawing.
+
+    Parameters
+    ----------
+    series : EnvelopeSeries
+        The configuration.
+    part : {"p", "d"}
+        The parametric or the differentiation error.
+
+    Returns
+    -------
+    ErrorTraces
+    """
+    errors = series.parametric_error if part == "p" else series.differentiation_error
+    widths = series.parametric_envelope if part == "p" else series.differentiation_envelope
+    symbol = f"{series.error_symbol}^{part}"
+    t = series.timepts
+    axes = tuple(
+        # each signal at its own kept samples: a flat run keeps one, not two
+        (
+            minmax_decimate(t, errors[:, j]),
+            minmax_decimate(t, widths[:, j]),
+            minmax_decimate(t, widths[:, j] + series.coulomb_envelope[:, j]),
+            minmax_decimate(t, series.threshold[:, j]),
+        )
+        for j in range(errors.shape[1])
+    )
+    own = "±kσ_p" if part == "p" else f"[{symbol}_min, {symbol}_max]"
+    return ErrorTraces(f"{series.label}: {symbol} and its envelopes", symbol, own, axes)
+
+
+def error_traces_figure(traces: ErrorTraces) -> Figure:
+    """Figs. 3–4 from their decimated curves: one panel per axis, one legend under them.
+
+    The y-range follows the error and its own envelope (their largest values survive the
+    decimation, which keeps each bucket's extremes).
+
+    Parameters
+    ----------
+    traces : ErrorTraces
+        From :func:`error_traces`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    n = len(traces.axes)
+    figure, axes = new_figure(nrows=n, size=(9.0, 0.8 + 1.7 * n), sharex=True)
+    for j, (ax, curves) in enumerate(zip(axes[:, 0], traces.axes, strict=True)):
+        (t, error), (t_width, width), (t_coulomb, coulomb), (t_threshold, threshold) = curves
+        top = HEADROOM * max(float(np.max(np.abs(error))), float(np.max(width)), 1e-9)
+        plus = "+ Coulomb envelope"
+        ax.fill_between(t_coulomb, -coulomb, coulomb, color="C2", alpha=0.18, lw=0, label=plus)
+        ax.fill_between(t_width, -width, width, color="C1", alpha=0.4, lw=0, label=traces.envelope)
+        ax.plot(t_threshold, threshold, color="0.25", lw=0.7, ls="--", label="total threshold")
+        ax.plot(t_threshold, -threshold, color="0.25", lw=0.7, ls="--")
+        ax.plot(t, error, color="C0", lw=0.7, label=f"{traces.symbol} (actual)")
+        ax.set_ylim(-top, top)
+        ax.set_ylabel(f"axis {j + 1} (N·m)")
+        ax.grid(True, linewidth=0.4, alpha=0.6)
+    axes[-1, 0].set_xlabel("time t (s)")
+    _figure_legend(figure, list(axes[:, 0]))
+    figure.suptitle(traces.title)
+    return figure
+
+
 def error_figure(series: EnvelopeSeries, part: str) -> Figure:
     """Fig. 3 (``part = "p"``) or Fig. 4 (``"d"``): each axis's error and its envelopes.
 
@@ -197,35 +294,9 @@ def error_figure(series: EnvelopeSeries, part: str) -> Figure:
     Returns
     -------
     matplotlib.figure.Figure
+        :func:`error_traces_figure` of :func:`error_traces`.
     """
-    errors = series.parametric_error if part == "p" else series.differentiation_error
-    widths = series.parametric_envelope if part == "p" else series.differentiation_envelope
-    symbol = f"{series.error_symbol}^{part}"
-    own = "±kσ_p" if part == "p" else f"[{symbol}_min, {symbol}_max]"
-    n = errors.shape[1]
-    figure, axes = new_figure(nrows=n, size=(9.0, 0.8 + 1.7 * n), sharex=True)
-    for j, ax in enumerate(axes[:, 0]):
-        # each signal at its own kept samples: a flat run keeps one, not two
-        t, error = minmax_decimate(series.timepts, errors[:, j])
-        t_width, width = minmax_decimate(series.timepts, widths[:, j])
-        t_coulomb, coulomb = minmax_decimate(
-            series.timepts, widths[:, j] + series.coulomb_envelope[:, j]
-        )
-        t_threshold, threshold = minmax_decimate(series.timepts, series.threshold[:, j])
-        top = HEADROOM * max(float(np.max(np.abs(error))), float(np.max(width)), 1e-9)
-        plus = "+ Coulomb envelope"
-        ax.fill_between(t_coulomb, -coulomb, coulomb, color="C2", alpha=0.18, lw=0, label=plus)
-        ax.fill_between(t_width, -width, width, color="C1", alpha=0.4, lw=0, label=own)
-        ax.plot(t_threshold, threshold, color="0.25", lw=0.7, ls="--", label="total threshold")
-        ax.plot(t_threshold, -threshold, color="0.25", lw=0.7, ls="--")
-        ax.plot(t, error, color="C0", lw=0.7, label=f"{symbol} (actual)")
-        ax.set_ylim(-top, top)
-        ax.set_ylabel(f"axis {j + 1} (N·m)")
-        ax.grid(True, linewidth=0.4, alpha=0.6)
-    axes[-1, 0].set_xlabel("time t (s)")
-    _figure_legend(figure, list(axes[:, 0]))
-    figure.suptitle(f"{series.label}: {symbol} and its envelopes")
-    return figure
+    return error_traces_figure(error_traces(series, part))
 
 
 def _figure_legend(figure: Figure, axes: Sequence[Axes]) -> None:

@@ -42,7 +42,8 @@ from reports.study_figures import (
     EnvelopeSeries,
     collision_run_figure,
     collision_zoom_figure,
-    error_figure,
+    error_traces,
+    error_traces_figure,
 )
 
 __all__ = ["CollisionSeries", "EnvelopeSeries", "build_study_report"]
@@ -95,7 +96,12 @@ def _figure_jobs(
     jobs = [FigureJob("bode", functools.partial(bode_figure, omega_c=omega_c), (responses,))]
     for series in envelope_series:
         jobs += [
-            FigureJob(f"errors_{series.label}_{part}", error_figure, (series, part), svg=False)
+            FigureJob(
+                f"errors_{series.label}_{part}",
+                error_traces_figure,
+                (error_traces(series, part),),  # decimated: what a worker is sent stays small
+                svg=False,
+            )
             for part in ("p", "d")
         ]
     if collision_series is not None:

@@ -5,6 +5,7 @@ construction."""
 from __future__ import annotations
 
 import itertools
+import pickle
 
 import numpy as np
 import pandas as pd
@@ -13,11 +14,13 @@ import pytest
 from reports.comparison_figure import comparison_figure
 from reports.study_figures import (
     HEADROOM,
+    PLOT_POINTS,
     CollisionSeries,
     EnvelopeSeries,
     collision_run_figure,
     collision_zoom_figure,
     error_figure,
+    error_traces,
     minmax_decimate,
 )
 
@@ -159,6 +162,26 @@ def test_error_figures_draw_the_coulomb_envelope_and_the_total_threshold():
     assert "+ Coulomb envelope" in labels and "total threshold" in labels
     np.testing.assert_allclose(ax.get_ylim(), (-HEADROOM * 6.0, HEADROOM * 6.0))
     assert len(figure.legends) == 1
+
+
+def test_error_traces_of_a_long_run_are_small_and_keep_its_extremes():
+    """Reference: the construction — ten minutes at 1 kHz on two axes (spikes of 9 and −7 N·m
+    on axis 2). A figure worker is sent at most 2 × PLOT_POINTS points per curve, under a
+    megabyte instead of the run's 62 MB, and each curve keeps its extremes, at their times."""
+    timepts = np.arange(600_000) * TS
+    error = np.zeros((timepts.size, 2))
+    error[[100_000, 450_000], 1] = [9.0, -7.0]
+    ramp = np.linspace(0.1, 0.6, timepts.size)[:, None] * np.ones((1, 2))
+    series = EnvelopeSeries("T1_U1_D1", "δτ", timepts, error, ramp, error, ramp, ramp, 3 * ramp)
+    traces = error_traces(series, "p")
+    assert len(traces.axes) == 2 and traces.symbol == "δτ^p"
+    for curves in traces.axes:
+        assert all(len(t) == len(v) <= 2 * PLOT_POINTS for t, v in curves)
+    t, values = traces.axes[1][0]
+    assert values.max() == 9.0 and t[values.argmax()] == timepts[100_000]
+    assert values.min() == -7.0 and t[values.argmin()] == timepts[450_000]
+    assert traces.axes[0][3][1].max() == 3 * ramp.max(), "the threshold's largest value"
+    assert len(pickle.dumps(traces)) < 1_000_000 < series.timepts.nbytes
 
 
 def test_comparison_figure_marks_the_amplitude_and_the_missed_collisions():

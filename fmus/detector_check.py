@@ -15,7 +15,11 @@ import sys
 from pathlib import Path
 
 from fmus.detector_runner import detector_axes
+from fmus.extraction import run_with_own_scratch
 from fmus.fmu_file import read_checked_description
+
+PROBE_TIMEOUT = 120.0
+"""Seconds the child may take to load, instantiate and step the detector before it is killed."""
 
 PROBE = (
     "import sys, numpy as np\n"
@@ -85,9 +89,18 @@ def detector_problems(path: str | Path, *, load: bool = True) -> tuple[int, bool
             problems.append(f"{name!r} is a {variable.type} {variable.causality}, not a {kind} "
                             f"{causality}")  # fmt: skip
     if load and not problems:
-        done = subprocess.run([sys.executable, "-c", PROBE, str(path)], capture_output=True,
-                              text=True, timeout=120, check=False)  # fmt: skip
-        if done.returncode != 0:
-            last = (done.stderr.strip().splitlines() or [f"exit status {done.returncode}"])[-1]
-            problems.append(f"loading and stepping it failed: {last}")
+        problems += _step_problems(path)
     return n, elastic, problems
+
+
+def _step_problems(path: str | Path) -> list[str]:
+    """Load, instantiate and step the detector once at rest in a child process (its extracted
+    files removed however it ends): nothing, or what went wrong."""
+    try:
+        done = run_with_own_scratch([sys.executable, "-c", PROBE, str(path)], timeout=PROBE_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        return [f"loading and stepping it did not finish within {PROBE_TIMEOUT:g} s (killed)"]
+    if done.returncode == 0:
+        return []
+    last = (done.stderr.strip().splitlines() or [f"exit status {done.returncode}"])[-1]
+    return [f"loading and stepping it failed: {last}"]

@@ -427,10 +427,12 @@ class FMUDriver:
 
     def close(self) -> None:
         """Terminate and free the instance and delete the extracted files."""
-        if self._fmu is not None:
-            self._calls.close(self._fmu, self._worst_status, name=self.path.name)
-            self._fmu = None
-        self._remove_unzip()
+        fmu, self._fmu = self._fmu, None
+        try:
+            if fmu is not None:
+                self._calls.close(fmu, self._worst_status, name=self.path.name)
+        finally:  # an interruption while the FMU terminates still removes the files
+            self._remove_unzip()
 
     def __enter__(self) -> FMUDriver:
         return self

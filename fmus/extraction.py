@@ -1,10 +1,14 @@
-"""The temporary folder an FMU is extracted to, removed even where its owner is never closed."""
+"""The temporary folders an FMU is extracted to: removed even where their owner is never closed,
+and, for a child process that loads an FMU, even where the FMU kills it."""
 
 from __future__ import annotations
 
+import os
 import shutil
+import subprocess
 import tempfile
 import weakref
+from collections.abc import Sequence
 
 
 def extraction_folder(owner: object, prefix: str) -> tuple[str, weakref.finalize]:
@@ -30,3 +34,50 @@ def extraction_folder(owner: object, prefix: str) -> tuple[str, weakref.finalize
     """
     folder = tempfile.mkdtemp(prefix=prefix)
     return folder, weakref.finalize(owner, shutil.rmtree, folder, ignore_errors=True)
+
+
+def run_with_own_scratch(
+    argv: Sequence[str],
+    *,
+    timeout: float,
+    input: str | None = None,
+    env: dict[str, str] | None = None,
+) -> subprocess.CompletedProcess:
+    """Run a child process whose temporary folder is one of this process's, removed afterwards.
+
+    A child that loads an FMU extracts it into its temporary folder; a broken binary may kill
+    the child (SIGSEGV, SIGBUS) before it cleans up, and a hanging one is killed at the timeout.
+    The child's ``TMPDIR`` is a folder made here and removed when the child has ended, however
+    it ended.
+
+    Parameters
+    ----------
+    argv : sequence of str
+        The command.
+    timeout : float
+        Seconds before the child is killed (s).
+    input : str, optional
+        Text written to its standard input.
+    env : dict, optional
+        Its environment (default this process's), ``TMPDIR`` replaced.
+
+    Returns
+    -------
+    subprocess.CompletedProcess
+        With its standard output and error as text.
+
+    Raises
+    ------
+    subprocess.TimeoutExpired
+        When the child did not end within ``timeout`` (it was killed; its folder is removed).
+    """
+    with tempfile.TemporaryDirectory(prefix="fmu-child-") as scratch:
+        return subprocess.run(
+            list(argv),
+            input=input,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            env=(os.environ if env is None else env) | {"TMPDIR": scratch},
+            check=False,
+        )

@@ -16,10 +16,10 @@ import os
 import signal
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 from fmus.errors import FMUFileError
+from fmus.extraction import run_with_own_scratch
 from fmus.variable_map import VariableMap
 
 PROBE_TIMEOUT = 120.0
@@ -78,19 +78,13 @@ _STEPPED: set[tuple[str, str]] = set()
 
 
 def _run_child(request: dict, timeout: float) -> str | None:
-    # The child extracts the FMU into a temporary folder of this process's own, removed here
-    # even when the child is killed (by the binary, or at the timeout) before it cleans up.
     try:
-        with tempfile.TemporaryDirectory(prefix="fmu-probe-") as scratch:
-            done = subprocess.run(
-                [sys.executable, "-m", "fmus.probe"],
-                input=json.dumps(request),
-                capture_output=True,
-                text=True,
-                timeout=timeout,
-                env=_child_environment() | {"TMPDIR": scratch},
-                check=False,
-            )
+        done = run_with_own_scratch(
+            [sys.executable, "-m", "fmus.probe"],
+            input=json.dumps(request),
+            timeout=timeout,
+            env=_child_environment(),
+        )
     except subprocess.TimeoutExpired:
         return (
             f"loading its binary, instantiating it and taking one step did not finish within "

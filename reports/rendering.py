@@ -7,7 +7,8 @@ starts up to ``workers − 1`` spawned worker processes (at most :data:`MOST_PRO
 in all): this process draws from the front of the list and the workers from the back, each
 worker with its next figure already waiting, so that neither side waits while the other has
 work left. matplotlib's drawing holds the interpreter, so threads would not help. A worker gets
-a pickled copy of its figure's series (a 300 s study's error series is about 45 MB).
+a pickled copy of its figure's arguments: a report sends what its figures draw, decimated (the
+error figures' curves, :func:`reports.study_figures.error_traces`), not the run's samples.
 
 The workers ignore SIGINT: a Ctrl-C reaches the whole process group, and this process turns it
 into the command's interruption. In the main thread they are started with SIGINT ignored here

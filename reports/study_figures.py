@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -184,6 +184,9 @@ def _mark_clipped(ax: Axes, timepts: np.ndarray, values: np.ndarray, top: float,
         ax.plot(timepts[below], np.full(below.sum(), -top), label=label, **marks)
 
 
+ErrorPart = Literal["p", "d"]
+"""Which error of (21) a figure shows: the parametric (Fig. 3) or the differentiation (Fig. 4)."""
+
 Trace = tuple[np.ndarray, np.ndarray]
 """One decimated curve: its time points (s) and values."""
 
@@ -214,7 +217,7 @@ class ErrorTraces:
     axes: tuple[tuple[Trace, Trace, Trace, Trace], ...]
 
 
-def error_traces(series: EnvelopeSeries, part: str) -> ErrorTraces:
+def error_traces(series: EnvelopeSeries, part: ErrorPart) -> ErrorTraces:
     """The curves of Fig. 3 (``part = "p"``) or Fig. 4 (``"d"``), decimated for drawing.
 
     Parameters
@@ -227,7 +230,14 @@ def error_traces(series: EnvelopeSeries, part: str) -> ErrorTraces:
     Returns
     -------
     ErrorTraces
+
+    Raises
+    ------
+    ValueError
+        ``part`` is neither ``"p"`` nor ``"d"``.
     """
+    if part not in ("p", "d"):
+        raise ValueError(f"part must be 'p' or 'd', not {part!r}")
     errors = series.parametric_error if part == "p" else series.differentiation_error
     widths = series.parametric_envelope if part == "p" else series.differentiation_envelope
     symbol = f"{series.error_symbol}^{part}"
@@ -279,24 +289,6 @@ def error_traces_figure(traces: ErrorTraces) -> Figure:
     _figure_legend(figure, list(axes[:, 0]))
     figure.suptitle(traces.title)
     return figure
-
-
-def error_figure(series: EnvelopeSeries, part: str) -> Figure:
-    """Fig. 3 (``part = "p"``) or Fig. 4 (``"d"``): each axis's error and its envelopes.
-
-    Parameters
-    ----------
-    series : EnvelopeSeries
-        The configuration.
-    part : {"p", "d"}
-        The parametric or the differentiation error.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        :func:`error_traces_figure` of :func:`error_traces`.
-    """
-    return error_traces_figure(error_traces(series, part))
 
 
 def _figure_legend(figure: Figure, axes: Sequence[Axes]) -> None:

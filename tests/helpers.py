@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -143,7 +144,32 @@ def refuse_terminate(fmu) -> None:
 
 
 def interruptible() -> None:
-    """``preexec_fn`` of a child that a test interrupts: SIGINT back to its default before the
-    child starts, so that Python installs its ``KeyboardInterrupt`` handler even when the test
-    run itself was started with SIGINT ignored (a shell's background job, ``nohup``)."""
+    """``preexec_fn`` of a child that a test interrupts: SIGINT back to its default.
+
+    Python then installs its ``KeyboardInterrupt`` handler in the child even when the test run
+    itself was started with SIGINT ignored (a background job of a non-interactive shell).
+    """
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def text_section(data: bytes) -> tuple[int, int]:
+    """(offset, size) of the library's ``.text`` section, from its ELF section headers."""
+    shoff, (shnum, shstrndx) = (
+        struct.unpack_from("<Q", data, 40)[0],
+        struct.unpack_from("<HH", data, 60),
+    )
+
+    def header(i):
+        return struct.unpack_from("<IIQQQQ", data, shoff + 64 * i)
+
+    names = header(shstrndx)[4]
+    for i in range(shnum):
+        name, _, _, _, offset, size = header(i)
+        if data[names + name : names + name + 6] == b".text\0":
+            return offset, size
+    raise AssertionError("no .text section")
+
+
+def zero_text(data: bytes) -> bytes:
+    offset, size = text_section(data)
+    return data[:offset] + bytes(size) + data[offset + size :]

@@ -9,12 +9,15 @@ alarms identical.
 
 from __future__ import annotations
 
+import tempfile
+import zipfile
+
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
 from fmus import build_plant_fmu
-from tests.helpers import assert_detector_fmu_matches
+from tests.helpers import assert_detector_fmu_matches, zero_text
 from workbench.cli import main
 from workbench.deploy import DetectorConfig, OnlineDetector, detector_parts
 from workbench.deploy.cosim import cosimulate_with_detector
@@ -58,8 +61,6 @@ def test_detector_fmu_is_valid_and_equals_the_python_detector(records, tmp_path,
 
 def test_fmu_check_refuses_a_detector_fmu_that_lacks_a_variable(tmp_path, capsys):
     """A detector FMU whose model description lacks a variable is refused, naming it."""
-    import zipfile
-
     config = tmp_path / "detector.toml"
     config.write_text("[detector]\nduration = 1.2\n")
     fmu = tmp_path / "detector.fmu"
@@ -73,6 +74,32 @@ def test_fmu_check_refuses_a_detector_fmu_that_lacks_a_variable(tmp_path, capsys
             target.writestr(item, data)
     assert main(["fmu", "check", str(damaged)]) == 2
     assert "not usable as a detector: no Real output 'threshold[2]'" in capsys.readouterr().err
+
+
+def test_fmu_check_of_a_detector_that_crashes_its_child_leaves_no_files(tmp_path, capsys,
+                                                                          monkeypatch):  # fmt: skip
+    """A detector FMU whose library's code is zeroed kills the child that steps it: ``fmu
+    check`` refuses it with the child's exit status, and the child's extracted files, in a
+    temporary folder of the command's own (:func:`fmus.extraction.run_with_own_scratch`), are
+    gone."""
+    config = tmp_path / "detector.toml"
+    config.write_text("[detector]\nduration = 1.2\n")
+    fmu = tmp_path / "detector.fmu"
+    assert main(["detector", "build", str(config), "-o", str(fmu)]) == 0
+    broken = tmp_path / "broken.fmu"
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(broken, "w") as target:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            if item.filename.startswith("binaries/"):
+                data = zero_text(data)
+            target.writestr(item, data)
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))  # this process's and, by
+    monkeypatch.setenv("TMPDIR", str(scratch))  # default, its children's temporary folder
+    assert main(["fmu", "check", str(broken)]) == 2
+    assert "loading and stepping it failed: exit status -" in capsys.readouterr().err
+    assert list(scratch.iterdir()) == [], "the crashed child's extracted files were left"
 
 
 def test_plant_and_detector_fmus_cosimulated_in_one_loop(tx40_model, tmp_path):

@@ -38,6 +38,7 @@ from fmus.shared_library import shared_library_problem
 from fmus.variables import read_variable_map
 from identification import DynamicModel, load_robot
 from identification.toolchain import INTEGRITY_SUFFIX, cache_problem
+from tests.helpers import zero_text
 from workbench.cli import main
 from workbench.simulation.closed_loop import ClosedLoopConfig, simulate_closed_loop
 from workbench.simulation.controller import gains_from_model
@@ -153,29 +154,6 @@ def patch(data: bytes, offset: int, fmt: str, value: int) -> bytes:
     out = bytearray(data)
     struct.pack_into(fmt, out, offset, value)
     return bytes(out)
-
-
-def text_section(data: bytes) -> tuple[int, int]:
-    """(offset, size) of the library's ``.text`` section, from its ELF section headers."""
-    shoff, (shnum, shstrndx) = (
-        struct.unpack_from("<Q", data, 40)[0],
-        struct.unpack_from("<HH", data, 60),
-    )
-
-    def header(i):
-        return struct.unpack_from("<IIQQQQ", data, shoff + 64 * i)
-
-    names = header(shstrndx)[4]
-    for i in range(shnum):
-        name, _, _, _, offset, size = header(i)
-        if data[names + name : names + name + 6] == b".text\0":
-            return offset, size
-    raise AssertionError("no .text section")
-
-
-def zero_text(data: bytes) -> bytes:
-    offset, size = text_section(data)
-    return data[:offset] + bytes(size) + data[offset + size :]
 
 
 def move_binaries(content: dict[str, bytes], folder: str, extension: str) -> None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import _ctypes
 import ctypes
+import gc
 import logging
 from pathlib import Path
 
@@ -50,3 +51,32 @@ def test_a_failing_terminate_still_frees_and_unloads_once(fmi_version, caplog):
     assert mapped(library), "the driver dropped our reference too (unloaded twice)"
     _ctypes.dlclose(ours._handle)
     assert not mapped(library)
+
+
+def test_the_extracted_files_go_with_the_driver():
+    """Reference: the file system. Closed, the driver removes its extracted files, also when
+    its terminate is interrupted; never closed, they go when it is collected."""
+    plant = build_plant_fmu(load_robot("tx40"))
+    driver = FMUDriver(plant, n_steps=10)
+    folder = driver._unzip
+    assert (folder / "modelDescription.xml").exists()
+    driver.close()
+    assert not folder.exists(), "closed, the driver left its extracted files"
+
+    driver = FMUDriver(plant, n_steps=10)
+    folder, terminate = driver._unzip, driver._fmu.terminate
+
+    def interrupted():
+        terminate()
+        raise KeyboardInterrupt
+
+    driver._fmu.terminate = interrupted
+    with pytest.raises(KeyboardInterrupt):
+        driver.close()
+    assert not folder.exists(), "an interrupted close left the extracted files"
+
+    driver = FMUDriver(plant, n_steps=10)
+    folder = driver._unzip
+    del driver
+    gc.collect()
+    assert not folder.exists(), "a driver never closed left its extracted files"

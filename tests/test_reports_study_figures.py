@@ -19,10 +19,11 @@ from reports.study_figures import (
     EnvelopeSeries,
     collision_run_figure,
     collision_zoom_figure,
-    error_figure,
     error_traces,
+    error_traces_figure,
     minmax_decimate,
 )
+from reports.study_report import _figure_jobs
 
 TS = 1e-3
 
@@ -156,7 +157,7 @@ def test_error_figures_draw_the_coulomb_envelope_and_the_total_threshold():
         coulomb_envelope=4.0 * ones,
         threshold=5.0 * ones,
     )
-    figure = error_figure(series, "d")
+    figure = error_traces_figure(error_traces(series, "d"))
     (ax,) = figure.axes
     labels = [c.get_label() for c in ax.collections] + [line.get_label() for line in ax.lines]
     assert "+ Coulomb envelope" in labels and "total threshold" in labels
@@ -182,6 +183,21 @@ def test_error_traces_of_a_long_run_are_small_and_keep_its_extremes():
     assert values.min() == -7.0 and t[values.argmin()] == timepts[450_000]
     assert traces.axes[0][3][1].max() == 3 * ramp.max(), "the threshold's largest value"
     assert len(pickle.dumps(traces)) < 1_000_000 < series.timepts.nbytes
+
+
+def test_a_reports_error_figure_jobs_carry_the_decimated_curves():
+    """What :func:`reports.study_report.build_study_report` hands a figure worker for a long
+    run (ten minutes on six axes: the series pickles to 34 MB): the decimated curves, under
+    1.5 MB a job (2 × PLOT_POINTS points per curve), drawn by :func:`error_traces_figure`."""
+    timepts = np.arange(600_000) * TS
+    rng = np.random.default_rng(7)
+    noise = rng.normal(size=(timepts.size, 6))
+    series = EnvelopeSeries("T1_U1_D1", "δτ", timepts, *(noise for _ in range(6)))
+    jobs = [job for job in _figure_jobs([], 1.0, [series], None, None) if job.name != "bode"]
+    assert [job.name for job in jobs] == ["errors_T1_U1_D1_p", "errors_T1_U1_D1_d"]
+    for job in jobs:
+        assert job.draw is error_traces_figure
+        assert len(pickle.dumps(job.args)) < 1_500_000
 
 
 def test_comparison_figure_marks_the_amplitude_and_the_missed_collisions():

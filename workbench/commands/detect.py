@@ -59,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
         if args.detector and args.detector.endswith(".fmu"):
             from workbench.deploy.cosim import FMUDetector
 
-            text = f"detector FMU {args.detector}"  # freed and its files removed at the end
+            text = f"detector FMU {args.detector}"
+            # freed, and its extracted files removed, when the command ends
             detector = stack.enter_context(contextlib.closing(FMUDetector(args.detector)))
         else:
             text = read_text_file(args.detector) if args.detector else ""

@@ -11,12 +11,12 @@ A leaf of the project's layers: imports no other package of the project.
 - :mod:`filters.noise`: noise-variance gains (24), (25), Table I, quantization noise.
 - :mod:`filters.bounds`: derivative-approximation bounds A_d, A_dd and totals.
 - :mod:`filters.config`: user filters from a TOML file.
+- :mod:`filters.lazy`: a package's public names imported on first use (PEP 562).
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from filters.lazy import lazy_exports
 
 _EXPORTS = {
     "ClosedFormGains": "filters.noise",
@@ -107,36 +107,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    """Import a public name's module on first use (PEP 562).
-
-    Parameters
-    ----------
-    name : str
-        A name of :data:`__all__`.
-
-    Returns
-    -------
-    object
-        The name's value.
-
-    Raises
-    ------
-    AttributeError
-        For a name the package does not export.
-    """
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'filters' has no attribute {name!r}")
-    value = getattr(importlib.import_module(_EXPORTS[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    """The public names, for ``dir(filters)`` and completion.
-
-    Returns
-    -------
-    list of str
-    """
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

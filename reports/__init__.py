@@ -17,8 +17,7 @@ output folders of every command) stays cheap.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from filters.lazy import lazy_exports
 
 _EXPORTS = {
     "add_provenance": "reports.provenance",
@@ -72,36 +71,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    """Import a public name's module on first use (PEP 562).
-
-    Parameters
-    ----------
-    name : str
-        A name of :data:`__all__`.
-
-    Returns
-    -------
-    object
-        The name's value.
-
-    Raises
-    ------
-    AttributeError
-        For a name the package does not export.
-    """
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'reports' has no attribute {name!r}")
-    value = getattr(importlib.import_module(_EXPORTS[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    """The public names, for ``dir(reports)`` and completion.
-
-    Returns
-    -------
-    list of str
-    """
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import tempfile
 import zipfile
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -43,6 +45,15 @@ def records(tx40_model, elastic_model):
     }
 
 
+def rewritten(fmu: Path, target: Path, member: str, edit: Callable[[bytes], bytes]) -> Path:
+    """A copy of ``fmu`` whose members starting with ``member`` went through ``edit``."""
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(target, "w") as copy:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            copy.writestr(item, edit(data) if item.filename.startswith(member) else data)
+    return target
+
+
 @pytest.mark.parametrize(("name", "text", "elastic"), CASES, ids=[c[0] for c in CASES])
 def test_detector_fmu_is_valid_and_equals_the_python_detector(records, tmp_path, capsys, name,
                                                                text, elastic):  # fmt: skip
@@ -65,13 +76,11 @@ def test_fmu_check_refuses_a_detector_fmu_that_lacks_a_variable(tmp_path, capsys
     config.write_text("[detector]\nduration = 1.2\n")
     fmu = tmp_path / "detector.fmu"
     assert main(["detector", "build", str(config), "-o", str(fmu)]) == 0
-    damaged = tmp_path / "damaged.fmu"
-    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(damaged, "w") as target:
-        for item in source.infolist():
-            data = source.read(item.filename)
-            if item.filename == "modelDescription.xml":
-                data = data.replace(b'name="threshold[2]"', b'name="limit[2]"')
-            target.writestr(item, data)
+
+    def renamed(data: bytes) -> bytes:
+        return data.replace(b'name="threshold[2]"', b'name="limit[2]"')
+
+    damaged = rewritten(fmu, tmp_path / "damaged.fmu", "modelDescription.xml", renamed)
     assert main(["fmu", "check", str(damaged)]) == 2
     assert "not usable as a detector: no Real output 'threshold[2]'" in capsys.readouterr().err
 
@@ -86,13 +95,7 @@ def test_fmu_check_of_a_detector_that_crashes_its_child_leaves_no_files(tmp_path
     config.write_text("[detector]\nduration = 1.2\n")
     fmu = tmp_path / "detector.fmu"
     assert main(["detector", "build", str(config), "-o", str(fmu)]) == 0
-    broken = tmp_path / "broken.fmu"
-    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(broken, "w") as target:
-        for item in source.infolist():
-            data = source.read(item.filename)
-            if item.filename.startswith("binaries/"):
-                data = zero_text(data)
-            target.writestr(item, data)
+    broken = rewritten(fmu, tmp_path / "broken.fmu", "binaries/", zero_text)
     scratch = tmp_path / "scratch"
     scratch.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(scratch))  # this process's and, by

@@ -15,8 +15,8 @@ def extraction_folder(owner: object, prefix: str) -> tuple[str, weakref.finalize
     """A new temporary folder for ``owner``'s extracted FMU and the finalizer that removes it.
 
     The finalizer runs once: when called (the owner's ``close``), when ``owner`` is collected,
-    or at the interpreter's exit, whichever comes first. Only a process killed outright leaves
-    the folder behind.
+    or at the interpreter's exit, whichever comes first. A process that dies without running its
+    exit handlers (SIGKILL, a crash) leaves the folder behind.
 
     Parameters
     ----------

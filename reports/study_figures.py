@@ -260,7 +260,8 @@ def error_traces_figure(traces: ErrorTraces) -> Figure:
     """Figs. 3–4 from their decimated curves: one panel per axis, one legend under them.
 
     The y-range follows the error and its own envelope (their largest values survive the
-    decimation, which keeps each bucket's extremes).
+    decimation, which keeps each bucket's extremes; a bucket holding a NaN keeps only its
+    first sample).
 
     Parameters
     ----------

@@ -5,6 +5,11 @@ commit): ``python tests/golden/regenerate.py``. It runs the commands of :data:`C
 configurations beside this file, copies their tables into ``expected/`` and records the
 environment they were computed in (``fingerprint.json``): bit-identity is only promised within one
 environment (library versions, compiler, BLAS kernel).
+
+Elsewhere the test compares to a tolerance, so a change that moves only the last bits (the closed
+loop's per-step work moved to C, 5498af3, agrees with the numpy loop to rounding) passes there
+unseen and fails later on a machine of the recorded environment. Before a change to the numerics
+lands, run the test where ``fingerprint()`` equals the file, or regenerate the tables there.
 """
 
 from __future__ import annotations

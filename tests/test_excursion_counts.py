@@ -3,9 +3,10 @@
 References: (1) the compiled counting kernel against the numpy passes it replaces, on the same
 single-precision errors: identical counts and flags (tolerance none), ties and NaN included;
 (2) :func:`chunked_excursion_rates` against a direct double-precision computation written here
-(every draw's errors φ δχ over the whole record, compared with both envelopes): the rates agree
-to two (sample, draw) pairs per axis — the single-precision product may move a pair lying within
-1e-7 relative of an envelope across it.
+(every draw's errors φ δχ over the whole record, compared with both envelopes), with columns an
+axis does not depend on and a parameter that is not drawn: the rates agree to two (sample, draw)
+pairs per axis — the single-precision product may move a pair lying within 1e-7 relative of an
+envelope across it.
 """
 
 from __future__ import annotations
@@ -19,11 +20,11 @@ pytestmark = pytest.mark.skipif(not excursion_kernel.available(), reason="no C c
 
 
 def _block(rng, m=301, n=4, d=37):
-    errors = rng.standard_normal((m, n, d)).astype(np.float32)
+    errors = rng.standard_normal((n, m, d)).astype(np.float32)  # axis by axis
     online = np.abs(rng.standard_normal((m, n))).astype(np.float32) * 1.5
     truth = np.abs(rng.standard_normal((m, n))).astype(np.float32) * 1.5
     errors[0, 0, :] = online[0, 0]  # equal to the envelope: not outside
-    errors[1, 1, :] = -truth[1, 1]
+    errors[1, 2, :] = -truth[2, 1]  # axis 1, sample 2
     errors[2, 2, 3] = np.nan  # not outside either envelope
     return errors, online, truth
 
@@ -50,7 +51,10 @@ def test_rates_against_a_direct_double_precision_count():
     rng = np.random.default_rng(3)
     samples, n, n_b, draws, seed = 5000, 3, 7, 120, 42
     phi = rng.standard_normal((samples, n, n_b))
+    phi[:, 0, 2:4] = 0.0  # columns an axis does not depend on (left out of its product)
+    phi[:3000, 2, 5] = 0.0  # ... in one chunk and not in the next
     root = rng.standard_normal((n_b, n_b))
+    root[6] = 0.0  # a parameter known exactly: never drawn
     covariance = root @ root.T / n_b
     online = np.abs(rng.standard_normal((samples, n))) * 2.0
     truth = np.abs(rng.standard_normal((samples, n))) * 2.0

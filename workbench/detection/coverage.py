@@ -195,6 +195,7 @@ def chunked_excursion_rates(
     """
     eigenvalues, eigenvectors = np.linalg.eigh(covariance)
     factor = eigenvectors * np.sqrt(np.maximum(eigenvalues, 0.0))  # Σ = F Fᵀ, PSD-safe
+    drawn = np.any(factor != 0.0, axis=1)  # the parameters that vary (the others: δχ_k = 0)
     rng = np.random.default_rng(seed)
     blocks = []
     for start in range(0, draws, DRAW_CHUNK):  # the draws in the order of the seeded stream
@@ -210,12 +211,9 @@ def chunked_excursion_rates(
             counts = np.zeros((2, n), dtype=np.int64)
             ever = np.zeros((2, n, draws), dtype=np.uint8)
         samples += m
-        # One product per block of draws, (m n, n_b)(n_b, d), in single precision: its
-        # rounding (~1e-7 relative) moves a sample across an envelope far less often than
-        # once per run.
-        stacked = phi.reshape(m * n, -1).astype(np.float32)
+        rows = axis_rows(phi, drawn)
         envelopes = [np.ascontiguousarray(e, dtype=np.float32) for e in (online, true_states)]
-        work = partial(_block_counts, stacked, envelopes=envelopes, ever=ever)
+        work = partial(_block_counts, rows, envelopes=envelopes, ever=ever)
         counts += sum(ordered_map(work, list(zip(blocks, starts, strict=True)), threads))
     return {
         name: np.stack([counts[row] / (draws * samples), ever[row].mean(axis=1)])
@@ -223,12 +221,45 @@ def chunked_excursion_rates(
     }
 
 
-def _block_counts(stacked, block_and_first, *, envelopes, ever) -> np.ndarray:
-    """One block of draws on one of the pool's threads: its errors φ δχ (the same one-thread
-    BLAS product as in turn), its flags in its own draws' place; returns its (2, n) counts."""
+def axis_rows(phi: np.ndarray, drawn: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Each axis's regressor rows in single precision, on the columns that can move its error.
+
+    Axis j's error φ_j δχ sums only the columns that are non-zero on that axis in this chunk
+    and whose parameter is drawn: the others add exact zeros. The regressor's structure leaves
+    most columns out (a joint's torque depends only on the links after it and on its own
+    friction: 104 of tx40's 6 × 52 with U1, the Coulomb and certain columns aside), and leaving
+    them out of the product leaves each sum the same numbers in the same order (the errors
+    equal those of the whole product bit for bit, measured with OpenBLAS).
+
+    Parameters
+    ----------
+    phi : numpy.ndarray
+        (m, n, n_b) regressor of the error on a chunk.
+    drawn : numpy.ndarray
+        (n_b,) boolean: the parameters whose δχ is not identically zero.
+
+    Returns
+    -------
+    list of tuple
+        Per axis, (columns (k_j,) int, rows (m, k_j) C-contiguous float32).
+    """
+    used = drawn & np.any(phi != 0.0, axis=0)  # (n, n_b)
+    return [
+        (columns, np.ascontiguousarray(phi[:, axis, columns], dtype=np.float32))
+        for axis, columns in enumerate(np.flatnonzero(row) for row in used)
+    ]
+
+
+def _block_counts(rows, block_and_first, *, envelopes, ever) -> np.ndarray:
+    """One block of draws on one of the pool's threads: its errors φ δχ axis by axis (one-thread
+    BLAS products, :func:`axis_rows`), its flags in its own draws' place; returns its (2, n)
+    counts."""
     block, first = block_and_first
     m, n = envelopes[0].shape
-    errors = (stacked @ block).reshape(m, n, block.shape[1])
+    errors = np.zeros((n, m, block.shape[1]), dtype=np.float32)  # axis-major
+    for axis, (columns, regressor) in enumerate(rows):
+        if len(columns):
+            np.matmul(regressor, block[columns], out=errors[axis])
     counts = np.zeros((2, n), dtype=np.int64)
     _count(errors, *envelopes, counts, ever, first)
     return counts
@@ -242,9 +273,9 @@ def _count(errors, online, truth, counts, ever, first) -> None:
         return
     np.abs(errors, out=errors)
     for row, envelope in enumerate((online, truth)):
-        outside = errors > envelope[:, :, None]
-        counts[row] += np.count_nonzero(outside, axis=(0, 2))
-        ever[row][:, first : first + errors.shape[2]] |= outside.any(axis=0)
+        outside = errors > envelope.T[:, :, None]
+        counts[row] += np.count_nonzero(outside, axis=(1, 2))
+        ever[row][:, first : first + errors.shape[2]] |= outside.any(axis=1)
 
 
 def coverage_rows(

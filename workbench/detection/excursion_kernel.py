@@ -24,20 +24,20 @@ KERNEL_FLAGS = ("-O3", *(flag for flag in COMPILE_FLAGS if not flag.startswith("
 SOURCE = r"""
 #include <math.h>
 
-/* errors: (m, n, d) signed errors of d draws at m samples and n axes; online, truth: (m, n)
- * envelopes. counts: (2, n) incremented by the samples-and-draws outside each envelope;
- * ever: (2, n, draws) set to 1 where draw first + k is outside somewhere on axis j. */
+/* errors: (n, m, d) signed errors of d draws at m samples on n axes, axis by axis; online,
+ * truth: (m, n) envelopes. counts: (2, n) incremented by the samples-and-draws outside each
+ * envelope; ever: (2, n, draws) set to 1 where draw first + k is outside somewhere on axis j. */
 void excursion_counts(long long m, long long n, long long d, const float* restrict errors,
                       const float* restrict online, const float* restrict truth,
                       long long* restrict counts, unsigned char* restrict ever, long long draws,
                       long long first) {
   long long i, j, k;
-  for (i = 0; i < m; ++i) {  /* in memory order: one pass over the block */
-    for (j = 0; j < n; ++j) {
-      const float* restrict row = errors + (i * n + j) * d;
+  for (j = 0; j < n; ++j) {  /* in memory order: one pass over the block */
+    unsigned char* restrict ever_online = ever + j * draws + first;
+    unsigned char* restrict ever_truth = ever + (n + j) * draws + first;
+    for (i = 0; i < m; ++i) {
+      const float* restrict row = errors + (j * m + i) * d;
       const float limit_online = online[i * n + j], limit_truth = truth[i * n + j];
-      unsigned char* restrict ever_online = ever + j * draws + first;
-      unsigned char* restrict ever_truth = ever + (n + j) * draws + first;
       int outside_online = 0, outside_truth = 0;
       for (k = 0; k < d; ++k) {
         const float size = fabsf(row[k]);
@@ -83,7 +83,8 @@ def count_excursions(
     Parameters
     ----------
     errors : numpy.ndarray
-        (m, n, d) C-contiguous float32 errors φ δχ of d draws (their sign is ignored).
+        (n, m, d) C-contiguous float32 errors φ δχ of d draws at m samples, axis by axis (their
+        sign is ignored).
     online, truth : numpy.ndarray
         (m, n) C-contiguous float32 envelope half-widths.
     counts : numpy.ndarray
@@ -94,7 +95,7 @@ def count_excursions(
     first : int
         Index of the block's first draw.
     """
-    m, n, d = errors.shape
+    n, m, d = errors.shape
     _library().excursion_counts(
         m, n, d, errors.ctypes.data, online.ctypes.data, truth.ctypes.data, counts.ctypes.data,
         ever.ctypes.data, ever.shape[2], first,

@@ -53,6 +53,10 @@ def test_bench_envelopes_and_observer_print_their_figures(capsys):
     assert main(["bench", "envelopes", "--no-campaign", "--repeats", "1", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["envelopes_ms"] > 0 and result["samples"] == 10_000
+    machine = result["machine"]  # the load beside the figures (workbench.bench.machine)
+    assert machine["cores"] >= 1 and machine["wall_s"] > 0
+    assert main(["bench", "envelopes", "--no-campaign", "--repeats", "1"]) == 0
+    assert capsys.readouterr().out.splitlines()[-1].startswith(f"machine: {machine['cores']} cores")
     assert main(["bench", "observer", "--repeats", "1", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["observer_ms"] > 0 and result["direct_ms"] > 0 and result["phi_speedup"] > 0

@@ -2,7 +2,9 @@
 
 Each benchmark NAME is declared once in :data:`BENCHMARKS`: its help and the options it passes
 to ``workbench.bench.NAME.benchmark_NAME``; an option left out keeps that function's default,
-and ``format_NAME_benchmark`` prints its figures (JSON with ``--json``).
+and ``format_NAME_benchmark`` prints its figures (JSON with ``--json``). Every result gets the
+load of the machine during its run (``machine``: :mod:`workbench.bench.machine`), printed after
+its figures.
 """
 
 from __future__ import annotations
@@ -196,6 +198,7 @@ def run_benchmark(args: argparse.Namespace) -> int:
     int
         Exit status 0.
     """
+    from workbench.bench.machine import machine_load
     from workbench.progress import working
 
     name = args.benchmark
@@ -205,12 +208,13 @@ def run_benchmark(args: argparse.Namespace) -> int:
 
         quiet_dask_logs(verbose=args.verbose)
     given = {o.keyword: getattr(args, o.keyword) for o in benchmark.options}
-    with working(f"bench {name}", quiet=args.quiet):
+    with working(f"bench {name}", quiet=args.quiet), machine_load() as load:
         result = getattr(module, f"benchmark_{name}")(
             **{keyword: value for keyword, value in given.items() if value is not None}
         )
+    result["machine"] = load.to_dict()
     text = getattr(module, f"format_{name}_benchmark")
-    print(json.dumps(result, indent=2) if args.json else text(result))
+    print(json.dumps(result, indent=2) if args.json else f"{text(result)}\n{load.line()}")
     return 0
 
 
@@ -227,12 +231,14 @@ def run_all(args: argparse.Namespace) -> int:
     int
         Exit status 0.
     """
+    from workbench.bench.machine import machine_load
     from workbench.progress import working
 
     results = {}
     for name in BENCHMARKS:
-        with working(f"bench {name}", quiet=args.quiet):
+        with working(f"bench {name}", quiet=args.quiet), machine_load() as load:
             results[name] = getattr(_module(name), f"benchmark_{name}")()
+        results[name]["machine"] = load.to_dict()
         if not args.json:
             print(f"{name}: {json.dumps(results[name])}", flush=True)
     if args.json:

@@ -94,3 +94,21 @@ def test_rates_do_not_depend_on_the_thread_count(monkeypatch):
         results.append(coverage.chunked_excursion_rates(chunks, covariance, draws=170, seed=4))
     for name in ("online", "true"):
         np.testing.assert_array_equal(results[0][name], results[1][name])
+
+
+def test_an_axis_no_drawn_parameter_moves_is_never_outside():
+    """Axis 1's regressor is zero on the drawn parameters (and non-zero only on one known
+    exactly): its rates are zero; axis 0's equal those of axis 0 alone (tolerance none)."""
+    rng = np.random.default_rng(9)
+    phi = rng.standard_normal((800, 2, 4))
+    phi[:, 1, :3] = 0.0
+    covariance = np.diag([1.0, 0.5, 2.0, 0.0])  # parameter 3 not drawn
+    online, truth = (np.abs(rng.standard_normal((800, 2))) for _ in range(2))
+    both = coverage.excursion_rates(phi, online, truth, covariance, draws=90, seed=2)
+    alone = coverage.excursion_rates(
+        phi[:, :1], online[:, :1], truth[:, :1], covariance, draws=90, seed=2
+    )
+    for name in ("online", "true"):
+        np.testing.assert_array_equal(both[name][:, 1], 0.0)
+        np.testing.assert_array_equal(both[name][:, :1], alone[name])
+        assert both[name][0, 0] > 0

@@ -211,6 +211,8 @@ def chunked_excursion_rates(
             counts = np.zeros((2, n), dtype=np.int64)
             ever = np.zeros((2, n, draws), dtype=np.uint8)
         samples += m
+        # One product per axis and block of draws, in single precision: its rounding (~1e-7
+        # relative) moves a sample across an envelope far less often than once per run.
         rows = axis_rows(phi, drawn)
         envelopes = [np.ascontiguousarray(e, dtype=np.float32) for e in (online, true_states)]
         work = partial(_block_counts, rows, envelopes=envelopes, ever=ever)
@@ -256,10 +258,12 @@ def _block_counts(rows, block_and_first, *, envelopes, ever) -> np.ndarray:
     counts."""
     block, first = block_and_first
     m, n = envelopes[0].shape
-    errors = np.zeros((n, m, block.shape[1]), dtype=np.float32)  # axis-major
+    errors = np.empty((n, m, block.shape[1]), dtype=np.float32)  # axis-major
     for axis, (columns, regressor) in enumerate(rows):
         if len(columns):
             np.matmul(regressor, block[columns], out=errors[axis])
+        else:  # no drawn parameter moves this axis
+            errors[axis] = 0.0
     counts = np.zeros((2, n), dtype=np.int64)
     _count(errors, *envelopes, counts, ever, first)
     return counts

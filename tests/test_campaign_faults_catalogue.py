@@ -363,7 +363,11 @@ def holding(out: Path) -> set[int]:
 
 
 def start_campaign(config: Path, out: Path, *extra: str) -> subprocess.Popen:
-    environment = {**os.environ, "PYTHONPATH": str(ROOT)}
+    """The campaign in the background; its temporary folder is one beside ``out``, where a
+    killed campaign's processes leave their plant FMUs' files."""
+    scratch = out.parent / "scratch"
+    scratch.mkdir(exist_ok=True)
+    environment = {**os.environ, "PYTHONPATH": str(ROOT), "TMPDIR": str(scratch)}
     return subprocess.Popen(
         [sys.executable, "-m", "workbench", "campaign", str(config), "--out", str(out), "--quiet",
          *extra],

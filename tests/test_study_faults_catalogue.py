@@ -516,8 +516,11 @@ def test_second_run_replaces_the_folder_whole(tmp_path, monkeypatch, capsys):
 
 def start_run(folder: Path, out: str, *, own_group: bool = False) -> subprocess.Popen:
     """``python -m workbench run study.toml --out OUT`` in ``folder``, in the background (with
-    ``own_group``, in a process group of its own, as a terminal runs a command)."""
-    environment = dict(os.environ, PYTHONPATH=str(REPOSITORY))
+    ``own_group``, in a process group of its own, as a terminal runs a command); its temporary
+    folder is one of ``folder``'s, where a killed run leaves its plant FMU's files."""
+    scratch = folder / "scratch"
+    scratch.mkdir(exist_ok=True)
+    environment = dict(os.environ, PYTHONPATH=str(REPOSITORY), TMPDIR=str(scratch))
     return subprocess.Popen(
         [sys.executable, "-m", "workbench", "run", "study.toml", "--out", out, "--quiet"],
         cwd=folder,

@@ -1,9 +1,10 @@
 """The machine's load beside a benchmark's figures (:mod:`workbench.bench.machine`).
 
 Reference: proc(5)'s ``cpu`` line of ``/proc/stat`` (user, nice, system, idle, iowait, irq,
-softirq, steal, … in clock ticks), on texts written here; the shares of a measured span are
-checked for their range only (the machine's other work is not this test's to know).
-Tolerance: 1e-12 on the parsed seconds.
+softirq, steal, then guest and guest_nice, which user and nice already hold; clock ticks), on
+texts written here, and shares worked out by hand from given readings; a span measured on this
+machine is checked for its range only (the machine's other work is not this test's to know).
+Tolerance: 1e-12 on the seconds and shares.
 """
 
 from __future__ import annotations
@@ -11,17 +12,17 @@ from __future__ import annotations
 import pytest
 
 from workbench.bench import machine
-from workbench.bench.machine import MachineLoad, machine_load, parse_cpu_line
+from workbench.bench.machine import CpuTimes, MachineLoad, machine_load, parse_cpu_line
 
-STAT = """cpu  1000 20 300 5000 80 0 10 590 0 0
-cpu0 500 10 150 2500 40 0 5 295 0 0
+STAT = """cpu  1000 20 300 5000 80 0 10 590 40 7
+cpu0 500 10 150 2500 40 0 5 295 20 3
 intr 12345
 """
 
 
 def test_the_cpu_line_is_read_in_seconds():
     times = parse_cpu_line(STAT, 100.0)
-    assert times.total == pytest.approx(70.0, abs=1e-12)  # 7000 ticks up to steal
+    assert times.total == pytest.approx(70.0, abs=1e-12)  # 7000 ticks up to steal (guest: in user)
     assert times.idle == pytest.approx(50.8, abs=1e-12)  # idle and iowait
     assert times.steal == pytest.approx(5.9, abs=1e-12)
 
@@ -40,6 +41,29 @@ def test_a_measured_span_gives_shares_of_the_cores_time():
         assert 0.0 <= load.others_share <= 1.0
 
 
+def test_the_shares_are_those_of_the_span(monkeypatch):
+    """Start and end readings given: 20 s of the cores' time, 3 s stolen, 8 s idle, 8 s this
+    process's own, so 1 s other processes'."""
+    readings = iter([CpuTimes(100.0, 50.0, 5.0), CpuTimes(120.0, 58.0, 8.0)])
+    own = iter([1.0, 9.0])
+    monkeypatch.setattr(machine, "_cpu_times", lambda: next(readings))
+    monkeypatch.setattr(machine, "_own_seconds", lambda: next(own))
+    with machine_load() as load:
+        pass
+    assert load.core_seconds == 20.0
+    assert load.steal_share == pytest.approx(0.15, abs=1e-12)
+    assert load.others_share == pytest.approx(0.05, abs=1e-12)
+    assert load.busy
+
+
+def test_a_span_too_short_to_tick_is_not_judged_busy(monkeypatch):
+    readings = iter([CpuTimes(100.0, 50.0, 5.0), CpuTimes(100.5, 50.0, 5.25)])  # half stolen
+    monkeypatch.setattr(machine, "_cpu_times", lambda: next(readings))
+    with machine_load() as load:
+        pass
+    assert load.steal_share == pytest.approx(0.5, abs=1e-12) and not load.busy
+
+
 def test_without_proc_stat_the_shares_are_unknown(monkeypatch, tmp_path):
     monkeypatch.setattr(machine, "PROC_STAT", tmp_path / "absent")
     with machine_load() as load:
@@ -49,9 +73,10 @@ def test_without_proc_stat_the_shares_are_unknown(monkeypatch, tmp_path):
 
 
 def test_a_busy_machine_is_named_beside_the_figures():
-    quiet = MachineLoad(cores=2, wall_s=1.0, steal_share=0.01, others_share=0.02)
-    stolen = MachineLoad(cores=2, wall_s=1.0, steal_share=0.25, others_share=0.0)
-    shared = MachineLoad(cores=2, wall_s=1.0, steal_share=0.0, others_share=0.4)
+    span = {"cores": 2, "wall_s": 1.0, "core_seconds": 2.0}
+    quiet = MachineLoad(**span, steal_share=0.01, others_share=0.02)
+    stolen = MachineLoad(**span, steal_share=0.25, others_share=0.0)
+    shared = MachineLoad(**span, steal_share=0.0, others_share=0.4)
     assert not quiet.busy and "busy machine" not in quiet.line()
     assert stolen.busy and "took 25 % of their time (steal)" in stolen.line()
     assert shared.busy and "other processes 40 %" in shared.line()

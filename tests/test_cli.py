@@ -46,6 +46,9 @@ def test_bench_dynamics_prints_figures_and_ratios(capsys):
     assert set(result["us_per_sample"]) == {"compiled", "casadi_map", "pin_loop"}
     assert all(v > 0 for v in result["ratio_pin_loop_over_compiled"].values())
     assert result["max_abs_difference"]["inverse_dynamics_vs_pin"] < 1e-9
+    assert main(["bench", "dynamics", "--samples", "200", "--repeats", "1"]) == 0
+    last = capsys.readouterr().out.splitlines()[-1]  # the machine's load (workbench.bench.machine)
+    assert last.startswith(f"machine: {result['machine']['cores']} cores")
 
 
 def test_bench_envelopes_and_observer_print_their_figures(capsys):
@@ -55,8 +58,6 @@ def test_bench_envelopes_and_observer_print_their_figures(capsys):
     assert result["envelopes_ms"] > 0 and result["samples"] == 10_000
     machine = result["machine"]  # the load beside the figures (workbench.bench.machine)
     assert machine["cores"] >= 1 and machine["wall_s"] > 0
-    assert main(["bench", "envelopes", "--no-campaign", "--repeats", "1"]) == 0
-    assert capsys.readouterr().out.splitlines()[-1].startswith(f"machine: {machine['cores']} cores")
     assert main(["bench", "observer", "--repeats", "1", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["observer_ms"] > 0 and result["direct_ms"] > 0 and result["phi_speedup"] > 0

@@ -47,7 +47,9 @@ def test_kernel_counts_equal_the_numpy_passes(monkeypatch):
     assert counts.sum() > 0
 
 
-def test_rates_against_a_direct_double_precision_count():
+@pytest.mark.parametrize("compiled", [True, False], ids=["kernel", "numpy"])
+def test_rates_against_a_direct_double_precision_count(compiled, monkeypatch):
+    monkeypatch.setattr(excursion_kernel, "available", lambda: compiled)
     rng = np.random.default_rng(3)
     samples, n, n_b, draws, seed = 5000, 3, 7, 120, 42
     phi = rng.standard_normal((samples, n, n_b))
@@ -96,19 +98,17 @@ def test_rates_do_not_depend_on_the_thread_count(monkeypatch):
         np.testing.assert_array_equal(results[0][name], results[1][name])
 
 
-def test_an_axis_no_drawn_parameter_moves_is_never_outside():
-    """Axis 1's regressor is zero on the drawn parameters (and non-zero only on one known
-    exactly): its rates are zero; axis 0's equal those of axis 0 alone (tolerance none)."""
+def test_each_axis_keeps_the_columns_it_depends_on_and_that_are_drawn():
+    """axis_rows of a regressor with zero columns per axis and a parameter not drawn: the
+    columns listed by hand, the rows those columns in single precision."""
     rng = np.random.default_rng(9)
-    phi = rng.standard_normal((800, 2, 4))
-    phi[:, 1, :3] = 0.0
-    covariance = np.diag([1.0, 0.5, 2.0, 0.0])  # parameter 3 not drawn
-    online, truth = (np.abs(rng.standard_normal((800, 2))) for _ in range(2))
-    both = coverage.excursion_rates(phi, online, truth, covariance, draws=90, seed=2)
-    alone = coverage.excursion_rates(
-        phi[:, :1], online[:, :1], truth[:, :1], covariance, draws=90, seed=2
-    )
-    for name in ("online", "true"):
-        np.testing.assert_array_equal(both[name][:, 1], 0.0)
-        np.testing.assert_array_equal(both[name][:, :1], alone[name])
-        assert both[name][0, 0] > 0
+    phi = rng.standard_normal((40, 3, 5))
+    phi[:, 0, [1, 2]] = 0.0
+    phi[:, 2, :4] = 0.0  # only parameter 4, which is not drawn
+    phi[7, 1, 3] = 0.0  # one zero sample: the column stays
+    drawn = np.array([True, True, True, True, False])
+    rows = coverage.axis_rows(phi, drawn)
+    assert [columns.tolist() for columns, _ in rows] == [[0, 3], [0, 1, 2, 3], []]
+    for axis, (columns, regressor) in enumerate(rows):
+        assert regressor.dtype == np.float32 and regressor.flags.c_contiguous
+        np.testing.assert_array_equal(regressor, phi[:, axis, columns].astype(np.float32))

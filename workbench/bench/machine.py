@@ -24,6 +24,10 @@ BUSY_SHARE = 0.05
 """Above this share of the cores' time stolen by the host or used by other processes, the
 figures are marked as measured on a busy machine."""
 
+SHORTEST_SPAN = 1.0
+"""Seconds of the cores' time below which a span is not judged busy: ``/proc/stat`` counts in
+ticks of 10 ms, so on a shorter span one tick is already several percent."""
+
 
 @dataclass(frozen=True)
 class CpuTimes:
@@ -81,7 +85,8 @@ def _cpu_times() -> CpuTimes | None:
 
 
 def _own_seconds() -> float:
-    """CPU time of this process and of its children waited for (s)."""
+    """CPU time of this process and of its children waited for (s): a child still running, or
+    not yet waited for, when the span ends counts among the other processes."""
     usages = (resource.getrusage(who) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
     return sum(usage.ru_utime + usage.ru_stime for usage in usages)
 
@@ -93,25 +98,31 @@ class MachineLoad:
     Parameters
     ----------
     cores : int
-        Cores this process may run on.
+        Cores of the machine, which the ``cpu`` line of ``/proc/stat`` sums.
     wall_s : float
         The span's wall time (s).
     steal_share : float or None
         Share of the cores' time the host took (None where ``/proc/stat`` has no steal).
     others_share : float or None
         Share of the cores' time other processes of this machine used.
+    core_seconds : float
+        The cores' time the span lasted (s): its wall time times the cores, as ticked.
     """
 
-    cores: int = field(default_factory=lambda: len(os.sched_getaffinity(0)))
+    cores: int = field(default_factory=lambda: os.cpu_count() or 1)
     wall_s: float = 0.0
     steal_share: float | None = None
     others_share: float | None = None
+    core_seconds: float = 0.0
 
     @property
     def busy(self) -> bool:
-        """Whether the host or other processes took more than :data:`BUSY_SHARE`."""
+        """Whether the host or other processes took more than :data:`BUSY_SHARE` of the span.
+
+        Spans shorter than :data:`SHORTEST_SPAN` of the cores' time are not judged.
+        """
         shares = (self.steal_share or 0.0, self.others_share or 0.0)
-        return any(share > BUSY_SHARE for share in shares)
+        return self.core_seconds >= SHORTEST_SPAN and any(s > BUSY_SHARE for s in shares)
 
     def to_dict(self) -> dict:
         """The JSON form: ``cores``, ``wall_s``, ``steal_share``, ``others_share``, ``busy``.
@@ -168,6 +179,7 @@ def machine_load() -> Iterator[MachineLoad]:
         load.wall_s = time.perf_counter() - began
         if start is not None and end is not None:
             total = end.total - start.total
+            load.core_seconds = total
             if total > 0:
                 busy = total - (end.idle - start.idle) - (end.steal - start.steal)
                 others = busy - (_own_seconds() - own)

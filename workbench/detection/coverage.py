@@ -229,9 +229,12 @@ def axis_rows(phi: np.ndarray, drawn: np.ndarray) -> list[tuple[np.ndarray, np.n
     Axis j's error φ_j δχ sums only the columns that are non-zero on that axis in this chunk
     and whose parameter is drawn: the others add exact zeros. The regressor's structure leaves
     most columns out (a joint's torque depends only on the links after it and on its own
-    friction: 104 of tx40's 6 × 52 with U1, the Coulomb and certain columns aside), and leaving
-    them out of the product leaves each sum the same numbers in the same order (the errors
-    equal those of the whole product bit for bit, measured with OpenBLAS).
+    friction): 104 of tx40's 6 × 52 remain with U1, once the Coulomb columns (zeroed in φ, as
+    (21)) and the parameters known exactly (not drawn) are left out. The errors equal those of
+    the whole product to rounding: bit for bit in the default and the golden studies (measured
+    with OpenBLAS's SkylakeX kernel), where the products are large; on small ones (a record's
+    short last chunk, a block of a single draw) OpenBLAS takes other kernels, whose sums may
+    differ in the last bit.
 
     Parameters
     ----------
@@ -259,11 +262,8 @@ def _block_counts(rows, block_and_first, *, envelopes, ever) -> np.ndarray:
     block, first = block_and_first
     m, n = envelopes[0].shape
     errors = np.empty((n, m, block.shape[1]), dtype=np.float32)  # axis-major
-    for axis, (columns, regressor) in enumerate(rows):
-        if len(columns):
-            np.matmul(regressor, block[columns], out=errors[axis])
-        else:  # no drawn parameter moves this axis
-            errors[axis] = 0.0
+    for axis, (columns, regressor) in enumerate(rows):  # no column: a product of zeros
+        np.matmul(regressor, block[columns], out=errors[axis])
     counts = np.zeros((2, n), dtype=np.int64)
     _count(errors, *envelopes, counts, ever, first)
     return counts

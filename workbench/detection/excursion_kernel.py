@@ -4,10 +4,10 @@
 For a block of draws the errors φ δχ of every sample, axis and draw come from single-precision
 products, one per axis; what is left is a comparison of each |error| with two envelopes, a count
 per axis and a flag per draw and axis. In numpy that is a dozen passes over the (axes × samples ×
-draws) block
-(abs, two comparisons, their counts and their any over the samples) and costs more than the
-product itself; the loop below makes one pass. It compares the same single-precision numbers, so
-its counts and flags are those of the numpy passes exactly (checked in the tests).
+draws) block (abs, two comparisons, their counts and their any over the samples) and costs more
+than the products themselves; the loop below makes one pass. It compares the same
+single-precision numbers, so its counts and flags are those of the numpy passes exactly (checked
+in the tests).
 """
 
 from __future__ import annotations

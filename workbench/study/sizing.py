@@ -25,7 +25,9 @@ SECONDS_PER_AXIS_SAMPLE_RUN = 4e-6
 """Computation per axis, sample and run (co-simulation or analysis), s."""
 
 SECONDS_PER_DRAW_FLOP = 2e-9
-"""Monte Carlo: s per multiply-add of φ δχ (n axes × n_b parameters per sample and draw)."""
+"""Monte Carlo: s per multiply-add of φ δχ, counted as n axes × n_b parameters per sample and
+draw: about 3 times the products' work since each axis takes only the columns it depends on
+(:func:`workbench.detection.coverage.axis_rows`), so the estimate errs on the long side."""
 
 BASELINE_BYTES = 400e6
 """Resident memory of the workbench before the study's arrays (libraries, compiled model)."""

@@ -17,7 +17,7 @@ import re
 import threading
 from collections import OrderedDict
 from functools import cached_property
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import casadi as ca
 import numpy as np
@@ -27,9 +27,13 @@ from identification.base_parameters import BaseParameters
 from identification.compiled import CompiledLibrary, MappedFunctions
 from identification.elastic_dynamics import ElasticJointDynamics
 from identification.model_functions import find_base_parameters, model_functions
+from identification.recent_calls import RecentCalls
 from identification.robot import Robot
 from identification.symbolic import SymbolicModel, build_symbolic_model
 from identification.toolchain import c_compiler
+
+if TYPE_CHECKING:
+    from identification.momentum import MomentumModel
 
 logger = logging.getLogger(__name__)
 
@@ -37,6 +41,22 @@ Evaluation = Literal["auto", "compiled", "mapped"]
 
 RECENT_MODELS = 16
 """How many robots' symbolic models, base parameters and CasADi functions a process keeps."""
+
+SHARED_CALLS = {"inverse_dynamics": 8, "mass_matrix": 8, "coriolis_matrix": 8, "regressor": 3}
+"""Evaluations a :class:`DynamicModel` keeps per function for its callers that ask to share them
+(``shared=True``; :class:`identification.recent_calls.RecentCalls`): a study evaluates the true
+motion's regressor and inverse dynamics for every χ* and filter of a trajectory, and M*, C* for
+the differentiation error (21) and its worst case."""
+
+SHARED_BYTES = {
+    "inverse_dynamics": 8 * 2**20,
+    "mass_matrix": 24 * 2**20,
+    "coriolis_matrix": 24 * 2**20,
+    "regressor": 80 * 2**20,
+}
+"""At most this much is kept per function: the regressor of 10 s at 1 kHz of a 6-axis arm takes
+26 MB, so that those of a study's three true motions (its two trajectories and the collision
+record) are kept; M* or C* of such a record take 3 MB."""
 
 _recent_parts: OrderedDict[str, tuple[SymbolicModel, BaseParameters, dict[str, ca.Function]]]
 _recent_parts = OrderedDict()
@@ -130,6 +150,7 @@ class DynamicModel(ElasticJointDynamics):
                 logger.warning("no C compiler found: evaluating with CasADi map (slower)")
         self.evaluation = evaluation
         self._evaluators: dict[str, CompiledLibrary | MappedFunctions] = {}
+        self._shared = RecentCalls(SHARED_CALLS, SHARED_BYTES)  # the analyses' threads share it
 
     @property
     def n(self) -> int:
@@ -150,6 +171,17 @@ class DynamicModel(ElasticJointDynamics):
     def standard_names(self) -> tuple[str, ...]:
         """Standard parameter names, joint by joint."""
         return self.base.standard_names
+
+    @cached_property
+    def momentum(self) -> MomentumModel:
+        """The generalized momentum p, its input β and their regressors (observer, (16)–(19)).
+
+        Kept on the model, so that it and the evaluations it keeps live as long as the model
+        does, and no longer.
+        """
+        from identification.momentum import MomentumModel  # it builds on this module
+
+        return MomentumModel(self)
 
     @cached_property
     def _label(self) -> str:
@@ -214,21 +246,31 @@ class DynamicModel(ElasticJointDynamics):
         shape: tuple[int, ...],
         with_params: bool = True,
         out: np.ndarray | None = None,
+        shared: bool = False,
     ) -> np.ndarray:
         states, count, single = self._states(names, arrays)
         inputs = [*states, self._params(params)] if with_params else states
-        given = None
-        if out is not None:
-            if out.shape != (count, *shape) or not out.flags.c_contiguous:
-                raise DimensionError(
-                    f"{name}: out has shape {out.shape}, expected C-contiguous {(count, *shape)}"
-                )
-            given = [out.reshape(count, -1)]
-        (flat,) = self._evaluator(name).evaluate(name, inputs, count, given)
+        if shared and out is not None:
+            raise ValueError(f"{name}: a shared evaluation is read-only; it takes no out")
+        if shared:
+            (flat,) = self._shared.evaluated(
+                name, inputs, lambda given: self._evaluator(name).evaluate(name, given, count)
+            )
+        else:
+            given = None if out is None else [self._output(name, out, (count, *shape))]
+            (flat,) = self._evaluator(name).evaluate(name, inputs, count, given)
         result = flat.reshape(count, *shape)
         return result[0] if single else result
 
-    def inverse_dynamics(self, q, qd, qdd, params=None) -> np.ndarray:
+    @staticmethod
+    def _output(name: str, out: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+        """``out`` as the compiled evaluation writes it, (N, entries per sample)."""
+        if out.shape != shape or not out.flags.c_contiguous:
+            expected = f"expected C-contiguous {shape}"
+            raise DimensionError(f"{name}: out has shape {out.shape}, {expected}")
+        return out.reshape(shape[0], -1)
+
+    def inverse_dynamics(self, q, qd, qdd, params=None, *, shared: bool = False) -> np.ndarray:
         """Joint torques τ = M_rig q̈ + C q̇ + G + F_v q̇ + F_s sign(q̇) of the rigid model (1).
 
         Parameters
@@ -237,6 +279,9 @@ class DynamicModel(ElasticJointDynamics):
             (N, n) or (n,) joint positions (rad), velocities (rad/s), accelerations (rad/s²).
         params : array_like, optional
             (n_b,) base parameters χ* to use instead of the robot's.
+        shared : bool
+            Return a read-only result kept for equal inputs, the same array for every caller
+            that asks with the same values (the last :data:`SHARED_CALLS` evaluations).
 
         Returns
         -------
@@ -244,11 +289,11 @@ class DynamicModel(ElasticJointDynamics):
             (N, n) or (n,) torques (N·m).
         """
         self._require(elastic=False, what="inverse_dynamics")
-        return self._call(
-            "inverse_dynamics", ("q", "qd", "qdd"), (q, qd, qdd), params=params, shape=(self.n,)
-        )
+        states = ("q", "qd", "qdd"), (q, qd, qdd)
+        shape = (self.n,)
+        return self._call("inverse_dynamics", *states, params=params, shape=shape, shared=shared)
 
-    def mass_matrix(self, q, params=None) -> np.ndarray:
+    def mass_matrix(self, q, params=None, *, shared: bool = False) -> np.ndarray:
         """Inertia matrix: M_rig = M + J_mot of (1) (rigid) or the link inertia M of (2) (elastic).
 
         Parameters
@@ -257,15 +302,19 @@ class DynamicModel(ElasticJointDynamics):
             (N, n) or (n,) joint positions (rad).
         params : array_like, optional
             (n_b,) base parameters χ* to use instead of the robot's :attr:`base_values`.
+        shared : bool
+            Return a read-only result kept for equal inputs, the same array for every caller
+            that asks with the same values (the last :data:`SHARED_CALLS` evaluations).
 
         Returns
         -------
         numpy.ndarray
             (N, n, n) or (n, n) inertia matrices (kg·m²).
         """
-        return self._call("mass_matrix", ("q",), (q,), params=params, shape=(self.n, self.n))
+        shape = (self.n, self.n)
+        return self._call("mass_matrix", ("q",), (q,), params=params, shape=shape, shared=shared)
 
-    def coriolis_matrix(self, q, qd, params=None) -> np.ndarray:
+    def coriolis_matrix(self, q, qd, params=None, *, shared: bool = False) -> np.ndarray:
         """Coriolis and centrifugal matrix C(q, q̇) of (1) (Christoffel symbols; Ṁ − 2C skew).
 
         Parameters
@@ -274,15 +323,17 @@ class DynamicModel(ElasticJointDynamics):
             (N, n) or (n,) joint positions (rad) and velocities (rad/s).
         params : array_like, optional
             (n_b,) base parameters χ* to use instead of the robot's :attr:`base_values`.
+        shared : bool
+            Return a read-only result kept for equal inputs, the same array for every caller
+            that asks with the same values (the last :data:`SHARED_CALLS` evaluations).
 
         Returns
         -------
         numpy.ndarray
             (N, n, n) or (n, n) matrices (N·m·s/rad).
         """
-        return self._call(
-            "coriolis_matrix", ("q", "qd"), (q, qd), params=params, shape=(self.n, self.n)
-        )
+        states, shape = (("q", "qd"), (q, qd)), (self.n, self.n)
+        return self._call("coriolis_matrix", *states, params=params, shape=shape, shared=shared)
 
     def gravity(self, q, params=None) -> np.ndarray:
         """Gravity torques G(q) of (1) and (2).
@@ -376,7 +427,7 @@ class DynamicModel(ElasticJointDynamics):
         """
         return self._regressor("standard_regressor", states, len(self.standard_values))
 
-    def regressor(self, *states, out: np.ndarray | None = None) -> np.ndarray:
+    def regressor(self, *states, out: np.ndarray | None = None, shared: bool = False) -> np.ndarray:
         """The base regressor φ_rig of (5) or φ_fl of (6).
 
         Rigid: ``regressor(q, qd, qdd)``, with φ_rig χ = τ_m + τ_ext. Elastic:
@@ -390,13 +441,17 @@ class DynamicModel(ElasticJointDynamics):
         out : numpy.ndarray, optional
             C-contiguous float64 (N, n, n_b) or (N, 2n, n_b) written by the compiled evaluation
             directly (no new array).
+        shared : bool
+            Return a read-only result kept for equal inputs (instead of writing ``out``), the
+            same array for every caller that asks with the same values (the last
+            :data:`SHARED_CALLS` evaluations).
 
         Returns
         -------
         numpy.ndarray
             (N, n, n_b) rigid or (N, 2n, n_b) elastic (``out`` when given).
         """
-        return self._regressor("regressor", states, self.n_b, out=out)
+        return self._regressor("regressor", states, self.n_b, out=out, shared=shared)
 
     def regressor_vjp(self, q, qd, qdd, seed) -> np.ndarray:
         """Gradient of ⟨seed, φ_rig(q, q̇, q̈)⟩ with respect to (q, q̇, q̈), sample by sample.
@@ -429,12 +484,16 @@ class DynamicModel(ElasticJointDynamics):
         )
         return flat
 
-    def _regressor(self, name: str, states: tuple, columns: int, out=None) -> np.ndarray:
+    def _regressor(
+        self, name: str, states: tuple, columns: int, out=None, shared: bool = False
+    ) -> np.ndarray:
         names = ("q", "qd", "qdd", "theta", "thetad", "thetadd")[: 6 if self.elastic else 3]
         if len(states) != len(names):
             raise DimensionError(f"{name} takes {len(names)} state arrays ({', '.join(names)})")
         rows = 2 * self.n if self.elastic else self.n
-        return self._call(name, names, states, shape=(rows, columns), with_params=False, out=out)
+        return self._call(
+            name, names, states, shape=(rows, columns), with_params=False, out=out, shared=shared
+        )
 
     def _require(self, *, elastic: bool, what: str) -> None:
         if self.elastic != elastic:

@@ -21,9 +21,6 @@ acceleration. Functions are compiled on first use through :mod:`identification.c
 
 from __future__ import annotations
 
-import itertools
-import threading
-from collections import OrderedDict
 from functools import cached_property
 
 import casadi as ca
@@ -32,6 +29,7 @@ import numpy as np
 from filters.errors import DimensionError
 from identification.compiled import CompiledLibrary, MappedFunctions
 from identification.dynamics import DynamicModel
+from identification.recent_calls import RecentCalls
 
 RECENT_CALLS = {"momentum_values": 8, "momentum_terms": 8}
 """Evaluations a :class:`MomentumModel` keeps per function, with a copy of their inputs: an
@@ -44,21 +42,6 @@ kept, and does not push the others out), so that long records cost time, not mem
 of a 10 s record at 1 kHz of a 6-axis arm take 53 MB (one chunk), so that those of a run's
 estimated states and those of the true states of its coverage are both kept for every gain; its
 p and β take 1 MB per evaluation, and the copy of its inputs as much again."""
-
-
-Call = tuple[list[np.ndarray], list[np.ndarray]]
-"""A kept evaluation: a copy of its inputs, and its read-only outputs."""
-
-
-def _same_inputs(kept: list[np.ndarray], inputs: list[np.ndarray]) -> bool:
-    """Whether a kept call had exactly these inputs (shapes and every value)."""
-    return all(
-        a.shape == b.shape and np.array_equal(a, b) for a, b in zip(kept, inputs, strict=True)
-    )
-
-
-def _size(recent: OrderedDict[int, Call]) -> int:
-    return sum(array.nbytes for call in recent.values() for arrays in call for array in arrays)
 
 
 class MomentumModel:
@@ -79,11 +62,7 @@ class MomentumModel:
     def __init__(self, model: DynamicModel):
         self.model = model
         self._evaluator: CompiledLibrary | MappedFunctions | None = None
-        self._recent: dict[str, OrderedDict[int, Call]] = {
-            name: OrderedDict() for name in RECENT_CALLS
-        }
-        self._calls = itertools.count()
-        self._recent_lock = threading.Lock()  # analyses on several threads share the model
+        self._recent = RecentCalls(RECENT_CALLS, RECENT_BYTES)  # shared by the analyses' threads
 
     @property
     def n(self) -> int:
@@ -150,31 +129,10 @@ class MomentumModel:
 
     def _evaluate(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:
         """Evaluate, or return the read-only outputs of the same call among the last
-        :data:`RECENT_CALLS` (a study evaluates the same states for every observer gain).
-
-        A call is the same when its inputs are equal value for value (compared with the
-        copies kept, so that a caller changing its arrays afterwards changes nothing)."""
-        inputs = [np.ascontiguousarray(array, dtype=float) for array in inputs]
-        recent = self._recent[name]
-        with self._recent_lock:
-            for key, (kept, outputs) in recent.items():
-                if _same_inputs(kept, inputs):
-                    recent.move_to_end(key)
-                    return outputs
-        outputs = self._evaluated(name, inputs, count)
-        for output in outputs:
-            output.flags.writeable = False
-        size = sum(array.nbytes for arrays in (inputs, outputs) for array in arrays)
-        if size > RECENT_BYTES[name]:
-            return outputs  # too large to keep: the calls kept stay
-        call = ([array.copy() for array in inputs], outputs)
-        with self._recent_lock:  # room made first, so that the cap is never passed
-            while recent and (
-                len(recent) >= RECENT_CALLS[name] or _size(recent) + size > RECENT_BYTES[name]
-            ):
-                recent.popitem(last=False)
-            recent[next(self._calls)] = call
-        return outputs
+        :data:`RECENT_CALLS` (a study evaluates the same states for every observer gain)."""
+        return self._recent.evaluated(
+            name, inputs, lambda arrays: self._evaluated(name, arrays, count)
+        )
 
     def _evaluated(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:
         if self._evaluator is None:

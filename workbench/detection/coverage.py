@@ -17,7 +17,7 @@ A bound that does not hold is a finding to show: the rates are reported as measu
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from functools import partial
 from typing import TYPE_CHECKING
 
@@ -26,13 +26,14 @@ import numpy as np
 from identification import DynamicModel
 from identification.compiled import evaluation_threads
 from workbench.detection import excursion_kernel
+from workbench.detection.chunks import kept_whole, sample_chunks
 from workbench.detection.elastic import formulation_rows
-from workbench.detection.envelopes import parametric_sigma, sample_chunks
+from workbench.detection.envelopes import parametric_sigma
 from workbench.detection.momentum import true_velocities
 from workbench.detection.momentum_envelopes import observer_phi_chunks
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.parallel import ordered_map
-from workbench.detection.residuals import coulomb_indices
+from workbench.detection.residuals import coulomb_indices, covariance_without_coulomb
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty, derived_seed
 from workbench.simulation.recording import Recording
@@ -60,7 +61,7 @@ def nominal_rate(k: float) -> float:
 
 
 def true_regressor(
-    model: DynamicModel, record: Recording, formulation: str, window: slice
+    model: DynamicModel, record: Recording, formulation: str, window: slice, *, shared=False
 ) -> np.ndarray:
     """φ along the true motion: (5) for the rigid model, the formulation's rows of (6) if elastic.
 
@@ -76,6 +77,8 @@ def true_regressor(
         Which regressor rows.
     window : slice
         The samples.
+    shared : bool
+        The rigid model's shared, read-only φ (``DynamicModel.regressor(shared=True)``).
 
     Returns
     -------
@@ -83,7 +86,8 @@ def true_regressor(
         (samples of the window, n, n_b).
     """
     if formulation == "rigid":
-        return model.regressor(record.q[window], record.qd[window], record.qdd[window])
+        states = (record.q[window], record.qd[window], record.qdd[window])
+        return model.regressor(*states, shared=shared)
     names = ("q", "qd", "qdd", "theta", "thetad", "thetadd")
     return formulation_rows(model, [getattr(record, name)[window] for name in names], formulation)
 
@@ -117,16 +121,21 @@ def parametric_excursions(
     """
     coulomb = coulomb_indices(model.base_names)
     covariance = run.parameters.covariance
+    plain = covariance_without_coulomb(covariance, model.base_names)
     online = run.envelopes.parametric[skip:]
+    samples = len(run.envelopes.parametric)
 
     def chunks():
+        if kept_whole(sample_chunks(samples)):  # the record's φ the error terms (20) shared
+            phi = true_regressor(model, record, run.formulation, slice(0, samples), shared=True)
+            yield phi[skip:], online, run.envelopes.k * parametric_sigma(phi[skip:], plain)
+            return
         for chunk in sample_chunks(len(online)):
             window = slice(skip + chunk.start, skip + chunk.stop)
             phi = true_regressor(model, record, run.formulation, window)
-            phi[:, :, coulomb] = 0.0
-            yield phi, online[chunk], run.envelopes.k * parametric_sigma(phi, covariance)
+            yield phi, online[chunk], run.envelopes.k * parametric_sigma(phi, plain)
 
-    return chunked_excursion_rates(chunks(), covariance, draws=draws, seed=seed)
+    return chunked_excursion_rates(chunks(), covariance, draws=draws, seed=seed, left_out=coulomb)
 
 
 def excursion_rates(
@@ -169,6 +178,7 @@ def chunked_excursion_rates(
     *,
     draws: int,
     seed: int,
+    left_out: Sequence[int] = (),
 ) -> dict[str, np.ndarray]:
     """:func:`excursion_rates` over consecutive chunks of samples, the draws shared by all.
 
@@ -187,6 +197,9 @@ def chunked_excursion_rates(
         Number of draws of δχ.
     seed : int
         Seed of ``numpy.random.default_rng`` for the draws.
+    left_out : sequence of int
+        Parameters whose errors are left out, as if their columns of φ were zero (the Coulomb
+        ones, as (21)): they are drawn all the same, so that the others' draws do not change.
 
     Returns
     -------
@@ -196,6 +209,7 @@ def chunked_excursion_rates(
     eigenvalues, eigenvectors = np.linalg.eigh(covariance)
     factor = eigenvectors * np.sqrt(np.maximum(eigenvalues, 0.0))  # Σ = F Fᵀ, PSD-safe
     drawn = np.any(factor != 0.0, axis=1)  # the parameters that vary (the others: δχ_k = 0)
+    drawn[list(left_out)] = False
     rng = np.random.default_rng(seed)
     blocks = []
     for start in range(0, draws, DRAW_CHUNK):  # the draws in the order of the seeded stream
@@ -372,6 +386,7 @@ def observer_coverage_rows(
     skip = settings.settle_samples
     analysis, env = computed
     coulomb, covariance = coulomb_indices(model.base_names), uncertainty.covariance
+    plain = covariance_without_coulomb(covariance, model.base_names)
     truth = true_velocities(record, elastic=model.elastic)
 
     def chunks():
@@ -379,13 +394,11 @@ def observer_coverage_rows(
             kept = slice(max(skip - window.start, 0), None)  # settled samples only
             if window.stop <= skip:
                 continue
-            phi = np.array(phi[kept])
-            phi[:, :, coulomb] = 0.0
             online = env.parametric[max(window.start, skip) : window.stop]
-            yield phi, online, settings.k * parametric_sigma(phi, covariance)
+            yield phi[kept], online, settings.k * parametric_sigma(phi[kept], plain)
 
     seed = derived_seed(settings.seed, f"coverage-{label}")
-    rates = chunked_excursion_rates(chunks(), covariance, draws=draws, seed=seed)
+    rates = chunked_excursion_rates(chunks(), covariance, draws=draws, seed=seed, left_out=coulomb)
     outside_d = np.abs(analysis.differentiation_error[skip:]) > env.differentiation[skip:]
     return [
         {

@@ -32,8 +32,13 @@ from filters import (
     quantization_variance,
 )
 from identification import DynamicModel
-from workbench.detection.chunks import sample_chunks
-from workbench.detection.residuals import EstimatedStates, coulomb_indices, without_coulomb
+from workbench.detection.chunks import kept_whole, sample_chunks
+from workbench.detection.residuals import (
+    EstimatedStates,
+    coulomb_indices,
+    covariance_without_coulomb,
+    without_coulomb,
+)
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.recording import frame_from_blocks
 
@@ -157,7 +162,7 @@ def parametric_sigma(regressor: np.ndarray, covariance: np.ndarray) -> np.ndarra
 def regressor_sigma(
     model: DynamicModel, states: tuple[np.ndarray, ...], covariance: np.ndarray
 ) -> np.ndarray:
-    """σ_p of (21) along ``states``: the base regressor without its Coulomb columns, chunk by chunk.
+    """σ_p of (21) along ``states``: the base regressor without its Coulomb part, chunk by chunk.
 
     Parameters
     ----------
@@ -173,16 +178,17 @@ def regressor_sigma(
     numpy.ndarray
         (N, n) σ_p (N·m), as :func:`parametric_sigma` of the whole regressor.
     """
-    coulomb = coulomb_indices(model.base_names)
-    sigma = np.empty(np.shape(states[0]))
+    covariance = covariance_without_coulomb(covariance, model.base_names)
     chunks = sample_chunks(len(states[0]))
+    if kept_whole(chunks):  # the same φ for every χ* of these states: the model's shared one
+        return parametric_sigma(model.regressor(*states, shared=True), covariance)
+    sigma = np.empty(np.shape(states[0]))
     buffer = np.empty((chunks[0].stop if chunks else 0, model.n, model.n_b))
     for chunk in chunks:
         regressor = model.regressor(
             *(np.asarray(state)[chunk] for state in states),
             out=buffer[: chunk.stop - chunk.start],
         )
-        regressor[:, :, coulomb] = 0.0
         sigma[chunk] = parametric_sigma(regressor, covariance)
     return sigma
 
@@ -214,11 +220,14 @@ def differentiation_halfwidth(
     numpy.ndarray
         (N, n) half-width (N·m).
     """
-    viscous = model.friction(np.eye(model.n), without_coulomb(params, model.base_names))
+    plain = without_coulomb(params, model.base_names)  # M*, C* as the error terms ask for them
+    viscous = model.friction(np.eye(model.n), plain)
     halfwidth = np.empty(np.shape(states.q))
-    for chunk in sample_chunks(len(halfwidth)):
-        mass = model.mass_matrix(states.q[chunk], params)
-        damping = model.coriolis_matrix(states.q[chunk], states.qd[chunk], params)
+    chunks = sample_chunks(len(halfwidth))
+    shared = kept_whole(chunks)  # the error terms' own M*, C*, and M* of every filter
+    for chunk in chunks:
+        mass = model.mass_matrix(states.q[chunk], plain, shared=shared)
+        damping = model.coriolis_matrix(states.q[chunk], states.qd[chunk], plain, shared=shared)
         damping = damping + viscous.T[None, :, :]
         halfwidth[chunk] = np.abs(mass) @ bound_dd + np.abs(damping) @ bound_d
     return halfwidth

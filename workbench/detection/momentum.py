@@ -18,7 +18,6 @@ observer's filter L), which gives σ_p as (21) does for the direct residual.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -35,21 +34,23 @@ from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.recording import Recording, frame_from_blocks
 
 
-@functools.lru_cache(maxsize=8)
 def momentum_model(model: DynamicModel) -> MomentumModel:
-    """The (cached) :class:`identification.momentum.MomentumModel` of a dynamic model.
+    """The :class:`identification.momentum.MomentumModel` of a dynamic model, made once per model.
+
+    It is kept on the model (:attr:`identification.DynamicModel.momentum`): a cache keyed on
+    the models would keep every model a process made alive, with the evaluations each keeps.
 
     Parameters
     ----------
     model : identification.DynamicModel
-        Rigid or elastic model (the cache keys on the object).
+        Rigid or elastic model.
 
     Returns
     -------
     identification.momentum.MomentumModel
         Its momentum p and input β terms, linear in the base parameters.
     """
-    return MomentumModel(model)
+    return model.momentum
 
 
 @dataclass(frozen=True)

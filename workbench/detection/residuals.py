@@ -21,7 +21,7 @@ import pandas as pd
 
 from filters import DiscreteFilter, acceleration_from_position, velocity_from_position
 from identification import DynamicModel
-from workbench.detection.chunks import sample_chunks
+from workbench.detection.chunks import kept_whole, sample_chunks
 from workbench.detection.uncertainty import ParameterUncertainty
 from workbench.simulation.recording import Recording, frame_from_blocks
 
@@ -40,6 +40,32 @@ def coulomb_indices(names: Sequence[str]) -> list[int]:
         Positions of the names starting with ``Fs``.
     """
     return [i for i, name in enumerate(names) if name.startswith("Fs")]
+
+
+def covariance_without_coulomb(covariance: np.ndarray, names: Sequence[str]) -> np.ndarray:
+    """A copy of Σ with the Coulomb-friction rows and columns set to zero.
+
+    φ Σ φᵀ with it is φ' Σ φ'ᵀ of φ' with its Coulomb columns zeroed, as (21) leaves the Coulomb
+    part out of σ_p, term for term: each left-out product is zero either way, so that φ itself
+    (a read-only one a model shares) need not be changed.
+
+    Parameters
+    ----------
+    covariance : numpy.ndarray
+        (n_b, n_b) Σ_χ*.
+    names : sequence of str
+        The base parameter names.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n_b, n_b) copy, Coulomb rows and columns zero.
+    """
+    covariance = np.array(covariance, dtype=float)
+    coulomb = coulomb_indices(names)
+    covariance[coulomb, :] = 0.0
+    covariance[:, coulomb] = 0.0
+    return covariance
 
 
 def without_coulomb(params: np.ndarray, names: Sequence[str]) -> np.ndarray:
@@ -215,17 +241,23 @@ def rigid_residual(
 
 
 def _error_terms(model, record, states, chi_star, chi, names) -> dict[str, np.ndarray]:
+    """The error terms (20)–(21) chunk by chunk; the true motion's φ and τ, M* and C* are the
+    model's shared evaluations on a record of one chunk (every χ* and filter of a record, and
+    the envelopes' worst case (21), ask for them again)."""
     star, true = without_coulomb(chi_star, names), without_coulomb(chi, names)
     q, qd, qdd = record.q, record.qd, record.qdd
+    chunks = sample_chunks(len(q))
+    shared = kept_whole(chunks)
     exact = model.inverse_dynamics(states.q, states.qd, states.qdd, star) - model.inverse_dynamics(
-        q, qd, qdd, true
+        q, qd, qdd, true, shared=shared
     )
     dqd, dqdd = states.qd - qd, states.qdd - qdd
     parametric, differentiation = np.empty_like(exact), np.empty_like(exact)
-    for chunk in sample_chunks(len(exact)):
-        parametric[chunk] = model.regressor(q[chunk], qd[chunk], qdd[chunk]) @ (star - true)
+    for chunk in chunks:
+        true_regressor = model.regressor(q[chunk], qd[chunk], qdd[chunk], shared=shared)
+        parametric[chunk] = true_regressor @ (star - true)
         differentiation[chunk] = _differentiation_error(
-            model, states, chunk, star, dqd[chunk], dqdd[chunk]
+            model, states, chunk, star, dqd[chunk], dqdd[chunk], shared=shared
         )
     coulomb = (model.friction(states.qd, chi_star) - model.friction(states.qd, star)) - (
         model.friction(qd, chi) - model.friction(qd, true)
@@ -239,11 +271,11 @@ def _error_terms(model, record, states, chi_star, chi, names) -> dict[str, np.nd
     }
 
 
-def _differentiation_error(model, states, chunk, star, dqd, dqdd) -> np.ndarray:
+def _differentiation_error(model, states, chunk, star, dqd, dqdd, *, shared) -> np.ndarray:
     """δτ^d (21) on a chunk of samples: M*(q*) δq̈ + C*(q*, q̇*) δq̇ + F_v* δq̇."""
     q, qd = states.q[chunk], states.qd[chunk]
     return (
-        np.einsum("kij,kj->ki", model.mass_matrix(q, star), dqdd)
-        + np.einsum("kij,kj->ki", model.coriolis_matrix(q, qd, star), dqd)
+        np.einsum("kij,kj->ki", model.mass_matrix(q, star, shared=shared), dqdd)
+        + np.einsum("kij,kj->ki", model.coriolis_matrix(q, qd, star, shared=shared), dqd)
         + model.friction(dqd, star)
     )

@@ -1,0 +1,116 @@
+"""The last evaluations of a model's functions, returned again for the same inputs.
+
+An analysis evaluates the same function at the same states more than once: the observer's terms
+for every gain, the true motion's regressor for every estimate χ* and filter, M* and C* for the
+differentiation error (21) and its worst case. :class:`RecentCalls` keeps the last few
+evaluations of each function with a copy of their inputs, and returns the same read-only outputs
+when the inputs are equal value for value. It is bounded in calls and in bytes per function, so
+that a long record costs time, not memory (its chunks are kept as its short records are).
+"""
+
+from __future__ import annotations
+
+import itertools
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+Call = tuple[list[np.ndarray], list[np.ndarray]]
+"""A kept evaluation: a copy of its inputs, and its read-only outputs."""
+
+
+class RecentCalls:
+    """The last evaluations of some functions, by name, each with a copy of its inputs.
+
+    Safe to use from several threads at once: two threads asking for the same new inputs at the
+    same time both evaluate them (the lock is never held during an evaluation).
+
+    Parameters
+    ----------
+    calls : mapping of str to int
+        Evaluations kept per function.
+    limit_bytes : mapping of str to int
+        At most this many bytes (inputs and outputs) kept per function: the oldest evaluations
+        go first; one larger than this is returned and not kept, and pushes none out.
+    """
+
+    def __init__(self, calls: Mapping[str, int], limit_bytes: Mapping[str, int]):
+        self.calls = dict(calls)
+        self.limit_bytes = dict(limit_bytes)
+        self._kept: dict[str, OrderedDict[int, Call]] = {name: OrderedDict() for name in calls}
+        self._order = itertools.count()
+        self._lock = threading.Lock()
+
+    def evaluated(
+        self,
+        name: str,
+        inputs: list[np.ndarray],
+        evaluate: Callable[[list[np.ndarray]], list[np.ndarray]],
+    ) -> list[np.ndarray]:
+        """``evaluate(inputs)``, or the outputs kept of a call of ``name`` with equal inputs.
+
+        Parameters
+        ----------
+        name : str
+            The function (a key of ``calls``).
+        inputs : list of numpy.ndarray
+            Its inputs; compared with the copies kept (shape and every value), so that a caller
+            changing its arrays afterwards changes nothing kept.
+        evaluate : callable
+            ``evaluate(inputs) -> outputs``, the evaluation itself.
+
+        Returns
+        -------
+        list of numpy.ndarray
+            The outputs, read-only (the same arrays for every caller with equal inputs).
+        """
+        inputs = [np.ascontiguousarray(array, dtype=float) for array in inputs]
+        kept = self._kept[name]
+        with self._lock:
+            for key, (copies, outputs) in kept.items():
+                if _same(copies, inputs):
+                    kept.move_to_end(key)
+                    return outputs
+        outputs = evaluate(inputs)
+        for output in outputs:
+            output.flags.writeable = False
+        size = sum(array.nbytes for arrays in (inputs, outputs) for array in arrays)
+        if size > self.limit_bytes[name]:
+            return outputs
+        call = ([array.copy() for array in inputs], outputs)
+        with self._lock:  # room made first, so that the limit is never passed
+            while kept and (
+                len(kept) >= self.calls[name] or _bytes(kept) + size > self.limit_bytes[name]
+            ):
+                kept.popitem(last=False)
+            kept[next(self._order)] = call
+        return outputs
+
+    def kept_bytes(self, name: str) -> int:
+        """Bytes kept for one function.
+
+        Parameters
+        ----------
+        name : str
+            The function (a key of ``calls``).
+
+        Returns
+        -------
+        int
+            Bytes of its kept inputs and outputs.
+        """
+        with self._lock:
+            return _bytes(self._kept[name])
+
+
+def _same(kept: list[np.ndarray], inputs: list[np.ndarray]) -> bool:
+    """Whether a kept call had exactly these inputs (shapes and every value)."""
+    return len(kept) == len(inputs) and all(
+        a.shape == b.shape and np.array_equal(a, b) for a, b in zip(kept, inputs, strict=True)
+    )
+
+
+def _bytes(kept: OrderedDict[int, Call]) -> int:
+    return sum(array.nbytes for call in kept.values() for arrays in call for array in arrays)

@@ -31,17 +31,19 @@ from identification.compiled import CompiledLibrary, MappedFunctions
 from identification.dynamics import DynamicModel
 from identification.recent_calls import RecentCalls
 
-RECENT_CALLS = {"momentum_values": 8, "momentum_terms": 8}
+RECENT_CALLS = {"momentum_values": 16, "momentum_terms": 8}
 """Evaluations a :class:`MomentumModel` keeps per function, with a copy of their inputs: an
 observer's residual evaluates p and β at six sets of states, its envelopes the terms at one (chunk
-by chunk: the chunks of a 10 s record are kept whole and serve every gain)."""
+by chunk: the chunks of a 10 s record are kept whole and serve every gain), on each of the
+analysis threads."""
 
-RECENT_BYTES = {"momentum_values": 16 * 2**20, "momentum_terms": 128 * 2**20}
+RECENT_BYTES = {"momentum_values": 32 * 2**20, "momentum_terms": 224 * 2**20}
 """At most this much is kept per function (the oldest evaluations go first; a longer one is not
-kept, and does not push the others out), so that long records cost time, not memory: the terms
-of a 10 s record at 1 kHz of a 6-axis arm take 53 MB (one chunk), so that those of a run's
-estimated states and those of the true states of its coverage are both kept for every gain; its
-p and β take 1 MB per evaluation, and the copy of its inputs as much again."""
+kept, and does not push the others out), so that long records cost time, not memory. The terms
+of a 10 s record at 1 kHz of a 6-axis arm take 53 MB (one chunk), so that two threads' runs
+each keep the terms of two: a run's estimated states and the true states of its coverage, or the
+collision-free and the collision record of the head to head (``workbench.study``). Its p and β
+take 1 MB per evaluation, and the copy of its inputs as much again."""
 
 
 class MomentumModel:
@@ -127,11 +129,13 @@ class MomentumModel:
         }
         return functions, np.flatnonzero(used)
 
-    def _evaluate(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:
+    def _evaluate(
+        self, name: str, inputs: list[np.ndarray], count: int, keep: bool = True
+    ) -> list[np.ndarray]:
         """Evaluate, or return the read-only outputs of the same call among the last
         :data:`RECENT_CALLS` (a study evaluates the same states for every observer gain)."""
         return self._recent.evaluated(
-            name, inputs, lambda arrays: self._evaluated(name, arrays, count)
+            name, inputs, lambda arrays: self._evaluated(name, arrays, count), keep=keep
         )
 
     def _evaluated(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:
@@ -183,7 +187,9 @@ class MomentumModel:
         p, beta = self._evaluate("momentum_values", inputs, count)
         return (p[0], beta[0]) if single else (p, beta)
 
-    def terms(self, q, qd, thetad=None, params=None) -> tuple[np.ndarray, ...]:
+    def terms(
+        self, q, qd, thetad=None, params=None, *, keep: bool = True
+    ) -> tuple[np.ndarray, ...]:
         """Regressors and velocity Jacobians along the samples, in one evaluation.
 
         Parameters
@@ -195,6 +201,10 @@ class MomentumModel:
             elastic model, ignored for a rigid one.
         params : array_like, optional
             (n_b,) base parameters χ*; the model's :attr:`DynamicModel.base_values` by default.
+        keep : bool
+            Keep this evaluation among the last :data:`RECENT_CALLS`, or find it there; False
+            evaluates it and keeps nothing (a chunk of a long record: asked for again only after
+            the record's other chunks).
 
         Returns
         -------
@@ -216,7 +226,7 @@ class MomentumModel:
             ``thetad``.
         """
         inputs, count, single = self._inputs(q, qd, thetad, params)
-        outputs = self._evaluate("momentum_terms", inputs, count)
+        outputs = self._evaluate("momentum_terms", inputs, count, keep)
         widths = (self.model.n_b, self.model.n_b, self.n_v, self.n)
         shaped = [out.reshape(count, self.n, w) for out, w in zip(outputs, widths, strict=True)]
         return tuple(s[0] for s in shaped) if single else tuple(shaped)

@@ -48,6 +48,8 @@ class RecentCalls:
         name: str,
         inputs: list[np.ndarray],
         evaluate: Callable[[list[np.ndarray]], list[np.ndarray]],
+        *,
+        keep: bool = True,
     ) -> list[np.ndarray]:
         """``evaluate(inputs)``, or the outputs kept of a call of ``name`` with equal inputs.
 
@@ -60,6 +62,9 @@ class RecentCalls:
             changing its arrays afterwards changes nothing kept.
         evaluate : callable
             ``evaluate(inputs) -> outputs``, the evaluation itself.
+        keep : bool
+            Look for and keep the call; False: evaluate it, and leave what is kept as it is (a
+            call that will not be asked for again while it would be kept).
 
         Returns
         -------
@@ -69,7 +74,7 @@ class RecentCalls:
         inputs = [np.ascontiguousarray(array, dtype=float) for array in inputs]
         kept = self._kept[name]
         with self._lock:
-            for key, (copies, outputs) in kept.items():
+            for key, (copies, outputs) in kept.items() if keep else ():
                 if _same(copies, inputs):
                     kept.move_to_end(key)
                     return outputs
@@ -77,7 +82,7 @@ class RecentCalls:
         for output in outputs:
             output.flags.writeable = False
         size = sum(array.nbytes for arrays in (inputs, outputs) for array in arrays)
-        if size > self.limit_bytes[name]:
+        if not keep or size > self.limit_bytes[name]:
             return outputs
         call = ([array.copy() for array in inputs], outputs)
         with self._lock:  # room made first, so that the limit is never passed

@@ -1,6 +1,7 @@
 """Independent work on a few threads (workbench/detection/parallel.py): results in the jobs'
 order whatever the finishing order, the calling thread alone on one thread, glibc's malloc held
-to one arena before a pool starts."""
+to one arena before a pool starts; the study's analyses kept together by key
+(workbench/study/analysis_pool.py)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import time
 import pytest
 
 from workbench.detection.parallel import one_malloc_arena, ordered_map
+from workbench.study.analysis_pool import analysed_in_order
 
 
 def _slow_first(job: int) -> tuple[int, int]:
@@ -42,3 +44,27 @@ def test_an_error_in_a_job_reaches_the_caller():
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
 def test_malloc_is_held_to_one_arena_on_glibc():
     assert one_malloc_arena() is True
+
+
+def test_jobs_kept_together_run_in_turn_on_one_thread_and_come_in_order(tx40_model, monkeypatch):
+    """Reference: the jobs' own order and a log of what ran where. Jobs with one key run one
+    after another on one thread, in their order (the later find what the first evaluated), the
+    results come in the jobs' order whatever the grouping, as they do without a key."""
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "2")
+    ran = []
+
+    def work(job):
+        time.sleep(0.02 if job[1] == 0 else 0.0)  # the first group finishes last
+        ran.append((job, threading.get_ident()))
+        return job[0] * 10
+
+    jobs = [(index, index % 3) for index in range(9)]  # keys 0, 1, 2, 0, 1, 2, …
+    kept = list(analysed_in_order(tx40_model, work, jobs, samples=100, together=lambda j: j[1]))
+    assert kept == [index * 10 for index in range(9)]
+    assert list(analysed_in_order(tx40_model, work, jobs, samples=100)) == kept
+    grouped = ran[: len(jobs)]
+    for key in range(3):
+        members = [(job, ident) for job, ident in grouped if job[1] == key]
+        assert [job[0] for job, _ in members] == [key, key + 3, key + 6]  # in turn, in order
+        assert len({ident for _, ident in members}) == 1  # on one thread
+    assert len({ident for _, ident in grouped}) == 2

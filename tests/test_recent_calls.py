@@ -136,3 +136,26 @@ def test_left_out_parameters_count_as_zero_columns():
     for key in expected:
         np.testing.assert_array_equal(found[key], expected[key])
     assert expected["online"][0].max() > 0  # some excursions counted
+
+
+def test_a_call_not_to_keep_is_evaluated_and_changes_nothing_kept(tx40_model):
+    """Reference: counted evaluations and the bytes kept. ``keep=False`` neither finds an equal
+    call nor keeps its own (a long record's chunk); its outputs are read-only as a kept one's.
+    The momentum terms of a chunk asked not to be kept leave the model's kept bytes as they
+    were."""
+    recent = RecentCalls({"f": 4}, {"f": 2**20})
+    calls, evaluate = _counting()
+    x = np.ones(5)
+    recent.evaluated("f", [x], evaluate)
+    kept = recent.kept_bytes("f")
+    again = recent.evaluated("f", [x], evaluate, keep=False)
+    assert len(calls) == 2 and not again[0].flags.writeable
+    recent.evaluated("f", [x * 3.0], evaluate, keep=False)
+    assert recent.kept_bytes("f") == kept
+    momentum = momentum_model(tx40_model)
+    rng = np.random.default_rng(8)
+    q, qd = (rng.uniform(-1.0, 1.0, (40, tx40_model.n)) for _ in range(2))
+    before = momentum._recent.kept_bytes("momentum_terms")
+    chunk = momentum.terms(q, qd, keep=False)
+    assert momentum._recent.kept_bytes("momentum_terms") == before
+    np.testing.assert_array_equal(chunk[0], momentum.terms(q, qd)[0])  # tolerance none

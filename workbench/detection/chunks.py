@@ -37,9 +37,10 @@ def sample_chunks(count: int) -> list[slice]:
 def kept_whole(chunks: list[slice]) -> bool:
     """Whether a record's evaluations may be kept for its next analysis: when it is one chunk.
 
-    ``shared=True`` of :class:`identification.DynamicModel` keeps them. A longer record's chunks are asked for again only after all its other chunks, by the next
-    analysis of the record, so keeping them would hold memory that grows with the record
-    (:data:`identification.dynamics.SHARED_BYTES` of it) and save nothing.
+    ``shared=True`` of :class:`identification.DynamicModel` keeps them. A longer record's
+    chunks are asked for again only after all its other chunks, by the next analysis of the
+    record, so keeping them would hold memory (:data:`identification.dynamics.SHARED_BYTES` of
+    it) and save nothing.
 
     Parameters
     ----------

@@ -32,6 +32,7 @@ from filters import (
 )
 from identification import DynamicModel
 from workbench.detection import observer_regressor
+from workbench.detection.chunks import kept_whole
 from workbench.detection.envelopes import (
     Envelopes,
     filter_memory,
@@ -171,12 +172,13 @@ def observer_phi_chunks(
     arrays = (states.q, states.qd, states.thetad)
     count = len(states.q)
     chunks = sample_chunks(count) if observer_regressor.available() else [slice(0, count)]
+    keep = kept_whole(chunks)  # a record's terms serve every gain; a long record's chunks not
     last = None
     for chunk in chunks:
         start = max(chunk.start - 1, 0)  # the previous chunk's last sample, again
         window = slice(start, chunk.stop)
         inputs = [None if a is None else a[window] for a in arrays]
-        terms = momentum_model(model).terms(*inputs, params)
+        terms = momentum_model(model).terms(*inputs, params, keep=keep)
         phi = observer.filter_regressor(terms[0], terms[1], columns, initial=last)
         last = phi[-1]
         drop = chunk.start - start

@@ -9,7 +9,7 @@ tables on one thread and on three are equal, a test).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Hashable, Iterator, Sequence
 
 from identification import DynamicModel
 from identification.compiled import evaluation_threads
@@ -55,9 +55,19 @@ def analysis_threads(model: DynamicModel, jobs: int, samples: int) -> int:
 
 
 def analysed_in_order(
-    model: DynamicModel, work: Callable[[Job], Result], jobs: Sequence[Job], *, samples: int
+    model: DynamicModel,
+    work: Callable[[Job], Result],
+    jobs: Sequence[Job],
+    *,
+    samples: int,
+    together: Callable[[Job], Hashable] | None = None,
 ) -> Iterator[Result]:
     """``work`` of every job on :func:`analysis_threads` threads, in the jobs' order.
+
+    Jobs with the same ``together`` key run one after another on one thread, in their order:
+    those that evaluate the same states (the observers of one record and χ*, whose momentum
+    terms the model keeps: :class:`identification.momentum.MomentumModel`) then find what
+    the first evaluated, instead of evaluating it again beside it on the other thread.
 
     Parameters
     ----------
@@ -69,10 +79,30 @@ def analysed_in_order(
         The analyses' inputs.
     samples : int
         Samples of the longest record analysed.
+    together : callable, optional
+        ``together(job) -> key``; default: every job on its own.
 
     Yields
     ------
     object
         Each job's result (:func:`workbench.detection.parallel.ordered_map`).
     """
-    yield from ordered_map(work, jobs, analysis_threads(model, len(jobs), samples))
+    if together is None:
+        yield from ordered_map(work, jobs, analysis_threads(model, len(jobs), samples))
+        return
+    groups: dict[Hashable, list[int]] = {}
+    for index, job in enumerate(jobs):
+        groups.setdefault(together(job), []).append(index)
+    tasks = list(groups.values())  # in the order of their first jobs
+
+    def run(indices: list[int]) -> list[Result]:
+        return [work(jobs[index]) for index in indices]
+
+    done: dict[int, Result] = {}
+    following = 0
+    threads = analysis_threads(model, len(tasks), samples)
+    for indices, results in zip(tasks, ordered_map(run, tasks, threads), strict=True):
+        done.update(zip(indices, results, strict=True))
+        while following in done:  # every job before it is done too
+            yield done.pop(following)
+            following += 1

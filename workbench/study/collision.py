@@ -204,7 +204,14 @@ def head_to_head(
 
     pairs = [(job, detector) for job in range(len(jobs)) for detector in scenario.detectors]
     samples = max(len(records[0].timepts) for records, _ in jobs)
-    results = list(analysed_in_order(scenario.model, reduced, pairs, samples=samples))
+    # A family's detectors on one scenario's records one after another on one thread (the
+    # observers share the momentum terms of its records).
+    results = list(
+        analysed_in_order(
+            scenario.model, reduced, pairs, samples=samples,
+            together=lambda pair: (pair[0], pair[1].family),
+        )
+    )  # fmt: skip
     width = len(scenario.detectors)
     main_rows, *swept_rows = (
         [row for rows, _ in results[width * job : width * (job + 1)] for row in rows]

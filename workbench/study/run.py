@@ -376,14 +376,16 @@ class _Study:
 
     def observer_runs(self) -> list[DetectorRun]:
         """Every observer and Kalman detector on every trajectory and uncertainty, each
-        trajectory's motion bounds shared by its runs."""
+        trajectory's motion bounds shared by its runs, and its runs made one after another on
+        one thread (they share the momentum terms of its estimated states for each χ*, and of
+        its true motion for their Monte Carlo)."""
         observers, jobs = self.observers, []
         for trajectory in self.config.trajectories if observers else ():
             record = self.records[trajectory]
             bounds = observers[0].bounds(self.model, record, self.settings)
             for name in self.uncertainties:
                 jobs += [(observer, trajectory, name, bounds) for observer in observers]
-        return self.analysed(jobs)
+        return self.analysed(jobs, together=lambda job: job[1])
 
     def beside(self, main: Callable, side: Callable) -> tuple:
         """``main()`` and ``side()``, the side on a thread of its own where the co-simulations
@@ -425,12 +427,15 @@ class _Study:
             self.announced.add(trajectory)
             self.step(f"co-simulation {trajectory}")
 
-    def analysed(self, jobs: list) -> list[DetectorRun]:
+    def analysed(self, jobs: list, together: Callable | None = None) -> list[DetectorRun]:
         """Every job ``(detector, trajectory, uncertainty, bounds)`` made and reduced on the
-        analysis pool (:meth:`made`), its rows kept in the jobs' order, two steps each."""
+        analysis pool (:meth:`made`; jobs with the same ``together(job)`` on one thread), its
+        rows kept in the jobs' order, two steps each."""
         runs = []
         # closed on any error here: the pool's queued jobs are then cancelled, not left to run
-        made = analysed_in_order(self.model, self.made, jobs, samples=self.samples)
+        made = analysed_in_order(
+            self.model, self.made, jobs, samples=self.samples, together=together
+        )
         with contextlib.closing(made):
             for (_, trajectory, *_), result in zip(jobs, made, strict=True):
                 run, summary, coverage, free = result

@@ -210,6 +210,15 @@ class DynamicModel(ElasticJointDynamics):
             for name in self.functions:
                 self._evaluator(name).build()
 
+    def forget_shared(self) -> None:
+        """Forget the evaluations kept for ``shared=True`` callers, and the momentum terms kept.
+
+        A benchmark's repeats then time the evaluations, not a look-up of the first.
+        """
+        self._shared.clear()
+        if "momentum" in self.__dict__:
+            self.momentum.forget()
+
     def _params(self, params: np.ndarray | None) -> np.ndarray:
         if params is None:
             return self.base_values

@@ -129,6 +129,10 @@ class MomentumModel:
         }
         return functions, np.flatnonzero(used)
 
+    def forget(self) -> None:
+        """Forget the kept evaluations (:data:`RECENT_CALLS`)."""
+        self._recent.clear()
+
     def _evaluate(
         self, name: str, inputs: list[np.ndarray], count: int, keep: bool = True
     ) -> list[np.ndarray]:

@@ -93,6 +93,12 @@ class RecentCalls:
             kept[next(self._order)] = call
         return outputs
 
+    def clear(self) -> None:
+        """Forget every kept evaluation."""
+        with self._lock:
+            for kept in self._kept.values():
+                kept.clear()
+
     def kept_bytes(self, name: str) -> int:
         """Bytes kept for one function.
 
@@ -111,9 +117,17 @@ class RecentCalls:
 
 
 def _same(kept: list[np.ndarray], inputs: list[np.ndarray]) -> bool:
-    """Whether a kept call had exactly these inputs (shapes and every value)."""
-    return len(kept) == len(inputs) and all(
-        a.shape == b.shape and np.array_equal(a, b) for a, b in zip(kept, inputs, strict=True)
+    """Whether a kept call had exactly these inputs (shapes and every value).
+
+    The last values are compared first: the calls kept are mostly on other states or another
+    χ*, which differ there, so that a look-up does not compare every kept record whole.
+    """
+    pairs = list(zip(kept, inputs, strict=True)) if len(kept) == len(inputs) else None
+    return (
+        pairs is not None
+        and all(a.shape == b.shape for a, b in pairs)
+        and all(np.array_equal(a.reshape(-1)[-16:], b.reshape(-1)[-16:]) for a, b in pairs)
+        and all(np.array_equal(a, b) for a, b in pairs)
     )
 
 

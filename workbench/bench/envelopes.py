@@ -73,6 +73,7 @@ def benchmark_envelopes(
     v_max, a_max = MotionBounds.of(record, analysis.states, None, config.analysis()).joint
 
     def both_envelopes():
+        model.forget_shared()  # each repeat evaluates M*, C* and φ, as a first run does
         return envelopes(
             model,
             analysis.states,
@@ -84,12 +85,15 @@ def benchmark_envelopes(
             kappa=config.kappa,
         )
 
+    def residual_analysis():
+        model.forget_shared()
+        return rigid_residual(model, record, uncertainty, scheme)
+
     result = {
         "robot": config.robot,
         "samples": int(record.timepts.size),
         "envelopes_ms": 1e3 * median_seconds(both_envelopes, repeats),
-        "residual_analysis_ms": 1e3
-        * median_seconds(lambda: rigid_residual(model, record, uncertainty, scheme), repeats),
+        "residual_analysis_ms": 1e3 * median_seconds(residual_analysis, repeats),
         "envelopes_target_ms": 50.0,
     }
     if campaign:

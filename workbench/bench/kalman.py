@@ -73,9 +73,12 @@ def benchmark_kalman(*, repeats: int = 5, intensity: float = 100.0) -> dict:
 
     def timed(kind):
         detector = detectors[kind]
-        return 1e3 * median_seconds(
-            lambda: detector.run(model, record, uncertainty, settings, with_truth=False), repeats
-        )
+
+        def run():
+            model.forget_shared()  # each repeat evaluates what a first run does
+            return detector.run(model, record, uncertainty, settings, with_truth=False)
+
+        return 1e3 * median_seconds(run, repeats)
 
     samples = int(record.timepts.size)
     seconds = samples * config.ts

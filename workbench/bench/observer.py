@@ -56,11 +56,17 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
     }
 
     def residual():
+        model.forget_shared()  # each repeat evaluates what a first run does
         return observer_residual(model, record, uncertainty, scheme, observer, with_truth=False)
 
     def residual_and_envelopes(kind):  # the bounds as the study takes them (from the record)
         detector = detectors[kind]
-        return lambda: detector.run(model, record, uncertainty, settings, with_truth=False)
+
+        def run():
+            model.forget_shared()
+            return detector.run(model, record, uncertainty, settings, with_truth=False)
+
+        return run
 
     states = residual().states
     momentum_reg, input_reg, _, _ = momentum_model(model).terms(states.q, states.qd)

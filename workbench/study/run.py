@@ -328,24 +328,39 @@ class _Study:
         direct_rows = list(self.summary_rows)
         observed, collided = self.beside(self.observer_runs, self.collision_study)
         collision_run, collision_table, scenario_run = collided
-        summary = pd.DataFrame(self.summary_rows)
+
+        def tables_and_findings() -> tuple[pd.DataFrame, pd.DataFrame, dict[str, tuple]]:
+            """The summary and coverage tables and what they find, beside the head to head
+            (which needs nothing of them)."""
+            summary, coverage = pd.DataFrame(self.summary_rows), pd.DataFrame(self.coverage_rows)
+            found = {"direct": qualitative_findings(pd.DataFrame(direct_rows))}
+            if self.observers:
+                found |= {
+                    "favourable": favourable_verdicts(summary),
+                    "consistency": consistency_lines(coverage),
+                }
+            return summary, coverage, found
+
         compared = None
         if self.observers:
-            compared = self.head_to_head(collision_run, scenario_run)
+            compared, (summary, coverage, found) = self.beside(
+                lambda: self.head_to_head(collision_run, scenario_run), tables_and_findings
+            )
             collision_table = pd.concat(
                 [collision_table, *compared.collision_rows], ignore_index=True
             )
+        else:
+            summary, coverage, found = tables_and_findings()
         self.step("collision scenario")
-        coverage = pd.DataFrame(self.coverage_rows)
-        findings = qualitative_findings(pd.DataFrame(direct_rows))
+        findings = found["direct"]
         if compared is not None:
             findings = (
                 *findings,
                 *compared.verdicts,
-                *favourable_verdicts(summary),
+                *found["favourable"],
                 *static_verdicts(collision_table),
                 *comparison_lines(compared.table),
-                *consistency_lines(coverage),
+                *found["consistency"],
             )
         self.step("findings")
         return StudyResult(
@@ -389,8 +404,9 @@ class _Study:
 
     def beside(self, main: Callable, side: Callable) -> tuple:
         """``main()`` and ``side()``, the side on a thread of its own where the co-simulations
-        run ahead (the collision scenario's runs beside the observer runs, which need nothing
-        of each other: both cores busy where the pool's last runs left one idle)."""
+        run ahead (the collision scenario's runs beside the observer runs, the tables' findings
+        beside the head to head: they need nothing of each other, and both cores stay busy
+        where the pool's last runs or one thread's pandas would leave one idle)."""
         if not self.cosimulations.running_ahead:
             return main(), side()
         with ThreadPoolExecutor(1, thread_name_prefix="beside") as pool:

@@ -15,6 +15,7 @@ import logging
 import pickle
 import re
 import threading
+import weakref
 from collections import OrderedDict
 from functools import cached_property
 from typing import TYPE_CHECKING, Literal
@@ -176,12 +177,13 @@ class DynamicModel(ElasticJointDynamics):
     def momentum(self) -> MomentumModel:
         """The generalized momentum p, its input β and their regressors (observer, (16)–(19)).
 
-        Kept on the model, so that it and the evaluations it keeps live as long as the model
-        does, and no longer.
+        Kept on the model and referring to it weakly: no reference cycle, so that the model,
+        its momentum model and the evaluations both keep are freed as soon as the model is let
+        go (not at the next collection of cycles). Hold the model while using it.
         """
         from identification.momentum import MomentumModel  # it builds on this module
 
-        return MomentumModel(self)
+        return MomentumModel(weakref.proxy(self))
 
     @cached_property
     def _label(self) -> str:

@@ -3,7 +3,9 @@ the same records as co-simulated when asked for, in the order asked, their error
 
 from __future__ import annotations
 
+import gc
 import threading
+import weakref
 
 import numpy as np
 import pytest
@@ -167,3 +169,32 @@ def test_an_error_beside_the_observer_runs_is_not_lost_when_they_fail_too(monkey
         ]
     finally:
         study.cosimulations.close()
+
+
+def test_closed_co_simulations_let_their_study_go_without_the_collector(monkeypatch):
+    """Reference: weak references, with the cyclic collector off. A study's co-simulations hold
+    its own method; once closed they hold nothing of it, so that the study, its model and the
+    evaluations the model keeps are freed as soon as it returns (a cycle would keep them, with
+    hundreds of megabytes of kept evaluations, until the next collection). Asked for after
+    closing, a record is refused."""
+
+    class Owner:
+        def __init__(self):
+            self.cosimulations = Cosimulations(self.cosimulate, ahead=False)
+
+        def cosimulate(self, key):
+            return key
+
+    owner = Owner()
+    assert owner.cosimulations.record("a") == "a"
+    cosimulations = owner.cosimulations
+    gone = weakref.ref(owner)
+    gc.disable()
+    try:
+        cosimulations.close()
+        del owner
+        assert gone() is None
+    finally:
+        gc.enable()
+    with pytest.raises(RuntimeError, match="closed"):
+        cosimulations.record("b")

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import gc
 import weakref
 
 import numpy as np
@@ -100,14 +99,17 @@ def test_a_shared_evaluation_equals_a_fresh_one(tx40_model):
 
 
 def test_the_momentum_model_lives_as_long_as_its_model(tx40_model):
-    """Reference: a weak reference. The same momentum model for the same dynamic model; once
-    the dynamic model is let go, it and what it keeps are freed (no cache holds them)."""
+    """Reference: weak references. The same momentum model for the same dynamic model; once
+    the dynamic model is let go, it, its momentum model and what they keep are freed at once
+    (no cache holds them, and no reference cycle waits for the collector)."""
     model = DynamicModel(tx40_model.robot)
-    assert momentum_model(model) is momentum_model(model)
-    gone = weakref.ref(model)
-    del model
-    gc.collect()
-    assert gone() is None
+    momentum = momentum_model(model)
+    assert momentum_model(model) is momentum
+    rng = np.random.default_rng(4)
+    momentum.terms(*(rng.uniform(-1.0, 1.0, (20, model.n)) for _ in range(2)))
+    gone = [weakref.ref(model), weakref.ref(momentum)]
+    del model, momentum
+    assert [ref() for ref in gone] == [None, None]
 
 
 def test_left_out_parameters_count_as_zero_columns():

@@ -106,7 +106,18 @@ class Cosimulations:
         return record
 
     def close(self) -> None:
-        """Drop the co-simulations not started; wait for the one running."""
+        """Drop the co-simulations not started; wait for the one running; make no more.
+
+        ``cosimulate`` is let go too: a study's own method, it holds the study, which holds
+        this object, and a reference cycle would keep the study's model, records and the
+        evaluations they keep until the next collection of cycles instead of freeing them
+        as the study returns.
+        """
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
         self._pending.clear()
+        self._cosimulate = _closed
+
+
+def _closed(key: Hashable) -> ClosedLoopResult:
+    raise RuntimeError(f"co-simulation {key!r} asked for after its study's co-simulations closed")

@@ -61,3 +61,21 @@ def test_bench_envelopes_and_observer_print_their_figures(capsys):
     assert main(["bench", "observer", "--repeats", "1", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["observer_ms"] > 0 and result["direct_ms"] > 0 and result["phi_speedup"] > 0
+
+
+def test_the_study_line_of_bench_envelopes_states_its_warm_up_and_every_ratio():
+    """Reference: the given figures, printed as given (the line a user reads beside the JSON)."""
+    from workbench.bench.envelopes import format_envelopes_benchmark
+
+    result = {
+        "robot": "tx40", "samples": 10_000, "envelopes_ms": 18.0, "envelopes_target_ms": 50.0,
+        "residual_analysis_ms": 20.0, "campaign_configurations": 8, "campaign_observer_runs": 12,
+        "campaign_warm_up_s": 4.3, "campaign_s": 3.2, "campaign_over_cosimulation": 2.91,
+        "cosimulation_s": 1.1, "cosimulation_in_study_s": 1.2,
+        "campaign_ratios": [2.91, 3.1, 2.5], "campaign_target_ratio": 3.0,
+        "met": {"envelopes": True, "campaign": True},
+    }  # fmt: skip
+    line = format_envelopes_benchmark(result).splitlines()[1]
+    assert "3.2 s, 2.91 times its co-simulations' 1.1 s alone" in line
+    assert "the median of 2.91/3.10/2.50 after a first study of 4.3 s not timed" in line
+    assert line.endswith("(target ≤ 3×: met)")

@@ -4,9 +4,11 @@ Measured in one run on tx40: both envelopes (parametric ±kσ_p with its regress
 differentiation worst case with M*, C*) on 10 s at 1 kHz of co-simulated T1 data, median of
 several repeats; the residual analysis beside; and the whole default study (its co-simulations,
 8 configurations, the collision scenario with the comparison sweeps, the Monte Carlo coverage),
-each time beside the time of its own co-simulations, three times: the study with the median of
-the three ratios is reported (a slow spell of the machine then falls on both sides of a ratio,
-and one such spell does not make the figure). The study makes its co-simulations beside its
+each time beside the time of its own co-simulations, three times after a first study not timed
+(a warm-up, as every timing here: the first study of a process loads the momentum library and
+grows the heap to its peak): the study with the median of the three ratios is reported (a slow
+spell of the machine then falls on both sides of a ratio, and one such spell does not make the
+figure). The study makes its co-simulations beside its
 analyses (:mod:`workbench.study.cosimulations`); the ratio is taken to the same co-simulations
 made again right after it, one after another with nothing beside them (their wall time alone),
 and the study's own count of their time is reported beside. Targets: ≤ 50 ms for the
@@ -56,7 +58,8 @@ def benchmark_envelopes(
     -------
     dict
         ``robot, samples, envelopes_ms, residual_analysis_ms, envelopes_target_ms`` and, with
-        ``campaign``, ``campaign_s`` (the whole study), ``cosimulation_s`` (its co-simulations
+        ``campaign``, ``campaign_warm_up_s`` (the first study, not timed in the ratios),
+        ``campaign_s`` (the whole study), ``cosimulation_s`` (its co-simulations
         made again alone, the ratio's yardstick), ``cosimulation_in_study_s`` (their time as the
         study counts it, beside its analyses), ``campaign_over_cosimulation`` (of the run with
         the median ratio), ``campaign_ratios``
@@ -97,6 +100,11 @@ def benchmark_envelopes(
         "envelopes_target_ms": 50.0,
     }
     if campaign:
+        # A first study, not timed, as every timing here follows a warm-up (median_seconds):
+        # the first of a process loads the momentum library and grows the heap to its peak.
+        start = time.perf_counter()
+        run_study(config)
+        result["campaign_warm_up_s"] = time.perf_counter() - start
         timed = []
         for _ in range(max(1, study_repeats)):
             start = time.perf_counter()
@@ -149,7 +157,8 @@ def format_envelopes_benchmark(result: dict) -> str:
             f"{result['campaign_over_cosimulation']:.2f} times its co-simulations' "
             f"{result['cosimulation_s']:.1f} s alone ({result['cosimulation_in_study_s']:.1f} s "
             f"beside its analyses), the median of "
-            f"{'/'.join(f'{r:.2f}' for r in result['campaign_ratios'])} "
+            f"{'/'.join(f'{r:.2f}' for r in result['campaign_ratios'])} after a first study of "
+            f"{result['campaign_warm_up_s']:.1f} s not timed "
             f"(target ≤ {result['campaign_target_ratio']:g}×: {_verdict(met['campaign'])})"
         )
     return "\n".join(lines)

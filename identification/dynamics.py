@@ -56,8 +56,9 @@ SHARED_BYTES = {
     "regressor": 80 * 2**20,
 }
 """At most this much is kept per function: the regressor of 10 s at 1 kHz of a 6-axis arm takes
-26 MB, so that those of a study's three true motions (its two trajectories and the collision
-record) are kept; M* or C* of such a record take 3 MB."""
+26 MB, so that three are kept (a record's true motion, for the error terms δτ^p (21) and the
+Monte Carlo of every χ* and filter, and its estimated states of a filter, for σ_p of every χ*);
+M* or C* of such a record take 3 MB."""
 
 _recent_parts: OrderedDict[str, tuple[SymbolicModel, BaseParameters, dict[str, ca.Function]]]
 _recent_parts = OrderedDict()
@@ -453,14 +454,19 @@ class DynamicModel(ElasticJointDynamics):
             C-contiguous float64 (N, n, n_b) or (N, 2n, n_b) written by the compiled evaluation
             directly (no new array).
         shared : bool
-            Return a read-only result kept for equal inputs (instead of writing ``out``), the
-            same array for every caller that asks with the same values (the last
-            :data:`SHARED_CALLS` evaluations).
+            Return a read-only result kept for equal inputs, the same array for every caller
+            that asks with the same values (the last :data:`SHARED_CALLS` evaluations); it
+            takes no ``out``.
 
         Returns
         -------
         numpy.ndarray
             (N, n, n_b) rigid or (N, 2n, n_b) elastic (``out`` when given).
+
+        Raises
+        ------
+        ValueError
+            When both ``out`` and ``shared`` are given.
         """
         return self._regressor("regressor", states, self.n_b, out=out, shared=shared)
 

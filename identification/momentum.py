@@ -161,7 +161,9 @@ class MomentumModel:
         velocity = np.hstack(states[1:]) if len(states) > 2 else states[1]
         return [states[0], velocity, self.model._params(params)], count, single
 
-    def values(self, q, qd, thetad=None, params=None) -> tuple[np.ndarray, np.ndarray]:
+    def values(
+        self, q, qd, thetad=None, params=None, *, keep: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The momentum p and the momentum input β (``u = τ_m + β``), each (N, n).
 
         Parameters
@@ -173,6 +175,9 @@ class MomentumModel:
             elastic model, ignored for a rigid one.
         params : array_like, optional
             (n_b,) base parameters χ*; the model's :attr:`DynamicModel.base_values` by default.
+        keep : bool
+            Keep this evaluation among the last :data:`RECENT_CALLS`, or find it there; False
+            evaluates it and keeps nothing (an online block, never asked for again).
 
         Returns
         -------
@@ -188,7 +193,7 @@ class MomentumModel:
             ``thetad``.
         """
         inputs, count, single = self._inputs(q, qd, thetad, params)
-        p, beta = self._evaluate("momentum_values", inputs, count)
+        p, beta = self._evaluate("momentum_values", inputs, count, keep)
         return (p[0], beta[0]) if single else (p, beta)
 
     def terms(

@@ -4,8 +4,9 @@ An analysis evaluates the same function at the same states more than once: the o
 for every gain, the true motion's regressor for every estimate χ* and filter, M* and C* for the
 differentiation error (21) and its worst case. :class:`RecentCalls` keeps the last few
 evaluations of each function with a copy of their inputs, and returns the same read-only outputs
-when the inputs are equal value for value. It is bounded in calls and in bytes per function, so
-that a long record costs time, not memory (its chunks are kept as its short records are).
+when the inputs are equal value for value. It is bounded in calls and in bytes per function; a
+caller whose evaluation will not be asked for again (a long record's chunk, an online block)
+neither looks for it nor keeps it.
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ class RecentCalls:
     """The last evaluations of some functions, by name, each with a copy of its inputs.
 
     Safe to use from several threads at once: two threads asking for the same new inputs at the
-    same time both evaluate them (the lock is never held during an evaluation).
+    same time both evaluate them (the lock is never held during an evaluation), and the second
+    to finish returns and keeps the first's outputs, so that one copy is kept.
 
     Parameters
     ----------
@@ -85,8 +87,12 @@ class RecentCalls:
         if not keep or size > self.limit_bytes[name]:
             return outputs
         call = ([array.copy() for array in inputs], outputs)
-        with self._lock:  # room made first, so that the limit is never passed
-            while kept and (
+        with self._lock:
+            for key, (copies, earlier) in kept.items():  # made meanwhile by another thread
+                if _same(copies, inputs):
+                    kept.move_to_end(key)
+                    return earlier
+            while kept and (  # room made first, so that the limit is never passed
                 len(kept) >= self.calls[name] or _bytes(kept) + size > self.limit_bytes[name]
             ):
                 kept.popitem(last=False)

@@ -68,3 +68,41 @@ def test_jobs_kept_together_run_in_turn_on_one_thread_and_come_in_order(tx40_mod
         assert [job[0] for job, _ in members] == [key, key + 3, key + 6]  # in turn, in order
         assert len({ident for _, ident in members}) == 1  # on one thread
     assert len({ident for _, ident in grouped}) == 2
+
+
+def test_an_error_in_a_group_stops_the_other_groups_between_their_jobs(tx40_model, monkeypatch):
+    """Reference: a log of the jobs that ran. The first group's first job fails while the other
+    group's first is under way; the error reaches the caller, and the other group makes no job
+    after the one in hand (of its four)."""
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "2")
+    ran = []
+
+    def work(job):
+        if job == (0, 0):
+            time.sleep(0.02)  # the other group's first job under way
+            raise ValueError("job 0")
+        time.sleep(0.05)
+        ran.append(job)
+        return job
+
+    jobs = [(index, index % 2) for index in range(8)]
+    with pytest.raises(ValueError, match="job 0"):
+        list(analysed_in_order(tx40_model, work, jobs, samples=100, together=lambda j: j[1]))
+    assert 1 <= len([job for job in ran if job[1] == 1]) <= 2  # of the group's 4
+
+
+def test_fewer_groups_than_threads_run_each_job_on_its_own(tx40_model, monkeypatch):
+    """Reference: the threads that ran the jobs. One key on two threads would leave one idle:
+    the jobs are then spread as without a key, their results still in order."""
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "2")
+    callers = []
+
+    def work(job):
+        time.sleep(0.02)
+        callers.append(threading.get_ident())
+        return job
+
+    jobs = list(range(6))
+    results = list(analysed_in_order(tx40_model, work, jobs, samples=100, together=lambda j: 0))
+    assert results == jobs
+    assert len(set(callers)) == 2

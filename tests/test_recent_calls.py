@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import gc
+import threading
 import weakref
 
 import numpy as np
@@ -93,6 +95,9 @@ def test_a_shared_evaluation_equals_a_fresh_one(tx40_model):
         assert fresh.flags.writeable and not shared.flags.writeable
     again = tx40_model.regressor(q, qd, qdd, shared=True)
     assert np.shares_memory(again, pairs[0][1])
+    other = tx40_model.mass_matrix(q, chi * 1.5, shared=True)  # χ* is part of the inputs
+    np.testing.assert_array_equal(other, tx40_model.mass_matrix(q, chi * 1.5))
+    assert not np.array_equal(other, pairs[1][1])
     with pytest.raises(ValueError, match="takes no out"):
         tx40_model.regressor(q, qd, qdd, out=np.empty((50, tx40_model.n, tx40_model.n_b)),
                              shared=True)  # fmt: skip
@@ -108,19 +113,52 @@ def test_the_momentum_model_lives_as_long_as_its_model(tx40_model):
     rng = np.random.default_rng(4)
     momentum.terms(*(rng.uniform(-1.0, 1.0, (20, model.n)) for _ in range(2)))
     gone = [weakref.ref(model), weakref.ref(momentum)]
-    del model, momentum
-    assert [ref() for ref in gone] == [None, None]
+    gc.disable()  # freed by their reference counts, not by the collector of cycles
+    try:
+        del model, momentum
+        assert [ref() for ref in gone] == [None, None]
+    finally:
+        gc.enable()
 
 
-def test_left_out_parameters_count_as_zero_columns():
-    """Reference: the Monte Carlo rates and σ with the left-out columns of φ set to zero; tolerance
-    none. Leaving them out instead (φ unchanged, Σ's rows and columns zeroed for σ) changes no
-    count, and the others' draws stay those of the same seed."""
+def test_two_threads_asking_at_once_keep_one_copy():
+    """Reference: counted evaluations and the bytes kept. Two threads ask for the same new
+    inputs while the first evaluation is under way: both evaluate (none waits), both get the
+    outputs kept first, and the call is kept once."""
+    recent = RecentCalls({"f": 4}, {"f": 2**20})
+    calls, slow = [], threading.Barrier(2)
+
+    def evaluate(inputs):
+        calls.append(1)
+        slow.wait(timeout=5)  # both evaluations under way at once
+        return [inputs[0] + 1.0]
+
+    x, got = np.arange(10.0), []
+    threads = [
+        threading.Thread(target=lambda: got.append(recent.evaluated("f", [x], evaluate)[0]))
+        for _ in range(2)
+    ]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert len(calls) == 2 and got[0] is got[1]
+    assert recent.kept_bytes("f") == 2 * x.nbytes  # one copy of the inputs, one output
+
+
+@pytest.mark.parametrize("diagonal", [False, True])
+def test_left_out_parameters_count_as_zero_columns(diagonal):
+    """Reference: the Monte Carlo rates and σ with the left-out columns of φ set to zero;
+    tolerance none, for a full Σ and a diagonal one (each its own branch of σ_p). Leaving them out
+    instead (φ unchanged, Σ's rows and columns zeroed for σ) changes no count, and the others'
+    draws stay those of the same seed."""
     rng = np.random.default_rng(11)
     m, n, n_b = 300, 3, 7
     phi = rng.standard_normal((m, n, n_b))
     root = rng.standard_normal((n_b, n_b))
-    covariance = root @ root.T * 0.01
+    covariance = root @ root.T * 0.01  # full, or its diagonal (the U configurations)
+    if diagonal:
+        covariance = np.diag(np.diag(covariance))
     names = ("XX1", "Fs1", "ZZ2", "Fv2", "Fs2", "ZZ3", "MX3")  # Fs…: Coulomb
     left_out = [1, 4]
     zeroed = phi.copy()

@@ -94,8 +94,11 @@ def execute_run(run: CampaignRun, plants: dict[PlantSpec, tuple]) -> RunRows:
         coverage), each prefixed with :meth:`CampaignRun.inputs`.
     """
     _, model = robot_model(run.plant.robot, run.plant.model)
-    with fixed_blas_threads(), one_thread():  # parallelism is across runs
-        return _execute(run, model, plants[run.plant])
+    try:
+        with fixed_blas_threads(), one_thread():  # parallelism is across runs
+            return _execute(run, model, plants[run.plant])
+    finally:  # the model is kept for the worker's next runs; what it kept of this one is not
+        model.forget_shared()
 
 
 def _execute(run: CampaignRun, model: DynamicModel, plant) -> RunRows:

@@ -126,7 +126,7 @@ def parametric_excursions(
     samples = len(run.envelopes.parametric)
 
     def chunks():
-        if kept_whole(sample_chunks(samples)):  # the record's φ the error terms (20) shared
+        if kept_whole(sample_chunks(samples)):  # the record's φ its error terms δτ^p (21) shared
             phi = true_regressor(model, record, run.formulation, slice(0, samples), shared=True)
             yield phi[skip:], online, run.envelopes.k * parametric_sigma(phi[skip:], plain)
             return
@@ -243,19 +243,19 @@ def axis_rows(phi: np.ndarray, drawn: np.ndarray) -> list[tuple[np.ndarray, np.n
     Axis j's error φ_j δχ sums only the columns that are non-zero on that axis in this chunk
     and whose parameter is drawn: the others add exact zeros. The regressor's structure leaves
     most columns out (a joint's torque depends only on the links after it and on its own
-    friction): 104 of tx40's 6 × 52 remain with U1, once the Coulomb columns (zeroed in φ, as
-    (21)) and the parameters known exactly (not drawn) are left out. The errors equal those of
-    the whole product to rounding: bit for bit in the default and the golden studies (measured
-    with OpenBLAS's SkylakeX kernel), where the products are large; on small ones (a record's
-    short last chunk, a block of a single draw) OpenBLAS takes other kernels, whose sums may
-    differ in the last bit.
+    friction): 104 of tx40's 6 × 52 remain with U1, once the Coulomb columns (not in ``drawn``:
+    left out, as (21)) and the parameters known exactly (not drawn) are left out. The errors
+    equal those of the whole product to rounding: bit for bit in the default and the golden
+    studies (measured with OpenBLAS's SkylakeX kernel), where the products are large; on small
+    ones (a record's short last chunk, a block of a single draw) OpenBLAS takes other kernels,
+    whose sums may differ in the last bit.
 
     Parameters
     ----------
     phi : numpy.ndarray
         (m, n, n_b) regressor of the error on a chunk.
     drawn : numpy.ndarray
-        (n_b,) boolean: the parameters whose δχ is not identically zero.
+        (n_b,) boolean: the parameters whose δχ is not identically zero and whose errors count.
 
     Returns
     -------

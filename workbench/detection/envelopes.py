@@ -199,6 +199,8 @@ def differentiation_halfwidth(
     params: np.ndarray,
     bound_d: np.ndarray,
     bound_dd: np.ndarray,
+    *,
+    shared: bool = False,
 ) -> np.ndarray:
     """Worst case of δτ^d (21): Σ_j |M*_ij| b_dd,j + |C*_ij + F_v*,ij| b_d,j along the states.
 
@@ -214,6 +216,11 @@ def differentiation_halfwidth(
         (n,) b_d = A_d + kσ_d (rad/s).
     bound_dd : numpy.ndarray
         (n,) b_dd = A_dd + kσ_dd (rad/s²).
+    shared : bool
+        Share M* and C* with the model's other callers (``shared=True`` of
+        :class:`identification.DynamicModel`) when the states are one chunk: a record's whole
+        analysis, whose error terms and other filters ask for them again (an online block's
+        are never asked for again).
 
     Returns
     -------
@@ -224,7 +231,7 @@ def differentiation_halfwidth(
     viscous = model.friction(np.eye(model.n), plain)
     halfwidth = np.empty(np.shape(states.q))
     chunks = sample_chunks(len(halfwidth))
-    shared = kept_whole(chunks)  # the error terms' own M*, C*, and M* of every filter
+    shared = shared and kept_whole(chunks)  # the error terms' M*, C*, and M* of every filter
     for chunk in chunks:
         mass = model.mass_matrix(states.q[chunk], plain, shared=shared)
         damping = model.coriolis_matrix(states.q[chunk], states.qd[chunk], plain, shared=shared)
@@ -284,7 +291,7 @@ def envelopes(
         uncertainty.covariance,
     )
     differentiation = differentiation_halfwidth(
-        model, states, uncertainty.estimate, bounds.total_d, bounds.total_dd
+        model, states, uncertainty.estimate, bounds.total_d, bounds.total_dd, shared=True
     )
     return Envelopes(
         timepts=np.asarray(timepts),

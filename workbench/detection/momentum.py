@@ -38,7 +38,9 @@ def momentum_model(model: DynamicModel) -> MomentumModel:
     """The :class:`identification.momentum.MomentumModel` of a dynamic model, made once per model.
 
     It is kept on the model (:attr:`identification.DynamicModel.momentum`): a cache keyed on
-    the models would keep every model a process made alive, with the evaluations each keeps.
+    the models would keep every model a process made alive, with the evaluations each keeps. It
+    refers to its model weakly: hold the model while using it (``momentum_model(DynamicModel(
+    robot)).values(…)`` raises ``ReferenceError``, the model being gone).
 
     Parameters
     ----------

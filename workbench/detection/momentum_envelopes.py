@@ -172,13 +172,13 @@ def observer_phi_chunks(
     arrays = (states.q, states.qd, states.thetad)
     count = len(states.q)
     chunks = sample_chunks(count) if observer_regressor.available() else [slice(0, count)]
-    keep = kept_whole(chunks)  # a record's terms serve every gain; a long record's chunks not
+    whole = kept_whole(chunks)  # a record's terms serve every gain; a long record's chunks not
     last = None
     for chunk in chunks:
         start = max(chunk.start - 1, 0)  # the previous chunk's last sample, again
         window = slice(start, chunk.stop)
         inputs = [None if a is None else a[window] for a in arrays]
-        terms = momentum_model(model).terms(*inputs, params, keep=keep)
+        terms = momentum_model(model).terms(*inputs, params, keep=whole)
         phi = observer.filter_regressor(terms[0], terms[1], columns, initial=last)
         last = phi[-1]
         drop = chunk.start - start

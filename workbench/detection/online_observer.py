@@ -183,8 +183,9 @@ class ObserverStream:
         model, chi_star, n = self.model, self.uncertainty.estimate, self.model.n
         qd, _ = self.filters[0].run(q_meas)
         thetad = self.filters[1].run(theta_meas)[0] if model.elastic else None
-        p, beta = self.momentum.values(q_meas, qd, thetad, chi_star)
-        terms = self.momentum.terms(q_meas, qd, thetad, chi_star)
+        # A block's terms are never asked for again: not looked for nor kept.
+        p, beta = self.momentum.values(q_meas, qd, thetad, chi_star, keep=False)
+        terms = self.momentum.terms(q_meas, qd, thetad, chi_star, keep=False)
         y_p, y_u = terms[0][:, :, self.columns], terms[1][:, :, self.columns]
         previous = self._previous
         tau_m = np.asarray(tau_m, dtype=float)

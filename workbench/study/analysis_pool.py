@@ -9,6 +9,7 @@ tables on one thread and on three are equal, a test).
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Hashable, Iterator, Sequence
 
 from identification import DynamicModel
@@ -67,7 +68,10 @@ def analysed_in_order(
     Jobs with the same ``together`` key run one after another on one thread, in their order:
     those that evaluate the same states (the observers of one record and χ*, whose momentum
     terms the model keeps: :class:`identification.momentum.MomentumModel`) then find what
-    the first evaluated, instead of evaluating it again beside it on the other thread.
+    the first evaluated, instead of evaluating it again beside it on the other thread. Fewer
+    groups than threads would leave a thread idle: then each job runs on its own. A job's
+    result comes once its whole group and every job before it are done; a failed
+    job, or the iterator closed (an error in the caller), lets no group start another job.
 
     Parameters
     ----------
@@ -87,22 +91,35 @@ def analysed_in_order(
     object
         Each job's result (:func:`workbench.detection.parallel.ordered_map`).
     """
-    if together is None:
-        yield from ordered_map(work, jobs, analysis_threads(model, len(jobs), samples))
-        return
+    threads = analysis_threads(model, len(jobs), samples)
     groups: dict[Hashable, list[int]] = {}
-    for index, job in enumerate(jobs):
+    for index, job in enumerate(jobs if together is not None else ()):
         groups.setdefault(together(job), []).append(index)
+    if len(groups) < threads:
+        yield from ordered_map(work, jobs, threads)
+        return
     tasks = list(groups.values())  # in the order of their first jobs
+    stopped = threading.Event()
 
     def run(indices: list[int]) -> list[Result]:
-        return [work(jobs[index]) for index in indices]
+        results = []
+        for index in indices:
+            if stopped.is_set():  # a job failed, or the caller has gone: no more are made
+                break
+            try:
+                results.append(work(jobs[index]))
+            except BaseException:
+                stopped.set()  # before the pool waits for the groups under way
+                raise
+        return results
 
     done: dict[int, Result] = {}
     following = 0
-    threads = analysis_threads(model, len(tasks), samples)
-    for indices, results in zip(tasks, ordered_map(run, tasks, threads), strict=True):
-        done.update(zip(indices, results, strict=True))
-        while following in done:  # every job before it is done too
-            yield done.pop(following)
-            following += 1
+    try:
+        for indices, results in zip(tasks, ordered_map(run, tasks, threads), strict=True):
+            done.update(zip(indices, results, strict=True))
+            while following in done:  # every job before it is done too
+                yield done.pop(following)
+                following += 1
+    finally:
+        stopped.set()

@@ -142,7 +142,19 @@ class MomentumModel:
             name, inputs, lambda arrays: self._evaluated(name, arrays, count), keep=keep
         )
 
-    def _evaluated(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:
+    def compile(self) -> None:
+        """Build (or load from the cache) the compiled functions now rather than on first use.
+
+        Raises
+        ------
+        ToolchainError
+            When the C compiler is missing or fails.
+        """
+        evaluator = self._functions_evaluator()
+        if isinstance(evaluator, CompiledLibrary):
+            evaluator.build()
+
+    def _functions_evaluator(self) -> CompiledLibrary | MappedFunctions:
         if self._evaluator is None:
             functions = list(self.functions.values())
             if self.model.evaluation == "compiled":
@@ -150,7 +162,10 @@ class MomentumModel:
                 self._evaluator = CompiledLibrary(functions, label=label)
             else:
                 self._evaluator = MappedFunctions(functions)
-        return self._evaluator.evaluate(name, inputs, count)
+        return self._evaluator
+
+    def _evaluated(self, name: str, inputs: list[np.ndarray], count: int) -> list[np.ndarray]:
+        return self._functions_evaluator().evaluate(name, inputs, count)
 
     def _inputs(self, q, qd, thetad, params) -> tuple[list[np.ndarray], int, bool]:
         arrays = (q, qd) if not self.model.elastic else (q, qd, thetad)

@@ -24,6 +24,7 @@ from filters.errors import ConfigError, ModelKindError
 from identification import DynamicModel, Robot, load_robot
 from identification.defaults import collision_amplitudes
 from workbench.blas import fixed_blas_threads
+from workbench.detection.momentum import momentum_model
 from workbench.detection.runs import DetectorRun, run_detector
 from workbench.detection.verdicts import Collision, paper_collisions
 from workbench.simulation.recording import ClosedLoopResult
@@ -324,6 +325,8 @@ class _Study:
         if not self.cosimulations.running_ahead:  # each record made in turn, in this thread
             for trajectory in config.trajectories:
                 self.recorded(trajectory)
+        else:
+            self.prepare()
         runs = self.analysed([(detector, t, u, None) for t, u, detector in combos])
         direct_rows = list(self.summary_rows)
         observed, collided = self.beside(self.observer_runs, self.collision_study)
@@ -379,6 +382,15 @@ class _Study:
             detector_fmu=self.detector_fmu_signals,
             detector_fmu_table=self.detector_fmu_table,
         )
+
+    def prepare(self) -> None:
+        """The model's compiled functions (and the momentum model's, with observers) built or
+        loaded from the cache now, in this thread, while the first record is co-simulated
+        (about 0.15 s for tx40 from a warm cache): the first analyses then start on it at
+        once instead of loading them one after another."""
+        self.model.compile()
+        if self.observers:
+            momentum_model(self.model).compile()
 
     @property
     def sweeps(self) -> dict[str, tuple[float, ...]]:

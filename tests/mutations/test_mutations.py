@@ -52,16 +52,17 @@ class Mutant:
 MUTANTS = (
     Mutant(
         "δτ^d without its Coriolis term (21)", RESIDUALS,
-        '        + np.einsum("kij,kj->ki", model.coriolis_matrix(q, qd, star), dqd)\n',
+        '        + np.einsum("kij,kj->ki", model.coriolis_matrix(q, qd, star, shared=shared),'
+        " dqd)\n",
         "",
         (f"{T_RESIDUALS}::test_differentiation_error_is_equation_21",
          f"{T_RESIDUALS}::test_approximation_gap_is_its_measured_size"),
     ),
     Mutant(
         "δτ^d with M*, C* at the true positions instead of q*", RESIDUALS,
-        "            model, states, chunk, star, dqd[chunk], dqdd[chunk]\n",
+        "            model, states, chunk, star, dqd[chunk], dqdd[chunk], shared=shared\n",
         "            model, EstimatedStates(q, states.qd, states.qdd, states.scheme), chunk, star,"
-        " dqd[chunk], dqdd[chunk]\n",
+        " dqd[chunk], dqdd[chunk], shared=shared\n",
         (f"{T_RESIDUALS}::test_differentiation_error_is_equation_21",),
     ),
     Mutant(

@@ -61,7 +61,7 @@ def nominal_rate(k: float) -> float:
 
 
 def true_regressor(
-    model: DynamicModel, record: Recording, formulation: str, window: slice, *, shared=False
+    model: DynamicModel, record: Recording, formulation: str, window: slice, *, shared: bool = False
 ) -> np.ndarray:
     """φ along the true motion: (5) for the rigid model, the formulation's rows of (6) if elastic.
 

@@ -403,16 +403,17 @@ class _Study:
 
     def observer_runs(self) -> list[DetectorRun]:
         """Every observer and Kalman detector on every trajectory and uncertainty, each
-        trajectory's motion bounds shared by its runs, and its runs made one after another on
-        one thread (they share the momentum terms of its estimated states for each χ*, and of
-        its true motion for their Monte Carlo)."""
+        trajectory's motion bounds shared by its runs, and the runs of one trajectory and χ*
+        made one after another on one thread (they share the momentum terms of its estimated
+        states, and of its true motion for their Monte Carlo; a key per trajectory alone would
+        leave a core idle behind the last of an odd number of trajectories)."""
         observers, jobs = self.observers, []
         for trajectory in self.config.trajectories if observers else ():
             record = self.records[trajectory]
             bounds = observers[0].bounds(self.model, record, self.settings)
             for name in self.uncertainties:
                 jobs += [(observer, trajectory, name, bounds) for observer in observers]
-        return self.analysed(jobs, together=lambda job: job[1])
+        return self.analysed(jobs, together=lambda job: job[1:3])
 
     def beside(self, main: Callable, side: Callable) -> tuple:
         """``main()`` and ``side()``, the side on a thread of its own where the co-simulations

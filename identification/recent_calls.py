@@ -75,11 +75,10 @@ class RecentCalls:
         """
         inputs = [np.ascontiguousarray(array, dtype=float) for array in inputs]
         kept = self._kept[name]
-        with self._lock:
-            for key, (copies, outputs) in kept.items() if keep else ():
-                if _same(copies, inputs):
-                    kept.move_to_end(key)
-                    return outputs
+        if keep:
+            with self._lock:
+                if (found := _found(kept, inputs)) is not None:
+                    return found
         outputs = evaluate(inputs)
         for output in outputs:
             output.flags.writeable = False
@@ -88,10 +87,8 @@ class RecentCalls:
             return outputs
         call = ([array.copy() for array in inputs], outputs)
         with self._lock:
-            for key, (copies, earlier) in kept.items():  # made meanwhile by another thread
-                if _same(copies, inputs):
-                    kept.move_to_end(key)
-                    return earlier
+            if (earlier := _found(kept, inputs)) is not None:  # made meanwhile by another thread
+                return earlier
             while kept and (  # room made first, so that the limit is never passed
                 len(kept) >= self.calls[name] or _bytes(kept) + size > self.limit_bytes[name]
             ):
@@ -120,6 +117,15 @@ class RecentCalls:
         """
         with self._lock:
             return _bytes(self._kept[name])
+
+
+def _found(kept: OrderedDict[int, Call], inputs: list[np.ndarray]) -> list[np.ndarray] | None:
+    """The outputs of the kept call with these inputs, made the most recent; None if none."""
+    for key, (copies, outputs) in kept.items():
+        if _same(copies, inputs):
+            kept.move_to_end(key)
+            return outputs
+    return None
 
 
 def _same(kept: list[np.ndarray], inputs: list[np.ndarray]) -> bool:

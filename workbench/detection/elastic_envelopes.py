@@ -20,7 +20,10 @@ from workbench.detection.elastic import (
     viscous_levels,
 )
 from workbench.detection.envelopes import Envelopes, filter_memory, parametric_sigma, reversal_zone
-from workbench.detection.residuals import coulomb_indices, without_coulomb
+from workbench.detection.residuals import (
+    covariance_without_coulomb,
+    without_coulomb,
+)
 from workbench.detection.uncertainty import ParameterUncertainty
 
 
@@ -88,10 +91,10 @@ def elastic_envelopes(
     names = model.base_names
     model_states = states.model_states()
     sigma_p = np.empty(np.shape(model_states[0]))
+    covariance = covariance_without_coulomb(uncertainty.covariance, names)  # (21)
     for chunk in sample_chunks(len(sigma_p)):
         phi = formulation_rows(model, [state[chunk] for state in model_states], formulation)
-        phi[:, :, coulomb_indices(names)] = 0.0
-        sigma_p[chunk] = parametric_sigma(phi, uncertainty.covariance)
+        sigma_p[chunk] = parametric_sigma(phi, covariance)
     joint = states.joint
     differentiation = link_halfwidth(model, joint.q, joint.qd, chi_star, bounds_q)
     inertia, stiffness = model.drive_constants(chi_star)

@@ -14,7 +14,7 @@ import numpy as np
 from identification import DynamicModel
 from workbench.detection.elastic_envelopes import side_coulomb_constants
 from workbench.detection.envelopes import coulomb_constants, sample_chunks
-from workbench.detection.residuals import coulomb_indices
+from workbench.detection.residuals import covariance_without_coulomb
 from workbench.detection.uncertainty import ParameterUncertainty
 
 
@@ -148,7 +148,9 @@ def input_covariance(
     numpy.ndarray
         (N, n, n) (N·m)².
     """
-    coulomb = coulomb_indices(model.base_names)
+    covariance = covariance_without_coulomb(covariance, model.base_names)  # (21)
+    diagonal = np.diag(covariance)
+    is_diagonal = np.array_equal(covariance, np.diag(diagonal))  # U-configurations
     count, n = np.shape(states[0])
     out = np.empty((count, n, n))
     for chunk in sample_chunks(count):
@@ -158,9 +160,7 @@ def input_covariance(
             phi = model.regressor(*parts, rest, rest)[:, :n]
         else:
             phi = model.regressor(*parts)
-        phi[:, :, coulomb] = 0.0
-        diagonal = np.diag(covariance)
-        if np.array_equal(covariance, np.diag(diagonal)):  # U-configurations
+        if is_diagonal:
             out[chunk] = (phi * diagonal) @ np.swapaxes(phi, 1, 2)
         else:
             out[chunk] = phi @ covariance @ np.swapaxes(phi, 1, 2)

@@ -357,3 +357,40 @@ def test_records_the_observer_cannot_run_on_are_refused(tx40_model, elastic_mode
         )
     with pytest.raises(DimensionError, match="no theta_meas"):
         observer_residual(elastic_model, t1_record, exact(elastic_model), scheme, observer)
+
+
+def test_every_gain_shares_the_bounds_before_its_filters(tx40_model, t1_record, monkeypatch):
+    """The envelopes' bounds before the gain's filters (|∂p/∂v| b, |∂β/∂v| b and the Coulomb
+    bounds) depend on the states, χ* and the filter alone: K_O = 100 after K_O = 10 on the same
+    states derives them once, and its envelopes equal those of a model that kept nothing, bit
+    for bit; another χ* derives them again."""
+    from workbench.detection import momentum_envelopes
+
+    made = []
+    derive = momentum_envelopes._gain_free_bounds
+    monkeypatch.setattr(
+        momentum_envelopes, "_gain_free_bounds", lambda *a: made.append(1) or derive(*a)
+    )
+    scheme = filter_by_name("D1")
+    u = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=8)
+    states = observer_residual(
+        tx40_model, t1_record, u, scheme, MomentumObserver(10.0, ts=TS), with_truth=False
+    ).states
+
+    def envelopes(gain, uncertainty=u):
+        return observer_envelopes(
+            tx40_model, states, uncertainty, scheme, MomentumObserver(gain, ts=TS),
+            timepts=t1_record.timepts, v_max=0.2 * OMEGA, a_max=0.2 * OMEGA**2, kappa=KAPPA,
+        )  # fmt: skip
+
+    tx40_model.forget_shared()
+    envelopes(10.0)
+    kept = envelopes(100.0)
+    assert len(made) == 1
+    tx40_model.forget_shared()
+    fresh = envelopes(100.0)
+    assert len(made) == 2
+    for part in ("differentiation", "coulomb", "sigma_p"):
+        np.testing.assert_array_equal(getattr(kept, part), getattr(fresh, part))
+    envelopes(100.0, draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=9))
+    assert len(made) == 3

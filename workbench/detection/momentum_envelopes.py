@@ -5,7 +5,7 @@ Every error enters the observer through r_k = a r_{k−1} + g Δp_k − c0 u_k �
 F_p = g(1 − z⁻¹)/(1 − az⁻¹) on the momentum error δp and F_u = (c0 + c1 z⁻¹)/(1 − az⁻¹) on the
 input error δu. For a filter with impulse response h and |x_k| ≤ X_k,
 |Σ h_m x_{k−m}| ≤ Σ |h_m| X_{k−m}; the |h| of a first-order filter is again first order
-(:func:`absolute_filter`), so each worst case is one lfilter.
+(:func:`absolute_filter`), so each worst case is one first-order filter per axis.
 
 - Parametric: δr^p = Φ_O δχ, δχ ~ N(0, Σ_χ*) (full covariance): ±k σ_p with
   σ_p = sqrt(diag(Φ_O Σ Φ_Oᵀ)), Φ_O at the estimated states, Coulomb columns left out.
@@ -21,8 +21,9 @@ input error δu. For a filter with impulse response h and |x_k| ≤ X_k,
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
-import scipy.signal
 
 from filters import (
     DiscreteFilter,
@@ -40,6 +41,7 @@ from workbench.detection.envelopes import (
     reversal_zone,
     sample_chunks,
 )
+from workbench.detection.first_order_kernel import first_order_filters
 from workbench.detection.momentum import VelocityStates, momentum_model
 from workbench.detection.observer import MomentumObserver
 from workbench.detection.residuals import coulomb_indices, without_coulomb
@@ -62,7 +64,7 @@ def absolute_filter(b0: float, b1: float, a: float) -> tuple[list[float], list[f
     Returns
     -------
     tuple of list of float
-        (b, a) for ``scipy.signal.lfilter``.
+        (b, a), as ``scipy.signal.lfilter`` takes them.
     """
     return [abs(b0), abs(a * b0 + b1) - abs(a) * abs(b0)], [1.0, -abs(a)]
 
@@ -70,23 +72,22 @@ def absolute_filter(b0: float, b1: float, a: float) -> tuple[list[float], list[f
 class _WorstCase:
     """Σ |h_m| X_{k−m} of F_p (``part="p"``) or F_u (``"u"``), per axis, for X (N, n) ≥ 0,
     chunk after chunk of samples: each axis's filter state is carried to the next chunk, so
-    the rows equal those of one pass over the whole record."""
+    the rows equal those of one pass over the whole record (every axis in one compiled pass,
+    :mod:`workbench.detection.first_order_kernel`)."""
 
     def __init__(self, observer: MomentumObserver, part: str, n: int):
         c = observer.coefficients(n)
-        self.filters = [
+        filters = [
             absolute_filter(*((c.g[j], -c.g[j]) if part == "p" else (c.c0[j], c.c1[j])), c.a[j])
             for j in range(n)
         ]
-        self.states = [np.zeros(1) for _ in range(n)]
+        numerators, denominators = zip(*filters, strict=True)
+        self.b0, self.b1 = np.array(numerators).T
+        self.a1 = np.array([denominator[1] for denominator in denominators])
+        self.state = np.zeros(n)
 
     def __call__(self, bound: np.ndarray) -> np.ndarray:
-        out = np.empty_like(bound)
-        for j, (num, den) in enumerate(self.filters):
-            out[:, j], self.states[j] = scipy.signal.lfilter(
-                num, den, bound[:, j], zi=self.states[j]
-            )
-        return out
+        return first_order_filters(self.b0, self.b1, self.a1, bound, self.state)
 
 
 def velocity_lag(scheme: DiscreteFilter, *, samples: int = 400) -> float:
@@ -293,18 +294,33 @@ def observer_envelopes(
     star = uncertainty.estimate
     keep = _uncertain_columns(model, uncertainty)
     covariance = uncertainty.covariance[np.ix_(keep, keep)]
-    zone = reversal_zone(np.hstack(zone_states), velocity_bound, filter_memory(scheme))
-    coulomb_part = _CoulombPart(model, observer, uncertainty, velocity_lag(scheme), k)
-    worst_p, worst_u = (_WorstCase(observer, part, model.n) for part in ("p", "u"))
+    memory = filter_memory(scheme)
+    zone = reversal_zone(np.hstack(zone_states), velocity_bound, memory)
+    coulomb_constants = _CoulombConstants.of(model, uncertainty, velocity_lag(scheme), k)
+    worst_p, worst_u, coulomb_p, coulomb_u = (
+        _WorstCase(observer, part, model.n) for part in ("p", "u", "p", "u")
+    )
+    # What enters the gain's filters is the same for every gain: kept beside the terms of a
+    # whole record, for its next observer (its states, χ*, bounds and constants as the key).
+    key = [
+        *(array for array in (states.q, states.qd, states.thetad) if array is not None),
+        star, velocity_bound, [memory, k], *coulomb_constants.arrays(),
+    ]  # fmt: skip
     sigma_p, differentiation, coulomb = (np.empty(states.q.shape) for _ in range(3))
     for window, phi, terms in observer_phi_chunks(model, observer, states, star, keep):
         sigma_p[window] = parametric_sigma(phi, covariance)
-        momentum_jacobian = np.abs(terms[2])
-        input_jacobian = np.abs(_input_jacobian(model, terms, star))
-        differentiation[window] = worst_p(momentum_jacobian @ velocity_bound) + worst_u(
-            input_jacobian @ velocity_bound
+
+        def gain_free(_, terms=terms, window=window) -> list[np.ndarray]:
+            return _gain_free_bounds(
+                model, terms, star, velocity_bound, zone[window], coulomb_constants
+            )
+
+        whole = window == slice(0, len(states.q))
+        momentum, inputs, coulomb_input, coulomb_momentum = (
+            momentum_model(model).derived(key, gain_free) if whole else gain_free(key)
         )
-        coulomb[window] = coulomb_part(momentum_jacobian, zone[window])
+        differentiation[window] = worst_p(momentum) + worst_u(inputs)
+        coulomb[window] = coulomb_u(coulomb_input) + coulomb_p(coulomb_momentum)
     return Envelopes(
         timepts=np.asarray(timepts),
         k=k,
@@ -316,23 +332,40 @@ def observer_envelopes(
     )
 
 
-class _CoulombPart:
-    """The Coulomb envelope chunk by chunk (module docstring): |F_u|[kσ_Fs + 2|F̂_s| z] plus
-    |F_p|[|∂p/∂v| δq̇] with δq̇_j = 2|F̂_s| τ_g z_j / M̂_jj (zero on the motor side)."""
+@dataclass(frozen=True)
+class _CoulombConstants:
+    """The Coulomb envelope's constants (module docstring): |F̂_s| (n_v,), kσ_Fs (n_v,) and the
+    velocity error's numerator 2|F̂_s| τ_g (n,)."""
 
-    def __init__(self, model, observer, uncertainty, lag, k):
-        self.n, self.elastic = model.n, model.elastic
-        self.levels = _coulomb_levels(model, uncertainty.estimate)
-        self.std = k * _coulomb_std(model, uncertainty)
-        self.jump = 2.0 * self.levels[: model.n] * lag
-        self.worst_u, self.worst_p = (_WorstCase(observer, part, model.n) for part in "up")
+    levels: np.ndarray
+    std: np.ndarray
+    jump: np.ndarray
 
-    def __call__(self, momentum_jacobian: np.ndarray, zone: np.ndarray) -> np.ndarray:
-        n = self.n
-        input_bound = self.std + 2.0 * self.levels * zone
-        joint_input = input_bound[:, :n] + (input_bound[:, n:] if self.elastic else 0.0)
-        diagonal = np.diagonal(momentum_jacobian[:, :, :n], axis1=1, axis2=2)
-        velocity = np.zeros_like(input_bound)
-        velocity[:, :n] = self.jump * zone[:, :n] / np.maximum(diagonal, 1e-12)
-        momentum_bound = np.einsum("kij,kj->ki", momentum_jacobian, velocity)
-        return self.worst_u(joint_input) + self.worst_p(momentum_bound)
+    @classmethod
+    def of(cls, model, uncertainty, lag, k) -> _CoulombConstants:
+        levels = _coulomb_levels(model, uncertainty.estimate)
+        return cls(levels, k * _coulomb_std(model, uncertainty), 2.0 * levels[: model.n] * lag)
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        return self.levels, self.std, self.jump
+
+
+def _gain_free_bounds(model, terms, star, velocity_bound, zone, coulomb) -> list[np.ndarray]:
+    """A chunk's bounds before the observer's filters, the same for every gain (module
+    docstring), each (m, n): |∂p/∂v| b and |∂β/∂v| b of the differentiation envelope; the
+    Coulomb envelope's input bound kσ_Fs + 2|F̂_s| z (joint and motor summed) and its
+    momentum bound |∂p/∂v| δq̇ with δq̇_j = 2|F̂_s| τ_g z_j / M̂_jj (zero on the motor side)."""
+    n = model.n
+    momentum_jacobian = np.abs(terms[2])
+    input_jacobian = np.abs(_input_jacobian(model, terms, star))
+    input_bound = coulomb.std + 2.0 * coulomb.levels * zone
+    joint_input = input_bound[:, :n] + (input_bound[:, n:] if model.elastic else 0.0)
+    diagonal = np.diagonal(momentum_jacobian[:, :, :n], axis1=1, axis2=2)
+    velocity = np.zeros_like(input_bound)
+    velocity[:, :n] = coulomb.jump * zone[:, :n] / np.maximum(diagonal, 1e-12)
+    return [
+        momentum_jacobian @ velocity_bound,
+        input_jacobian @ velocity_bound,
+        joint_input,
+        np.einsum("kij,kj->ki", momentum_jacobian, velocity),
+    ]

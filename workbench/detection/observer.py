@@ -36,6 +36,7 @@ import scipy.signal
 
 from filters.errors import ConfigError, ToolchainError
 from workbench.detection import observer_regressor
+from workbench.detection.first_order_kernel import first_order_filters
 
 ObserverForm = Literal["euler", "trapezoidal", "exact"]
 TorqueHold = Literal["zoh", "linear"]
@@ -205,6 +206,9 @@ class MomentumObserver:
             The recursion's output, shaped as ``drive``.
         """
         coeffs = self.coefficients(drive.shape[1])
+        if drive.ndim == 2:  # every axis in one compiled pass, bit for bit as lfilter's
+            n = drive.shape[1]
+            return first_order_filters(np.ones(n), np.zeros(n), -coeffs.a, drive, np.zeros(n))
         # lfilter runs fastest along a contiguous last axis: time last, per axis j.
         series = np.ascontiguousarray(np.moveaxis(drive, 0, -1))
         for j, pole in enumerate(coeffs.a):

@@ -18,8 +18,11 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-Call = tuple[list[np.ndarray], list[np.ndarray]]
-"""A kept evaluation: a copy of its inputs, and its read-only outputs."""
+Fingerprint = tuple[tuple[tuple[int, ...], bytes], ...]
+"""Each input's shape and the bytes of its last values (:func:`_fingerprint`)."""
+
+Call = tuple[Fingerprint, list[np.ndarray], list[np.ndarray]]
+"""A kept evaluation: its inputs' fingerprint, a copy of them, and its read-only outputs."""
 
 
 class RecentCalls:
@@ -75,9 +78,10 @@ class RecentCalls:
         """
         inputs = [np.ascontiguousarray(array, dtype=float) for array in inputs]
         kept = self._kept[name]
+        fingerprint = _fingerprint(inputs) if keep else ()
         if keep:
             with self._lock:
-                if (found := _found(kept, inputs)) is not None:
+                if (found := _found(kept, inputs, fingerprint)) is not None:
                     return found
         outputs = evaluate(inputs)
         for output in outputs:
@@ -85,9 +89,9 @@ class RecentCalls:
         size = sum(array.nbytes for arrays in (inputs, outputs) for array in arrays)
         if not keep or size > self.limit_bytes[name]:
             return outputs
-        call = ([array.copy() for array in inputs], outputs)
+        call = (fingerprint, [array.copy() for array in inputs], outputs)
         with self._lock:
-            if (earlier := _found(kept, inputs)) is not None:  # made meanwhile by another thread
+            if (earlier := _found(kept, inputs, fingerprint)) is not None:  # made meanwhile
                 return earlier
             while kept and (  # room made first, so that the limit is never passed
                 len(kept) >= self.calls[name] or _bytes(kept) + size > self.limit_bytes[name]
@@ -119,29 +123,31 @@ class RecentCalls:
             return _bytes(self._kept[name])
 
 
-def _found(kept: OrderedDict[int, Call], inputs: list[np.ndarray]) -> list[np.ndarray] | None:
-    """The outputs of the kept call with these inputs, made the most recent; None if none."""
-    for key, (copies, outputs) in kept.items():
-        if _same(copies, inputs):
+def _found(
+    kept: OrderedDict[int, Call], inputs: list[np.ndarray], fingerprint: Fingerprint
+) -> list[np.ndarray] | None:
+    """The outputs of the kept call with these inputs, made the most recent; None if none.
+
+    Only a call with the same fingerprint is compared whole, value for value.
+    """
+    for key, (kept_fingerprint, copies, outputs) in kept.items():
+        if kept_fingerprint == fingerprint and all(
+            np.array_equal(a, b) for a, b in zip(copies, inputs, strict=True)
+        ):
             kept.move_to_end(key)
             return outputs
     return None
 
 
-def _same(kept: list[np.ndarray], inputs: list[np.ndarray]) -> bool:
-    """Whether a kept call had exactly these inputs (shapes and every value).
+def _fingerprint(inputs: list[np.ndarray]) -> Fingerprint:
+    """Each input's shape and the bytes of its last 16 values.
 
-    The last values are compared first: the calls kept are mostly on other states or another
-    χ*, which differ there, so that a look-up does not compare every kept record whole.
+    The calls kept are mostly on other states or another χ*, which differ there: comparing
+    fingerprints, one tuple each, leaves the whole comparison to the calls that may be equal
+    (equal values with other bytes, −0.0 for 0.0, are then a miss, evaluated again).
     """
-    pairs = list(zip(kept, inputs, strict=True)) if len(kept) == len(inputs) else None
-    return (
-        pairs is not None
-        and all(a.shape == b.shape for a, b in pairs)
-        and all(np.array_equal(a.reshape(-1)[-16:], b.reshape(-1)[-16:]) for a, b in pairs)
-        and all(np.array_equal(a, b) for a, b in pairs)
-    )
+    return tuple((array.shape, array.reshape(-1)[-16:].tobytes()) for array in inputs)
 
 
 def _bytes(kept: OrderedDict[int, Call]) -> int:
-    return sum(array.nbytes for call in kept.values() for arrays in call for array in arrays)
+    return sum(array.nbytes for _, *arrays in kept.values() for group in arrays for array in group)

@@ -46,6 +46,20 @@ def test_equal_inputs_give_the_kept_read_only_outputs():
     np.testing.assert_array_equal(first[0], np.arange(6.0).reshape(3, 2) * 2.0)
 
 
+def test_inputs_equal_at_their_end_are_compared_whole():
+    """Reference: the evaluation counted. Two long inputs with the same last values (the
+    fingerprint) but another first value are two calls; the same values again are one."""
+    recent = RecentCalls({"f": 4}, {"f": 2**20})
+    calls, evaluate = _counting()
+    x = np.linspace(0.0, 1.0, 100)
+    y = x.copy()
+    y[0] = -1.0
+    first = recent.evaluated("f", [x], evaluate)
+    other = recent.evaluated("f", [y], evaluate)
+    assert other[0] is not first[0] and len(calls) == 2 and other[0][0] == -2.0
+    assert recent.evaluated("f", [x.copy()], evaluate)[0] is first[0] and len(calls) == 2
+
+
 def test_the_oldest_calls_go_first_and_the_limits_hold():
     """Reference: counted evaluations. Two calls kept: a third pushes the oldest out (the one
     asked again stays); a call larger than the byte limit is returned and not kept, and pushes

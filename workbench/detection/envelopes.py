@@ -19,6 +19,7 @@ The threshold of the detector is the sum of the envelopes.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -330,6 +331,7 @@ def reversal_zone(qd_estimate: np.ndarray, bound_d: np.ndarray, memory: int) -> 
     return zone
 
 
+@functools.lru_cache(maxsize=64)  # a study asks for it in every run of each filter
 def filter_memory(scheme: DiscreteFilter, *, fraction: float = 1e-3) -> int:
     """Samples of G²'s impulse response until its tail holds less than ``fraction`` of Σ|g|.
 

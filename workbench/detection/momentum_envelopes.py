@@ -21,6 +21,7 @@ input error δu. For a filter with impulse response h and |x_k| ≤ X_k,
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,6 +91,7 @@ class _WorstCase:
         return first_order_filters(self.b0, self.b1, self.a1, bound, self.state)
 
 
+@functools.lru_cache(maxsize=64)  # a study asks for it in every run of each filter
 def velocity_lag(scheme: DiscreteFilter, *, samples: int = 400) -> float:
     """τ_g: the steady velocity error of the scheme on a unit velocity ramp (q = t²/2).
 

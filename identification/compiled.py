@@ -21,6 +21,7 @@ import os
 import threading
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
@@ -181,36 +182,62 @@ def evaluation_threads() -> int:
     return min(threads, MAX_THREADS)
 
 
-def _check_inputs(function: ca.Function, inputs: Sequence[np.ndarray], n_samples: int):
+@dataclass(frozen=True)
+class _Signature:
+    """A function's name and the names and sizes (entries per sample) of its inputs and
+    outputs, read from CasADi once rather than at every evaluation."""
+
+    name: str
+    inputs: tuple[tuple[str, int], ...]
+    outputs: tuple[tuple[str, int], ...]
+
+    @classmethod
+    def of(cls, function: ca.Function) -> _Signature:
+        return cls(
+            function.name(),
+            tuple(
+                (function.name_in(i), function.size1_in(i) * function.size2_in(i))
+                for i in range(function.n_in())
+            ),
+            tuple(
+                (function.name_out(i), function.size1_out(i) * function.size2_out(i))
+                for i in range(function.n_out())
+            ),
+        )
+
+
+def _check_inputs(signature: _Signature, inputs: Sequence[np.ndarray], n_samples: int):
+    if len(inputs) != len(signature.inputs):
+        raise DimensionError(
+            f"{signature.name}: {len(inputs)} inputs, expected {len(signature.inputs)} "
+            f"({', '.join(name for name, _ in signature.inputs)})"
+        )
     arrays = []
-    for index, array in enumerate(inputs):
-        size = function.size1_in(index) * function.size2_in(index)
+    for (name, size), array in zip(signature.inputs, inputs, strict=True):
         array = np.ascontiguousarray(array, dtype=float)
         if array.shape not in ((n_samples, size), (size,)):
             raise DimensionError(
-                f"{function.name()} input {function.name_in(index)}: shape {array.shape}, "
+                f"{signature.name} input {name}: shape {array.shape}, "
                 f"expected ({n_samples}, {size}) or ({size},)"
             )
         arrays.append(array)
     return arrays
 
 
-def _output_arrays(function: ca.Function, n_samples: int, given) -> list[np.ndarray]:
+def _output_arrays(signature: _Signature, n_samples: int, given) -> list[np.ndarray]:
     """New output arrays, or the given ones once checked (C-contiguous float64, right shape)."""
-    shapes = [
-        (n_samples, function.size1_out(i) * function.size2_out(i)) for i in range(function.n_out())
-    ]
+    shapes = [(n_samples, size) for _, size in signature.outputs]
     if given is None:
         return [np.empty(shape) for shape in shapes]
     given = list(given)
-    for index, (array, shape) in enumerate(zip(given, shapes, strict=True)):
+    for (name, _), array, shape in zip(signature.outputs, given, shapes, strict=True):
         if array.shape != shape or array.dtype != float or not array.flags.c_contiguous:
             raise DimensionError(
-                f"{function.name()} output {function.name_out(index)}: {array.shape} "
+                f"{signature.name} output {name}: {array.shape} "
                 f"{array.dtype}, expected C-contiguous float64 {shape}"
             )
         if not array.flags.writeable:
-            raise DimensionError(f"{function.name()} output {function.name_out(index)}: read-only")
+            raise DimensionError(f"{signature.name} output {name}: read-only")
     return given
 
 
@@ -225,6 +252,7 @@ class MappedFunctions:
 
     def __init__(self, functions: Sequence[ca.Function]):
         self._functions = {function.name(): function for function in functions}
+        self._signatures = {name: _Signature.of(f) for name, f in self._functions.items()}
 
     def evaluate(
         self,
@@ -257,9 +285,9 @@ class MappedFunctions:
         DimensionError
             When an input or a given output has another shape.
         """
-        function = self._functions[name]
-        arrays = _check_inputs(function, inputs, n_samples)
-        given = None if outputs is None else _output_arrays(function, n_samples, outputs)
+        function, signature = self._functions[name], self._signatures[name]
+        arrays = _check_inputs(signature, inputs, n_samples)
+        given = None if outputs is None else _output_arrays(signature, n_samples, outputs)
         mapped = function.map(n_samples, "serial")
         columns = [a.T if a.ndim == 2 else np.tile(a[:, None], (1, n_samples)) for a in arrays]
         results = mapped(*columns)
@@ -303,6 +331,7 @@ class CompiledLibrary:
         self, functions: Sequence[ca.Function], *, label: str, compiler: str | None = None
     ):
         self._functions = {function.name(): function for function in functions}
+        self._signatures = {name: _Signature.of(f) for name, f in self._functions.items()}
         self._label = label
         self._compiler = compiler
         self._library: ctypes.CDLL | None = None
@@ -399,9 +428,9 @@ class CompiledLibrary:
         ToolchainError
             When no C compiler is found, compilation fails, or the function fails at a sample.
         """
-        function = self._functions[name]
-        arrays = _check_inputs(function, inputs, n_samples)
-        outputs = _output_arrays(function, n_samples, outputs)
+        signature = self._signatures[name]
+        arrays = _check_inputs(signature, inputs, n_samples)
+        outputs = _output_arrays(signature, n_samples, outputs)
         in_pointers = (ctypes.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
         in_strides = (ctypes.c_longlong * len(arrays))(
             *[a.shape[1] if a.ndim == 2 else 0 for a in arrays]

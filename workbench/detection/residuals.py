@@ -13,6 +13,7 @@ q̈* = G² q* of a :mod:`filters` scheme, and the estimated base parameters χ*:
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -39,7 +40,12 @@ def coulomb_indices(names: Sequence[str]) -> list[int]:
     list of int
         Positions of the names starting with ``Fs``.
     """
-    return [i for i, name in enumerate(names) if name.startswith("Fs")]
+    return list(_coulomb_indices(tuple(names)))
+
+
+@functools.lru_cache(maxsize=64)  # every analysis asks for its model's
+def _coulomb_indices(names: tuple[str, ...]) -> tuple[int, ...]:
+    return tuple(i for i, name in enumerate(names) if name.startswith("Fs"))
 
 
 def covariance_without_coulomb(covariance: np.ndarray, names: Sequence[str]) -> np.ndarray:

@@ -5,6 +5,12 @@ inputs, and their heavy parts (compiled evaluations, BLAS products, the C kernel
 interpreter: two of them on two cores take little more than one. Each is computed by one thread
 from its own inputs, so the numbers do not depend on how many threads there are (the study's
 tables on one thread and on three are equal, a test).
+
+Beside one another, each analysis makes its compiled evaluations and its Monte Carlo blocks on
+its own thread (:func:`identification.compiled.one_thread`): the pool's threads are then the
+only parallelism. Each splitting its batches over the cores as well oversubscribed them:
+the default study took 6 % more time and 7 % more processor time that way (medians of ten
+studies alternating with this, on the 2-core machine of the README).
 """
 
 from __future__ import annotations
@@ -13,7 +19,7 @@ import threading
 from collections.abc import Callable, Hashable, Iterator, Sequence
 
 from identification import DynamicModel
-from identification.compiled import evaluation_threads
+from identification.compiled import evaluation_threads, one_thread
 from workbench.detection.parallel import Job, Result, ordered_map
 
 LONG_RECORD_SAMPLES = 60_000
@@ -69,8 +75,9 @@ def analysed_in_order(
     those that evaluate the same states (the observers of one record and χ*, whose momentum
     terms the model keeps: :class:`identification.momentum.MomentumModel`) then find what
     the first evaluated, instead of evaluating it again beside it on the other thread. Fewer
-    groups than threads would leave a thread idle: then each job runs on its own. A job's
-    result comes once its whole group and every job before it are done; a failed
+    groups than threads would leave a thread idle: then each job runs on its own. The groups
+    of more jobs start first. A job's result comes, in the jobs' order, once its whole group
+    and every job before it are done; a failed
     job, or the iterator closed (an error in the caller), lets no group start another job.
 
     Parameters
@@ -92,13 +99,17 @@ def analysed_in_order(
         Each job's result (:func:`workbench.detection.parallel.ordered_map`).
     """
     threads = analysis_threads(model, len(jobs), samples)
+    if threads > 1:
+        work = _alone(work)
     groups: dict[Hashable, list[int]] = {}
     for index, job in enumerate(jobs if together is not None else ()):
         groups.setdefault(together(job), []).append(index)
     if len(groups) < threads:
         yield from ordered_map(work, jobs, threads)
         return
-    tasks = list(groups.values())  # in the order of their first jobs
+    # The larger groups first (in the order of their first jobs among equals): the last
+    # group to start is then a short one, and the threads finish together.
+    tasks = sorted(groups.values(), key=len, reverse=True)
     stopped = threading.Event()
 
     def run(indices: list[int]) -> list[Result]:
@@ -123,3 +134,13 @@ def analysed_in_order(
                 following += 1
     finally:
         stopped.set()
+
+
+def _alone(work: Callable[[Job], Result]) -> Callable[[Job], Result]:
+    """``work`` with its own evaluations on one thread (module docstring)."""
+
+    def alone(job: Job) -> Result:
+        with one_thread():
+            return work(job)
+
+    return alone

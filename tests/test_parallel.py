@@ -11,8 +11,9 @@ import time
 
 import pytest
 
+from identification.compiled import evaluation_threads
 from workbench.detection.parallel import one_malloc_arena, ordered_map
-from workbench.study.analysis_pool import analysed_in_order
+from workbench.study.analysis_pool import LONG_RECORD_SAMPLES, analysed_in_order
 
 
 def _slow_first(job: int) -> tuple[int, int]:
@@ -106,3 +107,26 @@ def test_fewer_groups_than_threads_run_each_job_on_its_own(tx40_model, monkeypat
     results = list(analysed_in_order(tx40_model, work, jobs, samples=100, together=lambda j: 0))
     assert results == jobs
     assert len(set(callers)) == 2
+
+
+def test_larger_groups_start_first_and_a_job_beside_others_evaluates_on_one_thread(
+    tx40_model, monkeypatch
+):
+    """Reference: a log of the jobs as they start, and evaluation_threads() inside each. The
+    group of three starts at once, before the single jobs listed ahead of it have finished
+    (in the jobs' order it would wait for one of them); each job beside another sees one
+    evaluation thread, a job on the only thread (a long record) the machine's two."""
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "2")
+    started = []
+
+    def work(job):
+        started.append(job)
+        time.sleep(0.05 if job[1] in "ab" else 0.01)
+        return evaluation_threads()
+
+    jobs = [(0, "a"), (1, "b"), (2, "c"), (3, "c"), (4, "c")]
+    results = list(analysed_in_order(tx40_model, work, jobs, samples=100, together=lambda j: j[1]))
+    assert (2, "c") in started[:2]
+    assert results == [1] * len(jobs)
+    long = LONG_RECORD_SAMPLES + 1
+    assert list(analysed_in_order(tx40_model, work, jobs, samples=long)) == [2] * len(jobs)

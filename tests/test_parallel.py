@@ -12,7 +12,7 @@ import time
 import pytest
 
 from identification.compiled import evaluation_threads
-from workbench.detection.parallel import one_malloc_arena, ordered_map
+from workbench.detection.parallel import ordered_map, tune_malloc
 from workbench.study.analysis_pool import LONG_RECORD_SAMPLES, analysed_in_order
 
 
@@ -43,8 +43,8 @@ def test_an_error_in_a_job_reaches_the_caller():
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
-def test_malloc_is_held_to_one_arena_on_glibc():
-    assert one_malloc_arena() is True
+def test_malloc_is_held_to_one_arena_and_its_heap_on_glibc():
+    assert tune_malloc() is True
 
 
 def test_jobs_kept_together_run_in_turn_on_one_thread_and_come_in_order(tx40_model, monkeypatch):

@@ -9,6 +9,17 @@ two pool threads, 1.6 MB in the calling thread alone (``workbench bench scale``)
 the work runs in the calling thread itself, and before a pool starts the process is held to one
 arena (``mallopt(M_ARENA_MAX, 1)``; measured: 2.0 MB/s on two threads, in the same time). The
 large arrays are a few per analysis, so the threads hardly ever wait on the arena's lock.
+
+glibc maps each block above its mmap threshold (at most 32 MB, however it adapts) from the system
+and unmaps it when freed: a study's arrays of tens of megabytes were each new pages, faulted in
+and zeroed by the kernel, and every unmapping stopped the other core to flush its address cache.
+The same process then also keeps blocks up to :data:`MMAP_THRESHOLD` in its heap, and keeps
+up to :data:`TRIM_THRESHOLD` of free heap for the next analysis rather than returning it.
+Measured on the 2-core machine of the README, medians of ten studies alternating with the
+build before: the default study 6–9 % less time and 9–10 % less processor time, its
+co-simulations alone 4 % less; ``workbench bench scale``'s peak RSS 579, 543 and 735 MB at
+10, 60 and 300 s against 569, 568 and 733 MB (with a 256 MB threshold the 60 s study's rose
+to 703 MB: holes in the heap).
 """
 
 from __future__ import annotations
@@ -23,6 +34,17 @@ from typing import TypeVar
 
 M_ARENA_MAX = -8
 """glibc's ``mallopt`` parameter number of the arena count (``malloc.h``)."""
+
+M_MMAP_THRESHOLD, M_TRIM_THRESHOLD = -3, -1
+"""glibc's ``mallopt`` parameter numbers of the mmap and the trim thresholds (``malloc.h``)."""
+
+MMAP_THRESHOLD = 64 * 2**20
+"""Blocks up to this size come from the heap (module docstring): a record's largest arrays in
+an analysis, the observer terms of a chunk of samples (25 MB each)."""
+
+TRIM_THRESHOLD = 2 * MMAP_THRESHOLD
+"""Free heap kept before any is returned to the system (twice the mmap threshold, as glibc's
+own adaptive rule keeps it)."""
 
 Job = TypeVar("Job")
 Result = TypeVar("Result")
@@ -50,14 +72,16 @@ def ordered_map(
     if threads <= 1:
         yield from map(work, jobs)
         return
-    one_malloc_arena()
+    tune_malloc()
     with ThreadPoolExecutor(threads) as pool:
         yield from pool.map(work, jobs)
 
 
 @functools.cache
-def one_malloc_arena() -> bool:
-    """Hold glibc's malloc to one arena for the rest of the process (module docstring).
+def tune_malloc() -> bool:
+    """Hold glibc's malloc to one arena and its large blocks in the heap, from now on.
+
+    For the rest of the process (module docstring).
 
     Returns
     -------
@@ -73,4 +97,10 @@ def one_malloc_arena() -> bool:
     except (OSError, AttributeError):
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
-    return bool(mallopt(M_ARENA_MAX, 1))
+    settings = (
+        (M_ARENA_MAX, 1),
+        (M_MMAP_THRESHOLD, MMAP_THRESHOLD),
+        (M_TRIM_THRESHOLD, TRIM_THRESHOLD),
+    )
+    accepted = [mallopt(parameter, value) for parameter, value in settings]  # each one tried
+    return all(accepted)

@@ -28,7 +28,7 @@ import time
 from collections.abc import Callable, Hashable, Iterable
 from concurrent.futures import Future, ThreadPoolExecutor
 
-from workbench.detection.parallel import one_malloc_arena
+from workbench.detection.parallel import tune_malloc
 from workbench.simulation.recording import ClosedLoopResult
 
 Cosimulate = Callable[[Hashable], ClosedLoopResult]
@@ -50,7 +50,7 @@ class Cosimulations:
         self._cosimulate = cosimulate
         self._pool = None
         if ahead:
-            one_malloc_arena()  # the thread's blocks in the arena the analyses reuse
+            tune_malloc()  # the thread's blocks in the arena the analyses reuse
             self._pool = ThreadPoolExecutor(1, thread_name_prefix="cosimulation")
         self._pending: dict[Hashable, Future] = {}
         self._lock = threading.Lock()  # records may be asked for from several threads

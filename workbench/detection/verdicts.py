@@ -189,17 +189,42 @@ def detect(
     DetectionVerdict
         One row per collision (see :class:`DetectionVerdict`).
     """
+    rows = detection_rows(timepts, residual, threshold, collisions, static=static, skip=skip)
+    return DetectionVerdict(pd.DataFrame(rows))
+
+
+def detection_rows(
+    timepts: np.ndarray,
+    residual: np.ndarray,
+    threshold: np.ndarray,
+    collisions: Sequence[Collision],
+    *,
+    static: np.ndarray | None = None,
+    skip: int = 0,
+) -> list[dict]:
+    """The rows of :func:`detect`'s table, one dict per collision, without the table.
+
+    Parameters
+    ----------
+    timepts, residual, threshold, collisions, static, skip
+        As :func:`detect`.
+
+    Returns
+    -------
+    list of dict
+        The columns of :class:`DetectionVerdict`'s table, collision by collision.
+    """
     threshold = np.broadcast_to(threshold, residual.shape)
     alarm = np.abs(residual) > threshold
     alarm[:skip] = False
+    windows = [collision.window(timepts) for collision in collisions]
+    on_axis: dict[int, np.ndarray] = {}  # every collision window of an axis
+    for collision, window in zip(collisions, windows, strict=True):
+        others = on_axis.get(collision.axis)
+        on_axis[collision.axis] = window.copy() if others is None else others | window
     rows = []
-    for collision in collisions:
+    for collision, window in zip(collisions, windows, strict=True):
         j = collision.axis - 1
-        window = collision.window(timepts)
-        others = np.zeros_like(window)
-        for other in collisions:
-            if other.axis == collision.axis:
-                others |= other.window(timepts)
         hits = np.flatnonzero(alarm[:, j] & window)
         inside = threshold[window, j]
         rows.append(
@@ -211,9 +236,9 @@ def detect(
                 "detected": bool(hits.size),
                 "samples_beyond": int(hits.size),
                 "delay_s": float(timepts[hits[0]] - collision.start) if hits.size else np.nan,
-                "false_alarms": count_excursions(alarm[:, j] & ~others),
+                "false_alarms": count_excursions(alarm[:, j] & ~on_axis[collision.axis]),
                 "min_detectable": float(np.median(inside)),
                 "static_min_detectable": np.nan if static is None else float(static[j]),
             }
         )
-    return DetectionVerdict(pd.DataFrame(rows))
+    return rows

@@ -23,7 +23,12 @@ from identification import DynamicModel
 from workbench.detection.detector import Detector, Lag
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
-from workbench.detection.verdicts import Collision, count_excursions, detect, static_thresholds
+from workbench.detection.verdicts import (
+    Collision,
+    count_excursions,
+    detection_rows,
+    static_thresholds,
+)
 from workbench.simulation.recording import Recording
 from workbench.simulation.runs import SimulationSettings
 from workbench.study.verdicts import comparison_verdicts, setting_verdict
@@ -206,12 +211,12 @@ def comparison_rows(
     -------
     list of dict
     """
-    verdict = detect(
+    verdict = detection_rows(
         timepts, run.collision_residual, run.collision_threshold, collisions, skip=skip
     )
     lag = run.lag
     rows = []
-    for collision, row in zip(collisions, verdict.table.to_dict("records"), strict=True):
+    for collision, row in zip(collisions, verdict, strict=True):
         j = collision.axis - 1
         threshold = row["min_detectable"]
         window = min(deadline, collision.duration)

@@ -130,3 +130,28 @@ def test_larger_groups_start_first_and_a_job_beside_others_evaluates_on_one_thre
     assert results == [1] * len(jobs)
     long = LONG_RECORD_SAMPLES + 1
     assert list(analysed_in_order(tx40_model, work, jobs, samples=long)) == [2] * len(jobs)
+
+
+def test_groups_of_one_size_start_in_the_order_asked_for(tx40_model, monkeypatch):
+    """Reference: a log of the groups as their first jobs start, one thread at a time taking
+    the next. ``start`` puts the groups on record "b" before those on "a" (the jobs list "a"
+    first); the results still come in the jobs' order."""
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "2")
+    started = []
+
+    def work(job):
+        started.append(job[1:])
+        time.sleep(0.02)
+        return job[0]
+
+    jobs = [(i, record, name) for i, (record, name) in enumerate(
+        [("a", 1), ("a", 1), ("a", 2), ("a", 2), ("b", 1), ("b", 1), ("b", 2), ("b", 2)]
+    )]  # fmt: skip
+    results = list(
+        analysed_in_order(
+            tx40_model, work, jobs, samples=100, together=lambda job: job[1:],
+            start=lambda key: (key[0] != "b", key[1]),
+        )
+    )  # fmt: skip
+    assert results == list(range(len(jobs)))
+    assert set(started[:2]) == {("b", 1), ("b", 2)}

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable, Hashable, Iterator, Sequence
+from typing import Any
 
 from identification import DynamicModel
 from identification.compiled import evaluation_threads, one_thread
@@ -68,6 +69,7 @@ def analysed_in_order(
     *,
     samples: int,
     together: Callable[[Job], Hashable] | None = None,
+    start: Callable[[Hashable], Any] | None = None,
 ) -> Iterator[Result]:
     """``work`` of every job on :func:`analysis_threads` threads, in the jobs' order.
 
@@ -76,9 +78,9 @@ def analysed_in_order(
     terms the model keeps: :class:`identification.momentum.MomentumModel`) then find what
     the first evaluated, instead of evaluating it again beside it on the other thread. Fewer
     groups than threads would leave a thread idle: then each job runs on its own. The groups
-    of more jobs start first. A job's result comes, in the jobs' order, once its whole group
-    and every job before it are done; a failed
-    job, or the iterator closed (an error in the caller), lets no group start another job.
+    of more jobs start first, then as ``start`` orders their keys. A job's result comes, in the
+    jobs' order, once its whole group and every job before it are done; a failed job, or the
+    iterator closed (an error in the caller), lets no group start another job.
 
     Parameters
     ----------
@@ -92,6 +94,10 @@ def analysed_in_order(
         Samples of the longest record analysed.
     together : callable, optional
         ``together(job) -> key``; default: every job on its own.
+    start : callable, optional
+        ``start(key)``, a sort key of the groups of one size (default: the order of their
+        first jobs): groups on other records first, side by side, so that a later group on
+        one of them finds what an earlier one kept rather than evaluating it beside it.
 
     Yields
     ------
@@ -107,9 +113,10 @@ def analysed_in_order(
     if len(groups) < threads:
         yield from ordered_map(work, jobs, threads)
         return
-    # The larger groups first (in the order of their first jobs among equals): the last
-    # group to start is then a short one, and the threads finish together.
-    tasks = sorted(groups.values(), key=len, reverse=True)
+    # The larger groups first, then in ``start``'s order (or their first jobs'): the last group
+    # to start is then a short one, and the threads finish together.
+    rank = {key: start(key) if start else index for index, key in enumerate(groups)}
+    tasks = [groups[key] for key in sorted(groups, key=lambda key: (-len(groups[key]), rank[key]))]
     stopped = threading.Event()
 
     def run(indices: list[int]) -> list[Result]:

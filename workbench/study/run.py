@@ -413,7 +413,14 @@ class _Study:
             bounds = observers[0].bounds(self.model, record, self.settings)
             for name in self.uncertainties:
                 jobs += [(observer, trajectory, name, bounds) for observer in observers]
-        return self.analysed(jobs, together=lambda job: job[1:3])
+        # T1-U1 beside T2-U1, then T1-U2 beside T2-U2: a trajectory's true motion (the same
+        # for every χ*) evaluated for its first χ*, found by the next rather than made twice.
+        trajectories, names = list(self.config.trajectories), list(self.uncertainties)
+        return self.analysed(
+            jobs,
+            together=lambda job: job[1:3],
+            start=lambda key: (names.index(key[1]), trajectories.index(key[0])),
+        )
 
     def beside(self, main: Callable, side: Callable) -> tuple:
         """``main()`` and ``side()``, the side on a thread of its own where the co-simulations
@@ -456,14 +463,16 @@ class _Study:
             self.announced.add(trajectory)
             self.step(f"co-simulation {trajectory}")
 
-    def analysed(self, jobs: list, together: Callable | None = None) -> list[DetectorRun]:
+    def analysed(
+        self, jobs: list, together: Callable | None = None, start: Callable | None = None
+    ) -> list[DetectorRun]:
         """Every job ``(detector, trajectory, uncertainty, bounds)`` made and reduced on the
         analysis pool (:meth:`made`; jobs with the same ``together(job)`` on one thread), its
         rows kept in the jobs' order, two steps each."""
         runs = []
         # closed on any error here: the pool's queued jobs are then cancelled, not left to run
         made = analysed_in_order(
-            self.model, self.made, jobs, samples=self.samples, together=together
+            self.model, self.made, jobs, samples=self.samples, together=together, start=start
         )
         with contextlib.closing(made):
             for (_, trajectory, *_), result in zip(jobs, made, strict=True):

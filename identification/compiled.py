@@ -209,7 +209,7 @@ class _Signature:
 def _check_inputs(signature: _Signature, inputs: Sequence[np.ndarray], n_samples: int):
     if len(inputs) != len(signature.inputs):
         raise DimensionError(
-            f"{signature.name}: {len(inputs)} inputs, expected {len(signature.inputs)} "
+            f"{signature.name}: {len(inputs)} input arrays, expected {len(signature.inputs)} "
             f"({', '.join(name for name, _ in signature.inputs)})"
         )
     arrays = []
@@ -283,7 +283,8 @@ class MappedFunctions:
         Raises
         ------
         DimensionError
-            When an input or a given output has another shape.
+            When an input or a given output has another shape, or the inputs are not one per
+            function input.
         """
         function, signature = self._functions[name], self._signatures[name]
         arrays = _check_inputs(signature, inputs, n_samples)
@@ -424,7 +425,8 @@ class CompiledLibrary:
         Raises
         ------
         DimensionError
-            When an input or a given output has another shape.
+            When an input or a given output has another shape, or the inputs are not one per
+            function input.
         ToolchainError
             When no C compiler is found, compilation fails, or the function fails at a sample.
         """

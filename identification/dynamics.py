@@ -214,7 +214,10 @@ class DynamicModel(ElasticJointDynamics):
                 self._evaluator(name).build()
 
     def forget_shared(self) -> None:
-        """Forget the evaluations kept for ``shared=True`` callers, and the momentum terms kept.
+        """Forget the evaluations kept for ``shared=True`` callers, and the momentum model's.
+
+        The momentum model's are its terms and values and what analyses derived from them
+        (:meth:`identification.momentum.MomentumModel.derived`).
 
         A benchmark's repeats then time the evaluations, not a look-up of the first.
         """

@@ -32,25 +32,25 @@ from identification.compiled import CompiledLibrary, MappedFunctions
 from identification.dynamics import DynamicModel
 from identification.recent_calls import RecentCalls
 
-RECENT_CALLS = {"momentum_values": 16, "momentum_terms": 8, "derived": 8}
+RECENT_CALLS = {"momentum_values": 16, "momentum_terms": 8, "observer_bounds": 8}
 """Evaluations a :class:`MomentumModel` keeps per function, with a copy of their inputs: an
 observer's residual evaluates p and β at six sets of states, its envelopes the terms at one (chunk
 by chunk: the chunks of a 10 s record are kept whole and serve every gain), on each of the
-analysis threads; ``derived`` is what an analysis computes from the terms and keeps for the
-next one (:meth:`MomentumModel.derived`)."""
+analysis threads; the others are what analyses derive from the terms and keep for the next
+one, by kind (:meth:`MomentumModel.derived`)."""
 
 RECENT_BYTES = {
     "momentum_values": 32 * 2**20,
     "momentum_terms": 224 * 2**20,
-    "derived": 32 * 2**20,
+    "observer_bounds": 32 * 2**20,
 }
 """At most this much is kept per function (the oldest evaluations go first; a longer one is not
 kept, and does not push the others out), so that long records cost time, not memory. The terms
 of a 10 s record at 1 kHz of a 6-axis arm take 53 MB (one chunk), so that two threads' runs
 each keep the terms of two: a run's estimated states and the true states of its coverage, or the
 collision-free and the collision record of the head to head (``workbench.study``). Its p and β
-take 1 MB per evaluation, and the copy of its inputs as much again; the observer envelopes'
-bounds derived from the terms (four (N, n) arrays and the states they key on) 3–4 MB."""
+take 1 MB per evaluation, and the copy of its inputs as much again; the observer bounds derived
+from the terms (four (N, n) arrays and the states they key on) 3–4 MB."""
 
 
 class MomentumModel:
@@ -141,17 +141,20 @@ class MomentumModel:
         self._recent.clear()
 
     def derived(
-        self, inputs: list, derive: Callable[[list[np.ndarray]], list[np.ndarray]]
+        self, kind: str, inputs: list, derive: Callable[[list[np.ndarray]], list[np.ndarray]]
     ) -> list[np.ndarray]:
         """``derive(inputs)``, kept with the evaluations and returned again for equal inputs.
 
         What an analysis computes from this model's terms and the next analysis of the same
-        states asks for again (``"derived"`` of :data:`RECENT_CALLS`): the observer's envelopes
-        before its gain's filters, the same for every gain
-        (``workbench.detection.momentum_envelopes``).
+        states asks for again: one kind of result per key of :data:`RECENT_CALLS` beyond the
+        model's own functions (``"observer_bounds"``: an observer's envelopes before its gain's
+        filters, the same for every gain).
 
         Parameters
         ----------
+        kind : str
+            What is derived (a key of :data:`RECENT_CALLS`): results of one kind only are
+            compared with each other.
         inputs : list of array_like
             Everything the result depends on (compared value for value).
         derive : callable
@@ -161,8 +164,13 @@ class MomentumModel:
         -------
         list of numpy.ndarray
             The outputs, read-only.
+
+        Raises
+        ------
+        KeyError
+            For a kind that is not a key of :data:`RECENT_CALLS`.
         """
-        return self._recent.evaluated("derived", inputs, derive)
+        return self._recent.evaluated(kind, inputs, derive)
 
     def _evaluate(
         self, name: str, inputs: list[np.ndarray], count: int, keep: bool = True

@@ -144,7 +144,8 @@ def _fingerprint(inputs: list[np.ndarray]) -> Fingerprint:
 
     The calls kept are mostly on other states or another χ*, which differ there: comparing
     fingerprints, one tuple each, leaves the whole comparison to the calls that may be equal
-    (equal values with other bytes, −0.0 for 0.0, are then a miss, evaluated again).
+    (equal values with other bytes among the last 16, −0.0 for 0.0, are then a miss, evaluated
+    again; elsewhere in the arrays the comparison is by value).
     """
     return tuple((array.shape, array.reshape(-1)[-16:].tobytes()) for array in inputs)
 

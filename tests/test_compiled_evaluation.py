@@ -12,7 +12,7 @@ import pytest
 
 from filters.errors import ConfigError, DimensionError, ModelKindError
 from identification import DynamicModel, load_robot
-from identification.compiled import CompiledLibrary, evaluation_threads, one_thread
+from identification.compiled import CompiledLibrary, MappedFunctions, evaluation_threads, one_thread
 from tests.helpers import random_states
 
 
@@ -112,6 +112,20 @@ def test_missing_compiler_is_a_clear_error(tmp_path, monkeypatch):
 def test_bad_shapes_raise_dimension_errors(tx40_model, call, message):
     with pytest.raises(DimensionError, match=message):
         call(tx40_model)
+
+
+@pytest.mark.parametrize("count", [1, 3], ids=["too few", "too many"])
+def test_inputs_not_one_per_function_input_are_refused(tx40_model, count):
+    """Reference: the gravity function's two inputs (q, χ): one array or three are refused by
+    name, compiled and mapped, before any is read (a missing one would be read past its end)."""
+    function = tx40_model.functions["gravity"]
+    inputs = [np.zeros(6), tx40_model.base_values, np.zeros(6)][:count]
+    for evaluator in (
+        CompiledLibrary([function], label="gravity_only"),
+        MappedFunctions([function]),
+    ):
+        with pytest.raises(DimensionError, match=rf"gravity: {count} input arrays, expected 2"):
+            evaluator.evaluate("gravity", inputs, 1)
 
 
 def test_elastic_only_methods_refuse_the_rigid_model(tx40_model, elastic_model):

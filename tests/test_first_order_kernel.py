@@ -2,8 +2,9 @@
 worst cases).
 
 Reference: ``scipy.signal.lfilter`` axis by axis, on signals spanning twelve decades, with
-positive and negative coefficients, from rest and from a carried state. Tolerance: none (the
-outputs' and the final states' bits are equal), compiled and without a compiler.
+positive and negative coefficients and poles, from rest and from a carried state. Tolerance:
+none (the outputs' and the final states' bits are equal). Without a compiler the module runs
+lfilter itself: that case checks its chunks' carried states.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from workbench.detection.observer import MomentumObserver
 def _case(seed=1, samples=4001, axes=6):
     rng = np.random.default_rng(seed)
     x = rng.standard_normal((samples, axes)) * 10.0 ** rng.uniform(-6, 6, (samples, axes))
-    return x, rng.random(axes), rng.standard_normal(axes), -rng.uniform(0.0, 1.0, axes)
+    poles = rng.uniform(-1.0, 1.0, axes)  # a1 = −a of either sign (an Euler form with K_O T > 1)
+    return x, rng.random(axes), rng.standard_normal(axes), poles
 
 
 def _lfilter(b0, b1, a1, x, state):

@@ -363,7 +363,7 @@ def test_every_gain_shares_the_bounds_before_its_filters(tx40_model, t1_record, 
     """The envelopes' bounds before the gain's filters (|∂p/∂v| b, |∂β/∂v| b and the Coulomb
     bounds) depend on the states, χ* and the filter alone: K_O = 100 after K_O = 10 on the same
     states derives them once, and its envelopes equal those of a model that kept nothing, bit
-    for bit; another χ* derives them again."""
+    for bit; another χ*, or another velocity bound, derives them again."""
     from workbench.detection import momentum_envelopes
 
     made = []
@@ -394,3 +394,8 @@ def test_every_gain_shares_the_bounds_before_its_filters(tx40_model, t1_record, 
         np.testing.assert_array_equal(getattr(kept, part), getattr(fresh, part))
     envelopes(100.0, draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=9))
     assert len(made) == 3
+    observer_envelopes(  # the same states and χ*, another velocity bound: derived again
+        tx40_model, states, u, scheme, MomentumObserver(100.0, ts=TS), timepts=t1_record.timepts,
+        v_max=0.3 * OMEGA, a_max=0.2 * OMEGA**2, kappa=KAPPA,
+    )  # fmt: skip
+    assert len(made) == 4

@@ -115,7 +115,8 @@ def test_larger_groups_start_first_and_a_job_beside_others_evaluates_on_one_thre
     """Reference: a log of the jobs as they start, and evaluation_threads() inside each. The
     group of three starts at once, before the single jobs listed ahead of it have finished
     (in the jobs' order it would wait for one of them); each job beside another sees one
-    evaluation thread, a job on the only thread (a long record) the machine's two."""
+    evaluation thread, a job on the only thread (a long record) the two that
+    ``$IMPACT_WORKBENCH_THREADS`` allows."""
     monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "2")
     started = []
 
@@ -155,3 +156,33 @@ def test_groups_of_one_size_start_in_the_order_asked_for(tx40_model, monkeypatch
     )  # fmt: skip
     assert results == list(range(len(jobs)))
     assert set(started[:2]) == {("b", 1), ("b", 2)}
+
+
+def test_on_one_thread_the_groups_run_in_the_jobs_order(tx40_model, monkeypatch):
+    """Reference: a log of the jobs as they run. On one thread (a long record) the groups keep
+    the order of their first jobs, whatever their sizes, so that each result comes as soon as
+    its job is done."""
+    monkeypatch.setenv("IMPACT_WORKBENCH_THREADS", "2")
+    ran = []
+    jobs = [(0, "a"), (1, "b"), (2, "c"), (3, "c")]
+    results = analysed_in_order(
+        tx40_model, lambda job: ran.append(job) or job[0], jobs,
+        samples=LONG_RECORD_SAMPLES + 1, together=lambda job: job[1],
+    )  # fmt: skip
+    assert list(results) == [0, 1, 2, 3]
+    assert ran == jobs
+
+
+def test_malloc_settings_the_environment_makes_are_left_as_they_are(monkeypatch):
+    """Reference: glibc's names of its malloc variables and tunables. A setting made by
+    ``MALLOC_*`` or ``GLIBC_TUNABLES`` counts as set (tune_malloc then leaves it); others not."""
+    from workbench.detection.parallel import _set_in_environment
+
+    for variable in ("MALLOC_ARENA_MAX", "MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_"):
+        monkeypatch.delenv(variable, raising=False)
+    monkeypatch.delenv("GLIBC_TUNABLES", raising=False)
+    assert not any(map(_set_in_environment, ("arena_max", "mmap_threshold", "trim_threshold")))
+    monkeypatch.setenv("MALLOC_MMAP_THRESHOLD_", "1048576")
+    monkeypatch.setenv("GLIBC_TUNABLES", "glibc.malloc.trim_threshold=1:glibc.cpu.x86_shstk=0")
+    assert _set_in_environment("mmap_threshold") and _set_in_environment("trim_threshold")
+    assert not _set_in_environment("arena_max")

@@ -19,7 +19,7 @@ import numpy as np
 import scipy.signal
 
 from filters.errors import DimensionError
-from identification.toolchain import build_library, compiler_available
+from identification.toolchain import COMPILE_FLAGS, build_library, compiler_available
 
 SOURCE = r"""
 /* Per axis j of the row-major (m, n) x: y[k,j] = z[j] + b0[j] x[k,j];
@@ -40,6 +40,11 @@ void first_order_filters(long long m, long long n, const double* b0, const doubl
 """
 
 
+KERNEL_FLAGS = (*COMPILE_FLAGS, "-ffp-contract=off")
+"""No contraction into fused multiply–adds whatever the compiler's default (clang's contracts
+within a statement on a CPU with FMA), so that the sums are lfilter's to the last bit."""
+
+
 available = compiler_available
 """Whether a C compiler is there to build the kernel
 (:func:`identification.toolchain.compiler_available`)."""
@@ -47,7 +52,7 @@ available = compiler_available
 
 @functools.cache
 def _kernel():
-    library = ctypes.CDLL(str(build_library(SOURCE, label="first_order")))
+    library = ctypes.CDLL(str(build_library(SOURCE, label="first_order", flags=KERNEL_FLAGS)))
     entry = library.first_order_filters
     entry.restype = None
     entry.argtypes = [ctypes.c_longlong] * 2 + [ctypes.c_void_p] * 6

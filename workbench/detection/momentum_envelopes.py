@@ -319,7 +319,9 @@ def observer_envelopes(
 
         whole = window == slice(0, len(states.q))
         momentum, inputs, coulomb_input, coulomb_momentum = (
-            momentum_model(model).derived(key, gain_free) if whole else gain_free(key)
+            momentum_model(model).derived("observer_bounds", key, gain_free)
+            if whole
+            else gain_free(key)
         )
         differentiation[window] = worst_p(momentum) + worst_u(inputs)
         coulomb[window] = coulomb_u(coulomb_input) + coulomb_p(coulomb_momentum)
@@ -344,7 +346,9 @@ class _CoulombConstants:
     jump: np.ndarray
 
     @classmethod
-    def of(cls, model, uncertainty, lag, k) -> _CoulombConstants:
+    def of(
+        cls, model: DynamicModel, uncertainty: ParameterUncertainty, lag: float, k: float
+    ) -> _CoulombConstants:
         levels = _coulomb_levels(model, uncertainty.estimate)
         return cls(levels, k * _coulomb_std(model, uncertainty), 2.0 * levels[: model.n] * lag)
 
@@ -352,7 +356,14 @@ class _CoulombConstants:
         return self.levels, self.std, self.jump
 
 
-def _gain_free_bounds(model, terms, star, velocity_bound, zone, coulomb) -> list[np.ndarray]:
+def _gain_free_bounds(
+    model: DynamicModel,
+    terms: tuple[np.ndarray, ...],
+    star: np.ndarray,
+    velocity_bound: np.ndarray,
+    zone: np.ndarray,
+    coulomb: _CoulombConstants,
+) -> list[np.ndarray]:
     """A chunk's bounds before the observer's filters, the same for every gain (module
     docstring), each (m, n): |∂p/∂v| b and |∂β/∂v| b of the differentiation envelope; the
     Coulomb envelope's input bound kσ_Fs + 2|F̂_s| z (joint and motor summed) and its

@@ -19,7 +19,7 @@ import functools
 import numpy as np
 
 from filters.errors import DimensionError
-from identification.toolchain import build_library, compiler_available
+from identification.toolchain import COMPILE_FLAGS, build_library, compiler_available
 
 SOURCE = r"""
 /* Observer regressor: phi[k,i,c] = a[i] phi[k-1,i,c] + g[i] (yp[k,i,col] - yp[k-1,i,col])
@@ -56,6 +56,11 @@ int observer_filtered_regressor(long long n_samples, long long n_axes, long long
 """
 
 
+KERNEL_FLAGS = (*COMPILE_FLAGS, "-ffp-contract=off")
+"""No contraction into fused multiply–adds whatever the compiler's default (clang's contracts
+within a statement on a CPU with FMA), so that the sums are the numpy path's to the last bit."""
+
+
 available = compiler_available
 """Whether a C compiler is there to build the kernel
 (:func:`identification.toolchain.compiler_available`)."""
@@ -63,7 +68,9 @@ available = compiler_available
 
 @functools.cache
 def _kernel():
-    library = ctypes.CDLL(str(build_library(SOURCE, label="observer_regressor")))
+    library = ctypes.CDLL(
+        str(build_library(SOURCE, label="observer_regressor", flags=KERNEL_FLAGS))
+    )
     entry = library.observer_filtered_regressor
     entry.restype = ctypes.c_int
     entry.argtypes = [ctypes.c_longlong] * 4 + [ctypes.c_void_p] * 9

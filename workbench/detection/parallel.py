@@ -19,7 +19,9 @@ Measured on the 2-core machine of the README, medians of ten studies alternating
 build before: the default study 6–9 % less time and 9–10 % less processor time, its
 co-simulations alone 4 % less; ``workbench bench scale``'s peak RSS 579, 543 and 735 MB at
 10, 60 and 300 s against 569, 568 and 733 MB (with a 256 MB threshold the 60 s study's rose
-to 703 MB: holes in the heap).
+to 703 MB: holes in the heap). A setting the environment makes (``MALLOC_ARENA_MAX``,
+``MALLOC_MMAP_THRESHOLD_``, ``MALLOC_TRIM_THRESHOLD_``, or ``GLIBC_TUNABLES``'s
+``glibc.malloc.*``) is left as it is.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import functools
+import os
 import sys
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -98,9 +101,19 @@ def tune_malloc() -> bool:
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
     settings = (
-        (M_ARENA_MAX, 1),
-        (M_MMAP_THRESHOLD, MMAP_THRESHOLD),
-        (M_TRIM_THRESHOLD, TRIM_THRESHOLD),
+        (M_ARENA_MAX, 1, "arena_max"),
+        (M_MMAP_THRESHOLD, MMAP_THRESHOLD, "mmap_threshold"),
+        (M_TRIM_THRESHOLD, TRIM_THRESHOLD, "trim_threshold"),
     )
-    accepted = [mallopt(parameter, value) for parameter, value in settings]  # each one tried
+    accepted = [  # each one tried; one the environment sets is left as it says
+        _set_in_environment(name) or bool(mallopt(parameter, value))
+        for parameter, value, name in settings
+    ]
     return all(accepted)
+
+
+def _set_in_environment(name: str) -> bool:
+    """Whether glibc's malloc setting ``name`` is set by the environment (``MALLOC_ARENA_MAX``,
+    ``MALLOC_MMAP_THRESHOLD_``, ``MALLOC_TRIM_THRESHOLD_`` or ``GLIBC_TUNABLES``)."""
+    variable = "MALLOC_ARENA_MAX" if name == "arena_max" else f"MALLOC_{name.upper()}_"
+    return variable in os.environ or f"glibc.malloc.{name}=" in os.environ.get("GLIBC_TUNABLES", "")

@@ -7,10 +7,11 @@ from its own inputs, so the numbers do not depend on how many threads there are 
 tables on one thread and on three are equal, a test).
 
 Beside one another, each analysis makes its compiled evaluations and its Monte Carlo blocks on
-its own thread (:func:`identification.compiled.one_thread`): the pool's threads are then the
-only parallelism. Each splitting its batches over the cores as well oversubscribed them:
-the default study took 6 % more time and 7 % more processor time that way (medians of ten
-studies alternating with this, on the 2-core machine of the README).
+its own thread (:func:`identification.compiled.one_thread`, for the whole process while any of
+the pool's jobs runs): the pool's threads are then the only parallelism. Each splitting its
+batches over the cores as well oversubscribed them: the default study took 6 % more time and
+7 % more processor time that way (medians of ten studies alternating with this, on the 2-core
+machine of the README).
 """
 
 from __future__ import annotations
@@ -77,10 +78,11 @@ def analysed_in_order(
     those that evaluate the same states (the observers of one record and χ*, whose momentum
     terms the model keeps: :class:`identification.momentum.MomentumModel`) then find what
     the first evaluated, instead of evaluating it again beside it on the other thread. Fewer
-    groups than threads would leave a thread idle: then each job runs on its own. The groups
-    of more jobs start first, then as ``start`` orders their keys. A job's result comes, in the
-    jobs' order, once its whole group and every job before it are done; a failed job, or the
-    iterator closed (an error in the caller), lets no group start another job.
+    groups than threads would leave a thread idle: then each job runs on its own. On several
+    threads the groups of more jobs start first, then as ``start`` orders their keys. Results
+    come in the jobs' order: a job's once its whole group, every group started before it and
+    every job before it are done. A failed job, or the iterator closed (an error in the
+    caller), lets no group start another job.
 
     Parameters
     ----------
@@ -113,10 +115,12 @@ def analysed_in_order(
     if len(groups) < threads:
         yield from ordered_map(work, jobs, threads)
         return
-    # The larger groups first, then in ``start``'s order (or their first jobs'): the last group
-    # to start is then a short one, and the threads finish together.
-    rank = {key: start(key) if start else index for index, key in enumerate(groups)}
-    tasks = [groups[key] for key in sorted(groups, key=lambda key: (-len(groups[key]), rank[key]))]
+    tasks = list(groups.values())  # on one thread: in the order of their first jobs
+    if threads > 1:  # the larger groups first, then in ``start``'s order: the last group to
+        # start is then a short one, and the threads finish together
+        rank = {key: start(key) if start else index for index, key in enumerate(groups)}
+        order = sorted(groups, key=lambda key: (-len(groups[key]), rank[key]))
+        tasks = [groups[key] for key in order]
     stopped = threading.Event()
 
     def run(indices: list[int]) -> list[Result]:

@@ -211,12 +211,12 @@ def comparison_rows(
     -------
     list of dict
     """
-    verdict = detection_rows(
+    detected = detection_rows(
         timepts, run.collision_residual, run.collision_threshold, collisions, skip=skip
     )
     lag = run.lag
     rows = []
-    for collision, row in zip(collisions, verdict, strict=True):
+    for collision, row in zip(collisions, detected, strict=True):
         j = collision.axis - 1
         threshold = row["min_detectable"]
         window = min(deadline, collision.duration)

@@ -32,7 +32,7 @@ from identification.compiled import CompiledLibrary, MappedFunctions
 from identification.dynamics import DynamicModel
 from identification.recent_calls import RecentCalls
 
-RECENT_CALLS = {"momentum_values": 16, "momentum_terms": 8, "observer_bounds": 8}
+RECENT_CALLS = {"momentum_values": 16, "momentum_terms": 8, "observer_bounds": 4}
 """Evaluations a :class:`MomentumModel` keeps per function, with a copy of their inputs: an
 observer's residual evaluates p and β at six sets of states, its envelopes the terms at one (chunk
 by chunk: the chunks of a 10 s record are kept whole and serve every gain), on each of the
@@ -42,7 +42,7 @@ one, by kind (:meth:`MomentumModel.derived`)."""
 RECENT_BYTES = {
     "momentum_values": 32 * 2**20,
     "momentum_terms": 224 * 2**20,
-    "observer_bounds": 32 * 2**20,
+    "observer_bounds": 16 * 2**20,
 }
 """At most this much is kept per function (the oldest evaluations go first; a longer one is not
 kept, and does not push the others out), so that long records cost time, not memory. The terms
@@ -50,7 +50,8 @@ of a 10 s record at 1 kHz of a 6-axis arm take 53 MB (one chunk), so that two th
 each keep the terms of two: a run's estimated states and the true states of its coverage, or the
 collision-free and the collision record of the head to head (``workbench.study``). Its p and β
 take 1 MB per evaluation, and the copy of its inputs as much again; the observer bounds derived
-from the terms (four (N, n) arrays and the states they key on) 3–4 MB."""
+from the terms (four (N, n) arrays and the states they key on) 3–4 MB, of which four are kept:
+the collision-free and the collision record of each of two threads in the head to head."""
 
 
 class MomentumModel:

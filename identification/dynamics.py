@@ -43,17 +43,27 @@ Evaluation = Literal["auto", "compiled", "mapped"]
 RECENT_MODELS = 16
 """How many robots' symbolic models, base parameters and CasADi functions a process keeps."""
 
-SHARED_CALLS = {"inverse_dynamics": 8, "mass_matrix": 8, "coriolis_matrix": 8, "regressor": 3}
+SHARED_CALLS = {
+    "inverse_dynamics": 8,
+    "mass_matrix": 8,
+    "coriolis_matrix": 8,
+    "regressor": 3,
+    "friction": 8,
+    "motor_friction": 4,
+}
 """Evaluations a :class:`DynamicModel` keeps per function for its callers that ask to share them
 (``shared=True``; :class:`identification.recent_calls.RecentCalls`): a study evaluates the true
-motion's regressor and inverse dynamics for every χ* and filter of a trajectory, and M*, C* for
-the differentiation error (21) and its worst case."""
+motion's regressor and inverse dynamics for every χ* and filter of a trajectory, M*, C* for
+the differentiation error (21) and its worst case, and the friction at unit velocities (its
+constants per axis) of each χ* in every run's envelopes."""
 
 SHARED_BYTES = {
     "inverse_dynamics": 8 * 2**20,
     "mass_matrix": 24 * 2**20,
     "coriolis_matrix": 24 * 2**20,
     "regressor": 80 * 2**20,
+    "friction": 2**20,
+    "motor_friction": 2**20,
 }
 """At most this much is kept per function: the regressor of 10 s at 1 kHz of a 6-axis arm takes
 26 MB, so that three are kept (a record's true motion, for the error terms δτ^p (21) and the
@@ -367,7 +377,7 @@ class DynamicModel(ElasticJointDynamics):
         """
         return self._call("gravity", ("q",), (q,), params=params, shape=(self.n,))
 
-    def friction(self, qd, params=None) -> np.ndarray:
+    def friction(self, qd, params=None, *, shared: bool = False) -> np.ndarray:
         """Friction τ_f(q̇) = F_v q̇ + F_s sign(q̇) of (1), or joint-side τ_fa(q̇) of (2) (elastic).
 
         Parameters
@@ -376,13 +386,15 @@ class DynamicModel(ElasticJointDynamics):
             (N, n) or (n,) joint velocities (rad/s).
         params : array_like, optional
             (n_b,) base parameters χ* to use instead of the robot's :attr:`base_values`.
+        shared : bool
+            As :meth:`inverse_dynamics`'s.
 
         Returns
         -------
         numpy.ndarray
             (N, n) or (n,) torques (N·m).
         """
-        return self._call("friction", ("qd",), (qd,), params=params, shape=(self.n,))
+        return self._call("friction", ("qd",), (qd,), params=params, shape=(self.n,), shared=shared)
 
     def drive_constants(self, params=None) -> tuple[np.ndarray, np.ndarray]:
         """Return the diagonals of J_mot and K of (1)–(3) for the given parameters.

@@ -20,7 +20,7 @@ class ElasticJointDynamics:
     :class:`~filters.errors.DimensionError` on states or parameters of the wrong shape.
     """
 
-    def motor_friction(self, thetad, params=None) -> np.ndarray:
+    def motor_friction(self, thetad, params=None, *, shared: bool = False) -> np.ndarray:
         """Motor-side friction τ_fm(θ̇) = F_vm θ̇ + F_sm sign(θ̇) of (3) (elastic model).
 
         Parameters
@@ -29,6 +29,8 @@ class ElasticJointDynamics:
             (N, n) or (n,) motor velocities after the reduction (rad/s).
         params : array_like, optional
             (n_b,) base parameters χ* to use instead of the robot's :attr:`base_values`.
+        shared : bool
+            As :meth:`inverse_dynamics`'s.
 
         Returns
         -------
@@ -36,7 +38,10 @@ class ElasticJointDynamics:
             (N, n) or (n,) torques (N·m).
         """
         self._require(elastic=True, what="motor_friction")
-        return self._call("motor_friction", ("thetad",), (thetad,), params=params, shape=(self.n,))
+        return self._call(
+            "motor_friction", ("thetad",), (thetad,), params=params, shape=(self.n,),
+            shared=shared,
+        )  # fmt: skip
 
     def forward_dynamics_elastic(self, q, qd, theta, thetad, tau_m, tau_ext=None, params=None):
         """Link and motor accelerations (q̈, θ̈) of the elastic model (2)–(3).

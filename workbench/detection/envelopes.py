@@ -229,7 +229,7 @@ def differentiation_halfwidth(
         (N, n) half-width (N·m).
     """
     plain = without_coulomb(params, model.base_names)  # M*, C* as the error terms ask for them
-    viscous = model.friction(np.eye(model.n), plain)
+    viscous = model.friction(np.eye(model.n), plain, shared=True)  # constants of each χ*
     halfwidth = np.empty(np.shape(states.q))
     chunks = sample_chunks(len(halfwidth))
     shared = shared and kept_whole(chunks)  # the error terms' M*, C*, and M* of every filter
@@ -371,9 +371,9 @@ def coulomb_constants(
     """
     names = model.base_names
     star = uncertainty.estimate
-    levels = model.friction(np.eye(model.n), star) - model.friction(
-        np.eye(model.n), without_coulomb(star, names)
-    )
+    eye = np.eye(model.n)
+    plain = without_coulomb(star, names)
+    levels = model.friction(eye, star, shared=True) - model.friction(eye, plain, shared=True)
     std = np.zeros(model.n)
     for index in coulomb_indices(names):
         joint = int("".join(ch for ch in names[index] if ch.isdigit())) - 1

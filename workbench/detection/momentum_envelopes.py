@@ -202,9 +202,9 @@ def _input_jacobian(model, terms, params) -> np.ndarray:
     """∂β/∂v = [Jᵀ − F_v (, −F_vm)] (N, n, n_v), Coulomb aside (identification.momentum)."""
     eye = np.eye(model.n)
     plain = without_coulomb(params, model.base_names)
-    viscous = [np.diag(model.friction(eye, plain))]
+    viscous = [np.diag(model.friction(eye, plain, shared=True))]
     if model.elastic:
-        viscous.append(np.diag(model.motor_friction(eye, plain)))
+        viscous.append(np.diag(model.motor_friction(eye, plain, shared=True)))
     jacobian = np.zeros_like(terms[2])
     jacobian[:, :, : model.n] = np.swapaxes(terms[3], 1, 2)
     return jacobian - np.hstack([np.diag(v) for v in viscous])[None]
@@ -214,9 +214,11 @@ def _coulomb_levels(model, params) -> np.ndarray:
     """|F̂_s| per joint (and per motor, stacked, for elastic models): (n_v,)."""
     eye = np.eye(model.n)
     plain = without_coulomb(params, model.base_names)
-    levels = [np.diag(model.friction(eye, params) - model.friction(eye, plain))]
+    friction = model.friction(eye, params, shared=True) - model.friction(eye, plain, shared=True)
+    levels = [np.diag(friction)]
     if model.elastic:
-        levels.append(np.diag(model.motor_friction(eye, params) - model.motor_friction(eye, plain)))
+        motor = model.motor_friction(eye, params, shared=True)
+        levels.append(np.diag(motor - model.motor_friction(eye, plain, shared=True)))
     return np.abs(np.concatenate(levels))
 
 

@@ -27,6 +27,7 @@ observer's filter L), which gives σ_p as (21) does for the direct residual.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -66,6 +67,22 @@ class ObserverCoefficients:
     g: np.ndarray
     c0: np.ndarray
     c1: np.ndarray
+
+
+@functools.lru_cache(maxsize=64)
+def _coefficients(observer: MomentumObserver, n: int) -> ObserverCoefficients:
+    kt = observer.gains(n) * observer.ts
+    if observer.form == "euler":
+        arrays = (1.0 - kt, kt / observer.ts, kt, np.zeros(n))
+    elif observer.form == "trapezoidal":
+        c = kt / (2.0 + kt)
+        arrays = ((2.0 - kt) / (2.0 + kt), 2.0 * c / observer.ts, c, c.copy())
+    else:
+        pole = np.exp(-kt)
+        arrays = (pole, (1.0 - pole) / observer.ts, (1.0 - pole) / 2, (1.0 - pole) / 2)
+    for array in arrays:
+        array.flags.writeable = False
+    return ObserverCoefficients(*arrays)
 
 
 def _checked_gains(gain, ts: float, form: str) -> list[float]:
@@ -179,18 +196,10 @@ class MomentumObserver:
         Returns
         -------
         ObserverCoefficients
-            a, g, c0, c1 per axis.
+            a, g, c0, c1 per axis, read-only (made once per observer and axis count: every
+            recursion, drive and envelope asks for them).
         """
-        kt = self.gains(n) * self.ts
-        if self.form == "euler":
-            return ObserverCoefficients(1.0 - kt, kt / self.ts, kt, np.zeros(n))
-        if self.form == "trapezoidal":
-            c = kt / (2.0 + kt)
-            return ObserverCoefficients((2.0 - kt) / (2.0 + kt), 2.0 * c / self.ts, c, c)
-        pole = np.exp(-kt)
-        return ObserverCoefficients(
-            pole, (1.0 - pole) / self.ts, (1.0 - pole) / 2, (1.0 - pole) / 2
-        )
+        return _coefficients(self, n)
 
     def recursion(self, drive: np.ndarray) -> np.ndarray:
         """r_k = a r_{k−1} + drive_k along axis 0, per axis, from r_0 = drive_0.

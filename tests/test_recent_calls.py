@@ -103,6 +103,7 @@ def test_a_shared_evaluation_equals_a_fresh_one(tx40_model):
             tx40_model.inverse_dynamics(q, qd, qdd, chi, shared=True),
         ),
         (tx40_model.mass_matrix(q[0]), tx40_model.mass_matrix(q[0], shared=True)),
+        (tx40_model.friction(np.eye(6), chi), tx40_model.friction(np.eye(6), chi, shared=True)),
     ]
     for fresh, shared in pairs:
         np.testing.assert_array_equal(shared, fresh)
@@ -213,3 +214,14 @@ def test_a_call_not_to_keep_is_evaluated_and_changes_nothing_kept(tx40_model):
     chunk = momentum.terms(q, qd, keep=False)
     assert momentum._recent.kept_bytes("momentum_terms") == before
     np.testing.assert_array_equal(chunk[0], momentum.terms(q, qd)[0])  # tolerance none
+
+
+def test_the_elastic_model_shares_its_motor_friction(elastic_model):
+    """Reference: the same evaluation without ``shared``; tolerance none. Asked again with equal
+    values, the same read-only array."""
+    chi = elastic_model.base_values * 0.9
+    fresh = elastic_model.motor_friction(np.eye(elastic_model.n), chi)
+    shared = elastic_model.motor_friction(np.eye(elastic_model.n), chi, shared=True)
+    np.testing.assert_array_equal(shared, fresh)
+    again = elastic_model.motor_friction(np.eye(elastic_model.n), chi.copy(), shared=True)
+    assert np.shares_memory(again, shared) and not shared.flags.writeable

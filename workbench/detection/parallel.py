@@ -16,12 +16,12 @@ and zeroed by the kernel, and every unmapping stopped the other core to flush it
 The same process then also keeps blocks up to :data:`MMAP_THRESHOLD` in its heap, and keeps
 up to :data:`TRIM_THRESHOLD` of free heap for the next analysis rather than returning it.
 Measured on the 2-core machine of the README, medians of ten studies alternating with the
-build before: the default study 6–9 % less time and 9–10 % less processor time, its
-co-simulations alone 4 % less; ``workbench bench scale``'s peak RSS 579, 543 and 735 MB at
-10, 60 and 300 s against 569, 568 and 733 MB (with a 256 MB threshold the 60 s study's rose
-to 703 MB: holes in the heap). A setting the environment makes (``MALLOC_ARENA_MAX``,
-``MALLOC_MMAP_THRESHOLD_``, ``MALLOC_TRIM_THRESHOLD_``, or ``GLIBC_TUNABLES``'s
-``glibc.malloc.*``) is left as it is.
+build before: the default study 6 % less time and 9 % less processor time (with a 256 MB
+threshold 9 % and 10 %, its co-simulations alone 4 %); ``workbench bench scale``'s peak RSS
+579, 543 and 735 MB at 10, 60 and 300 s against 569, 568 and 733 MB (with a 256 MB threshold
+the 60 s study's rose to 703 MB: holes in the heap). A setting the environment makes
+(``MALLOC_ARENA_MAX``, ``MALLOC_MMAP_THRESHOLD_``, ``MALLOC_TRIM_THRESHOLD_``, or
+``GLIBC_TUNABLES``'s ``glibc.malloc.*``) is left as it is.
 """
 
 from __future__ import annotations

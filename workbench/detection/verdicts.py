@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -101,8 +102,8 @@ class DetectionVerdict:
 
     Parameters
     ----------
-    table : pandas.DataFrame
-        One row per collision: ``axis, amplitude, threshold_at_collision`` (at its first sample),
+    rows : tuple of dict
+        One per collision: ``axis, amplitude, threshold_at_collision`` (at its first sample),
         ``threshold_max`` (over its window), ``detected``, ``samples_beyond`` (samples of the
         window where |r| exceeds the threshold), ``delay_s, false_alarms`` (excursions
         outside the axis's collisions), ``min_detectable`` (the median threshold over the
@@ -110,7 +111,18 @@ class DetectionVerdict:
         ``static_min_detectable``.
     """
 
-    table: pd.DataFrame
+    rows: tuple[dict, ...]
+
+    @cached_property
+    def table(self) -> pd.DataFrame:
+        """The rows as a table, made when first asked for (the comparison reads the rows).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per collision, the columns of :attr:`rows`.
+        """
+        return pd.DataFrame(list(self.rows))
 
     def to_frame(self) -> pd.DataFrame:
         """The verdict table.
@@ -189,31 +201,6 @@ def detect(
     DetectionVerdict
         One row per collision (see :class:`DetectionVerdict`).
     """
-    rows = detection_rows(timepts, residual, threshold, collisions, static=static, skip=skip)
-    return DetectionVerdict(pd.DataFrame(rows))
-
-
-def detection_rows(
-    timepts: np.ndarray,
-    residual: np.ndarray,
-    threshold: np.ndarray,
-    collisions: Sequence[Collision],
-    *,
-    static: np.ndarray | None = None,
-    skip: int = 0,
-) -> list[dict]:
-    """The rows of :func:`detect`'s table, one dict per collision, without the table.
-
-    Parameters
-    ----------
-    timepts, residual, threshold, collisions, static, skip
-        As :func:`detect`.
-
-    Returns
-    -------
-    list of dict
-        The columns of :class:`DetectionVerdict`'s table, collision by collision.
-    """
     threshold = np.broadcast_to(threshold, residual.shape)
     alarm = np.abs(residual) > threshold
     alarm[:skip] = False
@@ -241,4 +228,4 @@ def detection_rows(
                 "static_min_detectable": np.nan if static is None else float(static[j]),
             }
         )
-    return rows
+    return DetectionVerdict(tuple(rows))

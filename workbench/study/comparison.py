@@ -23,12 +23,7 @@ from identification import DynamicModel
 from workbench.detection.detector import Detector, Lag
 from workbench.detection.settings import AnalysisSettings
 from workbench.detection.uncertainty import ParameterUncertainty
-from workbench.detection.verdicts import (
-    Collision,
-    count_excursions,
-    detection_rows,
-    static_thresholds,
-)
+from workbench.detection.verdicts import Collision, count_excursions, detect, static_thresholds
 from workbench.simulation.recording import Recording
 from workbench.simulation.runs import SimulationSettings
 from workbench.study.verdicts import comparison_verdicts, setting_verdict
@@ -211,9 +206,9 @@ def comparison_rows(
     -------
     list of dict
     """
-    detected = detection_rows(
+    detected = detect(
         timepts, run.collision_residual, run.collision_threshold, collisions, skip=skip
-    )
+    ).rows
     lag = run.lag
     rows = []
     for collision, row in zip(collisions, detected, strict=True):

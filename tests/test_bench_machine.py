@@ -9,6 +9,8 @@ Tolerance: 1e-12 on the seconds and shares.
 
 from __future__ import annotations
 
+import platform
+
 import pytest
 
 from workbench.bench import machine
@@ -73,13 +75,25 @@ def test_without_proc_stat_the_shares_are_unknown(monkeypatch, tmp_path):
 
 
 def test_a_busy_machine_is_named_beside_the_figures():
-    span = {"cores": 2, "wall_s": 1.0, "core_seconds": 2.0}
+    span = {"cores": 2, "processor": "Some CPU 9000", "wall_s": 1.0, "core_seconds": 2.0}
     quiet = MachineLoad(**span, steal_share=0.01, others_share=0.02)
     stolen = MachineLoad(**span, steal_share=0.25, others_share=0.0)
     shared = MachineLoad(**span, steal_share=0.0, others_share=0.4)
     assert not quiet.busy and "busy machine" not in quiet.line()
     assert stolen.busy and "took 25 % of their time (steal)" in stolen.line()
     assert shared.busy and "other processes 40 %" in shared.line()
+    assert quiet.line().startswith("machine: 2 cores, Some CPU 9000; during the run")
     assert stolen.to_dict() == {
-        "cores": 2, "wall_s": 1.0, "steal_share": 0.25, "others_share": 0.0, "busy": True,
+        "cores": 2, "processor": "Some CPU 9000", "wall_s": 1.0, "steal_share": 0.25,
+        "others_share": 0.0, "busy": True,
     }  # fmt: skip
+
+
+def test_the_processor_is_read_from_proc_cpuinfo(monkeypatch, tmp_path):
+    """Reference: a ``/proc/cpuinfo`` written here; without one, :mod:`platform`'s name."""
+    info = tmp_path / "cpuinfo"
+    info.write_text("processor\t: 0\nmodel name\t: Some CPU 9000 @ 2.0GHz\n")
+    monkeypatch.setattr(machine, "PROC_CPUINFO", info)
+    assert machine.processor_name() == "Some CPU 9000 @ 2.0GHz"
+    monkeypatch.setattr(machine, "PROC_CPUINFO", tmp_path / "absent")
+    assert machine.processor_name() == (platform.processor() or platform.machine())

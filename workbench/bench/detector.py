@@ -15,8 +15,6 @@
 from __future__ import annotations
 
 import ctypes
-import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -99,22 +97,6 @@ def _fmu_step_costs(detector_fmu, plant_fmu, sample, n_steps: int, repeats: int)
         driver.step(0)
         plant_cost = _step_cost(driver._do_step, driver._component, driver.ts, n_steps, repeats)
     return detector_cost, plant_cost
-
-
-def machine_name() -> str:
-    """This machine as the figures are stated with: cores and CPU model (``/proc/cpuinfo``).
-
-    Returns
-    -------
-    str
-    """
-    model = platform.processor() or platform.machine()
-    try:
-        lines = Path("/proc/cpuinfo").read_text().splitlines()
-        model = next(line.split(":", 1)[1].strip() for line in lines if "model name" in line)
-    except (OSError, StopIteration):
-        pass
-    return f"{os.cpu_count()}-core {model}"
 
 
 def _c_library_cost(detector: OnlineDetector, n_steps: int) -> float | None:
@@ -212,7 +194,6 @@ def benchmark_detector(
     samples_per_second = record.timepts.size / median_seconds(python_path, repeats)
     real_time = samples_per_second * config.ts
     result = {
-        "machine": machine_name(),
         "detector": detector.label,
         "detector_fmu_do_step_us": fmu_cost * 1e6,
         "plant_fmu_do_step_us": plant_cost * 1e6,
@@ -262,7 +243,7 @@ def format_detector_benchmark(result: dict) -> str:
         The text.
     """
     lines = [
-        f"online detector {result['detector']} on {result['machine']}:",
+        f"online detector {result['detector']}:",
         f"  detector FMU fmi2DoStep {result['detector_fmu_do_step_us']:.2f} µs/sample, plant FMU "
         f"fmi2DoStep {result['plant_fmu_do_step_us']:.2f} µs ({result['fmu_ratio']:.2f}x; "
         f"target <= 2x: {_met(result['fmu_target_met'])})",

@@ -10,9 +10,6 @@ Python path; the ratio to the observer says what the sequential covariance recur
 
 from __future__ import annotations
 
-import os
-import platform
-
 from filters import filter_by_name
 from fmus.build import build_plant_fmu
 from identification import DynamicModel, load_robot
@@ -29,16 +26,6 @@ TARGET_REAL_TIME = 100.0
 """Real-time factor the filter and threshold must reach."""
 
 
-def _machine() -> str:
-    name = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as info:
-            name = next(line.split(":", 1)[1].strip() for line in info if "model name" in line)
-    except (OSError, StopIteration):
-        pass
-    return f"{os.cpu_count()}-core {name}"
-
-
 def benchmark_kalman(*, repeats: int = 5, intensity: float = 100.0) -> dict:
     """Measure the Kalman detector and the observer on 10 s at 1 kHz (tx40, T1, U1, D1).
 
@@ -52,7 +39,7 @@ def benchmark_kalman(*, repeats: int = 5, intensity: float = 100.0) -> dict:
     Returns
     -------
     dict
-        ``machine, robot, samples``, ``kalman_ms`` and ``kalman_real_time`` (time-varying gain),
+        ``robot, samples``, ``kalman_ms`` and ``kalman_real_time`` (time-varying gain),
         ``steady_ms`` and ``steady_real_time`` (steady-state gain), ``observer_ms``, the ratios
         to the observer, ``target_real_time`` and whether each met it.
     """
@@ -83,7 +70,6 @@ def benchmark_kalman(*, repeats: int = 5, intensity: float = 100.0) -> dict:
     samples = int(record.timepts.size)
     seconds = samples * config.ts
     result = {
-        "machine": _machine(),
         "robot": config.robot,
         "samples": samples,
         "intensity": intensity,
@@ -116,7 +102,7 @@ def format_kalman_benchmark(result: dict) -> str:
     mark = {True: "met", False: "not met"}
     lines = [
         f"Kalman detector (q_τ = {result['intensity']:g}) of {result['robot']} on "
-        f"{result['samples']} samples, {result['machine']}:"
+        f"{result['samples']} samples:"
     ]
     for kind, what in (("kalman", "time-varying gain"), ("steady", "steady-state gain")):
         lines.append(

@@ -11,6 +11,7 @@ can tell a slow machine from a busy one.
 from __future__ import annotations
 
 import os
+import platform
 import resource
 import time
 from collections.abc import Iterator
@@ -19,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 PROC_STAT = Path("/proc/stat")
+PROC_CPUINFO = Path("/proc/cpuinfo")
 
 BUSY_SHARE = 0.05
 """Above this share of the cores' time stolen by the host or used by other processes, the
@@ -91,6 +93,22 @@ def _own_seconds() -> float:
     return sum(usage.ru_utime + usage.ru_stime for usage in usages)
 
 
+def processor_name() -> str:
+    """The processor's model, as ``/proc/cpuinfo`` names it (else what :mod:`platform` says).
+
+    Returns
+    -------
+    str
+    """
+    name = platform.processor() or platform.machine()
+    try:
+        lines = PROC_CPUINFO.read_text(encoding="utf-8").splitlines()
+        name = next(line.split(":", 1)[1].strip() for line in lines if "model name" in line)
+    except (OSError, StopIteration):
+        pass
+    return name
+
+
 @dataclass
 class MachineLoad:
     """The shares of the machine's cores' time during a measured span (filled at its end).
@@ -99,6 +117,8 @@ class MachineLoad:
     ----------
     cores : int
         Cores of the machine, which the ``cpu`` line of ``/proc/stat`` sums.
+    processor : str
+        The processor's model (:func:`processor_name`).
     wall_s : float
         The span's wall time (s).
     steal_share : float or None
@@ -110,6 +130,7 @@ class MachineLoad:
     """
 
     cores: int = field(default_factory=lambda: os.cpu_count() or 1)
+    processor: str = field(default_factory=processor_name)
     wall_s: float = 0.0
     steal_share: float | None = None
     others_share: float | None = None
@@ -125,7 +146,7 @@ class MachineLoad:
         return self.core_seconds >= SHORTEST_SPAN and any(s > BUSY_SHARE for s in shares)
 
     def to_dict(self) -> dict:
-        """The JSON form: ``cores``, ``wall_s``, ``steal_share``, ``others_share``, ``busy``.
+        """The JSON form: ``cores``, ``processor``, ``wall_s``, the two shares and ``busy``.
 
         Returns
         -------
@@ -133,6 +154,7 @@ class MachineLoad:
         """
         return {
             "cores": self.cores,
+            "processor": self.processor,
             "wall_s": self.wall_s,
             "steal_share": self.steal_share,
             "others_share": self.others_share,
@@ -147,9 +169,9 @@ class MachineLoad:
         str
         """
         if self.steal_share is None:
-            return f"machine: {self.cores} cores (no steal accounting on this system)"
+            return f"machine: {self.cores} cores, {self.processor} (no steal accounting)"
         text = (
-            f"machine: {self.cores} cores; during the run the host took "
+            f"machine: {self.cores} cores, {self.processor}; during the run the host took "
             f"{100 * self.steal_share:.0f} % of their time (steal), other processes "
             f"{100 * self.others_share:.0f} %"
         )

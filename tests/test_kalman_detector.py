@@ -332,6 +332,52 @@ def test_compiled_passes_equal_the_numpy_passes(design, monkeypatch):
         np.testing.assert_allclose(actual, desired, rtol=0, atol=1e-10 * np.abs(desired).max())
 
 
+def test_compiled_mass_inverse_and_congruence_equal_numpy():
+    """Reference: numpy's batched ``inv``, ``solve`` and matrix products, on seeded SPD masses
+    (a conditioning of 1e4, as a real arm's) and regressors; tolerance 1e-12 of each array's
+    scale (Gauss–Jordan with partial pivoting against LAPACK's LU). A singular M is refused
+    (None), so that the caller's numpy inverse names it."""
+    rng = np.random.default_rng(11)
+    count, n, width = 300, 6, 13
+    scales = np.logspace(-2, 2, n)
+    mass = np.array([_spd(rng, n, 1.0) * np.sqrt(np.outer(scales, scales)) for _ in range(count)])
+    drive = rng.normal(size=(count, n))
+    minv, acceleration = kalman_kernel.mass_inverse(mass, drive)
+    desired = np.linalg.inv(mass)
+    np.testing.assert_allclose(minv, desired, rtol=0, atol=1e-12 * np.abs(desired).max())
+    solved = np.linalg.solve(mass, drive[..., None])[..., 0]
+    np.testing.assert_allclose(acceleration, solved, rtol=0, atol=1e-12 * np.abs(solved).max())
+    singular = mass.copy()
+    singular[7, :, 2] = singular[7, :, 3]  # two equal columns
+    singular[7, 2] = singular[7, 3]
+    assert kalman_kernel.mass_inverse(singular, drive) is None
+    phi, weights = rng.normal(size=(count, n, width)), rng.uniform(0.1, 2.0, size=width)
+    out = np.empty((count, n, n))
+    kalman_kernel.diagonal_congruence(phi, weights, out)
+    desired = (phi * weights) @ np.swapaxes(phi, 1, 2)
+    np.testing.assert_allclose(out, desired, rtol=0, atol=1e-12 * np.abs(desired).max())
+    assert np.array_equal(out, np.swapaxes(out, 1, 2))
+
+
+def test_signals_equal_without_the_compiled_kernels(tx40_model, monkeypatch):
+    """Reference: the numpy path (``inv``, ``solve``, the regressor products) that runs where no
+    C compiler is; on the T1 record with U1's χ*, M̂⁻¹, a* and Σ_u agree to 1e-12 of each
+    array's scale."""
+    record = _t1_record(tx40_model, exact_encoders=False)
+    uncertainty = draw_uncertainty(U1, tx40_model.base_names, tx40_model.base_values, seed=1)
+    scheme, bound_d = filter_by_name("D1"), np.full(tx40_model.n, 0.05)
+
+    def signals():
+        return kalman_signals(tx40_model, record, uncertainty, scheme, kappa=KAPPA, bound_d=bound_d)
+
+    compiled = signals()
+    monkeypatch.setattr(kalman_kernel, "available", lambda: False)
+    reference = signals()
+    for name in ("minv", "acceleration", "input_covariance", "sigma_p"):
+        actual, desired = getattr(compiled, name), getattr(reference, name)
+        np.testing.assert_allclose(actual, desired, rtol=0, atol=1e-12 * np.abs(desired).max())
+
+
 def test_deployed_detector_equals_the_offline_detector(tx40_model):
     """``[detector] kind = "kalman"``: the online detector's τ̂ and threshold on the T1 record,
     in chunks of 250, equal the offline detector's with the same χ*, bounds and κ, to 1e-9."""

@@ -334,18 +334,15 @@ def kalman_gains(
         if kept is not None:
             kept[1:] = p
         return KalmanGains(gains, diagonal, kept, innovation, design)
-    compiled = kalman_kernel.available()
     p = np.array(p, dtype=float)
+    if kalman_kernel.available():
+        kalman_kernel.covariance_pass(
+            design, minv[:-1], input_covariance[:-1], r, p, gains, diagonal, innovation, kept
+        )
+        return KalmanGains(gains, diagonal, kept, innovation, design)
     for chunk in sample_chunks(count - 1):  # the transitions and noises of k − 1 = chunk
         transitions = design.transition(minv[chunk])
         noises = design.process_noise(minv[chunk], input_covariance[chunk])
-        if compiled:
-            rows = slice(chunk.start, chunk.stop + 1)
-            kalman_kernel.covariance_pass(
-                transitions, noises, r, p, gains[rows], diagonal[rows], innovation[rows],
-                None if kept is None else kept[rows],
-            )  # fmt: skip
-            continue
         for f, q, k in zip(
             transitions, noises, range(chunk.start + 1, chunk.stop + 1), strict=True
         ):

@@ -38,7 +38,9 @@ from workbench.detection.envelopes import (
 from workbench.detection.kalman import KalmanDesign, KalmanGains, kalman_gains, kalman_states
 from workbench.detection.kalman_model import (
     free_acceleration,
+    free_drive,
     input_covariance,
+    inverse_and_acceleration,
     link_coulomb_constants,
     link_stiffness,
     step_inputs,
@@ -124,7 +126,8 @@ def signals_on(
     """
     chi_star = uncertainty.estimate
     mass = model.mass_matrix(q, chi_star)
-    acceleration = free_acceleration(model, q, qd, tau_m, chi_star, mass, theta)
+    drive = free_drive(model, q, qd, tau_m, chi_star, theta)
+    minv, acceleration = inverse_and_acceleration(mass, drive)
     states = (q, qd, acceleration) + ((theta,) if model.elastic else ())
     parametric = input_covariance(model, states, uncertainty.covariance)
     sigma_p = np.sqrt(np.maximum(np.einsum("kii->ki", parametric), 0.0))
@@ -139,7 +142,7 @@ def signals_on(
     return KalmanSignals(
         q=q,
         qd=qd,
-        minv=np.linalg.inv(mass),
+        minv=minv,
         acceleration=acceleration,
         sigma_p=sigma_p,
         input_covariance=total,

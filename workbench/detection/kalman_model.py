@@ -12,10 +12,38 @@ from __future__ import annotations
 import numpy as np
 
 from identification import DynamicModel
+from workbench.detection import kalman_kernel
 from workbench.detection.elastic_envelopes import side_coulomb_constants
 from workbench.detection.envelopes import coulomb_constants, sample_chunks
 from workbench.detection.residuals import covariance_without_coulomb
 from workbench.detection.uncertainty import ParameterUncertainty
+
+
+def free_drive(model, q, qd, tau_m, params, theta=None) -> np.ndarray:
+    """τ_m − h_χ(q, q̇) (rigid) or −τ_link, K_χ (θ − q) − C q̇ − G − τ_fa (elastic, (2)).
+
+    The torque that accelerates the arm when no external torque acts (:func:`free_acceleration`).
+
+    Parameters
+    ----------
+    model : identification.DynamicModel
+        The rigid or elastic model.
+    q, qd, tau_m : numpy.ndarray
+        (N, n) positions (rad), velocities (rad/s), motor torques (N·m; unused if elastic).
+    params : numpy.ndarray
+        (n_b,) the parameters χ of h.
+    theta : numpy.ndarray, optional
+        (N, n) motor positions after the reduction (rad); required for an elastic model.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n) N·m.
+    """
+    rest = np.zeros_like(qd)
+    if model.elastic:
+        return -model.link_torque(q, qd, rest, theta, params)
+    return tau_m - model.inverse_dynamics(q, qd, rest, params)
 
 
 def free_acceleration(model, q, qd, tau_m, params, mass=None, theta=None) -> np.ndarray:
@@ -42,13 +70,35 @@ def free_acceleration(model, q, qd, tau_m, params, mass=None, theta=None) -> np.
     numpy.ndarray
         (N, n) rad/s².
     """
-    rest = np.zeros_like(qd)
-    if model.elastic:
-        drive = -model.link_torque(q, qd, rest, theta, params)
-    else:
-        drive = tau_m - model.inverse_dynamics(q, qd, rest, params)
+    drive = free_drive(model, q, qd, tau_m, params, theta)
     mass = model.mass_matrix(q, params) if mass is None else mass
     return np.linalg.solve(mass, drive[..., None])[..., 0]
+
+
+def inverse_and_acceleration(mass: np.ndarray, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """M⁻¹ and the free acceleration a = M⁻¹ drive of each sample.
+
+    In one compiled pass where a C compiler is there (:func:`kalman_kernel.mass_inverse`), the
+    ~1 µs per 6 × 6 matrix of numpy's batched ``inv`` and ``solve`` being call overhead; else,
+    or when some M is singular (numpy then raises), with numpy.
+
+    Parameters
+    ----------
+    mass : numpy.ndarray
+        (N, n, n) M_χ(q).
+    drive : numpy.ndarray
+        (N, n) :func:`free_drive` (N·m).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (N, n, n) M⁻¹ and (N, n) a (rad/s²).
+    """
+    if kalman_kernel.available():
+        done = kalman_kernel.mass_inverse(mass, drive)
+        if done is not None:
+            return done
+    return np.linalg.inv(mass), np.linalg.solve(mass, drive[..., None])[..., 0]
 
 
 def step_inputs(model: DynamicModel, acceleration: np.ndarray) -> np.ndarray:
@@ -153,6 +203,7 @@ def input_covariance(
     is_diagonal = np.array_equal(covariance, np.diag(diagonal))  # U-configurations
     count, n = np.shape(states[0])
     out = np.empty((count, n, n))
+    compiled = kalman_kernel.available()
     for chunk in sample_chunks(count):
         parts = [state[chunk] for state in states]
         if model.elastic:
@@ -160,7 +211,9 @@ def input_covariance(
             phi = model.regressor(*parts, rest, rest)[:, :n]
         else:
             phi = model.regressor(*parts)
-        if is_diagonal:
+        if is_diagonal and compiled:
+            kalman_kernel.diagonal_congruence(phi, diagonal, out[chunk])
+        elif is_diagonal:
             out[chunk] = (phi * diagonal) @ np.swapaxes(phi, 1, 2)
         else:
             out[chunk] = phi @ covariance @ np.swapaxes(phi, 1, 2)

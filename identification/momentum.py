@@ -22,6 +22,7 @@ acceleration. Functions are compiled on first use through :mod:`identification.c
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import cached_property
 
 import casadi as ca
@@ -46,12 +47,126 @@ RECENT_BYTES = {
 }
 """At most this much is kept per function (the oldest evaluations go first; a longer one is not
 kept, and does not push the others out), so that long records cost time, not memory. The terms
-of a 10 s record at 1 kHz of a 6-axis arm take 53 MB (one chunk), so that two threads' runs
-each keep the terms of two: a run's estimated states and the true states of its coverage, or the
-collision-free and the collision record of the head to head (``workbench.study``). Its p and β
+of a 10 s record at 1 kHz of a 6-axis arm take 28 MB (one chunk; Y_p and Y_u as their
+structural non-zeros, :class:`RegressorPattern`), so that the eight kept calls fit: two threads'
+runs each keep those of four, e.g. a run's estimated states and the true states of its
+coverage, and the collision-free and the collision record of the head to head
+(``workbench.study``). Its p and β
 take 1 MB per evaluation, and the copy of its inputs as much again; the observer bounds derived
 from the terms (four (N, n) arrays and the states they key on) 3–4 MB, of which four are kept:
 the collision-free and the collision record of each of two threads in the head to head."""
+
+
+@dataclass(frozen=True)
+class RegressorPattern:
+    """Where the structural non-zeros of Y_p and Y_u are: flat indices i n_b + c, ascending.
+
+    A joint's momentum and momentum input depend only on the links after it and on its own
+    drive, so that most entries of Y_p and Y_u are zero at every state (tx40: 125 and 147 of
+    6 × 52). The compiled functions give the non-zeros alone, in this order.
+
+    Parameters
+    ----------
+    momentum, input : numpy.ndarray
+        (nnz_p,) and (nnz_u,) int64 flat indices into an (n, n_b) regressor, ascending.
+    n, n_b : int
+        Joints and base parameters.
+    """
+
+    momentum: np.ndarray
+    input: np.ndarray
+    n: int
+    n_b: int
+
+    def matrix(self, values: ca.SX, which: str) -> ca.SX:
+        """The (n, n_b) symbolic regressor from the (nnz, 1) expression of its non-zeros.
+
+        Parameters
+        ----------
+        values : casadi.SX
+            What ``momentum_terms`` gives for Y_p (``which="momentum"``) or Y_u (``"input"``).
+        which : {"momentum", "input"}
+            Whose pattern.
+
+        Returns
+        -------
+        casadi.SX
+            (n, n_b), zeros elsewhere.
+        """
+        flat = ca.SX.zeros(self.n * self.n_b, 1)
+        flat[getattr(self, which).tolist()] = values
+        return ca.reshape(flat, self.n_b, self.n).T  # column-major: flat i n_b + c is (c, i)
+
+    def dense(self, values: np.ndarray, which: str) -> np.ndarray:
+        """The whole (N, n, n_b) regressor from its non-zeros.
+
+        Parameters
+        ----------
+        values : numpy.ndarray
+            (N, nnz) non-zeros of Y_p (``which="momentum"``) or Y_u (``"input"``).
+        which : {"momentum", "input"}
+            Whose pattern.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n, n_b), zeros elsewhere.
+        """
+        out = np.zeros((len(values), self.n * self.n_b))
+        out[:, getattr(self, which)] = values
+        return out.reshape(len(values), self.n, self.n_b)
+
+
+@dataclass(frozen=True)
+class MomentumTerms:
+    """The momentum model's terms along samples, Y_p and Y_u as their structural non-zeros.
+
+    Parameters
+    ----------
+    momentum_values, input_values : numpy.ndarray
+        (N, nnz_p) and (N, nnz_u): the non-zeros of Y_p and Y_u (``pattern``).
+    momentum_jacobian : numpy.ndarray
+        (N, n, n_v) ∂p/∂v (:meth:`MomentumModel.terms`).
+    position_jacobian : numpy.ndarray
+        (N, n, n) ∂p/∂q.
+    pattern : RegressorPattern
+        Where the non-zeros are.
+    """
+
+    momentum_values: np.ndarray
+    input_values: np.ndarray
+    momentum_jacobian: np.ndarray
+    position_jacobian: np.ndarray
+    pattern: RegressorPattern
+
+    def window(self, rows: slice) -> MomentumTerms:
+        """The same terms on a slice of the samples (views).
+
+        Parameters
+        ----------
+        rows : slice
+            The samples kept.
+
+        Returns
+        -------
+        MomentumTerms
+        """
+        return MomentumTerms(
+            self.momentum_values[rows], self.input_values[rows],
+            self.momentum_jacobian[rows], self.position_jacobian[rows], self.pattern,
+        )  # fmt: skip
+
+    def regressors(self) -> tuple[np.ndarray, np.ndarray]:
+        """Y_p and Y_u whole, (N, n, n_b) each, zeros included.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+        """
+        return (
+            self.pattern.dense(self.momentum_values, "momentum"),
+            self.pattern.dense(self.input_values, "input"),
+        )
 
 
 class MomentumModel:
@@ -89,7 +204,8 @@ class MomentumModel:
         """The CasADi functions of the momentum and its regressors, by name.
 
         ``momentum_values(q, v, χ) -> (p, β)`` and
-        ``momentum_terms(q, v, χ) -> (Y_p, Y_u, ∂p/∂v, ∂p/∂q)``.
+        ``momentum_terms(q, v, χ) -> (Y_p, Y_u, ∂p/∂v, ∂p/∂q)``, Y_p and Y_u as their
+        structural non-zeros (:attr:`pattern`).
         """
         return self._symbolic[0]
 
@@ -102,8 +218,13 @@ class MomentumModel:
         """
         return self._symbolic[1]
 
+    @property
+    def pattern(self) -> RegressorPattern:
+        """Where Y_p's and Y_u's structural non-zeros are (:class:`RegressorPattern`)."""
+        return self._symbolic[2]
+
     @cached_property
-    def _symbolic(self) -> tuple[dict[str, ca.Function], np.ndarray]:
+    def _symbolic(self) -> tuple[dict[str, ca.Function], np.ndarray, RegressorPattern]:
         model, s = self.model, self.model.symbolic
         chi = ca.SX.sym("chi", model.n_b)
         as_base = ca.SX(np.eye(len(model.standard_values))[:, model.base.kept]) @ chi
@@ -119,6 +240,11 @@ class MomentumModel:
         used = np.zeros(model.n_b, dtype=bool)
         for regressor in regressors:
             used[regressor.sparsity().get_col()] = True
+        flat_indices = []
+        for regressor in regressors:  # (n_b × n) column by column: axis i, then columns c
+            columns, axes = regressor.T.sparsity().get_triplet()
+            flat_indices.append(np.asarray(axes, dtype=np.int64) * model.n_b + columns)
+        pattern = RegressorPattern(*flat_indices, model.n, model.n_b)
         jacobians = [ca.jacobian(p_chi, velocity), ca.jacobian(p_chi, s.q)]
         inputs = [s.q, velocity, chi]
         functions = {
@@ -131,11 +257,14 @@ class MomentumModel:
             "momentum_terms": ca.Function(
                 "momentum_terms",
                 inputs,
-                [flat(e) for e in (*regressors, *jacobians)],
+                [  # the regressors' structural non-zeros (pattern), the Jacobians whole
+                    *(ca.vertcat(*regressor.T.nonzeros()) for regressor in regressors),
+                    *(flat(e) for e in jacobians),
+                ],
                 {"cse": True},
             ),
         }
-        return functions, np.flatnonzero(used)
+        return functions, np.flatnonzero(used), pattern
 
     def forget(self) -> None:
         """Forget the kept evaluations (:data:`RECENT_CALLS`)."""
@@ -290,10 +419,43 @@ class MomentumModel:
             ``thetad``.
         """
         inputs, count, single = self._inputs(q, qd, thetad, params)
+        terms = self._nonzero_terms(inputs, count, keep)
+        shaped = (*terms.regressors(), terms.momentum_jacobian, terms.position_jacobian)
+        for regressor in shaped[:2]:
+            regressor.flags.writeable = False
+        return tuple(s[0] for s in shaped) if single else shaped
+
+    def nonzero_terms(self, q, qd, thetad=None, params=None, *, keep: bool = True) -> MomentumTerms:
+        """:meth:`terms` with Y_p and Y_u as their structural non-zeros (no zeros written).
+
+        What the observer's envelopes and coverage filter (:mod:`workbench.detection`): less
+        than half of Y_p and Y_u, and kept so.
+
+        Parameters
+        ----------
+        q, qd, thetad, params, keep
+            As :meth:`terms`.
+
+        Returns
+        -------
+        MomentumTerms
+            Read-only arrays, of N = 1 sample for a single one.
+
+        Raises
+        ------
+        DimensionError
+            As :meth:`terms`.
+        """
+        inputs, count, _ = self._inputs(q, qd, thetad, params)
+        return self._nonzero_terms(inputs, count, keep)
+
+    def _nonzero_terms(self, inputs: list[np.ndarray], count: int, keep: bool) -> MomentumTerms:
         outputs = self._evaluate("momentum_terms", inputs, count, keep)
-        widths = (self.model.n_b, self.model.n_b, self.n_v, self.n)
-        shaped = [out.reshape(count, self.n, w) for out, w in zip(outputs, widths, strict=True)]
-        return tuple(s[0] for s in shaped) if single else tuple(shaped)
+        jacobians = [
+            out.reshape(count, self.n, width)
+            for out, width in zip(outputs[2:], (self.n_v, self.n), strict=True)
+        ]
+        return MomentumTerms(outputs[0], outputs[1], *jacobians, self.pattern)
 
     def regressors(self, q, qd, thetad=None) -> tuple[np.ndarray, np.ndarray]:
         """Return the regressors (Y_p, Y_u), with p = Y_p χ and β = Y_u χ exactly.

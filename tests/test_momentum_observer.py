@@ -13,6 +13,7 @@ import pytest
 
 from filters import filter_by_name
 from filters.errors import ConfigError, DimensionError
+from identification.momentum import MomentumTerms, RegressorPattern
 from workbench.detection.momentum import momentum_model, observer_residual, true_velocities
 from workbench.detection.momentum_envelopes import observer_envelopes, observer_phi, velocity_lag
 from workbench.detection.observer import MomentumObserver, ObserverGainError
@@ -304,6 +305,57 @@ def test_compiled_regressor_pass_equals_the_numpy_recursion(form):
     np.testing.assert_array_equal(
         observer.filter_regressor(y_p, y_u), observer.recursion(observer.drive(y_p, y_u, None))
     )
+
+
+@pytest.mark.parametrize("form", ["exact", "trapezoidal"])
+def test_regressor_pass_from_the_non_zeros_equals_the_whole_regressors(form, monkeypatch):
+    """Φ_O from Y_p's and Y_u's non-zeros (filter_terms) against filter_regressor of the whole
+    regressors, zeros written: a random pattern with entries in both, in one, and in neither
+    regressor, per-axis gains, a column subset and two chunks joined through ``initial``;
+    compared with no tolerance (the same expressions, 0.0 read for a structural zero), with
+    and without a C compiler."""
+    rng = np.random.default_rng(6)
+    samples, axes, width = 400, 6, 20
+    flat = [np.flatnonzero(rng.random(axes * width) < share) for share in (0.3, 0.5)]
+    pattern = RegressorPattern(*flat, axes, width)
+    values = [rng.standard_normal((samples, f.size)) for f in flat]
+    jacobians = rng.standard_normal((2, samples, axes, axes))
+    terms = MomentumTerms(*values, *jacobians, pattern)
+    y_p, y_u = terms.regressors()
+    dense = [np.zeros(axes * width), np.zeros(axes * width)]
+    dense[0][flat[0]], dense[1][flat[1]] = 1.0, 1.0
+    kinds = dense[0].reshape(axes, width) + 2 * dense[1].reshape(axes, width)
+    assert set(np.unique(kinds)) == {0.0, 1.0, 2.0, 3.0}  # every kind of entry is there
+    columns = np.array([0, 2, 3, 7, 11, 19])
+    observer = MomentumObserver((30.0, 10.0, 20.0, 5.0, 100.0, 300.0), ts=TS, form=form)
+    whole = observer.filter_regressor(y_p, y_u, columns)
+    np.testing.assert_array_equal(observer.filter_terms(terms, columns), whole)
+    head = observer.filter_terms(terms.window(slice(0, 150)), columns)
+    tail = observer.filter_terms(terms.window(slice(149, None)), columns, initial=head[-1])
+    np.testing.assert_array_equal(np.concatenate([head, tail[1:]]), whole)
+    monkeypatch.setattr("workbench.detection.observer_regressor.available", lambda: False)
+    np.testing.assert_array_equal(observer.filter_terms(terms, columns), whole)
+
+
+def test_non_zero_terms_are_the_whole_terms(tx40_model, elastic_model):
+    """MomentumModel.nonzero_terms against terms (the whole regressors, read-only): the same
+    values where the pattern is, zeros elsewhere, the same Jacobians; tolerance none."""
+    rng = np.random.default_rng(7)
+    q, qd, thetad = rng.standard_normal((3, 50, 6))
+    for model in (tx40_model, elastic_model):
+        momentum = momentum_model(model)
+        motor = thetad if model.elastic else None
+        terms = momentum.nonzero_terms(q, qd, motor)
+        whole = momentum.terms(q, qd, motor)
+        for values, dense, flat in zip(
+            (terms.momentum_values, terms.input_values), whole[:2],
+            (terms.pattern.momentum, terms.pattern.input), strict=True,
+        ):  # fmt: skip
+            np.testing.assert_array_equal(dense.reshape(len(q), -1)[:, flat], values)
+            assert not np.delete(dense.reshape(len(q), -1), flat, axis=1).any()
+            assert not dense.flags.writeable
+        np.testing.assert_array_equal(terms.momentum_jacobian, whole[2])
+        np.testing.assert_array_equal(terms.position_jacobian, whole[3])
 
 
 def test_compiled_regressor_pass_refuses_bad_columns_and_shapes():

@@ -5,8 +5,9 @@ in the exact form: the observer residual and both envelopes (parametric ±kσ_p 
 observer's regressor Φ_O, and the differentiation worst case through M̂ and the observer),
 median of several repeats. Target (issue 8): ≤ 50 ms, as for the direct residual, whose residual
 and envelopes are timed in the same run on the same data. Beside, the observer regressor Φ_O
-alone, by the compiled one-pass kernel and by its numpy reference (a drive array through
-``scipy.signal.lfilter``), with their ratio.
+alone: by the compiled one-pass kernel from Y_p's and Y_u's structural non-zeros (as the
+envelopes make it), by the same kernel from the whole regressors, and by its numpy reference
+(a drive array through ``scipy.signal.lfilter``), with the first one's ratio to the last.
 """
 
 from __future__ import annotations
@@ -40,7 +41,9 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
     dict
         ``robot, samples, gain, observer_ms`` (residual and envelopes), ``residual_ms``
         (residual alone), ``direct_ms`` (the direct residual and its envelopes),
-        ``phi_compiled_ms``, ``phi_numpy_ms`` and their ratio ``phi_speedup``, ``target_ms``.
+        ``phi_compiled_ms`` (from the non-zeros), ``phi_compiled_whole_ms`` (from the whole
+        regressors), ``phi_numpy_ms``, the ratio ``phi_speedup`` of the numpy reference to the
+        first, ``target_ms``.
     """
     config = StudyConfig()
     robot = load_robot(config.robot)
@@ -69,10 +72,14 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
         return run
 
     states = residual().states
-    momentum_reg, input_reg, _, _ = momentum_model(model).terms(states.q, states.qd)
+    terms = momentum_model(model).nonzero_terms(states.q, states.qd)
+    momentum_reg, input_reg = terms.regressors()
     columns = np.arange(model.n_b)
 
     def compiled_phi():
+        return observer.filter_terms(terms, columns)
+
+    def compiled_whole_phi():
         return observer.filter_regressor(momentum_reg, input_reg, columns)
 
     def numpy_phi():
@@ -86,6 +93,7 @@ def benchmark_observer(*, repeats: int = 7, gain: float = 30.0) -> dict:
         "residual_ms": 1e3 * median_seconds(residual, repeats),
         "direct_ms": 1e3 * median_seconds(residual_and_envelopes("direct"), repeats),
         "phi_compiled_ms": 1e3 * median_seconds(compiled_phi, repeats),
+        "phi_compiled_whole_ms": 1e3 * median_seconds(compiled_whole_phi, repeats),
         "phi_numpy_ms": 1e3 * median_seconds(numpy_phi, repeats),
         "target_ms": 50.0,
     }
@@ -113,7 +121,8 @@ def format_observer_benchmark(result: dict) -> str:
         f"{'met' if result['observer_ms'] <= result['target_ms'] else 'not met'}); "
         f"residual alone {result['residual_ms']:.1f} ms; "
         f"direct residual and envelopes {result['direct_ms']:.1f} ms\n"
-        f"  observer regressor Φ_O (all {result['samples']}×n×n_b): compiled pass "
-        f"{result['phi_compiled_ms']:.1f} ms, numpy with scipy.signal.lfilter "
+        f"  observer regressor Φ_O (all {result['samples']}×n×n_b): compiled pass from Y_p's "
+        f"and Y_u's non-zeros {result['phi_compiled_ms']:.1f} ms (from the whole regressors "
+        f"{result['phi_compiled_whole_ms']:.1f} ms), numpy with scipy.signal.lfilter "
         f"{result['phi_numpy_ms']:.1f} ms ({result['phi_speedup']:.1f}× faster)"
     )

@@ -94,7 +94,10 @@ def _observer_function(detector: OnlineDetector) -> ca.Function:
     chi = ca.DM(estimate)
     q, v, vb = ca.SX.sym("q", n), ca.SX.sym("v", n_v), ca.SX.sym("vb", n_v)
     p, beta = functions["momentum_values"](q, v, chi)
-    y_p, y_u, dp_dv, dp_dq = (e.T for e in functions["momentum_terms"](q, v, chi))
+    y_p, y_u, dp_dv, dp_dq = functions["momentum_terms"](q, v, chi)
+    pattern = stream.momentum.pattern
+    y_p, y_u = pattern.matrix(y_p, "momentum"), pattern.matrix(y_u, "input")
+    dp_dv, dp_dq = dp_dv.T, dp_dq.T
     columns, factor = stream.columns.tolist(), ca.DM(stream.factor)
     eye, plain = np.eye(n), without_coulomb(estimate, model.base_names)
     viscous = [np.diag(model.friction(eye, plain))]

@@ -33,6 +33,7 @@ from filters import (
     velocity_from_position,
 )
 from identification import DynamicModel
+from identification.momentum import MomentumTerms
 from workbench.detection import observer_regressor
 from workbench.detection.chunks import kept_whole
 from workbench.detection.envelopes import (
@@ -169,8 +170,8 @@ def observer_phi_chunks(
         The chunk's samples.
     phi : numpy.ndarray
         (m, n, len(columns)) Φ_O on the window.
-    terms : tuple of numpy.ndarray
-        ``momentum_model(model).terms(...)`` on the window.
+    terms : identification.momentum.MomentumTerms
+        ``momentum_model(model).nonzero_terms(...)`` on the window.
     """
     arrays = (states.q, states.qd, states.thetad)
     count = len(states.q)
@@ -181,11 +182,11 @@ def observer_phi_chunks(
         start = max(chunk.start - 1, 0)  # the previous chunk's last sample, again
         window = slice(start, chunk.stop)
         inputs = [None if a is None else a[window] for a in arrays]
-        terms = momentum_model(model).terms(*inputs, params, keep=whole)
-        phi = observer.filter_regressor(terms[0], terms[1], columns, initial=last)
+        terms = momentum_model(model).nonzero_terms(*inputs, params, keep=whole)
+        phi = observer.filter_terms(terms, columns, initial=last)
         last = phi[-1]
         drop = chunk.start - start
-        yield chunk, phi[drop:], tuple(term[drop:] for term in terms)
+        yield chunk, phi[drop:], terms.window(slice(drop, None))
 
 
 def _uncertain_columns(model, uncertainty) -> np.ndarray:
@@ -198,15 +199,16 @@ def _uncertain_columns(model, uncertainty) -> np.ndarray:
     return np.flatnonzero(used & uncertain)
 
 
-def _input_jacobian(model, terms, params) -> np.ndarray:
-    """∂β/∂v = [Jᵀ − F_v (, −F_vm)] (N, n, n_v), Coulomb aside (identification.momentum)."""
+def _input_jacobian(model, momentum_jacobian, position_jacobian, params) -> np.ndarray:
+    """∂β/∂v = [Jᵀ − F_v (, −F_vm)] (N, n, n_v), Coulomb aside (identification.momentum), from
+    ∂p/∂v (for its shape) and J = ∂p/∂q."""
     eye = np.eye(model.n)
     plain = without_coulomb(params, model.base_names)
     viscous = [np.diag(model.friction(eye, plain, shared=True))]
     if model.elastic:
         viscous.append(np.diag(model.motor_friction(eye, plain, shared=True)))
-    jacobian = np.zeros_like(terms[2])
-    jacobian[:, :, : model.n] = np.swapaxes(terms[3], 1, 2)
+    jacobian = np.zeros_like(momentum_jacobian)
+    jacobian[:, :, : model.n] = np.swapaxes(position_jacobian, 1, 2)
     return jacobian - np.hstack([np.diag(v) for v in viscous])[None]
 
 
@@ -360,7 +362,7 @@ class _CoulombConstants:
 
 def _gain_free_bounds(
     model: DynamicModel,
-    terms: tuple[np.ndarray, ...],
+    terms: MomentumTerms,
     star: np.ndarray,
     velocity_bound: np.ndarray,
     zone: np.ndarray,
@@ -371,8 +373,10 @@ def _gain_free_bounds(
     Coulomb envelope's input bound kσ_Fs + 2|F̂_s| z (joint and motor summed) and its
     momentum bound |∂p/∂v| δq̇ with δq̇_j = 2|F̂_s| τ_g z_j / M̂_jj (zero on the motor side)."""
     n = model.n
-    momentum_jacobian = np.abs(terms[2])
-    input_jacobian = np.abs(_input_jacobian(model, terms, star))
+    momentum_jacobian = np.abs(terms.momentum_jacobian)
+    input_jacobian = np.abs(
+        _input_jacobian(model, terms.momentum_jacobian, terms.position_jacobian, star)
+    )
     input_bound = coulomb.std + 2.0 * coulomb.levels * zone
     joint_input = input_bound[:, :n] + (input_bound[:, n:] if model.elastic else 0.0)
     diagonal = np.diagonal(momentum_jacobian[:, :, :n], axis1=1, axis2=2)

@@ -36,6 +36,7 @@ import numpy as np
 import scipy.signal
 
 from filters.errors import ConfigError, ToolchainError
+from identification.momentum import MomentumTerms
 from workbench.detection import observer_regressor
 from workbench.detection.first_order_kernel import first_order_filters
 
@@ -316,6 +317,33 @@ class MomentumObserver:
         c = self.coefficients(momentum_reg.shape[1])
         return observer_regressor.filtered_regressor(
             momentum_reg, input_reg, columns, a=c.a, g=c.g, c0=c.c0, c1=c.c1, initial=initial
+        )
+
+    def filter_terms(self, terms: MomentumTerms, columns=None, initial=None) -> np.ndarray:
+        """:meth:`filter_regressor` from the momentum terms' non-zeros of Y_p and Y_u.
+
+        Parameters
+        ----------
+        terms : identification.momentum.MomentumTerms
+            Y_p's and Y_u's structural non-zeros (and the Jacobians, unused here).
+        columns : array_like of int, optional
+            The m base columns to filter (default all n_b).
+        initial : numpy.ndarray, optional
+            As :meth:`filter_regressor`.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n, m) Φ_O, equal to :meth:`filter_regressor` of the whole regressors to the
+            last bit.
+        """
+        if columns is None:
+            columns = np.arange(terms.pattern.n_b)
+        if not observer_regressor.available():
+            return self.filter_regressor(*terms.regressors(), columns, initial)
+        c = self.coefficients(terms.pattern.n)
+        return observer_regressor.filtered_terms(
+            terms, columns, a=c.a, g=c.g, c0=c.c0, c1=c.c1, initial=initial
         )
 
     def lag(self, signal: np.ndarray) -> np.ndarray:

@@ -1,14 +1,17 @@
 """The observer regressor Φ_O in one compiled pass (the fast path of
-:meth:`workbench.detection.observer.MomentumObserver.filter_regressor`).
+:meth:`workbench.detection.observer.MomentumObserver.filter_regressor` and
+:meth:`~workbench.detection.observer.MomentumObserver.filter_terms`).
 
 Φ_O = L[g ΔY_p − c0 Y_u,k − c1 Y_u,k−1] takes, per axis i and base column c, the drive
 g_i (Y_p,k − Y_p,k−1) − c0_i Y_u,k − c1_i Y_u,k−1 through the recursion Φ_k = a_i Φ_k−1 + drive_k
 from Φ_0 = 0 (:mod:`workbench.detection.momentum`). In numpy that is a drive array, a copy to put
 time last for ``scipy.signal.lfilter`` and the filter itself: several passes over (N, n, n_b) arrays
-of tens of megabytes. The loop below reads Y_p and Y_u once, in their natural (N, n, n_b) layout,
-picks the wanted columns on the way and writes Φ_O once. It evaluates the same expressions in
-the same order as the numpy path (ISO C, no contraction into fused multiply–adds), so the two
-agree to the last bit.
+of tens of megabytes. The loop below reads Y_p and Y_u once and writes Φ_O once. It reads them
+through an index per entry of Φ_O: into whole (N, n, n_b) regressors, or into their structural
+non-zeros alone (:class:`identification.momentum.RegressorPattern`; an entry that is zero at
+every state has the index −1 and reads 0.0), which is less than half the memory traffic for a
+6-axis arm. It evaluates the same expressions in the same order as the numpy path (ISO C, no
+contraction into fused multiply–adds), so that every form agrees to the last bit.
 """
 
 from __future__ import annotations
@@ -18,39 +21,86 @@ import functools
 
 import numpy as np
 
-from filters.errors import DimensionError
+from filters.errors import DimensionError, ToolchainError
+from identification.momentum import MomentumTerms
 from identification.toolchain import COMPILE_FLAGS, build_library, compiler_available
 
 SOURCE = r"""
-/* Observer regressor: phi[k,i,c] = a[i] phi[k-1,i,c] + g[i] (yp[k,i,col] - yp[k-1,i,col])
- * - c0[i] yu[k,i,col] - c1[i] yu[k-1,i,col], col = columns[c], phi[0] = initial (0 if NULL: a
- * record's first sample; a chunk's first row is the previous chunk's last). Row-major arrays. */
-int observer_filtered_regressor(long long n_samples, long long n_axes, long long width,
-                                long long n_columns, const long long* columns,
+#include <stdlib.h>
+
+/* Observer regressor: phi[k,e] = a[i] phi[k-1,e] + g[i] (yp[k,sp] - yp[k-1,sp]) - c0[i] yu[k,su]
+ * - c1[i] yu[k-1,su] for the entry e = i n_columns + c of axis i, sp = index_p[e], su =
+ * index_u[e]; an index -1 reads the value 0.0 (the same expression with 0.0 in its place).
+ * phi[0] = initial (0 if NULL: a record's first sample; a chunk's first row is the previous
+ * chunk's last). yp, yu: rows of stride_p, stride_u values. The entries are visited in four
+ * groups (both indices, Y_p's only, Y_u's only, none), so that the loops do not branch. */
+int observer_filtered_regressor(long long n_samples, long long n_axes, long long n_columns,
+                                long long stride_p, long long stride_u,
+                                const long long* index_p, const long long* index_u,
                                 const double* momentum, const double* input, const double* a,
                                 const double* g, const double* c0, const double* c1,
                                 const double* initial, double* phi) {
-  const long long row = n_axes * width, out_row = n_axes * n_columns;
-  long long k, i, c, e;
-  for (c = 0; c < n_columns; ++c)
-    if (columns[c] < 0 || columns[c] >= width) return 1;
+  const long long out_row = n_axes * n_columns;
+  long long k, e, j, count[4] = {0, 0, 0, 0};
+  long long* order = malloc(sizeof(long long) * (out_row + 1));
+  double* coefficient = malloc(sizeof(double) * 4 * (out_row + 1));
+  if (!order || !coefficient) { free(order); free(coefficient); return 2; }
+  for (e = 0; e < out_row; ++e) {
+    if (index_p[e] < -1 || index_p[e] >= stride_p || index_u[e] < -1 || index_u[e] >= stride_u) {
+      free(order); free(coefficient);
+      return 1;
+    }
+    ++count[2 * (index_p[e] < 0) + (index_u[e] < 0)];
+  }
+  {
+    long long next[4];
+    next[0] = 0;
+    for (j = 1; j < 4; ++j) next[j] = next[j - 1] + count[j - 1];
+    for (e = 0; e < out_row; ++e) order[next[2 * (index_p[e] < 0) + (index_u[e] < 0)]++] = e;
+  }
+  for (j = 0; j < out_row; ++j) {
+    const long long i = order[j] / n_columns;
+    coefficient[4 * j] = a[i];
+    coefficient[4 * j + 1] = g[i];
+    coefficient[4 * j + 2] = c0[i];
+    coefficient[4 * j + 3] = c1[i];
+  }
   for (e = 0; e < out_row && n_samples > 0; ++e) phi[e] = initial ? initial[e] : 0.0;
   for (k = 1; k < n_samples; ++k) {
-    const double* p = momentum + k * row;
-    const double* p_prev = p - row;
-    const double* u = input + k * row;
-    const double* u_prev = u - row;
+    const double* p = momentum + k * stride_p;
+    const double* p_prev = p - stride_p;
+    const double* u = input + k * stride_u;
+    const double* u_prev = u - stride_u;
     double* out = phi + k * out_row;
     const double* out_prev = out - out_row;
-    for (i = 0; i < n_axes; ++i) {
-      const long long base = i * width, at = i * n_columns;
-      for (c = 0; c < n_columns; ++c) {
-        const long long s = base + columns[c];
-        const double drive = g[i] * (p[s] - p_prev[s]) - c0[i] * u[s] - c1[i] * u_prev[s];
-        out[at + c] = drive + a[i] * out_prev[at + c];
-      }
+    const long long both = count[0], p_only = both + count[1], u_only = p_only + count[2];
+    for (j = 0; j < both; ++j) {
+      const long long at = order[j], sp = index_p[at], su = index_u[at];
+      const double* f = coefficient + 4 * j;
+      const double drive = f[1] * (p[sp] - p_prev[sp]) - f[2] * u[su] - f[3] * u_prev[su];
+      out[at] = drive + f[0] * out_prev[at];
+    }
+    for (; j < p_only; ++j) {
+      const long long at = order[j], sp = index_p[at];
+      const double* f = coefficient + 4 * j;
+      const double drive = f[1] * (p[sp] - p_prev[sp]) - f[2] * 0.0 - f[3] * 0.0;
+      out[at] = drive + f[0] * out_prev[at];
+    }
+    for (; j < u_only; ++j) {
+      const long long at = order[j], su = index_u[at];
+      const double* f = coefficient + 4 * j;
+      const double drive = f[1] * (0.0 - 0.0) - f[2] * u[su] - f[3] * u_prev[su];
+      out[at] = drive + f[0] * out_prev[at];
+    }
+    for (; j < out_row; ++j) {
+      const long long at = order[j];
+      const double* f = coefficient + 4 * j;
+      const double drive = f[1] * (0.0 - 0.0) - f[2] * 0.0 - f[3] * 0.0;
+      out[at] = drive + f[0] * out_prev[at];
     }
   }
+  free(order);
+  free(coefficient);
   return 0;
 }
 """
@@ -73,7 +123,7 @@ def _kernel():
     )
     entry = library.observer_filtered_regressor
     entry.restype = ctypes.c_int
-    entry.argtypes = [ctypes.c_longlong] * 4 + [ctypes.c_void_p] * 9
+    entry.argtypes = [ctypes.c_longlong] * 5 + [ctypes.c_void_p] * 10
     return entry
 
 
@@ -124,29 +174,91 @@ def filtered_regressor(
             f"observer regressors: shapes {yp.shape} and {yu.shape}, expected equal (N, n, n_b)"
         )
     samples, axes, width = yp.shape
-    picked = np.ascontiguousarray(columns, dtype=np.int64)
-    coefficients = [np.ascontiguousarray(v, dtype=float) for v in (a, g, c0, c1)]
-    if any(v.shape != (axes,) for v in coefficients):
-        raise DimensionError(f"observer coefficients: expected {axes} per axis")
-    phi = np.empty((samples, axes, picked.size))
-    if initial is not None:
-        initial = np.ascontiguousarray(initial, dtype=float)
-        if initial.shape != (axes, picked.size):
-            raise DimensionError(f"observer regressor initial row: shape {initial.shape}")
-    status = _kernel()(
-        samples,
-        axes,
-        width,
-        picked.size,
-        picked.ctypes.data,
-        yp.ctypes.data,
-        yu.ctypes.data,
-        *(v.ctypes.data for v in coefficients),
-        None if initial is None else initial.ctypes.data,
-        phi.ctypes.data,
-    )
-    if status != 0:
+    picked = np.asarray(columns, dtype=np.int64).reshape(-1)
+    if picked.size and (picked.min() < 0 or picked.max() >= width):
         raise DimensionError(
             f"observer regressor columns {picked.tolist()}: outside 0 … {width - 1}"
         )
+    index = np.arange(axes)[:, None] * width + picked[None, :]
+    flat = (array.reshape(samples, axes * width) for array in (yp, yu))
+    return _filtered(*flat, index, index, (a, g, c0, c1), initial)
+
+
+def filtered_terms(
+    terms: MomentumTerms,
+    columns: np.ndarray,
+    *,
+    a: np.ndarray,
+    g: np.ndarray,
+    c0: np.ndarray,
+    c1: np.ndarray,
+    initial: np.ndarray | None = None,
+) -> np.ndarray:
+    """Φ_O (N, n, m) of the columns ``columns`` from Y_p's and Y_u's non-zeros alone.
+
+    Equal to :func:`filtered_regressor` of the whole regressors to the last bit.
+
+    Parameters
+    ----------
+    terms : identification.momentum.MomentumTerms
+        The non-zeros of Y_p and Y_u and their pattern.
+    columns : numpy.ndarray
+        (m,) base columns.
+    a, g, c0, c1, initial
+        As :func:`filtered_regressor`.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, n, m) Φ_O.
+
+    Raises
+    ------
+    ToolchainError
+        When the kernel cannot be compiled.
+    DimensionError
+        On mismatched shapes or a column outside ``0 … n_b − 1``.
+    """
+    pattern = terms.pattern
+    picked = np.asarray(columns, dtype=np.int64).reshape(-1)
+    if picked.size and (picked.min() < 0 or picked.max() >= pattern.n_b):
+        raise DimensionError(
+            f"observer regressor columns {picked.tolist()}: outside 0 … {pattern.n_b - 1}"
+        )
+    wanted = np.arange(pattern.n)[:, None] * pattern.n_b + picked[None, :]
+    indices = []
+    for flat in (pattern.momentum, pattern.input):  # where each wanted entry is, or −1
+        if flat.size == 0:
+            indices.append(np.full(wanted.shape, -1))
+            continue
+        found = np.minimum(np.searchsorted(flat, wanted), flat.size - 1)
+        indices.append(np.where(flat[found] == wanted, found, -1))
+    return _filtered(terms.momentum_values, terms.input_values, *indices, (a, g, c0, c1), initial)
+
+
+def _filtered(momentum, inputs, index_p, index_u, coefficients, initial) -> np.ndarray:
+    """The kernel on (N, ·) rows of Y_p and Y_u values and (n, m) indices into them."""
+    yp, yu = (np.ascontiguousarray(array, dtype=float) for array in (momentum, inputs))
+    if yp.ndim != 2 or yu.ndim != 2 or len(yp) != len(yu):
+        raise DimensionError(f"observer regressor values: shapes {yp.shape} and {yu.shape}")
+    axes, width = index_p.shape
+    coefficients = [np.ascontiguousarray(v, dtype=float) for v in coefficients]
+    if any(v.shape != (axes,) for v in coefficients):
+        raise DimensionError(f"observer coefficients: expected {axes} per axis")
+    if initial is not None:
+        initial = np.ascontiguousarray(initial, dtype=float)
+        if initial.shape != (axes, width):
+            raise DimensionError(f"observer regressor initial row: shape {initial.shape}")
+    index_p, index_u = (np.ascontiguousarray(i, dtype=np.int64) for i in (index_p, index_u))
+    phi = np.empty((len(yp), axes, width))
+    status = _kernel()(
+        len(yp), axes, width, yp.shape[1], yu.shape[1], index_p.ctypes.data,
+        index_u.ctypes.data, yp.ctypes.data, yu.ctypes.data,
+        *(v.ctypes.data for v in coefficients),
+        None if initial is None else initial.ctypes.data, phi.ctypes.data,
+    )  # fmt: skip
+    if status == 2:
+        raise ToolchainError("the observer-regressor kernel could not allocate its scratch")
+    if status != 0:
+        raise DimensionError("observer regressor: an index outside the regressors' rows")
     return phi

@@ -195,7 +195,7 @@ class ObserverStream:
         sigma_p = sigma_from_factor(phi, self.factor)
         bound = self.velocity_bound
         differentiation = self._worst_p[0].run(np.abs(terms[2]) @ bound) + self._worst_u[0].run(
-            np.abs(_input_jacobian(model, terms, chi_star)) @ bound
+            np.abs(_input_jacobian(model, terms[2], terms[3], chi_star)) @ bound
         )
         velocities = np.hstack([qd] + ([thetad] if model.elastic else []))
         zone = self.zone.run(velocities)

@@ -21,19 +21,16 @@ import functools
 
 import numpy as np
 
-from filters.errors import DimensionError, ToolchainError
+from filters.errors import DimensionError
 from identification.momentum import MomentumTerms
 from identification.toolchain import COMPILE_FLAGS, build_library, compiler_available
 
 SOURCE = r"""
-#include <stdlib.h>
-
 /* Observer regressor: phi[k,e] = a[i] phi[k-1,e] + g[i] (yp[k,sp] - yp[k-1,sp]) - c0[i] yu[k,su]
  * - c1[i] yu[k-1,su] for the entry e = i n_columns + c of axis i, sp = index_p[e], su =
- * index_u[e]; an index -1 reads the value 0.0 (the same expression with 0.0 in its place).
- * phi[0] = initial (0 if NULL: a record's first sample; a chunk's first row is the previous
- * chunk's last). yp, yu: rows of stride_p, stride_u values. The entries are visited in four
- * groups (both indices, Y_p's only, Y_u's only, none), so that the loops do not branch. */
+ * index_u[e]; an index -1 reads the value 0.0. phi[0] = initial (0 if NULL: a record's first
+ * sample; a chunk's first row is the previous chunk's last). yp, yu: rows of stride_p, stride_u
+ * values. */
 int observer_filtered_regressor(long long n_samples, long long n_axes, long long n_columns,
                                 long long stride_p, long long stride_u,
                                 const long long* index_p, const long long* index_u,
@@ -41,30 +38,10 @@ int observer_filtered_regressor(long long n_samples, long long n_axes, long long
                                 const double* g, const double* c0, const double* c1,
                                 const double* initial, double* phi) {
   const long long out_row = n_axes * n_columns;
-  long long k, e, j, count[4] = {0, 0, 0, 0};
-  long long* order = malloc(sizeof(long long) * (out_row + 1));
-  double* coefficient = malloc(sizeof(double) * 4 * (out_row + 1));
-  if (!order || !coefficient) { free(order); free(coefficient); return 2; }
-  for (e = 0; e < out_row; ++e) {
-    if (index_p[e] < -1 || index_p[e] >= stride_p || index_u[e] < -1 || index_u[e] >= stride_u) {
-      free(order); free(coefficient);
+  long long k, i, c, e;
+  for (e = 0; e < out_row; ++e)
+    if (index_p[e] < -1 || index_p[e] >= stride_p || index_u[e] < -1 || index_u[e] >= stride_u)
       return 1;
-    }
-    ++count[2 * (index_p[e] < 0) + (index_u[e] < 0)];
-  }
-  {
-    long long next[4];
-    next[0] = 0;
-    for (j = 1; j < 4; ++j) next[j] = next[j - 1] + count[j - 1];
-    for (e = 0; e < out_row; ++e) order[next[2 * (index_p[e] < 0) + (index_u[e] < 0)]++] = e;
-  }
-  for (j = 0; j < out_row; ++j) {
-    const long long i = order[j] / n_columns;
-    coefficient[4 * j] = a[i];
-    coefficient[4 * j + 1] = g[i];
-    coefficient[4 * j + 2] = c0[i];
-    coefficient[4 * j + 3] = c1[i];
-  }
   for (e = 0; e < out_row && n_samples > 0; ++e) phi[e] = initial ? initial[e] : 0.0;
   for (k = 1; k < n_samples; ++k) {
     const double* p = momentum + k * stride_p;
@@ -73,34 +50,15 @@ int observer_filtered_regressor(long long n_samples, long long n_axes, long long
     const double* u_prev = u - stride_u;
     double* out = phi + k * out_row;
     const double* out_prev = out - out_row;
-    const long long both = count[0], p_only = both + count[1], u_only = p_only + count[2];
-    for (j = 0; j < both; ++j) {
-      const long long at = order[j], sp = index_p[at], su = index_u[at];
-      const double* f = coefficient + 4 * j;
-      const double drive = f[1] * (p[sp] - p_prev[sp]) - f[2] * u[su] - f[3] * u_prev[su];
-      out[at] = drive + f[0] * out_prev[at];
-    }
-    for (; j < p_only; ++j) {
-      const long long at = order[j], sp = index_p[at];
-      const double* f = coefficient + 4 * j;
-      const double drive = f[1] * (p[sp] - p_prev[sp]) - f[2] * 0.0 - f[3] * 0.0;
-      out[at] = drive + f[0] * out_prev[at];
-    }
-    for (; j < u_only; ++j) {
-      const long long at = order[j], su = index_u[at];
-      const double* f = coefficient + 4 * j;
-      const double drive = f[1] * (0.0 - 0.0) - f[2] * u[su] - f[3] * u_prev[su];
-      out[at] = drive + f[0] * out_prev[at];
-    }
-    for (; j < out_row; ++j) {
-      const long long at = order[j];
-      const double* f = coefficient + 4 * j;
-      const double drive = f[1] * (0.0 - 0.0) - f[2] * 0.0 - f[3] * 0.0;
-      out[at] = drive + f[0] * out_prev[at];
-    }
+    for (i = 0; i < n_axes; ++i)
+      for (c = 0; c < n_columns; ++c) {
+        const long long at = i * n_columns + c, sp = index_p[at], su = index_u[at];
+        const double pk = sp >= 0 ? p[sp] : 0.0, pk_prev = sp >= 0 ? p_prev[sp] : 0.0;
+        const double uk = su >= 0 ? u[su] : 0.0, uk_prev = su >= 0 ? u_prev[su] : 0.0;
+        const double drive = g[i] * (pk - pk_prev) - c0[i] * uk - c1[i] * uk_prev;
+        out[at] = drive + a[i] * out_prev[at];
+      }
   }
-  free(order);
-  free(coefficient);
   return 0;
 }
 """
@@ -257,8 +215,6 @@ def _filtered(momentum, inputs, index_p, index_u, coefficients, initial) -> np.n
         *(v.ctypes.data for v in coefficients),
         None if initial is None else initial.ctypes.data, phi.ctypes.data,
     )  # fmt: skip
-    if status == 2:
-        raise ToolchainError("the observer-regressor kernel could not allocate its scratch")
     if status != 0:
         raise DimensionError("observer regressor: an index outside the regressors' rows")
     return phi

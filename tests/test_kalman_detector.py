@@ -302,14 +302,15 @@ def test_elastic_models_are_refused():
         detector.check_model(model)
 
 
+@pytest.mark.parametrize("n", [3, 6, 7])  # the kernel's general body, and its two fixed sizes
 @pytest.mark.parametrize("design", DESIGNS[:2], ids=lambda d: d.label)
-def test_compiled_passes_equal_the_numpy_passes(design, monkeypatch):
+def test_compiled_passes_equal_the_numpy_passes(design, n, monkeypatch):
     """The C kernels' covariance and state passes equal the numpy loops to 1e-10 (relative; the
     same equations with sums in another order, through 5000 steps of a recursion whose
     covariance spans eight decades: the measured gap is below 1e-11 of each array's largest
     value)."""
     rng = np.random.default_rng(8)
-    count, n = 5000, 3  # past one sample chunk, so that chunks join
+    count = 5000  # past one sample chunk, so that chunks join
     minv = np.array([np.linalg.inv(_spd(rng, n, 0.5)) for _ in range(count)])
     sigma_u = np.array([_spd(rng, n, 0.01) for _ in range(count)])
     acceleration = rng.normal(size=(count, n, 2))

@@ -243,3 +243,23 @@ def test_detection_verdicts_on_a_known_residual():
     np.testing.assert_allclose(table.loc[0, "delay_s"], 0.0, atol=1e-12)
     assert table["false_alarms"].tolist() == [1, 0]
     np.testing.assert_allclose(table["static_min_detectable"], [0.6, 0.0])
+
+
+def test_differentiation_halfwidth_is_its_sum_with_or_without_the_acceleration_bound(
+    tx40_model, t1_record
+):
+    """Reference: Σ_j |M*_ij| b_dd,j + |C*_ij + F_v*,ij| b_d,j written here from DynamicModel's
+    M and C (Coriolis) and the viscous friction at unit velocities; with b_dd = 0 (the Kalman
+    filter's bound, where M* is not evaluated) the C* part alone. Tolerance 1e-12 N·m."""
+    from workbench.detection.envelopes import differentiation_halfwidth
+
+    m, r = tx40_model, t1_record
+    states = EstimatedStates(r.q, r.qd, r.qdd, "exact")
+    plain = without_coulomb(m.base_values, m.base_names)
+    bound_d, bound_dd = np.linspace(0.01, 0.06, m.n), np.linspace(0.5, 3.0, m.n)
+    damping = m.coriolis_matrix(r.q, r.qd, plain) + m.friction(np.eye(m.n), plain).T[None]
+    velocity_part = np.einsum("kij,j->ki", np.abs(damping), bound_d)
+    mass_part = np.einsum("kij,j->ki", np.abs(m.mass_matrix(r.q, plain)), bound_dd)
+    for dd, expected in ((bound_dd, mass_part + velocity_part), (0 * bound_dd, velocity_part)):
+        actual = differentiation_halfwidth(m, states, m.base_values, bound_d, dd)
+        np.testing.assert_allclose(actual, expected, rtol=0, atol=1e-12)

@@ -233,11 +233,15 @@ def differentiation_halfwidth(
     halfwidth = np.empty(np.shape(states.q))
     chunks = sample_chunks(len(halfwidth))
     shared = shared and kept_whole(chunks)  # the error terms' M*, C*, and M* of every filter
+    with_mass = bool(np.any(bound_dd))  # b_dd = 0 (the Kalman filter's): the M* term is zero
     for chunk in chunks:
-        mass = model.mass_matrix(states.q[chunk], plain, shared=shared)
         damping = model.coriolis_matrix(states.q[chunk], states.qd[chunk], plain, shared=shared)
         damping = damping + viscous.T[None, :, :]
-        halfwidth[chunk] = np.abs(mass) @ bound_dd + np.abs(damping) @ bound_d
+        if with_mass:
+            mass = model.mass_matrix(states.q[chunk], plain, shared=shared)
+            halfwidth[chunk] = np.abs(mass) @ bound_dd + np.abs(damping) @ bound_d
+        else:
+            halfwidth[chunk] = np.abs(damping) @ bound_d
     return halfwidth
 
 

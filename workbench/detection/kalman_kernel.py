@@ -37,9 +37,16 @@ SOURCE = r"""
  * 1 .. count-1 of gains (count, d, n), diag (count, d), innov (count, n, n) and, when not NULL,
  * kept (count, d, d). H = [I_n 0]. Returns 0, -1 when out of memory, or k when S_k is not
  * positive definite. */
-int kalman_covariance(long long count, long long n, long long blocks, double t, double qtau,
-                      const double* minv, const double* sigma, const double* r, double* p,
-                      double* gains, double* diag, double* innov, double* kept) {
+#if defined(__GNUC__)
+#define SPECIALIZED static inline __attribute__((always_inline))
+#else
+#define SPECIALIZED static inline
+#endif
+
+SPECIALIZED int covariance_body(long long count, const long long n, const long long blocks,
+                                double t, double qtau, const double* minv, const double* sigma,
+                                const double* r, double* p, double* gains, double* diag,
+                                double* innov, double* kept) {
   const long long d = blocks * n, driven = blocks - 2; /* blocks 2 (and 3) enter through M */
   const double c2 = t * t / 2, c3 = t * t * t / 6;
   /* cm[i][l - 2]: the coefficient of M in F's block (i, l), i = 0, 1. */
@@ -199,6 +206,22 @@ int kalman_covariance(long long count, long long n, long long blocks, double t, 
 done:
   free(a); free(prior); free(x); free(mp); free(am); free(w); free(s); free(kt);
   return status;
+}
+
+/* The body with the arm sizes of most robots (6 and 7 axes) as constants, which the compiler
+ * unrolls and vectorizes; any other size runs the general one. */
+int kalman_covariance(long long count, long long n, long long blocks, double t, double qtau,
+                      const double* minv, const double* sigma, const double* r, double* p,
+                      double* gains, double* diag, double* innov, double* kept) {
+#define KALMAN_SIZE(N, B)                                                                 \
+  if (n == N && blocks == B)                                                              \
+    return covariance_body(count, N, B, t, qtau, minv, sigma, r, p, gains, diag, innov, kept);
+  KALMAN_SIZE(6, 3)
+  KALMAN_SIZE(6, 4)
+  KALMAN_SIZE(7, 3)
+  KALMAN_SIZE(7, 4)
+#undef KALMAN_SIZE
+  return covariance_body(count, n, blocks, t, qtau, minv, sigma, r, p, gains, diag, innov, kept);
 }
 
 /* Inverse mass and free acceleration of each sample: minv = M⁻¹ by Gauss–Jordan elimination

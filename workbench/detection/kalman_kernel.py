@@ -276,21 +276,35 @@ int mass_inverse(long long count, long long n, const double* mass, const double*
   return status;
 }
 
-/* out_k = phi_k diag(w) phi_kᵀ of each sample; phi (count, n, nb), out (count, n, n). */
-void diagonal_congruence(long long count, long long n, long long nb, const double* phi,
-                         const double* w, double* out) {
+/* out_k = phi_k diag(w) phi_kᵀ of each sample; phi (count, n, nb), out (count, n, n). Each
+ * entry is a dot product of (phi_i w) and phi_j in four interleaved partial sums, so that no
+ * addition waits on the one before. Returns 0, or -1 when out of memory. */
+int diagonal_congruence(long long count, long long n, long long nb, const double* phi,
+                        const double* w, double* out) {
+  double* scaled = malloc(sizeof(double) * (n * nb + 1));
   long long k, i, j, m;
+  if (!scaled) return -1;
   for (k = 0; k < count; ++k) {
     const double* pk = phi + k * n * nb;
     double* ok = out + k * n * n;
     for (i = 0; i < n; ++i)
+      for (m = 0; m < nb; ++m) scaled[i * nb + m] = pk[i * nb + m] * w[m];
+    for (i = 0; i < n; ++i)
       for (j = i; j < n; ++j) {
-        double total = 0.0;
-        for (m = 0; m < nb; ++m) total += pk[i * nb + m] * w[m] * pk[j * nb + m];
-        ok[i * n + j] = total;
-        ok[j * n + i] = total;
+        const double *left = scaled + i * nb, *right = pk + j * nb;
+        double part[4] = {0.0, 0.0, 0.0, 0.0};
+        for (m = 0; m + 3 < nb; m += 4) {
+          part[0] += left[m] * right[m];
+          part[1] += left[m + 1] * right[m + 1];
+          part[2] += left[m + 2] * right[m + 2];
+          part[3] += left[m + 3] * right[m + 3];
+        }
+        for (; m < nb; ++m) part[0] += left[m] * right[m];
+        ok[i * n + j] = ok[j * n + i] = (part[0] + part[1]) + (part[2] + part[3]);
       }
   }
+  free(scaled);
+  return 0;
 }
 
 /* State pass: x (count, d, cols) with row 0 given; minv (count, n, n); acc, y, nu
@@ -347,7 +361,7 @@ def _library():
     )
     library.mass_inverse.restype = ctypes.c_int
     library.mass_inverse.argtypes = [ctypes.c_longlong] * 2 + [ctypes.c_void_p] * 4
-    library.diagonal_congruence.restype = None
+    library.diagonal_congruence.restype = ctypes.c_int
     library.diagonal_congruence.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p] * 3
     library.kalman_states.restype = None
     library.kalman_states.argtypes = (
@@ -442,9 +456,11 @@ def diagonal_congruence(phi: np.ndarray, weights: np.ndarray, out: np.ndarray) -
     """
     count, n, width = phi.shape
     phi, weights = (np.ascontiguousarray(a, dtype=float) for a in (phi, weights))
-    _library().diagonal_congruence(
+    status = _library().diagonal_congruence(
         count, n, width, phi.ctypes.data, weights.ctypes.data, out.ctypes.data
     )
+    if status < 0:
+        raise ToolchainError("the congruence kernel could not allocate its scratch")
 
 
 def state_pass(minv, acceleration, measurements, gains, states, innovations, *, blocks, ts):

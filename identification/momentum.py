@@ -47,7 +47,7 @@ RECENT_BYTES = {
 }
 """At most this much is kept per function (the oldest evaluations go first; a longer one is not
 kept, and does not push the others out), so that long records cost time, not memory. The terms
-of a 10 s record at 1 kHz of a 6-axis arm take 28 MB (one chunk; Y_p and Y_u as their
+of a 10 s record at 1 kHz of a 6-axis arm take 26 MiB (one chunk; Y_p and Y_u as their
 structural non-zeros, :class:`RegressorPattern`), so that the eight kept calls fit: two threads'
 runs each keep those of four, e.g. a run's estimated states and the true states of its
 coverage, and the collision-free and the collision record of the head to head
@@ -57,7 +57,7 @@ from the terms (four (N, n) arrays and the states they key on) 3–4 MB, of whic
 the collision-free and the collision record of each of two threads in the head to head."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RegressorPattern:
     """Where the structural non-zeros of Y_p and Y_u are: flat indices i n_b + c, ascending.
 
@@ -94,7 +94,7 @@ class RegressorPattern:
             (n, n_b), zeros elsewhere.
         """
         flat = ca.SX.zeros(self.n * self.n_b, 1)
-        flat[getattr(self, which).tolist()] = values
+        flat[self._indices(which).tolist()] = values
         return ca.reshape(flat, self.n_b, self.n).T  # column-major: flat i n_b + c is (c, i)
 
     def dense(self, values: np.ndarray, which: str) -> np.ndarray:
@@ -113,11 +113,16 @@ class RegressorPattern:
             (N, n, n_b), zeros elsewhere.
         """
         out = np.zeros((len(values), self.n * self.n_b))
-        out[:, getattr(self, which)] = values
+        out[:, self._indices(which)] = values
         return out.reshape(len(values), self.n, self.n_b)
 
+    def _indices(self, which: str) -> np.ndarray:
+        if which not in ("momentum", "input"):
+            raise ValueError(f"regressor pattern {which!r}: use 'momentum' or 'input'")
+        return self.momentum if which == "momentum" else self.input
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, eq=False)
 class MomentumTerms:
     """The momentum model's terms along samples, Y_p and Y_u as their structural non-zeros.
 

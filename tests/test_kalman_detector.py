@@ -310,7 +310,7 @@ def test_compiled_passes_equal_the_numpy_passes(design, n, monkeypatch):
     covariance spans eight decades: the measured gap is below 1e-11 of each array's largest
     value)."""
     rng = np.random.default_rng(8)
-    count = 5000  # past one sample chunk, so that chunks join
+    count = 5000  # steps: the covariance settles over eight decades
     minv = np.array([np.linalg.inv(_spd(rng, n, 0.5)) for _ in range(count)])
     sigma_u = np.array([_spd(rng, n, 0.01) for _ in range(count)])
     acceleration = rng.normal(size=(count, n, 2))
@@ -327,6 +327,8 @@ def test_compiled_passes_equal_the_numpy_passes(design, n, monkeypatch):
     pairs = [
         (compiled[0].gains, reference[0].gains),
         (compiled[0].state_covariance, reference[0].state_covariance),
+        (compiled[0].covariance_diagonal, reference[0].covariance_diagonal),
+        (compiled[0].innovation_covariance, reference[0].innovation_covariance),
         (compiled[1].states, reference[1].states),
     ]
     for actual, desired in pairs:  # relative to each array's scale
@@ -336,8 +338,9 @@ def test_compiled_passes_equal_the_numpy_passes(design, n, monkeypatch):
 def test_compiled_mass_inverse_and_congruence_equal_numpy():
     """Reference: numpy's batched ``inv``, ``solve`` and matrix products, on seeded SPD masses
     (a conditioning of 1e4, as a real arm's) and regressors; tolerance 1e-12 of each array's
-    scale (Gauss–Jordan with partial pivoting against LAPACK's LU). A singular M is refused
-    (None), so that the caller's numpy inverse names it."""
+    scale (Gauss–Jordan with partial pivoting against LAPACK's LU). An M with two equal rows is
+    refused (None: its elimination meets an exact zero pivot), so that the caller takes numpy's
+    inverse instead; shapes that do not match raise DimensionError."""
     rng = np.random.default_rng(11)
     count, n, width = 300, 6, 13
     scales = np.logspace(-2, 2, n)
@@ -349,15 +352,20 @@ def test_compiled_mass_inverse_and_congruence_equal_numpy():
     solved = np.linalg.solve(mass, drive[..., None])[..., 0]
     np.testing.assert_allclose(acceleration, solved, rtol=0, atol=1e-12 * np.abs(solved).max())
     singular = mass.copy()
-    singular[7, :, 2] = singular[7, :, 3]  # two equal columns
-    singular[7, 2] = singular[7, 3]
+    singular[7, 2] = singular[7, 3]  # two equal rows
     assert kalman_kernel.mass_inverse(singular, drive) is None
+    with pytest.raises(DimensionError, match="mass inverse"):
+        kalman_kernel.mass_inverse(mass[:, :5], drive)
     phi, weights = rng.normal(size=(count, n, width)), rng.uniform(0.1, 2.0, size=width)
     out = np.empty((count, n, n))
     kalman_kernel.diagonal_congruence(phi, weights, out)
     desired = (phi * weights) @ np.swapaxes(phi, 1, 2)
     np.testing.assert_allclose(out, desired, rtol=0, atol=1e-12 * np.abs(desired).max())
     assert np.array_equal(out, np.swapaxes(out, 1, 2))
+    with pytest.raises(DimensionError, match="congruence"):
+        kalman_kernel.diagonal_congruence(phi, weights[:-1], out)
+    with pytest.raises(DimensionError, match="congruence"):
+        kalman_kernel.diagonal_congruence(phi, weights, out[:, :, :5])
 
 
 def test_signals_equal_without_the_compiled_kernels(tx40_model, monkeypatch):

@@ -14,7 +14,7 @@ import pytest
 from filters import filter_by_name
 from tests.helpers import assert_relative_close
 from workbench.detection.bounds import trajectory_bounds
-from workbench.detection.envelopes import envelopes
+from workbench.detection.envelopes import differentiation_halfwidth, envelopes
 from workbench.detection.residuals import EstimatedStates, rigid_residual, without_coulomb
 from workbench.detection.uncertainty import U1, ParameterUncertainty, draw_uncertainty
 from workbench.detection.verdicts import Collision, count_excursions, detect, static_thresholds
@@ -251,8 +251,6 @@ def test_differentiation_halfwidth_is_its_sum_with_or_without_the_acceleration_b
     """Reference: Σ_j |M*_ij| b_dd,j + |C*_ij + F_v*,ij| b_d,j written here from DynamicModel's
     M and C (Coriolis) and the viscous friction at unit velocities; with b_dd = 0 (the Kalman
     filter's bound, where M* is not evaluated) the C* part alone. Tolerance 1e-12 N·m."""
-    from workbench.detection.envelopes import differentiation_halfwidth
-
     m, r = tx40_model, t1_record
     states = EstimatedStates(r.q, r.qd, r.qdd, "exact")
     plain = without_coulomb(m.base_values, m.base_names)

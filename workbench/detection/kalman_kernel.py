@@ -225,12 +225,14 @@ int kalman_covariance(long long count, long long n, long long blocks, double t, 
 }
 
 /* Inverse mass and free acceleration of each sample: minv = M⁻¹ by Gauss–Jordan elimination
- * of [M | I] with partial pivoting, acc = minv drive. mass, minv: (count, n, n); drive, acc:
+ * of [M | I] with partial pivoting, each row's multiple of the pivot row taken as an LU
+ * factorization takes it (a_ic / a_cc, exact for a row equal to the pivot row), the rows
+ * divided by their pivots at the end; acc = minv drive. mass, minv: (count, n, n); drive, acc:
  * (count, n). Returns 0, -1 when out of memory, or k + 1 when M_k has a zero pivot. */
 int mass_inverse(long long count, long long n, const double* mass, const double* drive,
                  double* minv, double* acc) {
   const long long width = 2 * n;
-  double* aug = malloc(sizeof(double) * n * width);
+  double* aug = malloc(sizeof(double) * (n * width + 1));
   long long k, i, j, c;
   int status = 0;
   if (!aug) return -1;
@@ -244,7 +246,6 @@ int mass_inverse(long long count, long long n, const double* mass, const double*
       }
     for (c = 0; c < n; ++c) {
       long long pivot = c;
-      double scale;
       for (i = c + 1; i < n; ++i)
         if (fabs(aug[i * width + c]) > fabs(aug[pivot * width + c])) pivot = i;
       if (aug[pivot * width + c] == 0.0) { status = (int)(k + 1); break; }
@@ -254,19 +255,18 @@ int mass_inverse(long long count, long long n, const double* mass, const double*
           aug[c * width + j] = aug[pivot * width + j];
           aug[pivot * width + j] = swap;
         }
-      scale = 1.0 / aug[c * width + c];
-      for (j = 0; j < width; ++j) aug[c * width + j] *= scale;
       for (i = 0; i < n; ++i) {
-        const double factor = aug[i * width + c];
+        const double factor = aug[i * width + c] / aug[c * width + c];
         if (i == c || factor == 0.0) continue;
-        for (j = 0; j < width; ++j) aug[i * width + j] -= factor * aug[c * width + j];
+        for (j = c; j < width; ++j) aug[i * width + j] -= factor * aug[c * width + j];
       }
     }
     if (status) break;
     for (i = 0; i < n; ++i) {
+      const double diagonal = aug[i * width + i];
       double total = 0.0;
       for (j = 0; j < n; ++j) {
-        ik[i * n + j] = aug[i * width + n + j];
+        ik[i * n + j] = aug[i * width + n + j] / diagonal;
         total += ik[i * n + j] * dk[j];
       }
       ak[i] = total;
@@ -428,11 +428,20 @@ def mass_inverse(mass: np.ndarray, drive: np.ndarray) -> tuple[np.ndarray, np.nd
     Returns
     -------
     tuple of numpy.ndarray or None
-        (N, n, n) M̂⁻¹ and (N, n) a; None when some M̂_k is singular (the caller's
-        :func:`numpy.linalg.inv` then says so).
+        (N, n, n) M̂⁻¹ and (N, n) a; None when some M̂_k has an exactly zero pivot (the caller
+        then takes numpy's inverse, which raises where LAPACK's LU finds M̂_k singular too).
+
+    Raises
+    ------
+    DimensionError
+        When ``mass`` is not (N, n, n) beside an (N, n) ``drive``.
+    ToolchainError
+        When the kernel cannot be compiled or cannot allocate its scratch.
     """
-    count, n = drive.shape
     mass, drive = (np.ascontiguousarray(a, dtype=float) for a in (mass, drive))
+    count, n = drive.shape if drive.ndim == 2 else (-1, -1)
+    if mass.shape != (count, n, n):
+        raise DimensionError(f"mass inverse: M {mass.shape} beside drive {drive.shape}")
     minv, acceleration = np.empty((count, n, n)), np.empty((count, n))
     status = _library().mass_inverse(
         count, n, mass.ctypes.data, drive.ctypes.data, minv.ctypes.data, acceleration.ctypes.data
@@ -452,10 +461,21 @@ def diagonal_congruence(phi: np.ndarray, weights: np.ndarray, out: np.ndarray) -
     weights : numpy.ndarray
         (n_b,) the diagonal.
     out : numpy.ndarray
-        (N, n, n), C-contiguous.
+        (N, n, n), C-contiguous float64, written.
+
+    Raises
+    ------
+    DimensionError
+        When the shapes do not match, or ``out`` is not a writable C-contiguous float64 array.
+    ToolchainError
+        When the kernel cannot be compiled or cannot allocate its scratch.
     """
-    count, n, width = phi.shape
     phi, weights = (np.ascontiguousarray(a, dtype=float) for a in (phi, weights))
+    count, n, width = phi.shape if phi.ndim == 3 else (-1, -1, -1)
+    if weights.shape != (width,) or out.shape != (count, n, n):
+        raise DimensionError(f"congruence: φ {phi.shape}, weights {weights.shape}, out {out.shape}")
+    if out.dtype != float or not out.flags.c_contiguous or not out.flags.writeable:
+        raise DimensionError("congruence: out must be a writable C-contiguous float64 array")
     status = _library().diagonal_congruence(
         count, n, width, phi.ctypes.data, weights.ctypes.data, out.ctypes.data
     )

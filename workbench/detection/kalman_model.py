@@ -46,7 +46,7 @@ def free_drive(model, q, qd, tau_m, params, theta=None) -> np.ndarray:
     return tau_m - model.inverse_dynamics(q, qd, rest, params)
 
 
-def free_acceleration(model, q, qd, tau_m, params, mass=None, theta=None) -> np.ndarray:
+def free_acceleration(model, q, qd, tau_m, params, theta=None) -> np.ndarray:
     """a = M_χ(q)⁻¹ (τ_m − h_χ(q, q̇)): the model's acceleration without external torque.
 
     For an elastic model, the link equation (2): a = M_χ(q)⁻¹ (K_χ (θ − q) − C q̇ − G − τ_fa),
@@ -60,8 +60,6 @@ def free_acceleration(model, q, qd, tau_m, params, mass=None, theta=None) -> np.
         (N, n) positions (rad), velocities (rad/s), motor torques (N·m; unused if elastic).
     params : numpy.ndarray
         (n_b,) the parameters χ of h and M.
-    mass : numpy.ndarray, optional
-        (N, n, n) M_χ(q), when already evaluated.
     theta : numpy.ndarray, optional
         (N, n) motor positions after the reduction (rad); required for an elastic model.
 
@@ -71,8 +69,7 @@ def free_acceleration(model, q, qd, tau_m, params, mass=None, theta=None) -> np.
         (N, n) rad/s².
     """
     drive = free_drive(model, q, qd, tau_m, params, theta)
-    mass = model.mass_matrix(q, params) if mass is None else mass
-    return np.linalg.solve(mass, drive[..., None])[..., 0]
+    return np.linalg.solve(model.mass_matrix(q, params), drive[..., None])[..., 0]
 
 
 def inverse_and_acceleration(mass: np.ndarray, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -80,7 +77,7 @@ def inverse_and_acceleration(mass: np.ndarray, drive: np.ndarray) -> tuple[np.nd
 
     In one compiled pass where a C compiler is there (:func:`kalman_kernel.mass_inverse`), the
     ~1 µs per 6 × 6 matrix of numpy's batched ``inv`` and ``solve`` being call overhead; else,
-    or when some M is singular (numpy then raises), with numpy.
+    or when the pass meets an exactly zero pivot, with numpy.
 
     Parameters
     ----------
@@ -93,6 +90,11 @@ def inverse_and_acceleration(mass: np.ndarray, drive: np.ndarray) -> tuple[np.nd
     -------
     tuple of numpy.ndarray
         (N, n, n) M⁻¹ and (N, n) a (rad/s²).
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        When numpy finds some M singular.
     """
     if kalman_kernel.available():
         done = kalman_kernel.mass_inverse(mass, drive)

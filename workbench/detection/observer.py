@@ -336,6 +336,13 @@ class MomentumObserver:
         numpy.ndarray
             (N, n, m) Φ_O, equal to :meth:`filter_regressor` of the whole regressors to the
             last bit.
+
+        Raises
+        ------
+        DimensionError
+            For a column outside 0 … n_b − 1 or an ``initial`` row of another shape.
+        ToolchainError
+            When ``initial`` is given and no C compiler is there.
         """
         if columns is None:
             columns = np.arange(terms.pattern.n_b)

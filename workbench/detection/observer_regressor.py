@@ -132,11 +132,7 @@ def filtered_regressor(
             f"observer regressors: shapes {yp.shape} and {yu.shape}, expected equal (N, n, n_b)"
         )
     samples, axes, width = yp.shape
-    picked = np.asarray(columns, dtype=np.int64).reshape(-1)
-    if picked.size and (picked.min() < 0 or picked.max() >= width):
-        raise DimensionError(
-            f"observer regressor columns {picked.tolist()}: outside 0 … {width - 1}"
-        )
+    picked = _checked_columns(columns, width)
     index = np.arange(axes)[:, None] * width + picked[None, :]
     flat = (array.reshape(samples, axes * width) for array in (yp, yu))
     return _filtered(*flat, index, index, (a, g, c0, c1), initial)
@@ -178,11 +174,7 @@ def filtered_terms(
         On mismatched shapes or a column outside ``0 … n_b − 1``.
     """
     pattern = terms.pattern
-    picked = np.asarray(columns, dtype=np.int64).reshape(-1)
-    if picked.size and (picked.min() < 0 or picked.max() >= pattern.n_b):
-        raise DimensionError(
-            f"observer regressor columns {picked.tolist()}: outside 0 … {pattern.n_b - 1}"
-        )
+    picked = _checked_columns(columns, pattern.n_b)
     wanted = np.arange(pattern.n)[:, None] * pattern.n_b + picked[None, :]
     indices = []
     for flat in (pattern.momentum, pattern.input):  # where each wanted entry is, or −1
@@ -194,23 +186,33 @@ def filtered_terms(
     return _filtered(terms.momentum_values, terms.input_values, *indices, (a, g, c0, c1), initial)
 
 
+def _checked_columns(columns, width: int) -> np.ndarray:
+    """The base columns as int64, refused (DimensionError) outside 0 … width − 1."""
+    picked = np.asarray(columns, dtype=np.int64).reshape(-1)
+    if picked.size and (picked.min() < 0 or picked.max() >= width):
+        raise DimensionError(
+            f"observer regressor columns {picked.tolist()}: outside 0 … {width - 1}"
+        )
+    return picked
+
+
 def _filtered(momentum, inputs, index_p, index_u, coefficients, initial) -> np.ndarray:
     """The kernel on (N, ·) rows of Y_p and Y_u values and (n, m) indices into them."""
     yp, yu = (np.ascontiguousarray(array, dtype=float) for array in (momentum, inputs))
     if yp.ndim != 2 or yu.ndim != 2 or len(yp) != len(yu):
         raise DimensionError(f"observer regressor values: shapes {yp.shape} and {yu.shape}")
-    axes, width = index_p.shape
+    axes, picked = index_p.shape
     coefficients = [np.ascontiguousarray(v, dtype=float) for v in coefficients]
     if any(v.shape != (axes,) for v in coefficients):
         raise DimensionError(f"observer coefficients: expected {axes} per axis")
     if initial is not None:
         initial = np.ascontiguousarray(initial, dtype=float)
-        if initial.shape != (axes, width):
+        if initial.shape != (axes, picked):
             raise DimensionError(f"observer regressor initial row: shape {initial.shape}")
     index_p, index_u = (np.ascontiguousarray(i, dtype=np.int64) for i in (index_p, index_u))
-    phi = np.empty((len(yp), axes, width))
+    phi = np.empty((len(yp), axes, picked))
     status = _kernel()(
-        len(yp), axes, width, yp.shape[1], yu.shape[1], index_p.ctypes.data,
+        len(yp), axes, picked, yp.shape[1], yu.shape[1], index_p.ctypes.data,
         index_u.ctypes.data, yp.ctypes.data, yu.ctypes.data,
         *(v.ctypes.data for v in coefficients),
         None if initial is None else initial.ctypes.data, phi.ctypes.data,

@@ -43,8 +43,8 @@ M_MMAP_THRESHOLD, M_TRIM_THRESHOLD = -3, -1
 
 MMAP_THRESHOLD = 64 * 2**20
 """Blocks up to this size come from the heap (module docstring): a record's largest arrays in
-an analysis, the observer terms of a chunk of samples (Y_p's and Y_u's non-zeros, 10 and 12 MB
-on 10 s of a 6-axis arm)."""
+an analysis, the observer terms of a chunk of samples (Y_p's and Y_u's non-zeros, 9.5 and 11.2
+MiB on 10 s of a 6-axis arm)."""
 
 TRIM_THRESHOLD = 2 * MMAP_THRESHOLD
 """Free heap kept before any is returned to the system (twice the mmap threshold, as glibc's

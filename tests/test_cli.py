@@ -6,6 +6,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from workbench.cli import main
 
 
@@ -79,3 +81,21 @@ def test_the_study_line_of_bench_envelopes_states_its_warm_up_and_every_ratio():
     assert "3.2 s, 2.91 times its co-simulations' 1.1 s alone" in line
     assert "the median of 2.91/3.10/2.50 after a first study of 4.3 s not timed" in line
     assert line.endswith("(target ≤ 3×: met)")
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["kalman", "--repeats", "0"], "--repeats: expected a whole number > 0, got '0'"),
+        (["dynamics", "--samples", "2.5"], "--samples: expected a whole number > 0, got '2.5'"),
+        (["cosim", "--duration", "nan"], "--duration: expected a number > 0, got 'nan'"),
+        (["detector", "--log-seconds", "-1"], "--log-seconds: expected a number ≥ 0, got '-1'"),
+    ],
+)
+def test_bench_options_out_of_range_are_refused_naming_them(arguments, message, capsys):
+    """A benchmark option that is no finite number above zero (≥ 0 for --log-seconds) exits 2
+    with argparse's one line naming the option and the value, before anything is measured."""
+    with pytest.raises(SystemExit) as stopped:
+        main(["bench", *arguments])
+    assert stopped.value.code == 2
+    assert message in capsys.readouterr().err

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,6 +33,9 @@ class Option:
         Its type (with ``const`` unset).
     const : object, optional
         A flag without a value that sets ``keyword`` to this.
+    zero_allowed : bool
+        Accept 0 (e.g. ``--log-seconds 0``: skip); every value is otherwise a finite number
+        above zero (argparse names the option and the value it refuses).
     """
 
     flag: str
@@ -39,6 +43,38 @@ class Option:
     help: str
     kind: type = int
     const: Any = None
+    zero_allowed: bool = False
+
+    def parse(self, text: str):
+        """The option's value from its text; a number is refused unless finite and above zero
+        (or zero, where allowed).
+
+        Parameters
+        ----------
+        text : str
+            What follows the flag on the command line.
+
+        Returns
+        -------
+        int, float or str
+            The value, of type :attr:`kind`.
+
+        Raises
+        ------
+        argparse.ArgumentTypeError
+            For text that is no number of the kind, or a value out of range.
+        """
+        if self.kind is str:
+            return text
+        what = "a whole number" if self.kind is int else "a number"
+        bound = "≥ 0" if self.zero_allowed else "> 0"
+        try:
+            value = self.kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what} {bound}, got {text!r}") from None
+        if not math.isfinite(value) or value < 0 or (value == 0 and not self.zero_allowed):
+            raise argparse.ArgumentTypeError(f"expected {what} {bound}, got {text!r}")
+        return value
 
     def add_to(self, parser: argparse.ArgumentParser) -> None:
         """Add the option to a sub-command's parser (absent: None, the function's default).
@@ -54,7 +90,7 @@ class Option:
         else:
             metavar = self.flag.lstrip("-").upper()
             parser.add_argument(
-                self.flag, dest=self.keyword, type=self.kind, metavar=metavar, help=self.help
+                self.flag, dest=self.keyword, type=self.parse, metavar=metavar, help=self.help
             )
 
 
@@ -147,7 +183,13 @@ BENCHMARKS = {
         (
             Option("--steps", "n_steps", "steps per timed loop"),
             REPEATS,
-            Option("--log-seconds", "log_seconds", "length of the detect log (0: skip)", float),
+            Option(
+                "--log-seconds",
+                "log_seconds",
+                "length of the detect log (0: skip)",
+                float,
+                zero_allowed=True,
+            ),
         ),
     ),
 }

@@ -133,6 +133,9 @@ def minmax_indices(length: int, buckets: int = PLOT_POINTS) -> np.ndarray:
 def minmax_decimate(timepts: np.ndarray, values: np.ndarray, buckets: int = PLOT_POINTS):
     """Keep, in each of ``buckets`` runs of samples, the smallest and the largest value.
 
+    NaN samples are not compared: a run's extremes are those of its other samples, and its first
+    NaN is kept beside them, so that the line shows the gap where the signal has one.
+
     Parameters
     ----------
     timepts : numpy.ndarray, shape (N,)
@@ -145,26 +148,31 @@ def minmax_decimate(timepts: np.ndarray, values: np.ndarray, buckets: int = PLOT
     Returns
     -------
     tuple of numpy.ndarray
-        Time points and values, in time order, at most ``2 * buckets`` of each.
+        Time points and values, in time order: at most two of each run, three in a run that
+        holds a NaN.
     """
     starts = minmax_indices(len(values), buckets)
     if len(starts) == len(values):
         return timepts, values
     bucket = np.repeat(np.arange(len(starts)), np.diff(starts, append=len(values)))
-    firsts = [
-        _first_in_bucket(values == extreme.reduceat(values, starts)[bucket], bucket, starts)
-        for extreme in (np.minimum, np.maximum)
-    ]
-    pairs = np.sort(np.column_stack(firsts), axis=1)
-    kept = np.ones(pairs.shape, dtype=bool)
-    kept[:, 1] = pairs[:, 1] != pairs[:, 0]  # a flat run keeps one sample, not two
-    index = pairs[kept]
+    missing = np.isnan(values)
+    with np.errstate(invalid="ignore"):  # a run of NaN alone: its extremes are NaN
+        firsts = [
+            _first_in_bucket(values == extreme.reduceat(values, starts)[bucket], bucket, starts)
+            for extreme in (np.fmin, np.fmax)
+        ]
+    first_nan = _first_in_bucket(missing, bucket, starts)
+    has_nan = np.logical_or.reduceat(missing, starts)
+    picked = np.sort(np.column_stack([*firsts, np.where(has_nan, first_nan, firsts[0])]), axis=1)
+    kept = np.ones(picked.shape, dtype=bool)
+    kept[:, 1:] = picked[:, 1:] != picked[:, :-1]  # a sample picked twice is kept once
+    index = picked[kept]
     return timepts[index], values[index]
 
 
 def _first_in_bucket(hits: np.ndarray, bucket: np.ndarray, starts: np.ndarray) -> np.ndarray:
     """Per bucket, the first sample where ``hits`` holds (its first sample where none does: a
-    bucket holding a NaN, whose minimum and maximum are NaN)."""
+    bucket of NaN alone, whose minimum and maximum are NaN)."""
     where = np.flatnonzero(hits)
     if not where.size:
         return starts.copy()

@@ -40,22 +40,32 @@ def test_minmax_decimation_keeps_every_spike():
     assert len(kept) <= 3000 and np.all(np.diff(t) > 0)
     for index in spikes:
         assert timepts[index] in t and values[index] in kept
+    values[spikes[0] + 1] = np.nan  # a gap beside a spike: both are kept
+    t, kept = minmax_decimate(timepts, values)
+    gap = np.flatnonzero(t == timepts[spikes[0] + 1])
+    assert values[spikes[0]] in kept and gap.size == 1 and np.isnan(kept[gap[0]])
 
 
 def _first_min_and_max_per_bucket(timepts, values, buckets):
-    """The reference: in each bucket, the first sample of its minimum and of its maximum (one
-    sample when they coincide; its first sample where NaN makes both NaN), in time order."""
+    """The reference: in each bucket, the first sample of its minimum and of its maximum among
+    the samples that are not NaN, and its first NaN (one sample where they coincide; a bucket
+    of NaN alone keeps its first sample), in time order."""
     edges = [*np.linspace(0, len(values), buckets + 1).astype(int)[:-1], len(values)]
     index = []
     for start, stop in itertools.pairwise(edges):
         chunk = values[start:stop]
-        low, high = np.min(chunk), np.max(chunk)
-        first = [start + int(np.argmax(chunk == low)), start + int(np.argmax(chunk == high))]
-        index += sorted(set(first))
+        nan = np.flatnonzero(np.isnan(chunk))
+        first = {start + int(nan[0])} if nan.size else set()
+        if nan.size < chunk.size:
+            low, high = np.nanmin(chunk), np.nanmax(chunk)
+            first |= {start + int(np.argmax(chunk == low)), start + int(np.argmax(chunk == high))}
+        index += sorted(first)
     return timepts[index], values[index]
 
 
-@pytest.mark.parametrize("signal", ["noise", "ties", "flat", "steps", "with NaN"])
+@pytest.mark.parametrize(
+    "signal", ["noise", "ties", "flat", "steps", "with NaN", "NaN beside spikes", "NaN runs"]
+)
 def test_minmax_decimation_picks_the_first_minimum_and_maximum_of_each_bucket(signal):
     """Against a loop over the buckets written here: the same samples, exactly."""
     rng = np.random.default_rng(5)
@@ -66,6 +76,12 @@ def test_minmax_decimation_picks_the_first_minimum_and_maximum_of_each_bucket(si
         "flat": np.ones(timepts.size),
         "steps": np.repeat(rng.normal(size=timepts.size // 7 + 1), 7)[: timepts.size],
         "with NaN": np.where(rng.random(timepts.size) < 1e-3, np.nan, 1.0),
+        "NaN beside spikes": np.where(
+            rng.random(timepts.size) < 2e-3, np.nan, rng.normal(size=timepts.size)
+        ),
+        "NaN runs": np.where(
+            (timepts // (40 * TS)) % 5 == 0, np.nan, rng.normal(size=timepts.size)
+        ),
     }[signal]
     t, kept = minmax_decimate(timepts, values, buckets=1500)
     t_ref, kept_ref = _first_min_and_max_per_bucket(timepts, values, 1500)

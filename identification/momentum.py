@@ -97,8 +97,8 @@ class RegressorPattern:
         flat[self._indices(which).tolist()] = values
         return ca.reshape(flat, self.n_b, self.n).T  # column-major: flat i n_b + c is (c, i)
 
-    def dense(self, values: np.ndarray, which: str) -> np.ndarray:
-        """The whole (N, n, n_b) regressor from its non-zeros.
+    def dense(self, values: np.ndarray, which: str, columns=None) -> np.ndarray:
+        """The (N, n, m) regressor on base columns ``columns`` from its non-zeros.
 
         Parameters
         ----------
@@ -106,15 +106,23 @@ class RegressorPattern:
             (N, nnz) non-zeros of Y_p (``which="momentum"``) or Y_u (``"input"``).
         which : {"momentum", "input"}
             Whose pattern.
+        columns : array_like of int, optional
+            The m base columns kept, in this order (default all n_b).
 
         Returns
         -------
         numpy.ndarray
-            (N, n, n_b), zeros elsewhere.
+            (N, n, m), zeros elsewhere.
         """
-        out = np.zeros((len(values), self.n * self.n_b))
-        out[:, self._indices(which)] = values
-        return out.reshape(len(values), self.n, self.n_b)
+        flat = self._indices(which)
+        columns = np.arange(self.n_b) if columns is None else np.asarray(columns, dtype=int)
+        position = np.full(self.n_b, -1)
+        position[columns] = np.arange(columns.size)
+        axis, column = np.divmod(flat, self.n_b)
+        kept = position[column] >= 0
+        out = np.zeros((len(values), self.n * columns.size))
+        out[:, axis[kept] * columns.size + position[column[kept]]] = values[:, kept]
+        return out.reshape(len(values), self.n, columns.size)
 
     def _indices(self, which: str) -> np.ndarray:
         if which not in ("momentum", "input"):
@@ -161,16 +169,21 @@ class MomentumTerms:
             self.momentum_jacobian[rows], self.position_jacobian[rows], self.pattern,
         )  # fmt: skip
 
-    def regressors(self) -> tuple[np.ndarray, np.ndarray]:
-        """Y_p and Y_u whole, (N, n, n_b) each, zeros included.
+    def regressors(self, columns=None) -> tuple[np.ndarray, np.ndarray]:
+        """Y_p and Y_u, (N, n, m) each on the base columns ``columns``, zeros included.
+
+        Parameters
+        ----------
+        columns : array_like of int, optional
+            The m base columns (default all n_b).
 
         Returns
         -------
         tuple of numpy.ndarray
         """
         return (
-            self.pattern.dense(self.momentum_values, "momentum"),
-            self.pattern.dense(self.input_values, "input"),
+            self.pattern.dense(self.momentum_values, "momentum", columns),
+            self.pattern.dense(self.input_values, "input", columns),
         )
 
 

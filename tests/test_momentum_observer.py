@@ -339,7 +339,8 @@ def test_regressor_pass_from_the_non_zeros_equals_the_whole_regressors(form, mon
 
 def test_non_zero_terms_are_the_whole_terms(tx40_model, elastic_model):
     """MomentumModel.nonzero_terms against terms (the whole regressors, read-only): the same
-    values where the pattern is, zeros elsewhere, the same Jacobians; tolerance none."""
+    values where the pattern is, zeros elsewhere, the same Jacobians, and a subset of columns
+    picked from the non-zeros equal to the whole regressors' columns; tolerance none."""
     rng = np.random.default_rng(7)
     q, qd, thetad = rng.standard_normal((3, 50, 6))
     for model in (tx40_model, elastic_model):
@@ -356,6 +357,9 @@ def test_non_zero_terms_are_the_whole_terms(tx40_model, elastic_model):
             assert not dense.flags.writeable
         np.testing.assert_array_equal(terms.momentum_jacobian, whole[2])
         np.testing.assert_array_equal(terms.position_jacobian, whole[3])
+        columns = np.array([7, 0, 3, model.n_b - 1])  # a subset, out of order
+        for picked, dense in zip(terms.regressors(columns), whole[:2], strict=True):
+            np.testing.assert_array_equal(picked, dense[:, :, columns])
 
 
 def test_compiled_regressor_pass_refuses_bad_columns_and_shapes():

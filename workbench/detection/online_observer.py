@@ -185,8 +185,9 @@ class ObserverStream:
         thetad = self.filters[1].run(theta_meas)[0] if model.elastic else None
         # A block's terms are never asked for again: not looked for nor kept.
         p, beta = self.momentum.values(q_meas, qd, thetad, chi_star, keep=False)
-        terms = self.momentum.terms(q_meas, qd, thetad, chi_star, keep=False)
-        y_p, y_u = terms[0][:, :, self.columns], terms[1][:, :, self.columns]
+        terms = self.momentum.nonzero_terms(q_meas, qd, thetad, chi_star, keep=False)
+        y_p, y_u = terms.regressors(self.columns)
+        momentum_jacobian = terms.momentum_jacobian
         previous = self._previous
         tau_m = np.asarray(tau_m, dtype=float)
         residual = self._recursion.run(self._drive(p, beta, tau_m, previous and previous[:3]))
@@ -194,18 +195,21 @@ class ObserverStream:
         self._previous = (p[-1], beta[-1], tau_m[-1], y_p[-1], y_u[-1])
         sigma_p = sigma_from_factor(phi, self.factor)
         bound = self.velocity_bound
-        differentiation = self._worst_p[0].run(np.abs(terms[2]) @ bound) + self._worst_u[0].run(
-            np.abs(_input_jacobian(model, terms[2], terms[3], chi_star)) @ bound
+        input_jacobian = _input_jacobian(
+            model, momentum_jacobian, terms.position_jacobian, chi_star
         )
+        differentiation = self._worst_p[0].run(np.abs(momentum_jacobian) @ bound) + self._worst_u[
+            0
+        ].run(np.abs(input_jacobian) @ bound)
         velocities = np.hstack([qd] + ([thetad] if model.elastic else []))
         zone = self.zone.run(velocities)
         levels = self.coulomb_levels
         input_bound = self.k * self.coulomb_std + 2.0 * levels * zone
         joint_input = input_bound[:, :n] + (input_bound[:, n:] if model.elastic else 0.0)
-        diagonal = np.abs(np.diagonal(terms[2][:, :, :n], axis1=1, axis2=2))
+        diagonal = np.abs(np.diagonal(momentum_jacobian[:, :, :n], axis1=1, axis2=2))
         jump = np.zeros_like(input_bound)
         jump[:, :n] = 2.0 * levels[:n] * self.lag * zone[:, :n] / np.maximum(diagonal, 1e-12)
-        momentum_bound = np.einsum("kij,kj->ki", np.abs(terms[2]), jump)
+        momentum_bound = np.einsum("kij,kj->ki", np.abs(momentum_jacobian), jump)
         coulomb = self._worst_u[1].run(joint_input) + self._worst_p[1].run(momentum_bound)
         threshold = self.k * sigma_p + differentiation + coulomb
         return StreamOutput(residual, threshold, sigma_p, differentiation, coulomb)

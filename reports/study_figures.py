@@ -268,8 +268,7 @@ def error_traces_figure(traces: ErrorTraces) -> Figure:
     """Figs. 3–4 from their decimated curves: one panel per axis, one legend under them.
 
     The y-range follows the error and its own envelope (their largest values survive the
-    decimation, which keeps each bucket's extremes; a bucket holding a NaN keeps only its
-    first sample).
+    decimation, which keeps each bucket's extremes, NaN samples aside).
 
     Parameters
     ----------
@@ -284,7 +283,8 @@ def error_traces_figure(traces: ErrorTraces) -> Figure:
     figure, axes = new_figure(nrows=n, size=(9.0, 0.8 + 1.7 * n), sharex=True)
     for j, (ax, curves) in enumerate(zip(axes[:, 0], traces.axes, strict=True)):
         (t, error), (t_width, width), (t_coulomb, coulomb), (t_threshold, threshold) = curves
-        top = HEADROOM * max(float(np.max(np.abs(error))), float(np.max(width)), 1e-9)
+        largest = (np.nanmax(np.abs(curve), initial=0.0) for curve in (error, width))
+        top = HEADROOM * max(*map(float, largest), 1e-9)
         plus = "+ Coulomb envelope"
         ax.fill_between(t_coulomb, -coulomb, coulomb, color="C2", alpha=0.18, lw=0, label=plus)
         ax.fill_between(t_width, -width, width, color="C1", alpha=0.4, lw=0, label=traces.envelope)

@@ -179,6 +179,9 @@ def test_error_figures_draw_the_coulomb_envelope_and_the_total_threshold():
     assert "+ Coulomb envelope" in labels and "total threshold" in labels
     np.testing.assert_allclose(ax.get_ylim(), (-HEADROOM * 6.0, HEADROOM * 6.0))
     assert len(figure.legends) == 1
+    error[300:320, 0] = np.nan  # a gap in the error: the range still follows the 6 N·m spike
+    figure = error_traces_figure(error_traces(series, "d"))
+    np.testing.assert_allclose(figure.axes[0].get_ylim(), (-HEADROOM * 6.0, HEADROOM * 6.0))
 
 
 def test_error_traces_of_a_long_run_are_small_and_keep_its_extremes():

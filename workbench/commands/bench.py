@@ -46,8 +46,7 @@ class Option:
     zero_allowed: bool = False
 
     def parse(self, text: str):
-        """The option's value from its text; a number is refused unless finite and above zero
-        (or zero, where allowed).
+        """The option's value from its text (a number finite and above zero, or zero if allowed).
 
         Parameters
         ----------

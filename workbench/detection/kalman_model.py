@@ -54,14 +54,12 @@ def free_acceleration(model, q, qd, tau_m, params, theta=None) -> np.ndarray:
 
     Parameters
     ----------
-    model : identification.DynamicModel
-        The rigid or elastic model.
-    q, qd, tau_m : numpy.ndarray
-        (N, n) positions (rad), velocities (rad/s), motor torques (N·m; unused if elastic).
+    model, q, qd, tau_m
+        As :func:`free_drive`.
     params : numpy.ndarray
         (n_b,) the parameters χ of h and M.
     theta : numpy.ndarray, optional
-        (N, n) motor positions after the reduction (rad); required for an elastic model.
+        As :func:`free_drive`.
 
     Returns
     -------

@@ -168,10 +168,8 @@ def filtered_terms(
 
     Raises
     ------
-    ToolchainError
-        When the kernel cannot be compiled.
-    DimensionError
-        On mismatched shapes or a column outside ``0 … n_b − 1``.
+    ToolchainError, DimensionError
+        As :func:`filtered_regressor`.
     """
     pattern = terms.pattern
     picked = _checked_columns(columns, pattern.n_b)

@@ -346,8 +346,8 @@ class MomentumObserver:
         """
         if columns is None:
             columns = np.arange(terms.pattern.n_b)
-        if not observer_regressor.available():
-            return self.filter_regressor(*terms.regressors(), columns, initial)
+        if not observer_regressor.available():  # the numpy path on the columns alone
+            return self.filter_regressor(*terms.regressors(columns), None, initial)
         c = self.coefficients(terms.pattern.n)
         return observer_regressor.filtered_terms(
             terms, columns, a=c.a, g=c.g, c0=c.c0, c1=c.c1, initial=initial
